@@ -1,0 +1,32 @@
+"""Exception types shared by every stage.
+
+``InputError`` is bad input (config, artifact, option): the CLI prints its one-line message and
+exits with code 2.  ``NumericalError`` is a numerical failure that survived cut-back: exit 1.
+"""
+
+
+class InputError(Exception):
+    """Bad input. ``str(err)`` is a single line naming the file, the key and what is allowed."""
+
+    def __init__(self, message, *, path=None, key=None):
+        self.path = None if path is None else str(path)
+        self.key = key
+        parts = []
+        if self.path:
+            parts.append(self.path)
+        if key:
+            parts.append(key)
+        parts.append(str(message))
+        super().__init__(": ".join(parts))
+
+
+class ConfigError(InputError):
+    """A config file or ``--set`` override is invalid."""
+
+
+class ArtifactError(InputError):
+    """An HDF5 artifact is missing, unreadable, of the wrong stage or of an unsupported schema."""
+
+
+class NumericalError(Exception):
+    """A numerical failure that survived cut-back; the message says where (stage, step, time)."""

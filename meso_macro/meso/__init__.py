@@ -1,0 +1,1 @@
+"""meso subpackage."""
