@@ -133,6 +133,10 @@ SCHEMA: dict[str, dict] = {
                      "C (steady sliding): auto or [t_A, t_B, t_C]"),
         "realization": _i(0, "-", "surface realization (of the NFT's seed) to localize on",
                           0, 10000),
+        "all_nodes": Key(False, "bool", "-", "also localize every contact node and write the "
+                         "real-contact-ratio field Sr at the characteristic times"),
+        "subsample": _i(1, "-", "use every k-th FE step of the history (1: all steps)", 1,
+                        100000),
     },
 }
 

@@ -1,0 +1,312 @@
+"""``mmc``: the command line.  Thin click handlers over the library.
+
+Every stage command reads a YAML config (``mmc keys`` documents every key), applies
+``--preset`` and ``--set section.key=value`` overrides, runs the stage and writes one HDF5
+artifact atomically.  Exit codes: 0 success; 2 bad input (config, artifact, option) with a
+one-line message naming the file and key; 1 a numerical failure that survived cut-back;
+130 interrupted.  Progress bars go to stderr (``-q`` silences them); the one-line summary to
+stdout.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import json
+import sys
+from pathlib import Path
+
+import click
+
+from . import __version__
+from .errors import InputError, NumericalError
+
+_PRESET_HELP = ("accuracy/speed preset applied under the config's own values: "
+                "fast | default | fine (measured error and cost: docs/accuracy.md)")
+
+
+def _fail(code: int, message: str):
+    click.echo(f"mmc: error: {message}", err=True)
+    sys.exit(code)
+
+
+def _guarded(fn):
+    """Turn library exceptions into one-line messages and exit codes (no tracebacks)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except InputError as e:
+            _fail(2, str(e))
+        except NumericalError as e:
+            _fail(1, f"numerical failure: {e}")
+        except KeyboardInterrupt:
+            _fail(130, "interrupted; no artifact written")
+        except PermissionError as e:
+            _fail(2, f"{e.filename}: permission denied")
+        except IsADirectoryError as e:
+            _fail(2, f"{e.filename}: is a directory (expected a file path)")
+
+    return wrapper
+
+
+def _stage_options(fn):
+    fn = click.option("-q", "--quiet", is_flag=True, help="no progress bars")(fn)
+    fn = click.option("--preset", type=click.Choice(["fast", "default", "fine"]), default=None,
+                      help=_PRESET_HELP)(fn)
+    fn = click.option("--set", "sets", multiple=True, metavar="KEY=VALUE",
+                      help="override one config value, e.g. --set nft.realizations=3 "
+                           "(YAML-parsed; repeatable)")(fn)
+    fn = click.argument("config", type=click.Path(dir_okay=False))(fn)
+    return fn
+
+
+def _check_output(out: Path):
+    if out.exists() and out.is_dir():
+        raise InputError("is a directory (expected a file path for the artifact)", path=out,
+                         key="-o")
+    if out.suffix.lower() not in (".h5", ".hdf5"):
+        raise InputError("the artifact path must end in .h5 or .hdf5", path=out, key="-o")
+
+
+def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstream=None):
+    """Resolve the config, open the upstream artifacts, run ``stage``, publish ``out``.
+
+    Returns the stage's summary dict.  Library entry point used by the CLI and by tests.
+    """
+    from .artifacts import atomic_artifact, open_artifact
+    from .config import dump_config, load_config
+
+    out = Path(out)
+    _check_output(out)
+    cfg = load_config(config, sets, preset=preset)
+    upstream = upstream or {}
+    opened = {}
+    try:
+        for name, p in upstream.items():
+            if Path(p).resolve() == out.resolve():
+                raise InputError(f"is also the --{name} input; choose another -o", path=out,
+                                 key="-o")
+            opened[name] = open_artifact(p, name)
+        mod = importlib.import_module(f"meso_macro.stages.{stage}")
+        with atomic_artifact(out, stage, dump_config(cfg), inputs=list(upstream.values())) as h5:
+            summary = mod.run(cfg, h5, opened, progress=not quiet)
+    finally:
+        for f in opened.values():
+            f.close()
+    if hasattr(mod, "finalize"):
+        extra = mod.finalize(out, cfg)
+        if extra:
+            summary = dict(summary or {}, **{"side_files": [str(x) for x in extra]})
+    return summary or {}
+
+
+def _report(stage, out, summary):
+    items = ", ".join(f"{k}={_fmt(v)}" for k, v in summary.items() if k != "side_files")
+    click.echo(f"mmc {stage}: wrote {out}" + (f" ({items})" if items else ""))
+    for p in summary.get("side_files", []):
+        click.echo(f"mmc {stage}: wrote {p}")
+
+
+def _fmt(v):
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k}: {_fmt(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"], "max_content_width": 100})
+@click.version_option(__version__, prog_name="mmc")
+def main():
+    """Meso-macro coupled analysis of pressure-dependent rubber friction.
+
+    \b
+    The loop (each stage reads a YAML config and writes an HDF5 artifact):
+      mmc nft      CONFIG -o nft.h5                 mesoscale numerical friction test
+      mmc fit      CONFIG --nft nft.h5 -o fit.h5    identify the subloading-friction law
+      mmc fem      CONFIG --fit fit.h5 -o fem.h5    hemisphere on a rigid plate, FE
+      mmc localize CONFIG --fem fem.h5 -o loc.h5    asperities under the FE solution
+    \b
+    Inspect:  mmc info ART.h5 [--json]   mmc plot ART.h5 ... -d DIR   mmc keys
+    Units everywhere: mm, N, s, MPa.  Exit codes: 0 ok, 2 bad input, 1 numerical failure.
+    """
+
+
+@main.command()
+@_stage_options
+@click.option("-o", "--output", "out", default="nft.h5", show_default=True,
+              type=click.Path(dir_okay=False), help="artifact to write")
+@_guarded
+def nft(config, sets, preset, quiet, out):
+    """Numerical friction test: GW surfaces pressed to each nft.fn level and slid.
+
+    For every normal-stress level and surface realization: solve the mean-plane separation d
+    for the target fn, slide u from 0 to nft.u_max and record the friction stress ft(u) and the
+    real contact ratio Sr(u).  Writes fn, u, ft, sr, ft_mean, ft_std, mu_ss, kn, kt, d.
+    """
+    _report("nft", out, run_stage("nft", config, out, sets, preset, quiet))
+
+
+@main.command()
+@_stage_options
+@click.option("--nft", "nft_path", required=True, type=click.Path(dir_okay=False),
+              help="nft artifact to identify the law from")
+@click.option("-o", "--output", "out", default="fit.h5", show_default=True,
+              type=click.Path(dir_okay=False), help="artifact to write")
+@_guarded
+def fit(config, sets, preset, quiet, nft_path, out):
+    """Identify the subloading-friction law (alpha_n, alpha_t, r, b; tau) from an NFT.
+
+    b from the steady friction stresses over the levels, alpha_n = kn(fit.fn_ref), and
+    alpha_t, r by least squares of the macro law against the mean meso curve at fit.fn_ref.
+    """
+    _report("fit", out, run_stage("fit", config, out, sets, preset, quiet, {"nft": nft_path}))
+
+
+@main.command()
+@_stage_options
+@click.option("--fit", "fit_path", type=click.Path(dir_okay=False), default=None,
+              help="fit artifact: subloading law with the fitted parameters")
+@click.option("--law", type=click.Choice(["subloading", "coulomb"]), default=None,
+              help="override fem.law.type; coulomb takes fem.law.{mu, alpha_n, alpha_t}")
+@click.option("-o", "--output", "out", default="fem.h5", show_default=True,
+              type=click.Path(dir_okay=False), help="artifact to write")
+@_guarded
+def fem(config, sets, preset, quiet, fit_path, law, out):
+    """Rubber hemisphere pressed on a rigid plate and slid (implicit Newton FE).
+
+    Pressing in fem.n_press steps, then the plate slides +x at fem.velocity for fem.slide mm
+    with adaptive steps.  Writes the mesh, per-step forces, per-contact-node fn, ft, u, R, p,
+    the Newton record, and an XDMF time series of the displacement beside the artifact.
+    """
+    sets = list(sets)
+    if law:
+        sets.append(f"fem.law.type={law}")
+    up = {}
+    if fit_path:
+        up["fit"] = fit_path
+    from .config import load_config
+    cfg = load_config(config, sets, preset=preset)
+    if cfg["fem"]["law"]["type"] == "subloading" and not fit_path:
+        raise InputError("the subloading law needs --fit fit.h5 (or use --law coulomb)",
+                         path=config, key="fem.law.type")
+    _report("fem", out, run_stage("fem", config, out, sets, preset, quiet, up))
+
+
+@main.command()
+@_stage_options
+@click.option("--fem", "fem_path", required=True, type=click.Path(dir_okay=False),
+              help="fem artifact whose contact-node histories drive the asperities")
+@click.option("--nft", "nft_path", type=click.Path(dir_okay=False), default=None,
+              help="nft artifact: take the surface from its recorded config")
+@click.option("--point", "points", multiple=True, metavar="NAME=X,Y",
+              help="evaluation point on the undeformed contact surface (mm); repeatable; "
+                   "replaces localize.points")
+@click.option("--all-nodes", is_flag=True, help="localize every contact node (Sr field)")
+@click.option("-o", "--output", "out", default="loc.h5", show_default=True,
+              type=click.Path(dir_okay=False), help="artifact to write")
+@_guarded
+def localize(config, sets, preset, quiet, fem_path, nft_path, points, all_nodes, out):
+    """Drive the mesoscale model with FE contact-node histories fn(t), u(t).
+
+    At each FE step: solve d for the node's fn(t), apply the increment of u(t) to every
+    asperity (stick/slip), record the mesoscale friction stress, Sr and contact-area maps at the
+    characteristic times, and the loop-closure error against the FE's own friction stress.
+    """
+    sets = list(sets)
+    if points:
+        pts = {}
+        for p in points:
+            try:
+                name, xy = p.split("=", 1)
+                x, y = (float(c) for c in xy.split(","))
+            except ValueError:
+                raise InputError(f"{p!r} must be NAME=X,Y (mm)", path="--point") from None
+            pts[name.strip()] = [x, y]
+        sets.append("localize.points=" + json.dumps(pts))
+    if all_nodes:
+        sets.append("localize.all_nodes=true")
+    up = {"fem": fem_path}
+    if nft_path:
+        up["nft"] = nft_path
+    _report("localize", out, run_stage("localize", config, out, sets, preset, quiet, up))
+
+
+@main.command()
+@click.argument("artifact", type=click.Path(dir_okay=False))
+@click.option("--json", "as_json", is_flag=True, help="machine-readable JSON")
+@_guarded
+def info(artifact, as_json):
+    """Summary of any mmc artifact: schema, provenance, datasets with shapes and units."""
+    from .artifacts import summary
+
+    s = summary(artifact)
+    if as_json:
+        click.echo(json.dumps(s, indent=2))
+        return
+    click.echo(f"{s['path']}  {s['schema']}  ({s['size_bytes'] / 1e6:.2f} MB)")
+    click.echo(f"  created {s['created']} by mmc {s['mmc_version']}, config sha256 "
+               f"{s['config_sha256'][:12]}")
+    for rec in s["inputs"]:
+        click.echo(f"  input {rec['path']} ({rec['schema']}, sha256 {rec['sha256'][:12]})")
+    for name, a in s["group_attrs"].items():
+        click.echo(f"  /{name}: " + ", ".join(f"{k}={_fmt(v)}" for k, v in a.items()))
+    for name, d in s["datasets"].items():
+        shape = "x".join(map(str, d["shape"])) or "scalar"
+        click.echo(f"  {name:<28} {shape:<16} {d['dtype']:<8} [{d['units']}]")
+
+
+@main.command()
+@click.argument("artifacts", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("-d", "--dir", "outdir", default="figures", show_default=True,
+              type=click.Path(file_okay=False), help="folder for the PNG figures")
+@_guarded
+def plot(artifacts, outdir):
+    """The stage's figures as PNG (artifacts of one stage share plots, e.g. Fig. 4 for both Rz)."""
+    from .artifacts import open_artifact
+
+    by_stage: dict[str, list[Path]] = {}
+    for p in artifacts:
+        with open_artifact(p, None) as f:
+            by_stage.setdefault(str(f.attrs["stage"]), []).append(Path(p))
+    Path(outdir).mkdir(parents=True, exist_ok=True)
+    for stage, paths in by_stage.items():
+        mod = importlib.import_module(f"meso_macro.plot.{stage}")
+        for png in mod.plot(paths, Path(outdir)):
+            click.echo(f"mmc plot: wrote {png}")
+
+
+@main.command()
+@click.option("--markdown", is_flag=True, help="as a Markdown table")
+def keys(markdown):
+    """Every config key: default, unit, allowed values, meaning."""
+    from .config import all_keys, config_doc_markdown, _range_text
+
+    if markdown:
+        click.echo(config_doc_markdown(), nl=False)
+        return
+    for name, k in all_keys():
+        allowed = ("one of " + ", ".join(map(str, k.choices))) if k.choices else _range_text(k)
+        click.echo(f"{name:<24} default {k.default!s:<14} [{k.unit}] {allowed}")
+        click.echo(f"{'':<24} {k.doc}")
+
+
+@main.command("config")
+@click.argument("config", type=click.Path(dir_okay=False))
+@click.option("--set", "sets", multiple=True, metavar="KEY=VALUE", help="override a value")
+@click.option("--preset", type=click.Choice(["fast", "default", "fine"]), default=None,
+              help=_PRESET_HELP)
+@_guarded
+def config_cmd(config, sets, preset):
+    """Print the resolved config (defaults, preset and overrides applied) as YAML."""
+    from .config import dump_config, load_config
+
+    click.echo(dump_config(load_config(config, sets, preset=preset)), nl=False)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

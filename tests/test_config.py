@@ -1,0 +1,124 @@
+"""The config loader: defaults, types, ranges, unknown keys, overrides, presets."""
+
+import math
+
+import pytest
+
+from meso_macro.config import (PRESETS, SCHEMA, all_keys, default_config, dump_config,
+                               load_config, resolve)
+from meso_macro.errors import ConfigError
+
+
+def test_every_key_has_a_unit_a_doc_and_a_default_that_passes_its_own_check():
+    """The schema documents itself: every default is valid under its own Key."""
+    from meso_macro.config import check_value
+
+    for name, k in all_keys():
+        assert k.unit and k.doc, name
+        check_value(k.default, k, "schema", name)
+
+
+def test_defaults_resolve_and_round_trip_through_yaml(tmp_path):
+    """dump_config(resolve(x)) re-loads to the same dict."""
+    cfg = resolve({})
+    assert cfg == default_config() | {"preset": "default"}
+    p = tmp_path / "c.yaml"
+    p.write_text(dump_config(cfg))
+    assert load_config(p) == cfg
+
+
+@pytest.mark.parametrize("raw, key", [
+    ({"surface": {"rzz": 0.02}}, "surface.rzz"),
+    ({"surfce": {}}, "surfce"),
+    ({"fem": {"mesh": {"h_contct": 0.2}}}, "fem.mesh.h_contct"),
+])
+def test_unknown_keys_are_rejected_with_the_nearest_valid_key(raw, key):
+    with pytest.raises(ConfigError) as e:
+        resolve(raw, where="scene.yaml")
+    msg = str(e.value)
+    assert msg.startswith(f"scene.yaml: {key}: unknown key (did you mean")
+    assert "\n" not in msg
+
+
+@pytest.mark.parametrize("raw, key, words", [
+    ({"fem": {"radius": -1.0}}, "fem.radius", "out of range"),
+    ({"material": {"nu": 0.5}}, "material.nu", "< 0.5"),
+    ({"material": {"E": float("nan")}}, "material.E", "finite"),
+    ({"nft": {"fn": []}}, "nft.fn", "at least 1"),
+    ({"nft": {"fn": [0.2, 0.1]}}, "nft.fn", "strictly increasing"),
+    ({"nft": {"fn": [0.1, -0.2]}}, "nft.fn[1]", "out of range"),
+    ({"surface": {"n": 2.5}}, "surface.n", "integer"),
+    ({"surface": {"n": "ten"}}, "surface.n", "not an integer"),
+    ({"fem": {"half": "yes"}}, "fem.half", "true or false"),
+    ({"fit": {"evolution": "exp"}}, "fit.evolution", "cot, log"),
+    ({"fem": {"press": 20.0}}, "fem.press", "smaller than fem.radius"),
+    ({"localize": {"times": [1.0, 0.5, 2.0]}}, "localize.times", "increasing"),
+    ({"localize": {"points": {"c": [0.0]}}}, "localize.points", "[x, y]"),
+    ({"material": 3}, "material", "mapping"),
+])
+def test_bad_values_name_the_key_and_what_is_allowed(raw, key, words):
+    with pytest.raises(ConfigError) as e:
+        resolve(raw, where="scene.yaml")
+    msg = str(e.value)
+    assert msg.startswith(f"scene.yaml: {key}: "), msg
+    assert words in msg and "\n" not in msg
+
+
+def test_set_overrides_are_yaml_parsed_and_applied_in_order():
+    cfg = resolve({"nft": {"realizations": 5}},
+                  ["nft.realizations=3", "nft.fn=[0.1, 0.2]", "fem.law.alpha_n=null",
+                   "nft.realizations=4"])
+    assert cfg["nft"]["realizations"] == 4
+    assert cfg["nft"]["fn"] == [0.1, 0.2]
+    assert cfg["fem"]["law"]["alpha_n"] is None
+
+
+def test_a_bad_override_is_reported_against_set():
+    with pytest.raises(ConfigError, match=r"^--set: nft.u_mx: unknown key \(did you mean 'u_max'"):
+        resolve({}, ["nft.u_mx=1"])
+    with pytest.raises(ConfigError, match="section.key=value"):
+        resolve({}, ["nft.u_max"])
+
+
+def test_presets_apply_under_the_files_own_values():
+    cfg = resolve({"preset": "fast", "surface": {"n": 64}})
+    assert cfg["preset"] == "fast"
+    assert cfg["surface"]["n"] == 64                       # the file wins
+    assert cfg["nft"]["realizations"] == PRESETS["fast"]["nft"]["realizations"]
+    assert resolve({}, ["preset=fine"])["surface"]["n"] == PRESETS["fine"]["surface"]["n"]
+
+
+def test_integers_given_as_whole_floats_become_ints_and_floats_stay_floats():
+    cfg = resolve({"surface": {"n": 40.0, "rz": 0}})
+    assert cfg["surface"]["n"] == 40 and isinstance(cfg["surface"]["n"], int)
+    assert isinstance(cfg["surface"]["rz"], float) and cfg["surface"]["rz"] == 0.0
+
+
+def test_missing_and_malformed_files_are_clear_one_line_errors(tmp_path):
+    with pytest.raises(ConfigError, match="no such config file"):
+        load_config(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("surface: {rz: 0.02\n")
+    with pytest.raises(ConfigError) as e:
+        load_config(bad)
+    assert str(e.value).startswith(f"{bad}: malformed YAML at line")
+    lst = tmp_path / "list.yaml"
+    lst.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="YAML mapping"):
+        load_config(lst)
+
+
+def test_schema_sections_include_the_interface_keys():
+    """interface.md fixes these section and key names."""
+    fixed = {"surface": ["rz", "beta", "n", "side", "seed"], "material": ["E", "nu", "tau"],
+             "nft": ["fn", "realizations", "u_max", "n_u"], "fit": ["fn_ref", "evolution"],
+             "fem": ["radius", "press", "velocity", "slide", "dt", "half", "mesh", "law",
+                     "newton"],
+             "localize": ["points", "times"]}
+    for sec, keys in fixed.items():
+        for k in keys:
+            assert k in SCHEMA[sec], f"{sec}.{k}"
+    assert set(SCHEMA["fem"]["mesh"]) >= {"h_contact", "r_refine", "h_far"}
+    assert set(SCHEMA["fem"]["law"]) >= {"type", "mu", "alpha_n", "alpha_t"}
+    assert set(SCHEMA["fem"]["newton"]) >= {"tol", "max_iter"}
+    assert not math.isnan(default_config()["material"]["E"])
