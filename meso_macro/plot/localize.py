@@ -1,0 +1,123 @@
+"""Figures of ``mmc localize``: the paper's Figs. 8B/10B/13B, 9/11/14 and 12B/14B analogs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+LABELS = ("A", "B", "C")
+
+
+def _mpl():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3,
+                         "savefig.dpi": 200, "savefig.bbox": "tight"})
+    return plt
+
+
+def _friction_figure(plt, f, stem, outdir):
+    names = list(f["points"])
+    fig, axes = plt.subplots(1, len(names), figsize=(4.2 * len(names), 3.4), squeeze=False)
+    for ax, name in zip(axes[0], names):
+        g = f["points"][name]
+        ux = g["u"][:, 0]
+        ax.plot(ux * 1e3, g["ft_meso"][:, 0], "-", color="C0", lw=1.6, label="meso (asperities)")
+        ax.plot(ux * 1e3, g["ft_macro"][:, 0], "o", mfc="none", color="C3", ms=4,
+                label="macro (FE node)")
+        for lab, i in zip(LABELS, g["map_steps"][()]):
+            ax.annotate(lab, (ux[i] * 1e3, g["ft_meso"][i, 0]), textcoords="offset points",
+                        xytext=(4, -12), fontweight="bold")
+            ax.plot(ux[i] * 1e3, g["ft_meso"][i, 0], "k.", ms=8)
+        xy = g.attrs["xy_node"]
+        c = float(g.attrs["closure"])
+        ctext = f"{100 * c:.2f} %" if np.isfinite(c) else "n/a (no macro friction)"
+        ax.set_title(f"{name}: node at ({xy[0]:.2f}, {xy[1]:.2f}) mm\n"
+                     f"steady-sliding closure error {ctext}", fontsize=9)
+        ax.set_xlabel("sliding displacement $u_x$ at the node (µm)")
+        ax.set_ylabel("friction stress $f_{t,x}$ (MPa)")
+        ax.legend(fontsize=8, loc="lower right")
+    out = outdir / f"{stem}_friction_vs_slip.png"
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def _map_figure(plt, f, stem, outdir, name):
+    g = f["points"][name]
+    maps = g["maps"][()]
+    vmax = max(float(maps.max()), 1e-12)
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), constrained_layout=True)
+    L = 1.0
+    try:
+        import yaml
+        L = yaml.safe_load(f.attrs["config"])["surface"]["side"]
+    except Exception:  # noqa: BLE001 - cosmetic only
+        pass
+    for ax, lab, m, t in zip(axes, LABELS, maps, g["map_times"][()]):
+        im = ax.imshow(m, origin="lower", extent=(0, L, 0, L), vmin=0.0, vmax=vmax,
+                       cmap="inferno", interpolation="nearest")
+        ax.set_title(f"{lab}: t = {t:.3g} s, $S_r$ = "
+                     f"{g['sr'][int(np.argmin(np.abs(g['time'][()] - t)))]:.4f}", fontsize=9)
+        ax.set_xlabel("x (mm)")
+        ax.set_ylabel("y (mm)")
+        ax.grid(False)
+    fig.colorbar(im, ax=axes, label=r"$A_i/(\pi\beta^2)$", shrink=0.9)
+    fig.suptitle(f"real contact at {name}", fontsize=10)
+    out = outdir / f"{stem}_{name}_contact_maps.png"
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def _field_figure(plt, f, stem, outdir):
+    g = f["field"]
+    xy, sr, steps = g["xy"][()], g["sr"][()], g["map_steps"][()]
+    time = f["time"][()]
+    vmax = max(float(sr[steps].max()), 1e-12)
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), constrained_layout=True, sharey=True)
+    for ax, lab, i in zip(axes, LABELS, steps):
+        sc = ax.scatter(xy[:, 0], xy[:, 1], c=sr[i], s=14, vmin=0.0, vmax=vmax, cmap="viridis")
+        ax.set_aspect("equal")
+        ax.set_title(f"{lab}: t = {time[i]:.3g} s", fontsize=9)
+        ax.set_xlabel("x (mm)")
+    axes[0].set_ylabel("y (mm)")
+    fig.colorbar(sc, ax=axes, label="real contact ratio $S_r$", shrink=0.9)
+    out = outdir / f"{stem}_sr_field.png"
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def plot(paths, outdir) -> list[Path]:
+    """Friction stress vs sliding displacement, contact-area maps at A/B/C, the Sr field.
+
+    Parameters
+    ----------
+    paths : list of Path
+        loc.h5 artifacts.
+    outdir : Path
+
+    Returns
+    -------
+    list of Path
+        The PNG files written.
+    """
+    from ..artifacts import open_artifact
+
+    plt = _mpl()
+    outdir = Path(outdir)
+    written = []
+    for p in paths:
+        with open_artifact(p, "localize") as f:
+            stem = Path(p).stem
+            written.append(_friction_figure(plt, f, stem, outdir))
+            for name in f["points"]:
+                written.append(_map_figure(plt, f, stem, outdir, name))
+            if "field" in f:
+                written.append(_field_figure(plt, f, stem, outdir))
+    return written
