@@ -52,3 +52,42 @@ bench: $(STAMP)
 clean:
 	rm -rf $(OUT) bench/out .pytest_cache
 	find . -name __pycache__ -prune -exec rm -rf {} +
+
+# ---------------------------------------------------------------------------------------------
+# The paper's study (Ozaki et al. 2020): make rules on the artifacts, so only stale stages rerun;
+# safe with -j2.  Ends with results/paper/report.md.
+P   := $(OUT)/paper
+MMC := $(BIN)/mmc
+RZ  := rz20 rz56
+FEM_RUNS := $(P)/fem-rz20-p0.25.h5 $(P)/fem-rz20-p0.35.h5 $(P)/fem-rz20-p0.45.h5 \
+            $(P)/fem-rz56-p0.25.h5 $(P)/fem-rz56-p0.35.h5
+LOC_RUNS := $(P)/loc-rz20-p0.25-center.h5 $(P)/loc-rz20-p0.45-center.h5 \
+            $(P)/loc-rz20-p0.35-center.h5 $(P)/loc-rz56-p0.35-center.h5 \
+            $(P)/loc-rz20-p0.45-points.h5
+
+paper: $(P)/report.md
+
+$(P)/nft-%.h5: configs/paper-%.yaml $(STAMP)
+	@mkdir -p $(P)
+	$(MMC) nft $< -o $@ -q
+
+$(P)/fit-%.h5: configs/paper-%.yaml $(P)/nft-%.h5
+	$(MMC) fit $< --nft $(P)/nft-$*.h5 -o $@ -q
+
+# fem-<rz>-p<press>.h5
+.SECONDEXPANSION:
+$(P)/fem-%.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fit-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) fem $< --fit $(word 2,$^) --set fem.press=$(word 2,$(subst -p, ,$*)) -o $@ -q
+
+$(P)/loc-%-center.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.h5 $(P)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 -o $@ -q
+
+# three points along x toward the edge of the contact zone (paper's nodes (i)-(iii)), and the
+# real-contact-ratio field over every contact node
+$(P)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.h5 $(P)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point i=0,0 --point ii=1.0,0 \
+	  --point iii=1.8,0 --all-nodes -o $@ -q
+
+$(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS)
+	$(BIN)/python -m meso_macro.report $(P)
+	@echo "report: $@"

@@ -14,6 +14,7 @@ import functools
 import importlib
 import json
 import sys
+import time
 from pathlib import Path
 
 import click
@@ -91,7 +92,9 @@ def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstre
             opened[name] = open_artifact(p, name)
         mod = importlib.import_module(f"meso_macro.stages.{stage}")
         with atomic_artifact(out, stage, dump_config(cfg), inputs=list(upstream.values())) as h5:
+            t0 = time.perf_counter()
             summary = mod.run(cfg, h5, opened, progress=not quiet)
+            h5.attrs["wall_time_s"] = time.perf_counter() - t0
     finally:
         for f in opened.values():
             f.close()
