@@ -214,6 +214,86 @@ def artifact_config(f) -> dict:
     return yaml.safe_load(str(f.attrs["config"]))
 
 
+#: Config sections every stage of one scene must share with its upstream artifacts.
+SHARED_SECTIONS = ("surface", "material")
+
+
+def _diff(a, b, prefix=""):
+    """First dotted key at which the nested dicts ``a`` and ``b`` differ (or None)."""
+    for k in list(a) + [k for k in b if k not in a]:
+        va, vb = a.get(k, "<missing>"), b.get(k, "<missing>")
+        if isinstance(va, dict) and isinstance(vb, dict):
+            d = _diff(va, vb, f"{prefix}{k}.")
+            if d:
+                return d
+        elif va != vb:
+            return f"{prefix}{k}", va, vb
+    return None
+
+
+def check_upstream(cfg: dict, f, path) -> None:
+    """Refuse an upstream artifact that belongs to another scene.
+
+    The ``surface`` and ``material`` sections of the stage's resolved config must equal those
+    recorded in the upstream artifact (both scales are the same rubber; the fit was identified
+    on that surface).
+
+    Raises
+    ------
+    ArtifactError
+        Naming the first differing key and both values.
+    """
+    up = artifact_config(f)
+    for sec in SHARED_SECTIONS:
+        d = _diff({sec: cfg.get(sec, {})}, {sec: up.get(sec, {})})
+        if d:
+            key, mine, theirs = d
+            raise ArtifactError(
+                f"was made with {key} = {theirs!r} but this config has {mine!r}; "
+                f"the {', '.join(SHARED_SECTIONS)} sections must match along the loop",
+                path=path, key=key)
+
+
+def lineage(f) -> dict:
+    """``{stage: sha256}`` of every ancestor artifact recorded in an open artifact."""
+    return json.loads(str(f.attrs.get("lineage", "{}")))
+
+
+def check_lineage(upstream: dict, paths: dict) -> dict:
+    """Combine the upstream artifacts' lineages; refuse two that disagree on a common ancestor.
+
+    Parameters
+    ----------
+    upstream : dict of str to h5py.File
+        The open upstream artifacts by stage.
+    paths : dict of str to path
+        Their paths.
+
+    Returns
+    -------
+    dict
+        The lineage of the new artifact: ``{stage: sha256}`` of all ancestors.
+
+    Raises
+    ------
+    ArtifactError
+        E.g. ``--nft a.h5`` given to localize while ``--fem`` was fitted from another NFT.
+    """
+    out: dict[str, str] = {}
+    origin: dict[str, str] = {}
+    for stage, f in upstream.items():
+        entries = dict(lineage(f))
+        entries[stage] = sha256_file(paths[stage])
+        for anc, sha in entries.items():
+            if anc in out and out[anc] != sha:
+                raise ArtifactError(
+                    f"descends from another {anc} artifact than {origin[anc]} "
+                    f"(sha256 {sha[:12]} vs {out[anc][:12]})", path=paths[stage], key=anc)
+            out.setdefault(anc, sha)
+            origin.setdefault(anc, str(paths[stage]))
+    return out
+
+
 def summary(path) -> dict:
     """A JSON-able summary of any artifact: root attributes and every dataset's shape/units."""
     f = open_artifact(path, None)

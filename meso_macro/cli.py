@@ -76,7 +76,7 @@ def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstre
 
     Returns the stage's summary dict.  Library entry point used by the CLI and by tests.
     """
-    from .artifacts import atomic_artifact, open_artifact
+    from .artifacts import atomic_artifact, check_lineage, check_upstream, open_artifact
     from .config import dump_config, load_config
 
     out = Path(out)
@@ -90,8 +90,11 @@ def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstre
                 raise InputError(f"is also the --{name} input; choose another -o", path=out,
                                  key="-o")
             opened[name] = open_artifact(p, name)
+            check_upstream(cfg, opened[name], p)
+        lin = check_lineage(opened, upstream)
         mod = importlib.import_module(f"meso_macro.stages.{stage}")
         with atomic_artifact(out, stage, dump_config(cfg), inputs=list(upstream.values())) as h5:
+            h5.attrs["lineage"] = json.dumps(lin)
             t0 = time.perf_counter()
             summary = mod.run(cfg, h5, opened, progress=not quiet)
             h5.attrs["wall_time_s"] = time.perf_counter() - t0

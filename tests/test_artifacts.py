@@ -92,3 +92,26 @@ def test_large_arrays_are_chunked_along_the_first_axis(tmp_path):
         put(f, "u", np.zeros((100, 2000, 3)), "mm")
     with h5py.File(tmp_path / "c.h5") as f:
         assert f["u"].chunks is not None and f["u"].chunks[1:] == (2000, 3)
+
+
+def test_lineage_refuses_two_inputs_that_descend_from_different_ancestors(tmp_path):
+    """localize --fem F --nft N: N must be the NFT that F's fit was identified from."""
+    from meso_macro.artifacts import check_lineage
+
+    nft_a = _write(tmp_path / "a.h5", cfg="a: 1\n")
+    nft_b = _write(tmp_path / "b.h5", cfg="b: 2\n")
+    fem = _write(tmp_path / "fem.h5", stage="fem")
+    with h5py.File(fem, "a") as f:
+        from meso_macro.artifacts import sha256_file
+        f.attrs["lineage"] = json.dumps({"nft": sha256_file(nft_a), "fit": "0" * 64})
+    files = {"fem": h5py.File(fem), "nft": h5py.File(nft_b)}
+    try:
+        with pytest.raises(ArtifactError, match="descends from another nft artifact"):
+            check_lineage(files, {"fem": fem, "nft": nft_b})
+        files["nft"].close()
+        files["nft"] = h5py.File(nft_a)
+        lin = check_lineage(files, {"fem": fem, "nft": nft_a})
+        assert set(lin) == {"nft", "fit", "fem"}
+    finally:
+        for f in files.values():
+            f.close()

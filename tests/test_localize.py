@@ -14,15 +14,23 @@ from meso_macro.meso.normal import solve_d
 from meso_macro.meso.surface import surface_from_config
 from meso_macro.stages.localize import characteristic_times
 
-from conftest import synthetic_fem
+from conftest import synthetic_fem as _synthetic_fem
+
+
+SCENE = {"surface": {"n": 24, "rz": 0.02}}
 
 
 def _cfg_file(tmp_path, points=None, **extra):
-    data = {"surface": {"n": 24, "rz": 0.02}, "localize": {"points": points or {"c": [0.0, 0.0]}}}
+    data = dict(SCENE, localize={"points": points or {"c": [0.0, 0.0]}})
     data.update(extra)
     p = tmp_path / "loc.yaml"
     p.write_text(yaml.safe_dump(data))
     return p
+
+
+def synthetic_fem(*args, **kw):
+    """The conftest helper with this module's scene (surface and material must match)."""
+    return _synthetic_fem(*args, cfg=resolve(SCENE), **kw)
 
 
 def test_constant_fn_and_monotone_u_reproduce_the_nft_curve_exactly(tmp_path):
@@ -148,3 +156,14 @@ def test_plot_writes_the_friction_and_map_figures(tmp_path):
     pngs = sorted(p.name for p in (tmp_path / "fig").glob("*.png"))
     assert pngs == ["loc_c_contact_maps.png", "loc_friction_vs_slip.png"]
     assert all((tmp_path / "fig" / n).read_bytes()[:4] == b"\x89PNG" for n in pngs)
+
+
+def test_an_fem_artifact_of_another_scene_is_refused_naming_the_key(tmp_path):
+    """Both scales are the same rubber: surface and material must match along the loop."""
+    cfgp = _cfg_file(tmp_path)
+    fem = _synthetic_fem(tmp_path / "fem.h5", np.full((3, 1), 0.1), np.zeros((3, 1, 2)),
+                         cfg=resolve({"surface": {"n": 24, "rz": 0.02}, "material": {"E": 2.0}}))
+    out = tmp_path / "loc.h5"
+    r = CliRunner().invoke(main, ["localize", str(cfgp), "--fem", str(fem), "-o", str(out)])
+    assert r.exit_code == 2 and not out.exists()
+    assert "material.E" in r.stderr and "2.0" in r.stderr and "1.5" in r.stderr
