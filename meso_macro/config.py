@@ -93,6 +93,12 @@ SCHEMA: dict[str, dict] = {
                      "(must be one of nft.fn, or inside their range)", 0.0, 1e4, lo_open=True),
         "evolution": Key("cot", "choice", "-", "U(R): cot = r cot(pi R/2); log = -r ln R",
                          choices=("cot", "log")),
+        "substeps": _i(20, "-", "backward-Euler sub-increments per NFT interval when the macro "
+                       "law is driven along the NFT's u path (step error < 0.1 % at 20)",
+                       1, 10000),
+        "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
+                            "the last steady_window*u_max of sliding (0: the value at u_max)",
+                            0.0, 1.0, hi_open=True),
     },
     "fem": {
         "radius": _f(11.0, "mm", "hemisphere radius", 0.0, 1e4, lo_open=True),

@@ -1,0 +1,144 @@
+"""Figures of the ``fit`` stage: the paper's Figs. 3 and 4 with the macro law on the NFT.
+
+* ``<stem>_fig3_ft_u.png`` — friction stress against sliding displacement at every normal-stress
+  level: NFT mean curves (solid lines, ±1 std band) and the fitted macro law driven along the
+  same path (open circles).
+* ``<stem>_fig4_mu_fn.png`` — steady friction coefficient against normal stress: NFT (closed
+  circles, ±1 std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` between).
+* ``fit_fig4_mu_fn.png`` — with several artifacts, Fig. 4 with every surface on one axis.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def _mpl():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 9, "axes.labelsize": 10, "legend.fontsize": 7.5,
+                         "axes.linewidth": 0.8, "xtick.direction": "in",
+                         "ytick.direction": "in", "xtick.top": True, "ytick.right": True,
+                         "savefig.dpi": 200, "figure.dpi": 100})
+    return plt
+
+
+def _load(path):
+    from ..artifacts import artifact_config, open_artifact
+
+    with open_artifact(path, "fit") as f:
+        d = {k: f[k][()] for k in ("fn", "u", "ft_meso", "ft_macro", "ft_ss_meso",
+                                   "ft_ss_macro", "rms") if k in f}
+        for k in ("ft_meso_std", "mu_ss_meso_std"):
+            d[k] = f[k][()] if k in f else None
+        d["params"] = {k: (v.decode() if isinstance(v, bytes) else v)
+                       for k, v in f["params"].attrs.items() if k != "units"}
+        cfg = artifact_config(f)
+    d["rz_um"] = 1e3 * float(cfg.get("surface", {}).get("rz", float("nan")))
+    return d
+
+
+def _label(d):
+    return f"Rz = {d['rz_um']:.1f} µm" if np.isfinite(d["rz_um"]) else ""
+
+
+def _fig3(plt, d, out: Path) -> Path:
+    fn, u = d["fn"], d["u"] * 1e3  # µm
+    L, M = d["ft_meso"].shape
+    cmap = plt.get_cmap("viridis")
+    fig, ax = plt.subplots(figsize=(5.2, 3.9))
+    step = max(1, M // 18)
+    for lvl in range(L - 1, -1, -1):
+        c = cmap(lvl / max(L - 1, 1) * 0.9)
+        ax.plot(u, d["ft_meso"][lvl], "-", color=c, lw=1.3,
+                label=f"{fn[lvl]:g} MPa")
+        if d.get("ft_meso_std") is not None:
+            s = d["ft_meso_std"][lvl]
+            ax.fill_between(u, d["ft_meso"][lvl] - s, d["ft_meso"][lvl] + s, color=c,
+                            alpha=0.15, lw=0)
+        ax.plot(u[::step], d["ft_macro"][lvl, ::step], "o", mfc="none", mec=c, ms=4.0,
+                mew=0.9)
+    ax.plot([], [], "k-", lw=1.3, label="NFT (mean)")
+    ax.plot([], [], "ko", mfc="none", ms=4.0, label="macro FM (fit)")
+    ax.set_xlabel("sliding displacement u (µm)")
+    ax.set_ylabel("friction stress $f_t$ (MPa)")
+    ax.set_xlim(0, u[-1])
+    ax.set_ylim(0, None)
+    p = d["params"]
+    title = _label(d)
+    ax.set_title((title + "   " if title else "")
+                 + f"αt = {p['alpha_t']:.3g} MPa/mm, r = {p['r']:.3g} /mm, "
+                 f"b = {p['b']:.3g} /MPa", fontsize=8)
+    ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False,
+              title="$f_n$", title_fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def _mu_axes(plt, ax, d, color, marker="o", label=""):
+    fn = d["fn"]
+    mu = d["ft_ss_meso"] / fn
+    err = d["mu_ss_meso_std"] if d.get("mu_ss_meso_std") is not None else None
+    ax.errorbar(fn, mu, yerr=err, fmt=marker, color=color, ms=5, capsize=2, lw=0.8,
+                label=f"NFT {label}".strip())
+    ax.plot(fn, d["ft_ss_macro"] / fn, marker, mfc="white", mec=color, ms=8, mew=1.0,
+            label=f"macro FM {label}".strip(), zorder=1)
+    p = d["params"]
+    x = np.linspace(fn[0] * 0.8, fn[-1] * 1.05, 200)
+    ax.plot(x, p["tau"] * -np.expm1(-p["b"] * x) / x, "--", color=color, lw=0.8, zorder=0)
+
+
+def _fig4(plt, ds, out: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(4.6, 3.6))
+    colors = plt.get_cmap("tab10")
+    markers = "osD^v"
+    for i, d in enumerate(ds):
+        _mu_axes(plt, ax, d, colors(i), markers[i % len(markers)], _label(d))
+    ax.set_xlabel("normal stress $f_n$ (MPa)")
+    ax.set_ylabel(r"friction coefficient $\mu_{ss} = f_t/f_n$")
+    ax.set_xlim(0, None)
+    ax.legend(frameon=False)
+    fig.tight_layout()
+    fig.savefig(out, bbox_inches="tight")
+    plt.close(fig)
+    return out
+
+
+def plot(paths, outdir) -> list[Path]:
+    """Draw the fit figures of one or more ``fit.h5`` artifacts.
+
+    Parameters
+    ----------
+    paths : list of path-like
+        Fit artifacts.
+    outdir : path-like
+        Output folder (created).
+
+    Returns
+    -------
+    list of Path
+        The PNG files written.
+    """
+    plt = _mpl()
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    ds, written = [], []
+    for p in paths:
+        d = _load(p)
+        ds.append(d)
+        stem = Path(p).stem
+        written.append(_fig3(plt, d, outdir / f"{stem}_fig3_ft_u.png"))
+        written.append(_fig4(plt, [d], outdir / f"{stem}_fig4_mu_fn.png"))
+    if len(ds) > 1:
+        written.append(_fig4(plt, ds, outdir / "fit_fig4_mu_fn.png"))
+    return written
+
+
+__all__ = ["plot"]

@@ -1,0 +1,226 @@
+"""Identification of the subloading-friction law (spec §3) and the ``fit`` stage.
+
+The macro law at constant fn from rest has the closed form ``u(R) = T R/αt + λ(R)`` with
+``λ = −(2/(π r)) ln cos(π R/2)`` (cot) or ``−Ei(ln R)/r`` (log) and ``T = τ (1 − exp(−b fn))``;
+``fit`` recovers ``b`` from the steady stresses, ``αn = kn(fn_ref)`` and ``αt, r`` from the curve
+at ``fn_ref``.
+"""
+
+import json
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from meso_macro.artifacts import atomic_artifact, open_artifact, put
+from meso_macro.config import dump_config, resolve
+from meso_macro.errors import ArtifactError, InputError
+from meso_macro.fit import check_levels, fit_b, identify, macro_curves
+from meso_macro.friction.laws import law_from_fit
+from meso_macro.stages import fit as fit_stage
+
+FN = np.array([0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3])
+
+
+# ----------------------------------------------------------------------------- synthetic
+@pytest.mark.parametrize("evolution,r", [("cot", 400.0), ("log", 600.0)])
+def test_fit_recovers_known_parameters_from_noisy_synthetic_curves(evolution, r):
+    """Curves made by the law itself (αt = 35 MPa/mm, b = 4 /MPa) with 1 % multiplicative
+    noise give back αt, r, b within 2 %.
+
+    2001 sliding points to 0.02 mm (steady by the end); the standard deviation of the
+    recovered r over 20 noise seeds is 0.7 % (cot) and 0.8 % (log), and ∂ln r/∂ln b ≈ −3.7, so
+    the steady-window mean (fit.steady_window) matters for b.
+    """
+    true = dict(alpha_n=60.0, alpha_t=35.0, tau=0.4, b=4.0, r=r, evolution=evolution)
+    u = np.linspace(0.0, 0.02, 2001)
+    ft, R = macro_curves(true, FN, u, substeps=5)
+    assert R[:, -1].min() > 0.999
+    noisy = ft * (1 + 0.01 * np.random.default_rng(0).standard_normal(ft.shape))
+    res = identify(FN, u, noisy, kn=np.full(8, 60.0), kt=np.full(8, 30.0), tau=0.4,
+                   fn_ref=0.25, evolution=evolution, substeps=5)
+    assert res.alpha_n == 60.0
+    for k in ("alpha_t", "r", "b"):
+        assert abs(getattr(res, k) / true[k] - 1) < 0.02, (k, getattr(res, k), true[k])
+    assert res.residuals()["rms_ref_rel"] < 0.015
+
+
+def test_b_is_exact_on_noiseless_steady_stresses():
+    """ft_ss = τ (1 − exp(−b fn)) exactly: least squares returns b to 1e-8."""
+    b, info = fit_b(FN, 0.4 * -np.expm1(-3.3 * FN), 0.4)
+    assert abs(b / 3.3 - 1) < 1e-8
+
+
+def test_levels_are_checked_and_fn_ref_interpolated():
+    """< 3 levels or fn_ref outside the levels are refused naming nft.fn / fit.fn_ref; inside,
+    alpha_n is kn linearly interpolated in fn."""
+    with pytest.raises(InputError, match="nft.fn"):
+        check_levels([0.1, 0.2], 0.15, path="nft.h5")
+    with pytest.raises(InputError, match=r"fit\.fn_ref.*outside"):
+        check_levels(FN, 0.5, path="nft.h5")
+    with pytest.raises(InputError, match="fit.fn_ref"):
+        check_levels(FN, 0.005)
+    assert check_levels(FN, 0.25) == (6, 6, 0.0)
+    i, j, w = check_levels(FN, 0.225)
+    assert (i, j) == (5, 6) and abs(w - 0.5) < 1e-12
+    true = dict(alpha_n=60.0, alpha_t=35.0, tau=0.4, b=4.0, r=400.0, evolution="cot")
+    u = np.linspace(0.0, 0.02, 201)
+    ft, _ = macro_curves(true, FN, u, substeps=5)
+    kn = 300.0 * FN
+    res = identify(FN, u, ft, kn, np.full(8, 30.0), 0.4, fn_ref=0.225, substeps=5)
+    assert abs(res.alpha_n - 300.0 * 0.225) < 1e-9
+
+
+# ----------------------------------------------------------------------------- small NFT
+def gw_nft(path, fn_levels, n=30, K=3, M=101, rz=0.02, seed=0):
+    """A small NFT artifact from spec §1's formulas (Greenwood–Williamson, exact path)."""
+    from scipy.optimize import brentq
+
+    cfg = resolve({"surface": {"n": n, "rz": rz, "seed": seed},
+                   "nft": {"fn": list(map(float, fn_levels)), "realizations": K, "n_u": M}})
+    E, nu, tau = cfg["material"]["E"], cfg["material"]["nu"], cfg["material"]["tau"]
+    beta, Aa, umax = cfg["surface"]["beta"], cfg["surface"]["side"] ** 2, cfg["nft"]["u_max"]
+    Es, G = E / (1 - nu * nu), E / (2 * (1 + nu))
+    Gs = G / (2 - nu)
+    u = np.linspace(0, umax, M)
+    L = len(fn_levels)
+    ft = np.zeros((L, K, M))
+    sr = np.zeros((L, K, M))
+    kn, kt, d = (np.zeros((L, K)) for _ in range(3))
+    for k in range(K):
+        z = np.random.default_rng([seed, k]).normal(0, rz / 6, n * n)
+
+        def fn_of(dd):
+            de = np.clip(z - dd, 0, None)
+            return (4 / 3) * Es * math.sqrt(beta) * np.sum(de ** 1.5) / Aa
+
+        for lv, f in enumerate(fn_levels):
+            dd = brentq(lambda x: fn_of(x) - f, z.min() - 1.0, z.max(), xtol=1e-15)
+            de = np.clip(z - dd, 0, None)
+            a = np.sqrt(beta * de)
+            A = math.pi * beta * de
+            ki = 8 * Gs * a
+            ft[lv, k] = np.minimum(np.outer(u, ki), tau * A).sum(axis=1) / Aa
+            sr[lv, k] = A.sum() / Aa
+            kn[lv, k], kt[lv, k], d[lv, k] = 2 * Es * a.sum() / Aa, ki.sum() / Aa, dd
+    with atomic_artifact(path, "nft", dump_config(cfg)) as f:
+        put(f, "fn", np.asarray(fn_levels, float), "MPa")
+        put(f, "u", u, "mm")
+        put(f, "ft", ft, "MPa")
+        put(f, "sr", sr, "-")
+        put(f, "ft_mean", ft.mean(axis=1), "MPa")
+        put(f, "ft_std", ft.std(axis=1, ddof=1), "MPa")
+        put(f, "mu_ss", ft[:, :, -1] / np.asarray(fn_levels)[:, None], "-")
+        put(f, "kn", kn, "MPa/mm")
+        put(f, "kt", kt, "MPa/mm")
+        put(f, "d", d, "mm")
+    return path, cfg
+
+
+def run_fit(tmp_path, nft_path, cfg, name="fit.h5"):
+    out = tmp_path / name
+    with open_artifact(nft_path, "nft") as nft:
+        with atomic_artifact(out, "fit", dump_config(cfg), inputs=[nft_path]) as f:
+            summary = fit_stage.run(cfg, f, {"nft": nft}, progress=False)
+    return out, summary
+
+
+def test_fit_stage_on_a_small_nft_reports_small_residuals(tmp_path):
+    """On a 30×30 GW surface (3 realizations, 5 levels) the fitted law follows the NFT curve
+    at fn_ref within 3 % RMS and the steady stresses within 15 %; fit.h5 carries interface.md's
+    datasets with units and /params attributes, and law_from_fit rebuilds the law."""
+    nft_path, cfg = gw_nft(tmp_path / "nft.h5", [0.05, 0.1, 0.15, 0.25, 0.3])
+    out, summary = run_fit(tmp_path, nft_path, cfg)
+    res = summary["residuals"]
+    assert res["rms_ref_rel"] < 0.03, res
+    assert res["rms_ss_rel"] < 0.15, res
+    json.dumps(summary)
+    with open_artifact(out, "fit") as f:
+        for k in ("alpha_n", "alpha_t", "r", "b", "tau", "fn_ref", "evolution"):
+            assert k in f["params"].attrs
+        L, M = 5, 101
+        shapes = {"fn": (L,), "ft_ss_meso": (L,), "ft_ss_macro": (L,), "u": (M,),
+                  "ft_meso_ref": (M,), "ft_macro_ref": (M,), "rms": (L,), "ft_macro": (L, M),
+                  "ft_meso": (L, M), "mu_ss_meso": (L,), "mu_ss_macro": (L,)}
+        for k, shp in shapes.items():
+            assert f[k].shape == shp, k
+        for name, ds in f.items():
+            if hasattr(ds, "shape"):
+                assert "units" in ds.attrs, name
+        assert f["params"].attrs["tau"] == cfg["material"]["tau"]
+        assert abs(f["rms"][3] - f["residuals"].attrs["rms_ref"]) < 1e-12  # 0.25 is level 3
+        law = law_from_fit(f)
+        assert law.params["alpha_t"] == f["params"].attrs["alpha_t"]
+    law2 = law_from_fit(out)
+    assert law2.params == law.params
+
+
+def test_fit_refuses_nft_artifacts_that_cannot_constrain_it(tmp_path):
+    """Two levels, or fn_ref outside the levels: InputError naming the file and the key."""
+    nft_path, cfg = gw_nft(tmp_path / "two.h5", [0.1, 0.25], n=10, K=2, M=21)
+    with pytest.raises(InputError, match=r"two\.h5.*nft\.fn"):
+        run_fit(tmp_path, nft_path, cfg)
+    nft_path, cfg = gw_nft(tmp_path / "low.h5", [0.05, 0.1, 0.15], n=10, K=2, M=21)
+    with pytest.raises(InputError, match=r"fit\.fn_ref.*low\.h5"):
+        run_fit(tmp_path, nft_path, cfg)
+    assert not (tmp_path / "fit.h5").exists()
+
+
+def test_fit_refuses_an_incomplete_nft_artifact(tmp_path):
+    """An nft artifact without ft_mean is refused with ArtifactError naming the dataset."""
+    cfg = resolve({})
+    p = tmp_path / "bad.h5"
+    with atomic_artifact(p, "nft", dump_config(cfg)) as f:
+        put(f, "fn", FN, "MPa")
+        put(f, "u", np.linspace(0, 0.02, 11), "mm")
+    with open_artifact(p, "nft") as nft:
+        with pytest.raises(ArtifactError, match="ft_mean"):
+            fit_stage.run(cfg, None, {"nft": nft}, progress=False)
+
+
+def test_fit_figures_are_drawn(tmp_path):
+    """mmc plot fit.h5: Figs 3 and 4 analogs as PNG (and a joint Fig 4 for two surfaces)."""
+    from meso_macro.plot.fit import plot
+
+    outs = []
+    for rz, name in ((0.02, "a"), (0.0565, "b")):
+        nft_path, cfg = gw_nft(tmp_path / f"nft_{name}.h5", [0.05, 0.15, 0.3], n=12, K=2,
+                               M=41, rz=rz)
+        outs.append(run_fit(tmp_path, nft_path, cfg, f"fit_{name}.h5")[0])
+    pngs = plot(outs, tmp_path / "fig")
+    assert len(pngs) == 5 and all(p.stat().st_size > 10_000 for p in pngs)
+
+
+# ----------------------------------------------------------------------------- CLI
+def test_cli_fit_in_process_with_the_real_nft_stage(tmp_path):
+    """mmc nft → mmc fit in-process: exit 0 and small residuals; fn_ref outside the levels
+    and a 2-level NFT exit 2 with one line naming fit.fn_ref / nft.fn."""
+    cli = pytest.importorskip("meso_macro.cli")
+    pytest.importorskip("meso_macro.stages.nft")
+    from click.testing import CliRunner
+
+    cfg = tmp_path / "quick.yaml"
+    cfg.write_text(yaml.safe_dump({"surface": {"n": 30}, "nft": {
+        "fn": [0.05, 0.1, 0.25, 0.3], "realizations": 3, "n_u": 101}}))
+    run = CliRunner()
+    nft = tmp_path / "nft.h5"
+    r = run.invoke(cli.main, ["nft", str(cfg), "-o", str(nft), "-q"])
+    assert r.exit_code == 0, r.output
+    fit = tmp_path / "fit.h5"
+    r = run.invoke(cli.main, ["fit", str(cfg), "--nft", str(nft), "-o", str(fit), "-q"])
+    assert r.exit_code == 0, r.output
+    with open_artifact(fit, "fit") as f:
+        assert f["residuals"].attrs["rms_ref_rel"] < 0.03
+    r = run.invoke(cli.main, ["fit", str(cfg), "--nft", str(nft), "-o",
+                              str(tmp_path / "x.h5"), "-q", "--set", "fit.fn_ref=0.4"])
+    assert r.exit_code == 2 and "fit.fn_ref" in r.output
+    assert len(r.output.strip().splitlines()) == 1
+    assert not (tmp_path / "x.h5").exists()
+    nft2 = tmp_path / "nft2.h5"
+    r = run.invoke(cli.main, ["nft", str(cfg), "-o", str(nft2), "-q", "--set",
+                              "nft.fn=[0.1, 0.25]"])
+    assert r.exit_code == 0, r.output
+    r = run.invoke(cli.main, ["fit", str(cfg), "--nft", str(nft2), "-o",
+                              str(tmp_path / "y.h5"), "-q", "--set", "nft.fn=[0.1, 0.25]"])
+    assert r.exit_code == 2 and "nft.fn" in r.output, r.output
