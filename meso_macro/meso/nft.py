@@ -1,0 +1,183 @@
+"""The numerical friction test (NFT) campaign: levels x realizations (model.md §1).
+
+For each surface realization ``k`` (heights from ``(seed, k)``, shared by all levels so that
+the levels differ only in ``fn``) and each normal-stress level ``fn_l``: solve ``d``, slide
+``u`` from 0 to ``u_max`` along +x at constant ``fn`` and record ``ft(u)`` and ``Sr(u)``, the
+contact stiffnesses and ``mu_ss = ft(u_max) / fn``.  Realization statistics are the mean and
+the sample standard deviation (``ddof = 1``; 0 for a single realization).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from ..errors import InputError
+from .asperities import AsperityParams, totals
+from .exact import exact_path
+from .kernel import new_state, path
+from .normal import solve_d
+from .surface import heights
+
+METHODS = ("exact", "incremental")
+
+
+@dataclass
+class NFTResult:
+    """Campaign results; L levels, K realizations, M sliding points.
+
+    Attributes
+    ----------
+    fn : (L,) MPa          u : (M,) mm
+    ft, sr : (L, K, M)     friction stress (MPa) and real contact ratio (-)
+    mu_ss, kn, kt, d : (L, K)   -, MPa/mm, MPa/mm, mm
+    n_contact : (L, K)     touching asperities
+    seeds : (K, 2)         the ``(seed, k)`` key of each realization
+    """
+
+    fn: np.ndarray
+    u: np.ndarray
+    ft: np.ndarray
+    sr: np.ndarray
+    mu_ss: np.ndarray
+    kn: np.ndarray
+    kt: np.ndarray
+    d: np.ndarray
+    n_contact: np.ndarray
+    seeds: np.ndarray
+    method: str
+    params: AsperityParams
+    n: int
+    info: dict = field(default_factory=dict)
+
+    @staticmethod
+    def _std(a, axis):
+        return a.std(axis=axis, ddof=1) if a.shape[axis] > 1 else np.zeros(
+            np.delete(a.shape, axis))
+
+    @property
+    def ft_mean(self) -> np.ndarray:
+        """(L, M) realization mean of ``ft``, MPa."""
+        return self.ft.mean(axis=1)
+
+    @property
+    def ft_std(self) -> np.ndarray:
+        """(L, M) realization standard deviation (ddof 1) of ``ft``, MPa."""
+        return self._std(self.ft, 1)
+
+    def mean_std(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Realization mean and standard deviation of attribute ``name`` (axis 1)."""
+        a = getattr(self, name)
+        return a.mean(axis=1), self._std(a, 1)
+
+
+def sliding_points(u_max: float, n_u: int) -> np.ndarray:
+    """``u = linspace(0, u_max, n_u)``, mm (M,)."""
+    if not (u_max > 0.0 and np.isfinite(u_max)) or int(n_u) < 2:
+        raise InputError(f"u_max={u_max!r} must be > 0 and n_u={n_u!r} >= 2", key="nft")
+    return np.linspace(0.0, float(u_max), int(n_u))
+
+
+def friction_curve(z, d: float, u, p: AsperityParams, method: str = "exact"):
+    """``ft(u)`` (M,) and ``Sr(u)`` (M,) of one surface at fixed ``d``, sliding along +x.
+
+    Notes
+    -----
+    ``exact``: ``ft(u) = sum_i min(k_i u, tau A_i) / Aa`` (:func:`exact_path`), ``Sr``
+    constant.  ``incremental``: from rest ``q = 0``, increments ``du_j = (u_j - u_{j-1}, 0)``
+    (``u_{-1} = 0``) through the stick/slip kernel at ``d`` (:func:`meso_macro.meso.kernel.path`);
+    the two agree to round-off (tests/test_meso_kernel.py).
+    """
+    if method == "exact":
+        ep = exact_path(z, d, u, p)
+        return ep.ft, np.full(len(u), ep.sr)
+    if method == "incremental":
+        u = np.asarray(u, dtype=float)
+        du = np.zeros((u.size, 2))
+        du[:, 0] = np.diff(u, prepend=0.0)
+        ft, sr = path(new_state(len(z)), z, np.full(u.size, d), du, p)
+        return ft[:, 0], sr
+    raise InputError(f"{method!r} is not allowed: choose one of {', '.join(METHODS)}",
+                     key="nft.method")
+
+
+def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
+    """All levels of one realization.
+
+    Parameters
+    ----------
+    z : (N,) heights, mm.   fn : (L,) MPa.   u : (M,) mm.
+
+    Returns
+    -------
+    dict of arrays: ``ft, sr`` (L, M); ``d, kn, kt, n_contact`` (L,).
+
+    Notes
+    -----
+    Per level: ``d`` from :func:`solve_d` (warm started from the previous level's ``d``:
+    levels are increasing, so it lies on the unloaded side and one Newton step overshoots
+    onto the loaded side), :func:`totals` for ``kn, kt, N_c``, then :func:`friction_curve`.
+    """
+    L, M = len(fn), len(u)
+    out = {"ft": np.empty((L, M)), "sr": np.empty((L, M)), "d": np.empty(L),
+           "kn": np.empty(L), "kt": np.empty(L), "n_contact": np.empty(L, dtype=np.int64)}
+    d_prev = None
+    for l, f in enumerate(fn):
+        d = solve_d(z, f, p, d0=d_prev)
+        d_prev = d
+        t = totals(z, d, p)
+        out["ft"][l], out["sr"][l] = friction_curve(z, d, u, p, method)
+        out["d"][l], out["kn"][l], out["kt"][l], out["n_contact"][l] = d, t.kn, t.kt, t.n_contact
+    return out
+
+
+def campaign(cfg: dict, progress: Callable[[int], object] | None = None) -> NFTResult:
+    """Run the NFT of a resolved config (sections ``surface, material, nft``).
+
+    Parameters
+    ----------
+    cfg : dict
+        Resolved config (:func:`meso_macro.config.load_config`).
+    progress : callable, optional
+        Called with the number of (level, realization) pairs just finished.
+
+    Returns
+    -------
+    NFTResult
+
+    Notes
+    -----
+    Realization ``k`` has heights ``z = (Rz/6) g``, ``g = default_rng([seed, k]).normal(N)``
+    (:func:`meso_macro.meso.surface.heights`); each is generated once and used at every
+    level.  ``mu_ss[l, k] = ft[l, k, M-1] / fn[l]``.
+    """
+    s, c = cfg["surface"], cfg["nft"]
+    fn = np.asarray(c["fn"], dtype=float)
+    if fn.ndim != 1 or fn.size == 0 or not np.all(np.isfinite(fn)) or np.any(fn <= 0.0) \
+            or np.any(np.diff(fn) <= 0.0):
+        raise InputError(f"{c['fn']!r} must be a non-empty, strictly increasing list of "
+                         "normal stresses > 0 (MPa)", key="nft.fn")
+    method = c.get("method", "exact")
+    if method not in METHODS:
+        raise InputError(f"{method!r} is not allowed: choose one of {', '.join(METHODS)}",
+                         key="nft.method")
+    p = AsperityParams.from_config(cfg)
+    u = sliding_points(c["u_max"], c["n_u"])
+    K, L, M = int(c["realizations"]), fn.size, u.size
+    seed = int(s["seed"])
+    res = {k: np.empty((L, K, M)) for k in ("ft", "sr")}
+    res.update({k: np.empty((L, K)) for k in ("d", "kn", "kt")})
+    res["n_contact"] = np.empty((L, K), dtype=np.int64)
+    for k in range(K):
+        z = heights(s["rz"], s["n"], seed, k)
+        r = run_realization(z, fn, u, p, method)
+        for name, arr in r.items():
+            res[name][:, k] = arr
+        if progress is not None:
+            progress(L)
+    mu = res["ft"][:, :, -1] / fn[:, None]
+    seeds = np.column_stack([np.full(K, seed, dtype=np.int64), np.arange(K, dtype=np.int64)])
+    return NFTResult(fn=fn, u=u, mu_ss=mu, seeds=seeds, method=method, params=p,
+                     n=int(s["n"]), **res)

@@ -1,0 +1,286 @@
+"""``python -m meso_macro.report DIR``: the paper's study as one Markdown report.
+
+Reads the artifacts ``make paper`` writes into DIR (``nft-rz20.h5``, ``fit-rz56.h5``,
+``fem-rz20-p0.45.h5``, ``loc-rz20-p0.45-points.h5`` ...), draws every figure with the stages'
+own plot functions into ``DIR/figures``, and writes ``DIR/report.md``: the figures (analogs of the
+paper's Figs. 3, 4, 6-11, 13, 14), the fitted parameters, the FE forces, the loop-closure table,
+the run times, and one sentence per figure on whether the paper's stated tendency holds, decided
+from the numbers (not asserted).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .artifacts import open_artifact
+
+
+def _attr(f, name, default=float("nan")):
+    return f.attrs.get(name, default)
+
+
+def _holds(ok: bool) -> str:
+    return "**holds**" if ok else "**does not hold**"
+
+
+class Study:
+    """The artifacts of one study folder, by name (stem)."""
+
+    def __init__(self, folder: Path):
+        self.dir = Path(folder)
+        self.paths = {p.stem: p for p in sorted(self.dir.glob("*.h5"))
+                      if not p.stem.endswith("_sr") and p.stem.split("-")[0] in
+                      ("nft", "fit", "fem", "loc")}
+
+    def has(self, name):
+        return name in self.paths
+
+    def open(self, name, stage):
+        return open_artifact(self.paths[name], stage)
+
+    def names(self, prefix):
+        return [n for n in self.paths if n.startswith(prefix + "-")]
+
+
+def _figures(study: Study, outdir: Path) -> dict[str, list[Path]]:
+    """Draw every figure; returns {role: [png, ...]}."""
+    import importlib
+
+    outdir.mkdir(parents=True, exist_ok=True)
+    figs: dict[str, list[Path]] = {}
+
+    def draw(role, stage, names):
+        names = [n for n in names if study.has(n)]
+        if not names:
+            return
+        mod = importlib.import_module(f"meso_macro.plot.{stage}")
+        figs[role] = list(mod.plot([study.paths[n] for n in names], outdir))
+
+    draw("nft", "nft", study.names("nft"))
+    draw("fit", "fit", study.names("fit"))
+    draw("fem-p0.25", "fem", ["fem-rz20-p0.25", "fem-rz56-p0.25"])
+    draw("fem-rz20-press", "fem", ["fem-rz20-p0.25", "fem-rz20-p0.45"])
+    draw("fem-p0.35", "fem", ["fem-rz20-p0.35", "fem-rz56-p0.35"])
+    draw("fem-p0.45", "fem", ["fem-rz20-p0.45"])
+    for n in study.names("loc"):
+        draw(n, "localize", [n])
+    return figs
+
+
+def _img(p: Path, base: Path) -> str:
+    return f"![{p.stem}]({os.path.relpath(p, base)})"
+
+
+def _nft_section(study, lines):
+    mus = {}
+    for n in study.names("nft"):
+        with study.open(n, "nft") as f:
+            mus[n] = (f["fn"][()], f["mu_ss"][()].mean(axis=1), float(f["params"].attrs["rz"])
+                      if "params" in f else float("nan"))
+    if not mus:
+        return
+    lines.append("| surface | Rz (µm) | μ_ss at the lowest fn | μ_ss at the highest fn |")
+    lines.append("|---|---|---|---|")
+    for n, (fn, mu, rz) in mus.items():
+        lines.append(f"| {n} | {rz * 1e3:.1f} | {mu[0]:.3f} (fn = {fn[0]:g} MPa) | "
+                     f"{mu[-1]:.3f} (fn = {fn[-1]:g} MPa) |")
+    falls = all(np.all(np.diff(mu) < 0) for _, mu, _ in mus.values())
+    lines.append("")
+    lines.append(f"*μ falls with fn* (paper, Fig. 4): {_holds(falls)} — μ_ss decreases "
+                 f"monotonically over the levels for {'every surface' if falls else 'not every surface'}.")
+    if "nft-rz20" in mus and "nft-rz56" in mus:
+        a, b = mus["nft-rz20"][1], mus["nft-rz56"][1]
+        ok = a.shape == b.shape and bool(np.all(a > b))
+        lines.append(f"*The smoother surface has the larger μ* (Fig. 4): {_holds(ok)} — "
+                     f"Rz 20 µm over Rz 56.5 µm by a factor {np.min(a / b):.2f}–{np.max(a / b):.2f}"
+                     " across the levels.")
+    lines.append("")
+
+
+def _fit_section(study, lines):
+    names = study.names("fit")
+    if not names:
+        return
+    lines.append("| fit | αn (MPa/mm) | αt (MPa/mm) | r (1/mm) | b (1/MPa) | τ (MPa) | "
+                 "evolution | max rms / τSr | steady residual |")
+    lines.append("|---|---|---|---|---|---|---|---|---|")
+    for n in names:
+        with study.open(n, "fit") as f:
+            p = dict(f["params"].attrs)
+            rms = f["rms"][()]
+            ss_m, ss_M = f["ft_ss_meso"][()], f["ft_ss_macro"][()]
+            rel = np.max(np.abs(ss_M - ss_m) / np.maximum(np.abs(ss_m), 1e-300))
+            scale = np.max(np.abs(ss_m))
+        lines.append(f"| {n} | {p['alpha_n']:.4g} | {p['alpha_t']:.4g} | {p['r']:.4g} | "
+                     f"{p['b']:.4g} | {p['tau']:.4g} | {p['evolution']} | "
+                     f"{np.max(rms) / scale:.2%} | {rel:.2%} |")
+    lines.append("")
+
+
+def _centre_index(f):
+    nodes = f["mesh/nodes"][()]
+    cn = f["mesh/contact_nodes"][()]
+    return int(np.argmin(np.hypot(nodes[cn, 0], nodes[cn, 1])))
+
+
+def _fem_section(study, lines):
+    names = study.names("fem")
+    if not names:
+        return {}
+    lines.append("| run | steps | Newton iterations | Fz end of pressing (N) | Fx steady (N) | "
+                 "Fx/Fz | wall time (s) |")
+    lines.append("|---|---|---|---|---|---|---|")
+    steady = {}
+    for n in names:
+        with study.open(n, "fem") as f:
+            force, px = f["force"][()], f["plate_x"][()]
+            its = int(np.sum(f["newton/iterations"][()]))
+            iA = int(np.flatnonzero(px <= 0)[-1]) if np.any(px <= 0) else 0
+            fz, fx = abs(force[iA, 2]), abs(force[-1, 0])
+            steady[n] = fx
+            lines.append(f"| {n} | {px.size} | {its} | {fz:.4g} | {fx:.4g} | "
+                         f"{fx / max(abs(force[-1, 2]), 1e-300):.3f} | "
+                         f"{float(_attr(f, 'wall_time_s')):.1f} |")
+    lines.append("")
+    if "fem-rz20-p0.25" in steady and "fem-rz56-p0.25" in steady:
+        ok = steady["fem-rz20-p0.25"] > steady["fem-rz56-p0.25"]
+        lines.append(f"*The steady friction force decreases as the roughness increases* (Fig. 6): "
+                     f"{_holds(ok)} — {steady['fem-rz20-p0.25']:.4g} N (Rz 20 µm) vs "
+                     f"{steady['fem-rz56-p0.25']:.4g} N (Rz 56.5 µm) at press 0.25 mm.")
+        lines.append("")
+    return steady
+
+
+def _gross_sliding_distance(g):
+    """Sliding distance |u| at the node when |ft_meso| first reaches 98 % of its final value."""
+    ft = np.linalg.norm(g["ft_meso"][()], axis=1)
+    u = np.linalg.norm(g["u"][()], axis=1)
+    i = int(np.flatnonzero(ft >= 0.98 * ft[-1])[0])
+    iA = int(g["map_steps"][0])
+    return float(u[i] - u[iA])
+
+
+def _loc_section(study, lines):
+    names = study.names("loc")
+    if not names:
+        return
+    lines.append("| localization | point | node (x, y) mm | distance (mm) | fn at C (MPa) | "
+                 "Sr at C | steady closure | history closure |")
+    lines.append("|---|---|---|---|---|---|---|---|")
+    info = {}
+    for n in names:
+        with study.open(n, "localize") as f:
+            for pt in f["points"]:
+                g = f["points"][pt]
+                iC = int(g["map_steps"][2])
+                xy = g.attrs["xy_node"]
+                rec = {"fn_C": float(g["fn"][iC]), "sr_C": float(g["sr"][iC]),
+                       "closure": float(g.attrs["closure"]),
+                       "gross": _gross_sliding_distance(g)}
+                info[(n, pt)] = rec
+                lines.append(f"| {n} | {pt} | ({xy[0]:.2f}, {xy[1]:.2f}) | "
+                             f"{float(g.attrs['distance']):.3f} | {rec['fn_C']:.4f} | "
+                             f"{rec['sr_C']:.4f} | {rec['closure']:.2%} | "
+                             f"{float(g.attrs['closure_history']):.2%} |")
+    lines.append("")
+    a, b = info.get(("loc-rz20-p0.25-center", "center")), info.get(("loc-rz20-p0.45-center",
+                                                                     "center"))
+    if a and b:
+        lines.append(f"*Gross sliding at the centre is delayed by deeper pressing* (Fig. 8): "
+                     f"{_holds(b['gross'] > a['gross'])} — the centre node slides "
+                     f"{a['gross'] * 1e3:.1f} µm (press 0.25 mm) vs {b['gross'] * 1e3:.1f} µm "
+                     "(0.45 mm) before its friction stress reaches 98 % of steady sliding.")
+    pts = [info.get(("loc-rz20-p0.45-points", k)) for k in ("i", "ii", "iii")]
+    if all(pts):
+        fns = [p["fn_C"] for p in pts]
+        srs = [p["sr_C"] for p in pts]
+        lines.append(f"*Normal stress falls toward the edge* (Fig. 13): "
+                     f"{_holds(fns[0] > fns[1] > fns[2])} — fn at C = "
+                     + ", ".join(f"{v:.4f}" for v in fns) + " MPa at nodes (i), (ii), (iii).")
+        lines.append(f"*The real contact area is larger at the centre* (Fig. 14): "
+                     f"{_holds(srs[0] > srs[1] > srs[2])} — Sr at C = "
+                     + ", ".join(f"{v:.4f}" for v in srs) + ".")
+    c, d = info.get(("loc-rz20-p0.35-center", "center")), info.get(("loc-rz56-p0.35-center",
+                                                                     "center"))
+    if c and d:
+        lines.append(f"*The real contact area is larger for the smoother surface* (Fig. 11): "
+                     f"{_holds(c['sr_C'] > d['sr_C'])} — Sr at C = {c['sr_C']:.4f} (Rz 20 µm) "
+                     f"vs {d['sr_C']:.4f} (Rz 56.5 µm) at press 0.35 mm.")
+    lines.append("")
+
+
+def _times_section(study, lines):
+    lines.append("| artifact | stage | wall time (s) |")
+    lines.append("|---|---|---|")
+    total = 0.0
+    for n, p in study.paths.items():
+        with open_artifact(p, None) as f:
+            t = float(_attr(f, "wall_time_s"))
+            total += 0 if np.isnan(t) else t
+            lines.append(f"| {n} | {f.attrs['stage']} | {t:.1f} |")
+    lines.append(f"| **total** | | **{total:.1f}** |")
+    lines.append("")
+
+
+def write_report(folder) -> Path:
+    """Draw the figures and write ``folder/report.md``; returns its path."""
+    folder = Path(folder)
+    study = Study(folder)
+    figs = _figures(study, folder / "figures")
+    L = [f"# The paper's study: meso–macro coupled analysis (Ozaki et al. 2020)", "",
+         f"Generated {_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')} by "
+         f"mmc {__version__} (`make paper`) on {platform.node()} ({os.cpu_count()} cores, "
+         f"Python {platform.python_version()}). Stand-in values replace the paper's lost "
+         "Table 1 (see configs/paper-*.yaml); compare tendencies, not numbers.", ""]
+
+    def add(role, title):
+        if role in figs:
+            L.append(f"### {title}")
+            L.append("")
+            L.extend(_img(p, folder) for p in figs[role])
+            L.append("")
+
+    L += ["## 1. Numerical friction test (Figs. 3, 4)", ""]
+    _nft_section(study, L)
+    add("nft", "NFT curves and μ_ss(fn)")
+    L += ["## 2. Identified macroscale law", ""]
+    _fit_section(study, L)
+    add("fit", "Macro law (open circles) on the NFT (Figs. 3, 4 analogs)")
+    L += ["## 3. Finite element analysis (Figs. 6, 7, 8A, 10A, 13A)", ""]
+    _fem_section(study, L)
+    add("fem-p0.25", "Press 0.25 mm, both roughness levels (Figs. 6, 7)")
+    add("fem-rz20-press", "Rz 20 µm, press 0.25 vs 0.45 mm (Fig. 8A)")
+    add("fem-p0.35", "Press 0.35 mm, both roughness levels (Fig. 10A)")
+    add("fem-p0.45", "Press 0.45 mm, Rz 20 µm (Fig. 13A)")
+    L += ["## 4. Localization and loop closure (Figs. 8B, 9, 10B, 11, 13B, 14)", ""]
+    _loc_section(study, L)
+    for n in study.names("loc"):
+        add(n, n)
+    L += ["## 5. Run times", ""]
+    _times_section(study, L)
+    out = folder / "report.md"
+    tmp = out.with_suffix(".md.tmp")
+    tmp.write_text("\n".join(L) + "\n")
+    os.replace(tmp, out)
+    return out
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1:
+        print("usage: python -m meso_macro.report DIR", file=sys.stderr)
+        return 2
+    print(write_report(argv[0]))
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

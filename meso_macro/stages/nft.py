@@ -1,0 +1,91 @@
+"""Stage ``nft``: the mesoscale numerical friction test, written as ``nft.h5``.
+
+Datasets (interface.md; L levels, K realizations, M sliding points, units in ``units``)::
+
+    fn (L) MPa   u (M) mm   ft (L,K,M) MPa   sr (L,K,M) -   ft_mean, ft_std (L,M) MPa
+    mu_ss (L,K) -   kn, kt (L,K) MPa/mm   d (L,K) mm
+
+Extras: ``sr_mean, sr_std`` (L,M), ``mu_ss_mean, mu_ss_std`` (L), ``kn_mean, kt_mean, d_mean``
+(L), ``n_contact`` (L,K), ``seeds`` (K,2) the ``(seed, k)`` key of each realization, and the
+attributes of the group ``params`` (derived moduli, N, Aa, sigma, method).
+"""
+
+from __future__ import annotations
+
+import sys
+
+from ..artifacts import put
+from ..meso.nft import campaign
+
+#: Datasets every nft artifact carries (interface.md).
+REQUIRED = ("fn", "u", "ft", "sr", "ft_mean", "ft_std", "mu_ss", "kn", "kt", "d")
+
+
+def _bar(total, progress):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="nft", unit="test", file=sys.stderr, disable=not progress,
+                leave=False, dynamic_ncols=True)
+
+
+def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
+    """Run the NFT campaign of ``cfg`` and write its datasets into the open artifact ``out``.
+
+    Parameters
+    ----------
+    cfg : dict
+        Resolved config.
+    out : h5py.File
+        The open temporary artifact (root attributes already written).
+    upstream : dict
+        Unused (``nft`` has no upstream artifact).
+    progress : bool
+        tqdm bar on stderr over levels x realizations.
+
+    Returns
+    -------
+    dict
+        Short JSON-able summary: N, L, K, M, method, the mean ``mu_ss`` and ``Sr`` per level.
+
+    Notes
+    -----
+    :func:`meso_macro.meso.nft.campaign` does the work; this writes
+    ``ft_mean = mean_k ft[:, k]``, ``ft_std = std_k ft[:, k]`` (ddof 1) and the extras.
+    """
+    s, c = cfg["surface"], cfg["nft"]
+    L, K = len(c["fn"]), int(c["realizations"])
+    with _bar(L * K, progress) as bar:
+        r = campaign(cfg, progress=bar.update)
+    put(out, "fn", r.fn, "MPa", doc="normal stress levels")
+    put(out, "u", r.u, "mm", doc="sliding displacement of the flat along +x")
+    put(out, "ft", r.ft, "MPa", doc="friction stress (level, realization, u)")
+    put(out, "sr", r.sr, "-", doc="real contact ratio Sr = sum A_i / Aa")
+    put(out, "ft_mean", r.ft_mean, "MPa", doc="realization mean of ft")
+    put(out, "ft_std", r.ft_std, "MPa", doc="realization standard deviation of ft (ddof 1)")
+    put(out, "mu_ss", r.mu_ss, "-", doc="steady friction coefficient ft(u_max) / fn")
+    put(out, "kn", r.kn, "MPa/mm", doc="normal contact stiffness sum 2 E* a_i / Aa")
+    put(out, "kt", r.kt, "MPa/mm", doc="tangential contact stiffness sum 8 G* a_i / Aa")
+    put(out, "d", r.d, "mm", doc="flat position above the mean plane of the heights")
+    srm, srs = r.mean_std("sr")
+    mum, mus = r.mean_std("mu_ss")
+    put(out, "sr_mean", srm, "-")
+    put(out, "sr_std", srs, "-")
+    put(out, "mu_ss_mean", mum, "-")
+    put(out, "mu_ss_std", mus, "-")
+    put(out, "kn_mean", r.kn.mean(axis=1), "MPa/mm")
+    put(out, "kt_mean", r.kt.mean(axis=1), "MPa/mm")
+    put(out, "d_mean", r.d.mean(axis=1), "mm")
+    put(out, "n_contact", r.n_contact, "-", doc="asperities in contact")
+    put(out, "seeds", r.seeds, "-", doc="(seed, realization) key of each realization")
+    g = out.require_group("params")
+    p = r.params
+    for k, v in {"E_star": p.E_star, "G_star": p.G_star, "beta": p.beta, "tau": p.tau,
+                 "area": p.area, "N": r.n * r.n, "n": r.n, "rz": float(s["rz"]),
+                 "sigma": float(s["rz"]) / 6.0, "seed": int(s["seed"]),
+                 "method": r.method}.items():
+        g.attrs[k] = v
+    g.attrs["units"] = ("E_star, G_star, tau: MPa; beta, rz, sigma: mm; area: mm^2")
+    return {"N": r.n * r.n, "levels": L, "realizations": K, "points": int(r.u.size),
+            "method": r.method, "rz_mm": float(s["rz"]),
+            "mu_ss_mean": [round(float(x), 6) for x in mum],
+            "sr_mean": [round(float(x), 6) for x in srm[:, -1]]}
