@@ -93,14 +93,6 @@ def _triad_parallel(a, b, c, s):
         a[i] = b[i] + s * c[i]
 
 
-def triad_bandwidth(n, parallel):
-    """Bytes/s of the triad on arrays of n float64 (24 B per element)."""
-    a, b, c = np.zeros(n), np.random.default_rng(0).random(n), np.random.default_rng(1).random(n)
-    f = _triad_parallel if parallel else _triad_serial
-    t = best_time(lambda: f(a, b, c, 1.5))
-    return BYTES_TRIAD * n / t
-
-
 # ------------------------------------------------------------------ plain numpy reference
 def numpy_update(q, z, d, du, p):
     """The stick/slip law of kernel.update in plain numpy (same arithmetic, vectorised)."""
@@ -164,24 +156,13 @@ def numpy_campaign(cfg):
     return ft
 
 
-# ------------------------------------------------------------------ kernel regimes
-def kernel_rate(z, d, du, p, parallel, steps):
-    """Asperity updates/s of kernel.path over ``steps`` increments of ``du`` (cache-blocked
-    multi-step path) and of one kernel.update sweep (streaming, one step)."""
-    dd = np.full(steps, d)
-    dus = np.tile(du, (steps, 1))
-    q = kernel.new_state(z.size)
-    t = best_time(lambda: kernel.path(q, z, dd, dus, p, parallel=parallel), repeats=7)
-    q = kernel.new_state(z.size)
-    t1 = best_time(lambda: kernel.update(q, z, d, du, p, parallel=parallel), repeats=7)
-    return z.size * steps / t, z.size / t1
-
-
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
     ap.add_argument("--no-cli", action="store_true", help="skip the whole-process mmc nft run")
     ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "nft.json"))
+    ap.add_argument("--rounds", type=int, default=7,
+                    help="interleaved measurement rounds (best of)")
     ap.add_argument("--numpy-campaign", choices=("run", "estimate"), default="run",
                     help="run the plain-numpy campaign (minutes) or estimate it from the "
                          "measured numpy step rate")
@@ -204,52 +185,55 @@ def main(argv=None):
                        "loadavg_start": os.getloadavg()},
            "N": N, "bytes_per_update": BYTES_UPDATE, "bytes_per_triad_element": BYTES_TRIAD}
     frac_on = float(np.mean(z > d))
-    bytes_nft = BYTES_UPDATE
     res["contact_fraction_at_0.25MPa"] = frac_on
 
-    # --- bandwidth probe at the kernel's working sets
-    ws_small = N * (8 + 16)          # z and q of N asperities
-    probe = {}
-    for label, nelem in (("cache", ws_small // 24), ("dram", (n_big * n_big * 24) // 24)):
-        for par in (False, True):
-            numba.set_num_threads(threads if par else 1)
-            probe[f"{label}_{'all' if par else '1'}"] = triad_bandwidth(int(nelem), par)
-    numba.set_num_threads(threads)
-    res["triad_GBps"] = {k: v / 1e9 for k, v in probe.items()}
-
-    # --- incremental kernel regimes
-    steps = 50
-    regimes = {"nft_path_fn0.25": (z, d, np.array([1e-4, 0.0]), bytes_nft),
-               "all_contact_stick": (z, d_all, np.array([1e-12, 0.0]), BYTES_UPDATE),
-               "all_contact_slide": (z, d_all, np.array([1.0, 0.0]), BYTES_UPDATE)}
-    kern = {}
-    for name, (zz, dd, du, b) in regimes.items():
-        for par in (False, True):
-            numba.set_num_threads(threads if par else 1)
-            r, r1 = kernel_rate(zz, dd, du, p, par, steps)
-            ref = probe[f"cache_{'all' if par else '1'}"]
-            for kind, rate in (("path", r), ("sweep", r1)):
-                key = f"{kind}_{name}_{'all' if par else '1'}"
-                bw = rate * b
-                kern[key] = {"updates_per_s": rate, "GBps": bw / 1e9,
-                             "fraction_of_triad": bw / ref, "triad_ref": f"cache_{'all' if par else '1'}"}
-    numba.set_num_threads(threads)
+    # --- bandwidth probe and incremental kernel, measured interleaved per thread count so
+    # that each ratio compares runs made under the same machine load
     zb = heights(rz, n_big, 0, 0)
-    pb = AsperityParams.from_material(1.5, 0.49, 0.01, 0.4, 1.0)
-    pb = AsperityParams(pb.beta, pb.E_star, pb.G_star, pb.tau, p.area * (n_big / n_side) ** 2)
+    pb = AsperityParams(p.beta, p.E_star, p.G_star, p.tau, p.area * (n_big / n_side) ** 2)
     db = solve_d(zb, 0.25, pb)
-    b_big = BYTES_UPDATE
+    regimes = {"nft_fn0.25": (z, d, np.array([1e-4, 0.0]), p, 50),
+               "all_contact_stick": (z, d_all, np.array([1e-12, 0.0]), p, 50),
+               "all_contact_slide": (z, d_all, np.array([1.0, 0.0]), p, 50),
+               f"nft_fn0.25_N{zb.size:.0e}": (zb, db, np.array([1e-4, 0.0]), pb,
+                                               12 if args.quick else 32)}
+    sizes = {"cache": N, "dram": zb.size}     # triad elements: 24 B each, vs 40 B/asperity
+    arrays = {k: (np.zeros(n), np.random.default_rng(0).random(n),
+                  np.random.default_rng(1).random(n)) for k, n in sizes.items()}
+    probe, kern = {}, {}
     for par in (False, True):
+        tag = "all" if par else "1"
         numba.set_num_threads(threads if par else 1)
-        r, r1 = kernel_rate(zb, db, np.array([1e-4, 0.0]), pb, par, 5)
-        ref = probe[f"dram_{'all' if par else '1'}"]
-        for kind, rate in (("path", r), ("sweep", r1)):
-            bw = rate * b_big
-            kern[f"{kind}_nft_path_fn0.25_N{zb.size:.0e}_{'all' if par else '1'}"] = {
-                "updates_per_s": rate, "GBps": bw / 1e9, "fraction_of_triad": bw / ref,
-                "triad_ref": f"dram_{'all' if par else '1'}"}
+        tri = _triad_parallel if par else _triad_serial
+        best = {}
+        for rnd in range(args.rounds):          # interleave: triad, kernels, triad, ...
+            for k, (aa, bb, cc) in arrays.items():
+                t = best_time(lambda: tri(aa, bb, cc, 1.5), repeats=1)
+                best[("triad", k)] = min(best.get(("triad", k), np.inf), t)
+            for name, (zz, dd, du, pp, steps) in regimes.items():
+                dds, dus = np.full(steps, dd), np.tile(du, (steps, 1))
+                q = kernel.new_state(zz.size)
+                t = best_time(lambda: kernel.path(q, zz, dds, dus, pp, parallel=par),
+                              repeats=1)
+                best[("path", name)] = min(best.get(("path", name), np.inf), t / steps)
+                t = best_time(lambda: kernel.update(q, zz, dd, du, pp, parallel=par),
+                              repeats=1)
+                best[("sweep", name)] = min(best.get(("sweep", name), np.inf), t)
+        for k, n in sizes.items():
+            probe[f"{k}_{tag}"] = BYTES_TRIAD * n / best[("triad", k)]
+        for name, (zz, dd, *_rest) in regimes.items():
+            for kind in ("path", "sweep"):
+                rate = zz.size / best[(kind, name)]
+                bw = rate * BYTES_UPDATE
+                kern[f"{kind}_{name}_{tag}"] = {
+                    "updates_per_s": rate, "GBps": bw / 1e9,
+                    "contact_updates_per_s": rate * float(np.mean(zz > dd)),
+                    "fraction_of_dram_triad": bw / probe[f"dram_{tag}"],
+                    "fraction_of_cache_triad": bw / probe[f"cache_{tag}"]}
     numba.set_num_threads(threads)
-    del zb
+    del zb, arrays
+    res["triad_GBps"] = {k: v / 1e9 for k, v in probe.items()}
+    res["triad_elements"] = sizes
     res["kernel"] = kern
     res["machine"]["numba_threading_layer"] = numba.threading_layer()
 
@@ -327,12 +311,13 @@ def main(argv=None):
           f"written); triad element 24 B; at 0.25 MPa {frac_on:.1%} of the asperities touch")
     print()
     print("path = cache-blocked multi-step kernel.path; sweep = one kernel.update step")
-    print(f"{'measurement':44s} {'rate':>14s} {'GB/s':>8s} {'of triad':>9s}")
+    print(f"{'measurement':44s} {'rate':>14s} {'GB/s':>8s} {'of DRAM':>8s} {'of cache':>8s}"
+          "   (fraction of the triad with the same threads)")
     for k, v in probe.items():
         print(f"{'triad ' + k:44s} {'':>14s} {v / 1e9:8.2f}")
     for k, v in kern.items():
         print(f"{'kernel ' + k:44s} {v['updates_per_s'] / 1e6:10.0f} M/s {v['GBps']:8.2f} "
-              f"{v['fraction_of_triad']:8.0%} ({v['triad_ref']})")
+              f"{v['fraction_of_dram_triad']:8.0%} {v['fraction_of_cache_triad']:8.0%}")
     for k, v in res["numpy_updates_per_s"].items():
         print(f"{'numpy ' + k:44s} {v / 1e6:10.0f} M/s")
     print()

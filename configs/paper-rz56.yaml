@@ -16,7 +16,7 @@ material:
   tau: 0.4               # MPa    shear strength of an asperity contact (stand-in)
 
 nft:
-  fn: [0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]   # MPa  8 normal stress levels (stand-in values; the paper has 8 levels)
+  fn: [0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]   # MPa  8 levels (stand-in values)
   realizations: 10       # -      surface realizations per level (paper: 10 tests per condition)
   u_max: 0.02            # mm     sliding distance of the test (stand-in)
   n_u: 201               # -      sliding points recorded from 0 to u_max

@@ -49,8 +49,8 @@ def test_incremental_kernel_reproduces_the_exact_path_to_round_off(surf, paralle
 
 def test_serial_and_parallel_paths_are_bit_identical_and_match_single_steps(surf):
     """The prange path sums the same per-block partial sums in the same order as the serial
-    one: identical ft, Sr and q.  Single-step update() calls give the same q exactly and ft
-    to round-off (another summation order)."""
+    one: identical ft, Sr and q.  Single-step update() calls (unsorted blocks, another
+    summation order) agree to round-off."""
     z, d = surf
     T = 300                                      # more than one segment of SEG steps
     _, du = monotone(0.006, T, (math.cos(0.3), math.sin(0.3)))
@@ -64,7 +64,7 @@ def test_serial_and_parallel_paths_are_bit_identical_and_match_single_steps(surf
     for t in range(T):
         f1, s1 = kernel.update(q1, z, dd[t], du[t], P, parallel=bool(t % 2))
         np.testing.assert_allclose(f1, fs[t], rtol=1e-12, atol=1e-15)
-    np.testing.assert_array_equal(q1, qs)
+    np.testing.assert_allclose(q1, qs, rtol=1e-13, atol=1e-20)
 
 
 def test_unloading_and_reloading_close_a_masing_hysteresis_loop(surf):

@@ -34,6 +34,8 @@ PARALLEL_MIN_N = 20_000
 BLOCK = 1024
 #: Steps per segment of a path (bounds the partial-sum buffer to nb x SEG x 3).
 SEG = 256
+#: Segments at least this long run on height-sorted blocks (touching prefix only).
+SORT_MIN_STEPS = 8
 _FM = {"reassoc", "nsz", "contract"}   # vectorised reductions and FMA: round-off only
 
 
@@ -76,19 +78,89 @@ def _steps(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc):
         acc[t - t0, 2] = sd
 
 
+@njit(cache=True, error_model="numpy", fastmath=_FM)
+def _steps_sorted(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc):
+    """As :func:`_steps` for a block sorted by decreasing height: only the contact prefix.
+
+    With ``zb`` (B,) decreasing, the touching asperities at step ``t`` are the prefix
+    ``i < m_t``, ``m_t = #{zb > d_t}`` (binary search).  Asperities in ``[m_t, h)``, where
+    ``h`` bounds the possibly non-zero state, are released (``q = 0``) and ``h = m_t``; the
+    law runs on the prefix only, every element of which is in contact (no select needed).
+    """
+    n = zb.shape[0]
+    h = n
+    for t in range(t0, t1):
+        dt = d[t]
+        dux = du[t, 0]
+        duy = du[t, 1]
+        lo = 0
+        hi = n
+        while lo < hi:
+            mid = (lo + hi) // 2
+            if zb[mid] > dt:
+                lo = mid + 1
+            else:
+                hi = mid
+        m = lo
+        for i in range(m, h):
+            qx[i] = 0.0
+            qy[i] = 0.0
+        h = m
+        sx = 0.0
+        sy = 0.0
+        sd = 0.0
+        for i in range(m):
+            dl = zb[i] - dt                        # delta > 0 on the prefix
+            k = g8 * math.sqrt(beta * dl)
+            c = tpb * dl
+            ax = qx[i] + k * dux
+            ay = qy[i] + k * duy
+            n2 = ax * ax + ay * ay
+            s = c / math.sqrt(n2) if n2 > c * c else 1.0
+            ax *= s
+            ay *= s
+            qx[i] = ax
+            qy[i] = ay
+            sx += ax
+            sy += ay
+            sd += dl
+        acc[t - t0, 0] = sx
+        acc[t - t0, 1] = sy
+        acc[t - t0, 2] = sd
+
+
 @njit(cache=True, error_model="numpy")
 def _block(q, z, d, du, t0, t1, i0, i1, beta, g8, tpb, acc):
-    """Copy block ``i0:i1`` of ``q`` (N, 2) to local SoA buffers, run the steps, copy back."""
+    """Copy block ``i0:i1`` of ``q`` (N, 2) to local SoA buffers, run the steps, copy back.
+
+    For segments of at least ``SORT_MIN_STEPS`` steps the block is first permuted to
+    decreasing height (an O(B log B) sort amortised over the steps) so that each step visits
+    only the touching prefix (:func:`_steps_sorted`).
+    """
     m = i1 - i0
     qx = np.empty(m)
     qy = np.empty(m)
-    for i in range(m):
-        qx[i] = q[i0 + i, 0]
-        qy[i] = q[i0 + i, 1]
-    _steps(qx, qy, z[i0:i1], d, du, t0, t1, beta, g8, tpb, acc)
-    for i in range(m):
-        q[i0 + i, 0] = qx[i]
-        q[i0 + i, 1] = qy[i]
+    if t1 - t0 >= SORT_MIN_STEPS:
+        perm = np.argsort(-z[i0:i1])
+        zb = np.empty(m)
+        for j in range(m):
+            i = i0 + perm[j]
+            zb[j] = z[i]
+            qx[j] = q[i, 0]
+            qy[j] = q[i, 1]
+        _steps_sorted(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc)
+        for j in range(m):
+            i = i0 + perm[j]
+            q[i, 0] = qx[j]
+            q[i, 1] = qy[j]
+    else:
+        for i in range(m):
+            qx[i] = q[i0 + i, 0]
+            qy[i] = q[i0 + i, 1]
+        _steps(qx, qy, z[i0:i1], d, du, t0, t1, beta, g8, tpb, acc)
+        for i in range(m):
+            q[i0 + i, 0] = qx[i]
+            q[i0 + i, 1] = qy[i]
 
 
 @njit(cache=True, error_model="numpy")
@@ -246,6 +318,20 @@ def step_fn(q, z, fn_target: float, du, p: AsperityParams, parallel: bool | None
 def path(q, z, d, du, p: AsperityParams, parallel: bool | None = None):
     """Apply T increments at prescribed flat positions ``d`` (T,) and increments ``du`` (T, 2).
 
+    Parameters
+    ----------
+    q : ndarray, shape (N, 2), float64, C-contiguous
+        Asperity forces, N; updated in place.
+    z : ndarray, shape (N,)
+        Heights, mm.
+    d : array_like, shape (T,)
+        Flat position at each increment, mm (e.g. :func:`meso_macro.meso.normal.solve_d_path`).
+    du : array_like, shape (T, 2)
+        Displacement increments of the flat relative to the rubber, mm.
+    p : AsperityParams
+    parallel : bool or None
+        ``prange`` over asperity blocks; None: :func:`use_parallel`.
+
     Returns
     -------
     ft : ndarray, shape (T, 2)
@@ -259,10 +345,14 @@ def path(q, z, d, du, p: AsperityParams, parallel: bool | None = None):
     holds the final state.  Asperities are independent once ``d(t)`` is known, so the loop is
     blocked for the caches: each block of ``BLOCK`` asperities is copied to local
     structure-of-arrays buffers ``qx, qy`` (B,), runs a segment of ``SEG`` steps while
-    L1-resident (branch-free, vectorised: out-of-contact and slide are selects), and writes
-    per-block partial sums ``acc[b, t] = (sum q_x, sum q_y, sum delta_+)`` (nb, SEG, 3),
-    reduced afterwards in block order.  The parallel variant runs the blocks in ``prange``
-    (one parallel region per segment, not per step) and is bit-identical to the serial one.
+    L1-resident (vectorised; the slide is a select), and writes per-block partial sums
+    ``acc[b, t] = (sum q_x, sum q_y, sum delta_+)`` (nb, SEG, 3), reduced afterwards in
+    block order.  For segments of ``SORT_MIN_STEPS`` steps or more a block is permuted to
+    decreasing height once, so that each step only visits its touching prefix
+    ``z > d_t`` (found by bisection) and zeroes the asperities that just left contact; shorter
+    segments (e.g. :func:`update`) run on all asperities with out-of-contact as a select.
+    The parallel variant runs the blocks in ``prange`` (one parallel region per segment, not
+    per step) and is bit-identical to the serial one.
     """
     z = _check_state(q, z)
     d = np.ascontiguousarray(d, dtype=np.float64).reshape(-1)
