@@ -81,11 +81,12 @@ def test_a_bad_override_is_reported_against_set():
 
 
 def test_presets_apply_under_the_files_own_values():
-    cfg = resolve({"preset": "fast", "surface": {"n": 64}})
+    cfg = resolve({"preset": "fast", "nft": {"realizations": 7}})
     assert cfg["preset"] == "fast"
-    assert cfg["surface"]["n"] == 64                       # the file wins
-    assert cfg["nft"]["realizations"] == PRESETS["fast"]["nft"]["realizations"]
-    assert resolve({}, ["preset=fine"])["surface"]["n"] == PRESETS["fine"]["surface"]["n"]
+    assert cfg["nft"]["realizations"] == 7                 # the file wins
+    assert cfg["nft"]["n_u"] == PRESETS["fast"]["nft"]["n_u"]
+    fine = resolve({}, ["preset=fine"])
+    assert fine["nft"]["realizations"] == PRESETS["fine"]["nft"]["realizations"]
 
 
 def test_integers_given_as_whole_floats_become_ints_and_floats_stay_floats():
