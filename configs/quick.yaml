@@ -30,7 +30,7 @@ fem:
   radius: 11.0           # mm     rubber hemisphere radius (paper)
   press: 0.25            # mm     pressing displacement of the top face
   velocity: 0.1          # mm/s   plate sliding velocity along +x
-  slide: 0.3             # mm     plate sliding distance (short)
+  slide: 1.0             # mm     plate sliding distance: past gross sliding at the centre
   dt: 0.25               # s      initial sliding time step
   n_press: 5             # -      pressing increments with the plate at rest
   half: true             # -      half model (u_y = 0 on y = 0)

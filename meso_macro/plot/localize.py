@@ -33,6 +33,16 @@ def _friction_figure(plt, f, stem, outdir):
             ax.annotate(lab, (ux[i] * 1e3, g["ft_meso"][i, 0]), textcoords="offset points",
                         xytext=(4, -12), fontweight="bold")
             ax.plot(ux[i] * 1e3, g["ft_meso"][i, 0], "k.", ms=8)
+        # frame the stick-to-slip transient: up to 4x the slip at which |ft| reaches 98 % of
+        # its final value (the steady plateau beyond adds nothing but width)
+        mag = np.linalg.norm(g["ft_meso"][()], axis=1)
+        reach = np.flatnonzero(mag >= 0.98 * mag[-1])
+        iA = int(g["map_steps"][0])
+        if reach.size and mag[-1] > 0:
+            span = abs(ux[reach[0]] - ux[iA])
+            lo, hi = min(ux.min(), ux[iA]), ux[iA] + 4.0 * span
+            if span > 0 and hi < ux.max():
+                ax.set_xlim(lo * 1e3 - 0.02 * (hi - lo) * 1e3, hi * 1e3)
         xy = g.attrs["xy_node"]
         c = float(g.attrs["closure"])
         ctext = f"{100 * c:.2f} %" if np.isfinite(c) else "n/a (no macro friction)"
