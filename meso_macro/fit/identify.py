@@ -448,7 +448,8 @@ def identify_nft(nft, fn_ref=0.25, evolution="cot", substeps: int = 20,
     ArtifactError
         Missing datasets or recorded config.
     InputError
-        Too few levels, ``fn_ref`` outside them.
+        Too few levels, ``fn_ref`` outside them, or a frictionless NFT (``material.tau = 0``:
+        ft = 0 identifies none of ``b, αt, r``).
     """
     from ..artifacts import artifact_config
     from ..errors import ArtifactError
@@ -463,6 +464,13 @@ def identify_nft(nft, fn_ref=0.25, evolution="cot", substeps: int = 20,
     except (KeyError, TypeError, ValueError):
         raise ArtifactError("no material.tau in the recorded config", path=path,
                             key="config") from None
+    if not tau > 0.0:
+        # Frictionless NFT: ft = 0 at every level for any b, alpha_t, r, so none of them is
+        # identifiable; refuse rather than write arbitrary numbers as "fitted" parameters.
+        raise InputError(f"{tau!r} MPa in the NFT's recorded config: the test is frictionless "
+                         "(ft = 0 at every level), which determines none of b, alpha_t, r; "
+                         "for a frictionless FE use mmc fem --law coulomb --set fem.law.mu=0",
+                         path=path, key="material.tau")
     fn = nft["fn"][()]
     check_levels(fn, fn_ref, path)
     kn = np.asarray(nft["kn"][()], dtype=np.float64)

@@ -35,6 +35,9 @@ class NFTResult:
     mu_ss, kn, kt, d : (L, K)   -, MPa/mm, MPa/mm, mm
     n_contact : (L, K)     touching asperities
     seeds : (K, 2)         the ``(seed, k)`` key of each realization
+    delta_max : (L, K)     compression of the highest asperity ``max z - d``, mm (validity:
+                           Hertz needs ``delta << beta``; ``delta > beta`` would make the
+                           contact radius ``sqrt(beta delta)`` exceed the tip radius)
     """
 
     fn: np.ndarray
@@ -51,6 +54,7 @@ class NFTResult:
     params: AsperityParams
     n: int
     info: dict = field(default_factory=dict)
+    delta_max: np.ndarray | None = None
 
     @staticmethod
     def _std(a, axis):
@@ -112,7 +116,7 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
 
     Returns
     -------
-    dict of arrays: ``ft, sr`` (L, M); ``d, kn, kt, n_contact`` (L,).
+    dict of arrays: ``ft, sr`` (L, M); ``d, kn, kt, n_contact, delta_max`` (L,).
 
     Notes
     -----
@@ -122,7 +126,9 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
     """
     L, M = len(fn), len(u)
     out = {"ft": np.empty((L, M)), "sr": np.empty((L, M)), "d": np.empty(L),
-           "kn": np.empty(L), "kt": np.empty(L), "n_contact": np.empty(L, dtype=np.int64)}
+           "kn": np.empty(L), "kt": np.empty(L), "n_contact": np.empty(L, dtype=np.int64),
+           "delta_max": np.empty(L)}
+    zmax = float(np.max(z))
     d_prev = None
     for l, f in enumerate(fn):
         d = solve_d(z, f, p, d0=d_prev)
@@ -130,6 +136,7 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
         t = totals(z, d, p)
         out["ft"][l], out["sr"][l] = friction_curve(z, d, u, p, method)
         out["d"][l], out["kn"][l], out["kt"][l], out["n_contact"][l] = d, t.kn, t.kt, t.n_contact
+        out["delta_max"][l] = zmax - d
     return out
 
 
@@ -168,7 +175,7 @@ def campaign(cfg: dict, progress: Callable[[int], object] | None = None) -> NFTR
     K, L, M = int(c["realizations"]), fn.size, u.size
     seed = int(s["seed"])
     res = {k: np.empty((L, K, M)) for k in ("ft", "sr")}
-    res.update({k: np.empty((L, K)) for k in ("d", "kn", "kt")})
+    res.update({k: np.empty((L, K)) for k in ("d", "kn", "kt", "delta_max")})
     res["n_contact"] = np.empty((L, K), dtype=np.int64)
     for k in range(K):
         z = heights(s["rz"], s["n"], seed, k)

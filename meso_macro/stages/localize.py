@@ -108,12 +108,23 @@ def closure(ft_meso, ft_macro, i_from):
         sliding).
     history : float
         ``||ft_meso - ft_macro||_2 / ||ft_macro||_2`` over the whole history.
+
+    Notes
+    -----
+    Where the macro friction stress vanishes over the window (a frictionless scene, or a node
+    that lost contact before steady sliding) the ratio is 0/0 if the meso stress vanishes too:
+    the two agree exactly and the error is 0; if only the macro stress vanishes it is ``inf``.
+    Never NaN.
     """
+    def ratio(num, den):
+        if den > 0:
+            return float(num / den)
+        return 0.0 if num == 0 else float("inf")
+
     diff = np.linalg.norm(ft_meso - ft_macro, axis=1)
     mag = np.linalg.norm(ft_macro, axis=1)
-    ms, mh = mag[i_from:].mean(), (mag ** 2).sum()
-    s = float(diff[i_from:].mean() / ms) if ms > 0 else float("nan")
-    h = float(np.sqrt((diff ** 2).sum() / mh)) if mh > 0 else float("nan")
+    s = ratio(diff[i_from:].mean(), mag[i_from:].mean())
+    h = ratio(np.sqrt((diff ** 2).sum()), np.sqrt((mag ** 2).sum()))
     return s, h
 
 

@@ -6,19 +6,58 @@ Datasets (interface.md; L levels, K realizations, M sliding points, units in ``u
     mu_ss (L,K) -   kn, kt (L,K) MPa/mm   d (L,K) mm
 
 Extras: ``sr_mean, sr_std`` (L,M), ``mu_ss_mean, mu_ss_std`` (L), ``kn_mean, kt_mean, d_mean``
-(L), ``n_contact`` (L,K), ``seeds`` (K,2) the ``(seed, k)`` key of each realization, and the
-attributes of the group ``params`` (derived moduli, N, Aa, sigma, method).
+(L), ``n_contact`` (L,K), ``delta_max`` (L,K) mm the compression of the highest asperity,
+``seeds`` (K,2) the ``(seed, k)`` key of each realization, and the attributes of the group
+``params`` (derived moduli, N, Aa, sigma, method) and ``validity`` (below).
+
+Validity.  The model is evaluated as specified at any load, but its independent-asperity
+assumption has a hard limit: ``Sr > 1`` means the asperity contact areas add up to more than the
+apparent area, so they must overlap and Greenwood-Williamson no longer holds.  The group
+``validity`` records ``sr_max`` and the first level crossing ``Sr = 1`` (``sr_limit_fn``, -1:
+none), and a crossing adds a one-line ``warnings`` entry to the summary (the CLI prints it).
+It also records ``delta_over_beta_max``, the largest asperity compression over the tip radius,
+for information only: the paper's stand-in parameters already exceed 1 (Hertz wants
+``delta << beta``), so it is not a warning.
 """
 
 from __future__ import annotations
 
 import sys
 
+import numpy as np
+
 from ..artifacts import put
 from ..meso.nft import campaign
 
 #: Datasets every nft artifact carries (interface.md).
 REQUIRED = ("fn", "u", "ft", "sr", "ft_mean", "ft_std", "mu_ss", "kn", "kt", "d")
+
+
+def validity(fn, sr, delta_max, beta) -> tuple[dict, list[str]]:
+    """The model's validity record over a campaign (see the module docstring).
+
+    Parameters
+    ----------
+    fn : (L,) MPa.   sr : (L, K, M) -.   delta_max : (L, K) mm.   beta : mm.
+
+    Returns
+    -------
+    record : dict
+        ``sr_max`` (-), ``sr_limit_fn`` (MPa: the first level at which some realization has
+        ``Sr > 1``; -1 when none) and ``delta_over_beta_max`` (-).
+    warnings : list of str
+        One line if ``Sr > 1`` somewhere, else empty.
+    """
+    sr_l = np.asarray(sr).reshape(len(fn), -1).max(axis=1)
+    bad = np.flatnonzero(sr_l > 1.0)
+    rec = {"sr_max": float(sr_l.max()),
+           "sr_limit_fn": float(fn[bad[0]]) if bad.size else -1.0,
+           "delta_over_beta_max": float(np.max(delta_max) / float(beta))}
+    warnings = []
+    if bad.size:
+        warnings.append(f"Sr = {sr_l.max():.3g} > 1 from fn = {fn[bad[0]]:g} MPa: the asperity "
+                        "contacts overlap, outside the Greenwood-Williamson model")
+    return rec, warnings
 
 
 def _bar(total, progress):
@@ -76,6 +115,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     put(out, "kt_mean", r.kt.mean(axis=1), "MPa/mm")
     put(out, "d_mean", r.d.mean(axis=1), "mm")
     put(out, "n_contact", r.n_contact, "-", doc="asperities in contact")
+    put(out, "delta_max", r.delta_max, "mm", doc="compression of the highest asperity")
     put(out, "seeds", r.seeds, "-", doc="(seed, realization) key of each realization")
     g = out.require_group("params")
     p = r.params
@@ -85,7 +125,17 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                  "method": r.method}.items():
         g.attrs[k] = v
     g.attrs["units"] = ("E_star, G_star, tau: MPa; beta, rz, sigma: mm; area: mm^2")
-    return {"N": r.n * r.n, "levels": L, "realizations": K, "points": int(r.u.size),
-            "method": r.method, "rz_mm": float(s["rz"]),
-            "mu_ss_mean": [round(float(x), 6) for x in mum],
-            "sr_mean": [round(float(x), 6) for x in srm[:, -1]]}
+    rec, warnings = validity(r.fn, r.sr, r.delta_max, p.beta)
+    gv = out.require_group("validity")
+    for k, v in rec.items():
+        gv.attrs[k] = v
+    gv.attrs["warnings"] = "\n".join(warnings)
+    gv.attrs["doc"] = ("Sr <= 1: independent asperities (sr_limit_fn: first level crossing it, "
+                       "-1: none); delta_over_beta_max: largest compression / tip radius")
+    summary = {"N": r.n * r.n, "levels": L, "realizations": K, "points": int(r.u.size),
+               "method": r.method, "rz_mm": float(s["rz"]),
+               "mu_ss_mean": [round(float(x), 6) for x in mum],
+               "sr_mean": [round(float(x), 6) for x in srm[:, -1]]}
+    if warnings:
+        summary["warnings"] = warnings
+    return summary
