@@ -134,6 +134,9 @@ def atomic_artifact(path, stage: str, config_text: str, inputs=()):
         recs.append({"path": str(p), "sha256": sha256_file(p), "schema": sch})
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)       # mkstemp's 0600 would make the artifact private
     old_term = None
     try:
         old_term = signal.signal(signal.SIGTERM, _term_as_keyboard_interrupt)

@@ -115,3 +115,13 @@ def test_lineage_refuses_two_inputs_that_descend_from_different_ancestors(tmp_pa
     finally:
         for f in files.values():
             f.close()
+
+
+def test_published_artifacts_have_ordinary_permissions(tmp_path):
+    """Readable by the group/others per the umask, like any file the user writes."""
+    old = os.umask(0o022)
+    try:
+        p = _write(tmp_path / "perm.h5")
+    finally:
+        os.umask(old)
+    assert p.stat().st_mode & 0o777 == 0o644
