@@ -31,14 +31,23 @@ def _holds(ok: bool) -> str:
     return "**holds**" if ok else "**does not hold**"
 
 
+def _is_artifact(path) -> bool:
+    """mmc artifacts only (not the XDMF side files' heavy-data .h5)."""
+    from .errors import ArtifactError
+
+    try:
+        open_artifact(path, None).close()
+    except ArtifactError:
+        return False
+    return path.stem.split("-")[0] in ("nft", "fit", "fem", "loc")
+
+
 class Study:
     """The artifacts of one study folder, by name (stem)."""
 
     def __init__(self, folder: Path):
         self.dir = Path(folder)
-        self.paths = {p.stem: p for p in sorted(self.dir.glob("*.h5"))
-                      if not p.stem.endswith("_sr") and p.stem.split("-")[0] in
-                      ("nft", "fit", "fem", "loc")}
+        self.paths = {p.stem: p for p in sorted(self.dir.glob("*.h5")) if _is_artifact(p)}
 
     def has(self, name):
         return name in self.paths
@@ -62,7 +71,9 @@ def _figures(study: Study, outdir: Path) -> dict[str, list[Path]]:
         if not names:
             return
         mod = importlib.import_module(f"meso_macro.plot.{stage}")
-        figs[role] = list(mod.plot([study.paths[n] for n in names], outdir))
+        sub = outdir / role          # one folder per figure group: shared names never collide
+        sub.mkdir(parents=True, exist_ok=True)
+        figs[role] = list(mod.plot([study.paths[n] for n in names], sub))
 
     draw("nft", "nft", study.names("nft"))
     draw("fit", "fit", study.names("fit"))
@@ -159,13 +170,19 @@ def _fem_section(study, lines):
     return steady
 
 
-def _gross_sliding_distance(g):
-    """Sliding distance |u| at the node when |ft_meso| first reaches 98 % of its final value."""
-    ft = np.linalg.norm(g["ft_meso"][()], axis=1)
-    u = np.linalg.norm(g["u"][()], axis=1)
-    i = int(np.flatnonzero(ft >= 0.98 * ft[-1])[0])
+def _gross_sliding_time(g):
+    """Time after the end of pressing at which the node slides at half its final velocity.
+
+    The node's sliding velocity ``|du/dt|`` (the FE history that drives the asperities) rises
+    from ~0 while it sticks to the plate velocity in gross sliding (the paper's Fig. 8A).
+    """
+    t = g["time"][()]
+    u = g["u"][()]
     iA = int(g["map_steps"][0])
-    return float(u[i] - u[iA])
+    v = np.linalg.norm(np.diff(u, axis=0), axis=1) / np.maximum(np.diff(t), 1e-300)
+    v_end = v[-1]
+    k = np.flatnonzero((np.arange(v.size) >= iA) & (v >= 0.5 * v_end))
+    return float(t[k[0] + 1] - t[iA]) if k.size and v_end > 0 else float("nan")
 
 
 def _loc_section(study, lines):
@@ -184,7 +201,7 @@ def _loc_section(study, lines):
                 xy = g.attrs["xy_node"]
                 rec = {"fn_C": float(g["fn"][iC]), "sr_C": float(g["sr"][iC]),
                        "closure": float(g.attrs["closure"]),
-                       "gross": _gross_sliding_distance(g)}
+                       "gross": _gross_sliding_time(g)}
                 info[(n, pt)] = rec
                 lines.append(f"| {n} | {pt} | ({xy[0]:.2f}, {xy[1]:.2f}) | "
                              f"{float(g.attrs['distance']):.3f} | {rec['fn_C']:.4f} | "
@@ -195,9 +212,9 @@ def _loc_section(study, lines):
                                                                      "center"))
     if a and b:
         lines.append(f"*Gross sliding at the centre is delayed by deeper pressing* (Fig. 8): "
-                     f"{_holds(b['gross'] > a['gross'])} — the centre node slides "
-                     f"{a['gross'] * 1e3:.1f} µm (press 0.25 mm) vs {b['gross'] * 1e3:.1f} µm "
-                     "(0.45 mm) before its friction stress reaches 98 % of steady sliding.")
+                     f"{_holds(b['gross'] > a['gross'])} — the centre node reaches half the "
+                     f"sliding velocity of gross sliding {a['gross']:.2f} s after the end of "
+                     f"pressing at press 0.25 mm vs {b['gross']:.2f} s at 0.45 mm.")
     pts = [info.get(("loc-rz20-p0.45-points", k)) for k in ("i", "ii", "iii")]
     if all(pts):
         fns = [p["fn_C"] for p in pts]
