@@ -13,6 +13,7 @@ help:
 	@echo "make test      install, then run the test suite"
 	@echo "make bench     run the benchmarks in bench/ (tables + JSON in bench/out)"
 	@echo "make paper     the paper's study end to end into $(OUT)/paper"
+	@echo "make accuracy  error against cost of every knob into docs/accuracy.md"
 	@echo "make clean     remove results and caches (keeps .venv)"
 
 install: $(STAMP)
@@ -48,6 +49,10 @@ bench: $(STAMP)
 	$(BIN)/python bench/nft.py
 	$(BIN)/python bench/law.py
 	$(BIN)/python bench/fem.py
+
+# error against cost of every knob -> docs/accuracy.md (ACCURACY_FLAGS=--quick: a short version)
+accuracy: $(STAMP)
+	$(BIN)/python bench/accuracy.py $(ACCURACY_FLAGS)
 
 clean:
 	rm -rf $(OUT) bench/out .pytest_cache
