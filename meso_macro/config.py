@@ -109,6 +109,29 @@ SCHEMA: dict[str, dict] = {
                  0.0, 1e6, lo_open=True),
         "n_press": _i(10, "-", "pressing increments (plate at rest)", 1, 100000),
         "half": Key(True, "bool", "-", "half model (y >= 0, u_y = 0 on y = 0); false: full"),
+        "t_press": _f(1.0, "s", "duration of the pressing phase (pseudo-time: the model is "
+                      "rate independent); sliding starts at t_press", 0.0, 1e6, lo_open=True),
+        "dt_min": _f(1e-6, "s", "smallest step after cut-backs (halving); below it the stage "
+                     "fails with exit code 1", 0.0, 1e6, lo_open=True),
+        "dt_max": Key(None, "float_or_null", "s", "largest sliding step the step control may "
+                      "grow to after easy steps; null: dt", lo=0.0, lo_open=True),
+        "contact_radius": Key(None, "float_or_null", "mm",
+                              "radius around the pole within which curved-surface nodes are "
+                              "contact candidates; null: min(0.9 R, 1.3 sqrt(R press) + "
+                              "3 h_contact); the run fails if contact reaches its outer ring",
+                              lo=0.0, lo_open=True),
+        "solver": Key("auto", "choice", "-", "sparse factorisation: auto (cholmod if "
+                      "importable, else pardiso, else splu), cholmod, pardiso, splu (SciPy "
+                      "SuperLU, slow beyond ~30k DOFs)",
+                      choices=("auto", "cholmod", "pardiso", "splu")),
+        "solver_mode": Key("condensed", "choice", "-", "condensed: factorise the stiffness once "
+                           "and solve Newton on the contact DOFs (Schur complement); refactor: "
+                           "factorise K + contact tangent at every iteration (reference)",
+                           choices=("condensed", "refactor")),
+        "field_every": _i(1, "-", "store the displacement field of every k-th step (the last "
+                          "is always stored); 0: none (no XDMF)", 0, 1_000_000),
+        "xdmf": Key(True, "bool", "-", "write <output>_fields.xdmf/.h5/.vtu for ParaView "
+                    "next to the artifact (needs field_every > 0)"),
         "mesh": {
             "h_contact": _f(0.2, "mm", "element edge near the pole", 0.0, 1e3, lo_open=True),
             "r_refine": _f(3.0, "mm", "radius around the pole meshed at h_contact", 0.0, 1e4),
@@ -176,10 +199,10 @@ def default_config() -> dict:
 #: of each preset are in docs/accuracy.md.
 PRESETS: dict[str, dict] = {
     "default": {},
-    "fast": {"surface": {"n": 50}, "nft": {"realizations": 3, "n_u": 101},
+    "fast": {"nft": {"realizations": 3, "n_u": 101},
              "fem": {"mesh": {"h_contact": 0.4, "r_refine": 2.5, "h_far": 2.5}, "dt": 0.25}},
-    "fine": {"surface": {"n": 316}, "nft": {"realizations": 20, "n_u": 401},
-             "fem": {"mesh": {"h_contact": 0.1, "h_far": 1.0}, "dt": 0.05}},
+    "fine": {"nft": {"realizations": 40, "n_u": 401}, "fit": {"substeps": 40},
+             "fem": {"mesh": {"r_refine": 4.0, "h_far": 1.0}, "dt": 0.05}},
 }
 
 

@@ -1,0 +1,266 @@
+"""Stage ``fem``: the rubber hemisphere pressed on and slid over a rigid plate, ``fem.h5``.
+
+Datasets (interface.md; ``T`` steps including the unloaded step 0, ``c`` candidates, ``n``
+nodes, ``m`` hexahedra; units in each dataset's ``units``)::
+
+    mesh/nodes (n,3) mm   mesh/cells (m,8)   mesh/contact_nodes (c)   mesh/contact_area (c) mm²
+    time (T) s   press (T) mm   plate_x (T) mm   force (T,3) N (plate on the whole body)
+    contact/fn (T,c) MPa   contact/ft (T,c,2) MPa   contact/u (T,c,2) mm   contact/R (T,c) -
+    contact/p (T,c) mm     newton/iterations (T)    newton/residual (T) -
+
+Extras: ``contact/velocity`` (T,c,2) mm/s (``du/dt``, backward differences, 0 at step 0),
+``contact/n_stick, n_slip, n_contact`` (T), ``contact/area`` (T) mm² (apparent contact area of
+the whole body), ``newton/history`` + ``newton/history_offsets`` (every step's residual
+sequence, step ``k`` is ``history[offsets[k]:offsets[k+1]]``), ``newton/cutbacks`` (T),
+``newton/wall`` (T) s, ``mesh/top``, ``mesh/symmetry``, ``displacement`` (k,n,3) mm with
+``displacement_steps`` (k) (every ``fem.field_every``-th step, chunked one step per chunk),
+attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters) and
+``solver`` (mode, backend, factorisations, back-solves, times).
+
+:func:`finalize` writes ``<output>_fields.xdmf`` (+ ``.h5``, ``.vtu``) for ParaView.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ..artifacts import put
+from ..errors import InputError
+
+#: Datasets every fem artifact carries (interface.md).
+REQUIRED = ("mesh/nodes", "mesh/cells", "mesh/contact_nodes", "mesh/contact_area", "time",
+            "press", "plate_x", "force", "contact/fn", "contact/ft", "contact/u", "contact/R",
+            "contact/p", "newton/iterations", "newton/residual")
+
+
+def _bar(total, progress):
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="fem", unit="s", file=sys.stderr, disable=not progress,
+                leave=False, dynamic_ncols=True,
+                bar_format="{l_bar}{bar}| t = {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
+
+
+def build_law(cfg, upstream):
+    """The contact law of ``cfg`` (``fem.law``), subloading from ``upstream["fit"]``."""
+    from ..friction.laws import law_from_config
+
+    fit = upstream.get("fit") if upstream else None
+    return law_from_config(cfg, fit if cfg["fem"]["law"]["type"] == "subloading" else None)
+
+
+def build(cfg):
+    """Mesh and model of ``cfg`` (see :func:`meso_macro.fem.analysis.build_model`).
+
+    Returns
+    -------
+    mesh, model, contact_radius, mesh_time
+    """
+    from ..fem.analysis import build_model
+    from ..fem.contact import auto_contact_radius
+    from ..fem.mesh import hemisphere_mesh
+
+    fem, m = cfg["fem"], cfg["fem"]["mesh"]
+    t0 = time.perf_counter()
+    try:
+        mesh = hemisphere_mesh(fem["radius"], m["h_contact"], m["r_refine"], m["h_far"],
+                               half=fem["half"])
+    except ValueError as err:
+        raise InputError(str(err), key="fem.mesh") from None
+    mesh_time = time.perf_counter() - t0
+    rc = fem["contact_radius"]
+    if rc is None:
+        rc = auto_contact_radius(fem["radius"], fem["press"], m["h_contact"])
+    try:
+        model = build_model(mesh, cfg["material"]["E"], cfg["material"]["nu"], rc,
+                            mode=fem["solver_mode"], backend=fem["solver"])
+    except ImportError as err:
+        raise InputError(str(err), key="fem.solver") from None
+    except ValueError as err:
+        raise InputError(str(err), key="fem.contact_radius") from None
+    return mesh, model, rc, mesh_time
+
+
+def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
+    """Run the FE analysis of ``cfg`` and write its datasets into the open artifact ``out``.
+
+    Parameters
+    ----------
+    cfg : dict
+        Resolved config (sections ``material``, ``fem``; ``fit.evolution`` for subloading).
+    out : h5py.File
+        The open temporary artifact.
+    upstream : dict
+        ``{"fit": h5py.File}`` for the subloading law; nothing for ``fem.law.type=coulomb``.
+    progress : bool
+        tqdm bar on stderr over the simulated time.
+
+    Returns
+    -------
+    dict
+        Summary: node/cell/candidate counts, steps, Newton iterations, final force and
+        friction coefficient, factorisations, wall times.
+
+    Notes
+    -----
+    mesh → model → :func:`meso_macro.fem.analysis.run` → datasets → displacement fields
+    (:func:`meso_macro.fem.analysis.displacement_fields`, block back-solves, written step by
+    step into the chunked dataset).
+    """
+    from ..fem.analysis import Schedule
+    from ..fem.analysis import run as run_analysis
+
+    fem = cfg["fem"]
+    law = build_law(cfg, upstream)
+    t0 = time.perf_counter()
+    mesh, model, rc, mesh_time = build(cfg)
+    schedule = Schedule.from_config(fem)
+    with _bar(schedule.t_end, progress) as bar:
+        hist = run_analysis(model, law, schedule, tol=fem["newton"]["tol"],
+                            max_iter=fem["newton"]["max_iter"], progress=bar.update).arrays()
+    t_run = time.perf_counter()
+    _write_mesh(out, mesh, model, rc)
+    _write_history(out, hist, model)
+    t_fields = time.perf_counter()
+    n_fields = _write_fields(out, model, hist, fem["field_every"])
+    t_end = time.perf_counter()
+    g = out.require_group("law")
+    g.attrs["kind"] = law.kind
+    for k, v in law.params.items():
+        g.attrs[k] = v
+    st = model.solver.stats.as_dict()
+    g = out.require_group("solver")
+    g.attrs["mode"] = model.solver.mode
+    for k, v in st.items():
+        g.attrs[k] = v
+    timings = dict(model.timings, mesh=mesh_time, steps=t_run - t0 - mesh_time
+                   - sum(model.timings.values()), fields=t_end - t_fields, total=t_end - t0)
+    g.attrs["timings"] = json.dumps(timings)
+    F = hist["force"][-1]
+    return {"nodes": mesh.n_nodes, "cells": mesh.n_cells, "candidates": model.contact.n,
+            "steps": int(hist["time"].size - 1),
+            "newton_iterations": int(hist["iterations"].sum()),
+            "force_N": [float(x) for x in F], "mu_final": float(F[0] / F[2]) if F[2] > 0 else 0.0,
+            "factorizations": st["factorizations"], "fields": n_fields,
+            "wall_s": round(t_end - t0, 3)}
+
+
+def _write_mesh(out, mesh, model, rc):
+    cs = model.contact
+    put(out, "mesh/nodes", mesh.nodes, "mm", doc="undeformed node coordinates; pole at the "
+        "origin, centre (0, 0, R), top face z = R, plate z = 0")
+    put(out, "mesh/cells", mesh.cells, "-", doc="hexahedra, VTK ordering")
+    put(out, "mesh/contact_nodes", cs.nodes, "-", doc="node numbers of the contact candidates")
+    put(out, "mesh/contact_area", cs.area, "mm^2",
+        doc="tributary area projected on the plate (half model: symmetry-plane nodes half)")
+    put(out, "mesh/top", mesh.top, "-", doc="nodes of the pressed top face")
+    put(out, "mesh/symmetry", mesh.symmetry, "-", doc="nodes on the symmetry plane y = 0")
+    g = out["mesh"]
+    for k, v in mesh.quality.as_dict().items():
+        g.attrs[k] = v
+    g.attrs["radius"] = float(mesh.radius)
+    g.attrs["half"] = bool(mesh.half)
+    g.attrs["contact_radius"] = float(rc)
+    g.attrs["n_candidates"] = int(cs.n)
+    g.attrs["n_dofs_free"] = int(model.free.size)
+
+
+def _write_history(out, hist, model):
+    put(out, "time", hist["time"], "s", doc="step times; pressing on [0, t_press], then sliding")
+    put(out, "press", hist["press"], "mm", doc="pressing displacement of the top face")
+    put(out, "plate_x", hist["plate_x"], "mm", doc="plate position along +x")
+    put(out, "force", hist["force"], "N", doc="force of the plate on the whole hemisphere "
+        "(half model: x and z doubled, y = 0); x friction, z normal")
+    put(out, "contact/fn", hist["fn"], "MPa", doc="normal stress at the candidates")
+    put(out, "contact/ft", hist["ft"], "MPa", doc="friction stress on the rubber")
+    put(out, "contact/u", hist["u"], "mm", doc="tangential displacement of the plate "
+        "relative to the node, X e_x - (u_x, u_y)")
+    put(out, "contact/R", hist["R"], "-", doc="normal-sliding ratio (Coulomb: |ft|/(mu fn))")
+    put(out, "contact/p", hist["p"], "mm", doc="penetration -(z + u_z)")
+    dt = np.diff(hist["time"])
+    vel = np.zeros_like(hist["u"])
+    if dt.size:
+        vel[1:] = np.diff(hist["u"], axis=0) / dt[:, None, None]
+    put(out, "contact/velocity", vel, "mm/s", doc="sliding velocity du/dt (backward "
+        "differences; 0 at step 0)")
+    put(out, "contact/n_stick", hist["n_stick"], "-")
+    put(out, "contact/n_slip", hist["n_slip"], "-")
+    put(out, "contact/n_contact", hist["n_contact"], "-", doc="candidates with fn > 0")
+    put(out, "contact/area", hist["contact_area"], "mm^2",
+        doc="apparent contact area of the whole body (tributary areas of touching nodes)")
+    put(out, "newton/iterations", hist["iterations"], "-", doc="Newton corrections per step")
+    put(out, "newton/residual", hist["residual"], "-",
+        doc="final force residual relative to the contact reaction")
+    seqs = hist["residuals"]
+    offsets = np.r_[0, np.cumsum([len(s) for s in seqs])].astype(np.int64)
+    flat = np.concatenate([np.asarray(s, dtype=float) for s in seqs]) if seqs else np.zeros(0)
+    put(out, "newton/history", flat, "-", doc="relative residuals of every iteration")
+    put(out, "newton/history_offsets", offsets, "-",
+        doc="step k: history[offsets[k]:offsets[k+1]]")
+    put(out, "newton/cutbacks", hist["cutbacks"], "-", doc="failed attempts before the step")
+    put(out, "newton/wall", hist["wall"], "s", doc="wall time of the step")
+
+
+def _write_fields(out, model, hist, every):
+    """Displacement fields every ``every``-th step into ``displacement``; returns the count."""
+    from ..fem.analysis import displacement_fields
+
+    if every <= 0:
+        return 0
+    T = hist["time"].size
+    steps = np.unique(np.r_[np.arange(0, T, every), T - 1])
+    n = model.mesh.n_nodes
+    ds = out.create_dataset("displacement", shape=(steps.size, n, 3), dtype="f8",
+                            chunks=(1, n, 3))
+    ds.attrs["units"] = "mm"
+    ds.attrs["doc"] = "nodal displacements at the steps displacement_steps"
+    k = 0
+    for idx, u in displacement_fields(model, hist, every=every):
+        ds[k:k + idx.size] = u
+        k += idx.size
+    put(out, "displacement_steps", steps, "-", doc="step numbers of the displacement fields")
+    return int(steps.size)
+
+
+def finalize(out_path, cfg):
+    """Write ``<stem>_fields.xdmf`` (+ ``.h5``, ``.vtu``) next to the artifact.
+
+    Point data per stored step: ``displacement`` (mm), and on the candidates (zero elsewhere)
+    ``fn`` (MPa), ``ft`` (MPa, 3 components, z = 0) and ``R``.
+
+    Returns
+    -------
+    list of Path
+        The written files (empty when ``fem.xdmf`` is false or no field was stored).
+    """
+    import h5py
+
+    from ..fem.output import write_xdmf
+
+    fem = cfg["fem"]
+    if not fem["xdmf"] or fem["field_every"] <= 0:
+        return []
+    out_path = Path(out_path)
+    with h5py.File(out_path, "r") as f:
+        if "displacement" not in f:
+            return []
+        steps = f["displacement_steps"][()]
+        nodes, cells = f["mesh/nodes"][()], f["mesh/cells"][()]
+        cn = f["mesh/contact_nodes"][()]
+        disp = f["displacement"][()]
+        times = f["time"][()][steps]
+        fn_c, ft_c, R_c = (f[k][()][steps] for k in ("contact/fn", "contact/ft", "contact/R"))
+    n = nodes.shape[0]
+    fn = np.zeros((steps.size, n))
+    ft = np.zeros((steps.size, n, 3))
+    R = np.zeros((steps.size, n))
+    fn[:, cn] = fn_c
+    ft[:, cn, :2] = ft_c
+    R[:, cn] = R_c
+    target = out_path.with_name(out_path.stem + "_fields.xdmf")
+    return write_xdmf(target, nodes, cells, times, {"displacement": disp, "fn": fn, "ft": ft,
+                                                    "R": R})
