@@ -43,7 +43,7 @@ demo: $(STAMP)
 	$(BIN)/mmc fem configs/quick.yaml --fit $(DEMO)/fit.h5 -o $(DEMO)/fem.h5
 	$(BIN)/mmc localize configs/quick.yaml --fem $(DEMO)/fem.h5 --nft $(DEMO)/nft.h5 -o $(DEMO)/loc.h5
 	$(BIN)/mmc plot $(DEMO)/nft.h5 $(DEMO)/fit.h5 $(DEMO)/fem.h5 $(DEMO)/loc.h5 -d $(DEMO)/figures
-	@echo "demo outputs: $(DEMO)/{nft,fit,fem,loc}.h5, $(DEMO)/fem.xdmf (ParaView), $(DEMO)/figures/*.png"
+	@echo "demo outputs: $(DEMO)/{nft,fit,fem,loc}.h5, $(DEMO)/fem_fields.xdmf (ParaView), $(DEMO)/figures/*.png"
 
 bench: $(STAMP)
 	$(BIN)/python bench/nft.py
