@@ -53,6 +53,7 @@ bench: $(STAMP)
 # error against cost of every knob -> docs/accuracy.md (ACCURACY_FLAGS=--quick: a short version)
 accuracy: $(STAMP)
 	$(BIN)/python bench/accuracy.py $(ACCURACY_FLAGS)
+	cp bench/out/presets.json meso_macro/presets.json   # the rows `mmc <stage> --help` quotes
 
 clean:
 	rm -rf $(OUT) bench/out .pytest_cache

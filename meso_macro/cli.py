@@ -26,6 +26,20 @@ _PRESET_HELP = ("accuracy/speed preset applied under the config's own values: "
                 "fast | default | fine (measured error and cost: docs/accuracy.md)")
 
 
+def _preset_epilog(stage: str) -> str:
+    """The measured preset rows of docs/accuracy.md for ``stage`` (from presets.json)."""
+    try:
+        rows = json.loads((Path(__file__).with_name("presets.json")).read_text())[stage]
+    except (OSError, ValueError, KeyError):
+        return ""
+    lines = ["\b", "Presets (measured by bench/accuracy.py on the paper scene; docs/accuracy.md):"]
+    for name in ("fast", "default", "fine"):
+        r = rows.get(name)
+        if r:
+            lines.append(f"  {name:<8} {r['time_s']:>6.1f} s  {r['mem_mb']:>6.0f} MB  {r['error']}")
+    return "\n".join(lines)
+
+
 def _fail(code: int, message: str):
     click.echo(f"mmc: error: {message}", err=True)
     sys.exit(code)
@@ -142,7 +156,7 @@ def main():
     """
 
 
-@main.command()
+@main.command(epilog=_preset_epilog("nft"))
 @_stage_options
 @click.option("-o", "--output", "out", default="nft.h5", show_default=True,
               type=click.Path(dir_okay=False), help="artifact to write")
@@ -157,7 +171,7 @@ def nft(config, sets, preset, quiet, out):
     _report("nft", out, run_stage("nft", config, out, sets, preset, quiet))
 
 
-@main.command()
+@main.command(epilog=_preset_epilog("fit"))
 @_stage_options
 @click.option("--nft", "nft_path", required=True, type=click.Path(dir_okay=False),
               help="nft artifact to identify the law from")
@@ -173,7 +187,7 @@ def fit(config, sets, preset, quiet, nft_path, out):
     _report("fit", out, run_stage("fit", config, out, sets, preset, quiet, {"nft": nft_path}))
 
 
-@main.command()
+@main.command(epilog=_preset_epilog("fem"))
 @_stage_options
 @click.option("--fit", "fit_path", type=click.Path(dir_okay=False), default=None,
               help="fit artifact: subloading law with the fitted parameters")
@@ -203,7 +217,7 @@ def fem(config, sets, preset, quiet, fit_path, law, out):
     _report("fem", out, run_stage("fem", config, out, sets, preset, quiet, up))
 
 
-@main.command()
+@main.command(epilog=_preset_epilog("localize"))
 @_stage_options
 @click.option("--fem", "fem_path", required=True, type=click.Path(dir_okay=False),
               help="fem artifact whose contact-node histories drive the asperities")

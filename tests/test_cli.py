@@ -133,3 +133,13 @@ def test_config_prints_the_resolved_config(runner, tmp_path):
     r = runner.invoke(main, ["config", str(cfg), "--set", "material.E=2.0"])
     assert r.exit_code == 0
     assert yaml.safe_load(r.output)["material"]["E"] == 2.0
+
+
+@pytest.mark.parametrize("stage", ["nft", "fit", "fem", "localize"])
+def test_every_stage_help_quotes_the_measured_preset_rows(runner, stage):
+    """`mmc <stage> --help` lists fast/default/fine with time, memory and error."""
+    out = runner.invoke(main, [stage, "--help"]).output
+    assert "Presets (measured" in out
+    for p in ("fast", "default", "fine"):
+        assert any(line.strip().startswith(p) and " s " in line and "MB" in line
+                   for line in out.splitlines()), p
