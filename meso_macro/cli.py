@@ -22,8 +22,9 @@ import click
 from . import __version__
 from .errors import InputError, NumericalError
 
-_PRESET_HELP = ("accuracy/speed preset applied under the config's own values: "
-                "fast | default | fine (measured error and cost: docs/accuracy.md)")
+_PRESET_HELP = ("accuracy/speed preset fast | default | fine: sets its knobs over the config "
+                "file's values (--set still wins); measured error and cost below and in "
+                "docs/accuracy.md")
 
 
 def _preset_epilog(stage: str) -> str:

@@ -355,27 +355,32 @@ def _nest(parts, value):
 def resolve(raw: dict | None, overrides=(), where=None, preset: str | None = None) -> dict:
     """Resolve a raw mapping (from YAML) plus overrides into a checked config dict.
 
-    Order: schema defaults, then the preset (``preset`` argument, else the mapping's own
-    ``preset`` key, else ``--set preset=...``), then the mapping, then the overrides in order.
+    Order: schema defaults; a ``preset:`` key in the mapping applies under the mapping's own
+    values; then the mapping; then an explicit preset (the ``preset`` argument, i.e. the CLI's
+    ``--preset``, or ``--set preset=...``), which wins over the file's values of the keys it
+    sets (the user's latest word: ``mmc fem scene.yaml --preset fast`` is fast even when the
+    scene file spells out every knob); then the ``--set`` overrides in order.
     """
     raw = {} if raw is None else raw
     if not isinstance(raw, dict):
         raise ConfigError("the file must hold a YAML mapping of sections", path=where)
     ov = [(parse_override(o) if isinstance(o, str) else o) for o in overrides]
-    chosen = preset
-    if chosen is None:
-        for parts, value in ov:
-            if parts == ["preset"]:
-                chosen = value
-        if chosen is None:
-            chosen = raw.get("preset", "default")
-    chosen = check_value(chosen, SCHEMA["preset"], where, "preset")
-    cfg = default_config()
-    _merge(cfg, PRESETS[chosen], SCHEMA, "preset " + chosen)
-    _merge(cfg, raw, SCHEMA, where)
+    explicit = preset
     for parts, value in ov:
-        _merge(cfg, _nest(parts, value), SCHEMA, "--set")
-    cfg["preset"] = chosen
+        if parts == ["preset"]:
+            explicit = value
+    if explicit is not None:
+        explicit = check_value(explicit, SCHEMA["preset"], "--preset", "preset")
+    in_file = check_value(raw.get("preset", "default"), SCHEMA["preset"], where, "preset")
+    cfg = default_config()
+    _merge(cfg, PRESETS[in_file], SCHEMA, "preset " + in_file)
+    _merge(cfg, raw, SCHEMA, where)
+    if explicit is not None:
+        _merge(cfg, PRESETS[explicit], SCHEMA, "preset " + explicit)
+    for parts, value in ov:
+        if parts != ["preset"]:
+            _merge(cfg, _nest(parts, value), SCHEMA, "--set")
+    cfg["preset"] = explicit if explicit is not None else in_file
     _cross_checks(cfg, where)
     return cfg
 

@@ -89,6 +89,21 @@ def test_presets_apply_under_the_files_own_values():
     assert fine["nft"]["realizations"] == PRESETS["fine"]["nft"]["realizations"]
 
 
+def test_an_explicit_preset_wins_over_the_files_knobs_but_not_over_set(tmp_path):
+    """`--preset fine` on a scene file that spells out every knob still gives the fine knobs."""
+    from pathlib import Path
+
+    paper = Path(__file__).resolve().parents[1] / "configs" / "paper-rz20.yaml"
+    fine = load_config(paper, preset="fine")
+    assert fine["preset"] == "fine"
+    assert fine["nft"]["realizations"] == PRESETS["fine"]["nft"]["realizations"]
+    assert fine["fem"]["dt"] == PRESETS["fine"]["fem"]["dt"]
+    assert fine["fem"]["press"] == load_config(paper)["fem"]["press"]      # physics untouched
+    both = load_config(paper, ["nft.realizations=5"], preset="fine")
+    assert both["nft"]["realizations"] == 5
+    assert load_config(paper, ["preset=fast"])["nft"]["n_u"] == PRESETS["fast"]["nft"]["n_u"]
+
+
 def test_integers_given_as_whole_floats_become_ints_and_floats_stay_floats():
     cfg = resolve({"surface": {"n": 40.0, "rz": 0}})
     assert cfg["surface"]["n"] == 40 and isinstance(cfg["surface"]["n"], int)

@@ -425,20 +425,32 @@ def test_fit_refuses_a_frictionless_nft_naming_material_tau(tmp_path):
     assert not fit.exists()
 
 
-def test_fit_at_vanishing_tau_keeps_b_and_alpha_n(tmp_path):
+def test_fit_at_vanishing_tau_keeps_b_and_refuses_the_unresolvable_rise(tmp_path):
     """tau = 1e-9 MPa: the steady stress is tau Sr(fn) and Sr does not depend on tau, so b
-    and alpha_n = kn(fn_ref) equal those at tau = 0.4; everything stays finite."""
+    equals that at tau = 0.4; the slip onset tau A/k is far below the first sliding point, so
+    alpha_t and r are not identifiable and the stage refuses (exit 2, naming nft.n_u)."""
+    import h5py
+
+    from meso_macro.errors import InputError
+    from meso_macro.fit.identify import fit_b, steady_mask
+
     base = {"surface": {"n": 10, "side": 0.1},
-            "nft": {"fn": [0.05, 0.1, 0.25, 0.3], "n_u": 21, "realizations": 2}}
-    got = {}
+            "nft": {"fn": [0.05, 0.1, 0.25, 0.3], "n_u": 41, "realizations": 2}}
+    bs = {}
     for tau in (0.4, 1e-9):
         data = dict(base, material={"tau": tau})
         cfg, nft, fit = nft_then_fit(tmp_path, data, f"t{tau:g}")
-        s = run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
-        assert nonfinite_datasets(fit) == []
-        got[tau] = s["params"]
-    assert got[1e-9]["b"] == pytest.approx(got[0.4]["b"], rel=1e-6)
-    assert got[1e-9]["alpha_n"] == got[0.4]["alpha_n"]
+        with h5py.File(nft) as f:
+            u, ft = f["u"][()], f["ft_mean"][()]
+            bs[tau] = fit_b(f["fn"][()], ft[:, steady_mask(u, 0.1)].mean(axis=1), tau)[0]
+        if tau == 0.4:
+            run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+            assert nonfinite_datasets(fit) == []
+        else:
+            with pytest.raises(InputError, match="nft.n_u"):
+                run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+            assert not fit.exists()
+    assert bs[1e-9] == pytest.approx(bs[0.4], rel=1e-6)
 
 
 def test_fit_of_identical_asperities_lands_on_the_coulomb_limit(tmp_path):

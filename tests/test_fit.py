@@ -224,3 +224,22 @@ def test_cli_fit_in_process_with_the_real_nft_stage(tmp_path):
     r = run.invoke(cli.main, ["fit", str(cfg), "--nft", str(nft2), "-o",
                               str(tmp_path / "y.h5"), "-q", "--set", "nft.fn=[0.1, 0.25]"])
     assert r.exit_code == 2 and "nft.fn" in r.output, r.output
+
+
+def test_fit_refuses_a_curve_whose_rise_is_not_resolved(tmp_path):
+    """With n_u = 11 over 20 um the stick-to-slip rise (~4 um) holds < 4 points: r is not
+    identifiable, so fit exits 2 naming nft.n_u instead of returning a wrong r."""
+    import yaml
+    from click.testing import CliRunner
+
+    from meso_macro.cli import main
+
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(yaml.safe_dump({"surface": {"n": 20, "side": 0.2},
+                                   "nft": {"fn": [0.05, 0.1, 0.25], "realizations": 2,
+                                           "n_u": 11}}))
+    r = CliRunner()
+    assert r.invoke(main, ["nft", str(cfg), "-o", str(tmp_path / "n.h5"), "-q"]).exit_code == 0
+    res = r.invoke(main, ["fit", str(cfg), "--nft", str(tmp_path / "n.h5"), "-o",
+                          str(tmp_path / "f.h5"), "-q"])
+    assert res.exit_code == 2 and "nft.n_u" in res.stderr and not (tmp_path / "f.h5").exists()

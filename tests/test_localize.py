@@ -167,3 +167,33 @@ def test_an_fem_artifact_of_another_scene_is_refused_naming_the_key(tmp_path):
     r = CliRunner().invoke(main, ["localize", str(cfgp), "--fem", str(fem), "-o", str(out)])
     assert r.exit_code == 2 and not out.exists()
     assert "material.E" in r.stderr and "2.0" in r.stderr and "1.5" in r.stderr
+
+
+def test_subsampling_across_contact_onset_adds_no_spurious_friction(tmp_path):
+    """A node that touches late: with localize.subsample = 4 the friction stress at the kept
+    steps equals the full-history one (no slip from the displacement made before contact)."""
+    T = 41
+    k = np.arange(T)
+    fn = np.zeros((T, 1))
+    fn[14:, 0] = np.linspace(0.02, 0.2, T - 14)       # touches at step 14 (kept: 12, 16)
+    u = np.zeros((T, 1, 2))
+    # fast while out of contact (10 um a step, far beyond the slip onset), slow once touching
+    u[:, 0, 0] = np.where(k <= 13, -0.01 * (13 - k), 0.0005 * (k - 13))
+    fem = synthetic_fem(tmp_path / "fem.h5", fn, u)
+    res = {}
+    for k in (1, 4):
+        cfgp = _cfg_file(tmp_path)
+        out = tmp_path / f"loc{k}.h5"
+        run_stage("localize", cfgp, out, sets=[f"localize.subsample={k}"],
+                  upstream={"fem": fem}, quiet=True)
+        with h5py.File(out) as f:
+            res[k] = (f["time"][()], f["points/c/ft_meso"][()])
+    t1, f1 = res[1]
+    t4, f4 = res[4]
+    assert t4.size < t1.size
+    sel = np.searchsorted(t1, t4)
+    scale = np.abs(f1).max()
+    # nothing before onset; afterwards only the step-size error of the coarser path (without
+    # the onset steps the 10 um pre-contact jump would load the asperities to full sliding)
+    assert np.all(f4[t4 < 14] == 0.0)
+    assert np.max(np.abs(f4 - f1[sel])) <= 0.05 * scale

@@ -110,6 +110,10 @@ class FitResult:
 
 
 # ----------------------------------------------------------------------------- pieces
+#: Sliding points the rise of the reference curve must hold for alpha_t, r to be identifiable.
+MIN_RISE_POINTS = 4
+
+
 def check_levels(fn, fn_ref, path=None) -> tuple[int, int, float]:
     """Check the levels can constrain the fit and locate ``fn_ref`` among them.
 
@@ -411,6 +415,15 @@ def identify(fn, u, ft_meso, kn, kt, tau, fn_ref=0.25, evolution="cot", substeps
     at0 = float(at_ref(kt, loc))
     y_ref = at_ref(ft_meso, loc)
     fr = float(fn_ref)
+    # alpha_t and r live in the stick-to-slip rise of the curve: refuse to fit them from a
+    # curve whose rise is resolved by fewer than MIN_RISE_POINTS sliding points (a coarse n_u
+    # otherwise gives a wrong r with a deceptively small residual)
+    n_rise = int(np.count_nonzero((u > 0) & (y_ref < 0.95 * y_ref[-1])))
+    if n_rise < MIN_RISE_POINTS:
+        raise InputError(f"the stick-to-slip rise of the curve at fn_ref is resolved by only "
+                         f"{n_rise} sliding point(s) (needs >= {MIN_RISE_POINTS} below 95 % of "
+                         f"steady sliding): rerun nft with a larger nft.n_u or a smaller "
+                         f"nft.u_max", path=path, key="nft.n_u")
     at, r, info_t = fit_alpha_t_r(u, y_ref, fr, alpha_n, tau, b, evolution, at0, substeps)
     params = {"alpha_n": alpha_n, "alpha_t": at, "tau": float(tau), "b": b, "r": r,
               "evolution": evolution}

@@ -136,11 +136,46 @@ def _surface_config(cfg, upstream):
     return {"surface": cfg["surface"], "material": cfg["material"]}, "config"
 
 
-def _drive_node(surface, params, fn, u):
+def node_steps(fn_full, idx):
+    """The FE steps to drive one node with: the kept steps ``idx`` plus its contact changes.
+
+    Parameters
+    ----------
+    fn_full : ndarray, shape (T_full,)
+        The node's normal stress at every FE step.
+    idx : ndarray of int, shape (T,)
+        The sub-sampled steps (``localize.subsample``), sorted.
+
+    Returns
+    -------
+    steps : ndarray of int
+        Sorted union of ``idx`` and, at every change of the node's contact status, the steps
+        on both sides of it.
+    pos : ndarray of int, shape (T,)
+        Where each of ``idx`` sits in ``steps``.
+
+    Notes
+    -----
+    Sub-sampling across contact onset would otherwise apply the displacement a node made
+    while still out of contact as slip of the freshly touching asperities (a spurious friction
+    stress near the contact edge).  Keeping both sides of each change makes the driven history
+    see contact start (and end) where the FE saw it.
+    """
+    touching = fn_full > 0.0
+    change = np.flatnonzero(touching[1:] != touching[:-1])
+    steps = np.unique(np.r_[idx, change, change + 1])
+    return steps, np.searchsorted(steps, idx)
+
+
+def _drive_node(surface, params, fn_full, u_full, idx):
+    """Drive one node's full FE history, sub-sampled at ``idx`` (see :func:`node_steps`);
+    returns ``(ft (T, 2), sr (T,), d (T,))`` at the steps ``idx``."""
     from ..meso.kernel import drive, new_state
 
+    steps, pos = node_steps(fn_full, idx)
     q = new_state(surface.z.size)
-    return drive(q, surface.z, fn, u, params)
+    ft, sr, d = drive(q, surface.z, fn_full[steps], u_full[steps], params)
+    return ft[pos], sr[pos], d[pos]
 
 
 def run(cfg, out, upstream, progress):
@@ -178,7 +213,7 @@ def run(cfg, out, upstream, progress):
     for name, xy in bar:
         j, dist = nearest_node(hist, xy, name)
         fn, u, ftm = fn_all[:, j], u_all[:, j], ftm_all[:, j]
-        ft, sr, d = _drive_node(surface, params, fn, u)
+        ft, sr, d = _drive_node(surface, params, hist["fn"][:, j], hist["u"][:, j], idx)
         mag = np.linalg.norm(ft, axis=1)
         if times_cfg == "auto":
             (iA, iB, iC), steady = characteristic_times(time, plate_x, mag)
@@ -211,22 +246,21 @@ def run(cfg, out, upstream, progress):
         summary[name] = {"closure": c_ss, "node": node, "distance_mm": dist}
 
     if loc["all_nodes"]:
-        _all_nodes(out, surface, params, time, fn_all, u_all, ftm_all, hist, common_idx,
-                   progress)
+        _all_nodes(out, surface, params, time, idx, ftm_all, hist, common_idx, progress)
     return {"points": summary}
 
 
-def _all_nodes(out, surface, params, time, fn_all, u_all, ftm_all, hist, map_idx, progress):
+def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress):
     """Every contact node that ever touches: Sr(t), ft_meso(t) and closure per node."""
     from tqdm.auto import tqdm
 
-    touch = np.flatnonzero(np.any(fn_all > 0.0, axis=0))
+    touch = np.flatnonzero(np.any(hist["fn"][idx] > 0.0, axis=0))
     T = time.size
     sr = np.zeros((T, touch.size))
     ftm = np.zeros((T, touch.size, 2))
     clo = np.zeros(touch.size)
     for k, j in enumerate(tqdm(touch, desc="all nodes", unit="node", disable=not progress)):
-        ft, s, _ = _drive_node(surface, params, fn_all[:, j], u_all[:, j])
+        ft, s, _ = _drive_node(surface, params, hist["fn"][:, j], hist["u"][:, j], idx)
         sr[:, k], ftm[:, k] = s, ft
         clo[k] = closure(ft, ftm_all[:, j], map_idx[2])[1]
     g = out.create_group("field")
