@@ -1063,7 +1063,10 @@ def part_localize(quick):
     rows = []
     for name, j in pts.items():
         fn, u = hist["fn"][:, j], hist["u"][:, j]
-        (ft_full, _, _), t_full, _ = measure(drive, new_state(surf.z.size), surf.z, fn, u, prm)
+        def loc(f, uu):             # a fresh state per call (drive updates it in place)
+            return drive(new_state(surf.z.size), surf.z, f, uu, prm)
+
+        (ft_full, _, _), t_full, _ = measure(loc, fn, u, repeat=3)
         scale = float(np.max(np.linalg.norm(ft_full, axis=1)))
         # keep every step where this node's contact status changes (and the one before), so
         # that no increment carries displacement accumulated out of contact
@@ -1071,8 +1074,7 @@ def part_localize(quick):
         change = np.flatnonzero(on[1:] != on[:-1])
         for k in (1, 2, 4, 8, 16, 32):
             idx = np.unique(np.r_[np.arange(0, T, k), T - 1])       # as stages/localize.py
-            (ft, _, _), t, mem = measure(drive, new_state(surf.z.size), surf.z, fn[idx],
-                                         u[idx], prm)
+            (ft, _, _), t, mem = measure(loc, fn[idx], u[idx], repeat=3)
             e = np.linalg.norm(ft - ft_full[idx], axis=1)
             idx2 = np.unique(np.r_[idx, change, change + 1])
             ft2, _, _ = drive(new_state(surf.z.size), surf.z, fn[idx2], u[idx2], prm)

@@ -107,10 +107,17 @@ def loglog(path, title, xlabel, ylabel, series, guides=()):
         m = np.isfinite(x) & np.isfinite(y) & (y > 0) & (x > 0)
         if m.any():
             ax.loglog(x[m], y[m], "o-", label=lab, ms=4)
-    for s, x0, y0, lab in guides:
-        xs = np.array([x0, x0 * 10 ** (1.0 if s == 0 else min(2.0, 1.5 / max(abs(s), 0.5)))])
+    for s, lo, hi, x0, y0, lab in guides:
+        xs = np.geomspace(lo, hi, 2)
         ax.loglog(xs, y0 * (xs / x0) ** s, "k--", lw=0.8)
-        ax.text(xs[-1], y0 * (xs[-1] / x0) ** s, lab, fontsize=8, va="center")
+        ax.text(xs[-1], y0 * (xs[-1] / x0) ** s, lab, fontsize=8, va="bottom", ha="right")
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+    lo, hi = ax.get_xlim()
+    if hi / lo < 30:                     # less than ~1.5 decades: label the minor ticks too
+        ax.xaxis.set_minor_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.tick_params(axis="x", which="minor", labelsize=7)
+    else:
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=10)
@@ -124,11 +131,13 @@ def loglog(path, title, xlabel, ylabel, series, guides=()):
 
 
 def _guide(x, y, s):
-    x = [a for a, b in zip(x, y) if b and b > 0 and math.isfinite(b)]
-    y = [b for b in y if b and b > 0 and math.isfinite(b)]
-    if not x:
+    """A dashed line of slope ``s`` over the data's x range, through its largest-error point."""
+    pts = [(a, b) for a, b in zip(x, y) if b and b > 0 and math.isfinite(b) and a and a > 0]
+    if not pts:
         return []
-    return [(s, x[0], y[0], f"slope {s:g}")]
+    xa, ya = max(pts, key=lambda t: t[1])
+    xs = [a for a, _ in pts]
+    return [(s, min(xs), max(xs), xa, ya, f"slope {s:g}")]
 
 
 # ---------------------------------------------------------------- sections
@@ -504,7 +513,7 @@ def localize_section(res, figs):
          "keeps the steps where the node's contact status changes: without them, the first "
          "kept step in contact applies the displacement the node made *out of* contact as "
          "slip (a spurious friction stress that decays only with further sliding).", ""]
-    rows = [[r["point"], g(r["r_mm"]), r["subsample"], r["steps"], pct(r["err_max"]),
+    rows = [[r["point"], f"{r['r_mm']:.2f}", r["subsample"], r["steps"], pct(r["err_max"]),
              pct(r.get("err_slide_max")), pct(r["err_end"]), pct(r.get("err_max_aware")),
              g(r.get("steps_aware")), sec(r["time_s"]), g(r["time_ratio"])]
             for r in lo["rows"]]
