@@ -179,8 +179,9 @@ def header(res):
 def presets_section(res, presets):
     from meso_macro.config import PRESETS as P
     lines = ["## Choose a preset", "",
-             "`--preset fast | default | fine` on every stage (or `preset:` in the config; the "
-             "file's own values win over the preset). Error: what the preset leaves, measured "
+             "`--preset fast | default | fine` on every stage sets its knobs over the config "
+             "file's values (`--set` still wins); a `preset:` key in a config applies under "
+             "the file's own values. Error: what the preset leaves, measured "
              "as stated; time and memory: the whole `mmc <stage>` process on the paper scene "
              "(`bench/out/accuracy_work/scene.yaml`, rz = 20 µm, press 0.25 mm).", ""]
     rows = []
