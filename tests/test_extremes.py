@@ -667,14 +667,16 @@ def test_poisson_extremes_scale_the_pressing_force_like_e_star(tmp_path, fem_ref
 
 def test_a_time_step_of_1e_6_s_gives_the_single_step_answer_in_stick(tmp_path):
     """dt = 1e-6 s (100 steps of 1e-7 mm) against one step of 1e-4 s: in stick the response
-    is linear and path independent, so both end at the same forces (1e-7 relative)."""
+    is linear and path independent, so both end at the same forces up to the Newton tolerance
+    (fem.newton.tol = 1e-8 of the reaction per step: 1e-7 of Fz over the 100 steps)."""
     fine = fem_cfg(dt=1e-6, slide=1e-5)
     one = fem_cfg(dt=1e-4, slide=1e-5)
     _, hf, _ = run_fem(tmp_path, fine, "fine.h5")
     _, h1, _ = run_fem(tmp_path, one, "one.h5")
     assert_sane_fem(hf, mu=0.5)
     assert hf["time"].size - h1["time"].size == 99
-    np.testing.assert_allclose(hf["force"][-1], h1["force"][-1], rtol=1e-7, atol=1e-9)
+    np.testing.assert_allclose(hf["force"][-1], h1["force"][-1], rtol=0.0,
+                               atol=1e-7 * abs(h1["force"][-1, 2]))
     assert 0 < hf["force"][-1, 0] < 0.5 * hf["force"][-1, 2]
 
 

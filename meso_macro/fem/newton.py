@@ -41,9 +41,13 @@ with ``F`` the contact load (:func:`meso_macro.fem.contact.evaluate`), ``âˆ‚F/âˆ
     iteration: CHOLMOD with a reused symbolic analysis when the tangent is symmetric, SciPy's
     SuperLU on a METIS-preordered matrix when it is not (sliding nodes make ``k`` unsymmetric).
 
-Both solvers give the same converged solution; their iterates coincide during sliding (the
-refactorising one starts a pressing step from the previous ``u_f``, out of interior
-equilibrium, and may need one more iteration there).
+Both solvers take the same first iterate (the tangent predictor, or the extrapolation of two
+converged sliding steps, see :mod:`meso_macro.fem.analysis`) and, (1) and (2) being the same
+equations in affinely related unknowns, the same Newton iterates up to round-off; the tests
+check that they give the same history.  The line search of :func:`newton` breaks the
+two-cycles that open/closed and stick/slip switches of edge nodes cause.
+
+Units: forces N, displacements mm, stiffness N/mm, compliance mm/N.
 """
 from __future__ import annotations
 
