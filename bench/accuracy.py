@@ -51,24 +51,7 @@ PRESET_NAMES = ("fast", "default", "fine")
 MMC = str(Path(sys.executable).with_name("mmc"))
 
 # ============================================================================ measurement
-def _status_kb(key):
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1])
-    except OSError:
-        pass
-    return None
-
-
-def _reset_hwm():
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
+from procmem import reset_peak, status_kb  # noqa: E402  (bench/ is sys.path[0])
 
 
 def measure(fn, *args, repeat=1, **kwargs):
@@ -77,12 +60,12 @@ def measure(fn, *args, repeat=1, **kwargs):
     Time: best of ``repeat`` runs (the machine is shared: others only slow a run down).
     Memory: growth of the resident high-water mark over the first run, MB.
     """
-    rss0 = _status_kb("VmRSS")
-    ok = _reset_hwm()
+    rss0 = status_kb("VmRSS")
+    ok = reset_peak()
     t0 = time.perf_counter()
     res = fn(*args, **kwargs)
     best = time.perf_counter() - t0
-    hwm = _status_kb("VmHWM")
+    hwm = status_kb("VmHWM")
     mem = (hwm - rss0) / 1024.0 if (ok and hwm is not None and rss0 is not None) else float("nan")
     for _ in range(repeat - 1):
         t0 = time.perf_counter()

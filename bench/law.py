@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from meso_macro.friction.laws import make_law
+from procmem import reset_peak, status_kb  # bench/ is sys.path[0] when run as a script
 
 PRM = dict(alpha_n=60.0, alpha_t=35.0, tau=0.4, b=4.0, r=400.0)
 
@@ -148,23 +149,9 @@ def numpy_update(p, du, state, alpha_n, alpha_t, tau, b, r, evolution="cot", tan
 
 
 def _vm(key):
-    try:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        return None
-    return None
-
-
-def _reset_peak():
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
+    """A /proc/self/status field in bytes, or None."""
+    kb = status_kb(key)
+    return None if kb is None else kb * 1024
 
 
 def _variant(name, p, du, state, law, evolution):
@@ -192,7 +179,7 @@ def measure(name, n, evolution, repeat):
     _variant(name, p[:10], du[:10], state[:10], law, evolution)()  # compile / load cache
     f = _variant(name, p, du, state, law, evolution)
     base = _vm("VmRSS")
-    ok = _reset_peak()
+    ok = reset_peak()
     times, peak = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
