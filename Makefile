@@ -49,6 +49,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/nft.py
 	$(BIN)/python bench/law.py
 	$(BIN)/python bench/fem.py
+	$(BIN)/python bench/checkpoint.py
 
 # error against cost of every knob -> docs/accuracy.md (ACCURACY_FLAGS=--quick: a short version)
 accuracy: $(STAMP)
@@ -83,7 +84,7 @@ $(P)/fit-%.h5: configs/paper-%.yaml $(P)/nft-%.h5
 # fem-<rz>-p<press>.h5
 .SECONDEXPANSION:
 $(P)/fem-%.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fit-$$(word 1,$$(subst -p, ,$$*)).h5
-	$(MMC) fem $< --fit $(word 2,$^) --set fem.press=$(word 2,$(subst -p, ,$*)) -o $@ -q
+	$(MMC) fem $< --fit $(word 2,$^) --set fem.press=$(word 2,$(subst -p, ,$*)) -o $@ -q --resume
 
 $(P)/loc-%-center.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.h5 $(P)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
 	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 -o $@ -q

@@ -73,8 +73,8 @@ def put(group, name: str, data, units: str, **attrs):
 
 
 @contextlib.contextmanager
-def _deferred_interrupts():
-    """Hold SIGINT/SIGTERM during the final rename so it is never half-done."""
+def deferred_interrupts():
+    """Hold SIGINT/SIGTERM inside the block (a rename, a commit) and deliver them after it."""
     received = []
     handlers = {}
 
@@ -126,12 +126,41 @@ def atomic_artifact(path, stage: str, config_text: str, inputs=()):
     import h5py
 
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     recs = []
     for p in inputs:
         with h5py.File(p, "r") as f:
             sch = str(f.attrs.get("schema", ""))
         recs.append({"path": str(p), "sha256": sha256_file(p), "schema": sch})
+    with atomic_path(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.attrs["schema"] = schema_string(stage)
+            f.attrs["stage"] = stage
+            f.attrs["mmc_version"] = __version__
+            f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
+            f.attrs["config"] = config_text
+            f.attrs["config_sha256"] = sha256_text(config_text)
+            f.attrs["inputs"] = json.dumps(recs)
+            yield f
+
+
+@contextlib.contextmanager
+def atomic_path(path):
+    """A temporary path beside ``path``, renamed over it only if the block succeeds.
+
+    Yields
+    ------
+    pathlib.Path
+        The temporary file (created empty, with the umask's permissions) in ``path``'s
+        folder (created if missing).
+
+    Notes
+    -----
+    SIGTERM raises ``KeyboardInterrupt`` inside the block (so ``kill`` cleans up like
+    Ctrl-C); SIGINT/SIGTERM are held during the rename.  On any exception the temporary
+    file is removed and whatever was at ``path`` is untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     os.close(fd)
     umask = os.umask(0)
@@ -144,16 +173,8 @@ def atomic_artifact(path, stage: str, config_text: str, inputs=()):
         pass
     ok = False
     try:
-        with h5py.File(tmp, "w") as f:
-            f.attrs["schema"] = schema_string(stage)
-            f.attrs["stage"] = stage
-            f.attrs["mmc_version"] = __version__
-            f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")
-            f.attrs["config"] = config_text
-            f.attrs["config_sha256"] = sha256_text(config_text)
-            f.attrs["inputs"] = json.dumps(recs)
-            yield f
-        with _deferred_interrupts():
+        yield Path(tmp)
+        with deferred_interrupts():
             os.replace(tmp, path)
             ok = True
     finally:
@@ -221,12 +242,12 @@ def artifact_config(f) -> dict:
 SHARED_SECTIONS = ("surface", "material")
 
 
-def _diff(a, b, prefix=""):
+def first_difference(a, b, prefix=""):
     """First dotted key at which the nested dicts ``a`` and ``b`` differ (or None)."""
     for k in list(a) + [k for k in b if k not in a]:
         va, vb = a.get(k, "<missing>"), b.get(k, "<missing>")
         if isinstance(va, dict) and isinstance(vb, dict):
-            d = _diff(va, vb, f"{prefix}{k}.")
+            d = first_difference(va, vb, f"{prefix}{k}.")
             if d:
                 return d
         elif va != vb:
@@ -248,7 +269,7 @@ def check_upstream(cfg: dict, f, path) -> None:
     """
     up = artifact_config(f)
     for sec in SHARED_SECTIONS:
-        d = _diff({sec: cfg.get(sec, {})}, {sec: up.get(sec, {})})
+        d = first_difference({sec: cfg.get(sec, {})}, {sec: up.get(sec, {})})
         if d:
             key, mine, theirs = d
             raise ArtifactError(

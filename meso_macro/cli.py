@@ -57,8 +57,9 @@ def _guarded(fn):
             _fail(2, str(e))
         except NumericalError as e:
             _fail(1, f"numerical failure: {e}")
-        except KeyboardInterrupt:
-            _fail(130, "interrupted; no artifact written")
+        except KeyboardInterrupt as e:
+            note = getattr(e, "note", "")
+            _fail(130, "interrupted; no artifact written" + (f"; {note}" if note else ""))
         except PermissionError as e:
             _fail(2, f"{e.filename}: permission denied")
         except IsADirectoryError as e:
@@ -86,10 +87,12 @@ def _check_output(out: Path):
         raise InputError("the artifact path must end in .h5 or .hdf5", path=out, key="-o")
 
 
-def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstream=None):
+def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstream=None,
+              options=None):
     """Resolve the config, open the upstream artifacts, run ``stage``, publish ``out``.
 
-    Returns the stage's summary dict.  Library entry point used by the CLI and by tests.
+    ``options`` are passed to the stage's ``run`` as keywords.  Returns the stage's summary
+    dict.  Library entry point used by the CLI and by tests.
     """
     from .artifacts import atomic_artifact, check_lineage, check_upstream, open_artifact
     from .config import dump_config, load_config
@@ -111,7 +114,7 @@ def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstre
         with atomic_artifact(out, stage, dump_config(cfg), inputs=list(upstream.values())) as h5:
             h5.attrs["lineage"] = json.dumps(lin)
             t0 = time.perf_counter()
-            summary = mod.run(cfg, h5, opened, progress=not quiet)
+            summary = mod.run(cfg, h5, opened, progress=not quiet, **(options or {}))
             h5.attrs["wall_time_s"] = time.perf_counter() - t0
     finally:
         for f in opened.values():
@@ -196,13 +199,20 @@ def fit(config, sets, preset, quiet, nft_path, out):
               help="override fem.law.type; coulomb takes fem.law.{mu, alpha_n, alpha_t}")
 @click.option("-o", "--output", "out", default="fem.h5", show_default=True,
               type=click.Path(dir_okay=False), help="artifact to write")
+@click.option("--resume", is_flag=True,
+              help="continue from the checkpoint <output stem>.ckpt.h5 of an interrupted run "
+                   "(same config and --fit); starts from step 0 if there is none")
 @_guarded
-def fem(config, sets, preset, quiet, fit_path, law, out):
+def fem(config, sets, preset, quiet, fit_path, law, out, resume):
     """Rubber hemisphere pressed on a rigid plate and slid (implicit Newton FE).
 
     Pressing in fem.n_press steps, then the plate slides +x at fem.velocity for fem.slide mm
     with adaptive steps.  Writes the mesh, per-step forces, per-contact-node fn, ft, u, R, p,
     the Newton record, and an XDMF time series of the displacement beside the artifact.
+
+    Every fem.checkpoint_every seconds of wall time, and on Ctrl-C or kill, the last converged
+    step is saved to <output stem>.ckpt.h5; --resume continues from it and reproduces the
+    uninterrupted run step for step.  The checkpoint is removed when the artifact is written.
     """
     sets = list(sets)
     if law:
@@ -215,7 +225,8 @@ def fem(config, sets, preset, quiet, fit_path, law, out):
     if cfg["fem"]["law"]["type"] == "subloading" and not fit_path:
         raise InputError("the subloading law needs --fit fit.h5 (or use --law coulomb)",
                          path=config, key="fem.law.type")
-    _report("fem", out, run_stage("fem", config, out, sets, preset, quiet, up))
+    _report("fem", out, run_stage("fem", config, out, sets, preset, quiet, up,
+                                  options={"output": out, "resume": resume}))
 
 
 @main.command(epilog=_preset_epilog("localize"))

@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import difflib
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -132,6 +133,10 @@ SCHEMA: dict[str, dict] = {
                           "is always stored); 0: none (no XDMF)", 0, 1_000_000),
         "xdmf": Key(True, "bool", "-", "write <output>_fields.xdmf/.h5/.vtu for ParaView "
                     "next to the artifact (needs field_every > 0)"),
+        "checkpoint_every": _f(60.0, "s", "wall time between checkpoints of the last "
+                               "converged step to <output stem>.ckpt.h5 (also written on "
+                               "Ctrl-C/kill; removed on success; mmc fem --resume continues "
+                               "from it); 0: only on interrupt", 0.0, 1e9),
         "mesh": {
             "h_contact": _f(0.2, "mm", "element edge near the pole", 0.0, 1e3, lo_open=True),
             "r_refine": _f(3.0, "mm", "radius around the pole meshed at h_contact", 0.0, 1e4),
@@ -224,7 +229,13 @@ def _range_text(k: Key) -> str:
     return " and ".join(parts)
 
 
+#: Numbers YAML 1.1 (PyYAML) reads as strings: an exponent without a decimal point, ``1e-3``.
+_EXP_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
+
+
 def _check_number(v, k: Key, where, key):
+    if isinstance(v, str) and _EXP_NUMBER.fullmatch(v.strip()):
+        v = float(v)
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise ConfigError(f"{v!r} is not {_type_name(k)}"
                           + (f" ({_range_text(k)}, {k.unit})" if k.unit != "-" else ""),

@@ -30,3 +30,11 @@ class ArtifactError(InputError):
 
 class NumericalError(Exception):
     """A numerical failure that survived cut-back; the message says where (stage, step, time)."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C / SIGTERM after the stage saved what lets it continue (``note`` says how)."""
+
+    def __init__(self, note: str):
+        super().__init__(note)
+        self.note = note

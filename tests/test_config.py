@@ -110,6 +110,19 @@ def test_integers_given_as_whole_floats_become_ints_and_floats_stay_floats():
     assert isinstance(cfg["surface"]["rz"], float) and cfg["surface"]["rz"] == 0.0
 
 
+def test_exponent_numbers_without_a_decimal_point_are_numbers(tmp_path):
+    """PyYAML (YAML 1.1) reads ``1e-3`` as a string; a number key takes it as 0.001, in a
+    file, in --set and in lists; a word stays an error."""
+    p = tmp_path / "c.yaml"
+    p.write_text("fem:\n  dt: 1e-3\n  dt_min: 5E-7\nnft:\n  fn: [1e-2, 2.5e-1]\n")
+    cfg = load_config(p, ["fem.checkpoint_every=1e2", "surface.n=1e2"])
+    assert cfg["fem"]["dt"] == 1e-3 and cfg["fem"]["dt_min"] == 5e-7
+    assert cfg["nft"]["fn"] == [0.01, 0.25] and cfg["fem"]["checkpoint_every"] == 100.0
+    assert cfg["surface"]["n"] == 100 and isinstance(cfg["surface"]["n"], int)
+    with pytest.raises(ConfigError, match="fem.dt"):
+        resolve({"fem": {"dt": "1e-3 s"}})
+
+
 def test_missing_and_malformed_files_are_clear_one_line_errors(tmp_path):
     with pytest.raises(ConfigError, match="no such config file"):
         load_config(tmp_path / "nope.yaml")

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..artifacts import deferred_interrupts
 from ..errors import InputError, NumericalError
 from . import contact as _contact
 from .hex8 import stiffness
@@ -261,7 +262,7 @@ def _predict(solver, law, press, plate_x, committed):
 
 
 def run(model: Model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=None,
-        ring=None) -> History:
+        ring=None, checkpoint=None, resume=None) -> History:
     """Press, then slide, with adaptive steps.
 
     Parameters
@@ -276,6 +277,14 @@ def run(model: Model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=N
     ring : float, optional
         Width (mm) of the candidates' outer ring that must stay open (default: the mesh's
         ``h_contact``, else 5 % of the candidate radius).
+    checkpoint : meso_macro.fem.checkpoint.Checkpointer, optional
+        Saves a :class:`~meso_macro.fem.checkpoint.Snapshot` after a converged step when
+        ``checkpoint.due()``, and of the last converged step on ``KeyboardInterrupt``
+        (Ctrl-C, or SIGTERM inside an artifact writer) before re-raising it.
+    resume : meso_macro.fem.checkpoint.Snapshot, optional
+        Continue from this snapshot instead of the unloaded state (same model, law and
+        schedule as the run that wrote it): the recorded steps are kept and stepping goes
+        on from its phase, time, step size and committed state.
 
     Returns
     -------
@@ -301,7 +310,11 @@ def run(model: Model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=N
        the step is halved and retried from the same committed state (nothing was committed);
     3. on convergence: check the candidates' outer ring, commit the law state and ``u``,
        record the step; double ``h`` (up to ``h_max``) if it took at most
-       ``max(3, max_iter // 4)`` iterations.
+       ``max(3, max_iter // 4)`` iterations.  SIGINT/SIGTERM are held during record +
+       commit, so a step is never half-committed;
+    4. if ``checkpoint.due()``: save ``(phase, t, next h, committed, previous, history)``.
+       A resumed run starts at 1. of the next step with exactly that state, so it takes the
+       same steps with the same iterates as the uninterrupted run.
 
     The Newton reference force never falls below ``1e-6 E R²`` (no contact).  Step 0 records
     the unloaded state.
@@ -312,15 +325,37 @@ def run(model: Model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=N
     stepper = _Stepper(solver=solver, law=law, cs=cs, schedule=schedule, tol=tol,
                        max_iter=max_iter, ring=ring, progress=progress,
                        floor=FORCE_FLOOR * model.E * float(model.mesh.radius or 1.0) ** 2)
-    committed = Committed(x=solver.initial(), state=law.initial_state(cs.n), u=np.zeros((cs.n, 2)))
-    resp0 = _contact.evaluate(law, cs, np.zeros((cs.n, 3)), 0.0, committed.u, committed.state,
-                              tangent=False)
-    hist = History()
-    _record(hist, law, cs, 0.0, 0.0, 0.0, resp0, committed.x)
+    stepper.checkpoint = checkpoint
+    if resume is None:
+        committed = Committed(x=solver.initial(), state=law.initial_state(cs.n),
+                              u=np.zeros((cs.n, 2)))
+        resp0 = _contact.evaluate(law, cs, np.zeros((cs.n, 3)), 0.0, committed.u,
+                                  committed.state, tangent=False)
+        hist = History()
+        _record(hist, law, cs, 0.0, 0.0, 0.0, resp0, committed.x)
+        start = _Start(0, None, None, None)
+    else:
+        hist, committed = resume.history, resume.committed
+        start = _Start(resume.phase, resume.t, resume.h, resume.previous)
     with single_threaded_blas():
-        for phase in schedule.phases():
-            committed = stepper.phase(hist, committed, *phase)
+        for i, phase in enumerate(schedule.phases()):
+            if i < start.phase:
+                continue
+            at = start if i == start.phase else None
+            committed = stepper.phase(hist, committed, i, *phase, start=at)
+    if checkpoint is not None:
+        checkpoint.final = stepper.end         # what an interrupt from now on saves
     return hist
+
+
+@dataclass(frozen=True)
+class _Start:
+    """Where :meth:`_Stepper.phase` picks up (a resumed snapshot, or None: the phase start)."""
+
+    phase: int
+    t: float | None
+    h: float | None
+    previous: Committed | None
 
 
 @dataclass
@@ -336,6 +371,8 @@ class _Stepper:
     floor: float
     ring: float
     progress: object = None
+    checkpoint: object = None
+    end: object = None
 
     def attempt(self, committed, press, plate_x, previous=None):
         """Predictor + Newton for one step; raises NewtonError.
@@ -352,43 +389,69 @@ class _Stepper:
         return newton(self.solver.problem(self.law, press, plate_x, committed), x0,
                       tol=self.tol, max_iter=self.max_iter, floor=self.floor)
 
-    def phase(self, hist, committed, name, t0, t1, h_nom, h_max):
-        """Step from ``t0`` to ``t1`` (nominal step ``h_nom``, largest ``h_max``); returns the
-        last committed state."""
+    def phase(self, hist, committed, index, name, t0, t1, h_nom, h_max, start=None):
+        """Step from ``t0`` (or ``start.t``) to ``t1`` (nominal step ``h_nom``, largest
+        ``h_max``); returns the last committed state.
+
+        ``index`` is the phase's number (recorded in checkpoints).  A periodic checkpoint is
+        written after the step that made it due, and one of the last converged step when a
+        ``KeyboardInterrupt`` arrives (then re-raised).
+        """
+        from .checkpoint import Snapshot
+
         easy = max(3, self.max_iter // 4)
         t, h, cut, previous = t0, h_nom, 0, None
+        if start is not None and start.t is not None:
+            t, h, previous = start.t, start.h, start.previous
+        h_next = h                       # the step control's choice after the last commit
         wall0 = time.perf_counter()
-        while t1 - t > 1e-9 * h_nom:
-            h_try = t1 - t if t1 - (t + min(h, t1 - t)) < 1e-6 * h_nom else min(h, t1 - t)
-            t_new = t + h_try
-            press, plate_x = self.schedule.at(t_new)
-            try:
-                res = self.attempt(committed, press, plate_x,
-                                   previous if name == "slide" else None)
-            except NewtonError as err:
-                cut += 1
-                h = 0.5 * h_try
-                if h < self.schedule.dt_min:
-                    raise NumericalError(
-                        f"fem: {name} step {len(hist)} from t = {t:.6g} s to {t_new:.6g} s "
-                        f"(press {press:.4g} mm, plate at x = {plate_x:.4g} mm) failed after "
-                        f"{cut} cut-back(s), below fem.dt_min = {self.schedule.dt_min:g} s: "
-                        f"{err}") from None
-                continue
-            resp = res.final.response
-            _check_candidate_ring(self.cs, resp, self.ring, t_new)
-            previous = committed
-            committed = Committed(x=res.x, state=resp.state, u=resp.u, press=press,
-                                  plate_x=plate_x)
-            now = time.perf_counter()
-            _record(hist, self.law, self.cs, t_new, press, plate_x, resp, res.x, res, cut,
-                    now - wall0)
-            wall0, cut = now, 0
-            if self.progress is not None:
-                self.progress(t_new - t)
-            t = t_new
-            if res.iterations <= easy:
-                h = min(2.0 * h, h_max)
+
+        def snapshot():
+            return Snapshot(index, t, h_next, committed, previous, hist, len(hist) - 1,
+                            sum(hist.rows["wall"]))
+
+        try:
+            while t1 - t > 1e-9 * h_nom:
+                h_try = t1 - t if t1 - (t + min(h, t1 - t)) < 1e-6 * h_nom else min(h, t1 - t)
+                t_new = t + h_try
+                press, plate_x = self.schedule.at(t_new)
+                try:
+                    res = self.attempt(committed, press, plate_x,
+                                       previous if name == "slide" else None)
+                except NewtonError as err:
+                    cut += 1
+                    h = 0.5 * h_try
+                    if h < self.schedule.dt_min:
+                        raise NumericalError(
+                            f"fem: {name} step {len(hist)} from t = {t:.6g} s to {t_new:.6g} "
+                            f"s (press {press:.4g} mm, plate at x = {plate_x:.4g} mm) failed "
+                            f"after {cut} cut-back(s), below fem.dt_min = "
+                            f"{self.schedule.dt_min:g} s: {err}") from None
+                    continue
+                resp = res.final.response
+                _check_candidate_ring(self.cs, resp, self.ring, t_new)
+                now = time.perf_counter()
+                with deferred_interrupts():     # record + commit: all or nothing
+                    _record(hist, self.law, self.cs, t_new, press, plate_x, resp, res.x, res,
+                            cut, now - wall0)
+                    previous = committed
+                    committed = Committed(x=res.x, state=resp.state, u=resp.u, press=press,
+                                          plate_x=plate_x)
+                    dt_done, t, cut = t_new - t, t_new, 0
+                    if res.iterations <= easy:
+                        h = min(2.0 * h, h_max)
+                    h_next = h
+                wall0 = now
+                if self.progress is not None:
+                    self.progress(dt_done)
+                if self.checkpoint is not None and self.checkpoint.due():
+                    self.checkpoint.save(snapshot())
+                    wall0 = time.perf_counter()
+        except KeyboardInterrupt:
+            if self.checkpoint is not None and len(hist) > 1:
+                self.checkpoint.save(snapshot())
+            raise
+        self.end = snapshot()
         return committed
 
 

@@ -14,13 +14,19 @@ the whole body), ``newton/history`` + ``newton/history_offsets`` (every step's r
 sequence, step ``k`` is ``history[offsets[k]:offsets[k+1]]``), ``newton/cutbacks`` (T),
 ``newton/wall`` (T) s, ``mesh/top``, ``mesh/symmetry``, ``displacement`` (k,n,3) mm with
 ``displacement_steps`` (k) (every ``fem.field_every``-th step, chunked one step per chunk),
-attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters) and
-``solver`` (mode, backend, factorisations, back-solves, times).
+attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters),
+``solver`` (mode, backend, factorisations, back-solves, times) and ``checkpoint``
+(``resumed_from_step`` −1 or the step a ``--resume`` continued from, ``resumed_from_time``,
+``saves``, ``time_s`` spent writing checkpoints, ``every_s``).
 
-:func:`finalize` writes ``<output>_fields.xdmf`` (+ ``.h5``, ``.vtu``) for ParaView.
+Checkpoints: ``<output stem>.ckpt.h5`` beside the artifact (:mod:`meso_macro.fem.checkpoint`),
+every ``fem.checkpoint_every`` s of wall time and on Ctrl-C / SIGTERM; :func:`finalize` removes
+it once the artifact is published and writes ``<output>_fields.xdmf`` (+ ``.h5``, ``.vtu``) for
+ParaView.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import time
@@ -29,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from ..artifacts import put
-from ..errors import InputError
+from ..errors import InputError, Interrupted
 
 #: Datasets every fem artifact carries (interface.md).
 REQUIRED = ("mesh/nodes", "mesh/cells", "mesh/contact_nodes", "mesh/contact_area", "time",
@@ -85,7 +91,7 @@ def build(cfg):
     return mesh, model, rc, mesh_time
 
 
-def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
+def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=False) -> dict:
     """Run the FE analysis of ``cfg`` and write its datasets into the open artifact ``out``.
 
     Parameters
@@ -98,18 +104,27 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         ``{"fit": h5py.File}`` for the subloading law; nothing for ``fem.law.type=coulomb``.
     progress : bool
         tqdm bar on stderr over the simulated time.
+    output : path-like, optional
+        The artifact's final path; its checkpoint is ``<stem>.ckpt.h5`` beside it
+        (:func:`meso_macro.fem.checkpoint.checkpoint_path`).  None: no checkpointing.
+    resume : bool
+        Continue from that checkpoint if it exists (after checking it belongs to this config
+        and upstream artifact); start from step 0 (saying so) if it does not.
 
     Returns
     -------
     dict
         Summary: node/cell/candidate counts, steps, Newton iterations, final force and
-        friction coefficient, factorisations, wall times.
+        friction coefficient, factorisations, wall times, checkpoints written, the step a
+        resumed run continued from.
 
     Notes
     -----
-    mesh → model → :func:`meso_macro.fem.analysis.run` → datasets → displacement fields
-    (:func:`meso_macro.fem.analysis.displacement_fields`, block back-solves, written step by
-    step into the chunked dataset).
+    mesh → model → (checkpoint, if resuming) → :func:`meso_macro.fem.analysis.run` →
+    datasets → displacement fields (:func:`meso_macro.fem.analysis.displacement_fields`,
+    block back-solves, written step by step into the chunked dataset).  A Ctrl-C / SIGTERM
+    while stepping saves the last converged step and ends with
+    :class:`~meso_macro.errors.Interrupted` saying how to continue.
     """
     from ..fem.analysis import Schedule
     from ..fem.analysis import run as run_analysis
@@ -119,15 +134,34 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     t0 = time.perf_counter()
     mesh, model, rc, mesh_time = build(cfg)
     schedule = Schedule.from_config(fem)
-    with _bar(schedule.t_end, progress) as bar:
-        hist = run_analysis(model, law, schedule, tol=fem["newton"]["tol"],
-                            max_iter=fem["newton"]["max_iter"], progress=bar.update).arrays()
-    t_run = time.perf_counter()
-    _write_mesh(out, mesh, model, rc)
-    _write_history(out, hist, model)
-    t_fields = time.perf_counter()
-    n_fields = _write_fields(out, model, hist, fem["field_every"])
-    t_end = time.perf_counter()
+    ckpt, snap = _checkpointing(cfg, upstream, output, resume, model)
+    with _checkpoint_on_interrupt(ckpt):
+        with _bar(schedule.t_end, progress) as bar:
+            if snap is not None:
+                bar.update(snap.t)
+            hist = run_analysis(model, law, schedule, tol=fem["newton"]["tol"],
+                                max_iter=fem["newton"]["max_iter"], progress=bar.update,
+                                checkpoint=ckpt, resume=snap).arrays()
+        t_run = time.perf_counter()
+        _write_mesh(out, mesh, model, rc)
+        _write_history(out, hist, model)
+        n_fields = _write_fields(out, model, hist, fem["field_every"])
+        t_end = time.perf_counter()
+        timings = dict(model.timings, mesh=mesh_time, steps=t_run - t0 - mesh_time
+                       - sum(model.timings.values()), fields=t_end - t_run, total=t_end - t0)
+        st = _write_attrs(out, law, model, timings, ckpt, snap, fem["checkpoint_every"])
+    F = hist["force"][-1]
+    return {"nodes": mesh.n_nodes, "cells": mesh.n_cells, "candidates": model.contact.n,
+            "steps": int(hist["time"].size - 1),
+            "newton_iterations": int(hist["iterations"].sum()),
+            "force_N": [float(x) for x in F], "mu_final": float(F[0] / F[2]) if F[2] > 0 else 0.0,
+            "factorizations": st["factorizations"], "fields": n_fields,
+            "wall_s": round(t_end - t0, 3)} | _checkpoint_summary(ckpt, snap)
+
+
+def _write_attrs(out, law, model, timings, ckpt, snap, every_s):
+    """Groups ``law``, ``solver`` and ``checkpoint`` (attributes only); returns the solver
+    statistics."""
     g = out.require_group("law")
     g.attrs["kind"] = law.kind
     for k, v in law.params.items():
@@ -137,16 +171,72 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     g.attrs["mode"] = model.solver.mode
     for k, v in st.items():
         g.attrs[k] = v
-    timings = dict(model.timings, mesh=mesh_time, steps=t_run - t0 - mesh_time
-                   - sum(model.timings.values()), fields=t_end - t_fields, total=t_end - t0)
     g.attrs["timings"] = json.dumps(timings)
-    F = hist["force"][-1]
-    return {"nodes": mesh.n_nodes, "cells": mesh.n_cells, "candidates": model.contact.n,
-            "steps": int(hist["time"].size - 1),
-            "newton_iterations": int(hist["iterations"].sum()),
-            "force_N": [float(x) for x in F], "mu_final": float(F[0] / F[2]) if F[2] > 0 else 0.0,
-            "factorizations": st["factorizations"], "fields": n_fields,
-            "wall_s": round(t_end - t0, 3)}
+    g = out.require_group("checkpoint")
+    g.attrs["resumed_from_step"] = -1 if snap is None else snap.step
+    g.attrs["resumed_from_time"] = np.nan if snap is None else snap.t
+    g.attrs["saves"] = 0 if ckpt is None else ckpt.saves
+    g.attrs["time_s"] = 0.0 if ckpt is None else ckpt.time_s
+    g.attrs["every_s"] = every_s
+    return st
+
+def _checkpointing(cfg, upstream, output, resume, model):
+    """The run's :class:`~meso_macro.fem.checkpoint.Checkpointer` and the snapshot to resume
+    from (or None), with a note on stderr when a checkpoint is ignored or missing."""
+    import click
+
+    from ..artifacts import sha256_file
+    from ..config import dump_config
+    from ..fem import checkpoint as _ck
+
+    if output is None:
+        if resume:
+            raise InputError("resuming needs the artifact path (output=)", key="--resume")
+        return None, None
+    path = _ck.checkpoint_path(output)
+    ident = _ck.identity(cfg, {k: sha256_file(f.filename) for k, f in upstream.items()})
+    ckpt = _ck.Checkpointer(path, ident, cfg["fem"]["checkpoint_every"],
+                            config_text=dump_config(cfg))
+    if not path.exists():
+        if resume:
+            click.echo(f"mmc fem: no checkpoint at {path}; starting from step 0", err=True)
+        return ckpt, None
+    if not resume:
+        click.echo(f"mmc fem: ignoring the checkpoint {path} (pass --resume to continue from "
+                   "it); it is replaced by this run's", err=True)
+        return ckpt, None
+    snap = _ck.load(path, ident, model.solver.initial().size, model.contact.n)
+    ckpt.last_step = snap.step
+    click.echo(f"mmc fem: resuming from step {snap.step} (t = {snap.t:.6g} s) of {path}",
+               err=True)
+    return ckpt, snap
+
+
+@contextlib.contextmanager
+def _checkpoint_on_interrupt(ckpt):
+    """On Ctrl-C / SIGTERM: make sure the checkpoint holds the last converged step (the
+    finished stepping, if the signal came while writing the artifact) and raise
+    :class:`~meso_macro.errors.Interrupted` saying how to continue."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        if ckpt is None:
+            raise
+        if ckpt.final is not None:
+            ckpt.save(ckpt.final)
+        if ckpt.last_step is None:
+            raise
+        raise Interrupted(f"step {ckpt.last_step} is checkpointed in {ckpt.path}; rerun with "
+                          "--resume to continue from it") from None
+
+
+def _checkpoint_summary(ckpt, snap):
+    out = {}
+    if ckpt is not None and ckpt.saves:
+        out["checkpoints"] = ckpt.saves
+    if snap is not None:
+        out["resumed_from_step"] = snap.step
+    return out
 
 
 def _write_mesh(out, mesh, model, rc):
@@ -227,7 +317,8 @@ def _write_fields(out, model, hist, every):
 
 
 def finalize(out_path, cfg):
-    """Write ``<stem>_fields.xdmf`` (+ ``.h5``, ``.vtu``) next to the artifact.
+    """Remove the run's checkpoint; write ``<stem>_fields.xdmf`` (+ ``.h5``, ``.vtu``) next to
+    the artifact.
 
     Point data per stored step: ``displacement`` (mm), and on the candidates (zero elsewhere)
     ``fn`` (MPa), ``ft`` (MPa, 3 components, z = 0) and ``R``.
@@ -241,6 +332,9 @@ def finalize(out_path, cfg):
 
     from ..fem.output import write_xdmf
 
+    from ..fem.checkpoint import checkpoint_path
+
+    checkpoint_path(out_path).unlink(missing_ok=True)    # the artifact is published
     fem = cfg["fem"]
     if not fem["xdmf"] or fem["field_every"] <= 0:
         return []

@@ -1,0 +1,215 @@
+"""Benchmark of `mmc fem` checkpointing and `--resume` (issue 6).  Not a test.
+
+    .venv/bin/python bench/checkpoint.py [--scenes quick,paper] [--json bench/out/checkpoint.json]
+
+For each scene (those of ``bench/fem.py``), in one run on the same machine, one child process
+per variant (its own peak resident memory, ``ru_maxrss``):
+
+``off``        ``fem.checkpoint_every = 0``: no periodic checkpoint (the reference);
+``10 s``       the default cadence scaled down (every 10 s of wall time);
+``every step`` ``fem.checkpoint_every = 1e-9``: a checkpoint after every converged step, the
+               worst case (the whole history is rewritten each time);
+``resume``     interrupted (KeyboardInterrupt, as Ctrl-C) after half of the steps, then
+               ``--resume``: wall time of both parts, and the largest difference of any
+               dataset against ``off`` (expected: exactly 0).
+
+Columns: steps, checkpoints written, size of the last checkpoint (MB), mean time per checkpoint
+(ms), wall time of the stage, its ratio to ``off``, peak RSS.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+_spec = importlib.util.spec_from_file_location("bench_fem", ROOT / "bench" / "fem.py")
+_bench_fem = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(_bench_fem)
+SCENES, SUBLOADING = _bench_fem.SCENES, _bench_fem.SUBLOADING
+
+VARIANTS = {"off": 0.0, "10 s": 10.0, "every step": 1e-9, "resume": 0.0}
+
+
+class _StopAfter:
+    """Progress bar stand-in raising KeyboardInterrupt after ``n`` converged steps."""
+
+    def __init__(self, n):
+        self.n = n
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, dt):
+        self.n -= 1
+        if self.n < 0:
+            raise KeyboardInterrupt
+
+
+def _setup(tmp, scene, every):
+    from meso_macro.artifacts import atomic_artifact
+    from meso_macro.config import dump_config, resolve
+
+    data = json.loads(json.dumps(SCENES[scene]))
+    data["fem"]["checkpoint_every"] = every
+    data["fem"]["field_every"] = 0
+    cfg_path = tmp / "scene.yaml"
+    cfg_path.write_text(yaml.safe_dump(data))
+    upstream = {}
+    if data["fem"]["law"]["type"] == "subloading":
+        fit = tmp / "fit.h5"
+        with atomic_artifact(fit, "fit", dump_config(resolve(data))) as f:
+            g = f.create_group("params")
+            for k, v in SUBLOADING.items():
+                g.attrs[k] = v
+        upstream["fit"] = str(fit)
+    return cfg_path, upstream
+
+
+def _child(scene, variant, out_json, ref_path):
+    """One variant in this process; metrics to ``out_json`` (artifact kept at ``ref_path`` for
+    ``off``, compared against it for ``resume``)."""
+    import h5py
+
+    import meso_macro.stages.fem as stage
+    from meso_macro.cli import run_stage
+    from meso_macro.fem import checkpoint as ck
+
+    sizes, save_s = [], []
+    real_save = ck.save
+
+    def timed_save(path, *a, **k):
+        t0 = time.perf_counter()
+        real_save(path, *a, **k)
+        save_s.append(time.perf_counter() - t0)
+        sizes.append(os.path.getsize(path))
+    ck.save = timed_save
+    m = {"scene": scene, "variant": variant}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        cfg_path, upstream = _setup(tmp, scene, VARIANTS[variant])
+        out = tmp / "fem.h5"
+        opts = {"output": out, "resume": False}
+        t0 = time.perf_counter()
+        if variant == "resume":
+            with h5py.File(ref_path) as f:
+                half = int(f["time"].size // 2)
+            real_bar = stage._bar
+            stage._bar = lambda total, progress: _StopAfter(half)
+            try:
+                run_stage("fem", cfg_path, out, quiet=True, upstream=upstream, options=opts)
+            except KeyboardInterrupt:
+                pass
+            stage._bar = real_bar
+            m["interrupted_s"] = time.perf_counter() - t0
+            t1 = time.perf_counter()
+            summary = run_stage("fem", cfg_path, out, quiet=True, upstream=upstream,
+                                options={"output": out, "resume": True})
+            m["resumed_s"] = time.perf_counter() - t1
+            m["resumed_from_step"] = summary.get("resumed_from_step")
+        else:
+            summary = run_stage("fem", cfg_path, out, quiet=True, upstream=upstream,
+                                options=opts)
+        m["wall_s"] = time.perf_counter() - t0
+        with h5py.File(out) as f:
+            m["steps"] = int(f["time"].size - 1)
+            m["saves"] = int(f["checkpoint"].attrs["saves"])
+            if variant == "resume":
+                m["max_abs_diff"] = _max_diff(ref_path, f)
+        if variant == "off":
+            os.replace(out, ref_path)
+    m["checkpoints"] = len(save_s)
+    m["ckpt_mb"] = sizes[-1] / 1e6 if sizes else 0.0
+    m["save_ms"] = 1e3 * float(np.mean(save_s)) if save_s else 0.0
+    m["save_total_s"] = float(np.sum(save_s))
+    m["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    Path(out_json).write_text(json.dumps(m))
+
+
+def _max_diff(ref_path, f):
+    import h5py
+
+    worst = 0.0
+    with h5py.File(ref_path) as r:
+        names = []
+        r.visit(lambda n: names.append(n) if isinstance(r[n], h5py.Dataset) else None)
+        for n in names:
+            if n == "newton/wall":
+                continue
+            a, b = np.asarray(r[n][()], float), np.asarray(f[n][()], float)
+            if a.shape != b.shape:
+                return float("inf")
+            if a.size:
+                worst = max(worst, float(np.max(np.abs(a - b))))
+    return worst
+
+
+def _run(scene, variant, ref_path):
+    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
+        out_json = tf.name
+    subprocess.run([sys.executable, __file__, "--child", scene, variant, out_json,
+                    str(ref_path)], check=True, cwd=ROOT)
+    m = json.loads(Path(out_json).read_text())
+    os.unlink(out_json)
+    return m
+
+
+def _table(rows):
+    head = (f"{'scene':6} {'variant':11} {'steps':>5} {'ckpts':>5} {'ckpt MB':>8} "
+            f"{'ms/ckpt':>8} {'wall s':>7} {'/off':>6} {'RSS MB':>7}  note")
+    lines = [head, "-" * len(head)]
+    off = {r["scene"]: r["wall_s"] for r in rows if r["variant"] == "off"}
+    for r in rows:
+        note = ""
+        if r["variant"] == "resume":
+            note = (f"stopped {r['interrupted_s']:.1f} s + resumed from step "
+                    f"{r['resumed_from_step']} {r['resumed_s']:.1f} s; max |diff| "
+                    f"{r['max_abs_diff']:.1e}")
+        lines.append(f"{r['scene']:6} {r['variant']:11} {r['steps']:5d} {r['checkpoints']:5d} "
+                     f"{r['ckpt_mb']:8.2f} {r['save_ms']:8.1f} {r['wall_s']:7.1f} "
+                     f"{r['wall_s'] / off[r['scene']]:6.2f} {r['peak_rss_mb']:7.0f}  {note}")
+    return "\n".join(lines)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--scenes", default="quick,paper")
+    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "checkpoint.json"))
+    a = ap.parse_args(argv)
+    rows = []
+    with tempfile.TemporaryDirectory() as keep:
+        for scene in a.scenes.split(","):
+            ref = Path(keep) / f"{scene}-off.h5"
+            for variant in VARIANTS:
+                rows.append(_run(scene, variant, ref))
+                print(f"  {scene} {variant}: {rows[-1]['wall_s']:.1f} s", file=sys.stderr)
+    print(_table(rows))
+    out = Path(a.json)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"machine": {"cpus": os.cpu_count(), "python": sys.version,
+                                           "platform": platform.platform(),
+                                           "load_avg": os.getloadavg()},
+                               "rows": rows}, indent=1))
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) > 1 and sys.argv[1] == "--child":
+        _child(sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5])
+    else:
+        main()

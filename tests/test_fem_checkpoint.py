@@ -1,0 +1,292 @@
+"""`mmc fem` checkpoints and `--resume`: an interrupted run continues from its last converged
+step and reproduces the uninterrupted run step for step; a checkpoint of another run is refused.
+"""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from meso_macro.cli import main
+from meso_macro.config import resolve
+from meso_macro.errors import InputError
+from meso_macro.fem import checkpoint as ck
+from meso_macro.fem.analysis import Schedule
+from meso_macro.fem.analysis import run as run_analysis
+from meso_macro.friction.laws import make_law
+from meso_macro.stages.fem import build
+
+SCENE = {"fem": {"press": 0.25, "slide": 0.4, "dt": 0.05, "dt_max": 0.1, "n_press": 3,
+                 "field_every": 0,
+                 "mesh": {"h_contact": 0.5, "r_refine": 2.5, "h_far": 3.0},
+                 "law": {"type": "coulomb", "mu": 0.5}}}
+
+LAWS = {"coulomb": dict(mu=0.5, alpha_n=300.0, alpha_t=300.0),
+        "subloading": dict(alpha_n=60.0, alpha_t=40.0, tau=0.4, b=6.0, r=400.0)}
+
+#: History fields that depend on the machine's timing, not on the mechanics.
+TIMING = ("wall",)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    cfg = resolve(SCENE)
+    _, model, _, _ = build(cfg)
+    return cfg, model, Schedule.from_config(cfg["fem"])
+
+
+def _interrupt_at(t_stop):
+    """A progress callback that raises KeyboardInterrupt once simulated time passes t_stop."""
+    clock = {"t": 0.0}
+
+    def progress(dt):
+        clock["t"] += dt
+        if clock["t"] > t_stop:
+            raise KeyboardInterrupt
+    return progress
+
+
+def _every_step(path):
+    return ck.Checkpointer(path, {"config": {}, "upstream": {}}, 1.0, clock=iter(range(10**6)).__next__)
+
+
+@pytest.mark.parametrize("kind", ["coulomb", "subloading"])
+def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_history(
+        tmp_path, scene, kind):
+    """Stepping is deterministic and the checkpoint holds the committed state (x, law state,
+    u), the one before it (extrapolation predictor), the next step size and every recorded
+    step: the resumed history equals the uninterrupted one exactly, field by field."""
+    cfg, model, schedule = scene
+    law = make_law(kind, **LAWS[kind])
+    ref = run_analysis(model, law, schedule).arrays()
+    path = tmp_path / "run.ckpt.h5"
+    t_stop = schedule.t_press + 0.45 * (schedule.t_end - schedule.t_press)
+    with pytest.raises(KeyboardInterrupt):
+        run_analysis(model, law, schedule, progress=_interrupt_at(t_stop),
+                     checkpoint=ck.Checkpointer(path, {"config": {}, "upstream": {}}, 0.0))
+    snap = ck.load(path, {"config": {}, "upstream": {}}, model.solver.initial().size,
+                   model.contact.n)
+    assert schedule.t_press < snap.t < schedule.t_end and snap.phase == 1
+    assert snap.previous is not None and 3 < snap.step < ref["time"].size - 1
+    out = run_analysis(model, law, schedule, resume=snap).arrays()
+    assert out["time"].size == ref["time"].size
+    for k, v in ref.items():
+        if k in TIMING:
+            continue
+        if k == "residuals":
+            assert out[k] == v
+        else:
+            np.testing.assert_array_equal(out[k], v, err_msg=k)
+
+
+def test_periodic_checkpoints_are_written_when_due_and_each_step_once(tmp_path, scene):
+    """An injected clock that advances 1 s per call with every_s = 1: every converged step is
+    due; the file always holds the last one, and a second save of that step is skipped."""
+    cfg, model, schedule = scene
+    law = make_law("coulomb", **LAWS["coulomb"])
+    path = tmp_path / "c.ckpt.h5"
+    ckpt = _every_step(path)
+    hist = run_analysis(model, law, schedule, checkpoint=ckpt).arrays()
+    T = hist["time"].size
+    assert ckpt.saves == T - 1 and ckpt.last_step == T - 1
+    ckpt.save(ckpt.final)
+    assert ckpt.saves == T - 1
+    with h5py.File(path) as f:
+        assert f.attrs["kind"] == ck.KIND and f.attrs["step"] == T - 1
+        np.testing.assert_array_equal(f["history/time"][()], hist["time"])
+        assert f.attrs["t"] == pytest.approx(schedule.t_end)
+
+
+def test_disabled_periodic_checkpoints_are_never_due(tmp_path):
+    """fem.checkpoint_every = 0: only an interrupt writes a checkpoint."""
+    c = ck.Checkpointer(tmp_path / "x.ckpt.h5", {}, 0.0, clock=iter(range(10**6)).__next__)
+    assert not any(c.due() for _ in range(100))
+
+
+# ---------------------------------------------------------------- through the CLI
+def _write(tmp_path, data=SCENE, name="fem.yaml"):
+    p = tmp_path / name
+    p.write_text(yaml.safe_dump(data))
+    return p
+
+
+def _mmc(*args):
+    return CliRunner().invoke(main, [str(a) for a in args])
+
+
+def _same_artifacts(a, b):
+    """Every dataset equal except the step wall times."""
+    with h5py.File(a) as fa, h5py.File(b) as fb:
+        names = []
+        fa.visit(lambda n: names.append(n) if isinstance(fa[n], h5py.Dataset) else None)
+        for n in names:
+            if n == "newton/wall":
+                continue
+            np.testing.assert_array_equal(fa[n][()], fb[n][()], err_msg=n)
+        return len(names)
+
+
+class _StopBar:
+    """A progress bar whose ``update`` raises KeyboardInterrupt after ``n`` updates."""
+
+    def __init__(self, n):
+        self.n = n
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, dt):
+        self.n -= 1
+        if self.n < 0:
+            raise KeyboardInterrupt
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    d = tmp_path_factory.mktemp("ref")
+    r = _mmc("fem", _write(d), "-o", d / "ref.h5", "-q")
+    assert r.exit_code == 0, r.stderr
+    return d / "ref.h5"
+
+
+def test_ctrl_c_writes_a_checkpoint_and_resume_completes_the_same_artifact(
+        tmp_path, reference, monkeypatch):
+    """Ctrl-C after step 9 is committed (mid-slide; pressing is steps 1-3): exit 130, no
+    artifact, the message says how to continue; `--resume` continues from step 9, writes the artifact equal to the uninterrupted one and
+    removes the checkpoint."""
+    cfg, out = _write(tmp_path), tmp_path / "fem.h5"
+    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: _StopBar(8))
+    r = _mmc("fem", cfg, "-o", out, "-q", "--set", "fem.checkpoint_every=0")
+    assert r.exit_code == 130
+    assert "--resume" in r.stderr and "step 9 is checkpointed" in r.stderr
+    assert not out.exists() and (tmp_path / "fem.ckpt.h5").exists()
+    monkeypatch.undo()
+    r = _mmc("fem", cfg, "-o", out, "-q", "--resume")
+    assert r.exit_code == 0, r.stderr
+    assert "resuming from step 9" in r.stderr and "resumed_from_step=9" in r.stdout
+    assert not (tmp_path / "fem.ckpt.h5").exists()
+    assert _same_artifacts(reference, out) > 15
+    with h5py.File(out) as f:
+        assert f["checkpoint"].attrs["resumed_from_step"] == 9
+
+
+def test_an_interrupt_while_writing_the_artifact_checkpoints_the_finished_stepping(
+        tmp_path, reference, monkeypatch):
+    """A kill after the last step (while the fields are written) keeps all the stepping: the
+    resumed run takes no step and writes the same artifact."""
+    cfg, out = _write(tmp_path), tmp_path / "fem.h5"
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr("meso_macro.stages.fem._write_fields", boom)
+    r = _mmc("fem", cfg, "-o", out, "-q")
+    assert r.exit_code == 130 and not out.exists()
+    monkeypatch.undo()
+    with h5py.File(reference) as f:
+        T = f["time"].size
+    r = _mmc("fem", cfg, "-o", out, "-q", "--resume")
+    assert r.exit_code == 0 and f"resumed_from_step={T - 1}" in r.stdout
+    _same_artifacts(reference, out)
+
+
+def _interrupted(tmp_path, monkeypatch, cfg):
+    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: _StopBar(6))
+    r = _mmc("fem", cfg, "-o", tmp_path / "fem.h5", "-q")
+    monkeypatch.undo()
+    assert r.exit_code == 130 and (tmp_path / "fem.ckpt.h5").exists()
+    return tmp_path / "fem.ckpt.h5"
+
+
+def test_resume_refuses_a_checkpoint_of_another_config_naming_the_key(tmp_path, monkeypatch):
+    """A physical key changed since the checkpoint (fem.press): exit 2, one line naming the
+    key and both values; the checkpoint is kept."""
+    ckpt = _interrupted(tmp_path, monkeypatch, _write(tmp_path))
+    before = ckpt.read_bytes()
+    r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q", "--resume",
+             "--set", "fem.press=0.3")
+    assert r.exit_code == 2 and "fem.press" in r.stderr and "0.25" in r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert ckpt.read_bytes() == before and not (tmp_path / "fem.h5").exists()
+
+
+def test_resume_accepts_changes_of_output_only_keys(tmp_path, monkeypatch):
+    """fem.field_every, fem.xdmf and fem.checkpoint_every only shape the output: allowed."""
+    _interrupted(tmp_path, monkeypatch, _write(tmp_path))
+    r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q", "--resume",
+             "--set", "fem.field_every=2", "--set", "fem.checkpoint_every=5")
+    assert r.exit_code == 0, r.stderr
+    with h5py.File(tmp_path / "fem.h5") as f:
+        assert f["checkpoint"].attrs["resumed_from_step"] == 7 and "displacement" in f
+
+
+def test_resume_refuses_a_checkpoint_made_with_another_fit_artifact(tmp_path, scene):
+    """Identity = config + SHA-256 of each upstream artifact: another --fit is refused,
+    naming the option."""
+    cfg, model, schedule = scene
+    path = tmp_path / "fem.ckpt.h5"
+    ckpt = ck.Checkpointer(path, ck.identity(cfg, {"fit": "a" * 64}), 0.0)
+    with pytest.raises(KeyboardInterrupt):
+        run_analysis(model, make_law("coulomb", **LAWS["coulomb"]), schedule,
+                     progress=_interrupt_at(schedule.t_press + 0.1), checkpoint=ckpt)
+    with pytest.raises(InputError, match="--fit"):
+        ck.load(path, ck.identity(cfg, {"fit": "b" * 64}), model.solver.initial().size,
+                model.contact.n)
+    assert ck.load(path, ck.identity(cfg, {"fit": "a" * 64}), model.solver.initial().size,
+                   model.contact.n).step > 3
+
+
+def test_a_damaged_checkpoint_is_refused_in_one_line(tmp_path):
+    (tmp_path / "fem.ckpt.h5").write_bytes(b"\x89HDF not really")
+    r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q", "--resume")
+    assert r.exit_code == 2 and "fem.ckpt.h5" in r.stderr and "without --resume" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_resume_without_a_checkpoint_starts_from_step_0_and_says_so(tmp_path, reference):
+    r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q", "--resume")
+    assert r.exit_code == 0 and "no checkpoint" in r.stderr
+    _same_artifacts(reference, tmp_path / "fem.h5")
+
+
+def test_a_run_without_resume_ignores_and_replaces_an_old_checkpoint(tmp_path, monkeypatch):
+    _interrupted(tmp_path, monkeypatch, _write(tmp_path))
+    r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q")
+    assert r.exit_code == 0 and "ignoring the checkpoint" in r.stderr
+    assert not (tmp_path / "fem.ckpt.h5").exists()
+    with h5py.File(tmp_path / "fem.h5") as f:
+        assert f["checkpoint"].attrs["resumed_from_step"] == -1
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
+def test_a_killed_process_resumes_to_the_uninterrupted_artifact(tmp_path, reference, sig):
+    """A real signal to a real process, mid-run: the commit of a step is never torn (signals
+    are held while a step is recorded and committed), so the resumed artifact is the same."""
+    data = yaml.safe_load(yaml.safe_dump(SCENE))
+    cfg, out = _write(tmp_path, data), tmp_path / "fem.h5"
+    cmd = [sys.executable, "-m", "meso_macro.cli", "fem", str(cfg), "-o", str(out), "-q",
+           "--set", "fem.checkpoint_every=0.02"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    t0, ckpt = time.monotonic(), tmp_path / "fem.ckpt.h5"
+    while not ckpt.exists() and proc.poll() is None and time.monotonic() - t0 < 120:
+        time.sleep(0.01)
+    if proc.poll() is None:
+        os.kill(proc.pid, sig)
+    _, err = proc.communicate(timeout=120)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before the signal arrived")
+    assert proc.returncode == 130 and "Traceback" not in err and not out.exists(), err
+    assert ckpt.exists() and "--resume" in err
+    r = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "resumed_from_step=" in r.stdout and not ckpt.exists()
+    _same_artifacts(reference, out)
