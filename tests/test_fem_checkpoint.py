@@ -245,6 +245,35 @@ def test_resume_refuses_a_checkpoint_made_with_another_fit_artifact(tmp_path, sc
                    model.contact.n).step > 3
 
 
+def _fit_artifact(path, cfg, r):
+    from meso_macro.artifacts import atomic_artifact
+    from meso_macro.config import dump_config
+
+    with atomic_artifact(path, "fit", dump_config(cfg)) as f:
+        g = f.create_group("params")
+        for k, v in dict(LAWS["subloading"], r=r, fn_ref=0.25, evolution="cot").items():
+            g.attrs[k] = v
+    return path
+
+
+def test_the_cli_refuses_to_resume_with_another_fit_artifact(tmp_path, monkeypatch):
+    """Subloading run interrupted with fit A; `--resume --fit B` exits 2 naming --fit; with
+    fit A it resumes."""
+    data = yaml.safe_load(yaml.safe_dump(SCENE))
+    data["fem"]["law"] = {"type": "subloading"}
+    cfg_file = _write(tmp_path, data)
+    fit_a = _fit_artifact(tmp_path / "fit_a.h5", resolve(data), 400.0)
+    fit_b = _fit_artifact(tmp_path / "fit_b.h5", resolve(data), 500.0)
+    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: _StopBar(6))
+    r = _mmc("fem", cfg_file, "--fit", fit_a, "-o", tmp_path / "fem.h5", "-q")
+    monkeypatch.undo()
+    assert r.exit_code == 130 and (tmp_path / "fem.ckpt.h5").exists()
+    r = _mmc("fem", cfg_file, "--fit", fit_b, "-o", tmp_path / "fem.h5", "-q", "--resume")
+    assert r.exit_code == 2 and "--fit" in r.stderr and "Traceback" not in r.stderr
+    r = _mmc("fem", cfg_file, "--fit", fit_a, "-o", tmp_path / "fem.h5", "-q", "--resume")
+    assert r.exit_code == 0 and "resumed_from_step=7" in r.stdout, r.stderr
+
+
 def test_a_damaged_checkpoint_is_refused_in_one_line(tmp_path):
     (tmp_path / "fem.ckpt.h5").write_bytes(b"\x89HDF not really")
     r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q", "--resume")

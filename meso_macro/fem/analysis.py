@@ -333,29 +333,17 @@ def run(model: Model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=N
                                   committed.state, tangent=False)
         hist = History()
         _record(hist, law, cs, 0.0, 0.0, 0.0, resp0, committed.x)
-        start = _Start(0, None, None, None)
     else:
         hist, committed = resume.history, resume.committed
-        start = _Start(resume.phase, resume.t, resume.h, resume.previous)
+    first = 0 if resume is None else resume.phase
     with single_threaded_blas():
         for i, phase in enumerate(schedule.phases()):
-            if i < start.phase:
-                continue
-            at = start if i == start.phase else None
-            committed = stepper.phase(hist, committed, i, *phase, start=at)
+            if i >= first:
+                committed = stepper.phase(hist, committed, i, *phase,
+                                          start=resume if i == first else None)
     if checkpoint is not None:
         checkpoint.final = stepper.end         # what an interrupt from now on saves
     return hist
-
-
-@dataclass(frozen=True)
-class _Start:
-    """Where :meth:`_Stepper.phase` picks up (a resumed snapshot, or None: the phase start)."""
-
-    phase: int
-    t: float | None
-    h: float | None
-    previous: Committed | None
 
 
 @dataclass
@@ -390,8 +378,9 @@ class _Stepper:
                       tol=self.tol, max_iter=self.max_iter, floor=self.floor)
 
     def phase(self, hist, committed, index, name, t0, t1, h_nom, h_max, start=None):
-        """Step from ``t0`` (or ``start.t``) to ``t1`` (nominal step ``h_nom``, largest
-        ``h_max``); returns the last committed state.
+        """Step from ``t0`` to ``t1`` (nominal step ``h_nom``, largest ``h_max``), or on from
+        the snapshot ``start`` (its ``t``, ``h`` and ``previous``); returns the last committed
+        state.
 
         ``index`` is the phase's number (recorded in checkpoints).  A periodic checkpoint is
         written after the step that made it due, and one of the last converged step when a
@@ -401,7 +390,7 @@ class _Stepper:
 
         easy = max(3, self.max_iter // 4)
         t, h, cut, previous = t0, h_nom, 0, None
-        if start is not None and start.t is not None:
+        if start is not None:
             t, h, previous = start.t, start.h, start.previous
         h_next = h                       # the step control's choice after the last commit
         wall0 = time.perf_counter()

@@ -134,7 +134,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
     t0 = time.perf_counter()
     mesh, model, rc, mesh_time = build(cfg)
     schedule = Schedule.from_config(fem)
-    ckpt, snap = _checkpointing(cfg, upstream, output, resume, model)
+    ckpt, snap = _checkpointing(cfg, out, output, resume, model)
     with _checkpoint_on_interrupt(ckpt):
         with _bar(schedule.t_end, progress) as bar:
             if snap is not None:
@@ -180,12 +180,13 @@ def _write_attrs(out, law, model, timings, ckpt, snap, every_s):
     g.attrs["every_s"] = every_s
     return st
 
-def _checkpointing(cfg, upstream, output, resume, model):
+def _checkpointing(cfg, out, output, resume, model):
     """The run's :class:`~meso_macro.fem.checkpoint.Checkpointer` and the snapshot to resume
-    from (or None), with a note on stderr when a checkpoint is ignored or missing."""
+    from (or None), with a note on stderr when a checkpoint is ignored or missing.  The
+    upstream artifacts' SHA-256 come from the ``inputs`` the artifact writer recorded in
+    ``out``."""
     import click
 
-    from ..artifacts import sha256_file
     from ..config import dump_config
     from ..fem import checkpoint as _ck
 
@@ -194,7 +195,9 @@ def _checkpointing(cfg, upstream, output, resume, model):
             raise InputError("resuming needs the artifact path (output=)", key="--resume")
         return None, None
     path = _ck.checkpoint_path(output)
-    ident = _ck.identity(cfg, {k: sha256_file(f.filename) for k, f in upstream.items()})
+    inputs = json.loads(str(out.attrs.get("inputs", "[]")))
+    ident = _ck.identity(cfg, {r["schema"].split("/")[0].removeprefix("mmc."): r["sha256"]
+                               for r in inputs})
     ckpt = _ck.Checkpointer(path, ident, cfg["fem"]["checkpoint_every"],
                             config_text=dump_config(cfg))
     if not path.exists():
