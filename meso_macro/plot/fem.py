@@ -18,9 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..artifacts import artifact_config, open_artifact
+from .style import pyplot, save
 
-DPI = 160
+from ..artifacts import artifact_config, open_artifact
 
 
 def _load(path):
@@ -73,15 +73,12 @@ def _fig_friction(plt, ds, outdir):
     ax.set_ylabel("friction force $F_x$ on the hemisphere (N)")
     ax.set_title("Friction force over time (dotted: normal force $F_z$; dashed line: end of "
                  "pressing)", fontsize=9)
-    ax.grid(alpha=0.3)
     ax.set_xlim(left=0.0)
     ax.legend(fontsize=8)
     fig.tight_layout()
     name = f"{ds[0]['stem']}_friction_force.png" if len(ds) == 1 else "fem_friction_force.png"
     p = outdir / name
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return save(fig, p)
 
 
 def _law_limit(law, fn):
@@ -110,13 +107,10 @@ def _fig_mu_fn(plt, d, outdir):
     ax.set_xlabel("normal stress $f_n$ at the centre node (MPa)")
     ax.set_ylabel(r"friction coefficient $\mu = f_{t,x} / f_n$")
     ax.set_title(f"Friction coefficient at the centre node\n{d['label']}", fontsize=9)
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     p = outdir / f"{d['stem']}_mu_fn.png"
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return save(fig, p)
 
 
 def _fig_histories(plt, d, outdir):
@@ -131,16 +125,13 @@ def _fig_histories(plt, d, outdir):
     ax2.set_ylabel("sliding velocity $du_x/dt$ (mm/s), dashed")
     ax.set_title(f"Normal stress and sliding velocity at evaluation nodes\n{d['label']}",
                  fontsize=9)
-    ax.grid(alpha=0.3)
     ax.set_xlim(left=0.0)
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     fig.tight_layout(rect=(0.0, 0.09, 1.0, 1.0))
     fig.legend(h1 + h2, l1 + l2, fontsize=7, loc="lower center", ncol=3, frameon=False)
     p = outdir / f"{d['stem']}_histories.png"
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return save(fig, p)
 
 
 def plot(paths, outdir) -> list[Path]:
@@ -158,10 +149,7 @@ def plot(paths, outdir) -> list[Path]:
     list of Path
         The PNG files written.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)

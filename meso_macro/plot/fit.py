@@ -14,18 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .style import pyplot, save
 
-def _mpl():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update({"font.size": 9, "axes.labelsize": 10, "legend.fontsize": 7.5,
-                         "axes.linewidth": 0.8, "xtick.direction": "in",
-                         "ytick.direction": "in", "xtick.top": True, "ytick.right": True,
-                         "savefig.dpi": 200, "figure.dpi": 100})
-    return plt
 
 
 def _load(path):
@@ -77,9 +67,7 @@ def _fig3(plt, d, out: Path) -> Path:
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False,
               title="$f_n$", title_fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save(fig, out)
 
 
 def _mu_axes(plt, ax, d, color, marker="o", label=""):
@@ -106,9 +94,7 @@ def _fig4(plt, ds, out: Path) -> Path:
     ax.set_xlim(0, None)
     ax.legend(frameon=False)
     fig.tight_layout()
-    fig.savefig(out, bbox_inches="tight")
-    plt.close(fig)
-    return out
+    return save(fig, out)
 
 
 def plot(paths, outdir) -> list[Path]:
@@ -126,7 +112,7 @@ def plot(paths, outdir) -> list[Path]:
     list of Path
         The PNG files written.
     """
-    plt = _mpl()
+    plt = pyplot()
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     ds, written = [], []

@@ -6,18 +6,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .style import pyplot, save
+
 LABELS = ("A", "B", "C")
 
-
-def _mpl():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    plt.rcParams.update({"font.size": 10, "axes.grid": True, "grid.alpha": 0.3,
-                         "savefig.dpi": 200, "savefig.bbox": "tight"})
-    return plt
 
 
 def _friction_figure(plt, f, stem, outdir):
@@ -52,9 +44,7 @@ def _friction_figure(plt, f, stem, outdir):
         ax.set_ylabel("friction stress $f_{t,x}$ (MPa)")
         ax.legend(fontsize=8, loc="lower right")
     out = outdir / f"{stem}_friction_vs_slip.png"
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return save(fig, out)
 
 
 def _map_figure(plt, f, stem, outdir, name):
@@ -79,9 +69,7 @@ def _map_figure(plt, f, stem, outdir, name):
     fig.colorbar(im, ax=axes, label=r"$A_i/(\pi\beta^2)$", shrink=0.9)
     fig.suptitle(f"real contact at {name}", fontsize=10)
     out = outdir / f"{stem}_{name}_contact_maps.png"
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return save(fig, out)
 
 
 def _field_figure(plt, f, stem, outdir):
@@ -98,9 +86,7 @@ def _field_figure(plt, f, stem, outdir):
     axes[0].set_ylabel("y (mm)")
     fig.colorbar(sc, ax=axes, label="real contact ratio $S_r$", shrink=0.9)
     out = outdir / f"{stem}_sr_field.png"
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return save(fig, out)
 
 
 def plot(paths, outdir) -> list[Path]:
@@ -119,7 +105,7 @@ def plot(paths, outdir) -> list[Path]:
     """
     from ..artifacts import open_artifact
 
-    plt = _mpl()
+    plt = pyplot()
     outdir = Path(outdir)
     written = []
     for p in paths:

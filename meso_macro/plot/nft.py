@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..artifacts import artifact_config, open_artifact
+from .style import pyplot, save
 
-DPI = 160
+from ..artifacts import artifact_config, open_artifact
 
 
 def _load(path):
@@ -50,14 +50,11 @@ def _fig_ft_u(plt, d, outdir: Path) -> Path:
                  fontsize=10)
     ax.set_xlim(u_um[0], u_um[-1])
     ax.set_ylim(bottom=0.0)
-    ax.grid(alpha=0.3)
     ax.legend(title="$f_n$ (MPa)", fontsize=8, title_fontsize=8, loc="upper left",
               bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
     fig.tight_layout()
     p = outdir / f"{d['stem']}_ft_u.png"
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return save(fig, p)
 
 
 def _fig_mu(plt, datas, outdir: Path) -> Path:
@@ -73,14 +70,11 @@ def _fig_mu(plt, datas, outdir: Path) -> Path:
     ax.set_ylabel(r"steady friction coefficient $\mu_{ss} = f_t(u_{max})/f_n$ (-)")
     ax.set_title("Pressure dependence of friction (NFT, mean ± 1 s.d.)", fontsize=10)
     ax.set_xlim(left=0.0)
-    ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     name = f"{datas[0]['stem']}_mu_ss.png" if len(datas) == 1 else "mu_ss_vs_fn.png"
     p = outdir / name
-    fig.savefig(p, dpi=DPI)
-    plt.close(fig)
-    return p
+    return save(fig, p)
 
 
 def plot(paths, outdir) -> list[Path]:
@@ -104,10 +98,7 @@ def plot(paths, outdir) -> list[Path]:
     ``ft_mean +- ft_std``.  Fig. 4 analog: ``mean_k mu_ss[l, k]`` against ``fn[l]`` with
     ``std_k`` error bars, one series per artifact.  matplotlib (Agg) is imported here only.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)

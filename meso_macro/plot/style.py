@@ -1,0 +1,40 @@
+"""One look for every ``mmc plot`` figure: paper-ready PNG from the Agg backend.
+
+:func:`pyplot` imports matplotlib lazily (``mmc --help`` never does), selects Agg and sets the
+shared style: 9 pt text, inward ticks on all four sides, a light grid, 200 dpi.  :func:`save`
+writes a figure tightly cropped and closes it.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+#: Resolution of every PNG (dots per inch).
+DPI = 200
+
+#: matplotlib rcParams shared by every figure.
+STYLE = {"font.size": 9, "axes.labelsize": 10, "legend.fontsize": 7.5, "axes.linewidth": 0.8,
+         "xtick.direction": "in", "ytick.direction": "in", "xtick.top": True,
+         "ytick.right": True, "axes.grid": True, "grid.alpha": 0.3, "grid.linewidth": 0.5,
+         "figure.dpi": 100, "savefig.dpi": DPI}
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend with :data:`STYLE` applied."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update(STYLE)
+    return plt
+
+
+def save(fig, path) -> Path:
+    """Write ``fig`` to ``path`` (PNG, :data:`DPI`, tight bounding box), close it, return the
+    path."""
+    import matplotlib.pyplot as plt
+
+    path = Path(path)
+    fig.savefig(path, dpi=DPI, bbox_inches="tight")
+    plt.close(fig)
+    return path
