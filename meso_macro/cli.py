@@ -20,7 +20,7 @@ from pathlib import Path
 import click
 
 from . import __version__
-from .errors import InputError, NumericalError
+from .errors import InputError, Interrupted, NumericalError
 
 _PRESET_HELP = ("accuracy/speed preset fast | default | fine: sets its knobs over the config "
                 "file's values (--set still wins); measured error and cost below and in "
@@ -58,8 +58,7 @@ def _guarded(fn):
         except NumericalError as e:
             _fail(1, f"numerical failure: {e}")
         except KeyboardInterrupt as e:
-            note = getattr(e, "note", "")
-            _fail(130, "interrupted; no artifact written" + (f"; {note}" if note else ""))
+            _fail(130, "interrupted; " + (getattr(e, "note", "") or "no artifact written"))
         except PermissionError as e:
             _fail(2, f"{e.filename}: permission denied")
         except IsADirectoryError as e:
@@ -120,7 +119,11 @@ def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstre
         for f in opened.values():
             f.close()
     if hasattr(mod, "finalize"):
-        extra = mod.finalize(out, cfg)
+        try:
+            extra = mod.finalize(out, cfg)
+        except KeyboardInterrupt:
+            raise Interrupted(f"{out} was written, its side files may be incomplete; rerun "
+                              "to rewrite them") from None
         if extra:
             summary = dict(summary or {}, **{"side_files": [str(x) for x in extra]})
     return summary or {}

@@ -33,7 +33,8 @@ class NumericalError(Exception):
 
 
 class Interrupted(KeyboardInterrupt):
-    """Ctrl-C / SIGTERM after the stage saved what lets it continue (``note`` says how)."""
+    """Ctrl-C / SIGTERM where there is more to say than "no artifact written": ``note`` says
+    what was kept and how to continue (the CLI prints ``interrupted; <note>``)."""
 
     def __init__(self, note: str):
         super().__init__(note)

@@ -319,3 +319,17 @@ def test_a_killed_process_resumes_to_the_uninterrupted_artifact(tmp_path, refere
     assert r.returncode == 0, r.stderr
     assert "resumed_from_step=" in r.stdout and not ckpt.exists()
     _same_artifacts(reference, out)
+
+
+def test_an_interrupt_after_the_artifact_is_published_says_it_was_written(tmp_path, monkeypatch):
+    """Ctrl-C while the XDMF side files are written: the artifact is complete and stays; the
+    message says so instead of 'no artifact written'."""
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+    monkeypatch.setattr("meso_macro.fem.output.write_xdmf", boom)
+    data = yaml.safe_load(yaml.safe_dump(SCENE))
+    data["fem"]["field_every"] = 4
+    r = _mmc("fem", _write(tmp_path, data), "-o", tmp_path / "fem.h5", "-q")
+    assert r.exit_code == 130 and "was written" in r.stderr and "no artifact" not in r.stderr
+    with h5py.File(tmp_path / "fem.h5") as f:
+        assert "displacement" in f and f["time"].size > 5

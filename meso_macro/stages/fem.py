@@ -229,8 +229,8 @@ def _checkpoint_on_interrupt(ckpt):
             ckpt.save(ckpt.final)
         if ckpt.last_step is None:
             raise
-        raise Interrupted(f"step {ckpt.last_step} is checkpointed in {ckpt.path}; rerun with "
-                          "--resume to continue from it") from None
+        raise Interrupted(f"no artifact written; step {ckpt.last_step} is checkpointed in "
+                          f"{ckpt.path}; rerun with --resume to continue from it") from None
 
 
 def _checkpoint_summary(ckpt, snap):
