@@ -32,13 +32,12 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 _spec = importlib.util.spec_from_file_location("bench_fem", ROOT / "bench" / "fem.py")
 _bench_fem = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(_bench_fem)
-SCENES, SUBLOADING = _bench_fem.SCENES, _bench_fem.SUBLOADING
+SCENES = _bench_fem.SCENES
 
 VARIANTS = {"off": 0.0, "10 s": 10.0, "every step": 1e-9, "resume": 0.0}
 
@@ -62,23 +61,10 @@ class _StopAfter:
 
 
 def _setup(tmp, scene, every):
-    from meso_macro.artifacts import atomic_artifact
-    from meso_macro.config import dump_config, resolve
-
     data = json.loads(json.dumps(SCENES[scene]))
     data["fem"]["checkpoint_every"] = every
     data["fem"]["field_every"] = 0
-    cfg_path = tmp / "scene.yaml"
-    cfg_path.write_text(yaml.safe_dump(data))
-    upstream = {}
-    if data["fem"]["law"]["type"] == "subloading":
-        fit = tmp / "fit.h5"
-        with atomic_artifact(fit, "fit", dump_config(resolve(data))) as f:
-            g = f.create_group("params")
-            for k, v in SUBLOADING.items():
-                g.attrs[k] = v
-        upstream["fit"] = str(fit)
-    return cfg_path, upstream
+    return _bench_fem.write_scene(tmp, data)
 
 
 def _child(scene, variant, out_json, ref_path):

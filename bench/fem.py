@@ -67,11 +67,28 @@ SCENES = {
 
 
 # ------------------------------------------------------------------ child: one run
+def write_scene(tmp, data):
+    """``scene.yaml`` of ``data`` in ``tmp`` and, for the subloading law, a fit artifact with
+    :data:`SUBLOADING`; returns ``(config path, upstream dict for run_stage)``."""
+    from meso_macro.artifacts import atomic_artifact
+    from meso_macro.config import dump_config, resolve
+
+    cfg_path = Path(tmp) / "scene.yaml"
+    cfg_path.write_text(yaml.safe_dump(data))
+    upstream = {}
+    if data["fem"]["law"]["type"] == "subloading":
+        fit = Path(tmp) / "fit.h5"
+        with atomic_artifact(fit, "fit", dump_config(resolve(data))) as f:
+            g = f.create_group("params")
+            for k, v in SUBLOADING.items():
+                g.attrs[k] = v
+        upstream["fit"] = str(fit)
+    return cfg_path, upstream
+
+
 def _child(scene, mode, slide, out_json):
     """Run one scene in one mode (in this process) and dump its metrics to ``out_json``."""
-    from meso_macro.artifacts import atomic_artifact
     from meso_macro.cli import run_stage
-    from meso_macro.config import dump_config, resolve
 
     data = json.loads(json.dumps(SCENES[scene]))
     data["fem"]["solver_mode"] = mode
@@ -79,16 +96,7 @@ def _child(scene, mode, slide, out_json):
         data["fem"]["slide"] = slide
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        cfg_path = tmp / "scene.yaml"
-        cfg_path.write_text(yaml.safe_dump(data))
-        upstream = {}
-        if data["fem"]["law"]["type"] == "subloading":
-            fit = tmp / "fit.h5"
-            with atomic_artifact(fit, "fit", dump_config(resolve(data))) as f:
-                g = f.create_group("params")
-                for k, v in SUBLOADING.items():
-                    g.attrs[k] = v
-            upstream["fit"] = str(fit)
+        cfg_path, upstream = write_scene(tmp, data)
         out = tmp / "fem.h5"
         t0 = time.perf_counter()
         summary = run_stage("fem", cfg_path, out, quiet=True, upstream=upstream)

@@ -183,8 +183,7 @@ def _write_attrs(out, law, model, timings, ckpt, snap, every_s):
 def _checkpointing(cfg, out, output, resume, model):
     """The run's :class:`~meso_macro.fem.checkpoint.Checkpointer` and the snapshot to resume
     from (or None), with a note on stderr when a checkpoint is ignored or missing.  The
-    upstream artifacts' SHA-256 come from the ``inputs`` the artifact writer recorded in
-    ``out``."""
+    upstream artifacts' SHA-256 are the ``lineage`` already recorded in ``out``."""
     import click
 
     from ..config import dump_config
@@ -195,9 +194,7 @@ def _checkpointing(cfg, out, output, resume, model):
             raise InputError("resuming needs the artifact path (output=)", key="--resume")
         return None, None
     path = _ck.checkpoint_path(output)
-    inputs = json.loads(str(out.attrs.get("inputs", "[]")))
-    ident = _ck.identity(cfg, {r["schema"].split("/")[0].removeprefix("mmc."): r["sha256"]
-                               for r in inputs})
+    ident = _ck.identity(cfg, json.loads(str(out.attrs.get("lineage", "{}"))))
     ckpt = _ck.Checkpointer(path, ident, cfg["fem"]["checkpoint_every"],
                             config_text=dump_config(cfg))
     if not path.exists():
