@@ -80,6 +80,11 @@ class Surface:
         ``L``, mm; ``Aa = L^2``.
     seed, realization : int
         Its reproducibility key.
+    beta : ndarray, shape (N,), or None
+        Per-asperity tip radius, mm; None: every asperity has the config's ``surface.beta``.
+    x, y : ndarray, shape (N,), or None
+        Asperity positions in ``[0, L)^2``, mm; None: the lattice cell centres
+        (:func:`lattice_xy`).
     """
 
     z: np.ndarray
@@ -87,11 +92,26 @@ class Surface:
     side: float
     seed: int
     realization: int
+    beta: np.ndarray | None = None
+    x: np.ndarray | None = None
+    y: np.ndarray | None = None
 
     @property
     def area(self) -> float:
         """Apparent area ``Aa = L^2``, mm^2."""
         return self.side * self.side
+
+    def xy(self) -> tuple[np.ndarray, np.ndarray]:
+        """Asperity positions ``(x, y)``, each (N,) mm: stored ones, else the lattice centres."""
+        if self.x is not None:
+            return self.x, self.y
+        return lattice_xy(self.n, self.side)
+
+    def tip_radii(self, beta: float) -> np.ndarray:
+        """Per-asperity tip radii (N,) mm: the stored ones, else ``beta`` for every asperity."""
+        if self.beta is not None:
+            return self.beta
+        return np.full(self.z.shape, float(beta))
 
     def grid(self, values) -> np.ndarray:
         """Reshape a per-asperity array (N, ...) to the lattice (n, n, ...), row ``iy``."""
