@@ -42,24 +42,6 @@ SCENES = _bench_fem.SCENES
 VARIANTS = {"off": 0.0, "10 s": 10.0, "every step": 1e-9, "resume": 0.0}
 
 
-class _StopAfter:
-    """Progress bar stand-in raising KeyboardInterrupt after ``n`` converged steps."""
-
-    def __init__(self, n):
-        self.n = n
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def update(self, dt):
-        self.n -= 1
-        if self.n < 0:
-            raise KeyboardInterrupt
-
-
 def _setup(tmp, scene, every):
     data = json.loads(json.dumps(SCENES[scene]))
     data["fem"]["checkpoint_every"] = every
@@ -75,6 +57,7 @@ def _child(scene, variant, out_json, ref_path):
     import meso_macro.stages.fem as stage
     from meso_macro.cli import run_stage
     from meso_macro.fem import checkpoint as ck
+    from meso_macro.testing import StopAfter
 
     sizes, save_s = [], []
     real_save = ck.save
@@ -96,7 +79,7 @@ def _child(scene, variant, out_json, ref_path):
             with h5py.File(ref_path) as f:
                 half = int(f["time"].size // 2)
             real_bar = stage._bar
-            stage._bar = lambda total, progress: _StopAfter(half)
+            stage._bar = lambda total, progress: StopAfter(half)
             try:
                 run_stage("fem", cfg_path, out, quiet=True, upstream=upstream, options=opts)
             except KeyboardInterrupt:

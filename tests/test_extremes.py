@@ -338,17 +338,32 @@ def test_huge_r_and_alpha_t_reach_the_sliding_surface_in_one_step(big):
     assert np.all(out.ft[:, 1] == 0.0)
 
 
-@pytest.mark.parametrize("r,b", [(1e6, 1e-3), (1e9, 1e-6), (1e12, 1e-9)])
-def test_subloading_reaches_coulomb_when_r_grows_and_b_shrinks_with_tau_b_mu(r, b):
-    """r -> inf, b -> 0, tau b = mu: the subloading curve tends to Coulomb's.  The largest
-    difference along a stick-to-slide path, over mu fn, shrinks with r (measured: 7.7e-2 at
-    r = 1e6, 2.5e-3 at 1e9, 8.0e-5 at 1e12)."""
-    mu, fn = 0.5, 0.2
-    sub = make_law("subloading", alpha_n=10.0, alpha_t=1e3, tau=mu / b, b=b, r=r)
-    cou = make_law("coulomb", mu=mu, alpha_n=10.0, alpha_t=1e3)
+def test_subloading_reaches_coulomb_when_r_grows_and_b_shrinks_with_tau_b_mu():
+    """r -> inf, b -> 0, tau b = mu: the subloading curve tends to Coulomb's at the rate
+    r^(-1/2).  Along u = 0 .. 0.01 mm in steps du = mu fn/alpha_t (the Coulomb corner u* is the
+    first step), the largest difference is at u*: one backward-Euler step from rest with trial
+    s = alpha_t du = T solves cot(pi R/2) = R alpha_t/(r T (1 - R)); with eps = 1 - R,
+    tan(pi eps/2) ~ pi eps/2 gives
+
+        max |ft_sub - ft_coulomb|/(mu fn) = eps ~ eps0 = sqrt(2 alpha_t/(pi r mu fn)),
+
+    to a relative O(eps0) (the next terms of tan and of R = 1 - eps).  Asserted at r = 1e6,
+    1e9, 1e12 (b = 1e-3, 1e-6, 1e-9): the value against eps0, the place (u*), and the observed
+    order of decay -d ln(diff)/d ln(r) = 1/2 to 0.01."""
+    mu, fn, at = 0.5, 0.2, 1e3
+    cou = make_law("coulomb", mu=mu, alpha_n=10.0, alpha_t=at)
     u = np.linspace(0.0, 0.01, 101)
-    diff = np.max(np.abs(drive_law(sub, u, fn=fn).ft[:, 0] - drive_law(cou, u, fn=fn).ft[:, 0]))
-    assert diff / (mu * fn) < {1e6: 0.08, 1e9: 3e-3, 1e12: 1e-4}[r]
+    assert u[1] == pytest.approx(mu * fn / at, rel=1e-12)
+    rs, diffs = [1e6, 1e9, 1e12], []
+    for r, b in zip(rs, [1e-3, 1e-6, 1e-9]):
+        sub = make_law("subloading", alpha_n=10.0, alpha_t=at, tau=mu / b, b=b, r=r)
+        d = np.abs(drive_law(sub, u, fn=fn).ft[:, 0] - drive_law(cou, u, fn=fn).ft[:, 0])
+        eps0 = math.sqrt(2 * at / (math.pi * r * mu * fn))
+        assert int(np.argmax(d)) == 1
+        assert d.max() / (mu * fn) == pytest.approx(eps0, rel=eps0)
+        diffs.append(d.max())
+    order = -np.diff(np.log(diffs)) / np.diff(np.log(rs))
+    np.testing.assert_allclose(order, 0.5, atol=0.01)
 
 
 @pytest.mark.parametrize("alpha_t,r", [(1e-6, 400.0), (40.0, 1e-9), (1e-6, 1e-9)])
@@ -364,8 +379,29 @@ def test_tiny_r_or_alpha_t_follow_the_closed_form_u_of_R(alpha_t, r):
     R = res.R
     assert np.all(np.isfinite(res.ft)) and np.all((R >= 0) & (R < 1e-4))
     T = float(law.strength(fn))
-    np.testing.assert_allclose(np.hypot(*res.ft.T), R * T, rtol=1e-14)
+    np.testing.assert_allclose(np.hypot(*res.ft.T), R * T, rtol=1e-14)   # (by construction)
     assert closed_form_u(R[-1], fn, law.parameters) == pytest.approx(u[-1], rel=0.02)
+    if alpha_t < 1e-3:               # elastic line: lambda(R) ~ pi R^2/(4 r) << T R/alpha_t
+        # relative lag lambda/(T R/alpha_t) = pi R alpha_t/(4 r T): 1e-14 and 2e-4 here
+        lag = math.pi * R[-1] * alpha_t / (4 * r * T)
+        np.testing.assert_allclose(res.ft[1:, 0], alpha_t * u[1:], rtol=2 * lag + 1e-12)
+    else:                            # T R/alpha_t << u: u ~ pi R^2/(4 r)
+        # backward Euler lags the sqrt(u) start: 3.4 % at the first point, 0.3 % at the end
+        np.testing.assert_allclose(R[1:], np.sqrt(4 * r * u[1:] / math.pi), rtol=0.04)
+        assert R[-1] == pytest.approx(math.sqrt(4 * r * u[-1] / math.pi), rel=0.005)
+
+
+def test_backward_euler_on_a_tiny_r_law_converges_at_first_order_to_u_of_r():
+    """alpha_t = 40 MPa/mm, r = 1e-9 /mm, 20 points to 0.02 mm: the end point's error
+    |u(R_end) - u_end| against the closed form u(R) halves as the substeps double (backward
+    Euler is first order; the sqrt(u) start leaves an observed order 0.9 at 40..160)."""
+    law = make_law("subloading", alpha_n=10.0, alpha_t=40.0, tau=TAU, b=6.0, r=1e-9)
+    u = np.linspace(0.0, 0.02, 21)
+    subs = np.array([40, 80, 160])
+    err = [abs(closed_form_u(drive_law(law, u, fn=0.2, substeps=int(m)).R[-1], 0.2,
+                             law.parameters) - u[-1]) for m in subs]
+    order = -np.diff(np.log(err)) / np.diff(np.log(subs))
+    assert np.all((order > 0.8) & (order < 1.2)), order
 
 
 def test_frictionless_laws_give_zero_friction_at_every_load_and_slip():
@@ -681,11 +717,17 @@ def test_a_time_step_of_1e_6_s_gives_the_single_step_answer_in_stick(tmp_path):
 
 
 def test_a_tiny_first_step_grows_to_dt_max(tmp_path, fem_reference):
-    """dt = 1e-6 s with dt_max = 0.25 s: easy steps double it (~20 doublings), and the run
-    ends on the reference run's forces (1e-3 relative)."""
+    """dt = 1e-6 s with dt_max = 0.25 s: every easy step doubles it, dt_k = 1e-6 2^k s for
+    k < ceil(log2(0.25/1e-6)) = 18, then dt_max (no cut-back), and the run ends on the
+    reference run's forces (1e-3 relative)."""
     _, h, _ = run_fem(tmp_path, fem_cfg(dt=1e-6, dt_max=0.25))
     assert_sane_fem(h, mu=0.5)
     assert h["time"].size < 60
+    dt = np.diff(h["time"][h["plate_x"] > 0][:-1], prepend=h["time"][FEM_BASE["n_press"]])
+    k = int(math.ceil(math.log2(0.25 / 1e-6)))      # 18 doublings reach dt_max
+    np.testing.assert_allclose(dt[:k], 1e-6 * 2.0 ** np.arange(k), rtol=1e-9)
+    np.testing.assert_allclose(dt[k:], 0.25, rtol=1e-9)
+    assert h["newton/cutbacks"].sum() == 0
     np.testing.assert_allclose(h["force"][-1], fem_reference[1]["force"][-1], rtol=1e-3,
                                atol=1e-9)
 
@@ -780,9 +822,13 @@ def test_one_10_s_subloading_step_lands_on_the_40_step_history(fem_model):
 
 @pytest.mark.parametrize("big", [True, False])
 def test_fem_with_extreme_subloading_parameters_stays_sane(fem_model, big):
-    """r = alpha_t = 1e9 (rigid-plastic; needs cut-backs) and 1e-3 (friction never builds
-    up): every touching node lies on its subloading surface |ft| = R T(fn) to round-off,
-    0 <= R <= 1, no NaN; with 1e-3 the friction force stays below 0.2 % of the normal one."""
+    """r = alpha_t = 1e9 (rigid-plastic) needs cut-backs: Newton cannot take a 0.25 s step
+    through the stick-to-slide switch, so some steps are halved, and nodes reach R = 1;
+    Fx <= 2 sum A T(fn) (every node at most on its limit surface).  r = alpha_t = 1e-3: friction
+    never builds up.  The interface is then far more compliant than the rubber, so every
+    touching node slips with the plate and sits on the elastic line, |ft| ~ alpha_t x_plate,
+    giving Fx = 2 alpha_t x_plate sum_touch A (to 3 %; measured 1 %), below 0.2 % of Fz.  In
+    both, nothing is NaN (|ft| = R T(fn) and 0 <= R <= 1 hold by construction: sanity only)."""
     k = 1e9 if big else 1e-3
     law = make_law("subloading", alpha_n=187.5, alpha_t=k, tau=TAU, b=6.0, r=k)
     h = run_library(fem_model, law)
@@ -795,8 +841,12 @@ def test_fem_with_extreme_subloading_parameters_stays_sane(fem_model, big):
     assert np.all(mag[~touch] == 0.0)
     assert np.all((h["R"] >= 0) & (h["R"] <= 1))
     F = h["force"][-1]
+    A = fem_model[1].contact.area
     if big:
+        assert h["cutbacks"].sum() > 0
         assert np.any(h["R"][-1][touch[-1]] == 1.0)
-        assert 0 < F[0] <= 2 * np.sum(T[-1] * fem_model[1].contact.area)
+        assert 0 < F[0] <= 2 * np.sum(T[-1] * A)
     else:
+        assert h["cutbacks"].sum() == 0 and h["R"].max() < 0.01
+        assert F[0] == pytest.approx(2 * k * h["plate_x"][-1] * A[touch[-1]].sum(), rel=0.03)
         assert 0 < F[0] < 2e-3 * F[2]

@@ -27,7 +27,8 @@ FN = np.array([0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3])
 @pytest.mark.parametrize("evolution,r", [("cot", 400.0), ("log", 600.0)])
 def test_fit_recovers_known_parameters_from_noisy_synthetic_curves(evolution, r):
     """Curves made by the law itself (αt = 35 MPa/mm, b = 4 /MPa) with 1 % multiplicative
-    noise give back αt, r, b within 2 %.
+    noise give back αt, r, b within 2 %.  The curves are integrated with 50 substeps, the fit
+    with 5, so the fit does not share the generator's discretisation error.
 
     2001 sliding points to 0.02 mm (steady by the end); the standard deviation of the
     recovered r over 20 noise seeds is 0.7 % (cot) and 0.8 % (log), and ∂ln r/∂ln b ≈ −3.7, so
@@ -35,7 +36,7 @@ def test_fit_recovers_known_parameters_from_noisy_synthetic_curves(evolution, r)
     """
     true = dict(alpha_n=60.0, alpha_t=35.0, tau=0.4, b=4.0, r=r, evolution=evolution)
     u = np.linspace(0.0, 0.02, 2001)
-    ft, R = macro_curves(true, FN, u, substeps=5)
+    ft, R = macro_curves(true, FN, u, substeps=50)    # finer than the fit's 5: no inverse crime
     assert R[:, -1].min() > 0.999
     noisy = ft * (1 + 0.01 * np.random.default_rng(0).standard_normal(ft.shape))
     res = identify(FN, u, noisy, kn=np.full(8, 60.0), kt=np.full(8, 30.0), tau=0.4,
@@ -196,9 +197,9 @@ def test_fit_figures_are_drawn(tmp_path):
 def test_cli_fit_in_process_with_the_real_nft_stage(tmp_path):
     """mmc nft → mmc fit in-process: exit 0 and small residuals; fn_ref outside the levels
     and a 2-level NFT exit 2 with one line naming fit.fn_ref / nft.fn."""
-    cli = pytest.importorskip("meso_macro.cli")
-    pytest.importorskip("meso_macro.stages.nft")
     from click.testing import CliRunner
+
+    from meso_macro import cli
 
     cfg = tmp_path / "quick.yaml"
     cfg.write_text(yaml.safe_dump({"surface": {"n": 30}, "nft": {

@@ -60,11 +60,29 @@ def test_the_loop_closes_at_the_centre_within_the_fits_own_residual(loop):
 
 
 def test_the_fem_force_of_the_quick_loop_slides_at_the_macro_law_limit(loop):
-    """In gross sliding Fx/Fz approaches the macro law's mean T(fn)/fn over the contact zone."""
+    """In gross sliding every touching node is on its limit surface, |ft_i| = T(fn_i) with
+    T(fn) = tau (1 - exp(-b fn)) (R = 1), and along +x, so the plate force is the sum of the
+    nodal contact forces A_i (ft_i, fn_i) (x2 for the half model) and
+
+        Fx/Fz = sum_i A_i T(fn_i) / sum_i A_i fn_i,
+
+    with tau, b the fitted parameters of fit.h5.  The quick loop slides 1 mm, far past gross
+    sliding at the centre: the last step meets the limit to 1e-6 (backward Euler leaves
+    1 - R ~ 1/(r du), r ~ 2e3 /mm); T(fn)/fn decreasing, the limit lies between T(fn_max)/fn_max
+    and the small-load slope tau b."""
+    with h5py.File(loop / "fit.h5") as f:
+        tau, b = (float(f["params"].attrs[k]) for k in ("tau", "b"))
     with h5py.File(loop / "fem.h5") as f:
-        force = f["force"][()]
-        R = f["contact/R"][-1]
-        fn = f["contact/fn"][-1]
-    assert np.all(np.isfinite(force))
-    assert force[-1, 2] != 0 and abs(force[-1, 0]) > 0
-    assert np.all((R >= 0) & (R <= 1)) and np.all(fn >= 0)
+        F = f["force"][-1]
+        fn, ft, R = f["contact/fn"][-1], f["contact/ft"][-1], f["contact/R"][-1]
+        A = f["mesh/contact_area"][()]
+        half = bool(f["mesh"].attrs["half"])
+    touch = fn > 0
+    assert touch.sum() >= 10 and np.all(R[touch] > 1 - 1e-6)
+    T = tau * -np.expm1(-b * fn)
+    np.testing.assert_allclose(np.hypot(ft[:, 0], ft[:, 1])[touch], T[touch], rtol=1e-6)
+    sym = 2.0 if half else 1.0
+    np.testing.assert_allclose(F[[0, 2]], sym * np.array([A @ ft[:, 0], A @ fn]), rtol=1e-9)
+    limit = (A @ T) / (A @ fn)
+    assert F[0] / F[2] == pytest.approx(limit, rel=1e-6)
+    assert T.max() / fn.max() < limit < tau * b        # T(fn)/fn falls from tau b as fn grows

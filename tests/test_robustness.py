@@ -1,62 +1,62 @@
-"""Interrupted runs: Ctrl-C or kill leaves no partial artifact, and a rerun completes."""
+"""Interrupted runs: Ctrl-C or kill leaves no partial artifact, and a rerun completes.
 
-import os
+A real signal to a real ``mmc nft`` process, at a known point: the child runs through
+``python -m meso_macro.testing``, which pauses the stage after its first progress update (the
+temporary artifact is open) and creates a ready file; the test waits for that file, then
+signals.  No sleep decides the outcome, so a loaded machine only makes it slower.
+"""
+
 import signal
 import subprocess
 import sys
-import time
 
 import h5py
 import pytest
 import yaml
 
-BIG = {"surface": {"n": 700}, "nft": {"realizations": 40, "n_u": 101}}
+from meso_macro.testing import TIMEOUT, paused_command, wait_for_ready
+
+SMALL = {"surface": {"n": 20}, "nft": {"realizations": 2, "n_u": 11}}
 
 
-def _start(tmp_path, out):
-    cfg = tmp_path / "big.yaml"
-    cfg.write_text(yaml.safe_dump(BIG))
-    cmd = [sys.executable, "-m", "meso_macro.cli", "nft", str(cfg), "-o", str(out), "-q"]
-    return cfg, subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-
-
-def _wait_for_temp(tmp_path, proc, timeout=60.0):
-    t0 = time.monotonic()
-    while time.monotonic() - t0 < timeout:
-        if any(p.name.endswith(".tmp") for p in tmp_path.iterdir()):
-            return True
-        if proc.poll() is not None:
-            return False
-        time.sleep(0.02)
-    return False
+def _start_paused(tmp_path, out):
+    """``mmc nft`` paused after its first realization; returns (config, process, ready)."""
+    cfg = tmp_path / "small.yaml"
+    cfg.write_text(yaml.safe_dump(SMALL))
+    ready = tmp_path / "ready"
+    cmd = paused_command(["nft", cfg, "-o", out, "-q"], ready, after=1)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert wait_for_ready(ready, proc), proc.communicate()
+    ready.unlink()
+    return cfg, proc
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_stage_leaves_no_partial_artifact_and_keeps_the_old_one(tmp_path, sig):
+    """While the stage runs its temporary artifact exists beside the output; the signal makes
+    mmc exit 130 with one line and no traceback, the temporary file is gone and the older
+    artifact at the output path is untouched."""
     out = tmp_path / "nft.h5"
     out.write_bytes(b"previous result")          # an older artifact must survive
-    cfg, proc = _start(tmp_path, out)
-    assert _wait_for_temp(tmp_path, proc), proc.communicate()
-    time.sleep(0.3)
+    cfg, proc = _start_paused(tmp_path, out)
+    assert any(p.name.endswith(".tmp") for p in tmp_path.iterdir())
     proc.send_signal(sig)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode != 0
-    assert "Traceback" not in err
+    _, err = proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err and "interrupted" in err
     assert out.read_bytes() == b"previous result"
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["big.yaml", "nft.h5"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["nft.h5", "small.yaml"]
 
 
 def test_a_rerun_after_an_interrupt_completes(tmp_path):
+    """Ctrl-C mid-run leaves nothing; the same command rerun writes the whole artifact."""
     out = tmp_path / "nft.h5"
-    cfg, proc = _start(tmp_path, out)
-    assert _wait_for_temp(tmp_path, proc)
-    os.kill(proc.pid, signal.SIGINT)
-    proc.communicate(timeout=60)
-    assert not out.exists()
-    small = {"surface": {"n": 20}, "nft": {"realizations": 2, "n_u": 11}}
-    cfg.write_text(yaml.safe_dump(small))
+    cfg, proc = _start_paused(tmp_path, out)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=TIMEOUT)
+    assert proc.returncode == 130 and not out.exists()
     r = subprocess.run([sys.executable, "-m", "meso_macro.cli", "nft", str(cfg), "-o", str(out),
-                        "-q"], capture_output=True, text=True)
+                        "-q"], capture_output=True, text=True, timeout=TIMEOUT)
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
         assert f.attrs["schema"] == "mmc.nft/1" and f["ft"].shape[1:] == (2, 11)

@@ -1,0 +1,141 @@
+"""Deterministic interrupts of a stage, for the tests and the benchmarks (not used by mmc).
+
+A stage reports progress through its module's ``_bar(total, progress)``: a context manager
+whose ``update(dt)`` is called after each unit of work (an NFT test, a converged FE step),
+outside any block that holds signals.  Replacing ``_bar`` gives two deterministic interrupts:
+
+* :class:`StopAfter` raises ``KeyboardInterrupt`` (Ctrl-C) after ``n`` updates, in process;
+* :class:`PauseAfter` creates a *ready* file after ``n`` updates and waits there, so a test
+  can send a real signal to a real process at a known point: it waits for the file (the
+  handshake) instead of sleeping, and the signal can neither arrive too early (before the
+  artifact is open) nor too late (after the run finished).
+
+``python -m meso_macro.testing --ready FILE [--after N] [--timeout S] -- <mmc arguments>``
+runs ``mmc`` with the pausing bar in the stage named by the first mmc argument;
+:func:`paused_command` builds that command line and :func:`wait_for_ready` is the parent's
+side of the handshake.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from pathlib import Path
+
+#: Last guard of every handshake (s): generous, since the machine may be loaded.
+TIMEOUT = 300.0
+
+
+class StopAfter:
+    """Progress-bar stand-in raising ``KeyboardInterrupt`` after ``n`` updates.
+
+    Parameters
+    ----------
+    n : int
+        Updates allowed; the ``n + 1``-th raises.
+    """
+
+    def __init__(self, n: int):
+        self.n = n
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, dt=1):
+        self.n -= 1
+        if self.n < 0:
+            raise KeyboardInterrupt
+
+
+class PauseAfter(StopAfter):
+    """Progress-bar stand-in that, after ``n`` updates, touches ``ready`` and waits for a signal.
+
+    Parameters
+    ----------
+    n : int
+        Updates before the pause (0: at the first update).
+    ready : path-like
+        Created when the pause begins (the handshake file).
+    timeout : float
+        Last guard (s): without a signal by then the process exits with status 3.
+
+    Notes
+    -----
+    The wait is a loop of short sleeps; a signal's Python handler runs in the main thread
+    during it (SIGINT and, inside an artifact, SIGTERM raise ``KeyboardInterrupt``), so the
+    stage handles the interrupt exactly as it would one that arrived while it worked.
+    """
+
+    def __init__(self, n: int, ready, timeout: float = TIMEOUT):
+        super().__init__(n)
+        self.ready, self.timeout = Path(ready), float(timeout)
+
+    def update(self, dt=1):
+        self.n -= 1
+        if self.n >= 0:
+            return
+        self.ready.touch()
+        t0 = time.monotonic()
+        while time.monotonic() - t0 < self.timeout:
+            time.sleep(0.01)
+        sys.exit(f"meso_macro.testing: no signal within {self.timeout:g} s of {self.ready}")
+
+
+def paused_command(mmc_args, ready, after: int = 0, timeout: float = TIMEOUT) -> list[str]:
+    """The command line running ``mmc *mmc_args`` that pauses after ``after`` bar updates.
+
+    Parameters
+    ----------
+    mmc_args : sequence of str
+        Arguments of ``mmc``, the stage first (e.g. ``["nft", "c.yaml", "-o", "n.h5"]``).
+    ready : path-like
+        Handshake file the child creates when it pauses.
+    after : int
+        Progress updates before the pause.
+    timeout : float
+        The child's own last guard (s).
+    """
+    return [sys.executable, "-m", "meso_macro.testing", "--ready", str(ready), "--after",
+            str(int(after)), "--timeout", str(timeout), "--", *map(str, mmc_args)]
+
+
+def wait_for_ready(ready, proc, timeout: float = TIMEOUT) -> bool:
+    """Wait until the child ``proc`` created ``ready`` (True) or exited first (False).
+
+    ``timeout`` is only a last guard: it raises ``TimeoutError`` (the child is then killed).
+    """
+    ready = Path(ready)
+    t0 = time.monotonic()
+    while not ready.exists():
+        if proc.poll() is not None:
+            return ready.exists()
+        if time.monotonic() - t0 > timeout:
+            proc.kill()
+            raise TimeoutError(f"{ready} not created within {timeout:g} s")
+        time.sleep(0.01)
+    return True
+
+
+def main(argv=None) -> None:
+    """``python -m meso_macro.testing``: run mmc with :class:`PauseAfter` as the stage's bar."""
+    ap = argparse.ArgumentParser(prog="python -m meso_macro.testing")
+    ap.add_argument("--ready", required=True)
+    ap.add_argument("--after", type=int, default=0)
+    ap.add_argument("--timeout", type=float, default=TIMEOUT)
+    ap.add_argument("mmc", nargs=argparse.REMAINDER)
+    a = ap.parse_args(argv)
+    args = a.mmc[1:] if a.mmc[:1] == ["--"] else a.mmc
+    stage = importlib.import_module(f"meso_macro.stages.{args[0]}")
+    stage._bar = lambda total, progress: PauseAfter(a.after, a.ready, a.timeout)
+    from .cli import main as mmc
+
+    mmc(args=args, prog_name="mmc")
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()
