@@ -55,7 +55,7 @@ def _child(scene, variant, out_json, ref_path):
     import h5py
 
     import meso_macro.stages.fem as stage
-    from meso_macro.cli import run_stage
+    from meso_macro.runner import run_stage
     from meso_macro.fem import checkpoint as ck
     from meso_macro.testing import StopAfter
 

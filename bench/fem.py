@@ -88,7 +88,7 @@ def write_scene(tmp, data):
 
 def _child(scene, mode, slide, out_json):
     """Run one scene in one mode (in this process) and dump its metrics to ``out_json``."""
-    from meso_macro.cli import run_stage
+    from meso_macro.runner import run_stage
 
     data = json.loads(json.dumps(SCENES[scene]))
     data["fem"]["solver_mode"] = mode

@@ -1,4 +1,5 @@
-"""``mmc``: the command line.  Thin click handlers over the library.
+"""``mmc``: the command line.  Thin click handlers over the library (a stage runs through
+:func:`meso_macro.runner.run_stage`, re-exported here for older callers).
 
 Every stage command reads a YAML config (``mmc keys`` documents every key), applies
 ``--preset`` and ``--set section.key=value`` overrides, runs the stage and writes one HDF5
@@ -14,13 +15,13 @@ import functools
 import importlib
 import json
 import sys
-import time
 from pathlib import Path
 
 import click
 
 from . import __version__
-from .errors import InputError, Interrupted, NumericalError
+from .errors import InputError, NumericalError
+from .runner import run_stage  # noqa: F401  (also the library entry point: meso_macro.runner)
 
 _PRESET_HELP = ("accuracy/speed preset fast | default | fine: sets its knobs over the config "
                 "file's values (--set still wins); measured error and cost below and in "
@@ -76,57 +77,6 @@ def _stage_options(fn):
                            "(YAML-parsed; repeatable)")(fn)
     fn = click.argument("config", type=click.Path(dir_okay=False))(fn)
     return fn
-
-
-def _check_output(out: Path):
-    if out.exists() and out.is_dir():
-        raise InputError("is a directory (expected a file path for the artifact)", path=out,
-                         key="-o")
-    if out.suffix.lower() not in (".h5", ".hdf5"):
-        raise InputError("the artifact path must end in .h5 or .hdf5", path=out, key="-o")
-
-
-def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstream=None,
-              options=None):
-    """Resolve the config, open the upstream artifacts, run ``stage``, publish ``out``.
-
-    ``options`` are passed to the stage's ``run`` as keywords.  Returns the stage's summary
-    dict.  Library entry point used by the CLI and by tests.
-    """
-    from .artifacts import atomic_artifact, check_lineage, check_upstream, open_artifact
-    from .config import dump_config, load_config
-
-    out = Path(out)
-    _check_output(out)
-    cfg = load_config(config, sets, preset=preset)
-    upstream = upstream or {}
-    opened = {}
-    try:
-        for name, p in upstream.items():
-            if Path(p).resolve() == out.resolve():
-                raise InputError(f"is also the --{name} input; choose another -o", path=out,
-                                 key="-o")
-            opened[name] = open_artifact(p, name)
-            check_upstream(cfg, opened[name], p)
-        lin = check_lineage(opened, upstream)
-        mod = importlib.import_module(f"meso_macro.stages.{stage}")
-        with atomic_artifact(out, stage, dump_config(cfg), inputs=list(upstream.values())) as h5:
-            h5.attrs["lineage"] = json.dumps(lin)
-            t0 = time.perf_counter()
-            summary = mod.run(cfg, h5, opened, progress=not quiet, **(options or {}))
-            h5.attrs["wall_time_s"] = time.perf_counter() - t0
-    finally:
-        for f in opened.values():
-            f.close()
-    if hasattr(mod, "finalize"):
-        try:
-            extra = mod.finalize(out, cfg)
-        except KeyboardInterrupt:
-            raise Interrupted(f"{out} was written, its side files may be incomplete; rerun "
-                              "to rewrite them") from None
-        if extra:
-            summary = dict(summary or {}, **{"side_files": [str(x) for x in extra]})
-    return summary or {}
 
 
 def _report(stage, out, summary):

@@ -28,7 +28,8 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from meso_macro.cli import main, run_stage
+from meso_macro.cli import main
+from meso_macro.runner import run_stage
 from meso_macro.config import resolve
 from meso_macro.friction.driver import drive as drive_law
 from meso_macro.friction.laws import make_law
