@@ -1,0 +1,223 @@
+"""The package's structure, read from its source (ast): no import cycle, short functions.
+
+* Imports: every ``import``/``from ... import`` inside ``meso_macro/`` (module level *and*
+  inside functions: a lazy import that closes a cycle is still a cycle) is an edge of a
+  directed graph between its modules; its strongly connected components (Tarjan) must all be
+  single modules.
+* Functions: no function or method is longer than 60 lines of code (from the first statement
+  after its docstring to its last line: docstrings carry the algorithms and do not count) or
+  takes more than 8 parameters (``self``/``cls`` and ``*args``/``**kwargs`` not counted).
+  numba kernels (decorated with ``*jit``) are exempt; every other exception is listed below
+  with its reason, and an entry that no longer needs to be there fails too (remove it).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PKG = Path(__file__).resolve().parents[1] / "meso_macro"
+
+MAX_LINES, MAX_PARAMS = 60, 8
+
+#: The import edges tolerated today, by (importer, imported).
+#: TODO(issue 11, at merge): remove -- fem/analysis.py <-> fem/checkpoint.py is the cycle the
+#: FE layering (fem/state.py, fem/stepping.py) removes on the FE engineer's branch.
+ALLOWED_CYCLE_EDGES = {("meso_macro.fem.checkpoint", "meso_macro.fem.analysis")}
+
+#: Today's exceptions to the function rules: "module:qualname" -> reason.
+ALLOWED_LONG = {
+    "meso_macro.cli:localize":
+        "a click handler takes one keyword per command-line option (9 options)",
+    "meso_macro.fem.analysis:_record":
+        "issue 11 (FE part): replaced by a typed step record on the FE branch",
+    "meso_macro.fem.analysis:run":
+        "issue 11 (FE part): the stepper's options move into the schedule/observers",
+    "meso_macro.fem.analysis:_Stepper.phase":
+        "issue 11 (FE part): split on the FE branch",
+    "meso_macro.fit.identify:fit_alpha_t_r":
+        "issue 10 rewrites identify and its helpers",
+    "meso_macro.fit.identify:identify":
+        "issue 10 rewrites identify (11 parameters)",
+    "meso_macro.stages.fit:run":
+        "issue 10 rewrites stages/fit.run (about 40 put calls; to be driven by outputs.py)",
+    "meso_macro.stages.localize:run":
+        "issue 13 reworks the localize stage (63 lines)",
+    "meso_macro.stages.localize:_all_nodes":
+        "issue 13 reworks the localize stage (9 parameters)",
+}
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(PKG.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted(PKG.rglob("*.py"))}
+
+
+def _imports(name: str, path: Path, modules) -> set[str]:
+    """The modules of ``meso_macro`` that module ``name`` imports (anywhere in its body)."""
+    is_pkg = path.name == "__init__.py"
+    out = set()
+
+    def resolve(dotted):
+        while dotted and dotted not in modules:
+            dotted = dotted.rpartition(".")[0]
+        return dotted or None
+
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = name.split(".")
+                base = base[:len(base) - node.level + (1 if is_pkg else 0)]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            targets = [f"{mod}.{a.name}" if f"{mod}.{a.name}" in modules else mod
+                       for a in node.names]
+        else:
+            continue
+        out.update(t for t in map(resolve, targets) if t and t.startswith("meso_macro"))
+    out.discard(name)          # `from . import x` naming a package's own attribute
+    return out
+
+
+def import_graph() -> dict[str, set[str]]:
+    """``{module: modules it imports}`` over ``meso_macro``."""
+    mods = _modules()
+    return {m: _imports(m, p, mods) for m, p in mods.items()}
+
+
+def strongly_connected(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Tarjan's strongly connected components of ``graph`` (iterative)."""
+    index, low, on, stack, comps, counter = {}, {}, set(), [], [], [0]
+
+    def visit(v):
+        work = [(v, iter(sorted(graph.get(v, ()))))]
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        while work:
+            u, it = work[-1]
+            w = next(it, None)
+            if w is None:
+                work.pop()
+                if work:
+                    low[work[-1][0]] = min(low[work[-1][0]], low[u])
+                if low[u] == index[u]:
+                    comp = []
+                    while True:
+                        x = stack.pop()
+                        on.discard(x)
+                        comp.append(x)
+                        if x == u:
+                            break
+                    comps.append(sorted(comp))
+            elif w not in index:
+                index[w] = low[w] = counter[0]
+                counter[0] += 1
+                stack.append(w)
+                on.add(w)
+                work.append((w, iter(sorted(graph.get(w, ())))))
+            elif w in on:
+                low[u] = min(low[u], index[w])
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return comps
+
+
+def test_tarjan_finds_a_planted_cycle_and_nothing_in_a_tree():
+    """The checker itself: a -> b -> c -> a is one component; a tree has none."""
+    cyc = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}
+    assert [c for c in strongly_connected(cyc) if len(c) > 1] == [["a", "b", "c"]]
+    tree = {"a": {"b", "c"}, "b": {"d"}, "c": {"d"}, "d": set()}
+    assert all(len(c) == 1 for c in strongly_connected(tree))
+
+
+def test_the_import_graph_sees_lazy_and_relative_imports():
+    """fem/checkpoint.py imports fem/analysis.py inside a function, and analysis imports
+    artifacts through ``from ..artifacts import``: both are edges."""
+    g = import_graph()
+    assert "meso_macro.fem.analysis" in g["meso_macro.fem.checkpoint"]
+    assert "meso_macro.artifacts" in g["meso_macro.fem.analysis"]
+    assert "meso_macro.fit.identify" in g["meso_macro.fit"]
+
+
+def test_there_is_no_import_cycle_in_meso_macro():
+    """Every strongly connected component of the import graph is one module (apart from the
+    listed edge of the fem/analysis.py <-> fem/checkpoint.py cycle, removed by the FE part of
+    issue 11)."""
+    g = import_graph()
+    for a, b in ALLOWED_CYCLE_EDGES:
+        g.get(a, set()).discard(b)
+    cycles = [c for c in strongly_connected(g) if len(c) > 1]
+    assert cycles == [], f"import cycles: {cycles}"
+
+
+def _functions(tree, module):
+    """``(qualname, node)`` of every function and method in ``tree`` (nested included)."""
+    def walk(node, prefix):
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                q = f"{prefix}{child.name}"
+                yield q, child
+                yield from walk(child, f"{q}.<locals>.")
+            elif isinstance(child, ast.ClassDef):
+                yield from walk(child, f"{prefix}{child.name}.")
+            else:
+                yield from walk(child, prefix)
+    yield from walk(tree, "")
+
+
+def function_sizes(node) -> tuple[int, int]:
+    """(lines of code after the docstring, parameters without self/cls/*args/**kwargs)."""
+    body = node.body
+    first = body[0]
+    if (isinstance(first, ast.Expr) and isinstance(first.value, ast.Constant)
+            and isinstance(first.value.value, str)):
+        first = body[1] if len(body) > 1 else first
+    a = node.args
+    params = [x for x in a.posonlyargs + a.args + a.kwonlyargs if x.arg not in ("self", "cls")]
+    return node.end_lineno - first.lineno + 1, len(params)
+
+
+def _is_numba(node) -> bool:
+    return any("jit" in ast.unparse(d) for d in node.decorator_list)
+
+
+def oversized() -> dict[str, tuple[int, int]]:
+    """``"module:qualname" -> (lines, params)`` of every function over a rule."""
+    out = {}
+    for mod, path in _modules().items():
+        for q, node in _functions(ast.parse(path.read_text()), mod):
+            lines, params = function_sizes(node)
+            if (lines > MAX_LINES or params > MAX_PARAMS) and not _is_numba(node):
+                out[f"{mod}:{q}"] = (lines, params)
+    return out
+
+
+def test_the_size_check_counts_code_lines_and_parameters():
+    """A docstring does not count; self does not count; a 9-parameter def does."""
+    src = ('class C:\n    def m(self, a, b):\n        """Doc.\n\n        more\n        """\n'
+           '        x = 1\n        return x\n\ndef f(a, b, c, d, e, f, g, h, i, *r, **k):\n'
+           '    pass\n')
+    fns = dict(_functions(ast.parse(src), "m"))
+    assert function_sizes(fns["C.m"]) == (2, 2)
+    assert function_sizes(fns["f"]) == (1, 9)
+
+
+def test_functions_are_at_most_60_lines_and_8_parameters_or_listed_with_a_reason():
+    """Every function of meso_macro over 60 code lines or 8 parameters is a numba kernel or
+    listed in ALLOWED_LONG; every listed one is still over (else remove it from the list)."""
+    over = oversized()
+    unlisted = {k: v for k, v in over.items() if k not in ALLOWED_LONG}
+    assert unlisted == {}, f"(lines, params) over {MAX_LINES}/{MAX_PARAMS}: {unlisted}"
+    stale = sorted(set(ALLOWED_LONG) - set(over))
+    assert stale == [], f"no longer over the limits, remove from ALLOWED_LONG: {stale}"
