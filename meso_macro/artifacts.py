@@ -231,6 +231,41 @@ def open_artifact(path, stage: str | tuple | None = None):
     return f
 
 
+def check_required(f, stage: str, reader: str, path=None) -> None:
+    """Refuse an upstream ``stage`` artifact that lacks what ``reader`` reads from it.
+
+    Parameters
+    ----------
+    f : h5py.File
+        The open upstream artifact (schema already checked by :func:`open_artifact`).
+    stage : str
+        Its stage.
+    reader : str
+        The downstream stage about to run on it.
+    path : path-like, optional
+        For the message.
+
+    Raises
+    ------
+    ArtifactError
+        Naming the file and the first missing dataset or ``/group`` attribute, as listed in
+        :mod:`meso_macro.outputs` (``docs/outputs.md``).
+    """
+    from .outputs import required, required_attributes
+
+    path = path if path is not None else getattr(f, "filename", None)
+    for name in required(stage, reader):
+        if name not in f or not hasattr(f[name], "shape"):
+            raise ArtifactError(f"missing dataset '{name}' that {reader} reads (not a complete "
+                                f"{stage} artifact; see docs/outputs.md)", path=path, key=name)
+    for group, name in required_attributes(stage, reader):
+        g = f[group] if group in f else None
+        if g is None or name not in g.attrs:
+            raise ArtifactError(f"missing attribute {name!r} of /{group} that {reader} reads "
+                                f"(not a complete {stage} artifact; see docs/outputs.md)",
+                                path=path, key=f"{group}.{name}")
+
+
 def artifact_config(f) -> dict:
     """The resolved config recorded in an open artifact, as a dict."""
     import yaml

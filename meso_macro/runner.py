@@ -59,12 +59,14 @@ def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstre
 
     Notes
     -----
-    Each upstream artifact is opened with its schema checked, refused if it belongs to another
-    scene (:func:`~meso_macro.artifacts.check_upstream`) and the lineages combined
+    Each upstream artifact is opened with its schema checked, refused if it lacks a dataset
+    the stage reads (:func:`~meso_macro.artifacts.check_required`, from
+    :mod:`meso_macro.outputs`) or belongs to another scene (:func:`~meso_macro.artifacts.check_upstream`) and the lineages combined
     (:func:`~meso_macro.artifacts.check_lineage`) before the stage runs; ``wall_time_s`` and
     ``lineage`` are recorded on the artifact's root.
     """
-    from .artifacts import atomic_artifact, check_lineage, check_upstream, open_artifact
+    from .artifacts import (atomic_artifact, check_lineage, check_required, check_upstream,
+                            open_artifact)
     from .config import dump_config, load_config
 
     out = Path(out)
@@ -78,6 +80,7 @@ def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstre
                 raise InputError(f"is also the --{name} input; choose another -o", path=out,
                                  key="-o")
             opened[name] = open_artifact(p, name)
+            check_required(opened[name], name, stage, p)
             check_upstream(cfg, opened[name], p)
         lin = check_lineage(opened, upstream)
         mod = importlib.import_module(f"meso_macro.stages.{stage}")

@@ -86,3 +86,32 @@ def test_the_fem_force_of_the_quick_loop_slides_at_the_macro_law_limit(loop):
     limit = (A @ T) / (A @ fn)
     assert F[0] / F[2] == pytest.approx(limit, rel=1e-6)
     assert T.max() / fn.max() < limit < tau * b        # T(fn)/fn falls from tau b as fn grows
+
+
+def _datasets(path):
+    """``{name: units}`` of every dataset of an HDF5 file."""
+    out = {}
+    with h5py.File(path) as f:
+        f.visititems(lambda n, o: out.__setitem__(n, str(o.attrs.get("units", "")))
+                     if isinstance(o, h5py.Dataset) else None)
+    return out
+
+
+def test_the_quick_loop_artifacts_hold_exactly_the_datasets_of_the_output_table(loop):
+    """meso_macro/outputs.py lists every dataset each stage writes (docs/outputs.md): the
+    four artifacts of the quick scene, and a localize run with --all-nodes (the field/*
+    datasets), hold exactly those names, each with the table's units -- the writers and
+    the table cannot drift apart."""
+    from meso_macro.config import load_config
+    from meso_macro.outputs import expected
+
+    cfg = load_config(QUICK)
+    out = loop / "loc_all.h5"
+    res = CliRunner().invoke(main, ["localize", str(QUICK), "--fem", str(loop / "fem.h5"),
+                                    "--all-nodes", "-o", str(out), "-q"])
+    assert res.exit_code == 0, res.output
+    cfg_all = load_config(QUICK, ["localize.all_nodes=true"])
+    for stage, path, c in (("nft", "nft.h5", cfg), ("fit", "fit.h5", cfg),
+                           ("fem", "fem.h5", cfg), ("localize", "loc.h5", cfg),
+                           ("localize", "loc_all.h5", cfg_all)):
+        assert _datasets(loop / path) == expected(stage, c), path

@@ -1,0 +1,110 @@
+"""The declarative output table (meso_macro/outputs.py): documented, and enforced on read.
+
+The quick-scene check that the artifacts hold exactly the table's datasets is in test_loop.py
+(it reuses that module's run of the whole loop).
+"""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from click.testing import CliRunner
+
+from meso_macro.artifacts import atomic_artifact, check_required, open_artifact, put
+from meso_macro.cli import main
+from meso_macro.config import dump_config, resolve
+from meso_macro.errors import ArtifactError
+from meso_macro.outputs import OUTPUTS, expected, outputs_markdown, required
+from meso_macro.runner import run_stage
+
+#: The datasets interface.md says every stage must write (the contract with other people's
+#: scripts); the table must list each with the interface's shape.
+INTERFACE = {
+    "nft": {"fn": "(L,)", "u": "(M,)", "ft": "(L, K, M)", "sr": "(L, K, M)",
+            "ft_mean": "(L, M)", "ft_std": "(L, M)", "mu_ss": "(L, K)", "kn": "(L, K)",
+            "kt": "(L, K)", "d": "(L, K)"},
+    "fit": {"fn": "(L,)", "ft_ss_meso": "(L,)", "ft_ss_macro": "(L,)", "u": "(M,)",
+            "ft_meso_ref": "(M,)", "ft_macro_ref": "(M,)", "rms": "(L,)"},
+    "fem": {"mesh/nodes": "(n, 3)", "mesh/cells": "(m, 8)", "mesh/contact_nodes": "(c,)",
+            "mesh/contact_area": "(c,)", "time": "(T,)", "press": "(T,)", "plate_x": "(T,)",
+            "force": "(T, 3)", "contact/fn": "(T, c)", "contact/ft": "(T, c, 2)",
+            "contact/u": "(T, c, 2)", "contact/R": "(T, c)", "contact/p": "(T, c)",
+            "newton/iterations": "(T,)", "newton/residual": "(T,)"},
+    "localize": {f"points/{{point}}/{k}": s for k, s in (
+        ("time", "(T,)"), ("fn", "(T,)"), ("u", "(T, 2)"), ("ft_meso", "(T, 2)"),
+        ("sr", "(T,)"), ("ft_macro", "(T, 2)"), ("map_times", "(3,)"), ("maps", "(3, s, s)"))},
+}
+
+
+def test_docs_outputs_md_is_the_table():
+    """docs/outputs.md's tables are generated from meso_macro/outputs.py; they must not drift."""
+    text = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
+    table = text.split("<!-- outputs:begin -->\n", 1)[1].split("<!-- outputs:end -->", 1)[0]
+    assert table == outputs_markdown(), "run: python tools/docs_outputs.py"
+
+
+@pytest.mark.parametrize("stage", list(INTERFACE))
+def test_the_table_holds_every_dataset_of_the_interface_with_its_shape(stage):
+    rows = {o.name: o for o in OUTPUTS[stage]}
+    for name, shape in INTERFACE[stage].items():
+        assert name in rows and rows[name].shape == shape and not rows[name].when, name
+    assert len(rows) == len(OUTPUTS[stage])                        # no name listed twice
+    assert all(o.units and o.doc for o in OUTPUTS[stage])
+
+
+def test_conditional_datasets_follow_their_config_switch():
+    """fem.field_every = 0 drops the displacement fields; localize.all_nodes adds field/*."""
+    cfg = resolve({"fem": {"field_every": 0}, "localize": {"all_nodes": True}})
+    assert "displacement" not in expected("fem", cfg) and "mesh/nodes" in expected("fem", cfg)
+    loc = expected("localize", cfg, points=["a", "b"])
+    assert "field/sr" in loc and "points/a/ft_meso" in loc and "points/b/maps" in loc
+    assert "displacement" in expected("fem", resolve({}))
+
+
+def _partial_nft(path, cfg, drop):
+    """An nft artifact holding every dataset fit reads except ``drop``."""
+    shapes = {"fn": (3,), "u": (5,), "ft_mean": (3, 5), "kn": (3, 2), "kt": (3, 2),
+              "mu_ss": (3, 2)}
+    with atomic_artifact(path, "nft", dump_config(cfg)) as f:
+        for o in OUTPUTS["nft"]:
+            if o.name in shapes and o.name != drop:
+                put(f, o.name, np.ones(shapes[o.name]), o.units)
+    return path
+
+
+@pytest.mark.parametrize("drop", required("nft", "fit"))
+def test_fit_refuses_an_nft_artifact_missing_a_dataset_it_reads_before_running(tmp_path, drop):
+    """Each dataset the table marks as read by fit: without it, run_stage raises
+    ArtifactError naming the file and the dataset, and writes nothing."""
+    cfg_file = tmp_path / "c.yaml"
+    cfg_file.write_text("{}\n")
+    nft = _partial_nft(tmp_path / "nft.h5", resolve({}), drop)
+    with pytest.raises(ArtifactError, match=rf"nft\.h5: {drop}: missing dataset '{drop}'"):
+        run_stage("fit", cfg_file, tmp_path / "fit.h5", quiet=True, upstream={"nft": nft})
+    assert not (tmp_path / "fit.h5").exists()
+
+
+def test_fem_refuses_a_fit_artifact_without_a_fitted_parameter_in_one_line(tmp_path):
+    """/params without alpha_t: `mmc fem --fit` exits 2, one line naming params.alpha_t."""
+    cfg = resolve({})
+    fit = tmp_path / "fit.h5"
+    with atomic_artifact(fit, "fit", dump_config(cfg)) as f:
+        g = f.create_group("params")
+        for k, v in dict(alpha_n=60.0, tau=0.4, b=6.0, r=400.0).items():
+            g.attrs[k] = v
+    cfg_file = tmp_path / "c.yaml"
+    cfg_file.write_text(yaml.safe_dump({}))
+    r = CliRunner().invoke(main, ["fem", str(cfg_file), "--fit", str(fit), "-o",
+                                  str(tmp_path / "fem.h5"), "-q"])
+    assert r.exit_code == 2, r.output
+    line = r.stderr.strip()
+    assert "\n" not in line and "fit.h5" in line and "params.alpha_t" in line
+    assert "Traceback" not in r.output and not (tmp_path / "fem.h5").exists()
+
+
+def test_a_complete_upstream_artifact_passes_the_check(tmp_path):
+    nft = _partial_nft(tmp_path / "nft.h5", resolve({}), drop=None)
+    with open_artifact(nft, "nft") as f:
+        check_required(f, "nft", "fit")
+        check_required(f, "nft", "localize")        # localize reads only the nft's config
