@@ -156,23 +156,25 @@ def atomic_path(path):
     Notes
     -----
     SIGTERM raises ``KeyboardInterrupt`` inside the block (so ``kill`` cleans up like
-    Ctrl-C); SIGINT/SIGTERM are held during the rename.  On any exception the temporary
+    Ctrl-C), from before the temporary file is created; SIGINT/SIGTERM are held while it is
+    created and during the rename.  On any exception the temporary
     file is removed and whatever was at ``path`` is untouched.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)       # mkstemp's 0600 would make the artifact private
     old_term = None
-    try:
-        old_term = signal.signal(signal.SIGTERM, _term_as_keyboard_interrupt)
+    try:                                # before the temporary file exists: a kill in between
+        old_term = signal.signal(signal.SIGTERM, _term_as_keyboard_interrupt)  # would leak it
     except ValueError:
         pass
-    ok = False
+    tmp, ok = None, False
     try:
+        with deferred_interrupts():     # the file exists exactly when ``tmp`` names it
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+            os.close(fd)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)   # mkstemp's 0600 would make the artifact private
         yield Path(tmp)
         with deferred_interrupts():
             os.replace(tmp, path)
@@ -180,7 +182,7 @@ def atomic_path(path):
     finally:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
-        if not ok:
+        if not ok and tmp is not None:
             with contextlib.suppress(FileNotFoundError):
                 os.unlink(tmp)
 

@@ -60,3 +60,28 @@ def test_a_rerun_after_an_interrupt_completes(tmp_path):
     assert r.returncode == 0, r.stderr
     with h5py.File(out) as f:
         assert f.attrs["schema"] == "mmc.nft/1" and f["ft"].shape[1:] == (2, 11)
+
+
+def test_a_kill_cannot_fall_between_creating_the_temporary_file_and_guarding_it(tmp_path,
+                                                                               monkeypatch):
+    """The race behind the old flaky interrupt test: SIGTERM's KeyboardInterrupt handler is
+    installed before the temporary artifact is created (a kill in between would have left
+    the file), and signals are held while it is created."""
+    import tempfile
+
+    from meso_macro import artifacts
+
+    seen = []
+    real = tempfile.mkstemp
+
+    def spy(*a, **k):
+        seen.append((signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGINT)))
+        return real(*a, **k)
+
+    monkeypatch.setattr(tempfile, "mkstemp", spy)
+    with artifacts.atomic_path(tmp_path / "x.h5") as tmp:
+        assert tmp.exists()
+    term, intr = seen[0]
+    assert term is not signal.SIG_DFL and term is not signal.default_int_handler
+    assert intr is not signal.default_int_handler          # held: delivered after creation
+    assert signal.getsignal(signal.SIGTERM) is not term    # restored afterwards
