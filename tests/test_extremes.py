@@ -29,7 +29,6 @@ import yaml
 from click.testing import CliRunner
 
 from meso_macro.cli import main
-from meso_macro.runner import run_stage
 from meso_macro.config import resolve
 from meso_macro.friction.driver import drive as drive_law
 from meso_macro.friction.laws import make_law
@@ -41,6 +40,7 @@ from meso_macro.meso.kernel import new_state
 from meso_macro.meso.nft import friction_curve
 from meso_macro.meso.normal import normal_stress, solve_d
 from meso_macro.meso.surface import heights
+from meso_macro.runner import run_stage
 
 from conftest import synthetic_fem
 
