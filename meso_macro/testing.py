@@ -83,7 +83,9 @@ class PauseAfter(StopAfter):
         t0 = time.monotonic()
         while time.monotonic() - t0 < self.timeout:
             time.sleep(0.01)
-        sys.exit(f"meso_macro.testing: no signal within {self.timeout:g} s of {self.ready}")
+        sys.stderr.write(f"meso_macro.testing: no signal within {self.timeout:g} s of "
+                         f"{self.ready}\n")
+        sys.exit(3)
 
 
 def paused_command(mmc_args, ready, after: int = 0, timeout: float = TIMEOUT) -> list[str]:

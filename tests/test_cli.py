@@ -143,3 +143,32 @@ def test_every_stage_help_quotes_the_measured_preset_rows(runner, stage):
     for p in ("fast", "default", "fine"):
         assert any(line.strip().startswith(p) and " s " in line and "MB" in line
                    for line in out.splitlines()), p
+
+
+def test_cli_holds_the_click_handlers_and_run_stage_lives_in_the_runner():
+    """run_stage is defined in meso_macro/runner.py (the library entry point); cli.py only
+    re-exports it and defines no stage logic of its own."""
+    import ast
+    from pathlib import Path
+
+    from meso_macro import cli, runner
+
+    assert cli.run_stage is runner.run_stage
+    tree = ast.parse(Path(cli.__file__).read_text())
+    defined = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
+    assert "run_stage" not in defined and "_check_output" not in defined
+
+
+def test_a_paused_child_that_gets_no_signal_gives_up_after_its_timeout(tmp_path):
+    """The handshake's last guard: meso_macro.testing's pause ends by itself (exit 3, one
+    line) when no signal comes, so a broken test cannot hang the suite."""
+    from meso_macro.testing import paused_command, wait_for_ready
+
+    cfg = _cfg(tmp_path, QUICK_NFT)
+    ready = tmp_path / "ready"
+    cmd = paused_command(["nft", cfg, "-o", tmp_path / "n.h5", "-q"], ready, after=0,
+                         timeout=0.05)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert wait_for_ready(ready, proc)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 3 and "no signal within" in err
