@@ -171,6 +171,16 @@ SCHEMA: dict[str, dict] = {
                          "real-contact-ratio field Sr at the characteristic times"),
         "subsample": _i(1, "-", "use every k-th FE step of the history (1: all steps)", 1,
                         100000),
+        "mode": Key("point", "choice", "-", "point: one node's fn(t), u(t) drive the whole "
+                    "surface (the paper); patch: the surface's L x L patch around each point, "
+                    "every asperity driven by the FE fields interpolated at its own position; "
+                    "zone: the surface tiled over the whole contact zone (mirrored for the "
+                    "half model)", choices=("point", "patch", "zone")),
+        "cell": Key(None, "float_or_null", "mm", "side of the cells over which patch and zone "
+                    "solve the local separation; null: holding 100 asperities on average, "
+                    "sqrt(100 side^2 / n^2)", lo=0.0, lo_open=True),
+        "map_times": Key([], "floats", "s", "patch and zone: times of extra maps besides the "
+                         "characteristic times A, B, C", lo=0.0),
     },
 }
 

@@ -18,114 +18,18 @@ from __future__ import annotations
 import numpy as np
 
 from ..artifacts import artifact_config, put
-from ..errors import InputError
-
-#: Tolerance for "steady": |ft(t)| within this fraction of its final value from then on.
-STEADY_TOL = 0.02
-
+from ..localization.history import (STEADY_TOL, characteristic_times, closure,  # noqa: F401
+                                    drive_node, nearest_node, node_steps)
 
 def _fem_history(fem):
-    """Read the FE contact histories needed here (arrays, not datasets)."""
-    g = {k: fem[k][()] for k in ("time", "plate_x")}
+    """Read the FE contact histories and the mesh arrays needed here (arrays, not datasets)."""
+    g = {k: fem[k][()] for k in ("time", "plate_x", "force")}
     c = fem["contact"]
     g.update(fn=c["fn"][()], u=c["u"][()], ft=c["ft"][()])
-    g["nodes"] = fem["mesh/nodes"][()]
-    g["contact_nodes"] = fem["mesh/contact_nodes"][()]
+    for k in ("nodes", "cells", "contact_nodes"):
+        g[k] = fem[f"mesh/{k}"][()]
+    g["half"] = bool(artifact_config(fem).get("fem", {}).get("half", True))
     return g
-
-
-def nearest_node(hist, xy, name):
-    """Index ``j`` into the contact candidates nearest to ``xy`` (mm) and its distance.
-
-    Raises
-    ------
-    InputError
-        If the node nearest to the point is never in contact (the point lies outside the
-        contact zone of the whole history).
-    """
-    cn = hist["contact_nodes"]
-    pos = hist["nodes"][cn, :2]
-    dist = np.hypot(pos[:, 0] - xy[0], pos[:, 1] - xy[1])
-    in_contact = np.any(hist["fn"] > 0.0, axis=0)
-    j = int(np.argmin(dist))
-    if not in_contact[j]:
-        reach = float(np.max(np.hypot(pos[in_contact, 0], pos[in_contact, 1]))) \
-            if in_contact.any() else 0.0
-        raise InputError(
-            f"point {name} = ({xy[0]:g}, {xy[1]:g}) mm is outside the contact zone (nearest "
-            f"contact node never touches; contact reaches r = {reach:.3g} mm)",
-            key=f"localize.points.{name}")
-    return j, float(dist[j])
-
-
-def characteristic_times(time, plate_x, ft_mag):
-    """Indices of the characteristic times A, B, C from one node's history.
-
-    Parameters
-    ----------
-    time, plate_x : ndarray, shape (T,)
-    ft_mag : ndarray, shape (T,)
-        Magnitude of the node's (mesoscale) friction stress, MPa.
-
-    Returns
-    -------
-    (iA, iB, iC) : tuple of int
-    steady : bool
-        Whether steady sliding was reached before the end of the history.
-
-    Notes
-    -----
-    A: end of pressing, the last step with the plate at rest (``plate_x = 0``).
-    Steady sliding starts at ``i_ss``, the first step after which ``|ft|`` stays within
-    ``STEADY_TOL`` of its final value.  B, the stick-slip transient: the first step after A at
-    which ``|ft|`` reaches half its final value (the middle of the stick-to-slip rise).
-    C: half-way between ``i_ss`` and the last step (well inside steady sliding; the last step
-    if steady sliding is never reached).
-    """
-    T = time.size
-    at_rest = np.flatnonzero(np.abs(plate_x) <= 1e-12 * max(1.0, np.abs(plate_x).max()))
-    iA = int(at_rest[-1]) if at_rest.size else 0
-    final = ft_mag[-1]
-    off = np.abs(ft_mag - final) > STEADY_TOL * max(final, 1e-300)
-    off[: iA + 1] = True
-    bad = np.flatnonzero(off)
-    i_ss = int(bad[-1]) + 1 if bad.size else iA + 1
-    steady = i_ss < T - 1
-    rise = np.flatnonzero(ft_mag[iA + 1:] >= 0.5 * final)
-    iB = iA + 1 + int(rise[0]) if rise.size else min(iA + 1, T - 1)
-    iC = (i_ss + T - 1) // 2 if steady else T - 1
-    iB = min(max(iB, iA), iC)
-    return (iA, iB, iC), steady
-
-
-def closure(ft_meso, ft_macro, i_from):
-    """Loop-closure errors between the meso and macro friction stresses at one node.
-
-    Returns
-    -------
-    steady : float
-        ``mean |ft_meso - ft_macro| / mean |ft_macro|`` over steps ``i_from ..`` (steady
-        sliding).
-    history : float
-        ``||ft_meso - ft_macro||_2 / ||ft_macro||_2`` over the whole history.
-
-    Notes
-    -----
-    Where the macro friction stress vanishes over the window (a frictionless scene, or a node
-    that lost contact before steady sliding) the ratio is 0/0 if the meso stress vanishes too:
-    the two agree exactly and the error is 0; if only the macro stress vanishes it is ``inf``.
-    Never NaN.
-    """
-    def ratio(num, den):
-        if den > 0:
-            return float(num / den)
-        return 0.0 if num == 0 else float("inf")
-
-    diff = np.linalg.norm(ft_meso - ft_macro, axis=1)
-    mag = np.linalg.norm(ft_macro, axis=1)
-    s = ratio(diff[i_from:].mean(), mag[i_from:].mean())
-    h = ratio(np.sqrt((diff ** 2).sum()), np.sqrt((mag ** 2).sum()))
-    return s, h
 
 
 def _surface_config(cfg, upstream):
@@ -134,48 +38,6 @@ def _surface_config(cfg, upstream):
         ncfg = artifact_config(upstream["nft"])
         return {"surface": ncfg["surface"], "material": ncfg["material"]}, "nft artifact"
     return {"surface": cfg["surface"], "material": cfg["material"]}, "config"
-
-
-def node_steps(fn_full, idx):
-    """The FE steps to drive one node with: the kept steps ``idx`` plus its contact changes.
-
-    Parameters
-    ----------
-    fn_full : ndarray, shape (T_full,)
-        The node's normal stress at every FE step.
-    idx : ndarray of int, shape (T,)
-        The sub-sampled steps (``localize.subsample``), sorted.
-
-    Returns
-    -------
-    steps : ndarray of int
-        Sorted union of ``idx`` and, at every change of the node's contact status, the steps
-        on both sides of it.
-    pos : ndarray of int, shape (T,)
-        Where each of ``idx`` sits in ``steps``.
-
-    Notes
-    -----
-    Sub-sampling across contact onset would otherwise apply the displacement a node made
-    while still out of contact as slip of the freshly touching asperities (a spurious friction
-    stress near the contact edge).  Keeping both sides of each change makes the driven history
-    see contact start (and end) where the FE saw it.
-    """
-    touching = fn_full > 0.0
-    change = np.flatnonzero(touching[1:] != touching[:-1])
-    steps = np.unique(np.r_[idx, change, change + 1])
-    return steps, np.searchsorted(steps, idx)
-
-
-def _drive_node(surface, params, fn_full, u_full, idx):
-    """Drive one node's full FE history, sub-sampled at ``idx`` (see :func:`node_steps`);
-    returns ``(ft (T, 2), sr (T,), d (T,))`` at the steps ``idx``."""
-    from ..meso.kernel import drive, new_state
-
-    steps, pos = node_steps(fn_full, idx)
-    q = new_state(surface.z.size)
-    ft, sr, d = drive(q, surface.z, fn_full[steps], u_full[steps], params)
-    return ft[pos], sr[pos], d[pos]
 
 
 def run(cfg, out, upstream, progress):
@@ -205,49 +67,179 @@ def run(cfg, out, upstream, progress):
     out.attrs["realization"] = int(loc["realization"])
     put(out, "time", time, "s")
 
-    summary = {}
+    ctx = {"hist": hist, "idx": idx, "time": time, "plate_x": plate_x, "surface": surface,
+           "params": params, "beta": beta, "cell": loc["cell"], "extra": loc["map_times"],
+           "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all}
+    summary, point_steps = {}, {}
     points = out.create_group("points")
     bar = tqdm(loc["points"].items(), desc="localize", unit="point", disable=not progress)
-    times_cfg = loc["times"]
-    common_idx = None
     for name, xy in bar:
-        j, dist = nearest_node(hist, xy, name)
-        fn, u, ftm = fn_all[:, j], u_all[:, j], ftm_all[:, j]
-        ft, sr, d = _drive_node(surface, params, hist["fn"][:, j], hist["u"][:, j], idx)
-        mag = np.linalg.norm(ft, axis=1)
-        if times_cfg == "auto":
-            (iA, iB, iC), steady = characteristic_times(time, plate_x, mag)
-            how = "auto"
-        else:
-            iA, iB, iC = (int(np.argmin(np.abs(time - t))) for t in times_cfg)
-            steady, how = True, "config"
-        if common_idx is None:
-            common_idx = (iA, iB, iC)
-        c_ss, c_hist = closure(ft, ftm, iC)
-        g = points.create_group(name)
-        node = int(hist["contact_nodes"][j])
-        g.attrs.update(node=node, candidate=j, xy=np.asarray(xy, float),
-                       xy_node=hist["nodes"][node, :2], distance=dist, closure=c_ss,
-                       closure_history=c_hist, steady_reached=bool(steady), times_method=how,
-                       map_labels=np.array(["A", "B", "C"], dtype="S1"))
-        put(g, "time", time, "s")
-        put(g, "fn", fn, "MPa")
-        put(g, "u", u, "mm")
-        put(g, "ft_meso", ft, "MPa")
-        put(g, "ft_macro", ftm, "MPa")
-        put(g, "sr", sr, "-")
-        put(g, "d", d, "mm")
-        mi = np.array([iA, iB, iC])
-        put(g, "map_times", time[mi], "s")
-        put(g, "map_steps", mi, "-")
-        delta = np.maximum(surface.z[None, :] - d[mi, None], 0.0)
-        put(g, "maps", (delta / beta).reshape(3, surface.n, surface.n), "-",
-            description="A_i / (pi beta^2) = delta_i / beta on the n x n lattice")
-        summary[name] = {"closure": c_ss, "node": node, "distance_mm": dist}
-
+        summary[name], point_steps[name] = _point(points, ctx, name, xy)
+    common_idx = next(iter(point_steps.values()))
     if loc["all_nodes"]:
         _all_nodes(out, surface, params, time, idx, ftm_all, hist, common_idx, progress)
-    return {"points": summary}
+    result = {"points": summary}
+    if loc["mode"] == "patch":
+        grp = out.create_group("patch")
+        for name, xy in loc["points"].items():
+            summary[name]["patch"] = _patch(grp, ctx, name, xy, point_steps[name])
+    elif loc["mode"] == "zone":
+        result["zone"] = _zone(out, ctx)
+    return result
+
+
+def _point(points, ctx, name, xy):
+    """The paper's point localization at ``xy``: writes ``points/<name>/``; returns its summary
+    and the map steps (iA, iB, iC)."""
+    hist, time, surface, beta = ctx["hist"], ctx["time"], ctx["surface"], ctx["beta"]
+    j, dist = nearest_node(hist, xy, name)
+    ft, sr, d = drive_node(surface, ctx["params"], hist["fn"][:, j], hist["u"][:, j],
+                           ctx["idx"])
+    if ctx["times"] == "auto":
+        (iA, iB, iC), steady = characteristic_times(time, ctx["plate_x"],
+                                                    np.linalg.norm(ft, axis=1))
+        how = "auto"
+    else:
+        iA, iB, iC = (int(np.argmin(np.abs(time - t))) for t in ctx["times"])
+        steady, how = True, "config"
+    ftm = ctx["ftm"][:, j]
+    c_ss, c_hist = closure(ft, ftm, iC)
+    g = points.create_group(name)
+    node = int(hist["contact_nodes"][j])
+    g.attrs.update(node=node, candidate=j, xy=np.asarray(xy, float),
+                   xy_node=hist["nodes"][node, :2], distance=dist, closure=c_ss,
+                   closure_history=c_hist, steady_reached=bool(steady), times_method=how,
+                   map_labels=np.array(["A", "B", "C"], dtype="S1"))
+    put(g, "time", time, "s")
+    put(g, "fn", ctx["fn"][:, j], "MPa")
+    put(g, "u", ctx["u"][:, j], "mm")
+    put(g, "ft_meso", ft, "MPa")
+    put(g, "ft_macro", ftm, "MPa")
+    put(g, "sr", sr, "-")
+    put(g, "d", d, "mm")
+    mi = np.array([iA, iB, iC])
+    put(g, "map_times", time[mi], "s")
+    put(g, "map_steps", mi, "-")
+    delta = np.maximum(surface.z[None, :] - d[mi, None], 0.0)
+    put(g, "maps", (delta / beta).reshape(3, surface.n, surface.n), "-",
+        description="A_i / (pi beta^2) = delta_i / beta on the n x n lattice")
+    return {"closure": c_ss, "node": node, "distance_mm": dist}, (iA, iB, iC)
+
+
+def _map_steps(ctx, abc):
+    """Map steps: A, B, C then ``localize.map_times`` (nearest kept steps); their labels."""
+    time = ctx["time"]
+    extra = [int(np.argmin(np.abs(time - t))) for t in ctx["extra"]]
+    labels = ["A", "B", "C"] + [f"t={time[i]:.4g}s" for i in extra]
+    return np.array(list(abc) + extra, dtype=np.int64), labels
+
+
+def _drive(ctx, pl, map_idx):
+    """Drive a placement over the kept steps plus every contact change of its nodes.
+
+    Returns the :class:`~meso_macro.localization.zone.CellRun` and the positions of the kept
+    steps among the driving steps.
+    """
+    from ..localization.zone import drive_cells
+
+    hist, idx = ctx["hist"], ctx["idx"]
+    used = np.unique(pl.interp.nodes)
+    touching = hist["fn"][:, used] > 0.0
+    change = np.flatnonzero(np.any(touching[1:] != touching[:-1], axis=1))
+    steps = np.unique(np.r_[idx, change, change + 1])
+    pos = np.searchsorted(steps, idx)
+    res = drive_cells(pl, hist["fn"][steps], hist["u"][steps], ctx["params"], pos[map_idx])
+    return res, pos
+
+
+def _write_placement(g, ctx, pl, res, pos, map_idx, labels):
+    """Datasets shared by patch and zone: asperities, map states, cell maps, profiles."""
+    from ..localization.maps import cell_grids, radial_profiles
+
+    time = ctx["time"]
+    g.attrs.update(n_asperities=pl.n, n_cells=pl.n_cells, cell=pl.h,
+                   asperities_per_cell=pl.n / max(pl.n_cells, 1), area_per_asperity=pl.aper,
+                   map_labels=np.array(labels, dtype="S16"))
+    put(g, "map_times", time[map_idx], "s")
+    put(g, "map_steps", map_idx, "-")
+    put(g, "x", pl.x, "mm")
+    put(g, "y", pl.y, "mm")
+    put(g, "delta_beta", res.delta_beta, "-",
+        description="A_i / (pi beta_i^2) = delta_i / beta_i of each asperity at the map times")
+    put(g, "state", res.state, "-", description="0 open, 1 stick, 2 slip at the map times")
+    grids = cell_grids(pl, res.cells)
+    put(g, "cell_x", grids["x"], "mm", description="cell centres along x")
+    put(g, "cell_y", grids["y"], "mm", description="cell centres along y")
+    put(g, "sr_map", grids["sr"], "-", description="real contact ratio per cell (NaN: no cell)")
+    put(g, "ft_map", grids["ft"], "MPa", description="friction stress per cell")
+    put(g, "fn_map", grids["fn"], "MPa", description="normal stress per cell")
+    prof = radial_profiles(pl, res.cells)
+    put(g, "profile_r", prof["r"], "mm", description="radius of the profile bins (centres)")
+    for k in ("sr", "ft", "fn"):
+        put(g, f"{k}_profile", prof[k], "MPa" if k != "sr" else "-",
+            description=f"{k} averaged over the cells in each radial bin")
+    tot = res.totals[pos]
+    put(g, "real_area", tot[:, 3], "mm^2")
+    put(g, "n_contact", tot[:, 4].astype(np.int64), "-")
+    return tot
+
+
+def _patch(grp, ctx, name, xy, abc):
+    """``patch/<name>/``: the L x L patch centred on ``xy``, gradient-resolving."""
+    from ..localization.cells import place_patch
+
+    hist, surface = ctx["hist"], ctx["surface"]
+    pl = place_patch(hist, surface, ctx["beta"], xy, ctx["cell"], hist["half"])
+    map_idx, labels = _map_steps(ctx, abc)
+    res, pos = _drive(ctx, pl, map_idx)
+    g = grp.create_group(name)
+    g.attrs["centre"] = np.asarray(xy, float)
+    tot = _write_placement(g, ctx, pl, res, pos, map_idx, labels)
+    area = surface.area
+    put(g, "time", ctx["time"], "s")
+    put(g, "sr", tot[:, 3] / area, "-", description="sum A_i / L^2")
+    put(g, "ft_meso", tot[:, :2] / area, "MPa", description="sum q_i / L^2")
+    put(g, "fn_meso", tot[:, 2] / area, "MPa", description="sum w_i / L^2")
+    put(g, "force_meso", tot[:, [0, 1, 2]], "N", description="(sum q_x, sum q_y, sum w)")
+    w, ws = pl.interp.nodal_weights(hist["fn"].shape[1], pl.aper)
+    ffe = np.c_[ctx["ftm"][..., 0] @ w, ctx["ftm"][..., 1] @ ws, ctx["fn"] @ w]
+    put(g, "force_fem", ffe, "N", description="the FE tractions interpolated at the "
+        "asperity sites and summed times the area per asperity")
+    iC = int(map_idx[2])
+    return {"sr_C": float(tot[iC, 3] / area), "n_asperities": pl.n, "n_cells": pl.n_cells}
+
+
+def _zone(out, ctx):
+    """``zone/``: the surface tiled over the whole contact zone, one real-contact image."""
+    from ..localization.cells import place_zone
+
+    hist, surface, time = ctx["hist"], ctx["surface"], ctx["time"]
+    pl = place_zone(hist, surface, ctx["beta"], ctx["cell"], hist["half"])
+    F = hist["force"][ctx["idx"]]
+    if ctx["times"] == "auto":
+        abc, _ = characteristic_times(time, ctx["plate_x"], np.hypot(F[:, 0], F[:, 1]))
+    else:
+        abc = [int(np.argmin(np.abs(time - t))) for t in ctx["times"]]
+    map_idx, labels = _map_steps(ctx, abc)
+    res, pos = _drive(ctx, pl, map_idx)
+    g = out.create_group("zone")
+    g.attrs["half_mirrored"] = bool(hist["half"])
+    tot = _write_placement(g, ctx, pl, res, pos, map_idx, labels)
+    fm = tot[:, [0, 1, 2]]
+    put(g, "force_meso", fm[map_idx], "N", description="force of the plate on the whole "
+        "body from the asperities (sum q_x, sum q_y, sum w) at the map times")
+    put(g, "force_fem", F[map_idx], "N", description="fem.h5 force at the map times")
+    put(g, "force_meso_history", fm, "N")
+    put(g, "force_fem_history", F, "N")
+    touch = np.flatnonzero(np.any(ctx["fn"] > 0.0, axis=0))
+    put(g, "fem_xy", hist["nodes"][hist["contact_nodes"][touch], :2], "mm",
+        description="contact nodes that touch at some step (half model: y >= 0)")
+    put(g, "fem_fn", ctx["fn"][map_idx][:, touch], "MPa", description="their fn at map times")
+    err = np.abs(fm[map_idx] - F[map_idx])
+    scale = np.maximum(np.abs(F[map_idx]).max(axis=0), 1e-300)
+    return {"n_asperities": pl.n, "n_cells": pl.n_cells, "cell_mm": pl.h,
+            "normal_force_error": float(err[:, 2].max() / scale[2]),
+            "friction_force_error": float(err[:, 0].max() / scale[0])}
 
 
 def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress):
@@ -260,7 +252,7 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
     ftm = np.zeros((T, touch.size, 2))
     clo = np.zeros(touch.size)
     for k, j in enumerate(tqdm(touch, desc="all nodes", unit="node", disable=not progress)):
-        ft, s, _ = _drive_node(surface, params, hist["fn"][:, j], hist["u"][:, j], idx)
+        ft, s, _ = drive_node(surface, params, hist["fn"][:, j], hist["u"][:, j], idx)
         sr[:, k], ftm[:, k] = s, ft
         clo[k] = closure(ft, ftm_all[:, j], map_idx[2])[1]
     g = out.create_group("field")
