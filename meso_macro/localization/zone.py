@@ -6,21 +6,22 @@ contact face.  At FE step ``t`` it reads
 
     fn_i(t) = sum_a N_ia fn_a(t)          u_i(t) = sum_a N_ia u_a(t)   (u_y mirrored: sy_i)
 
-Cell ``c`` (asperities ``I_c``, apparent area per asperity ``a``) carries the FE load sampled at
-its asperities, ``P_c(t) = a sum_{i in I_c} fn_i(t)``; its separation ``d_c(t)`` solves
+Cell ``c`` (asperities ``I_c``) takes the mean stress of its active sites,
+``fn_c(t) = mean_{i in I_c, fn_i > 0} fn_i(t)``, and its local separation is the tile's
+inverse normal relation at that stress, ``d_c(t) = D(fn_c(t))``
+(:mod:`meso_macro.localization.separation`: the flat position at which the whole surface
+realization carries ``fn_c``; table lookup, polished to the exact root when ``exact``).
+Asperities with ``fn_i = 0`` are outside the FE contact zone: open.  Then each asperity takes
+the stick/slip step of :func:`meso_macro.meso.kernel.update` with its own
+``Δu_i = u_i(t) - u_i(t-1)`` and tip radius: ``δ_i = z_i - d_c``, ``k_i = 8 G* sqrt(beta_i δ_i)``,
+``c_i = τ π beta_i δ_i``, trial ``q* = q + k Δu``, radial return to ``|q| <= c``.
 
-    (4/3) E* sum_{i in I_c, fn_i > 0} sqrt(beta_i) (z_i - d_c)_+^(3/2) = P_c(t)
-
-(bracketed Newton on ``P(d)^(2/3)`` as :func:`meso_macro.meso.normal.solve_d`, warm started
-from ``d_c(t-1)``).  Asperities with ``fn_i = 0`` are outside the FE contact zone: open.
-Then each asperity takes the stick/slip step of :func:`meso_macro.meso.kernel.update` with its
-own ``Δu_i = u_i(t) - u_i(t-1)`` and tip radius: ``k_i = 8 G* sqrt(beta_i δ_i)``,
-``c_i = τ π beta_i δ_i``.
-
-By construction the zone's normal force ``sum_c P_c`` is the quadrature of the FE stress on
-the asperity sites, whatever the cell size; the cell size decides how the load is shared
-between the asperities of a cell.  Uniform fields with one cell reproduce the point
-localization (one ``d`` for the surface) to round-off.
+A uniform FE field gives every cell the point localization's ``d`` (exactly, with ``exact``):
+``patch`` then equals ``point``.  In a gradient, ``d`` is piecewise constant on the cells; as
+the cell side ``h -> 0`` the drive tends to the gradient-resolved limit ``d_i = D(fn_i)``, with
+an error of order ``h²`` where the field is smooth.  The zone's normal force
+``sum_i (4/3) E* sqrt(beta_i) δ_i^1.5`` equals the FE force up to that cell error and the
+finite-population scatter of the asperities (each full tile carries exactly its mean stress).
 """
 
 from __future__ import annotations
@@ -32,9 +33,8 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-#: Relative residual of the per-cell normal solve.
-RTOL = 1e-13
-MAX_ITER = 100
+from .separation import build, lookup, tile_solve
+
 #: Below this many asperities the serial sweep over cells is used.
 PARALLEL_MIN_N = 20_000
 #: Columns of the per-step and per-cell sums: Σq_x, Σq_y (N), Σw (N), ΣA (mm²), contacts.
@@ -42,66 +42,27 @@ SUMS = ("qx", "qy", "w", "area", "n_contact")
 
 
 @njit(cache=True, error_model="numpy")
-def _cell_d(z, sb, fnb, i0, i1, target, c4, d0):
-    """Separation of one cell carrying ``target`` (N) on its active asperities (fnb > 0)."""
-    zmax = -np.inf
-    sbmax = 0.0
-    ssb = 0.0
-    for i in range(i0, i1):
-        if fnb[i] > 0.0:
-            ssb += sb[i]
-            if z[i] > zmax:
-                zmax = z[i]
-                sbmax = sb[i]
-    lo = zmax - (target / (c4 * sbmax)) ** (2.0 / 3.0)
-    hi = zmax - (target / (c4 * ssb)) ** (2.0 / 3.0)
-    t23 = target ** (2.0 / 3.0)
-    d = d0 if lo < d0 < hi else lo
-    for _ in range(MAX_ITER):
-        s15 = 0.0
-        s05 = 0.0
-        for i in range(i0, i1):
-            if fnb[i] > 0.0:
-                dl = max(z[i] - d, 0.0)
-                r = math.sqrt(dl)
-                s15 += sb[i] * dl * r
-                s05 += sb[i] * r
-        f = c4 * s15
-        res = f - target
-        if abs(res) <= RTOL * target:
-            break
-        if res > 0.0:
-            lo = d
-        else:
-            hi = d
-        kn = 1.5 * c4 * s05
-        dn = d + 1.5 * f ** (1.0 / 3.0) * (f ** (2.0 / 3.0) - t23) / kn \
-            if (kn > 0.0 and f > 0.0) else 0.5 * (lo + hi)
-        if not (lo < dn < hi):
-            dn = 0.5 * (lo + hi)
-        if dn == d or not (hi - lo > 4.0 * 2.220446049250313e-16 * max(abs(lo), abs(hi))):
-            break
-        d = dn
-    return d
-
-
-@njit(cache=True, error_model="numpy")
-def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, aper, mat, q, up, dc, fnb,
-               csum, dmap, smap):
-    """Step ``t`` of cell ``c``: interpolate, solve ``d_c``, stick/slip; sums into csum[c]."""
-    c4, g8, tpi = mat[0], mat[1], mat[2]
+def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q, up, dc,
+               fnb, csum, dmap, smap):
+    """Step ``t`` of cell ``c``: interpolate, ``d_c = D(fn_c)``, stick/slip; sums in csum[c]."""
+    c4, g8, tpi, area, exact = mat[0], mat[1], mat[2], mat[3], mat[4]
     i0, i1 = cstart[c], cstart[c + 1]
     load = 0.0
+    n_act = 0
     for i in range(i0, i1):
         f = 0.0
         for a in range(4):
             f += W[i, a] * fn[t, nid[i, a]]
         fnb[i] = f
-        load += f
-    target = aper * load
+        if f > 0.0:
+            load += f
+            n_act += 1
+    target = load / n_act if n_act > 0 else 0.0          # fn_c: mean over active sites
     d = dc[c]
     if target > 0.0:
-        d = _cell_d(z, sb, fnb, i0, i1, target, c4, dc[c])
+        d = lookup(tab, target)
+        if exact > 0.0:
+            d = tile_solve(tile[0], tile[1], target * area, c4, d)
         dc[c] = d
     sx = 0.0
     sy_ = 0.0
@@ -168,30 +129,30 @@ def _reduce(csum, t, m, tot, cmap):
 
 
 @njit(cache=True, error_model="numpy")
-def _path_serial(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, aper, mat, mpos, q, up, dc, tot,
-                 cmap, dmap, smap):
+def _path_serial(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos, q, up, dc,
+                 tot, cmap, dmap, smap):
     C = cstart.shape[0] - 1
     fnb = np.empty(z.shape[0])
     csum = np.zeros((C, 5))
     for t in range(fn.shape[0]):
         m = mpos[t]
         for c in range(C):
-            _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, aper, mat, q, up,
-                       dc, fnb, csum, dmap, smap)
+            _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q,
+                       up, dc, fnb, csum, dmap, smap)
         _reduce(csum, t, m, tot, cmap)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _path_parallel(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, aper, mat, mpos, q, up, dc, tot,
-                   cmap, dmap, smap):
+def _path_parallel(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos, q, up, dc,
+                   tot, cmap, dmap, smap):
     C = cstart.shape[0] - 1
     fnb = np.empty(z.shape[0])
     csum = np.zeros((C, 5))
     for t in range(fn.shape[0]):
         m = mpos[t]
         for c in prange(C):
-            _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, aper, mat, q, up,
-                       dc, fnb, csum, dmap, smap)
+            _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q,
+                       up, dc, fnb, csum, dmap, smap)
         _reduce(csum, t, m, tot, cmap)
 
 
@@ -218,12 +179,14 @@ class CellRun:
     state: np.ndarray
 
 
-def drive_cells(pl, fn, u, params, map_steps=(), parallel=None):
+def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=None):
     """Drive a :class:`~meso_macro.localization.cells.Placement` by FE nodal histories.
 
     Parameters
     ----------
     pl : Placement
+    tile : meso_macro.localization.separation.TileRelation
+        The surface realization's normal relation (``D(fn)``).
     fn : ndarray, shape (T, c)
         Nodal normal stress at the driving steps, MPa.
     u : ndarray, shape (T, c, 2)
@@ -232,6 +195,9 @@ def drive_cells(pl, fn, u, params, map_steps=(), parallel=None):
         ``E*, G*, τ`` (the tip radii are the placement's own).
     map_steps : sequence of int
         Steps (indices into T) at which the per-asperity state and the cell sums are kept.
+    exact : bool
+        Polish every cell's ``d`` to the exact root of the tile relation (cost O(N_tile) per
+        cell and step; the table alone is within ~1e-5 of ``fn`` at low stress).
     parallel : bool or None
         ``prange`` over cells; None: from N and the thread count.
 
@@ -253,7 +219,8 @@ def drive_cells(pl, fn, u, params, map_steps=(), parallel=None):
     for k, s in enumerate(map_steps):
         mpos[int(s)] = k
     M = len(map_steps)
-    mat = np.array([4.0 / 3.0 * params.E_star, 8.0 * params.G_star, params.tau * math.pi])
+    mat = np.array([4.0 / 3.0 * params.E_star, 8.0 * params.G_star, params.tau * math.pi,
+                    tile.area, 1.0 if exact else 0.0])
     tot = np.zeros((T, 5))
     cmap = np.zeros((M, C, 5))
     dmap = np.zeros((M, N), dtype=np.float32)
@@ -265,6 +232,13 @@ def drive_cells(pl, fn, u, params, map_steps=(), parallel=None):
     run(np.ascontiguousarray(pl.z), np.sqrt(pl.beta), np.ascontiguousarray(pl.beta),
         pl.cstart, np.ascontiguousarray(ip.weights), np.ascontiguousarray(ip.nodes),
         np.ascontiguousarray(ip.sy, dtype=np.float64), fn, np.ascontiguousarray(u[..., 0]),
-        np.ascontiguousarray(u[..., 1]), float(pl.aper), mat, mpos, np.zeros((N, 2)),
-        np.zeros((N, 2)), np.zeros(C), tot, cmap, dmap, smap)
+        np.ascontiguousarray(u[..., 1]), (tile.zs, tile.sbs), tile.table, mat, mpos,
+        np.zeros((N, 2)), np.zeros((N, 2)), np.zeros(C), tot, cmap, dmap, smap)
     return CellRun(tot, cmap, dmap, smap)
+
+
+def tile_relation(surface, beta0, params, fn_max):
+    """The :class:`~meso_macro.localization.separation.TileRelation` of a surface realization
+    up to the stress ``fn_max`` (MPa)."""
+    return build(surface.z, surface.tip_radii(beta0), surface.area, params.E_star,
+                 1.01 * float(fn_max))

@@ -90,7 +90,8 @@ def _field_figure(plt, f, stem, outdir):
 
 
 def plot(paths, outdir) -> list[Path]:
-    """Friction stress vs sliding displacement, contact-area maps at A/B/C, the Sr field.
+    """Friction stress vs sliding displacement, contact-area maps at A/B/C, the Sr field, and
+    for ``patch``/``zone`` their maps, profiles, real-contact image and forces.
 
     Parameters
     ----------
@@ -116,4 +117,188 @@ def plot(paths, outdir) -> list[Path]:
                 written.append(_map_figure(plt, f, stem, outdir, name))
             if "field" in f:
                 written.append(_field_figure(plt, f, stem, outdir))
+            written += plot_placements(plt, f, stem, outdir)
+    return written
+
+
+# ---------------------------------------------------------------- patch and zone
+def _labels(g):
+    return [s.decode() if isinstance(s, bytes) else str(s) for s in g.attrs["map_labels"]]
+
+
+def _contact_image(g, m, pixel):
+    """Real-contact fraction on a pixel grid (bright = contact): ``sum A_i / pixel²``."""
+    x, y = g["x"][()], g["y"][()]
+    beta = g["beta"][()].astype(float)
+    area = np.pi * beta ** 2 * g["delta_beta"][m].astype(float)
+    ex = np.arange(x.min(), x.max() + pixel, pixel)
+    ey = np.arange(y.min(), y.max() + pixel, pixel)
+    img, _, _ = np.histogram2d(y, x, bins=(ey, ex), weights=area)
+    return img / pixel ** 2, (ex[0], ex[-1], ey[0], ey[-1])
+
+
+def _map_panel(ax, g, key, m, label, cmap, vmax):
+    data = g[key][m]
+    if data.ndim == 3:
+        data = data[..., 0]
+    xs, ys = g["cell_x"][()], g["cell_y"][()]
+    h = float(g.attrs["cell"])
+    ext = (xs[0] - h / 2, xs[-1] + h / 2, ys[0] - h / 2, ys[-1] + h / 2)
+    im = ax.imshow(data, origin="lower", extent=ext, cmap=cmap, vmin=0.0, vmax=vmax,
+                   interpolation="nearest")
+    ax.set_title(label, fontsize=8)
+    ax.set_aspect("equal")
+    ax.grid(False)
+    return im
+
+
+def _placement_figure(plt, g, title, out):
+    """Rows: map times; columns: real-contact image, contact state, Sr and ft_x cell maps."""
+    labels = _labels(g)
+    times = g["map_times"][()]
+    M = len(labels)
+    fig, axes = plt.subplots(M, 4, figsize=(13, 3.0 * M), squeeze=False,
+                             constrained_layout=True)
+    pixel = float(np.sqrt(g.attrs["area_per_asperity"]))
+    srmax = max(float(np.nanmax(g["sr_map"][()])), 1e-12)
+    ftmax = max(float(np.nanmax(np.abs(g["ft_map"][..., 0]))), 1e-12)
+    x, y = g["x"][()], g["y"][()]
+    for m in range(M):
+        img, ext = _contact_image(g, m, pixel)
+        a = axes[m]
+        a[0].imshow(img, origin="lower", extent=ext, cmap="gray", vmin=0.0,
+                    vmax=max(float(img.max()), 1e-12), interpolation="nearest")
+        a[0].set_title(f"{labels[m]}: t = {times[m]:.3g} s, real contact (bright)", fontsize=8)
+        a[0].grid(False)
+        st = g["state"][m]
+        on = st > 0
+        a[1].scatter(x[on], y[on], c=np.where(st[on] == 2, "C3", "C0"), s=0.3, lw=0)
+        a[1].set_xlim(ext[0], ext[1])
+        a[1].set_ylim(ext[2], ext[3])
+        a[1].set_aspect("equal")
+        a[1].set_title(f"state: stick (blue) {int(np.sum(st == 1))}, "
+                       f"slip (red) {int(np.sum(st == 2))}", fontsize=8)
+        im_s = _map_panel(a[2], g, "sr_map", m, "$S_r$ per cell", "viridis", srmax)
+        im_f = _map_panel(a[3], g, "ft_map", m, "$f_{t,x}$ per cell (MPa)", "magma", ftmax)
+        for ax in a:
+            ax.set_xlabel("x (mm)", fontsize=8)
+        a[0].set_ylabel("y (mm)")
+    fig.colorbar(im_s, ax=axes[:, 2], shrink=0.6, label="$S_r$")
+    fig.colorbar(im_f, ax=axes[:, 3], shrink=0.6, label="$f_{t,x}$ (MPa)")
+    fig.suptitle(title, fontsize=10)
+    return save(fig, out)
+
+
+def _zone_contact_figure(plt, g, stem, outdir):
+    """The paper-like image of the whole zone (bright = real contact) beside the FE pressure."""
+    labels = _labels(g)
+    times = g["map_times"][()]
+    M = len(labels)
+    fig, axes = plt.subplots(2, M, figsize=(3.8 * M, 7.0), squeeze=False,
+                             constrained_layout=True)
+    xy, fem_fn = g["fem_xy"][()], g["fem_fn"][()]
+    if g.attrs.get("half_mirrored", False):
+        xy = np.r_[xy, xy * [1, -1]]
+        fem_fn = np.c_[fem_fn, fem_fn]
+    pmax = max(float(fem_fn.max()), 1e-12)
+    pixel = float(np.sqrt(g.attrs["area_per_asperity"]))
+    for m in range(M):
+        ax = axes[0, m]
+        tc = ax.tricontourf(xy[:, 0], xy[:, 1], fem_fn[m], levels=np.linspace(0, pmax, 21),
+                            cmap="viridis")
+        ax.set_aspect("equal")
+        ax.set_title(f"{labels[m]}: t = {times[m]:.3g} s, FE pressure", fontsize=8)
+        img, ext = _contact_image(g, m, pixel)
+        ax.set_xlim(ext[0], ext[1])
+        ax.set_ylim(ext[2], ext[3])
+        ax2 = axes[1, m]
+        ax2.imshow(img, origin="lower", extent=ext, cmap="gray", vmin=0.0,
+                   vmax=max(float(np.percentile(img[img > 0], 99)) if np.any(img > 0)
+                            else 1.0, 1e-12), interpolation="nearest")
+        fm, ff = g["force_meso"][m], g["force_fem"][m]
+        ax2.set_title(f"real contact; $F_z$ meso {fm[2]:.3g} / FE {ff[2]:.3g} N\n"
+                      f"$F_x$ meso {fm[0]:.3g} / FE {ff[0]:.3g} N", fontsize=8)
+        for a in (ax, ax2):
+            a.grid(False)
+            a.set_xlabel("x (mm)")
+    axes[0, 0].set_ylabel("y (mm)")
+    axes[1, 0].set_ylabel("y (mm)")
+    fig.colorbar(tc, ax=axes[0, :], shrink=0.8, label="FE normal stress $f_n$ (MPa)")
+    return save(fig, outdir / f"{stem}_zone_real_contact.png")
+
+
+def _profiles_figure(plt, g, title, out):
+    """Radial profiles of Sr, ft_x and fn at the map times."""
+    fig, axes = plt.subplots(1, 3, figsize=(11, 3.3), constrained_layout=True)
+    r = g["profile_r"][()]
+    for m, lab in enumerate(_labels(g)):
+        axes[0].plot(r, g["sr_profile"][m], "-o", ms=2, label=lab)
+        axes[1].plot(r, g["ft_profile"][m, :, 0], "-o", ms=2, label=lab)
+        axes[2].plot(r, g["fn_profile"][m], "-o", ms=2, label=lab)
+    for ax, yl in zip(axes, ("$S_r$", "$f_{t,x}$ (MPa)", "$f_n$ (MPa)")):
+        ax.set_xlabel("r (mm)")
+        ax.set_ylabel(yl)
+        ax.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    return save(fig, out)
+
+
+def _zone_force_figure(plt, f, stem, outdir):
+    """The zone's integrated normal and friction force against the FE's, over time."""
+    g = f["zone"]
+    t = f["time"][()]
+    fm, ff = g["force_meso_history"][()], g["force_fem_history"][()]
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.3), constrained_layout=True)
+    for ax, j, name in zip(axes, (2, 0), ("normal force $F_z$", "friction force $F_x$")):
+        ax.plot(t, ff[:, j], "o", mfc="none", color="C3", ms=3, label="FE (fem.h5 force)")
+        ax.plot(t, fm[:, j], "-", color="C0", lw=1.4, label="zone (asperities)")
+        for lab, i in zip(_labels(g), g["map_steps"][()]):
+            ax.annotate(lab, (t[i], fm[i, j]), textcoords="offset points", xytext=(3, 4),
+                        fontweight="bold")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(f"{name} (N)")
+        ax.legend(fontsize=7)
+    return save(fig, outdir / f"{stem}_zone_force.png")
+
+
+def _patch_figures(plt, f, stem, outdir):
+    written = []
+    for name in f["patch"]:
+        g = f["patch"][name]
+        written.append(_placement_figure(plt, g, f"patch {name} (L x L around "
+                                         f"{tuple(np.round(g.attrs['centre'], 3))} mm)",
+                                         outdir / f"{stem}_patch_{name}_maps.png"))
+        written.append(_profiles_figure(plt, g, f"patch {name}: radial profiles",
+                                        outdir / f"{stem}_patch_{name}_profiles.png"))
+    names = list(f["patch"])
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.3), constrained_layout=True)
+    for k, name in enumerate(names):
+        g, p = f["patch"][name], f["points"][name]
+        t = g["time"][()]
+        axes[0].plot(t, p["sr"][()], ":", color=f"C{k}", label=f"{name} point")
+        axes[0].plot(t, g["sr"][()], "-", color=f"C{k}", label=f"{name} patch")
+        axes[1].plot(t, p["ft_meso"][:, 0], ":", color=f"C{k}")
+        axes[1].plot(t, g["ft_meso"][:, 0], "-", color=f"C{k}")
+    axes[0].set_ylabel("mean $S_r$")
+    axes[1].set_ylabel("mean $f_{t,x}$ (MPa)")
+    for ax in axes:
+        ax.set_xlabel("time (s)")
+    axes[0].legend(fontsize=7)
+    written.append(save(fig, outdir / f"{stem}_patch_vs_point.png"))
+    return written
+
+
+def plot_placements(plt, f, stem, outdir) -> list[Path]:
+    """The patch and zone figures of one loc.h5 (none in point mode)."""
+    written = []
+    if "patch" in f:
+        written += _patch_figures(plt, f, stem, outdir)
+    if "zone" in f:
+        g = f["zone"]
+        written.append(_zone_contact_figure(plt, g, stem, outdir))
+        written.append(_placement_figure(plt, g, "zone: contact state and cell maps",
+                                         outdir / f"{stem}_zone_maps.png"))
+        written.append(_profiles_figure(plt, g, "zone: radial profiles",
+                                        outdir / f"{stem}_zone_profiles.png"))
+        written.append(_zone_force_figure(plt, f, stem, outdir))
     return written

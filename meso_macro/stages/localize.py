@@ -134,21 +134,25 @@ def _map_steps(ctx, abc):
     return np.array(list(abc) + extra, dtype=np.int64), labels
 
 
-def _drive(ctx, pl, map_idx):
+def _drive(ctx, pl, map_idx, exact):
     """Drive a placement over the kept steps plus every contact change of its nodes.
 
     Returns the :class:`~meso_macro.localization.zone.CellRun` and the positions of the kept
     steps among the driving steps.
     """
-    from ..localization.zone import drive_cells
+    from ..localization.zone import drive_cells, tile_relation
 
     hist, idx = ctx["hist"], ctx["idx"]
+    if "tile" not in ctx:
+        ctx["tile"] = tile_relation(ctx["surface"], ctx["beta"], ctx["params"],
+                                    hist["fn"].max())
     used = np.unique(pl.interp.nodes)
     touching = hist["fn"][:, used] > 0.0
     change = np.flatnonzero(np.any(touching[1:] != touching[:-1], axis=1))
     steps = np.unique(np.r_[idx, change, change + 1])
     pos = np.searchsorted(steps, idx)
-    res = drive_cells(pl, hist["fn"][steps], hist["u"][steps], ctx["params"], pos[map_idx])
+    res = drive_cells(pl, ctx["tile"], hist["fn"][steps], hist["u"][steps], ctx["params"],
+                      pos[map_idx], exact=exact)
     return res, pos
 
 
@@ -164,6 +168,7 @@ def _write_placement(g, ctx, pl, res, pos, map_idx, labels):
     put(g, "map_steps", map_idx, "-")
     put(g, "x", pl.x, "mm")
     put(g, "y", pl.y, "mm")
+    put(g, "beta", pl.beta.astype(np.float32), "mm", description="tip radius of each asperity")
     put(g, "delta_beta", res.delta_beta, "-",
         description="A_i / (pi beta_i^2) = delta_i / beta_i of each asperity at the map times")
     put(g, "state", res.state, "-", description="0 open, 1 stick, 2 slip at the map times")
@@ -191,7 +196,7 @@ def _patch(grp, ctx, name, xy, abc):
     hist, surface = ctx["hist"], ctx["surface"]
     pl = place_patch(hist, surface, ctx["beta"], xy, ctx["cell"], hist["half"])
     map_idx, labels = _map_steps(ctx, abc)
-    res, pos = _drive(ctx, pl, map_idx)
+    res, pos = _drive(ctx, pl, map_idx, exact=True)
     g = grp.create_group(name)
     g.attrs["centre"] = np.asarray(xy, float)
     tot = _write_placement(g, ctx, pl, res, pos, map_idx, labels)
@@ -221,7 +226,7 @@ def _zone(out, ctx):
     else:
         abc = [int(np.argmin(np.abs(time - t))) for t in ctx["times"]]
     map_idx, labels = _map_steps(ctx, abc)
-    res, pos = _drive(ctx, pl, map_idx)
+    res, pos = _drive(ctx, pl, map_idx, exact=False)
     g = out.create_group("zone")
     g.attrs["half_mirrored"] = bool(hist["half"])
     tot = _write_placement(g, ctx, pl, res, pos, map_idx, labels)
