@@ -137,6 +137,24 @@ def _contact_image(g, m, pixel):
     return img / pixel ** 2, (ex[0], ex[-1], ey[0], ey[-1])
 
 
+def _bright(img):
+    """Grey-scale ceiling: the 99th percentile of the touching pixels (a few saturate)."""
+    on = img[img > 0]
+    return max(float(np.percentile(on, 99)), 1e-12) if on.size else 1.0
+
+
+def _state_image(x, y, state, pixel, ext):
+    """RGB image of the per-asperity contact state: white open, blue stick, red slip."""
+    nx = max(1, int(round((ext[1] - ext[0]) / pixel)))
+    ny = max(1, int(round((ext[3] - ext[2]) / pixel)))
+    ix = np.clip(((x - ext[0]) / pixel).astype(int), 0, nx - 1)
+    iy = np.clip(((y - ext[2]) / pixel).astype(int), 0, ny - 1)
+    code = np.zeros((ny, nx), dtype=np.int8)
+    np.maximum.at(code, (iy, ix), state)
+    colours = np.array([[1.0, 1.0, 1.0], [0.12, 0.47, 0.71], [0.84, 0.15, 0.16]])
+    return colours[code]
+
+
 def _map_panel(ax, g, key, m, label, cmap, vmax):
     data = g[key][m]
     if data.ndim == 3:
@@ -167,15 +185,13 @@ def _placement_figure(plt, g, title, out):
         img, ext = _contact_image(g, m, pixel)
         a = axes[m]
         a[0].imshow(img, origin="lower", extent=ext, cmap="gray", vmin=0.0,
-                    vmax=max(float(img.max()), 1e-12), interpolation="nearest")
+                    vmax=_bright(img), interpolation="nearest")
         a[0].set_title(f"{labels[m]}: t = {times[m]:.3g} s, real contact (bright)", fontsize=8)
         a[0].grid(False)
         st = g["state"][m]
-        on = st > 0
-        a[1].scatter(x[on], y[on], c=np.where(st[on] == 2, "C3", "C0"), s=0.3, lw=0)
-        a[1].set_xlim(ext[0], ext[1])
-        a[1].set_ylim(ext[2], ext[3])
-        a[1].set_aspect("equal")
+        a[1].imshow(_state_image(x, y, st, pixel, ext), origin="lower", extent=ext,
+                    interpolation="nearest")
+        a[1].grid(False)
         a[1].set_title(f"state: stick (blue) {int(np.sum(st == 1))}, "
                        f"slip (red) {int(np.sum(st == 2))}", fontsize=8)
         im_s = _map_panel(a[2], g, "sr_map", m, "$S_r$ per cell", "viridis", srmax)
@@ -212,9 +228,8 @@ def _zone_contact_figure(plt, g, stem, outdir):
         ax.set_xlim(ext[0], ext[1])
         ax.set_ylim(ext[2], ext[3])
         ax2 = axes[1, m]
-        ax2.imshow(img, origin="lower", extent=ext, cmap="gray", vmin=0.0,
-                   vmax=max(float(np.percentile(img[img > 0], 99)) if np.any(img > 0)
-                            else 1.0, 1e-12), interpolation="nearest")
+        ax2.imshow(img, origin="lower", extent=ext, cmap="gray", vmin=0.0, vmax=_bright(img),
+                   interpolation="nearest")
         fm, ff = g["force_meso"][m], g["force_fem"][m]
         ax2.set_title(f"real contact; $F_z$ meso {fm[2]:.3g} / FE {ff[2]:.3g} N\n"
                       f"$F_x$ meso {fm[0]:.3g} / FE {ff[0]:.3g} N", fontsize=8)
