@@ -118,8 +118,8 @@ def _fe_geometry(hist):
     return xy, faces, touches
 
 
-def _place(hist, x, y, z, beta, origin, h, aper, half):
-    xy, faces, touches = _fe_geometry(hist)
+def _place(geo, x, y, z, beta, origin, h, aper, half):
+    xy, faces, touches = geo
     if faces.shape[0] == 0:
         raise InputError("the fem artifact has no contact faces (hex faces on the contact "
                          "candidates): patch and zone need mesh/cells", key="localize.mode")
@@ -154,8 +154,8 @@ def place_patch(hist, surface, beta0, centre, cell, half):
     sx, sy = surface.xy()
     origin = np.array([centre[0] - 0.5 * L, centre[1] - 0.5 * L])
     x, y = sx + origin[0], sy + origin[1]
-    return _place(hist, x, y, surface.z, surface.tip_radii(beta0), origin, L / m,
-                  surface.area / surface.z.size, half)
+    return _place(_fe_geometry(hist), x, y, surface.z, surface.tip_radii(beta0), origin,
+                  L / m, surface.area / surface.z.size, half)
 
 
 def place_zone(hist, surface, beta0, cell, half):
@@ -163,25 +163,28 @@ def place_zone(hist, surface, beta0, cell, half):
 
     Notes
     -----
-    Tiles ``(k_x, k_y)`` with ``|x|, |y| <= r_touch + L`` where ``r_touch`` is the largest
-    distance from the axis of a node that touches at some step; asperity ``i`` of tile ``k``
-    is at ``(x_i + k_x L, y_i + k_y L)``.  The cell grid is anchored at the origin, so ``y = 0``
+    Tiles ``(k_x, k_y)`` covering ``|x|, |y| <= r`` where ``r`` is the largest distance from
+    the axis of a node of a face with a node that touches at some step; asperity ``i`` of tile
+    ``k`` is at ``(x_i + k_x L, y_i + k_y L)``; those with ``sqrt(x² + y²) <= r`` are located
+    on the faces.  The cell grid is anchored at the origin, so ``y = 0``
     is a cell edge.
     """
-    xy, _, touches = _fe_geometry(hist)
-    if not touches.any():
+    geo = _fe_geometry(hist)
+    xy, faces, touches = geo
+    live = faces[touches[faces].any(axis=1)]
+    if live.size == 0:
         raise InputError("no contact node ever touches: the zone is empty", key="localize.mode")
-    r = float(np.hypot(xy[touches, 0], xy[touches, 1]).max())
+    r = float(np.hypot(xy[live, 0], xy[live, 1]).max())      # reach of the touching faces
     L = surface.side
-    k = np.arange(math.floor(-(r + L) / L), math.ceil((r + L) / L))
+    k = np.arange(math.floor(-r / L), math.ceil(r / L))
     sx, sy = surface.xy()
     kx, ky = np.meshgrid(k, k, indexing="ij")
     x = (sx[None, :] + L * kx.ravel()[:, None]).ravel()
     y = (sy[None, :] + L * ky.ravel()[:, None]).ravel()
-    near = np.hypot(x, y) <= r + L
+    near = np.hypot(x, y) <= r
     nt = kx.size
     z = np.tile(surface.z, nt)[near]
     beta = np.tile(surface.tip_radii(beta0), nt)[near]
     h = auto_cell(surface.area, surface.z.size) if cell is None else float(cell)
-    return _place(hist, x[near], y[near], z, beta, np.zeros(2), h,
+    return _place(geo, x[near], y[near], z, beta, np.zeros(2), h,
                   surface.area / surface.z.size, half)

@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 #: The six faces of a hex8 in VTK / gmsh ordering.
 HEX_FACES = np.array([[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6],
@@ -73,27 +74,49 @@ def shape_functions(xi, eta):
     return n, 0.25 * cx * (1 + cy * eta), 0.25 * (1 + cx * xi) * cy
 
 
-def _invert(X, p, iters=10):
-    """Newton inversion of the bilinear maps ``X`` (k, 4, 2) at the points ``p`` (k, 2).
-
-    ``x(xi, eta) = a + b xi + c eta + e xi eta`` with ``a, b, c, e`` (k, 2) from the corners.
-    """
-    a = 0.25 * X.sum(axis=1)
-    b = 0.25 * (-X[:, 0] + X[:, 1] + X[:, 2] - X[:, 3])
-    c = 0.25 * (-X[:, 0] - X[:, 1] + X[:, 2] + X[:, 3])
-    e = 0.25 * (X[:, 0] - X[:, 1] + X[:, 2] - X[:, 3])
-    r0 = p - a
-    xi = np.zeros(p.shape[0])
-    eta = np.zeros(p.shape[0])
-    for _ in range(iters):
-        jx = b + e * eta[:, None]
-        je = c + e * xi[:, None]
-        r = b * xi[:, None] + c * eta[:, None] + e * (xi * eta)[:, None] - r0
-        det = jx[:, 0] * je[:, 1] - jx[:, 1] * je[:, 0]
-        det = np.where(det != 0.0, det, 1e-300)
-        xi = np.clip(xi - (je[:, 1] * r[:, 0] - je[:, 0] * r[:, 1]) / det, -3.0, 3.0)
-        eta = np.clip(eta - (jx[:, 0] * r[:, 1] - jx[:, 1] * r[:, 0]) / det, -3.0, 3.0)
-    return xi, eta
+@njit(cache=True, error_model="numpy")
+def _locate_kernel(X, p, cand, face, xi, eta, tol):
+    """For each point ``p[i]`` try the faces ``cand[i]`` in turn: Newton inversion of the
+    bilinear map ``x(xi, eta) = a + b xi + c eta + e xi eta`` (corners ``X[f]`` (4, 2)) and the
+    first face with ``|xi|, |eta| <= 1 + tol`` holds it (``face[i] = -1``: none)."""
+    for i in range(p.shape[0]):
+        if face[i] >= 0:
+            continue
+        for j in range(cand.shape[1]):
+            f = cand[i, j]
+            ax = 0.25 * (X[f, 0, 0] + X[f, 1, 0] + X[f, 2, 0] + X[f, 3, 0])
+            ay = 0.25 * (X[f, 0, 1] + X[f, 1, 1] + X[f, 2, 1] + X[f, 3, 1])
+            bx = 0.25 * (-X[f, 0, 0] + X[f, 1, 0] + X[f, 2, 0] - X[f, 3, 0])
+            by = 0.25 * (-X[f, 0, 1] + X[f, 1, 1] + X[f, 2, 1] - X[f, 3, 1])
+            cx = 0.25 * (-X[f, 0, 0] - X[f, 1, 0] + X[f, 2, 0] + X[f, 3, 0])
+            cy = 0.25 * (-X[f, 0, 1] - X[f, 1, 1] + X[f, 2, 1] + X[f, 3, 1])
+            ex = 0.25 * (X[f, 0, 0] - X[f, 1, 0] + X[f, 2, 0] - X[f, 3, 0])
+            ey = 0.25 * (X[f, 0, 1] - X[f, 1, 1] + X[f, 2, 1] - X[f, 3, 1])
+            rx0 = p[i, 0] - ax
+            ry0 = p[i, 1] - ay
+            s = 0.0
+            t = 0.0
+            for _ in range(30):
+                jxx = bx + ex * t
+                jxy = by + ey * t
+                jex = cx + ex * s
+                jey = cy + ey * s
+                rx = bx * s + cx * t + ex * s * t - rx0
+                ry = by * s + cy * t + ey * s * t - ry0
+                det = jxx * jey - jxy * jex
+                if det == 0.0:
+                    break
+                ds = (jey * rx - jex * ry) / det
+                dt = (jxx * ry - jxy * rx) / det
+                s = min(max(s - ds, -3.0), 3.0)
+                t = min(max(t - dt, -3.0), 3.0)
+                if abs(ds) + abs(dt) < 1e-15:
+                    break
+            if abs(s) <= 1.0 + tol and abs(t) <= 1.0 + tol:
+                face[i] = f
+                xi[i] = s
+                eta[i] = t
+                break
 
 
 @dataclass(frozen=True)
@@ -133,7 +156,7 @@ class Interpolant:
         return scale * w, scale * ws
 
 
-def locate(xy_faces, faces, x, y, half, k=8):
+def locate(xy_faces, faces, x, y, half, k=3):
     """Interpolation weights of the points ``(x, y)`` on the contact faces.
 
     Parameters
@@ -159,9 +182,9 @@ def locate(xy_faces, faces, x, y, half, k=8):
     Notes
     -----
     For each point the ``k`` faces with the nearest centroids (a k-d tree) are tried in turn
-    (vectorised over the points still unplaced): Newton inverts
-    ``(x, y) = sum_a N_a(xi, eta) X_a`` and the first face with ``|xi|, |eta| <= 1`` holds
-    the point.  Cost O(N log f) when the nearest centroid's face usually holds the point.
+    (then ``4 k`` for the few left): Newton inverts ``(x, y) = sum_a N_a(xi, eta) X_a`` and the
+    first face with ``|xi|, |eta| <= 1`` holds the point (one compiled loop over the points).
+    Points on no face are outside the FE contact surface.
     """
     from scipy.spatial import cKDTree
 
@@ -174,24 +197,23 @@ def locate(xy_faces, faces, x, y, half, k=8):
         empty = Interpolant(np.zeros((0, 4)), np.zeros((0, 4), np.int64), np.zeros(0))
         return np.zeros(N, bool), empty
     X = xy_faces[faces]                                        # (f, 4, 2)
-    k = min(k, faces.shape[0])
-    _, cand = cKDTree(X.mean(axis=1)).query(p, k=k)
-    cand = cand.reshape(N, k)
+    tree = cKDTree(X.mean(axis=1))
     face = np.full(N, -1, dtype=np.int64)
     xi = np.zeros(N)
     eta = np.zeros(N)
     todo = np.arange(N)
-    for j in range(k):                 # the j-th nearest face, for the points still unplaced
-        fj = cand[todo, j]
-        a, b = _invert(X[fj], p[todo])
-        ok = (np.abs(a) <= 1 + INSIDE_TOL) & (np.abs(b) <= 1 + INSIDE_TOL)
-        hit = todo[ok]
-        face[hit], xi[hit], eta[hit] = fj[ok], a[ok], b[ok]
-        todo = todo[~ok]
+    for kk in (min(k, faces.shape[0]), min(4 * k, faces.shape[0])):
+        _, cand = tree.query(p[todo], k=kk)
+        f, a, b = face[todo], xi[todo], eta[todo]
+        _locate_kernel(X, p[todo], cand.reshape(todo.size, kk).astype(np.int64), f, a, b,
+                       INSIDE_TOL)
+        face[todo], xi[todo], eta[todo] = f, a, b
+        todo = todo[f < 0]
         if todo.size == 0:
             break
     inside = face >= 0
     rows = np.flatnonzero(inside)
-    w, _, _ = shape_functions(np.clip(xi[rows], -1, 1), np.clip(eta[rows], -1, 1))
+    s, t = np.clip(xi[rows], -1, 1), np.clip(eta[rows], -1, 1)
+    w = 0.25 * (1 + np.multiply.outer(s, _QC[:, 0])) * (1 + np.multiply.outer(t, _QC[:, 1]))
     nodes = faces[face[rows]]
     return inside, Interpolant(w, nodes, sy[rows])

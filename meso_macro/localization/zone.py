@@ -29,22 +29,23 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numba
 import numpy as np
 from numba import njit, prange
 
 from .separation import build, lookup, tile_solve
 
-#: Below this many asperities the serial sweep over cells is used.
-PARALLEL_MIN_N = 20_000
 #: Columns of the per-step and per-cell sums: Σq_x, Σq_y (N), Σw (N), ΣA (mm²), contacts.
 SUMS = ("qx", "qy", "w", "area", "n_contact")
 
 
 @njit(cache=True, error_model="numpy")
-def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q, up, dc,
-               fnb, csum, dmap, smap):
-    """Step ``t`` of cell ``c``: interpolate, ``d_c = D(fn_c)``, stick/slip; sums in csum[c]."""
+def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q, dc, fnb,
+               csum, dmap, smap):
+    """Step ``t`` of cell ``c``: interpolate, ``d_c = D(fn_c)``, stick/slip; sums in csum[c].
+
+    ``ux, uy`` (T, c) are the nodal increments ``Δu``; ``dc[c]`` is NaN once the cell is
+    released (every asperity open, ``q = 0``), so later steps without load cost nothing.
+    """
     c4, g8, tpi, area, exact = mat[0], mat[1], mat[2], mat[3], mat[4]
     i0, i1 = cstart[c], cstart[c + 1]
     load = 0.0
@@ -58,7 +59,7 @@ def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, ma
             load += f
             n_act += 1
     target = load / n_act if n_act > 0 else 0.0          # fn_c: mean over active sites
-    d = dc[c]
+    d = 0.0
     if target > 0.0:
         d = lookup(tab, target)
         if exact > 0.0:
@@ -69,20 +70,26 @@ def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, ma
     sw = 0.0
     sa = 0.0
     nc = 0.0
+    if target <= 0.0 and dc[c] != dc[c]:      # released at an earlier step (d = NaN): no-op
+        for j in range(5):
+            csum[c, j] = 0.0
+        if m >= 0:
+            for i in range(i0, i1):
+                dmap[m, i] = 0.0
+                smap[m, i] = 0
+        return
+    if target <= 0.0:
+        dc[c] = np.nan
     for i in range(i0, i1):
-        vx = 0.0
-        vy = 0.0
-        for a in range(4):
-            vx += W[i, a] * ux[t, nid[i, a]]
-            vy += W[i, a] * uy[t, nid[i, a]]
-        vy *= sy[i]
-        dux = vx - up[i, 0]
-        duy = vy - up[i, 1]
-        up[i, 0] = vx
-        up[i, 1] = vy
         dl = z[i] - d
         st = 0
         if target > 0.0 and fnb[i] > 0.0 and dl > 0.0:
+            dux = 0.0
+            duy = 0.0
+            for a in range(4):
+                dux += W[i, a] * ux[t, nid[i, a]]
+                duy += W[i, a] * uy[t, nid[i, a]]
+            duy *= sy[i]
             k = g8 * math.sqrt(bt[i] * dl)
             cc = tpi * bt[i] * dl
             ax = q[i, 0] + k * dux
@@ -129,8 +136,8 @@ def _reduce(csum, t, m, tot, cmap):
 
 
 @njit(cache=True, error_model="numpy")
-def _path_serial(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos, q, up, dc,
-                 tot, cmap, dmap, smap):
+def _path_serial(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos, q, dc, tot,
+                 cmap, dmap, smap):
     C = cstart.shape[0] - 1
     fnb = np.empty(z.shape[0])
     csum = np.zeros((C, 5))
@@ -138,12 +145,12 @@ def _path_serial(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos
         m = mpos[t]
         for c in range(C):
             _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q,
-                       up, dc, fnb, csum, dmap, smap)
+                       dc, fnb, csum, dmap, smap)
         _reduce(csum, t, m, tot, cmap)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _path_parallel(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos, q, up, dc,
+def _path_parallel(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos, q, dc,
                    tot, cmap, dmap, smap):
     C = cstart.shape[0] - 1
     fnb = np.empty(z.shape[0])
@@ -152,7 +159,7 @@ def _path_parallel(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mp
         m = mpos[t]
         for c in prange(C):
             _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q,
-                       up, dc, fnb, csum, dmap, smap)
+                       dc, fnb, csum, dmap, smap)
         _reduce(csum, t, m, tot, cmap)
 
 
@@ -179,7 +186,7 @@ class CellRun:
     state: np.ndarray
 
 
-def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=None):
+def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=False):
     """Drive a :class:`~meso_macro.localization.cells.Placement` by FE nodal histories.
 
     Parameters
@@ -198,8 +205,9 @@ def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=Non
     exact : bool
         Polish every cell's ``d`` to the exact root of the tile relation (cost O(N_tile) per
         cell and step; the table alone is within ~1e-5 of ``fn`` at low stress).
-    parallel : bool or None
-        ``prange`` over cells; None: from N and the thread count.
+    parallel : bool
+        ``prange`` over cells.  Off by default: on the shared 2-core machine it measured 2.6x
+        slower than the serial sweep (bench/localize.py); bit-identical either way.
 
     Returns
     -------
@@ -225,15 +233,14 @@ def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=Non
     cmap = np.zeros((M, C, 5))
     dmap = np.zeros((M, N), dtype=np.float32)
     smap = np.zeros((M, N), dtype=np.int8)
-    par = (N >= PARALLEL_MIN_N and numba.get_num_threads() > 1) if parallel is None \
-        else bool(parallel)
-    run = _path_parallel if par else _path_serial
+    run = _path_parallel if parallel else _path_serial
     ip = pl.interp
+    du = np.diff(u, axis=0, prepend=0.0)                    # nodal increments, u_{-1} = 0
     run(np.ascontiguousarray(pl.z), np.sqrt(pl.beta), np.ascontiguousarray(pl.beta),
         pl.cstart, np.ascontiguousarray(ip.weights), np.ascontiguousarray(ip.nodes),
-        np.ascontiguousarray(ip.sy, dtype=np.float64), fn, np.ascontiguousarray(u[..., 0]),
-        np.ascontiguousarray(u[..., 1]), (tile.zs, tile.sbs), tile.table, mat, mpos,
-        np.zeros((N, 2)), np.zeros((N, 2)), np.zeros(C), tot, cmap, dmap, smap)
+        np.ascontiguousarray(ip.sy, dtype=np.float64), fn, np.ascontiguousarray(du[..., 0]),
+        np.ascontiguousarray(du[..., 1]), (tile.zs, tile.sbs), tile.table, mat, mpos,
+        np.zeros((N, 2)), np.zeros(C), tot, cmap, dmap, smap)
     return CellRun(tot, cmap, dmap, smap)
 
 
