@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.mmc-installed
 OUT    := results
 
-.PHONY: install sysdeps test demo bench accuracy paper clean help
+.PHONY: install sysdeps test demo bench bench-localize accuracy paper clean help
 
 help:
 	@echo "make demo      install, then run the whole loop on configs/quick.yaml into $(OUT)/demo"
@@ -54,6 +54,7 @@ bench: $(STAMP)
 # error against cost of every knob -> docs/accuracy.md (ACCURACY_FLAGS=--quick: a short version)
 accuracy: $(STAMP)
 	$(BIN)/python bench/accuracy.py $(ACCURACY_FLAGS)
+	$(BIN)/python bench/representative_area.py   # patch vs point, cell size (issue 13)
 	cp bench/out/presets.json meso_macro/presets.json   # the rows `mmc <stage> --help` quotes
 
 clean:
@@ -98,3 +99,9 @@ $(P)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-
 $(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS)
 	$(BIN)/python -m meso_macro.report $(P)
 	@echo "report: $@"
+
+# localize.mode patch | zone (issue 13): the representative-area study of `make accuracy` and
+# the speed bench of the modes run on the paper scene at press 0.45 mm
+accuracy: $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5
+bench-localize: $(STAMP) $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5
+	$(BIN)/python bench/localize.py

@@ -81,8 +81,9 @@ def run(cfg, out, upstream, progress):
     result = {"points": summary}
     if loc["mode"] == "patch":
         grp = out.create_group("patch")
-        for name, xy in loc["points"].items():
-            summary[name]["patch"] = _patch(grp, ctx, name, xy, point_steps[name])
+        for name in loc["points"]:
+            centre = hist["nodes"][summary[name]["node"], :2]     # the point's own node
+            summary[name]["patch"] = _patch(grp, ctx, name, centre, point_steps[name])
     elif loc["mode"] == "zone":
         result["zone"] = _zone(out, ctx)
     return result
@@ -190,7 +191,8 @@ def _write_placement(g, ctx, pl, res, pos, map_idx, labels):
 
 
 def _patch(grp, ctx, name, xy, abc):
-    """``patch/<name>/``: the L x L patch centred on ``xy``, gradient-resolving."""
+    """``patch/<name>/``: the L x L patch centred on ``xy`` (the node that drives the point
+    localization, so that patch and point differ by the resolved gradient only)."""
     from ..localization.cells import place_patch
 
     hist, surface = ctx["hist"], ctx["surface"]
