@@ -208,6 +208,22 @@ def test_asperities_outside_the_fe_contact_zone_stay_open():
     assert np.all(res.totals[1] == 0.0)
 
 
+def test_zone_on_an_fem_artifact_without_hex_cells_is_refused_naming_the_key(tmp_path):
+    """No mesh/cells, no contact faces: exit 2, one line naming localize.mode, nothing written."""
+    from conftest import synthetic_fem
+
+    fem = synthetic_fem(tmp_path / "fem.h5", np.full((3, 2), 0.1), np.zeros((3, 2, 2)),
+                        cfg=resolve(SCENE))
+    cfgp = _patch_cfg(tmp_path, "zone")
+    cfgp.write_text(yaml.safe_dump(dict(SCENE, localize={"points": {"c": [0.0, 0.0]},
+                                                         "mode": "zone"})))
+    out = tmp_path / "loc.h5"
+    r = CliRunner().invoke(main, ["localize", str(cfgp), "--fem", str(fem), "-o", str(out), "-q"])
+    assert r.exit_code == 2 and not out.exists()
+    assert "localize.mode" in r.stderr and "contact faces" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
 @pytest.fixture(scope="module")
 def quick_fem(tmp_path_factory):
     """nft -> fit -> fem on configs/quick.yaml (the real FE run of `make demo`)."""

@@ -92,9 +92,9 @@ class Placement:
         return self.origin[None, :] + (self.cell_ij + 0.5) * self.h
 
 
-def _group(x, y, z, beta, origin, h, aper, inside, interp, keep):
-    """Sort the kept located asperities by cell and build the :class:`Placement`."""
-    x, y, z, beta = x[inside][keep], y[inside][keep], z[inside][keep], beta[inside][keep]
+def _group(pts, origin, h, aper, inside, interp, keep):
+    """Sort the kept located asperities ``pts = (x, y, z, beta)`` by cell: the Placement."""
+    x, y, z, beta = (np.asarray(v)[inside][keep] for v in pts)
     w, nodes, sy = interp.weights[keep], interp.nodes[keep], interp.sy[keep]
     ij = np.floor((np.c_[x, y] - origin[None, :]) / h).astype(np.int64).reshape(-1, 2)
     shift = ij.min(axis=0) if ij.size else np.zeros(2, np.int64)
@@ -118,14 +118,19 @@ def _fe_geometry(hist):
     return xy, faces, touches
 
 
-def _place(geo, x, y, z, beta, origin, h, aper, half):
-    xy, faces, touches = geo
+def _check_faces(faces):
     if faces.shape[0] == 0:
         raise InputError("the fem artifact has no contact faces (hex faces on the contact "
                          "candidates): patch and zone need mesh/cells", key="localize.mode")
-    inside, interp = locate(xy, faces, x, y, half)
+
+
+def _place(geo, pts, origin, h, aper, half):
+    """Locate ``pts = (x, y, z, beta)`` on the contact faces, drop the never-touching ones."""
+    xy, faces, touches = geo
+    _check_faces(faces)
+    inside, interp = locate(xy, faces, pts[0], pts[1], half)
     keep = touches[interp.nodes].any(axis=1)
-    return _group(x, y, z, beta, origin, h, aper, inside, interp, keep)
+    return _group(pts, origin, h, aper, inside, interp, keep)
 
 
 def place_patch(hist, surface, beta0, centre, cell, half):
@@ -154,7 +159,7 @@ def place_patch(hist, surface, beta0, centre, cell, half):
     sx, sy = surface.xy()
     origin = np.array([centre[0] - 0.5 * L, centre[1] - 0.5 * L])
     x, y = sx + origin[0], sy + origin[1]
-    return _place(_fe_geometry(hist), x, y, surface.z, surface.tip_radii(beta0), origin,
+    return _place(_fe_geometry(hist), (x, y, surface.z, surface.tip_radii(beta0)), origin,
                   L / m, surface.area / surface.z.size, half)
 
 
@@ -171,6 +176,7 @@ def place_zone(hist, surface, beta0, cell, half):
     """
     geo = _fe_geometry(hist)
     xy, faces, touches = geo
+    _check_faces(faces)
     live = faces[touches[faces].any(axis=1)]
     if live.size == 0:
         raise InputError("no contact node ever touches: the zone is empty", key="localize.mode")
@@ -186,5 +192,5 @@ def place_zone(hist, surface, beta0, cell, half):
     z = np.tile(surface.z, nt)[near]
     beta = np.tile(surface.tip_radii(beta0), nt)[near]
     h = auto_cell(surface.area, surface.z.size) if cell is None else float(cell)
-    return _place(geo, x[near], y[near], z, beta, np.zeros(2), h,
+    return _place(geo, (x[near], y[near], z, beta), np.zeros(2), h,
                   surface.area / surface.z.size, half)

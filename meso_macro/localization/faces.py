@@ -188,10 +188,9 @@ def locate(xy_faces, faces, x, y, half, k=3):
     """
     from scipy.spatial import cKDTree
 
-    x = np.asarray(x, float)
     y = np.asarray(y, float)
     sy = np.where(half & (y < 0.0), -1.0, 1.0)
-    p = np.c_[x, y * sy]
+    p = np.c_[np.asarray(x, float), y * sy]
     N = p.shape[0]
     if faces.shape[0] == 0 or N == 0:
         empty = Interpolant(np.zeros((0, 4)), np.zeros((0, 4), np.int64), np.zeros(0))
