@@ -286,3 +286,32 @@ def test_zone_and_patch_write_their_datasets_and_figures(quick_fem, tmp_path):
               "loc_zone_zone_maps.png", "loc_zone_zone_profiles.png",
               "loc_patch_patch_center_maps.png", "loc_patch_patch_vs_point.png"):
         assert n in names, n
+
+
+def test_patch_friction_converges_as_the_cell_shrinks_on_the_quick_fe_run(quick_fem):
+    """Patch at the quick scene's node (0.97, 0) (the contact edge region, where fn has its
+    largest gradient) against one asperity per cell (h = 0.01 mm): the largest |Δft_x(t)| /
+    max |ft_x| falls with h — measured 0.81 %, 0.16 %, 0.084 % at h = 0.3, 0.1, 0.075 mm,
+    observed order 1.6 (docs/accuracy.md: order 2.2 at (ii) on the paper scene)."""
+    from meso_macro.artifacts import artifact_config
+    from meso_macro.localization.history import nearest_node
+
+    with h5py.File(quick_fem / "fem.h5") as f:
+        h = {k: f[f"mesh/{k}"][()] for k in ("nodes", "cells", "contact_nodes")}
+        h.update(fn=f["contact/fn"][()], u=f["contact/u"][()])
+        cfg = artifact_config(f)
+    s = surface_from_config(cfg, 0)
+    p = AsperityParams.from_config(cfg)
+    tile = tile_relation(s, 0.01, p, h["fn"].max())
+    j, _ = nearest_node(h, (1.0, 0.0), "x")
+    centre = h["nodes"][h["contact_nodes"][j], :2]
+
+    def ft(cell):
+        pl = place_patch(h, s, 0.01, centre, cell, True)
+        return drive_cells(pl, tile, h["fn"], h["u"], p, [], exact=True).totals[:, 0]
+
+    ref = ft(0.01)
+    hs = np.array([0.3, 0.1, 0.075])
+    err = np.array([np.abs(ft(c) - ref).max() for c in hs]) / np.abs(ref).max()
+    assert np.all(np.diff(err) < 0) and err[-1] < 2e-3, err
+    assert np.log(err[0] / err[-1]) / np.log(hs[0] / hs[-1]) >= 1.0, err
