@@ -286,9 +286,15 @@ def write_docs(res, docs):
     fig = figure(res, figs / "representative_area.png")
     md_path = docs / "accuracy.md"
     text = md_path.read_text() if md_path.exists() else ""
-    if HEADING in text:
-        text = text[:text.index(HEADING)].rstrip() + "\n"
-    md_path.write_text(text.rstrip() + "\n\n" + markdown(res, fig))
+    section = markdown(res, fig)
+    if HEADING in text:                       # replace our section only, keep what follows
+        a = text.index(HEADING)
+        b = text.find("\n## ", a + len(HEADING))
+        rest = text[b + 1:] if b >= 0 else ""
+        text = text[:a].rstrip() + "\n\n" + section + ("\n" + rest if rest else "")
+    else:
+        text = text.rstrip() + "\n\n" + section
+    md_path.write_text(text)
     return md_path, fig
 
 
