@@ -179,8 +179,8 @@ SCHEMA: dict[str, dict] = {
         "cell": Key(None, "float_or_null", "mm", "side of the cells over which patch and zone "
                     "solve the local separation; null: holding 100 asperities on average, "
                     "sqrt(100 side^2 / n^2)", lo=0.0, lo_open=True),
-        "map_times": Key([], "floats", "s", "patch and zone: times of extra maps besides the "
-                         "characteristic times A, B, C", lo=0.0),
+        "map_time": Key(None, "float_or_null", "s", "patch and zone: the time of one more map "
+                        "besides the characteristic times A, B, C (null: none)", lo=0.0),
     },
 }
 

@@ -268,7 +268,7 @@ def test_zone_and_patch_write_their_datasets_and_figures(quick_fem, tmp_path):
     for mode in ("zone", "patch"):
         out = tmp_path / f"loc_{mode}.h5"
         run_stage("localize", QUICK, out, sets=[f"localize.mode={mode}",
-                                                "localize.map_times=[5.0]"],
+                                                "localize.map_time=5.0"],
                   upstream={"fem": d / "fem.h5", "nft": d / "nft.h5"}, quiet=True)
         r = CliRunner().invoke(main, ["plot", str(out), "-d", str(tmp_path / "fig")])
         assert r.exit_code == 0, r.output

@@ -76,7 +76,7 @@ def run(cfg, out, upstream, progress):
     put(out, "time", time, "s")
 
     ctx = {"hist": hist, "idx": idx, "time": time, "plate_x": plate_x, "surface": surface,
-           "params": params, "beta": beta, "cell": loc["cell"], "extra": loc["map_times"],
+           "params": params, "beta": beta, "cell": loc["cell"], "extra": [] if loc["map_time"] is None else [loc["map_time"]],
            "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all}
     summary, point_steps = {}, {}
     points = out.create_group("points")
@@ -136,7 +136,7 @@ def _point(points, ctx, name, xy):
 
 
 def _map_steps(ctx, abc):
-    """Map steps: A, B, C then ``localize.map_times`` (nearest kept steps); their labels."""
+    """Map steps: A, B, C then ``localize.map_time`` (nearest kept step); their labels."""
     time = ctx["time"]
     extra = [int(np.argmin(np.abs(time - t))) for t in ctx["extra"]]
     labels = ["A", "B", "C"] + [f"t={time[i]:.4g}s" for i in extra]
