@@ -71,7 +71,7 @@ FEM_RUNS := $(P)/fem-rz20-p0.25.h5 $(P)/fem-rz20-p0.35.h5 $(P)/fem-rz20-p0.45.h5
             $(P)/fem-rz56-p0.25.h5 $(P)/fem-rz56-p0.35.h5
 LOC_RUNS := $(P)/loc-rz20-p0.25-center.h5 $(P)/loc-rz20-p0.45-center.h5 \
             $(P)/loc-rz20-p0.35-center.h5 $(P)/loc-rz56-p0.35-center.h5 \
-            $(P)/loc-rz20-p0.45-points.h5
+            $(P)/loc-rz20-p0.45-points.h5 $(P)/loc-rz20-p0.45-zone.h5
 
 paper: $(P)/report.md
 
@@ -95,6 +95,12 @@ $(P)/loc-%-center.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-
 $(P)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.h5 $(P)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
 	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point i=0,0 --point ii=1.0,0 \
 	  --point iii=1.8,0 --all-nodes -o $@ -q
+
+# the whole contact zone tiled with the surface (localize.mode zone, issue 13): one real-contact
+# image of the zone at A, B, C beside the FE pressure, and the zone force against the FE force
+$(P)/loc-%-zone.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.h5 $(P)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 \
+	  --set localize.mode=zone -o $@ -q
 
 $(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS)
 	$(BIN)/python -m meso_macro.report $(P)
