@@ -247,18 +247,23 @@ def _zone_run(d, cell, name):
 
 def test_the_quick_scene_zone_force_matches_the_fe_force_at_a_b_c(quick_fem):
     """Full-body forces at A, B, C: normal within 0.5 % of the FE's, friction within 6 % of the
-    largest FE friction force (the meso-macro closure of the law, 3-5 % at single nodes); the
-    cell size (0.3 vs 0.05 mm) moves the normal force by < 0.5 % and the friction force by
-    < 1 % (measured 0.07 % and 0.55 %: below the closure floor, so no shrinking is visible)."""
+    largest FE friction force (the meso-macro closure of the law, 3-5 % at single nodes).  That
+    floor does not move with the cell size; the cell error itself shrinks: the friction
+    force's distance to the one-asperity-per-cell limit (h = 0.01 mm) falls from h = 0.3 to
+    0.05 mm (measured 0.53 % -> 0.13 % of max F_x), and the normal force stays within 0.2 %
+    of that limit (finite-population scatter, no cell bias)."""
     fm, ff, mt = _zone_run(quick_fem, 0.1, "zone")
     assert fm.shape == ff.shape == (3, 3) and mt.shape == (3,)
     assert np.all(np.abs(fm[:, 2] / ff[:, 2] - 1) <= 5e-3)
     fx = np.abs(ff[:, 0]).max()
     assert np.all(np.abs(fm[:, 0] - ff[:, 0]) <= 0.06 * fx)
-    coarse, _, _ = _zone_run(quick_fem, 0.3, "zone_coarse")
-    fine, _, _ = _zone_run(quick_fem, 0.05, "zone_fine")
-    assert np.all(np.abs(coarse[:, 2] - fine[:, 2]) <= 5e-3 * ff[:, 2])
-    assert np.all(np.abs(coarse[:, 0] - fine[:, 0]) <= 1e-2 * fx)
+    lim, _, _ = _zone_run(quick_fem, 0.01, "zone_limit")
+    dist = {}
+    for h in (0.3, 0.05):
+        f, _, _ = _zone_run(quick_fem, h, f"zone_{h}")
+        dist[h] = np.abs(f[:, 0] - lim[:, 0]).max() / fx
+        assert np.all(np.abs(f[:, 2] / lim[:, 2] - 1) <= 2e-3), h
+    assert dist[0.05] < 0.5 * dist[0.3] and dist[0.3] < 1e-2, dist
 
 
 def test_zone_and_patch_write_their_datasets_and_figures(quick_fem, tmp_path):
