@@ -13,11 +13,10 @@ from meso_macro.cli import main, run_stage
 from meso_macro.config import dump_config, resolve
 from meso_macro.localization.cells import place_patch, place_zone
 from meso_macro.localization.faces import contact_faces, locate
-from meso_macro.localization.separation import build
 from meso_macro.localization.zone import drive_cells, tile_relation
 from meso_macro.meso.asperities import AsperityParams
 from meso_macro.meso.normal import solve_d
-from meso_macro.meso.surface import Surface, surface_from_config
+from meso_macro.meso.surface import surface_from_config
 
 QUICK = Path(__file__).resolve().parents[1] / "configs" / "quick.yaml"
 #: The quick scene's surface: 900 asperities on 0.3 x 0.3 mm (10^4 per mm^2).
@@ -90,7 +89,7 @@ def test_contact_faces_of_a_hex_slab_are_its_bottom_quads_and_bilinear_fields_in
     assert np.allclose(ip.weights.sum(axis=1), 1.0, atol=1e-14)
 
 
-def test_a_mirrored_point_reads_the_field_at_minus_y_with_u_y_reversed_and_outside_points_are_dropped():
+def test_a_mirrored_point_reads_the_field_at_minus_y_with_u_y_flipped_and_off_face_points_drop():
     """Half model: (x, -y) reads fn(x, y) and (u_x, -u_y)(x, y); points off the faces are out."""
     xs, ys = np.linspace(-1, 1, 5), np.linspace(0, 1, 3)
     nodes, cells, cn = grid_mesh(xs, ys)

@@ -14,10 +14,13 @@ are grouped into square *cells* of side ``h``: the local separation ``d`` is one
 cell (:mod:`meso_macro.localization.zone`).
 
 Cell size.  ``h = sqrt(K Aa / N)`` holds ``K`` asperities on average (``K = CELL_ASPERITIES``
-when ``localize.cell`` is null).  A cell must be large enough for its asperity population to
-stand for the surface's height distribution (the normal solve of a cell of K asperities has a
-population bias of order 1/K) and small enough to follow the FE stress gradient (a gradient
-bias of order ``h^2 |grad^2 fn|``).  docs/accuracy.md measures both.
+when ``localize.cell`` is null: 0.1 mm at the paper's density, half its FE contact element).
+A cell's separation is the whole tile's ``D(fn_c)`` (:mod:`.separation`), so a cell needs no
+population of its own; the cell side only sets how finely ``d`` follows the FE stress: the
+cell error falls as ``h^2`` where the field is smooth and as ``h`` where cells cut the contact
+edge (docs/accuracy.md and tests/test_localization.py measure both).  The cost is per
+asperity, not per cell, so smaller cells are affordable; they resolve nothing finer than the
+FE's own bilinear field.
 """
 
 from __future__ import annotations

@@ -65,15 +65,6 @@ def contact_faces(cells, contact_nodes):
     return order[pos[keep]]
 
 
-def shape_functions(xi, eta):
-    """Bilinear ``N_a(xi, eta)``, shape (..., 4), and their derivatives ``dN/dxi, dN/deta``."""
-    xi = np.asarray(xi)[..., None]
-    eta = np.asarray(eta)[..., None]
-    cx, cy = _QC[:, 0], _QC[:, 1]
-    n = 0.25 * (1 + cx * xi) * (1 + cy * eta)
-    return n, 0.25 * cx * (1 + cy * eta), 0.25 * (1 + cx * xi) * cy
-
-
 @njit(cache=True, error_model="numpy")
 def _locate_kernel(X, p, cand, face, xi, eta, tol):
     """For each point ``p[i]`` try the faces ``cand[i]`` in turn: Newton inversion of the

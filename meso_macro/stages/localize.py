@@ -75,8 +75,9 @@ def run(cfg, out, upstream, progress):
     out.attrs["realization"] = int(loc["realization"])
     put(out, "time", time, "s")
 
+    extra = [] if loc["map_time"] is None else [loc["map_time"]]
     ctx = {"hist": hist, "idx": idx, "time": time, "plate_x": plate_x, "surface": surface,
-           "params": params, "beta": beta, "cell": loc["cell"], "extra": [] if loc["map_time"] is None else [loc["map_time"]],
+           "params": params, "beta": beta, "cell": loc["cell"], "extra": extra,
            "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all}
     summary, point_steps = {}, {}
     points = out.create_group("points")
