@@ -217,7 +217,7 @@ def _zone_contact_figure(plt, g, stem, outdir):
         xy = np.r_[xy, xy * [1, -1]]
         fem_fn = np.c_[fem_fn, fem_fn]
     pmax = max(float(fem_fn.max()), 1e-12)
-    pixel = float(np.sqrt(g.attrs["area_per_asperity"]))
+    pixel = 2.0 * float(np.sqrt(g.attrs["area_per_asperity"]))   # 2 x 2 asperities a pixel
     for m in range(M):
         ax = axes[0, m]
         tc = ax.tricontourf(xy[:, 0], xy[:, 1], fem_fn[m], levels=np.linspace(0, pmax, 21),
