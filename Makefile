@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.mmc-installed
 OUT    := results
 
-.PHONY: install sysdeps test demo bench accuracy paper clean help
+.PHONY: install sysdeps test demo bench bench-localize accuracy paper clean help
 
 help:
 	@echo "make demo      install, then run the whole loop on configs/quick.yaml into $(OUT)/demo"
@@ -54,6 +54,7 @@ bench: $(STAMP)
 # error against cost of every knob -> docs/accuracy.md (ACCURACY_FLAGS=--quick: a short version)
 accuracy: $(STAMP)
 	$(BIN)/python bench/accuracy.py $(ACCURACY_FLAGS)
+	$(BIN)/python bench/representative_area.py   # patch vs point, cell size (issue 13)
 	cp bench/out/presets.json meso_macro/presets.json   # the rows `mmc <stage> --help` quotes
 
 clean:
@@ -70,7 +71,7 @@ FEM_RUNS := $(P)/fem-rz20-p0.25.h5 $(P)/fem-rz20-p0.35.h5 $(P)/fem-rz20-p0.45.h5
             $(P)/fem-rz56-p0.25.h5 $(P)/fem-rz56-p0.35.h5
 LOC_RUNS := $(P)/loc-rz20-p0.25-center.h5 $(P)/loc-rz20-p0.45-center.h5 \
             $(P)/loc-rz20-p0.35-center.h5 $(P)/loc-rz56-p0.35-center.h5 \
-            $(P)/loc-rz20-p0.45-points.h5
+            $(P)/loc-rz20-p0.45-points.h5 $(P)/loc-rz20-p0.45-zone.h5
 
 paper: $(P)/report.md
 
@@ -95,6 +96,18 @@ $(P)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-
 	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point i=0,0 --point ii=1.0,0 \
 	  --point iii=1.8,0 --all-nodes -o $@ -q
 
+# the whole contact zone tiled with the surface (localize.mode zone, issue 13): one real-contact
+# image of the zone at A, B, C beside the FE pressure, and the zone force against the FE force
+$(P)/loc-%-zone.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.h5 $(P)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 \
+	  --set localize.mode=zone -o $@ -q
+
 $(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS)
 	$(BIN)/python -m meso_macro.report $(P)
 	@echo "report: $@"
+
+# localize.mode patch | zone (issue 13): the representative-area study of `make accuracy` and
+# the speed bench of the modes run on the paper scene at press 0.45 mm
+accuracy: $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5
+bench-localize: $(STAMP) $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5
+	$(BIN)/python bench/localize.py
