@@ -41,8 +41,6 @@ ALLOWED_LONG = {
         "issue 10 rewrites identify (11 parameters)",
     "meso_macro.stages.fit:run":
         "issue 10 rewrites stages/fit.run (about 40 put calls; to be driven by outputs.py)",
-    "meso_macro.stages.localize:run":
-        "issue 13 reworks the localize stage (63 lines)",
     "meso_macro.stages.localize:_all_nodes":
         "issue 13 reworks the localize stage (9 parameters)",
 }
