@@ -130,8 +130,11 @@ def run_stage(stage: str, config, out, sets=(), preset=None, quiet=False, upstre
 
 
 def _report(stage, out, summary):
-    items = ", ".join(f"{k}={_fmt(v)}" for k, v in summary.items() if k != "side_files")
+    items = ", ".join(f"{k}={_fmt(v)}" for k, v in summary.items()
+                      if k not in ("side_files", "lines"))
     click.echo(f"mmc {stage}: wrote {out}" + (f" ({items})" if items else ""))
+    for line in summary.get("lines", []):
+        click.echo(f"mmc {stage}: {line}")
     for p in summary.get("side_files", []):
         click.echo(f"mmc {stage}: wrote {p}")
 
@@ -189,7 +192,9 @@ def fit(config, sets, preset, quiet, nft_path, out):
     """Identify the subloading-friction law (alpha_n, alpha_t, r, b; tau) from an NFT.
 
     b from the steady friction stresses over the levels, alpha_n = kn(fit.fn_ref), and
-    alpha_t, r by least squares of the macro law against the mean meso curve at fit.fn_ref.
+    alpha_t (or its scale on kt), r by least squares of the macro law against the mean meso
+    curves at all levels.  Every form (fit.sliding x fit.stiffness) is fitted; one line per
+    level and per form compares them.
     """
     _report("fit", out, run_stage("fit", config, out, sets, preset, quiet, {"nft": nft_path}))
 

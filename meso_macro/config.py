@@ -90,7 +90,8 @@ SCHEMA: dict[str, dict] = {
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
     },
     "fit": {
-        "fn_ref": _f(0.25, "MPa", "reference normal stress for alpha_n, alpha_t and r "
+        "fn_ref": _f(0.25, "MPa", "reference normal stress: alpha_n = kn(fn_ref), the start of "
+                     "alpha_t and r (fitted over all levels) and the reported alpha_t "
                      "(must be one of nft.fn, or inside their range)", 0.0, 1e4, lo_open=True),
         "evolution": Key("cot", "choice", "-", "U(R): cot = r cot(pi R/2); log = -r ln R",
                          choices=("cot", "log")),
@@ -100,6 +101,14 @@ SCHEMA: dict[str, dict] = {
         "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
                             "the last steady_window*u_max of sliding (0: the value at u_max)",
                             0.0, 1.0, hi_open=True),
+        "sliding": Key("table", "choice", "-", "form of the sliding stress T(fn): table = PCHIP "
+                       "of the NFT's full-sliding stresses tau*Sr at the levels (through the "
+                       "origin; the end tangent line above the last level); exp = "
+                       "tau (1 - exp(-b fn)), the paper's. Every form is fitted and compared "
+                       "in fit.h5; this one is the law", choices=("table", "exp")),
+        "stiffness": Key("kt", "choice", "-", "form of the tangential stiffness alpha_t(fn): "
+                         "kt = c * kt(fn), PCHIP of the NFT's kt with one fitted scale c; "
+                         "constant = one fitted alpha_t", choices=("kt", "constant")),
     },
     "fem": {
         "radius": _f(11.0, "mm", "hemisphere radius", 0.0, 1e4, lo_open=True),

@@ -1,7 +1,7 @@
 """Parameter identification of the macroscale friction law from the NFT (spec §3)."""
 
-from .identify import (MIN_LEVELS, FitResult, check_levels, fit_alpha_t_r, fit_b, identify,
-                       identify_nft, macro_curves)
+from .identify import (FORMS, MIN_LEVELS, FitResult, check_levels, fit_b, fit_stiffness_r,
+                       identify, identify_forms, identify_nft, level_weights, macro_curves)
 
-__all__ = ["FitResult", "identify", "identify_nft", "fit_b", "fit_alpha_t_r", "macro_curves",
-           "check_levels", "MIN_LEVELS"]
+__all__ = ["FitResult", "FORMS", "identify", "identify_forms", "identify_nft", "fit_b",
+           "fit_stiffness_r", "level_weights", "macro_curves", "check_levels", "MIN_LEVELS"]

@@ -1,26 +1,35 @@
-r"""Identification of the subloading-friction parameters from a numerical friction test (spec §3).
+r"""Identification of the subloading-friction law from a numerical friction test (spec §3).
 
-From the NFT of one surface (levels ``fn_l``, ``l = 1..L``; mean curves ``ft_meso_l(u)``; mean
-stiffnesses ``kn_l``, ``kt_l``):
+From the NFT of one surface (levels ``fn_l``, ``l = 1..L``; mean curves ``ft_meso_l(u)`` with
+their realization standard deviations; mean stiffnesses ``kn_l``, ``kt_l``; full-sliding
+stresses ``τ Sr_l``) for a choice of pressure-dependence forms (:data:`FORMS`):
 
 * ``τ``: the mesoscale shear strength (the NFT's recorded ``material.tau``).
-* ``b``: least squares over the levels of the mean steady friction stress ``ft_ss_l`` against
-  ``T(fn) = τ (1 − exp(−b fn))``; the unknown is ``ln b``.  ``ft_ss_l`` is the mean of the
-  level's mean curve over the last ``steady_window · u_max`` of sliding (config
-  ``fit.steady_window``, default 0.1; 0 takes ``ft_meso_l(u_max)``), the paper's "average
-  values during the steady state" (Fig. 4).  (At steady sliding the mesoscale stress is ``τ Sr``, so this fits the real-contact
-  ratio ``Sr(fn) = 1 − exp(−b fn)``.)
+* steady stress ``ft_ss_l``: the mean of the level's mean curve over the last
+  ``steady_window · u_max`` of sliding (``fit.steady_window``; 0 takes ``ft_meso_l(u_max)``).
+* sliding ``exp``: ``b`` by least squares over the levels of ``ft_ss_l`` against
+  ``τ (1 − exp(−b fn))`` (unknown ``ln b``; :func:`fit_b`).  ``table``: ``T_l = τ Sr_l``, the
+  NFT's own full-sliding stress (at full sliding every asperity carries ``τ A_i``), PCHIP in
+  ``fn`` through the origin (:mod:`meso_macro.friction.tables`); ``b`` is still fitted and
+  recorded for comparison.
 * ``αn``: ``kn`` at ``fn_ref`` (linear interpolation in ``fn`` between the two bracketing
   levels when ``fn_ref`` is not a level; ``fn_ref`` outside the levels is refused).
-* ``αt, r``: least squares of the macro law driven at the constant ``fn_ref`` along the NFT's
-  ``u`` path (point driver, backward Euler with ``substeps`` sub-increments per NFT interval)
-  against the mean mesoscale curve at ``fn_ref`` (interpolated like ``kn`` when needed).  The
-  unknowns are ``ln(αt/αt0)`` and ``ln(r/r0)`` with ``αt0 = kt(fn_ref)`` and ``r0`` from the
-  closed form ``u(R)`` at the mesoscale curve's half-rise point (see :func:`start_r`), refined by
-  a coarse log grid; bounds ``αt0·[1e-3, 1e3]``, ``r0·[1e-4, 1e4]``.  Residuals are scaled by
-  ``T(fn_ref)``.
+* stiffness ``constant``: one ``αt``; ``kt``: ``αt(fn) = c kt(fn)`` (PCHIP of ``c kt_l``),
+  one scale ``c`` (Mindlin per asperity: ``kt/kn = 2(1 − ν)/(2 − ν)``, the tangential
+  stiffness follows the normal one).
+* ``αt`` (or ``c``) and ``r``: least squares over **all** levels of the macro law driven at
+  each constant ``fn_l`` along the NFT's ``u`` path (point driver, backward Euler with
+  ``substeps`` sub-increments per NFT interval) against the mean curves, level ``l`` weighted
+  by ``1/se_l``, ``se_l = rms_u(ft_std_l)/√K`` (the standard error of the level's mean
+  curve), floored at ``1e-3 ft_ss_l`` (and used alone without realizations).  Unknowns
+  ``ln(αt/αt0)`` or ``ln c`` and ``ln(r/r0)``, ``αt0 = kt(fn_ref)``, ``c0 = 1``, ``r0`` from
+  the closed form ``u(R)`` at ``fn_ref`` (:func:`start_r`), refined by a coarse log grid;
+  bounds ``·[1e-3, 1e3]`` and ``r0·[1e-4, 1e4]``.
 
-``scipy.optimize.least_squares`` (trust-region reflective, bounds) does both fits.
+Per level the fit reports the steady error (window mean of the macro curve against
+``ft_ss_l``, relative), the curve RMS relative to ``ft_ss_l`` and the initial slope ``αt(fn_l)``
+against the NFT's ``kt_l``.  :func:`identify_forms` fits every form for the side-by-side
+comparison.  ``scipy.optimize.least_squares`` (trust-region reflective, bounds) does the fits.
 """
 
 from __future__ import annotations
@@ -35,8 +44,17 @@ from ..friction.driver import drive
 from ..friction.laws import make_law
 from ..friction.subloading import plastic_slip
 
-#: Minimum number of normal-stress levels the identification accepts.
+#: Minimum number of normal-stress levels the identification accepts (b; a table).
 MIN_LEVELS = 3
+#: The fittable forms ``(sliding, stiffness)``; the first is the default of the schema.
+FORMS = (("table", "kt"), ("table", "constant"), ("exp", "kt"), ("exp", "constant"))
+#: Floor of the level weights' standard error, relative to the level's steady stress.
+SE_FLOOR = 1e-3
+
+
+def form_name(sliding: str, stiffness: str) -> str:
+    """``"<sliding>-<stiffness>"``, the name of a form in fit.h5 and in ``mmc fit``'s lines."""
+    return f"{sliding}-{stiffness}"
 
 
 @dataclass
@@ -46,15 +64,22 @@ class FitResult:
     Attributes
     ----------
     alpha_n, alpha_t, r, b, tau, fn_ref : float
-        Parameters (MPa/mm, MPa/mm, 1/mm, 1/MPa, MPa, MPa).
-    evolution : str
+        Parameters (MPa/mm, MPa/mm, 1/mm, 1/MPa, MPa, MPa); ``alpha_t`` is ``αt(fn_ref)``
+        for the kt stiffness, ``b`` the exp form's fit also for the table sliding.
+    evolution, sliding, stiffness : str
+        The evolution law and the forms of ``T(fn)`` and ``αt(fn)`` (fit's names).
     fn : (L,) levels (MPa).
     u : (M,) sliding path (mm).
     ft_meso, ft_macro : (L, M) mean mesoscale and macro curves at every level (MPa).
-    ft_ss_meso, ft_ss_macro : (L,) steady friction stress: mesoscale ``ft_meso(u_max)`` and
-        the macro law's sliding-yield stress ``T(fn)`` (MPa).
+    ft_ss_meso, ft_ss_macro : (L,) steady friction stress: mesoscale (steady-window mean)
+        and the macro law's sliding-yield stress ``T(fn)`` (MPa).
     ft_meso_ref, ft_macro_ref : (M,) the curves at ``fn_ref`` (MPa).
     rms : (L,) root-mean-square of ``ft_macro − ft_meso`` along ``u`` per level (MPa).
+    kt : (L,) the NFT's tangential stiffness per level (MPa/mm).
+    alpha_t_levels : (L,) the macro law's ``αt(fn_l)`` (MPa/mm).
+    T_levels : (L,) or None, the table of ``T`` (MPa).
+    se : (L,) standard errors weighting the levels (MPa).
+    steady_mask : (M,) bool, the steady window.
     info : dict
         Starting values, costs, optimiser status.
     """
@@ -76,13 +101,28 @@ class FitResult:
     ft_macro_ref: np.ndarray
     rms: np.ndarray
     substeps: int = 1
+    sliding: str = "exp"
+    stiffness: str = "constant"
+    kt: np.ndarray | None = None
+    alpha_t_levels: np.ndarray | None = None
+    T_levels: np.ndarray | None = None
+    alpha_t_scale: float = math.nan
+    se: np.ndarray | None = None
+    steady_mask: np.ndarray | None = None
     info: dict = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        """The form's name ``"<sliding>-<stiffness>"``."""
+        return form_name(self.sliding, self.stiffness)
 
     @property
     def params(self) -> dict:
         """The law's parameters (``make_law("subloading", **params)`` rebuilds it)."""
-        return {"alpha_n": self.alpha_n, "alpha_t": self.alpha_t, "tau": self.tau,
-                "b": self.b, "r": self.r, "evolution": self.evolution}
+        d = {"alpha_n": self.alpha_n, "alpha_t": self.alpha_t, "tau": self.tau,
+             "b": self.b, "r": self.r, "evolution": self.evolution}
+        return d | law_forms(self.sliding, self.stiffness, self.fn, self.T_levels,
+                             self.alpha_t_levels)
 
     @property
     def rms_ref(self) -> float:
@@ -94,11 +134,25 @@ class FitResult:
         """RMS over the levels of ``T(fn) − ft_ss_meso`` (MPa)."""
         return float(np.sqrt(np.mean((self.ft_ss_macro - self.ft_ss_meso) ** 2)))
 
+    def per_level(self) -> dict:
+        """Per-level residuals, (L,) arrays: ``steady_err`` (window mean of the macro curve
+        over ``ft_ss_meso``, minus 1), ``rms_rel`` (``rms/ft_ss_meso``), ``slope_ratio``
+        (the macro initial slope ``αt(fn_l)`` over the NFT's ``kt_l``)."""
+        pos = np.where(self.ft_ss_meso > 0, self.ft_ss_meso, np.nan)
+        m = self.steady_mask if self.steady_mask is not None else steady_mask(self.u, 0.1)
+        ss_macro = self.ft_macro[:, m].mean(axis=1)
+        kt = self.kt if self.kt is not None else np.full(self.fn.size, np.nan)
+        at = (self.alpha_t_levels if self.alpha_t_levels is not None
+              else np.full(self.fn.size, self.alpha_t))
+        return {"steady_err": ss_macro / pos - 1.0, "rms_rel": self.rms / pos,
+                "slope_ratio": at / np.where(kt > 0, kt, np.nan)}
+
     def residuals(self) -> dict:
         """JSON-able residual summary (absolute in MPa and relative to the steady stress)."""
         ref_ss = float(np.interp(self.fn_ref, self.fn, self.ft_ss_meso))
         pos = np.where(self.ft_ss_meso > 0, self.ft_ss_meso, np.nan)
-        rel = self.rms / pos
+        lv = self.per_level()
+        rel = lv["rms_rel"]
         return {"rms_ref_MPa": self.rms_ref,
                 "rms_ref_rel": self.rms_ref / ref_ss if ref_ss > 0 else math.nan,
                 "rms_ss_MPa": self.rms_ss,
@@ -106,7 +160,29 @@ class FitResult:
                     ((self.ft_ss_macro - self.ft_ss_meso) / pos) ** 2))),
                 "rms_MPa": [float(x) for x in self.rms],
                 "rms_rel": [float(x) for x in rel],
-                "rms_rel_max": float(np.nanmax(rel))}
+                "rms_rel_max": float(np.nanmax(rel)),
+                "steady_err_max": float(np.nanmax(np.abs(lv["steady_err"])))}
+
+    def lines(self) -> list[str]:
+        """One short line per level: steady error, curve RMS, initial slope vs the NFT's kt."""
+        lv = self.per_level()
+        return [f"{self.name} fn={f:<6.4g} MPa  steady {100 * e:+6.2f} %  curve rms "
+                f"{100 * c:5.2f} %  slope alpha_t/kt {s:6.3f}"
+                for f, e, c, s in zip(self.fn, lv["steady_err"], lv["rms_rel"],
+                                      lv["slope_ratio"])]
+
+
+def law_forms(sliding, stiffness, fn, T_levels, alpha_t_levels) -> dict:
+    """The ``make_law`` keywords of the forms: the law's ``sliding``/``stiffness`` names
+    (``kt`` is the law's ``table``) and the tables it needs (as lists)."""
+    d = {"sliding": sliding, "stiffness": "table" if stiffness == "kt" else "constant"}
+    if sliding == "table" or stiffness == "kt":
+        d["fn_levels"] = [float(x) for x in fn]
+    if sliding == "table":
+        d["T_levels"] = [float(x) for x in T_levels]
+    if stiffness == "kt":
+        d["alpha_t_levels"] = [float(x) for x in alpha_t_levels]
+    return d
 
 
 # ----------------------------------------------------------------------------- pieces
@@ -278,59 +354,96 @@ def macro_curves(params: dict, fn, u, substeps: int = 1) -> tuple[np.ndarray, np
     return res.ft[:, :, 0].T.copy(), res.R.T.copy()
 
 
-def fit_alpha_t_r(u, ft_ref, fn_ref, alpha_n, tau, b, evolution="cot", alpha_t0=None,
-                  substeps: int = 1) -> tuple[float, float, dict]:
-    """Least-squares ``αt, r`` of the macro law driven at ``fn_ref`` against a curve ``ft(u)``.
+def level_weights(ft_ss, ft_std=None, K: int = 1) -> np.ndarray:
+    """Standard error ``se_l`` of each level's mean curve, the fit's weight ``1/se_l``.
 
     Parameters
     ----------
-    u, ft_ref : (M,) array_like
-        Sliding path (mm, from 0) and the target friction stress (MPa).
-    fn_ref : float
-        Constant normal stress of the drive (MPa).
-    alpha_n, tau, b : float
-        The other parameters (MPa/mm, MPa, 1/MPa).
-    evolution : {"cot", "log"}
-    alpha_t0 : float, optional
-        Start for αt, e.g. ``kt(fn_ref)``; default the initial slope of ``ft_ref``.
+    ft_ss : (L,) array_like
+        Steady stresses (MPa), the scale of the floor.
+    ft_std : (L, M) array_like, optional
+        Realization standard deviation of the curves (MPa).
+    K : int
+        Number of realizations.
+
+    Returns
+    -------
+    numpy.ndarray
+        (L,) ``max(rms_u(ft_std_l)/√K, SE_FLOOR ft_ss_l)`` (MPa); the floor alone without
+        ``ft_std`` or with ``K < 2``.
+    """
+    ft_ss = np.abs(np.asarray(ft_ss, dtype=np.float64))
+    floor = SE_FLOOR * np.maximum(ft_ss, 1e-300)
+    if ft_std is None or K < 2:
+        return floor
+    sd = np.asarray(ft_std, dtype=np.float64)
+    se = np.sqrt(np.nanmean(sd ** 2, axis=1)) / math.sqrt(K)
+    return np.maximum(np.nan_to_num(se), floor)
+
+
+def fit_stiffness_r(u, fn, ft_meso, se, base: dict, stiffness: str, kt, start: float,
+                    r_ref: tuple, substeps: int = 1) -> tuple[dict, dict]:
+    """Least squares of ``αt`` (or ``c``) and ``r`` over all levels, weighted by ``1/se_l``.
+
+    Parameters
+    ----------
+    u : (M,) array_like
+        Sliding path (mm, from 0).
+    fn : (L,) array_like
+        Levels (MPa).
+    ft_meso : (L, M) array_like
+        Target curves (MPa).
+    se : (L,) array_like
+        Level standard errors (MPa), :func:`level_weights`.
+    base : dict
+        The other ``make_law`` keywords (``alpha_n, tau, b, evolution`` and the sliding form).
+    stiffness : {"constant", "kt"}
+        ``αt`` constant, or ``αt(fn_l) = c kt_l``.
+    kt : (L,) array_like
+        The NFT's tangential stiffness per level (MPa/mm).
+    start : float
+        Start of the stiffness unknown: ``αt0`` (MPa/mm) or ``c0``.
+    r_ref : (ft_ref (M,), T_ref, at_ref)
+        The curve, sliding stress and stiffness at fn_ref that :func:`start_r` starts from.
     substeps : int
         Backward-Euler sub-increments per interval of ``u``.
 
     Returns
     -------
-    alpha_t, r : float
+    params : dict
+        ``make_law`` keywords with ``r`` and ``alpha_t`` (constant: ``αt``; kt:
+        ``c kt(fn_ref)``, the linear interpolation) plus ``alpha_t_levels`` (kt), and
+        ``_alpha_t_levels`` (L,), the stiffness at each level.
     info : dict
-        Starts, final cost, status, function evaluations.
+        Starts, costs, status, function evaluations, ``scale`` (the fitted stiffness unknown).
+
+    Notes
+    -----
+    Residual vector ``((ft_macro_l(u_j) − ft_meso_l(u_j))/se_l)`` over levels and points;
+    unknowns ``x = (ln(s/s0), ln(r/r0))``; a 3 × 13 log grid picks the start of the
+    trust-region reflective solve.
     """
     from scipy.optimize import least_squares
 
     u = np.asarray(u, dtype=np.float64)
-    y = np.asarray(ft_ref, dtype=np.float64)
-    T = float(-tau * math.expm1(-b * fn_ref))
-    if not T > 0:
-        raise InputError("the sliding stress T(fn_ref) is 0: cannot fit alpha_t, r",
-                         key="fit.fn_ref")
-    if alpha_t0 is None:
-        k = max(1, min(3, u.size - 1))
-        alpha_t0 = float((y[k] - y[0]) / (u[k] - u[0]))
-    alpha_t0 = float(alpha_t0)
-    if not alpha_t0 > 0:
-        raise InputError(f"starting alpha_t {alpha_t0!r} must be > 0 (kt at fn_ref)",
-                         key="fit.fn_ref")
-    r0 = float(start_r(u, y, T, alpha_t0, evolution))
-    scale = T
-    U = np.zeros((u.size, 2))
-    U[:, 0] = u
+    fn = np.asarray(fn, dtype=np.float64)
+    y = np.asarray(ft_meso, dtype=np.float64)
+    w = 1.0 / np.asarray(se, dtype=np.float64)[:, None]
+    kt = np.asarray(kt, dtype=np.float64)
+    y_ref, T_ref, at_fr = r_ref
+    r0 = float(start_r(u, y_ref, T_ref, at_fr, base["evolution"]))
 
-    def curve(at, r):
-        law = make_law("subloading", alpha_n=alpha_n, alpha_t=at, tau=tau, b=b, r=r,
-                       evolution=evolution)
-        return drive(law, U, fn=fn_ref, substeps=substeps).ft[:, 0]
+    def law_kw(x):
+        s = start * math.exp(x[0])
+        if stiffness == "kt":
+            at_l = s * kt
+            return base | {"alpha_t": s * at_fr / start, "alpha_t_levels": list(at_l),
+                           "r": r0 * math.exp(x[1])}, at_l
+        return base | {"alpha_t": s, "r": r0 * math.exp(x[1])}, np.full(fn.size, s)
 
     def res(x):
-        return (curve(alpha_t0 * math.exp(x[0]), r0 * math.exp(x[1])) - y) / scale
+        return ((macro_curves(law_kw(x)[0], fn, u, substeps)[0] - y) * w).ravel()
 
-    # coarse log grid of starts, then trust-region reflective from the best one
     best = None
     for ga in (-0.7, 0.0, 0.7):
         for gr in np.linspace(-3 * math.log(10), 3 * math.log(10), 13):
@@ -339,16 +452,16 @@ def fit_alpha_t_r(u, ft_ref, fn_ref, alpha_n, tau, b, evolution="cot", alpha_t0=
                 best = (c, ga, gr)
     lo = [-3 * math.log(10), -4 * math.log(10)]
     hi = [3 * math.log(10), 4 * math.log(10)]
-    x0 = [min(max(best[1], lo[0] + 1e-9), hi[0] - 1e-9), min(max(best[2], lo[1] + 1e-9),
-                                                              hi[1] - 1e-9)]
+    x0 = [min(max(best[1], lo[0] + 1e-9), hi[0] - 1e-9),
+          min(max(best[2], lo[1] + 1e-9), hi[1] - 1e-9)]
     sol = least_squares(res, x0, bounds=(lo, hi), method="trf", x_scale=1.0,
                         xtol=1e-12, ftol=1e-12, gtol=1e-12, diff_step=1e-7)
-    at = float(alpha_t0 * math.exp(sol.x[0]))
-    r = float(r0 * math.exp(sol.x[1]))
+    kw, at_l = law_kw(sol.x)
     at_bound = bool(np.any(np.isclose(sol.x, lo, atol=1e-6) | np.isclose(sol.x, hi, atol=1e-6)))
-    return at, r, {"alpha_t0": alpha_t0, "r0": r0, "grid_cost": best[0],
-                   "cost": float(sol.cost), "status": int(sol.status), "nfev": int(sol.nfev),
-                   "at_bound": at_bound}
+    return kw | {"_alpha_t_levels": at_l}, {
+        "start": float(start), "r0": r0, "grid_cost": best[0], "cost": float(sol.cost),
+        "status": int(sol.status), "nfev": int(sol.nfev), "at_bound": at_bound,
+        "scale": float(start * math.exp(sol.x[0]))}
 
 
 # ----------------------------------------------------------------------------- the whole fit
@@ -360,9 +473,54 @@ def steady_mask(u, steady_window: float) -> np.ndarray:
     return m
 
 
+def _check_inputs(fn, u, ft_meso, kn, kt, path):
+    L, M = fn.size, u.size
+    if ft_meso.shape != (L, M) or kn.shape != (L,) or kt.shape != (L,):
+        raise InputError(f"inconsistent shapes: fn {fn.shape}, u {u.shape}, ft_mean "
+                         f"{ft_meso.shape}, kn {kn.shape}, kt {kt.shape}", path=path,
+                         key="ft_mean")
+    if M < 3 or not np.all(np.diff(u) > 0):
+        raise InputError("u must hold >= 3 strictly increasing sliding points", path=path,
+                         key="u")
+
+
+def _check_rise(u, y_ref, path):
+    # alpha_t and r live in the stick-to-slip rise of the curve: refuse to fit them from a
+    # curve whose rise is resolved by fewer than MIN_RISE_POINTS sliding points (a coarse n_u
+    # otherwise gives a wrong r with a deceptively small residual)
+    n_rise = int(np.count_nonzero((u > 0) & (y_ref < 0.95 * y_ref[-1])))
+    if n_rise < MIN_RISE_POINTS:
+        raise InputError(f"the stick-to-slip rise of the curve at fn_ref is resolved by only "
+                         f"{n_rise} sliding point(s) (needs >= {MIN_RISE_POINTS} below 95 % of "
+                         f"steady sliding): rerun nft with a larger nft.n_u or a smaller "
+                         f"nft.u_max", path=path, key="nft.n_u")
+
+
+def _check_form(sliding, stiffness, fn, kt, T_full, path):
+    """Refuse a form the data cannot identify (InputError naming fit.sliding/fit.stiffness)."""
+    if sliding not in ("exp", "table") or stiffness not in ("constant", "kt"):
+        raise InputError(f"unknown form {sliding!r}/{stiffness!r}: fit.sliding is exp | table, "
+                         "fit.stiffness is constant | kt", key="fit.sliding")
+    if sliding == "table":
+        if fn.size < MIN_LEVELS:
+            raise InputError(f"a table of T(fn) needs >= {MIN_LEVELS} NFT levels, got {fn.size}",
+                             path=path, key="fit.sliding")
+        if not np.all(np.asarray(T_full) > 0):
+            raise InputError("a table of T(fn) needs a full-sliding stress > 0 at every level",
+                             path=path, key="fit.sliding")
+    if stiffness == "kt":
+        if fn.size < MIN_LEVELS:
+            raise InputError(f"alpha_t(fn) following kt needs >= {MIN_LEVELS} NFT levels, got "
+                             f"{fn.size}", path=path, key="fit.stiffness")
+        if not np.all(kt > 0):
+            raise InputError("alpha_t(fn) following kt needs the NFT's kt > 0 at every level",
+                             path=path, key="fit.stiffness")
+
+
 def identify(fn, u, ft_meso, kn, kt, tau, fn_ref=0.25, evolution="cot", substeps: int = 20,
-             steady_window: float = 0.1, path=None) -> FitResult:
-    """Identify ``αn, αt, r, b`` (spec §3) from level-mean NFT data.
+             steady_window: float = 0.1, path=None, sliding: str = "table",
+             stiffness: str = "kt", ft_std=None, K: int = 1, T_full=None) -> FitResult:
+    """Identify the macro law of one form (spec §3, module docstring) from level-mean NFT data.
 
     Parameters
     ----------
@@ -377,7 +535,7 @@ def identify(fn, u, ft_meso, kn, kt, tau, fn_ref=0.25, evolution="cot", substeps
     tau : float
         Shear strength (MPa).
     fn_ref : float
-        Reference level (MPa), inside the levels.
+        Reference level (MPa), inside the levels: ``αn = kn(fn_ref)``.
     evolution : {"cot", "log"}
     substeps : int
         Backward-Euler sub-increments per NFT interval when driving the macro law.
@@ -385,6 +543,14 @@ def identify(fn, u, ft_meso, kn, kt, tau, fn_ref=0.25, evolution="cot", substeps
         Fraction of ``u_max`` at the end of the path averaged for the steady stress, in [0, 1).
     path : path-like, optional
         Source file named in error messages.
+    sliding : {"table", "exp"}
+    stiffness : {"kt", "constant"}
+    ft_std : (L, M) array_like, optional
+        Realization standard deviation of the curves (MPa), for the level weights.
+    K : int
+        Number of realizations behind the means.
+    T_full : (L,) array_like, optional
+        Full-sliding stress ``τ Sr_l`` per level (MPa) for the table; default ``ft_ss``.
 
     Returns
     -------
@@ -393,7 +559,8 @@ def identify(fn, u, ft_meso, kn, kt, tau, fn_ref=0.25, evolution="cot", substeps
     Raises
     ------
     InputError
-        Too few levels, ``fn_ref`` outside them, inconsistent shapes.
+        Too few levels, ``fn_ref`` outside them, inconsistent shapes, or a form the data
+        cannot identify.
     """
     fn = np.asarray(fn, dtype=np.float64).reshape(-1)
     u = np.asarray(u, dtype=np.float64).reshape(-1)
@@ -401,68 +568,109 @@ def identify(fn, u, ft_meso, kn, kt, tau, fn_ref=0.25, evolution="cot", substeps
     kn = np.asarray(kn, dtype=np.float64).reshape(-1)
     kt = np.asarray(kt, dtype=np.float64).reshape(-1)
     loc = check_levels(fn, fn_ref, path)
-    L, M = fn.size, u.size
-    if ft_meso.shape != (L, M) or kn.shape != (L,) or kt.shape != (L,):
-        raise InputError(f"inconsistent shapes: fn {fn.shape}, u {u.shape}, ft_mean "
-                         f"{ft_meso.shape}, kn {kn.shape}, kt {kt.shape}", path=path,
-                         key="ft_mean")
-    if M < 3 or not np.all(np.diff(u) > 0):
-        raise InputError("u must hold >= 3 strictly increasing sliding points", path=path,
-                         key="u")
-    ft_ss = ft_meso[:, steady_mask(u, steady_window)].mean(axis=1)
+    _check_inputs(fn, u, ft_meso, kn, kt, path)
+    mask = steady_mask(u, steady_window)
+    ft_ss = ft_meso[:, mask].mean(axis=1)
+    T_tab = ft_ss if T_full is None else np.asarray(T_full, dtype=np.float64).reshape(-1)
+    _check_form(sliding, stiffness, fn, kt, T_tab, path)
     b, info_b = fit_b(fn, ft_ss, tau)
     alpha_n = float(at_ref(kn, loc))
-    at0 = float(at_ref(kt, loc))
     y_ref = at_ref(ft_meso, loc)
     fr = float(fn_ref)
-    # alpha_t and r live in the stick-to-slip rise of the curve: refuse to fit them from a
-    # curve whose rise is resolved by fewer than MIN_RISE_POINTS sliding points (a coarse n_u
-    # otherwise gives a wrong r with a deceptively small residual)
-    n_rise = int(np.count_nonzero((u > 0) & (y_ref < 0.95 * y_ref[-1])))
-    if n_rise < MIN_RISE_POINTS:
-        raise InputError(f"the stick-to-slip rise of the curve at fn_ref is resolved by only "
-                         f"{n_rise} sliding point(s) (needs >= {MIN_RISE_POINTS} below 95 % of "
-                         f"steady sliding): rerun nft with a larger nft.n_u or a smaller "
-                         f"nft.u_max", path=path, key="nft.n_u")
-    at, r, info_t = fit_alpha_t_r(u, y_ref, fr, alpha_n, tau, b, evolution, at0, substeps)
-    params = {"alpha_n": alpha_n, "alpha_t": at, "tau": float(tau), "b": b, "r": r,
-              "evolution": evolution}
-    ft_macro, R_macro = macro_curves(params, fn, u, substeps)
-    ref_macro, _ = macro_curves(params, [fr], u, substeps)
-    rms = np.sqrt(np.mean((ft_macro - ft_meso) ** 2, axis=1))
-    T = -float(tau) * np.expm1(-b * fn)
-    return FitResult(alpha_n=alpha_n, alpha_t=at, r=r, b=b, tau=float(tau), fn_ref=fr,
-                     evolution=evolution, fn=fn, u=u, ft_meso=ft_meso, ft_macro=ft_macro,
-                     ft_ss_meso=ft_ss, ft_ss_macro=T, ft_meso_ref=y_ref,
-                     ft_macro_ref=ref_macro[0], rms=rms, substeps=int(substeps),
-                     info={"b": info_b, "alpha_t_r": info_t, "R_end": R_macro[:, -1].tolist()})
+    _check_rise(u, y_ref, path)
+    base = {"alpha_n": alpha_n, "tau": float(tau), "b": b, "evolution": evolution}
+    base |= law_forms(sliding, stiffness, fn, T_tab, kt)
+    T_ref = float(make_law("subloading", **base, alpha_t=1.0, r=1.0).strength(fr))
+    if not T_ref > 0:
+        raise InputError("the sliding stress T(fn_ref) is 0: cannot fit alpha_t, r",
+                         key="fit.fn_ref")
+    at0 = float(at_ref(kt, loc))
+    if not at0 > 0:
+        raise InputError(f"starting alpha_t {at0!r} must be > 0 (kt at fn_ref)",
+                         key="fit.fn_ref")
+    se = level_weights(ft_ss, ft_std, K)
+    kw, info_t = fit_stiffness_r(u, fn, ft_meso, se, base, stiffness, kt,
+                                 1.0 if stiffness == "kt" else at0, (y_ref, T_ref, at0),
+                                 substeps)
+    at_l = kw.pop("_alpha_t_levels")
+    ft_macro, R_macro = macro_curves(kw, fn, u, substeps)
+    ref_macro, _ = macro_curves(kw, [fr], u, substeps)
+    law = make_law("subloading", **kw)
+    return FitResult(
+        alpha_n=alpha_n, alpha_t=float(law.parameters.stiffness_at(fr)), r=kw["r"], b=b,
+        tau=float(tau), fn_ref=fr, evolution=evolution, fn=fn, u=u, ft_meso=ft_meso,
+        ft_macro=ft_macro, ft_ss_meso=ft_ss, ft_ss_macro=law.strength(fn), ft_meso_ref=y_ref,
+        ft_macro_ref=ref_macro[0], rms=np.sqrt(np.mean((ft_macro - ft_meso) ** 2, axis=1)),
+        substeps=int(substeps), sliding=sliding, stiffness=stiffness, kt=kt,
+        alpha_t_levels=np.asarray(at_l, dtype=np.float64),
+        T_levels=T_tab.copy() if sliding == "table" else None,
+        alpha_t_scale=info_t["scale"] if stiffness == "kt" else math.nan, se=se,
+        steady_mask=mask,
+        info={"b": info_b, "alpha_t_r": info_t, "R_end": R_macro[:, -1].tolist()})
+
+
+def identify_forms(*args, sliding="table", stiffness="kt", **kw) -> tuple[FitResult, dict]:
+    """Fit every form of :data:`FORMS` on the same data for the side-by-side comparison.
+
+    Parameters
+    ----------
+    *args, **kw
+        As :func:`identify` (without ``sliding``/``stiffness``).
+    sliding, stiffness : str
+        The chosen form, whose refusal propagates.
+
+    Returns
+    -------
+    chosen : FitResult
+    forms : dict
+        ``name -> FitResult`` for the forms that could be identified, ``name -> str`` (the
+        reason) for the others; the chosen form included.
+    """
+    chosen = identify(*args, sliding=sliding, stiffness=stiffness, **kw)
+    forms = {}
+    for sl, st in FORMS:
+        if (sl, st) == (sliding, stiffness):
+            forms[chosen.name] = chosen
+            continue
+        try:
+            forms[form_name(sl, st)] = identify(*args, sliding=sl, stiffness=st, **kw)
+        except InputError as e:
+            forms[form_name(sl, st)] = str(e)
+    return chosen, forms
 
 
 _NFT_NEEDED = ("fn", "u", "ft_mean", "kn", "kt", "mu_ss")
 
 
+def _level_means(nft, name):
+    a = np.asarray(nft[name][()], dtype=np.float64)
+    return a.mean(axis=1) if a.ndim == 2 else a
+
+
 def identify_nft(nft, fn_ref=0.25, evolution="cot", substeps: int = 20,
-                 steady_window: float = 0.1) -> FitResult:
-    """:func:`identify` on an open nft artifact (``τ`` from its recorded config).
+                 steady_window: float = 0.1, sliding: str = "table",
+                 stiffness: str = "kt") -> FitResult:
+    """:func:`identify_forms` on an open nft artifact (``τ`` from its recorded config).
 
     Parameters
     ----------
     nft : h5py.File
         Open nft artifact (:func:`meso_macro.artifacts.open_artifact`).
-    fn_ref, evolution, substeps, steady_window
+    fn_ref, evolution, substeps, steady_window, sliding, stiffness
         As in :func:`identify`.
 
     Returns
     -------
     FitResult
+        The chosen form; ``info["forms"]`` holds every form (:func:`identify_forms`).
 
     Raises
     ------
     ArtifactError
         Missing datasets or recorded config.
     InputError
-        Too few levels, ``fn_ref`` outside them, or a frictionless NFT (``material.tau = 0``:
-        ft = 0 identifies none of ``b, αt, r``).
+        Too few levels, ``fn_ref`` outside them, a frictionless NFT (``material.tau = 0``:
+        ft = 0 identifies none of ``b, αt, r``) or a form the data cannot identify.
     """
     from ..artifacts import artifact_config
     from ..errors import ArtifactError
@@ -486,15 +694,18 @@ def identify_nft(nft, fn_ref=0.25, evolution="cot", substeps: int = 20,
                          path=path, key="material.tau")
     fn = nft["fn"][()]
     check_levels(fn, fn_ref, path)
-    kn = np.asarray(nft["kn"][()], dtype=np.float64)
-    kt = np.asarray(nft["kt"][()], dtype=np.float64)
-    kn = kn.mean(axis=1) if kn.ndim == 2 else kn
-    kt = kt.mean(axis=1) if kt.ndim == 2 else kt
+    kn, kt = _level_means(nft, "kn"), _level_means(nft, "kt")
     u = nft["u"][()]
-    res = identify(fn, u, nft["ft_mean"][()], kn, kt, tau, fn_ref, evolution, substeps,
-                   steady_window, path=path)
-    mu = np.asarray(nft["mu_ss"][()], dtype=np.float64)
-    res.info["mu_ss_nft"] = mu.mean(axis=1) if mu.ndim == 2 else mu
+    ft_std = nft["ft_std"][()] if "ft_std" in nft else None
+    K = int(nft["ft"].shape[1]) if "ft" in nft and nft["ft"].ndim == 3 else 1
+    T_full = None
+    if "sr" in nft and nft["sr"].ndim == 3:
+        T_full = tau * np.asarray(nft["sr"][:, :, -1], dtype=np.float64).mean(axis=1)
+    res, forms = identify_forms(fn, u, nft["ft_mean"][()], kn, kt, tau, fn_ref, evolution,
+                                substeps, steady_window, path=path, sliding=sliding,
+                                stiffness=stiffness, ft_std=ft_std, K=K, T_full=T_full)
+    res.info["forms"] = forms
+    res.info["mu_ss_nft"] = _level_means(nft, "mu_ss")
     std = np.zeros(fn.size)
     if "ft" in nft:
         ft = np.asarray(nft["ft"][()], dtype=np.float64)
@@ -502,8 +713,8 @@ def identify_nft(nft, fn_ref=0.25, evolution="cot", substeps: int = 20,
             per = ft[:, :, steady_mask(u, steady_window)].mean(axis=2) / fn[:, None]
             std = per.std(axis=1, ddof=1)
     res.info["mu_ss_meso_std"] = std
-    if "ft_std" in nft:
-        res.info["ft_meso_std"] = nft["ft_std"][()]
+    if ft_std is not None:
+        res.info["ft_meso_std"] = ft_std
     res.info["kn_mean"] = kn
     res.info["kt_mean"] = kt
     return res

@@ -71,6 +71,15 @@ class CoulombParams:
         """``[μ, αn, αt]`` as float64, the kernels' ``prm`` argument."""
         return np.array([self.mu, self.alpha_n, self.alpha_t], np.float64)
 
+    def kernel_args(self) -> tuple:
+        """``(prm,)``: the arguments after ``(p, du, state)`` of :func:`kernel`."""
+        return (self.array(),)
+
+    @property
+    def fn_range(self):
+        """None: the Coulomb law has no tabulated range."""
+        return None
+
     def strength(self, fn):
         """Sliding limit ``μ fn`` (MPa), vectorised."""
         return self.mu * np.maximum(np.asarray(fn, dtype=np.float64), 0.0)
@@ -98,63 +107,66 @@ def _point(p, dux, duy, ftx, fty, mu, an, at):
     return fn, T * nx, T * ny, 1.0, 2, nx, ny, T, s
 
 
-@njit(cache=True)
-def update_kernel(p, du, state, prm):
-    """Jitted Coulomb return mapping with tangent; ``prm = [μ, αn, αt]``.
+def _make_kernel(tangent: bool):
+    """The vectorised Coulomb return mapping, with (``tangent``) or without the tangent."""
 
-    Returns ``(fn (n,), ft (n, 2), C (n, 3, 3), new_state (n, 3))``; see
-    :func:`meso_macro.friction.subloading.update_kernel` for the shapes.
+    @njit(cache=True)
+    def update_kernel(p, du, state, prm):
+        """Jitted Coulomb return mapping (see :func:`kernel`)."""
+        n = p.shape[0]
+        mu, an, at = prm[0], prm[1], prm[2]
+        fn = np.empty(n)
+        ft = np.empty((n, 2))
+        C = np.zeros((n if tangent else 0, 3, 3))
+        ns = np.empty((n, 3))
+        for i in range(n):
+            f, fx, fy, R, kind, nx, ny, T, s = _point(p[i], du[i, 0], du[i, 1], state[i, 0],
+                                                      state[i, 1], mu, an, at)
+            fn[i] = f
+            ft[i, 0] = fx
+            ft[i, 1] = fy
+            ns[i, 0] = fx
+            ns[i, 1] = fy
+            ns[i, 2] = R
+            if tangent and kind != 0:
+                _tangent(C[i], kind, mu, an, at, nx, ny, T, s)
+        return fn, ft, C, ns
+
+    return update_kernel
+
+
+@njit(cache=True, inline="always")
+def _tangent(Ci, kind, mu, an, at, nx, ny, T, s):
+    """Write the 3×3 tangent of one point in contact into ``Ci`` (zeros on entry)."""
+    Ci[2, 2] = an
+    if kind == 1:
+        Ci[0, 0] = at
+        Ci[1, 1] = at
+    else:
+        c = at * T / s
+        Ci[0, 0] = c * (1.0 - nx * nx)
+        Ci[1, 1] = c * (1.0 - ny * ny)
+        Ci[0, 1] = -c * nx * ny
+        Ci[1, 0] = -c * nx * ny
+        Ci[0, 2] = mu * an * nx
+        Ci[1, 2] = mu * an * ny
+
+
+_KERNELS = {True: _make_kernel(True), False: _make_kernel(False)}
+
+
+def kernel(tangent: bool = True):
+    """The jitted Coulomb return mapping ``k(p, du, state, prm) -> (fn, ft, C, state)``.
+
+    ``prm = [μ, αn, αt]`` (:meth:`CoulombParams.kernel_args`); ``C`` is ``(n, 3, 3)`` with the
+    tangent compiled in, ``(0, 3, 3)`` without; shapes as
+    :func:`meso_macro.friction.subloading.kernel`.
     """
-    n = p.shape[0]
-    mu, an, at = prm[0], prm[1], prm[2]
-    fn = np.empty(n)
-    ft = np.empty((n, 2))
-    C = np.zeros((n, 3, 3))
-    ns = np.empty((n, 3))
-    for i in range(n):
-        f, fx, fy, R, kind, nx, ny, T, s = _point(p[i], du[i, 0], du[i, 1], state[i, 0],
-                                                  state[i, 1], mu, an, at)
-        fn[i] = f
-        ft[i, 0] = fx
-        ft[i, 1] = fy
-        ns[i, 0] = fx
-        ns[i, 1] = fy
-        ns[i, 2] = R
-        if kind == 0:
-            continue
-        C[i, 2, 2] = an
-        if kind == 1:
-            C[i, 0, 0] = at
-            C[i, 1, 1] = at
-        else:
-            c = at * T / s
-            C[i, 0, 0] = c * (1.0 - nx * nx)
-            C[i, 1, 1] = c * (1.0 - ny * ny)
-            C[i, 0, 1] = -c * nx * ny
-            C[i, 1, 0] = -c * nx * ny
-            C[i, 0, 2] = mu * an * nx
-            C[i, 1, 2] = mu * an * ny
-    return fn, ft, C, ns
+    return _KERNELS[bool(tangent)]
 
 
-@njit(cache=True)
-def update_kernel_notangent(p, du, state, prm):
-    """Jitted Coulomb return mapping without tangent: ``(fn, ft, new_state)``."""
-    n = p.shape[0]
-    mu, an, at = prm[0], prm[1], prm[2]
-    fn = np.empty(n)
-    ft = np.empty((n, 2))
-    ns = np.empty((n, 3))
-    for i in range(n):
-        f, fx, fy, R, kind, nx, ny, T, s = _point(p[i], du[i, 0], du[i, 1], state[i, 0],
-                                                  state[i, 1], mu, an, at)
-        fn[i] = f
-        ft[i, 0] = fx
-        ft[i, 1] = fy
-        ns[i, 0] = fx
-        ns[i, 1] = fy
-        ns[i, 2] = R
-    return fn, ft, ns
+#: The kernel with the tangent (kept name).
+update_kernel = _KERNELS[True]
 
 
 def update(p, du, state, params, tangent=True):
@@ -184,10 +196,8 @@ def update(p, du, state, params, tangent=True):
     if not isinstance(params, CoulombParams):
         raise TypeError("params must be a CoulombParams or a dict of its fields")
     p, du, state = _prepare(p, du, state)
-    if tangent:
-        return update_kernel(p, du, state, params.array())
-    fn, ft, ns = update_kernel_notangent(p, du, state, params.array())
-    return fn, ft, None, ns
+    fn, ft, C, ns = kernel(tangent)(p, du, state, params.array())
+    return fn, ft, (C if tangent else None), ns
 
 
-__all__ = ["CoulombParams", "update", "update_kernel", "update_kernel_notangent"]
+__all__ = ["CoulombParams", "update", "kernel", "update_kernel"]

@@ -37,7 +37,9 @@ class DriveResult(NamedTuple):
 
 
 @njit(cache=True)
-def _drive(kind, p, u, u0, state0, prm, evo, substeps):
+def _drive(kind, p, u, u0, state0, prm, codes, tab, substeps):
+    """The jitted loop over instants, points and sub-increments; ``kind`` is the registry
+    code (0 subloading: ``prm, codes, tab`` its kernel arguments; 1 Coulomb: ``prm``)."""
     M, n = p.shape
     fn = np.empty((M, n))
     ft = np.empty((M, n, 2))
@@ -48,6 +50,7 @@ def _drive(kind, p, u, u0, state0, prm, evo, substeps):
     for i in range(n):
         pp[i] = p[0, i]
     inv = 1.0 / substeps
+    f = 0.0
     for k in range(M):
         for i in range(n):
             dux = (u[k, i, 0] - up[i, 0]) * inv
@@ -57,12 +60,13 @@ def _drive(kind, p, u, u0, state0, prm, evo, substeps):
             for j in range(1, substeps + 1):
                 pj = p0 + (p1 - p0) * (j * inv) if j < substeps else p1
                 if kind == 0:
-                    f, fx, fy, r_, kd, nx, ny, q, Tp, T, s = _sub._point(
-                        pj, dux, duy, st[i, 0], st[i, 1], st[i, 2],
-                        prm[0], prm[1], prm[2], prm[3], prm[4], evo)
+                    out = _sub._point(pj, dux, duy, st[i, 0], st[i, 1], st[i, 2], prm, codes,
+                                      tab)
+                    f, fx, fy, r_ = out[0], out[1], out[2], out[3]
                 else:
-                    f, fx, fy, r_, kd, nx, ny, T, s = _coul._point(
-                        pj, dux, duy, st[i, 0], st[i, 1], prm[0], prm[1], prm[2])
+                    out = _coul._point(pj, dux, duy, st[i, 0], st[i, 1], prm[0], prm[1],
+                                       prm[2])
+                    f, fx, fy, r_ = out[0], out[1], out[2], out[3]
                 st[i, 0] = fx
                 st[i, 1] = fy
                 st[i, 2] = r_
@@ -93,7 +97,7 @@ def drive(law: Law, u, p=None, fn=None, state0=None, u0=None, substeps: int = 1)
     Parameters
     ----------
     law : Law
-        From :func:`meso_macro.friction.laws.make_law` (or ``law_from_fit``).
+        From :func:`meso_macro.friction.laws.make_law`.
     u : array_like
         Tangential displacement of the flat relative to the rubber (mm): (M,) along x or
         (M, 2) for one point, (M, n, 2) for n points.
@@ -146,11 +150,10 @@ def drive(law: Law, u, p=None, fn=None, state0=None, u0=None, substeps: int = 1)
         u0a = np.zeros((n, 2))
     else:
         u0a = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, np.float64), (n, 2)))
-    if law.kind == "subloading":
-        kind, evo = 0, law.parameters.code
-    else:
-        kind, evo = 1, 0
-    fn_, ft_, R_, stf = _drive(kind, p, u, u0a, st, law.parameters.array(), evo, substeps)
+    args = law.parameters.kernel_args()
+    if len(args) == 1:                       # Coulomb: no codes, no table
+        args = (args[0], np.zeros(1, np.int64), np.zeros((1, 5)))
+    fn_, ft_, R_, stf = _drive(law.type.code, p, u, u0a, st, *args, substeps)
     if single:
         return DriveResult(fn_[:, 0], ft_[:, 0, :], R_[:, 0], stf)
     return DriveResult(fn_, ft_, R_, stf)

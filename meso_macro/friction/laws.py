@@ -28,12 +28,11 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from pathlib import Path
+from types import ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..errors import ArtifactError, ConfigError
 from . import coulomb as _coul
 from . import state as _st
 from . import subloading as _sub
@@ -41,8 +40,36 @@ from . import subloading as _sub
 #: Tolerance of the slip classification: slip when ``R ≥ 1 − SLIP_TOL``.
 SLIP_TOL = 1e-9
 
+
+@dataclass(frozen=True)
+class LawType:
+    """One entry of the law registry: how a kind is parameterised and computed.
+
+    Attributes
+    ----------
+    params : type
+        The parameter class (``SubloadingParams``, ``CoulombParams``): ``params(**kw)``
+        validates, ``.kernel_args()`` packs the kernel arguments, ``.strength(fn)``,
+        ``.as_dict()``, ``.alpha_n``, ``.fn_range``.
+    module : module
+        Provides ``update(p, du, state, params, tangent)`` and ``kernel(tangent)``.
+    code : int
+        The kind's code in the point driver's jitted loop.
+    """
+
+    params: type
+    module: ModuleType
+    code: int
+
+
+#: The law registry: kind -> :class:`LawType`.
+REGISTRY: dict[str, LawType] = {
+    "subloading": LawType(_sub.SubloadingParams, _sub, 0),
+    "coulomb": LawType(_coul.CoulombParams, _coul, 1),
+}
+
 #: Law kinds known to :func:`make_law`.
-KINDS = ("subloading", "coulomb")
+KINDS = tuple(REGISTRY)
 
 
 class LawResult(NamedTuple):
@@ -58,7 +85,8 @@ class LawResult(NamedTuple):
 class Law:
     """A friction law with fixed parameters: call :meth:`update` for many points at once.
 
-    Build with :func:`make_law`, :func:`law_from_fit` or :func:`law_from_config`.
+    Build with :func:`make_law` (the stages build it from a fit artifact or the config:
+    :mod:`meso_macro.stages.law`).
 
     Attributes
     ----------
@@ -73,9 +101,19 @@ class Law:
     n_state: int = _st.N_STATE
 
     @property
+    def type(self) -> LawType:
+        """The registry entry of this law's kind."""
+        return REGISTRY[self.kind]
+
+    @property
     def params(self) -> dict:
-        """The parameters as a plain dict (JSON-able)."""
+        """The parameters as a plain dict (JSON-able; tables as lists)."""
         return self.parameters.as_dict()
+
+    @property
+    def fn_range(self) -> tuple | None:
+        """``(fn_1, fn_L)`` of the law's tables (MPa), None without tables."""
+        return self.parameters.fn_range
 
     def initial_state(self, n: int) -> np.ndarray:
         """Virgin state of ``n`` points, ``(n, 3)`` zeros."""
@@ -104,23 +142,17 @@ class Law:
         LawResult
             ``(fn, ft, C, state)``.
         """
-        if self.kind == "subloading":
-            out = _sub.update(p, du, state, self.parameters, tangent)
-        else:
-            out = _coul.update(p, du, state, self.parameters, tangent)
-        return LawResult(*out)
+        return LawResult(*self.type.module.update(p, du, state, self.parameters, tangent))
 
     def kernels(self):
         """Jitted kernels for numba callers: ``(with_tangent, without_tangent, args)``.
 
-        Call ``with_tangent(p, du, state, *args) -> (fn, ft, C, new_state)`` and
-        ``without_tangent(p, du, state, *args) -> (fn, ft, new_state)`` with C-contiguous
-        float64 arrays.
+        Both are called as ``k(p, du, state, *args) -> (fn, ft, C, new_state)`` with
+        C-contiguous float64 arrays (``args`` as given); without the tangent ``C`` has shape
+        ``(0, 3, 3)``.
         """
-        if self.kind == "subloading":
-            return (_sub.update_kernel, _sub.update_kernel_notangent,
-                    (self.parameters.array(), self.parameters.code))
-        return _coul.update_kernel, _coul.update_kernel_notangent, (self.parameters.array(),)
+        mod = self.type.module
+        return mod.kernel(True), mod.kernel(False), self.parameters.kernel_args()
 
     def stick_slip(self, state, fn=None) -> np.ndarray:
         """Classify points: 0 open, 1 stick, 2 slip (see :func:`stick_slip`)."""
@@ -133,9 +165,13 @@ def make_law(kind: str, **params) -> Law:
     Parameters
     ----------
     kind : {"subloading", "coulomb"}
+        A key of :data:`REGISTRY`.
     **params
         subloading: ``alpha_n, alpha_t, tau, b, r`` and optional ``evolution`` ("cot" or
-        "log"); coulomb: ``mu, alpha_n, alpha_t``.
+        "log"), ``sliding`` ("exp" or "table"), ``stiffness`` ("constant" or "table"),
+        ``fn_levels``, ``T_levels``, ``alpha_t_levels``
+        (:class:`~meso_macro.friction.subloading.SubloadingParams`); coulomb:
+        ``mu, alpha_n, alpha_t``.
 
     Returns
     -------
@@ -146,14 +182,11 @@ def make_law(kind: str, **params) -> Law:
     ValueError
         Unknown kind, missing/unknown or out-of-range parameters.
     """
-    if kind == "subloading":
-        cls = _sub.SubloadingParams
-    elif kind == "coulomb":
-        cls = _coul.CoulombParams
-    else:
+    entry = REGISTRY.get(kind)
+    if entry is None:
         raise ValueError(f"unknown friction law {kind!r}: choose one of {', '.join(KINDS)}")
     try:
-        prm = cls(**params)
+        prm = entry.params(**params)
     except TypeError as e:
         raise ValueError(f"{kind} law parameters: {e}") from None
     return Law(kind, prm)
@@ -189,117 +222,10 @@ def stick_slip(state, fn=None, tol: float = SLIP_TOL) -> np.ndarray:
     return out
 
 
-# ----------------------------------------------------------------------------- builders
-_FIT_KEYS = ("alpha_n", "alpha_t", "tau", "b", "r")
-
-
-def law_from_fit(src, evolution: str | None = None, alpha_n: float | None = None,
-                 alpha_t: float | None = None) -> Law:
-    """The subloading law identified by ``mmc fit``.
-
-    Parameters
-    ----------
-    src : h5py.File, path-like or mapping
-        An open fit artifact, its path, or a mapping with ``alpha_n, alpha_t, tau, b, r`` and
-        ``evolution`` (e.g. ``dict(f["params"].attrs)`` or the fit stage's summary
-        ``["params"]``).
-    evolution : {"cot", "log"}, optional
-        Must agree with the artifact's (``r`` was fitted for that law); None takes it.
-    alpha_n, alpha_t : float, optional
-        Overrides of the fitted stiffnesses (``fem.law.alpha_n/alpha_t``); None keeps them.
-
-    Returns
-    -------
-    Law
-
-    Raises
-    ------
-    ArtifactError
-        Not a fit artifact, missing parameters, or an evolution law other than the fitted one.
-    """
-    path = None
-    if isinstance(src, (str, Path)):
-        from ..artifacts import open_artifact
-
-        path = src
-        with open_artifact(src, "fit") as f:
-            attrs = _fit_attrs(f, path)
-    elif hasattr(src, "attrs") and hasattr(src, "keys"):  # an open h5py.File / Group
-        path = getattr(src, "filename", None)
-        attrs = _fit_attrs(src, path)
-    else:
-        attrs = dict(src)
-    missing = [k for k in _FIT_KEYS if k not in attrs]
-    if missing:
-        raise ArtifactError(f"missing fitted parameter(s) {', '.join(missing)}", path=path,
-                            key="params")
-    fitted = str(attrs.get("evolution", "cot"))
-    if evolution is not None and evolution != fitted:
-        raise ArtifactError(f"was fitted with evolution {fitted!r}, not {evolution!r}; refit "
-                            f"with fit.evolution={evolution}", path=path, key="fit.evolution")
-    prm = {k: float(attrs[k]) for k in _FIT_KEYS}
-    if alpha_n is not None:
-        prm["alpha_n"] = float(alpha_n)
-    if alpha_t is not None:
-        prm["alpha_t"] = float(alpha_t)
-    try:
-        return make_law("subloading", evolution=fitted, **prm)
-    except ValueError as e:
-        raise ArtifactError(str(e), path=path, key="params") from None
-
-
-def _fit_attrs(f, path):
-    g = f["params"] if "params" in f else None
-    if g is None:
-        raise ArtifactError("no /params group (not a fit artifact?)", path=path, key="params")
-    out = {}
-    for k, v in g.attrs.items():
-        out[k] = v.decode() if isinstance(v, bytes) else (v.item() if hasattr(v, "item") else v)
-    return out
-
-
-def law_from_config(cfg: dict, fit=None) -> Law:
-    """The FE contact law of a resolved config (``fem.law``), as the schema documents.
-
-    Parameters
-    ----------
-    cfg : dict
-        Resolved config.
-    fit : h5py.File, path-like or mapping, optional
-        The fit artifact; required for ``fem.law.type = subloading``.
-
-    Returns
-    -------
-    Law
-        subloading: :func:`law_from_fit` with ``fit.evolution`` and the ``fem.law.alpha_n``,
-        ``alpha_t`` overrides (null keeps the fitted values).  coulomb: ``μ = fem.law.mu``,
-        ``αn = fem.law.alpha_n`` or ``100 E/h_contact``, ``αt = fem.law.alpha_t`` or ``αn``.
-
-    Raises
-    ------
-    ConfigError
-        subloading without a fit artifact.
-    """
-    law = cfg["fem"]["law"]
-    if law["type"] == "subloading":
-        if fit is None:
-            raise ConfigError("the subloading law needs a fit artifact (--fit fit.h5) or "
-                              "fem.law.type=coulomb", key="fem.law.type")
-        return law_from_fit(fit, cfg.get("fit", {}).get("evolution"), law.get("alpha_n"),
-                            law.get("alpha_t"))
-    an = law.get("alpha_n")
-    if an is None:
-        an = 100.0 * cfg["material"]["E"] / cfg["fem"]["mesh"]["h_contact"]
-    at = law.get("alpha_t")
-    if at is None:
-        at = an
-    return make_law("coulomb", mu=law["mu"], alpha_n=an, alpha_t=at)
-
-
 def describe(law: Law) -> str:
     """One-line JSON description of a law (kind and parameters)."""
     return json.dumps({"kind": law.kind, **law.params}, sort_keys=True)
 
 
-__all__ = ["Law", "LawResult", "make_law", "stick_slip", "law_from_fit", "law_from_config",
-           "describe", "SLIP_TOL", "KINDS"]
+__all__ = ["Law", "LawResult", "LawType", "REGISTRY", "make_law", "stick_slip", "describe",
+           "SLIP_TOL", "KINDS"]

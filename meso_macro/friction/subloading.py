@@ -4,36 +4,47 @@ The law, for one contact point with normal penetration ``p`` of the rubber into 
 tangential displacement ``u`` of the flat relative to the rubber (2-vector)::
 
     fn   = αn p                    p > 0;  otherwise open: fn = 0, ft = 0, R = 0
-    dft  = αt (du − dup)           elastic tangential part
+    dft  = αt(fn) (du − dup)       elastic tangential part
     dup  = dλ t, t = ft/|ft|, dλ ≥ 0
     |ft| = R T(fn)                 normal-sliding (subloading) surface
-    T    = τ Sr(fn), Sr = 1 − exp(−b fn)
     dR   = U(R) dλ,  U(R) = r cot(π R/2)   ("cot", default)  or  U(R) = −r ln R  ("log")
+
+with a choice of pressure-dependence forms (:data:`SLIDING`, :data:`STIFFNESS`):
+
+* sliding ``"exp"`` (the paper's): ``T = τ Sr(fn)``, ``Sr = 1 − exp(−b fn)``;
+  ``"table"``: ``T`` the monotone C¹ PCHIP interpolant of values ``T_l`` at levels ``fn_l``
+  through the origin (:mod:`meso_macro.friction.tables`, extrapolated below ``fn_1`` by the
+  segment to the origin and above ``fn_L`` by the end tangent line);
+* stiffness ``"constant"``: ``αt``; ``"table"``: ``αt(fn)`` the PCHIP interpolant of values
+  ``αt_l`` at the same levels (same extrapolation).  ``αt`` is hypoelastic: an increment
+  uses the stiffness at the end of the step, ``ft* = ft_n + αt(fn) Δu`` (as the mesoscale
+  asperity law, ``q* = q + k_i(δ) Δu``).
 
 Units: p, u, λ in mm; fn, ft, T, τ in MPa; αn, αt in MPa/mm; b in 1/MPa; r in 1/mm.
 
 Everything here is vectorised over ``n`` points and compiled with numba.  The public entry
-points are :func:`update` (Python, checks shapes) and the jitted kernels
-:func:`update_kernel` / :func:`update_kernel_notangent` (callable from other numba code).
+points are :func:`update` (Python, checks shapes) and the jitted kernels :func:`kernel`
+``(tangent)`` (one kernel, the tangent a compile-time flag; callable from other numba code).
 The state layout is :mod:`meso_macro.friction.state`: ``(n, 3) = [ft_x, ft_y, R]``.
 
 Notes
 -----
-**Trial.**  ``fn = αn max(p, 0)``, ``T = τ (1 − exp(−b fn))`` (computed as ``−τ expm1(−b fn)``,
-exact for tiny ``b fn``), ``ft* = ft_n + αt Δu``, ``s = |ft*|``, ``R* = s / T``.
+**Trial.**  ``fn = αn max(p, 0)``; ``T, T' = T(fn), dT/dfn`` (exp: ``T = −τ expm1(−b fn)``,
+exact for tiny ``b fn``); ``a, a' = αt(fn), dαt/dfn``; ``ft* = ft_n + a Δu``, ``s = |ft*|``,
+``R* = s / T``.
 
 **Check.**  ``s ≤ R_n T`` (i.e. ``R* ≤ R_n``): elastic, ``ft = ft*``, ``R = R*``.  The check
 uses the stored ``R_n``, so a drop of ``fn`` at fixed ``ft`` (``R* > R_n``) is plastic, a rise
 is elastic.  ``p ≤ 0``: open, everything zero (next contact starts from the virgin state).
 
 **Correct.**  Backward Euler on ``dR = U dλ`` with radial return ``ft = R T ft*/s``:
-``|ft| = s − αt Δλ = R T`` gives ``Δλ = (s − R T)/αt`` and the scalar equation
+``|ft| = s − a Δλ = R T`` gives ``Δλ = (s − R T)/a`` and the scalar equation
 
-    h(R) = R − R_n − U(R) (s − R T) / αt = 0,     R ∈ [R_n, min(1, R*)].
+    h(R) = R − R_n − U(R) (s − R T) / a = 0,     R ∈ [R_n, min(1, R*)].
 
 ``h(R_n) < 0`` (as ``R* > R_n``), ``h(min(1, R*)) > 0`` (``U(1) = 0``; ``g = s − RT = 0`` at
 ``R*``): bracketed.  With ``g = s − R T ≥ 0``, ``U > 0``, ``U' < 0``, ``U'' > 0`` one finds
-``h' = 1 − U' g/αt + U T/αt > 0`` and ``h'' = −(U'' g − 2 T U')/αt < 0``: ``h`` is increasing
+``h' = 1 − U' g/a + U T/a > 0`` and ``h'' = −(U'' g − 2 T U')/a < 0``: ``h`` is increasing
 and concave, so Newton's iterates are monotone once left of the root (the tangent lies above
 ``h``).  We start at the upper end, and any step leaving the current bracket is replaced by
 bisection.  ``U(0) = ∞`` is handled analytically: Newton's ratio ``h/h'`` is evaluated with
@@ -44,74 +55,102 @@ which makes both finite on the closed interval ``[0, 1]``:
     log:  w h  = R(R − R_n) − κ R L g,         w h' = R + κ g + κ R L T
 
 with ``S = sin(πR/2)``, ``C = cos(πR/2)`` (evaluated through ``1 − R`` for ``R > 1/2``),
-``L = −ln R``, ``κ = r/αt``.  So ``R_n = 0`` (first contact, re-contact) needs no special
+``L = −ln R``, ``κ = r/a``.  So ``R_n = 0`` (first contact, re-contact) needs no special
 case, and ``R_n = 1`` gives ``R = 1`` (steady sliding, ``U(1) = 0``).
 
 **Tangent.**  The 3×3 consistent tangent ``C = ∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p)``.  With
-``n = ft*/s``, ``∂s/∂Δu = αt nᵀ``, ``∂n/∂Δu = (αt/s)(I − n nᵀ)``, ``T' = dT/dfn =
-τ b exp(−b fn)``, implicit differentiation of ``h(R; s, T) = 0`` gives
+``n = ft*/s``, ``∂s/∂Δu = a nᵀ``, ``∂n/∂Δu = (a/s)(I − n nᵀ)``, implicit differentiation of
+``h(R; s, T, a) = 0`` gives
 
-    ∂R/∂s = U/(αt h'),    ∂R/∂T = −U R/(αt h'),
+    ∂R/∂s = U/(a h'),    ∂R/∂T = −U R/(a h'),    ∂R/∂a = −U g/(a² h'),
 
-and with ``q = T U/(αt h')`` (dimensionless, in [0, 1]: 1 as R → 0, 0 at R = 1; evaluated
-with the weights ``w``)
+and with ``q = T U/(a h')`` (dimensionless, in [0, 1]: 1 as R → 0, 0 at R = 1; evaluated
+with the weights ``w``), ``m = R T`` and ``v = a' Δu = ∂ft*/∂fn``:
 
-    ∂ft/∂Δu = αt [ q n nᵀ + (R T/s)(I − n nᵀ) ]
-    ∂ft/∂p  = αn T' R (1 − q) n
+    ∂ft/∂Δu = a [ q n nᵀ + (m/s)(I − n nᵀ) ]
+    ∂ft/∂p  = αn [ (q n·v + R T' (1 − q) − q g a'/a) n + (m/s)(I − n nᵀ) v ]
     ∂fn/∂Δu = 0,    ∂fn/∂p = αn.
 
-Elastic: ``∂ft/∂Δu = αt I``, ``∂ft/∂p = 0``.  Open: ``C = 0``.  ``C`` is not symmetric
-(``∂ft/∂p ≠ 0`` while ``∂fn/∂Δu = 0``).  In the limit ``r → ∞``, ``b → 0``, ``τ b = μ`` the law
-and its tangent become Coulomb's (:mod:`meso_macro.friction.coulomb`).
+Elastic: ``∂ft/∂Δu = a I``, ``∂ft/∂p = αn a' Δu``.  Open: ``C = 0``.  Zero strength
+(``T = 0`` or ``a = 0``): ``ft = 0``, only ``∂fn/∂p``.  ``C`` is not symmetric.  The ``a'``
+terms vanish for the constant stiffness, which gives back the paper-form tangent.  In the
+limit ``r → ∞``, ``b → 0``, ``τ b = μ`` (exp, constant) the law and its tangent become
+Coulomb's (:mod:`meso_macro.friction.coulomb`).
 
 **Limitation of the one-step check.**  The check compares the end of the step with ``R_n``
-only.  An increment against ``ft_n`` with ``αt |Δu| > 2 R_n T`` (the trial stress passes
+only.  An increment against ``ft_n`` with ``a |Δu| > 2 R_n T`` (the trial stress passes
 through ``ft = 0`` and comes out beyond the surface on the other side) is therefore corrected
 as one plastic step from ``R_n``, while the continuous law would first unload elastically to
 ``R = 0`` and then reload.  The discrepancy is confined to such reversal steps (longer than
-``2 R_n T/αt``, at most two elastic slip lengths) and vanishes as the step is refined; FE steps
+``2 R_n T/a``, at most two elastic slip lengths) and vanishes as the step is refined; FE steps
 that reverse the sliding should be cut back accordingly.
 
-**Closed forms** (constant fn, monotone u from the virgin state, continuous time):
-``u(R) = T R/αt − (2/(π r)) ln cos(πR/2)`` (cot) and ``u(R) = T R/αt − Ei(ln R)/r`` (log);
-for ``αt → ∞`` the cot form is ``cos(πR/2) = exp(−π r u/2)``.  See :func:`closed_form_u`.
+**Closed forms** (constant fn, monotone u from the virgin state, continuous time; any form,
+with ``T = T(fn)``, ``a = αt(fn)``): ``u(R) = T R/a − (2/(π r)) ln cos(πR/2)`` (cot) and
+``u(R) = T R/a − Ei(ln R)/r`` (log); for ``a → ∞`` the cot form is
+``cos(πR/2) = exp(−π r u/2)``.  See :func:`closed_form_u`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
 from . import state as _st
+from . import tables as _tab
 
 #: Evolution-law codes used by the kernels.
 EVOLUTION = {"cot": 0, "log": 1}
+#: Forms of the sliding stress T(fn) and their kernel codes.
+SLIDING = {"exp": 0, "table": 1}
+#: Forms of the tangential stiffness αt(fn) and their kernel codes.
+STIFFNESS = {"constant": 0, "table": 1}
+#: Columns of the kernel table: knots, T and its slopes, αt and its slopes.
+TAB_T, TAB_AT = 1, 3
 
 _HALF_PI = 0.5 * math.pi
 _MAX_ITER = 200
 
 
+def _levels(name, v):
+    if v is None:
+        return None
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    if a.size < 1 or not np.all(np.isfinite(a)):
+        raise ValueError(f"subloading table {name} must hold >= 1 finite values")
+    return tuple(float(x) for x in a)
+
+
 @dataclass(frozen=True)
 class SubloadingParams:
-    """Parameters of the subloading-friction law (spec §2).
+    """Parameters of the subloading-friction law (spec §2) and its pressure-dependence forms.
 
     Parameters
     ----------
     alpha_n : float
         Normal elastic contact stiffness modulus αn (MPa/mm), > 0.
     alpha_t : float
-        Tangential elastic contact stiffness modulus αt (MPa/mm), > 0.
+        Tangential elastic contact stiffness modulus αt (MPa/mm), > 0, of the constant form
+        (with ``stiffness="table"`` the kernel uses the table; the fit records αt(fn_ref)).
     tau : float
-        Shear strength τ (MPa), >= 0: the sliding-yield stress is ``T = τ (1 − exp(−b fn))``.
+        Shear strength τ (MPa), >= 0: the exp form's ``T = τ (1 − exp(−b fn))``.
     b : float
-        Pressure-dependence parameter b (1/MPa), >= 0.
+        Pressure-dependence parameter b (1/MPa), >= 0, of the exp form.
     r : float
         Microscopic-sliding parameter r (1/mm), > 0.
     evolution : {"cot", "log"}
         ``U(R) = r cot(π R/2)`` or ``U(R) = −r ln R``.
+    sliding : {"exp", "table"}
+        Form of ``T(fn)``; ``"table"`` needs ``fn_levels`` and ``T_levels``.
+    stiffness : {"constant", "table"}
+        Form of ``αt(fn)``; ``"table"`` needs ``fn_levels`` and ``alpha_t_levels``.
+    fn_levels : (L,) sequence of float, optional
+        Knots of the tables (MPa), > 0, strictly increasing (the NFT's levels).
+    T_levels, alpha_t_levels : (L,) sequence of float, optional
+        ``T`` (MPa, > 0) and ``αt`` (MPa/mm, > 0) at the knots.
     """
 
     alpha_n: float
@@ -120,6 +159,12 @@ class SubloadingParams:
     b: float
     r: float
     evolution: str = "cot"
+    sliding: str = "exp"
+    stiffness: str = "constant"
+    fn_levels: tuple | None = None
+    T_levels: tuple | None = None
+    alpha_t_levels: tuple | None = None
+    _tab: np.ndarray = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         for name in ("alpha_n", "alpha_t", "tau", "b", "r"):
@@ -135,33 +180,90 @@ class SubloadingParams:
             if getattr(self, name) < 0.0:
                 raise ValueError(f"subloading parameter {name} must be >= 0, got "
                                  f"{getattr(self, name)!r}")
-        if self.evolution not in EVOLUTION:
-            raise ValueError(f"evolution must be one of {', '.join(EVOLUTION)}, got "
-                             f"{self.evolution!r}")
+        for name, allowed in (("evolution", EVOLUTION), ("sliding", SLIDING),
+                              ("stiffness", STIFFNESS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}, got "
+                                 f"{getattr(self, name)!r}")
+        for name in ("fn_levels", "T_levels", "alpha_t_levels"):
+            object.__setattr__(self, name, _levels(name, getattr(self, name)))
+        object.__setattr__(self, "_tab", self._build_table())
+
+    def _build_table(self) -> np.ndarray:
+        need = [n for n, f in (("T_levels", self.sliding), ("alpha_t_levels", self.stiffness))
+                if f == "table"]
+        if not need:
+            return np.zeros((1, 5))
+        x = self.fn_levels
+        if x is None or not (x[0] > 0.0 and all(b > a for a, b in zip(x, x[1:]))):
+            raise ValueError("subloading tables need fn_levels > 0, strictly increasing")
+        cols = []
+        for name in ("T_levels", "alpha_t_levels"):
+            v = getattr(self, name)
+            if name not in need:
+                cols.append(np.ones(len(x)))
+                continue
+            if v is None or len(v) != len(x) or min(v) <= 0.0:
+                raise ValueError(f"subloading table {name} must hold {len(x)} values > 0 "
+                                 "(one per fn_levels)")
+            cols.append(np.asarray(v))
+        return _tab.build_table(x, *cols)
 
     def array(self) -> np.ndarray:
         """``[αn, αt, τ, b, r]`` as float64, the kernels' ``prm`` argument."""
         return np.array([self.alpha_n, self.alpha_t, self.tau, self.b, self.r], np.float64)
+
+    def codes(self) -> np.ndarray:
+        """``[evolution, sliding, stiffness]`` codes (int64), the kernels' ``codes``."""
+        return np.array([EVOLUTION[self.evolution], SLIDING[self.sliding],
+                         STIFFNESS[self.stiffness]], np.int64)
+
+    def table(self) -> np.ndarray:
+        """The kernels' ``tab``: ``(L + 1, 5)`` = knots, ``T, T'``, ``αt, αt'`` (tables)."""
+        return self._tab
+
+    def kernel_args(self) -> tuple:
+        """``(prm, codes, tab)``: the arguments after ``(p, du, state)`` of :func:`kernel`."""
+        return self.array(), self.codes(), self._tab
 
     @property
     def code(self) -> int:
         """Integer code of the evolution law (0: cot, 1: log)."""
         return EVOLUTION[self.evolution]
 
+    @property
+    def fn_range(self) -> tuple | None:
+        """``(fn_1, fn_L)`` of the tables (MPa), or None without tables."""
+        return None if self.fn_levels is None else (self.fn_levels[0], self.fn_levels[-1])
+
     def strength(self, fn):
-        """Sliding-yield stress ``T(fn) = τ (1 − exp(−b fn))`` (MPa), vectorised."""
+        """Sliding-yield stress ``T(fn)`` (MPa), vectorised; 0 for ``fn ≤ 0``."""
         fn = np.maximum(np.asarray(fn, dtype=np.float64), 0.0)
-        return -self.tau * np.expm1(-self.b * fn)
+        if self.sliding == "exp":
+            return -self.tau * np.expm1(-self.b * fn)
+        return np.where(fn > 0.0, _tab.evaluate(self._tab, TAB_T, fn)[0], 0.0)
+
+    def stiffness_at(self, fn):
+        """Tangential stiffness ``αt(fn)`` (MPa/mm), vectorised."""
+        fn = np.maximum(np.asarray(fn, dtype=np.float64), 0.0)
+        if self.stiffness == "constant":
+            return np.full(fn.shape, self.alpha_t)
+        return _tab.evaluate(self._tab, TAB_AT, fn)[0]
 
     def as_dict(self) -> dict:
-        """The parameters as a plain dict."""
-        return asdict(self)
+        """The parameters as a plain dict (tables as lists; unused tables left out)."""
+        d = {k: getattr(self, k) for k in ("alpha_n", "alpha_t", "tau", "b", "r", "evolution",
+                                            "sliding", "stiffness")}
+        for k in ("fn_levels", "T_levels", "alpha_t_levels"):
+            if getattr(self, k) is not None:
+                d[k] = list(getattr(self, k))
+        return d
 
 
 # ----------------------------------------------------------------------------- kernels
 @njit(cache=True, inline="always")
 def _weighted(x, Rn, s, T, kappa, evo):
-    """``(w h, w h', w U T/αt, |a| + |b|)`` at ``R = x`` with ``w h = a − b`` (Notes)."""
+    """``(w h, w h', w U T/a, |a| + |b|)`` at ``R = x`` with ``w h = a − b`` (Notes)."""
     g = s - x * T
     if g < 0.0:
         g = 0.0
@@ -188,7 +290,7 @@ def _weighted(x, Rn, s, T, kappa, evo):
 
 @njit(cache=True, inline="always")
 def _solve_R(Rn, s, T, kappa, evo):
-    """Root ``R`` of ``h`` on ``[R_n, min(1, s/T)]`` and ``q = T U/(αt h')`` there.
+    """Root ``R`` of ``h`` on ``[R_n, min(1, s/T)]`` and ``q = T U/(a h')`` there.
 
     Safeguarded Newton from the upper end; stops when the Newton step is at the round-off
     floor of ``h`` (``4 eps (|a| + |b|)/h'``, ``4 eps R``) or the bracket collapses.
@@ -231,16 +333,29 @@ def _solve_R(Rn, s, T, kappa, evo):
 
 
 @njit(cache=True, inline="always")
-def _point(p, dux, duy, ftx, fty, Rn, an, at, tau, b, r, evo):
-    """One point: ``(fn, ft_x, ft_y, R, kind, nx, ny, q, T', T, s)``.
+def _forms(fn, prm, codes, tab):
+    """``(T, T', a, a')`` at ``fn > 0``: sliding stress, stiffness and their fn-slopes."""
+    if codes[1] == 0:
+        T = -prm[2] * math.expm1(-prm[3] * fn)
+        Tp = prm[2] * prm[3] * math.exp(-prm[3] * fn)
+    else:
+        T, Tp = _tab.hermite(tab, TAB_T, fn)
+    if codes[2] == 0:
+        return T, Tp, prm[1], 0.0
+    a, ap = _tab.hermite(tab, TAB_AT, fn)
+    return T, Tp, a, ap
 
-    kind: 0 open, 1 elastic, 2 plastic, 3 zero strength (``T = 0``: ``τ = 0`` or ``b = 0``).
+
+@njit(cache=True, inline="always")
+def _point(p, dux, duy, ftx, fty, Rn, prm, codes, tab):
+    """One point: ``(fn, ft_x, ft_y, R, kind, nx, ny, q, T, T', a, a', s)``.
+
+    kind: 0 open, 1 elastic, 2 plastic, 3 zero strength (``T = 0`` or ``a = 0``).
     """
     if not (p > 0.0):
-        return 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    fn = an * p
-    T = -tau * math.expm1(-b * fn)
-    Tp = tau * b * math.exp(-b * fn)
+        return 0.0, 0.0, 0.0, 0.0, 0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    fn = prm[0] * p
+    T, Tp, at, atp = _forms(fn, prm, codes, tab)
     if Rn < 0.0:
         Rn = 0.0
     elif Rn > 1.0:
@@ -248,101 +363,100 @@ def _point(p, dux, duy, ftx, fty, Rn, an, at, tau, b, r, evo):
     sx = ftx + at * dux
     sy = fty + at * duy
     s = math.hypot(sx, sy)
-    if not (T > 0.0):
+    if not (T > 0.0 and at > 0.0):
         Rz = 1.0 if s > 0.0 else 0.0
-        return fn, 0.0, 0.0, Rz, 3, 0.0, 0.0, 0.0, Tp, 0.0, s
+        return fn, 0.0, 0.0, Rz, 3, 0.0, 0.0, 0.0, T, Tp, at, atp, s
     if s <= Rn * T:
-        return fn, sx, sy, s / T, 1, 0.0, 0.0, 0.0, Tp, T, s
+        return fn, sx, sy, s / T, 1, 0.0, 0.0, 0.0, T, Tp, at, atp, s
     nx = sx / s
     ny = sy / s
-    R, q = _solve_R(Rn, s, T, r / at, evo)
+    R, q = _solve_R(Rn, s, T, prm[4] / at, codes[0])
     m = R * T
-    return fn, m * nx, m * ny, R, 2, nx, ny, q, Tp, T, s
+    return fn, m * nx, m * ny, R, 2, nx, ny, q, T, Tp, at, atp, s
 
 
-@njit(cache=True)
-def update_kernel(p, du, state, prm, evo):
-    """Jitted return mapping with the consistent tangent over ``n`` points.
+@njit(cache=True, inline="always")
+def _tangent(Ci, kind, an, dux, duy, R, nx, ny, q, T, Tp, at, atp, s):
+    """Write the 3×3 consistent tangent of one point into ``Ci`` (zeros on entry; Notes)."""
+    Ci[2, 2] = an
+    if kind == 1:
+        Ci[0, 0] = at
+        Ci[1, 1] = at
+        Ci[0, 2] = an * atp * dux
+        Ci[1, 2] = an * atp * duy
+    elif kind == 2:
+        a = at * q
+        cm = R * T / s
+        c = at * cm
+        Ci[0, 0] = a * nx * nx + c * (1.0 - nx * nx)
+        Ci[1, 1] = a * ny * ny + c * (1.0 - ny * ny)
+        off = (a - c) * nx * ny
+        Ci[0, 1] = off
+        Ci[1, 0] = off
+        vx = atp * dux
+        vy = atp * duy
+        nv = nx * vx + ny * vy
+        dm = q * nv + R * Tp * (1.0 - q) - q * (s - R * T) * atp / at
+        Ci[0, 2] = an * (dm * nx + cm * (vx - nv * nx))
+        Ci[1, 2] = an * (dm * ny + cm * (vy - nv * ny))
+
+
+def _make_kernel(tangent: bool):
+    """The vectorised return mapping, with (``tangent``) or without the tangent compiled in."""
+
+    @njit(cache=True)
+    def update_kernel(p, du, state, prm, codes, tab):
+        """Jitted return mapping over ``n`` points (see :func:`kernel`)."""
+        n = p.shape[0]
+        fn = np.empty(n)
+        ft = np.empty((n, 2))
+        C = np.zeros((n if tangent else 0, 3, 3))
+        ns = np.empty((n, 3))
+        for i in range(n):
+            f, fx, fy, R, kind, nx, ny, q, T, Tp, at, atp, s = _point(
+                p[i], du[i, 0], du[i, 1], state[i, 0], state[i, 1], state[i, 2],
+                prm, codes, tab)
+            fn[i] = f
+            ft[i, 0] = fx
+            ft[i, 1] = fy
+            ns[i, 0] = fx
+            ns[i, 1] = fy
+            ns[i, 2] = R
+            if tangent and kind != 0:
+                _tangent(C[i], kind, prm[0], du[i, 0], du[i, 1], R, nx, ny, q, T, Tp, at,
+                         atp, s)
+        return fn, ft, C, ns
+
+    return update_kernel
+
+
+_KERNELS = {True: _make_kernel(True), False: _make_kernel(False)}
+
+
+def kernel(tangent: bool = True):
+    """The jitted return mapping ``k(p, du, state, prm, codes, tab) -> (fn, ft, C, state)``.
 
     Parameters
     ----------
-    p : (n,) float64
-        Normal penetration (mm) at the end of the step; ``p ≤ 0`` is open contact.
-    du : (n, 2) float64
-        Increment Δu of the tangential displacement of the flat relative to the rubber (mm).
-    state : (n, 3) float64
-        State at the start of the step ``[ft_x, ft_y, R]`` (not modified).
-    prm : (5,) float64
-        ``[αn, αt, τ, b, r]``.
-    evo : int
-        0 for ``U = r cot(πR/2)``, 1 for ``U = −r ln R``.
+    tangent : bool
+        Compile the consistent tangent in (``C`` is ``(n, 3, 3)``) or out (``C`` is
+        ``(0, 3, 3)``): one kernel, the flag a compile-time constant.
 
     Returns
     -------
-    fn : (n,) float64
-    ft : (n, 2) float64
-    C : (n, 3, 3) float64
-        ``∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p)``.
-    new_state : (n, 3) float64
+    numba dispatcher
+        Arguments: ``p (n,)`` penetration (mm), ``du (n, 2)`` increment of ``u`` (mm),
+        ``state (n, 3)`` ``[ft_x, ft_y, R]`` (not modified), then
+        :meth:`SubloadingParams.kernel_args`: ``prm (5,) = [αn, αt, τ, b, r]``,
+        ``codes (3,) = [evolution, sliding, stiffness]``, ``tab (K, 5)``.  Returns ``fn (n,)``,
+        ``ft (n, 2)``, ``C`` = ``∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p)`` and the new state
+        ``(n, 3)``; all float64 C-contiguous.
     """
-    n = p.shape[0]
-    an, at, tau, b, r = prm[0], prm[1], prm[2], prm[3], prm[4]
-    fn = np.empty(n)
-    ft = np.empty((n, 2))
-    C = np.zeros((n, 3, 3))
-    ns = np.empty((n, 3))
-    for i in range(n):
-        f, fx, fy, R, kind, nx, ny, q, Tp, T, s = _point(
-            p[i], du[i, 0], du[i, 1], state[i, 0], state[i, 1], state[i, 2],
-            an, at, tau, b, r, evo)
-        fn[i] = f
-        ft[i, 0] = fx
-        ft[i, 1] = fy
-        ns[i, 0] = fx
-        ns[i, 1] = fy
-        ns[i, 2] = R
-        if kind == 0:
-            continue
-        C[i, 2, 2] = an
-        if kind == 1:
-            C[i, 0, 0] = at
-            C[i, 1, 1] = at
-        elif kind == 2:
-            a = at * q
-            c = at * R * T / s
-            C[i, 0, 0] = a * nx * nx + c * (1.0 - nx * nx)
-            C[i, 1, 1] = a * ny * ny + c * (1.0 - ny * ny)
-            off = (a - c) * nx * ny
-            C[i, 0, 1] = off
-            C[i, 1, 0] = off
-            gp = an * Tp * R * (1.0 - q)
-            C[i, 0, 2] = gp * nx
-            C[i, 1, 2] = gp * ny
-    return fn, ft, C, ns
+    return _KERNELS[bool(tangent)]
 
 
-@njit(cache=True)
-def update_kernel_notangent(p, du, state, prm, evo):
-    """Jitted return mapping without the tangent: ``(fn, ft, new_state)``.
-
-    Same arguments as :func:`update_kernel`.
-    """
-    n = p.shape[0]
-    an, at, tau, b, r = prm[0], prm[1], prm[2], prm[3], prm[4]
-    fn = np.empty(n)
-    ft = np.empty((n, 2))
-    ns = np.empty((n, 3))
-    for i in range(n):
-        f, fx, fy, R, kind, nx, ny, q, Tp, T, s = _point(
-            p[i], du[i, 0], du[i, 1], state[i, 0], state[i, 1], state[i, 2],
-            an, at, tau, b, r, evo)
-        fn[i] = f
-        ft[i, 0] = fx
-        ft[i, 1] = fy
-        ns[i, 0] = fx
-        ns[i, 1] = fy
-        ns[i, 2] = R
-    return fn, ft, ns
+#: The kernel with the tangent (kept name).
+update_kernel = _KERNELS[True]
 
 
 # ----------------------------------------------------------------------------- Python API
@@ -401,10 +515,8 @@ def update(p, du, state, params, tangent=True):
     """
     prm = _as_params(params)
     p, du, state = _prepare(p, du, state)
-    if tangent:
-        return update_kernel(p, du, state, prm.array(), prm.code)
-    fn, ft, ns = update_kernel_notangent(p, du, state, prm.array(), prm.code)
-    return fn, ft, None, ns
+    fn, ft, C, ns = kernel(tangent)(p, du, state, *prm.kernel_args())
+    return fn, ft, (C if tangent else None), ns
 
 
 def closed_form_u(R, fn, params):
@@ -429,12 +541,13 @@ def closed_form_u(R, fn, params):
     Returns
     -------
     numpy.ndarray
-        ``u`` (mm), same shape as ``R``.
+        ``u`` (mm), same shape as ``R``.  Holds for every form with ``T = T(fn)`` and
+        ``αt = αt(fn)`` at the constant ``fn``.
     """
     prm = _as_params(params)
     R = np.asarray(R, dtype=np.float64)
     T = float(prm.strength(fn))
-    return T * R / prm.alpha_t + plastic_slip(R, prm.evolution) / prm.r
+    return T * R / float(prm.stiffness_at(fn)) + plastic_slip(R, prm.evolution) / prm.r
 
 
 def plastic_slip(R, evolution="cot"):
@@ -484,5 +597,5 @@ def closed_form_R_rigid(u, r):
     return (2.0 / math.pi) * np.arccos(np.exp(-_HALF_PI * r * u))
 
 
-__all__ = ["SubloadingParams", "EVOLUTION", "update", "update_kernel",
-           "update_kernel_notangent", "closed_form_u", "closed_form_R_rigid", "plastic_slip"]
+__all__ = ["SubloadingParams", "EVOLUTION", "SLIDING", "STIFFNESS", "update", "kernel",
+           "update_kernel", "closed_form_u", "closed_form_R_rigid", "plastic_slip"]

@@ -14,7 +14,9 @@ the whole body), ``newton/history`` + ``newton/history_offsets`` (every step's r
 sequence, step ``k`` is ``history[offsets[k]:offsets[k+1]]``), ``newton/cutbacks`` (T),
 ``newton/wall`` (T) s, ``mesh/top``, ``mesh/symmetry``, ``displacement`` (k,n,3) mm with
 ``displacement_steps`` (k) (every ``fem.field_every``-th step, chunked one step per chunk),
-attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters),
+attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters;
+``n_outside_nft_range``: contact node-steps with fn outside ``nft_range``, the fit's levels,
+where the law extrapolates; ``n_contact_node_steps``),
 ``solver`` (mode, backend, factorisations, back-solves, times) and ``checkpoint``
 (``resumed_from_step`` −1 or the step a ``--resume`` continued from, ``resumed_from_time``,
 ``saves``, ``time_s`` spent writing checkpoints, ``every_s``).
@@ -53,10 +55,31 @@ def _bar(total, progress):
 
 def build_law(cfg, upstream):
     """The contact law of ``cfg`` (``fem.law``), subloading from ``upstream["fit"]``."""
-    from ..friction.laws import law_from_config
+    from .law import law_from_config
 
     fit = upstream.get("fit") if upstream else None
     return law_from_config(cfg, fit if cfg["fem"]["law"]["type"] == "subloading" else None)
+
+
+def _range_honesty(out, hist, cfg, upstream):
+    """Count the node-steps whose fn left the NFT's level range (the law extrapolates there),
+    record it in the ``law`` group and warn once on stderr; returns the count."""
+    import click
+
+    from .law import count_outside, nft_range
+
+    fit = upstream.get("fit") if upstream else None
+    rng = nft_range(fit) if cfg["fem"]["law"]["type"] == "subloading" else None
+    n = count_outside(hist["fn"], rng)
+    g = out.require_group("law")
+    g.attrs["n_outside_nft_range"] = n
+    g.attrs["nft_range"] = np.asarray(rng if rng is not None else (np.nan, np.nan), float)
+    g.attrs["n_contact_node_steps"] = int(np.count_nonzero(np.asarray(hist["fn"]) > 0.0))
+    if n:
+        click.echo(f"mmc fem: warning: {n} of {g.attrs['n_contact_node_steps']} contact "
+                   f"node-steps had fn outside the NFT's levels [{rng[0]:g}, {rng[1]:g}] MPa; "
+                   "the law is extrapolated there (fem.h5 law/n_outside_nft_range)", err=True)
+    return n
 
 
 def build(cfg):
@@ -150,13 +173,15 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
         timings = dict(model.timings, mesh=mesh_time, steps=t_run - t0 - mesh_time
                        - sum(model.timings.values()), fields=t_end - t_run, total=t_end - t0)
         st = _write_attrs(out, law, model, timings, ckpt, snap, fem["checkpoint_every"])
+        n_out = _range_honesty(out, hist, cfg, upstream)
     F = hist["force"][-1]
     return {"nodes": mesh.n_nodes, "cells": mesh.n_cells, "candidates": model.contact.n,
             "steps": int(hist["time"].size - 1),
             "newton_iterations": int(hist["iterations"].sum()),
             "force_N": [float(x) for x in F], "mu_final": float(F[0] / F[2]) if F[2] > 0 else 0.0,
             "factorizations": st["factorizations"], "fields": n_fields,
-            "wall_s": round(t_end - t0, 3)} | _checkpoint_summary(ckpt, snap)
+            "wall_s": round(t_end - t0, 3), "outside_nft_range": n_out} \
+        | _checkpoint_summary(ckpt, snap)
 
 
 def _write_attrs(out, law, model, timings, ckpt, snap, every_s):

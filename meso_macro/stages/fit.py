@@ -2,20 +2,28 @@
 
 Contents (interface.md; L levels, M sliding points; every dataset has ``units``)::
 
-    /params attrs   alpha_n (MPa/mm) alpha_t (MPa/mm) r (1/mm) b (1/MPa) tau (MPa)
-                    fn_ref (MPa) evolution (cot|log)  + substeps, steady_window, units (JSON)
+    /params attrs   alpha_n (MPa/mm) alpha_t (MPa/mm, at fn_ref) r (1/mm) b (1/MPa) tau (MPa)
+                    fn_ref (MPa) evolution (cot|log) sliding (exp|table) stiffness
+                    (constant|table) form (fit's name, e.g. table-kt) + the tables
+                    fn_levels, T_levels, alpha_t_levels (L) when the form uses them,
+                    alpha_t_scale (kt), substeps, steady_window, units (JSON)
     fn (L)            MPa   the NFT's normal-stress levels
     ft_ss_meso (L)    MPa   mean steady friction stress of the NFT (steady-window mean)
-    ft_ss_macro (L)   MPa   the macro law's sliding stress T(fn) = tau (1 - exp(-b fn))
+    ft_ss_macro (L)   MPa   the macro law's sliding stress T(fn) at the levels
     u (M)             mm    the NFT's sliding path
     ft_meso_ref (M)   MPa   mean NFT curve at fn_ref (interpolated in fn if not a level)
     ft_macro_ref (M)  MPa   the macro law driven at fn_ref along u
     rms (L)           MPa   RMS of macro - meso along u, the macro law driven at each level
 
 Extras: ``ft_meso``, ``ft_macro``, ``ft_meso_std`` (L, M) MPa; ``R_macro`` (L, M);
-``mu_ss_meso``, ``mu_ss_meso_std``, ``mu_ss_macro``, ``mu_ss_nft`` (L); ``rms_rel`` (L);
-``kn``, ``kt`` (L) MPa/mm; group ``residuals`` (attrs: ``rms_ref``, ``rms_ref_rel``,
-``rms_ss``, ``rms_ss_rel``, ``rms_rel_max``) and ``optimizer`` (attrs: starts, costs, status).
+``mu_ss_meso``, ``mu_ss_meso_std``, ``mu_ss_macro``, ``mu_ss_nft`` (L); ``rms_rel``,
+``steady_err``, ``slope_ratio`` (L) -; ``se`` (L) MPa (the level weights' standard errors);
+``alpha_t_levels`` (L) MPa/mm; ``kn``, ``kt`` (L) MPa/mm; group ``residuals`` (attrs:
+``rms_ref``, ``rms_ref_rel``, ``rms_ss``, ``rms_ss_rel``, ``rms_rel_max``, ``steady_err_max``)
+and ``optimizer`` (attrs: starts, costs, status).  ``forms/<sliding>-<stiffness>`` for every
+form fitted on the same data (the chosen one included): datasets ``ft_macro`` (L, M),
+``ft_ss_macro``, ``rms``, ``rms_rel``, ``steady_err``, ``slope_ratio``, ``alpha_t_levels``
+(L) and the form's parameters as attributes, or an attribute ``refused`` with the reason.
 """
 
 from __future__ import annotations
@@ -31,7 +39,9 @@ from ..fit.identify import identify_nft, macro_curves
 #: Units of the /params attributes.
 PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MPa",
                "tau": "MPa", "fn_ref": "MPa", "evolution": "-", "substeps": "-",
-               "steady_window": "-"}
+               "steady_window": "-", "sliding": "-", "stiffness": "-", "form": "-",
+               "fn_levels": "MPa", "T_levels": "MPa", "alpha_t_levels": "MPa/mm",
+               "alpha_t_scale": "-"}
 
 
 def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
@@ -41,26 +51,29 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     ----------
     cfg : dict
         Resolved config; uses ``fit.fn_ref``, ``fit.evolution``, ``fit.substeps``,
-        ``fit.steady_window``.  ``τ`` comes from the NFT's recorded config (``material.tau``).
+        ``fit.steady_window``, ``fit.sliding``, ``fit.stiffness``.  ``τ`` comes from the
+        NFT's recorded config (``material.tau``).
     out : h5py.File
         The open temporary artifact.
     upstream : dict
         ``{"nft": h5py.File}``, the open nft artifact.
     progress : bool
-        Unused (the fit takes about a second).
+        Unused (the fit takes a few seconds).
 
     Returns
     -------
     dict
-        ``params`` (the identified law), ``residuals`` (RMS per level and summaries, MPa and
-        relative), ``levels``, ``tau_source``.
+        ``params`` (the identified law's scalars), ``form``, ``residuals``, ``levels``,
+        ``tau_source`` and ``lines``: one line per level of the chosen form, then one per
+        fitted form (worst steady error, worst curve RMS, slope range) for the comparison.
 
     Raises
     ------
     ArtifactError
         No nft artifact, or one missing datasets.
     InputError
-        Fewer than 3 levels (``nft.fn``) or ``fit.fn_ref`` outside the levels.
+        Fewer than 3 levels (``nft.fn``), ``fit.fn_ref`` outside the levels, or a chosen form
+        the data cannot identify (``fit.sliding``/``fit.stiffness``).
     """
     nft = upstream.get("nft") if upstream else None
     if nft is None:
@@ -68,23 +81,69 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     c = cfg["fit"]
     res = identify_nft(nft, fn_ref=float(c["fn_ref"]), evolution=c["evolution"],
                        substeps=int(c.get("substeps", 20)),
-                       steady_window=float(c.get("steady_window", 0.1)))
+                       steady_window=float(c.get("steady_window", 0.1)),
+                       sliding=c.get("sliding", "table"), stiffness=c.get("stiffness", "kt"))
+    _write_params(out, res, float(c.get("steady_window", 0.1)))
+    rr = _write_curves(out, res)
+    _write_forms(out, res.info["forms"])
+    go = out.require_group("optimizer")
+    for part in ("b", "alpha_t_r"):
+        for k, v in res.info[part].items():
+            go.attrs[f"{part}.{k}"] = v
+    tau_cfg = cfg.get("material", {}).get("tau")
+    tau_nft = artifact_config(nft)["material"]["tau"]
+    summary = {"params": {k: float(getattr(res, k)) for k in
+                          ("alpha_n", "alpha_t", "r", "b", "tau")},
+               "form": res.name, "fn_ref": res.fn_ref, "levels": int(res.fn.size),
+               "residuals": {k: (round(v, 8) if isinstance(v, float) else
+                                 [round(x, 8) for x in v]) for k, v in rr.items()},
+               "tau_source": "nft artifact config material.tau",
+               "lines": res.lines() + form_lines(res.info["forms"], res.name)}
+    if tau_cfg is not None and float(tau_cfg) != float(tau_nft):
+        summary["note"] = (f"material.tau of this config ({tau_cfg}) differs from the NFT's "
+                           f"({tau_nft}); the NFT's value is used")
+    return summary
+
+
+def form_lines(forms: dict, chosen: str) -> list[str]:
+    """One line per fitted form: worst |steady error|, worst curve RMS, αt/kt range."""
+    lines = []
+    for name, r in forms.items():
+        tag = " (chosen)" if name == chosen else ""
+        if isinstance(r, str):
+            lines.append(f"form {name}{tag}: refused: {r}")
+            continue
+        lv = r.per_level()
+        lines.append(f"form {name}{tag}: worst steady {100 * np.nanmax(np.abs(lv['steady_err'])):.2f} %"
+                     f", worst curve rms {100 * np.nanmax(lv['rms_rel']):.2f} %, alpha_t/kt "
+                     f"{np.nanmin(lv['slope_ratio']):.3g}-{np.nanmax(lv['slope_ratio']):.3g}")
+    return lines
+
+
+def _write_params(out, res, steady_window):
     g = out.require_group("params")
     for k, v in res.params.items():
-        g.attrs[k] = v
+        g.attrs[k] = np.asarray(v, dtype=np.float64) if isinstance(v, list) else v
+    g.attrs["form"] = res.name
     g.attrs["fn_ref"] = res.fn_ref
     g.attrs["substeps"] = res.substeps
-    g.attrs["steady_window"] = float(c.get("steady_window", 0.1))
+    g.attrs["steady_window"] = steady_window
+    if res.stiffness == "kt":
+        g.attrs["alpha_t_scale"] = res.alpha_t_scale
     g.attrs["units"] = json.dumps(PARAM_UNITS)
-    g.attrs["doc"] = ("subloading-friction law (spec 2): T = tau (1 - exp(-b fn)), "
-                      "U(R) = r cot(pi R/2) or -r ln R; fitted as spec 3")
+    g.attrs["doc"] = ("subloading-friction law (spec 2): T(fn) = tau (1 - exp(-b fn)) (exp) or "
+                      "PCHIP of T_levels through the origin (table); alpha_t constant or PCHIP "
+                      "of alpha_t_levels = alpha_t_scale * kt (table); U(R) = r cot(pi R/2) or "
+                      "-r ln R; fitted over all levels (meso_macro.fit.identify)")
 
+
+def _write_curves(out, res) -> dict:
     put(out, "fn", res.fn, "MPa", doc="normal-stress levels of the NFT")
     put(out, "u", res.u, "mm", doc="sliding path of the NFT")
     put(out, "ft_ss_meso", res.ft_ss_meso, "MPa",
         doc="mean steady friction stress of the NFT (mean over the steady window)")
     put(out, "ft_ss_macro", res.ft_ss_macro, "MPa",
-        doc="sliding stress of the macro law T(fn) = tau (1 - exp(-b fn))")
+        doc="sliding stress T(fn) of the macro law at the levels")
     put(out, "ft_meso_ref", res.ft_meso_ref, "MPa", doc="mean NFT curve at fn_ref")
     put(out, "ft_macro_ref", res.ft_macro_ref, "MPa", doc="macro law driven at fn_ref along u")
     put(out, "rms", res.rms, "MPa", doc="RMS of macro - meso curve along u, per level")
@@ -101,30 +160,44 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     put(out, "mu_ss_macro", res.ft_ss_macro / res.fn, "-", doc="T(fn) / fn")
     put(out, "mu_ss_nft", res.info["mu_ss_nft"], "-", doc="realization mean of the NFT's mu_ss")
     rr = res.residuals()
-    put(out, "rms_rel", np.asarray(rr["rms_rel"]), "-", doc="rms / ft_ss_meso")
+    _put_levels(out, res)
+    put(out, "se", res.se, "MPa", doc="standard error of each level's mean curve (the fit "
+        "weights the level by 1/se)")
     put(out, "kn", res.info["kn_mean"], "MPa/mm", doc="realization mean NFT normal stiffness")
     put(out, "kt", res.info["kt_mean"], "MPa/mm",
         doc="realization mean NFT tangential stiffness")
     gr = out.require_group("residuals")
-    gr.attrs["rms_ref"] = rr["rms_ref_MPa"]
-    gr.attrs["rms_ref_rel"] = rr["rms_ref_rel"]
-    gr.attrs["rms_ss"] = rr["rms_ss_MPa"]
-    gr.attrs["rms_ss_rel"] = rr["rms_ss_rel"]
-    gr.attrs["rms_rel_max"] = rr["rms_rel_max"]
-    gr.attrs["units"] = "rms_ref, rms_ss: MPa; *_rel: -"
-    go = out.require_group("optimizer")
-    for part in ("b", "alpha_t_r"):
-        for k, v in res.info[part].items():
-            go.attrs[f"{part}.{k}"] = v
-    tau_cfg = cfg.get("material", {}).get("tau")
-    tau_nft = artifact_config(nft)["material"]["tau"]
-    summary = {"params": {k: (float(v) if k != "evolution" else v)
-                          for k, v in res.params.items()},
-               "fn_ref": res.fn_ref, "levels": int(res.fn.size),
-               "residuals": {k: (round(v, 8) if isinstance(v, float) else
-                                 [round(x, 8) for x in v]) for k, v in rr.items()},
-               "tau_source": "nft artifact config material.tau"}
-    if tau_cfg is not None and float(tau_cfg) != float(tau_nft):
-        summary["note"] = (f"material.tau of this config ({tau_cfg}) differs from the NFT's "
-                           f"({tau_nft}); the NFT's value is used")
-    return summary
+    for k, a in (("rms_ref", "rms_ref_MPa"), ("rms_ref_rel", "rms_ref_rel"),
+                 ("rms_ss", "rms_ss_MPa"), ("rms_ss_rel", "rms_ss_rel"),
+                 ("rms_rel_max", "rms_rel_max"), ("steady_err_max", "steady_err_max")):
+        gr.attrs[k] = rr[a]
+    gr.attrs["units"] = "rms_ref, rms_ss: MPa; *_rel, steady_err_max: -"
+    return rr
+
+
+def _put_levels(g, res):
+    """The per-level residuals and stiffness of one form into group/file ``g``."""
+    lv = res.per_level()
+    put(g, "rms_rel", lv["rms_rel"], "-", doc="rms / ft_ss_meso")
+    put(g, "steady_err", lv["steady_err"], "-", doc="steady-window mean of the macro curve / "
+        "ft_ss_meso - 1")
+    put(g, "slope_ratio", lv["slope_ratio"], "-", doc="initial slope of the macro curve "
+        "alpha_t(fn) / the NFT's kt")
+    put(g, "alpha_t_levels", res.alpha_t_levels, "MPa/mm",
+        doc="tangential stiffness alpha_t(fn) of the macro law at the levels")
+
+
+def _write_forms(out, forms):
+    top = out.require_group("forms")
+    top.attrs["doc"] = "every form fitted on the same NFT, for the side-by-side comparison"
+    for name, r in forms.items():
+        g = top.require_group(name)
+        if isinstance(r, str):
+            g.attrs["refused"] = r
+            continue
+        for k, v in r.params.items():
+            g.attrs[k] = np.asarray(v, dtype=np.float64) if isinstance(v, list) else v
+        put(g, "ft_macro", r.ft_macro, "MPa", doc="macro law of this form at each level")
+        put(g, "ft_ss_macro", r.ft_ss_macro, "MPa", doc="T(fn) of this form")
+        put(g, "rms", r.rms, "MPa", doc="RMS of macro - meso along u, per level")
+        _put_levels(g, r)
