@@ -482,17 +482,22 @@ def test_fit_of_the_roughest_allowed_surface_completes_with_finite_parameters(tm
 
 def test_fit_over_seven_decades_of_fn_reports_its_misfit_instead_of_hiding_it(tmp_path):
     """One asperity, fn = 1e-6 .. 10 MPa: Sr ~ fn^(2/3) is far from 1 - exp(-b fn) over that
-    range.  The fit completes (all outputs finite) and its residuals say so (steady misfit
-    > 10 %, recorded in /residuals), rather than failing or pretending."""
+    range.  The fit of the exp form (fit.sliding=exp) completes (all outputs finite) and its
+    residuals say so (steady misfit > 10 %, recorded in /residuals), rather than failing or
+    pretending; the table form fitted beside it (forms/table-kt) follows T = tau Sr at the
+    levels exactly."""
     cfg, nft, fit = nft_then_fit(tmp_path, {"surface": {"n": 1, "side": 0.01},
                                             "nft": {"fn": [1e-6, 0.25, 10.0], "n_u": 41,
-                                                    "realizations": 1}})
+                                                    "realizations": 1},
+                                            "fit": {"sliding": "exp", "stiffness": "constant"}})
     s = run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
     assert nonfinite_datasets(fit) == []
     assert s["residuals"]["rms_ss_rel"] > 0.1
     with h5py.File(fit) as f:
         assert f["residuals"].attrs["rms_ss_rel"] == pytest.approx(s["residuals"]["rms_ss_rel"])
         assert "alpha_t_r.at_bound" in f["optimizer"].attrs
+        table = f["forms/table-kt/ft_ss_macro"][()]
+        assert np.allclose(table, f["ft_ss_meso"][()], rtol=1e-9)
 
 
 # ============================================================================ localize

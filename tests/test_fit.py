@@ -17,7 +17,7 @@ from meso_macro.artifacts import atomic_artifact, open_artifact, put
 from meso_macro.config import dump_config, resolve
 from meso_macro.errors import ArtifactError, InputError
 from meso_macro.fit import check_levels, fit_b, identify, macro_curves
-from meso_macro.friction.laws import law_from_fit
+from meso_macro.stages.law import law_from_fit
 from meso_macro.stages import fit as fit_stage
 
 FN = np.array([0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3])
@@ -39,7 +39,8 @@ def test_fit_recovers_known_parameters_from_noisy_synthetic_curves(evolution, r)
     assert R[:, -1].min() > 0.999
     noisy = ft * (1 + 0.01 * np.random.default_rng(0).standard_normal(ft.shape))
     res = identify(FN, u, noisy, kn=np.full(8, 60.0), kt=np.full(8, 30.0), tau=0.4,
-                   fn_ref=0.25, evolution=evolution, substeps=5)
+                   fn_ref=0.25, evolution=evolution, substeps=5, sliding="exp",
+                   stiffness="constant")
     assert res.alpha_n == 60.0
     for k in ("alpha_t", "r", "b"):
         assert abs(getattr(res, k) / true[k] - 1) < 0.02, (k, getattr(res, k), true[k])
@@ -243,3 +244,78 @@ def test_fit_refuses_a_curve_whose_rise_is_not_resolved(tmp_path):
     res = r.invoke(main, ["fit", str(cfg), "--nft", str(tmp_path / "n.h5"), "-o",
                           str(tmp_path / "f.h5"), "-q"])
     assert res.exit_code == 2 and "nft.n_u" in res.stderr and not (tmp_path / "f.h5").exists()
+
+
+# ----------------------------------------------------------------------------- law forms
+def test_on_a_wide_scene_exp_misses_the_targets_and_the_default_form_meets_them(tmp_path):
+    """GW surface (40×40, 3 realizations), Rz 40 µm, fn 0.01-0.5 MPa (a 50× range): the
+    default form (table-kt: T = τ Sr_NFT by PCHIP, αt = c kt(fn)) meets steady error ≤ 1 % and curve RMS
+    ≤ 2 % of the steady stress at every level, while the paper's exp-constant form, fitted
+    on the same data and stored beside it (forms/exp-constant), misses them."""
+    levels = [0.01, 0.03, 0.1, 0.2, 0.35, 0.5]
+    nft_path, cfg = gw_nft(tmp_path / "nft.h5", levels, n=40, K=3, M=201, rz=0.04)
+    out, summary = run_fit(tmp_path, nft_path, cfg)
+    assert summary["form"] == "table-kt"
+    with open_artifact(out, "fit") as f:
+        assert np.abs(f["steady_err"][()]).max() <= 0.01
+        assert f["rms_rel"][()].max() <= 0.02
+        g = f["forms/exp-constant"]
+        assert np.abs(g["steady_err"][()]).max() > 0.03, g["steady_err"][()]
+        assert g["rms_rel"][()].max() > 0.04, g["rms_rel"][()]
+        assert set(f["forms"]) == {"table-kt", "table-constant", "exp-kt", "exp-constant"}
+        assert np.array_equal(f["forms/table-kt/rms"][()], f["rms"][()])
+    per_level = [x for x in summary["lines"] if x.startswith("table-kt fn=")]
+    assert len(per_level) == len(levels)
+    assert sum(x.startswith("form ") for x in summary["lines"]) == 4
+
+
+def test_fit_recovers_a_known_table_law_from_curves_made_with_a_finer_step():
+    """No inverse crime: curves of a table-kt law (c = 1.09, r = 1500 /mm) generated on
+    4001 points with 50 substeps, sampled at 201 points and fitted with 20 substeps per
+    interval, give back c and r within 0.5 % and 1 %."""
+    fn = np.array([0.01, 0.025, 0.05, 0.1, 0.2, 0.3])
+    T = 0.4 * 0.6 * fn ** 0.9
+    kt = 240.0 * fn ** 0.8
+    c, r = 1.09, 1500.0
+    true = dict(alpha_n=50.0, alpha_t=1.0, tau=0.4, b=2.0, r=r, sliding="table",
+                stiffness="table", fn_levels=list(fn), T_levels=list(T),
+                alpha_t_levels=list(c * kt))
+    u_fine = np.linspace(0.0, 0.02, 4001)
+    ft_fine, _ = macro_curves(true, fn, u_fine, substeps=50)
+    u = u_fine[::20]
+    res = identify(fn, u, ft_fine[:, ::20], kn=np.full(6, 50.0), kt=kt, tau=0.4, fn_ref=0.1,
+                   substeps=20, sliding="table", stiffness="kt", T_full=T)
+    assert abs(res.alpha_t_scale / c - 1) < 0.005, res.alpha_t_scale
+    assert abs(res.r / r - 1) < 0.01, res.r
+    assert np.allclose(res.alpha_t_levels, res.alpha_t_scale * kt, rtol=1e-12)
+
+
+def test_fit_refuses_a_form_the_nft_cannot_identify_with_exit_2_and_one_line(tmp_path):
+    """alpha_t following kt needs kt > 0 at every level: an NFT with kt = 0 at one level
+    makes `mmc fit` (fit.stiffness=kt) exit 2 with one line naming fit.stiffness and write
+    nothing; with fit.stiffness=constant the fit runs and records the refused forms."""
+    import h5py
+    from click.testing import CliRunner
+
+    from meso_macro.cli import main
+
+    nft_path, cfg = gw_nft(tmp_path / "nft.h5", [0.05, 0.1, 0.25, 0.3], n=20, K=2, M=101)
+    with h5py.File(nft_path, "r+") as f:
+        kt = f["kt"][()]
+        kt[0] = 0.0
+        f["kt"][...] = kt
+    cfgp = tmp_path / "c.yaml"
+    cfgp.write_text(yaml.safe_dump({"surface": {"n": 20},
+                                    "nft": {"fn": [0.05, 0.1, 0.25, 0.3]}}))
+    run = CliRunner()
+    res = run.invoke(main, ["fit", str(cfgp), "--nft", str(nft_path), "-o",
+                            str(tmp_path / "f.h5"), "-q"])
+    assert res.exit_code == 2 and "fit.stiffness" in res.output, res.output
+    assert len(res.output.strip().splitlines()) == 1
+    assert not (tmp_path / "f.h5").exists()
+    res = run.invoke(main, ["fit", str(cfgp), "--nft", str(nft_path), "-o",
+                            str(tmp_path / "g.h5"), "-q", "--set", "fit.stiffness=constant"])
+    assert res.exit_code == 0, res.output
+    with open_artifact(tmp_path / "g.h5", "fit") as f:
+        assert "fit.stiffness" in f["forms/exp-kt"].attrs["refused"]
+        assert f["params"].attrs["form"] == "table-constant"

@@ -17,7 +17,8 @@ from scipy.optimize import brentq
 from meso_macro.errors import ArtifactError
 from meso_macro.friction import state as st
 from meso_macro.friction.driver import drive
-from meso_macro.friction.laws import (law_from_config, law_from_fit, make_law, stick_slip)
+from meso_macro.friction.laws import make_law, stick_slip
+from meso_macro.stages.law import law_from_config, law_from_fit
 from meso_macro.friction.subloading import closed_form_R_rigid, closed_form_u
 
 PRM = dict(alpha_n=60.0, alpha_t=35.0, tau=0.4, b=4.0, r=400.0)
