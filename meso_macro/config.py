@@ -102,8 +102,8 @@ SCHEMA: dict[str, dict] = {
                             "the last steady_window*u_max of sliding (0: the value at u_max)",
                             0.0, 1.0, hi_open=True),
         "sliding": Key("table", "choice", "-", "form of the sliding stress T(fn): table = PCHIP "
-                       "of the NFT's full-sliding stresses tau*Sr at the levels (through the "
-                       "origin; the end tangent line above the last level); exp = "
+                       "of the NFT's full-sliding stresses tau*Sr at the levels (beyond them "
+                       "the log-log tangent power law of the end level); exp = "
                        "tau (1 - exp(-b fn)), the paper's. Every form is fitted and compared "
                        "in fit.h5; this one is the law", choices=("table", "exp")),
         "stiffness": Key("kt", "choice", "-", "form of the tangential stiffness alpha_t(fn): "

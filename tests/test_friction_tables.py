@@ -1,8 +1,8 @@
 """The tabulated pressure-dependence forms of the subloading law: PCHIP tables, closed forms,
 consistent tangent with the ∂/∂fn terms, and the registry/kernel structure.
 
-``T(fn)`` and ``αt(fn)`` as monotone C¹ PCHIP tables through the origin
-(:mod:`meso_macro.friction.tables`); the tangent ``C = ∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p)``
+``T(fn)`` and ``αt(fn)`` as monotone C¹ PCHIP tables with log–log tangent (power-law)
+extrapolation (:mod:`meso_macro.friction.tables`); the tangent ``C = ∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p)``
 gains ``∂ft/∂p = αn[(q n·v + R T'(1 − q) − q g a'/a) n + (m/s)(I − n nᵀ) v]`` with
 ``v = a' Δu`` (plastic) and ``αn a' Δu`` (elastic).
 """
@@ -31,22 +31,29 @@ def table_law(sliding="table", stiffness="table", evolution="cot", r=900.0):
                     fn_levels=LEVELS, T_levels=T_LEV, alpha_t_levels=AT_LEV)
 
 
-def test_pchip_slopes_and_values_are_scipys_inside_and_the_end_line_outside():
+def test_pchip_slopes_and_values_are_scipys_inside_and_the_power_law_outside():
     """Slopes at the knots and values between them equal scipy's PchipInterpolator to 1e-12;
-    above the last knot the value is the end tangent line y_L + d_L (x − x_L)."""
-    x = np.r_[0.0, LEVELS]
-    y = np.r_[0.0, T_LEV]
+    beyond the end knots the value is the log–log tangent y_e (x/x_e)^γ_e, γ_e = x_e d_e/y_e,
+    and a power-law table is extrapolated exactly."""
     tab = tables.build_table(LEVELS, T_LEV)
-    ref = PchipInterpolator(x, y)
-    assert np.allclose(tab[:, 2], ref.derivative()(x), rtol=1e-12, atol=1e-14)
-    xs = np.linspace(1e-4, 0.5, 777)
+    ref = PchipInterpolator(LEVELS, T_LEV)
+    assert np.allclose(tab[:, 2], ref.derivative()(LEVELS), rtol=1e-12, atol=1e-14)
+    xs = np.linspace(LEVELS[0], LEVELS[-1], 777)
     v, d = tables.evaluate(tab, 1, xs)
     assert np.allclose(v, ref(xs), rtol=1e-12, atol=1e-15)
     assert np.allclose(d, ref.derivative()(xs), rtol=1e-10, atol=1e-13)
-    xe = np.array([0.6, 1.0])
-    ve, de = tables.evaluate(tab, 1, xe)
-    assert np.allclose(ve, T_LEV[-1] + tab[-1, 2] * (xe - 0.5), rtol=1e-14)
-    assert np.all(de == tab[-1, 2])
+    for xe, k in (([0.6, 1.0], -1), ([0.001, 0.015], 0)):
+        xe = np.asarray(xe)
+        g = LEVELS[k] * tab[k, 2] / T_LEV[k]
+        ve, de = tables.evaluate(tab, 1, xe)
+        assert np.allclose(ve, T_LEV[k] * (xe / LEVELS[k]) ** g, rtol=1e-13)
+        assert np.allclose(de, g * ve / xe, rtol=1e-13)
+    lev = np.array([0.1, 0.2, 0.4])       # y = x^0.9 sampled on a doubling grid
+    tp = tables.build_table(lev, lev ** 0.9)
+    v, _ = tables.evaluate(tp, 1, np.array([0.01, 2.0]))
+    g = tp[:, 2] * lev / lev ** 0.9
+    assert np.allclose(v, [0.1 ** 0.9 * 0.1 ** g[0], 0.4 ** 0.9 * 5.0 ** g[-1]], rtol=1e-13)
+    assert abs(v[0] / 0.01 ** 0.9 - 1) < 0.05 and abs(v[1] / 2.0 ** 0.9 - 1) < 0.05
 
 
 def test_the_tables_are_monotone_and_continuously_differentiable_at_the_knots():
@@ -56,7 +63,8 @@ def test_the_tables_are_monotone_and_continuously_differentiable_at_the_knots():
     xs = np.linspace(1e-6, 0.7, 5001)
     v, d = tables.evaluate(tab, 1, xs)
     assert np.all(np.diff(v) > 0) and np.all(d >= 0)
-    for xk in LEVELS:
+    assert np.all(v > 0) and v[0] < 1e-3 * T_LEV[0]          # → 0 as fn → 0
+    for xk in LEVELS:          # interior knots and both ends (Hermite / power-law joins)
         eps = 1e-9 * xk
         _, dl = tables.evaluate(tab, 1, np.array([xk - eps]))
         _, dr = tables.evaluate(tab, 1, np.array([xk + eps]))

@@ -10,7 +10,7 @@ stresses ``τ Sr_l``) for a choice of pressure-dependence forms (:data:`FORMS`):
 * sliding ``exp``: ``b`` by least squares over the levels of ``ft_ss_l`` against
   ``τ (1 − exp(−b fn))`` (unknown ``ln b``; :func:`fit_b`).  ``table``: ``T_l = τ Sr_l``, the
   NFT's own full-sliding stress (at full sliding every asperity carries ``τ A_i``), PCHIP in
-  ``fn`` through the origin (:mod:`meso_macro.friction.tables`); ``b`` is still fitted and
+  ``fn`` with log–log tangent extrapolation (:mod:`meso_macro.friction.tables`); ``b`` is still fitted and
   recorded for comparison.
 * ``αn``: ``kn`` at ``fn_ref`` (linear interpolation in ``fn`` between the two bracketing
   levels when ``fn_ref`` is not a level; ``fn_ref`` outside the levels is refused).

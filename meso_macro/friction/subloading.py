@@ -13,8 +13,8 @@ with a choice of pressure-dependence forms (:data:`SLIDING`, :data:`STIFFNESS`):
 
 * sliding ``"exp"`` (the paper's): ``T = τ Sr(fn)``, ``Sr = 1 − exp(−b fn)``;
   ``"table"``: ``T`` the monotone C¹ PCHIP interpolant of values ``T_l`` at levels ``fn_l``
-  through the origin (:mod:`meso_macro.friction.tables`, extrapolated below ``fn_1`` by the
-  segment to the origin and above ``fn_L`` by the end tangent line);
+  (:mod:`meso_macro.friction.tables`), extrapolated below ``fn_1`` and above ``fn_L`` by the
+  power law tangent in log–log coordinates at the end level (C¹, → 0 as fn → 0);
 * stiffness ``"constant"``: ``αt``; ``"table"``: ``αt(fn)`` the PCHIP interpolant of values
   ``αt_l`` at the same levels (same extrapolation).  ``αt`` is hypoelastic: an increment
   uses the stiffness at the end of the step, ``ft* = ft_n + αt(fn) Δu`` (as the mesoscale
@@ -219,7 +219,7 @@ class SubloadingParams:
                          STIFFNESS[self.stiffness]], np.int64)
 
     def table(self) -> np.ndarray:
-        """The kernels' ``tab``: ``(L + 1, 5)`` = knots, ``T, T'``, ``αt, αt'`` (tables)."""
+        """The kernels' ``tab``: ``(L, 5)`` = knots, ``T`` and slopes, ``αt`` and slopes."""
         return self._tab
 
     def kernel_args(self) -> tuple:

@@ -4,7 +4,8 @@
   level: NFT mean curves (solid lines, ±1 std band) and the fitted macro law driven along the
   same path (open circles).
 * ``<stem>_fig4_mu_fn.png`` — steady friction coefficient against normal stress: NFT (closed
-  circles, ±1 std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` between).
+  circles, ±1 std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` of the
+  fitted form between and beyond them).
 * ``fit_fig4_mu_fn.png`` — with several artifacts, Fig. 4 with every surface on one axis.
 """
 
@@ -28,9 +29,21 @@ def _load(path):
             d[k] = f[k][()] if k in f else None
         d["params"] = {k: (v.decode() if isinstance(v, bytes) else v)
                        for k, v in f["params"].attrs.items() if k != "units"}
+        d["law"] = _law(f)
         cfg = artifact_config(f)
     d["rz_um"] = 1e3 * float(cfg.get("surface", {}).get("rz", float("nan")))
     return d
+
+
+def _law(f):
+    """The fitted law (its T(fn) draws the dashed line of Fig. 4), or None."""
+    from ..errors import ArtifactError
+    from ..stages.law import law_from_fit
+
+    try:
+        return law_from_fit(f)
+    except ArtifactError:
+        return None
 
 
 def _label(d):
@@ -61,9 +74,12 @@ def _fig3(plt, d, out: Path) -> Path:
     ax.set_ylim(0, None)
     p = d["params"]
     title = _label(d)
-    ax.set_title((title + "   " if title else "")
-                 + f"αt = {p['alpha_t']:.3g} MPa/mm, r = {p['r']:.3g} /mm, "
-                 f"b = {p['b']:.3g} /MPa", fontsize=8)
+    form = str(p.get("form", "exp-constant"))
+    at = (f"αt = {p['alpha_t_scale']:.3g} kt(fn)" if "alpha_t_scale" in p
+          else f"αt = {p['alpha_t']:.3g} MPa/mm")
+    sl = "T = PCHIP(τ Sr)" if form.startswith("table") else f"b = {p['b']:.3g} /MPa"
+    ax.set_title((title + "   " if title else "") + f"{form}: {at}, r = {p['r']:.3g} /mm, "
+                 + sl, fontsize=8)
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False,
               title="$f_n$", title_fontsize=8)
     fig.tight_layout()
@@ -78,9 +94,9 @@ def _mu_axes(plt, ax, d, color, marker="o", label=""):
                 label=f"NFT {label}".strip())
     ax.plot(fn, d["ft_ss_macro"] / fn, marker, mfc="white", mec=color, ms=8, mew=1.0,
             label=f"macro FM {label}".strip(), zorder=1)
-    p = d["params"]
-    x = np.linspace(fn[0] * 0.8, fn[-1] * 1.05, 200)
-    ax.plot(x, p["tau"] * -np.expm1(-p["b"] * x) / x, "--", color=color, lw=0.8, zorder=0)
+    if d.get("law") is not None:
+        x = np.linspace(fn[0] * 0.8, fn[-1] * 1.05, 200)
+        ax.plot(x, d["law"].strength(x) / x, "--", color=color, lw=0.8, zorder=0)
 
 
 def _fig4(plt, ds, out: Path) -> Path:

@@ -128,6 +128,16 @@ def closure(ft_meso, ft_macro, i_from):
     return s, h
 
 
+#: Fraction of the sliding distance at its end over which ``field/closure`` is measured.
+CLOSURE_WINDOW = 0.2
+
+
+def window_start(plate_x, frac=CLOSURE_WINDOW) -> int:
+    """First step of the last ``frac`` of the sliding distance (``plate_x ≥ (1 − frac) X``)."""
+    px = np.asarray(plate_x, dtype=np.float64)
+    return int(np.argmax(px >= (1.0 - frac) * px[-1])) if px[-1] > 0 else px.size - 1
+
+
 def _surface_config(cfg, upstream):
     """Surface + material config: the nft artifact's (if given) else this config's."""
     if "nft" in upstream:
@@ -259,10 +269,15 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
     sr = np.zeros((T, touch.size))
     ftm = np.zeros((T, touch.size, 2))
     clo = np.zeros(touch.size)
+    i_w = window_start(hist["plate_x"][idx])
+    held = np.all(hist["fn"][idx][i_w:] > 0.0, axis=0)
+    clo_w = np.full(touch.size, np.nan)
     for k, j in enumerate(tqdm(touch, desc="all nodes", unit="node", disable=not progress)):
         ft, s, _ = _drive_node(surface, params, hist["fn"][:, j], hist["u"][:, j], idx)
         sr[:, k], ftm[:, k] = s, ft
         clo[k] = closure(ft, ftm_all[:, j], map_idx[2])[1]
+        if held[j]:
+            clo_w[k] = closure(ft, ftm_all[:, j], i_w)[0]
     g = out.create_group("field")
     put(g, "candidates", touch, "-")
     put(g, "nodes", hist["contact_nodes"][touch], "-")
@@ -270,6 +285,9 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
     put(g, "sr", sr, "-")
     put(g, "ft_meso", ftm, "MPa")
     put(g, "closure_history", clo, "-")
+    put(g, "closure", clo_w, "-", doc=f"mean |ft_meso - ft_macro| / mean |ft_macro| over the "
+        f"last {CLOSURE_WINDOW:g} of the sliding distance; NaN for nodes not in contact over "
+        "that whole window")
     put(g, "map_steps", np.asarray(map_idx), "-")
 
 

@@ -1,0 +1,94 @@
+"""Side-by-side FE cost of two friction-law forms (issue 10).  Not a test.
+
+    .venv/bin/python bench/law_forms.py [--config configs/paper-rz20.yaml] [--press 0.45]
+        [--baseline-root /work/main] [--repeat 1] [--json bench/out/law_forms.json]
+
+One NFT artifact of the config is made, then, alternating in child processes on the same
+machine in one run, ``mmc fit`` + ``mmc fem`` (library entry point ``run_stage``) for:
+
+* ``baseline``: the package under ``--baseline-root`` (today's code: exp sliding stress,
+  constant αt fitted at fn_ref) — skipped if that root is this worktree;
+* ``exp-constant``: this package with ``fit.sliding=exp fit.stiffness=constant``;
+* ``table-kt``: this package's default (PCHIP T(fn), αt = c kt(fn)).
+
+Each fem run reports its wall time (the stage's ``wall_s``), Newton iterations and steps; the
+table gives the ratios to the baseline.  Target (issue 10): table-kt ≤ 1.1× today.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+CHILD = r"""
+import json, sys, time
+from meso_macro.cli import run_stage
+cfg, nft, fit, fem, press, sets = sys.argv[1:7]
+sets = json.loads(sets)
+run_stage("fit", cfg, fit, sets, None, True, {"nft": nft})
+t0 = time.perf_counter()
+s = run_stage("fem", cfg, fem, sets + [f"fem.press={press}"], None, True, {"fit": fit})
+print(json.dumps({"wall_s": time.perf_counter() - t0, "stage_wall_s": s["wall_s"],
+                  "newton_iterations": s["newton_iterations"], "steps": s["steps"],
+                  "mu_final": s["mu_final"]}))
+"""
+
+
+def _run(root, cfg, nft, tmp, tag, press, sets):
+    env = dict(os.environ, PYTHONPATH=str(root))
+    fit, fem = Path(tmp) / f"fit-{tag}.h5", Path(tmp) / f"fem-{tag}.h5"
+    out = subprocess.run([sys.executable, "-c", CHILD, str(cfg), str(nft), str(fit), str(fem),
+                          str(press), json.dumps(sets)], env=env, capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--config", default=str(ROOT / "configs" / "paper-rz20.yaml"))
+    ap.add_argument("--press", type=float, default=0.45)
+    ap.add_argument("--baseline-root", default="/work/main")
+    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "law_forms.json"))
+    a = ap.parse_args(argv)
+    variants = [("exp-constant", ROOT, ["fit.sliding=exp", "fit.stiffness=constant"]),
+                ("table-kt", ROOT, [])]
+    base = Path(a.baseline_root).resolve()
+    if base != ROOT and (base / "meso_macro").is_dir():
+        variants.insert(0, ("baseline", base, []))
+    rows = {name: [] for name, _, _ in variants}
+    with tempfile.TemporaryDirectory() as tmp:
+        nft = Path(tmp) / "nft.h5"
+        subprocess.run([sys.executable, "-c", "from meso_macro.cli import run_stage; import sys;"
+                        " run_stage('nft', sys.argv[1], sys.argv[2], [], None, True, {})",
+                        a.config, str(nft)], env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                       check=True)
+        for k in range(a.repeat):
+            for name, root, sets in variants:
+                r = _run(root, a.config, nft, tmp, f"{name}-{k}", a.press, sets)
+                rows[name].append(r)
+                print(f"{name:13s} run {k}: fem {r['wall_s']:.1f} s, {r['steps']} steps, "
+                      f"{r['newton_iterations']} Newton iterations, mu {r['mu_final']:.4f}",
+                      flush=True)
+    ref = "baseline" if "baseline" in rows else "exp-constant"
+    best = {n: min(r["wall_s"] for r in v) for n, v in rows.items()}
+    print(f"\n| form | best fem wall (s) | ratio to {ref} | Newton iterations |")
+    print("|---|---|---|---|")
+    for n, v in rows.items():
+        print(f"| {n} | {best[n]:.1f} | {best[n] / best[ref]:.3f} | "
+              f"{v[0]['newton_iterations']} |")
+    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
+    Path(a.json).write_text(json.dumps({"config": a.config, "press": a.press, "rows": rows,
+                                        "ratio": {n: best[n] / best[ref] for n in best},
+                                        "reference": ref}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
