@@ -426,9 +426,9 @@ FIT_KEYS = ("alpha_n", "alpha_t", "r", "b")
 
 
 def _identify(r, substeps=20, fn_ref=0.25):
-    from meso_macro.fit import identify
-    return identify(r.fn, r.u, r.ft_mean, r.kn.mean(axis=1), r.kt.mean(axis=1),
-                    r.params.tau, fn_ref=fn_ref, substeps=substeps)
+    from meso_macro.fit import FitOptions, LevelData, identify
+    return identify(LevelData(r.fn, r.u, r.ft_mean, r.kn.mean(axis=1), r.kt.mean(axis=1),
+                              r.params.tau), FitOptions(fn_ref=fn_ref, substeps=substeps))
 
 
 def _params(f):

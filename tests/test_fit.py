@@ -16,7 +16,7 @@ import yaml
 from meso_macro.artifacts import atomic_artifact, open_artifact, put
 from meso_macro.config import dump_config, resolve
 from meso_macro.errors import ArtifactError, InputError
-from meso_macro.fit import check_levels, fit_b, identify, macro_curves
+from meso_macro.fit import FitOptions, LevelData, check_levels, fit_b, identify, macro_curves
 from meso_macro.stages.law import law_from_fit
 from meso_macro.stages import fit as fit_stage
 
@@ -38,9 +38,9 @@ def test_fit_recovers_known_parameters_from_noisy_synthetic_curves(evolution, r)
     ft, R = macro_curves(true, FN, u, substeps=5)
     assert R[:, -1].min() > 0.999
     noisy = ft * (1 + 0.01 * np.random.default_rng(0).standard_normal(ft.shape))
-    res = identify(FN, u, noisy, kn=np.full(8, 60.0), kt=np.full(8, 30.0), tau=0.4,
-                   fn_ref=0.25, evolution=evolution, substeps=5, sliding="exp",
-                   stiffness="constant")
+    res = identify(LevelData(FN, u, noisy, kn=np.full(8, 60.0), kt=np.full(8, 30.0), tau=0.4),
+                   FitOptions(fn_ref=0.25, evolution=evolution, substeps=5, sliding="exp",
+                              stiffness="constant"))
     assert res.alpha_n == 60.0
     for k in ("alpha_t", "r", "b"):
         assert abs(getattr(res, k) / true[k] - 1) < 0.02, (k, getattr(res, k), true[k])
@@ -69,7 +69,8 @@ def test_levels_are_checked_and_fn_ref_interpolated():
     u = np.linspace(0.0, 0.02, 201)
     ft, _ = macro_curves(true, FN, u, substeps=5)
     kn = 300.0 * FN
-    res = identify(FN, u, ft, kn, np.full(8, 30.0), 0.4, fn_ref=0.225, substeps=5)
+    res = identify(LevelData(FN, u, ft, kn, np.full(8, 30.0), 0.4),
+                   FitOptions(fn_ref=0.225, substeps=5))
     assert abs(res.alpha_n - 300.0 * 0.225) < 1e-9
 
 
@@ -249,9 +250,9 @@ def test_fit_refuses_a_curve_whose_rise_is_not_resolved(tmp_path):
 # ----------------------------------------------------------------------------- law forms
 def test_on_a_wide_scene_exp_misses_the_targets_and_the_default_form_meets_them(tmp_path):
     """GW surface (40×40, 3 realizations), Rz 40 µm, fn 0.01-0.5 MPa (a 50× range): the
-    default form (table-kt: T = τ Sr_NFT by PCHIP, αt = c kt(fn)) meets steady error ≤ 1 % and curve RMS
-    ≤ 2 % of the steady stress at every level, while the paper's exp-constant form, fitted
-    on the same data and stored beside it (forms/exp-constant), misses them."""
+    default form (table-kt: T = τ Sr_NFT by PCHIP, αt = c kt(fn)) meets steady error ≤ 1 %
+    and curve RMS ≤ 2 % of the steady stress at every level, while the paper's exp-constant
+    form, fitted on the same data and stored beside it (forms/exp-constant), misses them."""
     levels = [0.01, 0.03, 0.1, 0.2, 0.35, 0.5]
     nft_path, cfg = gw_nft(tmp_path / "nft.h5", levels, n=40, K=3, M=201, rz=0.04)
     out, summary = run_fit(tmp_path, nft_path, cfg)
@@ -283,8 +284,9 @@ def test_fit_recovers_a_known_table_law_from_curves_made_with_a_finer_step():
     u_fine = np.linspace(0.0, 0.02, 4001)
     ft_fine, _ = macro_curves(true, fn, u_fine, substeps=50)
     u = u_fine[::20]
-    res = identify(fn, u, ft_fine[:, ::20], kn=np.full(6, 50.0), kt=kt, tau=0.4, fn_ref=0.1,
-                   substeps=20, sliding="table", stiffness="kt", T_full=T)
+    res = identify(LevelData(fn, u, ft_fine[:, ::20], kn=np.full(6, 50.0), kt=kt, tau=0.4,
+                             T_full=T),
+                   FitOptions(fn_ref=0.1, substeps=20, sliding="table", stiffness="kt"))
     assert abs(res.alpha_t_scale / c - 1) < 0.005, res.alpha_t_scale
     assert abs(res.r / r - 1) < 0.01, res.r
     assert np.allclose(res.alpha_t_levels, res.alpha_t_scale * kt, rtol=1e-12)

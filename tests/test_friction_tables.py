@@ -2,9 +2,10 @@
 consistent tangent with the ∂/∂fn terms, and the registry/kernel structure.
 
 ``T(fn)`` and ``αt(fn)`` as monotone C¹ PCHIP tables with log–log tangent (power-law)
-extrapolation (:mod:`meso_macro.friction.tables`); the tangent ``C = ∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p)``
-gains ``∂ft/∂p = αn[(q n·v + R T'(1 − q) − q g a'/a) n + (m/s)(I − n nᵀ) v]`` with
-``v = a' Δu`` (plastic) and ``αn a' Δu`` (elastic).
+extrapolation (:mod:`meso_macro.friction.tables`); the tangent
+``C = ∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p)`` gains
+``∂ft/∂p = αn[(q n·v + R T'(1 − q) − q g a'/a) n + (m/s)(I − n nᵀ) v]`` with ``v = a' Δu``
+(plastic) and ``αn a' Δu`` (elastic).
 """
 
 import math

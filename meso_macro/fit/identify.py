@@ -10,8 +10,8 @@ stresses ``τ Sr_l``) for a choice of pressure-dependence forms (:data:`FORMS`):
 * sliding ``exp``: ``b`` by least squares over the levels of ``ft_ss_l`` against
   ``τ (1 − exp(−b fn))`` (unknown ``ln b``; :func:`fit_b`).  ``table``: ``T_l = τ Sr_l``, the
   NFT's own full-sliding stress (at full sliding every asperity carries ``τ A_i``), PCHIP in
-  ``fn`` with log–log tangent extrapolation (:mod:`meso_macro.friction.tables`); ``b`` is still fitted and
-  recorded for comparison.
+  ``fn`` with log–log tangent extrapolation (:mod:`meso_macro.friction.tables`); ``b`` is
+  still fitted and recorded for comparison.
 * ``αn``: ``kn`` at ``fn_ref`` (linear interpolation in ``fn`` between the two bracketing
   levels when ``fn_ref`` is not a level; ``fn_ref`` outside the levels is refused).
 * stiffness ``constant``: one ``αt``; ``kt``: ``αt(fn) = c kt(fn)`` (PCHIP of ``c kt_l``),
@@ -381,26 +381,21 @@ def level_weights(ft_ss, ft_std=None, K: int = 1) -> np.ndarray:
     return np.maximum(np.nan_to_num(se), floor)
 
 
-def fit_stiffness_r(u, fn, ft_meso, se, base: dict, stiffness: str, kt, start: float,
+def fit_stiffness_r(data: "LevelData", se, base: dict, stiffness: str, start: float,
                     r_ref: tuple, substeps: int = 1) -> tuple[dict, dict]:
     """Least squares of ``αt`` (or ``c``) and ``r`` over all levels, weighted by ``1/se_l``.
 
     Parameters
     ----------
-    u : (M,) array_like
-        Sliding path (mm, from 0).
-    fn : (L,) array_like
-        Levels (MPa).
-    ft_meso : (L, M) array_like
-        Target curves (MPa).
+    data : LevelData
+        Levels ``fn`` (L,), path ``u`` (M,), target curves ``ft_meso`` (L, M) and the NFT's
+        ``kt`` (L,).
     se : (L,) array_like
         Level standard errors (MPa), :func:`level_weights`.
     base : dict
-        The other ``make_law`` keywords (``alpha_n, tau, b, evolution`` and the sliding form).
+        The other ``make_law`` keywords (``alpha_n, tau, b, evolution`` and the forms).
     stiffness : {"constant", "kt"}
         ``αt`` constant, or ``αt(fn_l) = c kt_l``.
-    kt : (L,) array_like
-        The NFT's tangential stiffness per level (MPa/mm).
     start : float
         Start of the stiffness unknown: ``αt0`` (MPa/mm) or ``c0``.
     r_ref : (ft_ref (M,), T_ref, at_ref)
@@ -425,11 +420,8 @@ def fit_stiffness_r(u, fn, ft_meso, se, base: dict, stiffness: str, kt, start: f
     """
     from scipy.optimize import least_squares
 
-    u = np.asarray(u, dtype=np.float64)
-    fn = np.asarray(fn, dtype=np.float64)
-    y = np.asarray(ft_meso, dtype=np.float64)
+    u, fn, y, kt = data.u, data.fn, data.ft_meso, data.kt
     w = 1.0 / np.asarray(se, dtype=np.float64)[:, None]
-    kt = np.asarray(kt, dtype=np.float64)
     y_ref, T_ref, at_fr = r_ref
     r0 = float(start_r(u, y_ref, T_ref, at_fr, base["evolution"]))
 
@@ -517,40 +509,73 @@ def _check_form(sliding, stiffness, fn, kt, T_full, path):
                              path=path, key="fit.stiffness")
 
 
-def identify(fn, u, ft_meso, kn, kt, tau, fn_ref=0.25, evolution="cot", substeps: int = 20,
-             steady_window: float = 0.1, path=None, sliding: str = "table",
-             stiffness: str = "kt", ft_std=None, K: int = 1, T_full=None) -> FitResult:
+@dataclass
+class LevelData:
+    """Level-mean NFT data the identification works on (converted to float arrays).
+
+    Attributes
+    ----------
+    fn : (L,) normal-stress levels (MPa), L >= 3, strictly increasing.
+    u : (M,) sliding path (mm), from 0.
+    ft_meso : (L, M) mean mesoscale friction stress per level (MPa).
+    kn, kt : (L,) mean mesoscale normal and tangential stiffness per level (MPa/mm).
+    tau : float, shear strength (MPa).
+    ft_std : (L, M) or None, realization standard deviation of the curves (MPa).
+    K : int, number of realizations behind the means.
+    T_full : (L,) or None, full-sliding stress ``τ Sr_l`` (MPa) for the table (default: the
+        steady stresses).
+    """
+
+    fn: np.ndarray
+    u: np.ndarray
+    ft_meso: np.ndarray
+    kn: np.ndarray
+    kt: np.ndarray
+    tau: float
+    ft_std: np.ndarray | None = None
+    K: int = 1
+    T_full: np.ndarray | None = None
+
+    def __post_init__(self):
+        for k in ("fn", "u", "kn", "kt"):
+            setattr(self, k, np.asarray(getattr(self, k), dtype=np.float64).reshape(-1))
+        self.ft_meso = np.asarray(self.ft_meso, dtype=np.float64)
+        self.tau = float(self.tau)
+        if self.T_full is not None:
+            self.T_full = np.asarray(self.T_full, dtype=np.float64).reshape(-1)
+
+
+@dataclass(frozen=True)
+class FitOptions:
+    """Choices of the identification (the ``fit`` config section).
+
+    Attributes
+    ----------
+    fn_ref : float, reference level (MPa) inside the levels: ``αn = kn(fn_ref)``.
+    evolution : {"cot", "log"}
+    substeps : int, backward-Euler sub-increments per NFT interval.
+    steady_window : float, fraction of ``u_max`` averaged for the steady stress, in [0, 1).
+    sliding : {"table", "exp"}
+    stiffness : {"kt", "constant"}
+    """
+
+    fn_ref: float = 0.25
+    evolution: str = "cot"
+    substeps: int = 20
+    steady_window: float = 0.1
+    sliding: str = "table"
+    stiffness: str = "kt"
+
+
+def identify(data: LevelData, opts: FitOptions = FitOptions(), path=None) -> FitResult:
     """Identify the macro law of one form (spec §3, module docstring) from level-mean NFT data.
 
     Parameters
     ----------
-    fn : (L,) array_like
-        Normal-stress levels (MPa), L >= 3, strictly increasing.
-    u : (M,) array_like
-        Sliding path (mm), from 0.
-    ft_meso : (L, M) array_like
-        Mean mesoscale friction stress per level (MPa).
-    kn, kt : (L,) array_like
-        Mean mesoscale normal and tangential stiffness per level (MPa/mm).
-    tau : float
-        Shear strength (MPa).
-    fn_ref : float
-        Reference level (MPa), inside the levels: ``αn = kn(fn_ref)``.
-    evolution : {"cot", "log"}
-    substeps : int
-        Backward-Euler sub-increments per NFT interval when driving the macro law.
-    steady_window : float
-        Fraction of ``u_max`` at the end of the path averaged for the steady stress, in [0, 1).
+    data : LevelData
+    opts : FitOptions
     path : path-like, optional
         Source file named in error messages.
-    sliding : {"table", "exp"}
-    stiffness : {"kt", "constant"}
-    ft_std : (L, M) array_like, optional
-        Realization standard deviation of the curves (MPa), for the level weights.
-    K : int
-        Number of realizations behind the means.
-    T_full : (L,) array_like, optional
-        Full-sliding stress ``τ Sr_l`` per level (MPa) for the table; default ``ft_ss``.
 
     Returns
     -------
@@ -562,62 +587,57 @@ def identify(fn, u, ft_meso, kn, kt, tau, fn_ref=0.25, evolution="cot", substeps
         Too few levels, ``fn_ref`` outside them, inconsistent shapes, or a form the data
         cannot identify.
     """
-    fn = np.asarray(fn, dtype=np.float64).reshape(-1)
-    u = np.asarray(u, dtype=np.float64).reshape(-1)
-    ft_meso = np.asarray(ft_meso, dtype=np.float64)
-    kn = np.asarray(kn, dtype=np.float64).reshape(-1)
-    kt = np.asarray(kt, dtype=np.float64).reshape(-1)
-    loc = check_levels(fn, fn_ref, path)
-    _check_inputs(fn, u, ft_meso, kn, kt, path)
-    mask = steady_mask(u, steady_window)
-    ft_ss = ft_meso[:, mask].mean(axis=1)
-    T_tab = ft_ss if T_full is None else np.asarray(T_full, dtype=np.float64).reshape(-1)
-    _check_form(sliding, stiffness, fn, kt, T_tab, path)
-    b, info_b = fit_b(fn, ft_ss, tau)
-    alpha_n = float(at_ref(kn, loc))
-    y_ref = at_ref(ft_meso, loc)
-    fr = float(fn_ref)
-    _check_rise(u, y_ref, path)
-    base = {"alpha_n": alpha_n, "tau": float(tau), "b": b, "evolution": evolution}
-    base |= law_forms(sliding, stiffness, fn, T_tab, kt)
+    d, o = data, opts
+    loc = check_levels(d.fn, o.fn_ref, path)
+    _check_inputs(d.fn, d.u, d.ft_meso, d.kn, d.kt, path)
+    mask = steady_mask(d.u, o.steady_window)
+    ft_ss = d.ft_meso[:, mask].mean(axis=1)
+    T_tab = ft_ss if d.T_full is None else d.T_full
+    _check_form(o.sliding, o.stiffness, d.fn, d.kt, T_tab, path)
+    b, info_b = fit_b(d.fn, ft_ss, d.tau)
+    y_ref = at_ref(d.ft_meso, loc)
+    fr = float(o.fn_ref)
+    _check_rise(d.u, y_ref, path)
+    base = {"alpha_n": float(at_ref(d.kn, loc)), "tau": d.tau, "b": b,
+            "evolution": o.evolution} | law_forms(o.sliding, o.stiffness, d.fn, T_tab, d.kt)
     T_ref = float(make_law("subloading", **base, alpha_t=1.0, r=1.0).strength(fr))
     if not T_ref > 0:
         raise InputError("the sliding stress T(fn_ref) is 0: cannot fit alpha_t, r",
                          key="fit.fn_ref")
-    at0 = float(at_ref(kt, loc))
+    at0 = float(at_ref(d.kt, loc))
     if not at0 > 0:
         raise InputError(f"starting alpha_t {at0!r} must be > 0 (kt at fn_ref)",
                          key="fit.fn_ref")
-    se = level_weights(ft_ss, ft_std, K)
-    kw, info_t = fit_stiffness_r(u, fn, ft_meso, se, base, stiffness, kt,
-                                 1.0 if stiffness == "kt" else at0, (y_ref, T_ref, at0),
-                                 substeps)
+    se = level_weights(ft_ss, d.ft_std, d.K)
+    kw, info_t = fit_stiffness_r(d, se, base, o.stiffness, 1.0 if o.stiffness == "kt" else at0,
+                                 (y_ref, T_ref, at0), o.substeps)
     at_l = kw.pop("_alpha_t_levels")
-    ft_macro, R_macro = macro_curves(kw, fn, u, substeps)
-    ref_macro, _ = macro_curves(kw, [fr], u, substeps)
+    ft_macro, R_macro = macro_curves(kw, d.fn, d.u, o.substeps)
+    ref_macro, _ = macro_curves(kw, [fr], d.u, o.substeps)
     law = make_law("subloading", **kw)
     return FitResult(
-        alpha_n=alpha_n, alpha_t=float(law.parameters.stiffness_at(fr)), r=kw["r"], b=b,
-        tau=float(tau), fn_ref=fr, evolution=evolution, fn=fn, u=u, ft_meso=ft_meso,
-        ft_macro=ft_macro, ft_ss_meso=ft_ss, ft_ss_macro=law.strength(fn), ft_meso_ref=y_ref,
-        ft_macro_ref=ref_macro[0], rms=np.sqrt(np.mean((ft_macro - ft_meso) ** 2, axis=1)),
-        substeps=int(substeps), sliding=sliding, stiffness=stiffness, kt=kt,
+        alpha_n=base["alpha_n"], alpha_t=float(law.parameters.stiffness_at(fr)), r=kw["r"],
+        b=b, tau=d.tau, fn_ref=fr, evolution=o.evolution, fn=d.fn, u=d.u, ft_meso=d.ft_meso,
+        ft_macro=ft_macro, ft_ss_meso=ft_ss, ft_ss_macro=law.strength(d.fn), ft_meso_ref=y_ref,
+        ft_macro_ref=ref_macro[0], rms=np.sqrt(np.mean((ft_macro - d.ft_meso) ** 2, axis=1)),
+        substeps=int(o.substeps), sliding=o.sliding, stiffness=o.stiffness, kt=d.kt,
         alpha_t_levels=np.asarray(at_l, dtype=np.float64),
-        T_levels=T_tab.copy() if sliding == "table" else None,
-        alpha_t_scale=info_t["scale"] if stiffness == "kt" else math.nan, se=se,
+        T_levels=T_tab.copy() if o.sliding == "table" else None,
+        alpha_t_scale=info_t["scale"] if o.stiffness == "kt" else math.nan, se=se,
         steady_mask=mask,
         info={"b": info_b, "alpha_t_r": info_t, "R_end": R_macro[:, -1].tolist()})
 
 
-def identify_forms(*args, sliding="table", stiffness="kt", **kw) -> tuple[FitResult, dict]:
+def identify_forms(data: LevelData, opts: FitOptions = FitOptions(),
+                   path=None) -> tuple[FitResult, dict]:
     """Fit every form of :data:`FORMS` on the same data for the side-by-side comparison.
 
     Parameters
     ----------
-    *args, **kw
-        As :func:`identify` (without ``sliding``/``stiffness``).
-    sliding, stiffness : str
-        The chosen form, whose refusal propagates.
+    data : LevelData
+    opts : FitOptions
+        ``opts.sliding``/``opts.stiffness`` is the chosen form, whose refusal propagates.
+    path : path-like, optional
 
     Returns
     -------
@@ -626,14 +646,17 @@ def identify_forms(*args, sliding="table", stiffness="kt", **kw) -> tuple[FitRes
         ``name -> FitResult`` for the forms that could be identified, ``name -> str`` (the
         reason) for the others; the chosen form included.
     """
-    chosen = identify(*args, sliding=sliding, stiffness=stiffness, **kw)
+    from dataclasses import replace
+
+    chosen = identify(data, opts, path)
     forms = {}
     for sl, st in FORMS:
-        if (sl, st) == (sliding, stiffness):
+        if (sl, st) == (opts.sliding, opts.stiffness):
             forms[chosen.name] = chosen
             continue
         try:
-            forms[form_name(sl, st)] = identify(*args, sliding=sl, stiffness=st, **kw)
+            forms[form_name(sl, st)] = identify(data, replace(opts, sliding=sl, stiffness=st),
+                                                path)
         except InputError as e:
             forms[form_name(sl, st)] = str(e)
     return chosen, forms
@@ -647,17 +670,14 @@ def _level_means(nft, name):
     return a.mean(axis=1) if a.ndim == 2 else a
 
 
-def identify_nft(nft, fn_ref=0.25, evolution="cot", substeps: int = 20,
-                 steady_window: float = 0.1, sliding: str = "table",
-                 stiffness: str = "kt") -> FitResult:
+def identify_nft(nft, opts: FitOptions = FitOptions()) -> FitResult:
     """:func:`identify_forms` on an open nft artifact (``τ`` from its recorded config).
 
     Parameters
     ----------
     nft : h5py.File
         Open nft artifact (:func:`meso_macro.artifacts.open_artifact`).
-    fn_ref, evolution, substeps, steady_window, sliding, stiffness
-        As in :func:`identify`.
+    opts : FitOptions
 
     Returns
     -------
@@ -693,7 +713,7 @@ def identify_nft(nft, fn_ref=0.25, evolution="cot", substeps: int = 20,
                          "for a frictionless FE use mmc fem --law coulomb --set fem.law.mu=0",
                          path=path, key="material.tau")
     fn = nft["fn"][()]
-    check_levels(fn, fn_ref, path)
+    check_levels(fn, opts.fn_ref, path)
     kn, kt = _level_means(nft, "kn"), _level_means(nft, "kt")
     u = nft["u"][()]
     ft_std = nft["ft_std"][()] if "ft_std" in nft else None
@@ -701,16 +721,15 @@ def identify_nft(nft, fn_ref=0.25, evolution="cot", substeps: int = 20,
     T_full = None
     if "sr" in nft and nft["sr"].ndim == 3:
         T_full = tau * np.asarray(nft["sr"][:, :, -1], dtype=np.float64).mean(axis=1)
-    res, forms = identify_forms(fn, u, nft["ft_mean"][()], kn, kt, tau, fn_ref, evolution,
-                                substeps, steady_window, path=path, sliding=sliding,
-                                stiffness=stiffness, ft_std=ft_std, K=K, T_full=T_full)
+    data = LevelData(fn, u, nft["ft_mean"][()], kn, kt, tau, ft_std=ft_std, K=K, T_full=T_full)
+    res, forms = identify_forms(data, opts, path)
     res.info["forms"] = forms
     res.info["mu_ss_nft"] = _level_means(nft, "mu_ss")
     std = np.zeros(fn.size)
     if "ft" in nft:
         ft = np.asarray(nft["ft"][()], dtype=np.float64)
         if ft.ndim == 3 and ft.shape[1] > 1:
-            per = ft[:, :, steady_mask(u, steady_window)].mean(axis=2) / fn[:, None]
+            per = ft[:, :, steady_mask(u, opts.steady_window)].mean(axis=2) / fn[:, None]
             std = per.std(axis=1, ddof=1)
     res.info["mu_ss_meso_std"] = std
     if ft_std is not None:

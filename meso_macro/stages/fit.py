@@ -34,7 +34,7 @@ import numpy as np
 
 from ..artifacts import artifact_config, put
 from ..errors import ArtifactError
-from ..fit.identify import identify_nft, macro_curves
+from ..fit.identify import FitOptions, identify_nft, macro_curves
 
 #: Units of the /params attributes.
 PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MPa",
@@ -79,10 +79,10 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     if nft is None:
         raise ArtifactError("fit needs the nft artifact (--nft nft.h5)", key="nft")
     c = cfg["fit"]
-    res = identify_nft(nft, fn_ref=float(c["fn_ref"]), evolution=c["evolution"],
-                       substeps=int(c.get("substeps", 20)),
-                       steady_window=float(c.get("steady_window", 0.1)),
-                       sliding=c.get("sliding", "table"), stiffness=c.get("stiffness", "kt"))
+    res = identify_nft(nft, FitOptions(
+        fn_ref=float(c["fn_ref"]), evolution=c["evolution"], substeps=int(c.get("substeps", 20)),
+        steady_window=float(c.get("steady_window", 0.1)), sliding=c.get("sliding", "table"),
+        stiffness=c.get("stiffness", "kt")))
     _write_params(out, res, float(c.get("steady_window", 0.1)))
     rr = _write_curves(out, res)
     _write_forms(out, res.info["forms"])
@@ -114,7 +114,8 @@ def form_lines(forms: dict, chosen: str) -> list[str]:
             lines.append(f"form {name}{tag}: refused: {r}")
             continue
         lv = r.per_level()
-        lines.append(f"form {name}{tag}: worst steady {100 * np.nanmax(np.abs(lv['steady_err'])):.2f} %"
+        worst = 100 * np.nanmax(np.abs(lv["steady_err"]))
+        lines.append(f"form {name}{tag}: worst steady {worst:.2f} %"
                      f", worst curve rms {100 * np.nanmax(lv['rms_rel']):.2f} %, alpha_t/kt "
                      f"{np.nanmin(lv['slope_ratio']):.3g}-{np.nanmax(lv['slope_ratio']):.3g}")
     return lines
@@ -132,8 +133,8 @@ def _write_params(out, res, steady_window):
         g.attrs["alpha_t_scale"] = res.alpha_t_scale
     g.attrs["units"] = json.dumps(PARAM_UNITS)
     g.attrs["doc"] = ("subloading-friction law (spec 2): T(fn) = tau (1 - exp(-b fn)) (exp) or "
-                      "PCHIP of T_levels, log-log tangent beyond (table); alpha_t constant or PCHIP "
-                      "of alpha_t_levels = alpha_t_scale * kt (table); U(R) = r cot(pi R/2) or "
+                      "PCHIP of T_levels, log-log tangent beyond (table); alpha_t constant or "
+                      "PCHIP of alpha_t_levels = alpha_t_scale * kt (table); U(R) = r cot(pi R/2) or "
                       "-r ln R; fitted over all levels (meso_macro.fit.identify)")
 
 
