@@ -84,3 +84,28 @@ def test_fem_records_and_warns_once_how_often_fn_left_the_nft_levels(quick_fem):
     assert n == expected and n > 0
     warnings = [x for x in res.stderr.splitlines() if "outside the NFT" in x]
     assert len(warnings) == 1 and f" {n} of " in warnings[0]
+
+
+def test_localize_all_nodes_stores_the_per_node_closure_of_the_last_fifth_of_sliding(quick_fem):
+    """loc.h5 field/closure (c') = mean|ft_meso − ft_macro| / mean|ft_macro| over the steps with
+    plate_x ≥ 0.8 X_end, for nodes in contact over that whole window (NaN otherwise),
+    recomputed here from field/ft_meso and the FE's contact/ft."""
+    d, _ = quick_fem
+    res = CliRunner().invoke(main, ["localize", str(QUICK), "--fem", str(d / "fem.h5"), "--nft",
+                                    str(d / "nft.h5"), "--all-nodes", "-o", str(d / "loc.h5"),
+                                    "-q"])
+    assert res.exit_code == 0, res.output
+    with h5py.File(d / "loc.h5") as g, h5py.File(d / "fem.h5") as f:
+        cand, clo = g["field/candidates"][()], g["field/closure"][()]
+        ftm = g["field/ft_meso"][()]
+        steps = np.searchsorted(f["time"][()], g["time"][()])
+        px = f["plate_x"][()][steps]
+        fn = f["contact/fn"][()][steps][:, cand]
+        ftM = f["contact/ft"][()][steps][:, cand]
+    i = int(np.argmax(px >= 0.8 * px[-1]))
+    held = np.all(fn[i:] > 0, axis=0)
+    num = np.linalg.norm(ftm[i:] - ftM[i:], axis=2).mean(axis=0)
+    den = np.linalg.norm(ftM[i:], axis=2).mean(axis=0)
+    assert clo.shape == cand.shape and held.any()
+    assert np.array_equal(np.isnan(clo), ~held)
+    assert np.allclose(clo[held], (num / den)[held], rtol=1e-12)
