@@ -29,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 CHILD = r"""
 import json, sys, time
+import meso_macro
 from meso_macro.cli import run_stage
 cfg, nft, fit, fem, press, sets = sys.argv[1:7]
 sets = json.loads(sets)
@@ -37,16 +38,17 @@ t0 = time.perf_counter()
 s = run_stage("fem", cfg, fem, sets + [f"fem.press={press}"], None, True, {"fit": fit})
 print(json.dumps({"wall_s": time.perf_counter() - t0, "stage_wall_s": s["wall_s"],
                   "newton_iterations": s["newton_iterations"], "steps": s["steps"],
-                  "mu_final": s["mu_final"]}))
+                  "mu_final": s["mu_final"], "package": meso_macro.__file__}))
 """
 
 
 def _run(root, cfg, nft, tmp, tag, press, sets):
     env = dict(os.environ, PYTHONPATH=str(root))
     fit, fem = Path(tmp) / f"fit-{tag}.h5", Path(tmp) / f"fem-{tag}.h5"
-    out = subprocess.run([sys.executable, "-c", CHILD, str(cfg), str(nft), str(fit), str(fem),
-                          str(press), json.dumps(sets)], env=env, capture_output=True,
-                         text=True, check=True)
+    # cwd=root: ``python -c`` puts the working directory first on sys.path
+    out = subprocess.run([sys.executable, "-c", CHILD, str(Path(cfg).resolve()), str(nft),
+                          str(fit), str(fem), str(press), json.dumps(sets)], env=env, cwd=root,
+                         capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -75,8 +77,8 @@ def main(argv=None):
                 r = _run(root, a.config, nft, tmp, f"{name}-{k}", a.press, sets)
                 rows[name].append(r)
                 print(f"{name:13s} run {k}: fem {r['wall_s']:.1f} s, {r['steps']} steps, "
-                      f"{r['newton_iterations']} Newton iterations, mu {r['mu_final']:.4f}",
-                      flush=True)
+                      f"{r['newton_iterations']} Newton iterations, mu {r['mu_final']:.4f} "
+                      f"({r['package']})", flush=True)
     ref = "baseline" if "baseline" in rows else "exp-constant"
     best = {n: min(r["wall_s"] for r in v) for n, v in rows.items()}
     print(f"\n| form | best fem wall (s) | ratio to {ref} | Newton iterations |")
