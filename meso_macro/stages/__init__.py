@@ -14,4 +14,7 @@ returned dict is a short JSON-able summary the CLI prints.  Bad input raises
 ``options`` are stage-specific keywords from the CLI (``fem``: ``output``, the final artifact
 path, and ``resume``).  An optional ``finalize(out_path, cfg)`` runs after the artifact is published (side files such as
 XDMF).
+
+:mod:`.law` is not a subcommand: it builds the FE's contact law from the fit artifact and the
+config (the friction package itself takes parameters only).
 """
