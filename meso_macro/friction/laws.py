@@ -222,6 +222,17 @@ def stick_slip(state, fn=None, tol: float = SLIP_TOL) -> np.ndarray:
     return out
 
 
+def __getattr__(name):
+    """Redirect of the builders that moved to the stages (:mod:`meso_macro.stages.law`):
+    ``law_from_fit`` reads a fit artifact and ``law_from_config`` derives config defaults, so
+    they are not the friction package's; old imports keep working through this lookup."""
+    if name in ("law_from_fit", "law_from_config"):
+        from ..stages import law as _stage_law
+
+        return getattr(_stage_law, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def describe(law: Law) -> str:
     """One-line JSON description of a law (kind and parameters)."""
     return json.dumps({"kind": law.kind, **law.params}, sort_keys=True)
