@@ -586,6 +586,16 @@ def identify(data: LevelData, opts: FitOptions = FitOptions(), path=None) -> Fit
     InputError
         Too few levels, ``fn_ref`` outside them, inconsistent shapes, or a form the data
         cannot identify.
+
+    Notes
+    -----
+    1. ``ft_ss_l`` = steady-window mean of ``ft_meso_l``; ``b`` from :func:`fit_b`;
+       ``T_l = T_full_l`` (``τ Sr_l``) for the table.
+    2. ``αn = kn(fn_ref)``; the start ``αt0 = kt(fn_ref)`` (constant) or ``c0 = 1`` (kt).
+    3. ``se_l`` by :func:`level_weights`; ``(αt or c, r)`` by :func:`fit_stiffness_r` over all
+       levels.
+    4. The macro curves of the result at every level and at ``fn_ref`` (``substeps``
+       sub-increments); ``alpha_t`` reported as ``αt(fn_ref)`` of the fitted law.
     """
     d, o = data, opts
     loc = check_levels(d.fn, o.fn_ref, path)
