@@ -182,7 +182,8 @@ def test_fit_refuses_an_incomplete_nft_artifact(tmp_path):
 
 
 def test_fit_figures_are_drawn(tmp_path):
-    """mmc plot fit.h5: Figs 3 and 4 analogs as PNG (and a joint Fig 4 for two surfaces)."""
+    """mmc plot fit.h5: Figs 3 and 4 analogs and the forms comparison as PNG (and a joint
+    Fig 4 for two surfaces)."""
     from meso_macro.plot.fit import plot
 
     outs = []
@@ -191,7 +192,8 @@ def test_fit_figures_are_drawn(tmp_path):
                                M=41, rz=rz)
         outs.append(run_fit(tmp_path, nft_path, cfg, f"fit_{name}.h5")[0])
     pngs = plot(outs, tmp_path / "fig")
-    assert len(pngs) == 5 and all(p.stat().st_size > 10_000 for p in pngs)
+    assert len(pngs) == 7 and all(p.stat().st_size > 10_000 for p in pngs)
+    assert sum(p.name.endswith("_forms.png") for p in pngs) == 2
 
 
 # ----------------------------------------------------------------------------- CLI

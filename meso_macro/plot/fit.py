@@ -6,6 +6,8 @@
 * ``<stem>_fig4_mu_fn.png`` — steady friction coefficient against normal stress: NFT (closed
   circles, ±1 std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` of the
   fitted form between and beyond them).
+* ``<stem>_forms.png`` — every fitted form (``forms/*``): curve RMS and |steady error| per level
+  against the targets (2 %, 1 %), the law's form drawn thick.
 * ``fit_fig4_mu_fn.png`` — with several artifacts, Fig. 4 with every surface on one axis.
 """
 
@@ -30,6 +32,8 @@ def _load(path):
         d["params"] = {k: (v.decode() if isinstance(v, bytes) else v)
                        for k, v in f["params"].attrs.items() if k != "units"}
         d["law"] = _law(f)
+        d["forms"] = {k: {q: g[q][()] for q in ("rms_rel", "steady_err")}
+                      for k, g in f["forms"].items() if "rms_rel" in g} if "forms" in f else {}
         cfg = artifact_config(f)
     d["rz_um"] = 1e3 * float(cfg.get("surface", {}).get("rz", float("nan")))
     return d
@@ -113,6 +117,30 @@ def _fig4(plt, ds, out: Path) -> Path:
     return save(fig, out)
 
 
+def _forms(plt, d, out: Path) -> Path:
+    """Per-level curve RMS and steady error of every fitted form, with the targets."""
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.2))
+    fn = d["fn"]
+    chosen = str(d["params"].get("form", ""))
+    for i, (name, r) in enumerate(sorted(d["forms"].items())):
+        kw = {"lw": 2.0 if name == chosen else 1.0, "marker": "os^D"[i % 4], "ms": 4,
+              "label": name + (" (law)" if name == chosen else "")}
+        axes[0].plot(fn, 100 * r["rms_rel"], **kw)
+        axes[1].plot(fn, 100 * np.abs(r["steady_err"]), **kw)
+    for ax, tgt, lab in ((axes[0], 2.0, "curve RMS / steady stress (%)"),
+                         (axes[1], 1.0, "|steady error| (%)")):
+        ax.axhline(tgt, color="k", ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_xlabel("normal stress $f_n$ (MPa)")
+        ax.set_ylabel(lab)
+        ax.set_ylim(0, None)
+    axes[0].legend(frameon=False, fontsize=7)
+    axes[0].set_title(_label(d) + " forms of the law against the NFT (dashed: target)",
+                      fontsize=8, loc="left")
+    fig.tight_layout()
+    return save(fig, out)
+
+
 def plot(paths, outdir) -> list[Path]:
     """Draw the fit figures of one or more ``fit.h5`` artifacts.
 
@@ -138,6 +166,8 @@ def plot(paths, outdir) -> list[Path]:
         stem = Path(p).stem
         written.append(_fig3(plt, d, outdir / f"{stem}_fig3_ft_u.png"))
         written.append(_fig4(plt, [d], outdir / f"{stem}_fig4_mu_fn.png"))
+        if d["forms"]:
+            written.append(_forms(plt, d, outdir / f"{stem}_forms.png"))
     if len(ds) > 1:
         written.append(_fig4(plt, ds, outdir / "fit_fig4_mu_fn.png"))
     return written
