@@ -35,12 +35,6 @@ ALLOWED_LONG = {
         "issue 11 (FE part): the stepper's options move into the schedule/observers",
     "meso_macro.fem.analysis:_Stepper.phase":
         "issue 11 (FE part): split on the FE branch",
-    "meso_macro.fit.identify:fit_alpha_t_r":
-        "issue 10 rewrites identify and its helpers",
-    "meso_macro.fit.identify:identify":
-        "issue 10 rewrites identify (11 parameters)",
-    "meso_macro.stages.fit:run":
-        "issue 10 rewrites stages/fit.run (about 40 put calls; to be driven by outputs.py)",
     "meso_macro.stages.localize:_all_nodes":
         "issue 13 reworks the localize stage (9 parameters)",
 }

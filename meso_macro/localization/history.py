@@ -173,3 +173,13 @@ def drive_node(surface, params, fn_full, u_full, idx):
     q = new_state(surface.z.size)
     ft, sr, d = drive(q, surface.z, fn_full[steps], u_full[steps], params)
     return ft[pos], sr[pos], d[pos]
+
+
+#: Fraction of the sliding distance at its end over which ``field/closure`` is measured.
+CLOSURE_WINDOW = 0.2
+
+
+def window_start(plate_x, frac=CLOSURE_WINDOW) -> int:
+    """First step of the last ``frac`` of the sliding distance (``plate_x ≥ (1 − frac) X``)."""
+    px = np.asarray(plate_x, dtype=np.float64)
+    return int(np.argmax(px >= (1.0 - frac) * px[-1])) if px[-1] > 0 else px.size - 1

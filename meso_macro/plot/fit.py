@@ -4,7 +4,10 @@
   level: NFT mean curves (solid lines, ±1 std band) and the fitted macro law driven along the
   same path (open circles).
 * ``<stem>_fig4_mu_fn.png`` — steady friction coefficient against normal stress: NFT (closed
-  circles, ±1 std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` between).
+  circles, ±1 std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` of the
+  fitted form between and beyond them).
+* ``<stem>_forms.png`` — every fitted form (``forms/*``): curve RMS and |steady error| per level
+  against the targets (2 %, 1 %), the law's form drawn thick.
 * ``fit_fig4_mu_fn.png`` — with several artifacts, Fig. 4 with every surface on one axis.
 """
 
@@ -28,9 +31,23 @@ def _load(path):
             d[k] = f[k][()] if k in f else None
         d["params"] = {k: (v.decode() if isinstance(v, bytes) else v)
                        for k, v in f["params"].attrs.items() if k != "units"}
+        d["law"] = _law(f)
+        d["forms"] = {k: {q: g[q][()] for q in ("rms_rel", "steady_err")}
+                      for k, g in f["forms"].items() if "rms_rel" in g} if "forms" in f else {}
         cfg = artifact_config(f)
     d["rz_um"] = 1e3 * float(cfg.get("surface", {}).get("rz", float("nan")))
     return d
+
+
+def _law(f):
+    """The fitted law (its T(fn) draws the dashed line of Fig. 4), or None."""
+    from ..errors import ArtifactError
+    from ..stages.law import law_from_fit
+
+    try:
+        return law_from_fit(f)
+    except ArtifactError:
+        return None
 
 
 def _label(d):
@@ -61,9 +78,12 @@ def _fig3(plt, d, out: Path) -> Path:
     ax.set_ylim(0, None)
     p = d["params"]
     title = _label(d)
-    ax.set_title((title + "   " if title else "")
-                 + f"αt = {p['alpha_t']:.3g} MPa/mm, r = {p['r']:.3g} /mm, "
-                 f"b = {p['b']:.3g} /MPa", fontsize=8)
+    form = str(p.get("form", "exp-constant"))
+    at = (f"αt = {p['alpha_t_scale']:.3g} kt(fn)" if "alpha_t_scale" in p
+          else f"αt = {p['alpha_t']:.3g} MPa/mm")
+    sl = "T = PCHIP(τ Sr)" if form.startswith("table") else f"b = {p['b']:.3g} /MPa"
+    ax.set_title((title + "   " if title else "") + f"{form}: {at}, r = {p['r']:.3g} /mm, "
+                 + sl, fontsize=8)
     ax.legend(loc="center left", bbox_to_anchor=(1.01, 0.5), frameon=False,
               title="$f_n$", title_fontsize=8)
     fig.tight_layout()
@@ -78,9 +98,9 @@ def _mu_axes(plt, ax, d, color, marker="o", label=""):
                 label=f"NFT {label}".strip())
     ax.plot(fn, d["ft_ss_macro"] / fn, marker, mfc="white", mec=color, ms=8, mew=1.0,
             label=f"macro FM {label}".strip(), zorder=1)
-    p = d["params"]
-    x = np.linspace(fn[0] * 0.8, fn[-1] * 1.05, 200)
-    ax.plot(x, p["tau"] * -np.expm1(-p["b"] * x) / x, "--", color=color, lw=0.8, zorder=0)
+    if d.get("law") is not None:
+        x = np.linspace(fn[0] * 0.8, fn[-1] * 1.05, 200)
+        ax.plot(x, d["law"].strength(x) / x, "--", color=color, lw=0.8, zorder=0)
 
 
 def _fig4(plt, ds, out: Path) -> Path:
@@ -93,6 +113,30 @@ def _fig4(plt, ds, out: Path) -> Path:
     ax.set_ylabel(r"friction coefficient $\mu_{ss} = f_t/f_n$")
     ax.set_xlim(0, None)
     ax.legend(frameon=False)
+    fig.tight_layout()
+    return save(fig, out)
+
+
+def _forms(plt, d, out: Path) -> Path:
+    """Per-level curve RMS and steady error of every fitted form, with the targets."""
+    fig, axes = plt.subplots(1, 2, figsize=(7.6, 3.2))
+    fn = d["fn"]
+    chosen = str(d["params"].get("form", ""))
+    for i, (name, r) in enumerate(sorted(d["forms"].items())):
+        kw = {"lw": 2.0 if name == chosen else 1.0, "marker": "os^D"[i % 4], "ms": 4,
+              "label": name + (" (law)" if name == chosen else "")}
+        axes[0].plot(fn, 100 * r["rms_rel"], **kw)
+        axes[1].plot(fn, 100 * np.abs(r["steady_err"]), **kw)
+    for ax, tgt, lab in ((axes[0], 2.0, "curve RMS / steady stress (%)"),
+                         (axes[1], 1.0, "|steady error| (%)")):
+        ax.axhline(tgt, color="k", ls="--", lw=0.8)
+        ax.set_xscale("log")
+        ax.set_xlabel("normal stress $f_n$ (MPa)")
+        ax.set_ylabel(lab)
+        ax.set_ylim(0, None)
+    axes[0].legend(frameon=False, fontsize=7)
+    axes[0].set_title(_label(d) + " forms of the law against the NFT (dashed: target)",
+                      fontsize=8, loc="left")
     fig.tight_layout()
     return save(fig, out)
 
@@ -122,6 +166,8 @@ def plot(paths, outdir) -> list[Path]:
         stem = Path(p).stem
         written.append(_fig3(plt, d, outdir / f"{stem}_fig3_ft_u.png"))
         written.append(_fig4(plt, [d], outdir / f"{stem}_fig4_mu_fn.png"))
+        if d["forms"]:
+            written.append(_forms(plt, d, outdir / f"{stem}_forms.png"))
     if len(ds) > 1:
         written.append(_fig4(plt, ds, outdir / "fit_fig4_mu_fn.png"))
     return written

@@ -26,8 +26,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..artifacts import artifact_config, put
-from ..localization.history import (STEADY_TOL, characteristic_times, closure,  # noqa: F401
-                                    drive_node, nearest_node, node_steps)
+from ..localization.history import (CLOSURE_WINDOW, STEADY_TOL,  # noqa: F401
+                                    characteristic_times, closure, drive_node, nearest_node,
+                                    node_steps, window_start)
+
 
 def _fem_history(fem):
     """Read the FE contact histories and the mesh arrays needed here (arrays, not datasets)."""
@@ -267,10 +269,15 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
     sr = np.zeros((T, touch.size))
     ftm = np.zeros((T, touch.size, 2))
     clo = np.zeros(touch.size)
+    i_w = window_start(hist["plate_x"][idx])
+    held = np.all(hist["fn"][idx][i_w:] > 0.0, axis=0)
+    clo_w = np.full(touch.size, np.nan)
     for k, j in enumerate(tqdm(touch, desc="all nodes", unit="node", disable=not progress)):
         ft, s, _ = drive_node(surface, params, hist["fn"][:, j], hist["u"][:, j], idx)
         sr[:, k], ftm[:, k] = s, ft
         clo[k] = closure(ft, ftm_all[:, j], map_idx[2])[1]
+        if held[j]:
+            clo_w[k] = closure(ft, ftm_all[:, j], i_w)[0]
     g = out.create_group("field")
     put(g, "candidates", touch, "-")
     put(g, "nodes", hist["contact_nodes"][touch], "-")
@@ -278,6 +285,9 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
     put(g, "sr", sr, "-")
     put(g, "ft_meso", ftm, "MPa")
     put(g, "closure_history", clo, "-")
+    put(g, "closure", clo_w, "-", doc=f"mean |ft_meso - ft_macro| / mean |ft_macro| over the "
+        f"last {CLOSURE_WINDOW:g} of the sliding distance; NaN for nodes not in contact over "
+        "that whole window")
     put(g, "map_steps", np.asarray(map_idx), "-")
 
 
