@@ -343,5 +343,61 @@ def config_cmd(config, sets, preset):
     click.echo(dump_config(load_config(config, sets, preset=preset)), nl=False)
 
 
+@main.command()
+@click.argument("sweep_file", metavar="FILE", type=click.Path(dir_okay=False))
+@click.option("-d", "--dir", "outdir", required=True, type=click.Path(file_okay=False),
+              help="sweep directory: artifacts nft/ fit/ fem/ loc/, logs/, summary.csv")
+@click.option("--cores", type=click.IntRange(1), default=None,
+              help="cores of the local executor (default: all); each job takes its rule's "
+                   "threads (1)")
+@click.option("-n", "--dry-run", is_flag=True, help="list the jobs and their resources only")
+@click.option("--profile", default=None, metavar="NAME",
+              help="Snakemake profile: a folder, or a name under ./profiles or the "
+                   "repository's profiles/ (slurm)")
+@_guarded
+def sweep(sweep_file, outdir, cores, dry_run, profile):
+    """Run a sweep of variants of one scene through the loop with Snakemake.
+
+    \b
+    FILE (YAML):  scene: CONFIG (relative to FILE)
+                  grid: {section.key: [values], ...}     the product gives the variants
+                  variants: [{section.key: value}, ...]  added to the grid's (optional)
+    Every job calls mmc; an artifact that does not depend on a swept key is computed once
+    and shared (an NFT is shared by every fem.press).  Failing variants do not stop the
+    others; a rerun runs only what is missing or stale.  Writes DIR/summary.csv: one row per
+    variant, a column per swept key, then the headline numbers (mmc report DIR adds tables
+    and figures).  Exit code 1 if a variant failed.
+    """
+    from .sweep.run import execute
+
+    ok, failed = execute(sweep_file, outdir, cores=cores, dry_run=dry_run, profile=profile)
+    if dry_run:
+        return
+    click.echo(f"mmc sweep: {ok} of {ok + len(failed)} variants done; wrote "
+               f"{Path(outdir) / 'summary.csv'}")
+    for name, msg in failed:
+        click.echo(f"mmc sweep: failed {name}: {msg}", err=True)
+    if failed:
+        _fail(1, f"{len(failed)} variant(s) did not finish (summary.csv lists them; their "
+                 "logs are in " + str(Path(outdir) / "logs") + ")")
+
+
+@main.command()
+@click.argument("sweep_dir", type=click.Path(file_okay=False))
+@_guarded
+def report(sweep_dir):
+    """Tables and trend figures of a sweep directory (made by mmc sweep).
+
+    Writes SWEEP_DIR/summary.csv, SWEEP_DIR/report.md (μ_ss per level, fitted parameters and
+    residuals, FE steady friction force and μ, closure at each point, wall times, failed
+    variants) and SWEEP_DIR/figures/*.png (each headline number against each swept key, one
+    line per value of the other keys).
+    """
+    from .sweep.report import write_report
+
+    for p in write_report(sweep_dir):
+        click.echo(f"mmc report: wrote {p}")
+
+
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -1,0 +1,149 @@
+"""Read a sweep's artifacts back: one row of headline numbers per variant (``summary.csv``).
+
+A row holds the variant's name, the value of every swept key (the scene's value where the
+variant does not set it), its status, the headline numbers of each stage and, for a variant
+that did not finish, the stage that failed and its one-line ``mmc`` message from the job's log.
+"""
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+
+from .plan import read_plan
+from .spec import STAGES
+
+#: The summary's file name inside the sweep directory.
+SUMMARY = "summary.csv"
+_ERROR_PREFIX = "mmc: error:"
+
+
+def _nft_numbers(f) -> dict:
+    fn, mu = f["fn"][()], f["mu_ss"][()].mean(axis=1)
+    return {f"mu_ss@fn={x:g}": float(m) for x, m in zip(fn, mu)}
+
+
+def _fit_numbers(f) -> dict:
+    p, r = f["params"].attrs, f["residuals"].attrs
+    out = {k: float(p[k]) for k in ("alpha_n", "alpha_t", "r", "b", "tau")}
+    out.update({f"fit_{k}": float(r[k]) for k in ("rms_ref_rel", "rms_ss_rel", "rms_rel_max")
+                if k in r})
+    return out
+
+
+def _fem_numbers(f) -> dict:
+    """Fz at the end of pressing, the last step's Fx (steady friction force) and Fx/Fz.
+
+    Notes
+    -----
+    The end of pressing is the last step with the plate at ``x <= 0``; ``force`` is
+    ``(n_steps, 3)`` in N, ``plate_x`` ``(n_steps,)`` in mm (the definitions of the paper
+    report, :mod:`meso_macro.report`).
+    """
+    import numpy as np
+
+    force, px = f["force"][()], f["plate_x"][()]
+    i_a = int(np.flatnonzero(px <= 0)[-1]) if np.any(px <= 0) else 0
+    fx_end, fz_end = abs(float(force[-1, 0])), abs(float(force[-1, 2]))
+    return {"fem_fz_press_N": abs(float(force[i_a, 2])), "fem_fx_steady_N": fx_end,
+            "fem_mu": fx_end / max(fz_end, 1e-300), "fem_steps": int(px.size),
+            "fem_newton_iterations": int(np.sum(f["newton/iterations"][()]))}
+
+
+def _loc_numbers(f) -> dict:
+    return {f"closure@{pt}": float(f["points"][pt].attrs["closure"]) for pt in f["points"]}
+
+
+_READERS = {"nft": _nft_numbers, "fit": _fit_numbers, "fem": _fem_numbers,
+            "localize": _loc_numbers}
+
+
+def stage_numbers(path, stage: str) -> dict:
+    """The headline numbers of one artifact plus its ``wall_<stage>_s``."""
+    from ..artifacts import open_artifact
+
+    with open_artifact(path, stage) as f:
+        out = _READERS[stage](f)
+        out[f"wall_{stage}_s"] = float(f.attrs.get("wall_time_s", float("nan")))
+    return out
+
+
+def log_error(log: Path) -> str | None:
+    """The job's ``mmc: error: ...`` line (the last one), else its last line, else None."""
+    if not log.is_file():
+        return None
+    lines = [ln.strip() for ln in log.read_text(errors="replace").splitlines() if ln.strip()]
+    errors = [ln for ln in lines if ln.startswith(_ERROR_PREFIX)]
+    if errors:
+        return errors[-1][len(_ERROR_PREFIX):].strip()
+    return lines[-1] if lines else "no output (killed?)"
+
+
+def _status(directory: Path, variant: dict) -> tuple[dict, dict]:
+    """(numbers, status columns) of one variant, walking its stages in loop order."""
+    numbers = {}
+    for stage in STAGES:
+        art = directory / variant["artifacts"][stage]
+        if not art.is_file():
+            log = directory / "logs" / stage / (Path(art).stem + ".log")
+            msg = log_error(log)
+            state = "failed" if msg is not None else "missing"
+            return numbers, {"status": state, "failed_stage": stage, "error": msg or ""}
+        numbers.update(stage_numbers(art, stage))
+    return numbers, {"status": "ok", "failed_stage": "", "error": ""}
+
+
+def _dotted(cfg: dict, key: str):
+    for part in key.split("."):
+        cfg = cfg[part]
+    return cfg
+
+
+def _cell(v):
+    if isinstance(v, (list, dict)):
+        return json.dumps(v)
+    if isinstance(v, bool) or v is None:
+        return json.dumps(v)
+    return v
+
+
+def collect(directory) -> tuple[list[str], list[dict]]:
+    """``(columns, rows)`` over the variants of the sweep in ``directory``.
+
+    Columns: ``variant``, the swept keys, ``status`` (ok | failed | missing), the headline
+    numbers (``mu_ss@fn=...``, fitted parameters and residuals, ``fem_*``, ``closure@<point>``,
+    ``wall_<stage>_s``) in order of first appearance, then ``failed_stage`` and ``error``.
+    """
+    from ..config import load_config
+
+    directory = Path(directory)
+    plan = read_plan(directory)
+    scene = load_config(plan["scene"])
+    keys = plan["keys"]
+    rows, numbered = [], {}
+    for v in plan["variants"]:
+        numbers, status = _status(directory, v)
+        row = {"variant": v["name"]}
+        for k in keys:
+            row[k] = _cell(v["values"][k] if k in v["values"] else _dotted(scene, k))
+        row["status"] = status["status"]
+        row.update(numbers)
+        numbered.update(dict.fromkeys(numbers))
+        row.update({"failed_stage": status["failed_stage"], "error": status["error"]})
+        rows.append(row)
+    columns = ["variant", *keys, "status", *numbered, "failed_stage", "error"]
+    return columns, rows
+
+
+def write_summary(directory) -> tuple[Path, list[dict]]:
+    """Write ``directory/summary.csv`` (atomically); returns its path and the rows."""
+    columns, rows = collect(directory)
+    out = Path(directory) / SUMMARY
+    tmp = out.with_suffix(".csv.tmp")
+    with open(tmp, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=columns, restval="")
+        w.writeheader()
+        w.writerows(rows)
+    os.replace(tmp, out)
+    return out, rows

@@ -1,0 +1,92 @@
+"""The plan of a sweep: every job of every stage, with its ``--set`` lines and upstream files.
+
+The plan is the one thing the Snakefile reads (``DIR/plan.json``).  A job is identified by its
+stage and the name of the subset of the variant's overrides that the stage depends on
+(:func:`meso_macro.sweep.spec.stage_values`): the NFT of ``rz-0.02_press-0.25`` and of
+``rz-0.02_press-0.35`` is one job ``nft/rz-0.02``, computed once and read by both fits.
+"""
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+from .spec import STAGE_DIRS, STAGES, Sweep, key_labels, stage_values, subset_name
+
+#: The plan file's name inside the sweep directory.
+PLAN_FILE = "plan.json"
+#: Upstream artifacts of each stage (by stage).
+UPSTREAM = {"nft": (), "fit": ("nft",), "fem": ("fit",), "localize": ("fem", "nft")}
+
+
+def set_line(key: str, value) -> str:
+    """``section.key=<JSON>``: JSON is YAML, so ``--set`` reads back exactly ``value``."""
+    return f"{key}={json.dumps(value)}"
+
+
+def artifact(stage: str, name: str) -> str:
+    """Path of a stage's artifact relative to the sweep directory, e.g. ``fem/rz-0.02.h5``."""
+    return f"{STAGE_DIRS[stage]}/{name}.h5"
+
+
+def build_plan(sweep: Sweep, mmc: str) -> dict:
+    """The plan of ``sweep``: variants with their artifacts, and the jobs per stage.
+
+    Returns
+    -------
+    dict
+        ``{"sweep", "scene", "mmc", "keys", "variants": [{"name", "values", "artifacts":
+        {stage: path}}], "jobs": {stage: {name: {"sets": [...], "upstream": {stage: path}}}}}``
+        with paths relative to the sweep directory (the scene and sweep file absolute).
+
+    Notes
+    -----
+    For a variant with overrides ``o`` and a stage ``s``, the job name is
+    ``subset_name(stage_values(o, s))``; its ``--set`` lines are those overrides (cumulative
+    over the upstream stages, so the surface and material sections agree along the loop).
+    """
+    labels = key_labels(sweep.keys)
+    jobs = {s: {} for s in STAGES}
+    variants = []
+    for v in sweep.variants:
+        names = {s: subset_name(stage_values(v.values, s), labels) for s in STAGES}
+        for s in STAGES:
+            vals = stage_values(v.values, s)
+            jobs[s][names[s]] = {
+                "sets": [set_line(k, vals[k]) for k in sweep.keys if k in vals],
+                "upstream": {u: artifact(u, names[u]) for u in UPSTREAM[s]}}
+        variants.append({"name": v.name, "values": v.values,
+                         "artifacts": {s: artifact(s, names[s]) for s in STAGES}})
+    return {"sweep": str(sweep.path), "scene": str(sweep.scene), "mmc": mmc,
+            "keys": list(sweep.keys), "variants": variants, "jobs": jobs}
+
+
+def write_plan(plan: dict, directory) -> Path:
+    """Write ``directory/plan.json`` atomically (only when its content changed)."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    out = d / PLAN_FILE
+    text = json.dumps(plan, indent=1, sort_keys=False) + "\n"
+    if out.is_file() and out.read_text() == text:
+        return out
+    tmp = out.with_suffix(".json.tmp")
+    tmp.write_text(text)
+    os.replace(tmp, out)
+    return out
+
+
+def read_plan(directory) -> dict:
+    """The plan a sweep wrote into ``directory``.
+
+    Raises
+    ------
+    InputError
+        No ``plan.json`` there (not a sweep directory).
+    """
+    from ..errors import InputError
+
+    p = Path(directory) / PLAN_FILE
+    if not p.is_file():
+        raise InputError(f"not a sweep directory (no {PLAN_FILE}; run mmc sweep first)",
+                         path=directory)
+    return json.loads(p.read_text())
