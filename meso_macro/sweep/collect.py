@@ -119,7 +119,7 @@ def collect(directory) -> tuple[list[str], list[dict]]:
 
     directory = Path(directory)
     plan = read_plan(directory)
-    scene = load_config(plan["scene"])
+    scene = load_config(directory / plan["scene"])
     keys = plan["keys"]
     rows, numbered = [], {}
     for v in plan["variants"]:

@@ -29,7 +29,7 @@ def artifact(stage: str, name: str) -> str:
     return f"{STAGE_DIRS[stage]}/{name}.h5"
 
 
-def build_plan(sweep: Sweep, mmc: str) -> dict:
+def build_plan(sweep: Sweep, mmc: str, directory) -> dict:
     """The plan of ``sweep``: variants with their artifacts, and the jobs per stage.
 
     Returns
@@ -37,7 +37,8 @@ def build_plan(sweep: Sweep, mmc: str) -> dict:
     dict
         ``{"sweep", "scene", "mmc", "keys", "variants": [{"name", "values", "artifacts":
         {stage: path}}], "jobs": {stage: {name: {"sets": [...], "upstream": {stage: path}}}}}``
-        with paths relative to the sweep directory (the scene and sweep file absolute).
+        with paths relative to the sweep directory ``directory``, the scene's too (so that a
+        sweep folder copied or moved together with its scene stays up to date).
 
     Notes
     -----
@@ -57,7 +58,8 @@ def build_plan(sweep: Sweep, mmc: str) -> dict:
                 "upstream": {u: artifact(u, names[u]) for u in UPSTREAM[s]}}
         variants.append({"name": v.name, "values": v.values,
                          "artifacts": {s: artifact(s, names[s]) for s in STAGES}})
-    return {"sweep": str(sweep.path), "scene": str(sweep.scene), "mmc": mmc,
+    scene = os.path.relpath(sweep.scene, Path(directory).resolve())
+    return {"sweep": str(sweep.path), "scene": scene, "mmc": mmc,
             "keys": list(sweep.keys), "variants": variants, "jobs": jobs}
 
 

@@ -105,7 +105,7 @@ def execute(sweep_file, directory, cores=None, dry_run=False, profile=None):
 
     sweep = load_sweep(sweep_file)
     argv = snakemake_argv(directory, cores, dry_run, profile)
-    write_plan(build_plan(sweep, mmc_command()), directory)
+    write_plan(build_plan(sweep, mmc_command(), directory), directory)
     rc = run_snakemake(argv)
     if dry_run:
         if rc:
