@@ -179,7 +179,7 @@ def test_the_slurm_profile_dry_run_lists_every_job_with_its_resources(tmp_path):
     proc = mmc_sweep(sweep, out, "-n", "--profile", "slurm")
     assert proc.returncode == 0, proc.stdout + proc.stderr
     text = proc.stdout + proc.stderr
-    blocks = text.split("\nrule ")[1:]
+    blocks = [b for b in text.split("\nrule ")[1:] if not b.startswith("all:")]
     rules = [b.split(":", 1)[0] for b in blocks]
     assert sorted(rules) == sorted(["nft"] * 2 + ["fit"] * 2 + ["fem"] * 4 + ["localize"] * 4)
     for b in blocks:
