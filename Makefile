@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.mmc-installed
 OUT    := results
 
-.PHONY: install sysdeps test demo bench accuracy paper clean help
+.PHONY: install sysdeps test demo bench accuracy paper sweep clean help
 
 help:
 	@echo "make demo      install, then run the whole loop on configs/quick.yaml into $(OUT)/demo"
@@ -14,6 +14,7 @@ help:
 	@echo "make bench     run the benchmarks in bench/ (tables + JSON in bench/out)"
 	@echo "make paper     the paper's study end to end into $(OUT)/paper"
 	@echo "make accuracy  error against cost of every knob into docs/accuracy.md"
+	@echo "make sweep     SWEEP=configs/sweeps/quick.yaml CORES=2: a sweep with Snakemake + mmc report"
 	@echo "make clean     remove results and caches (keeps .venv)"
 
 install: $(STAMP)
@@ -98,3 +99,15 @@ $(P)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-
 $(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS)
 	$(BIN)/python -m meso_macro.report $(P)
 	@echo "report: $@"
+
+# ---------------------------------------------------------------------------------------------
+# A sweep (README "Sweeps"): `make sweep SWEEP=configs/sweeps/paper.yaml CORES=2` runs the sweep
+# file with Snakemake's local executor into results/sweeps/<name>, then `mmc report` (tables +
+# trend figures) even when some variants failed; the exit code is the sweep's.
+SWEEP     ?= configs/sweeps/quick.yaml
+SWEEP_DIR ?= $(OUT)/sweeps/$(basename $(notdir $(SWEEP)))
+CORES     ?= 2
+
+sweep: $(STAMP)
+	@$(BIN)/mmc sweep $(SWEEP) -d $(SWEEP_DIR) --cores $(CORES); rc=$$?; \
+	  $(BIN)/mmc report $(SWEEP_DIR) && exit $$rc

@@ -113,7 +113,7 @@ def collect(directory) -> tuple[list[str], list[dict]]:
 
     Columns: ``variant``, the swept keys, ``status`` (ok | failed | missing), the headline
     numbers (``mu_ss@fn=...``, fitted parameters and residuals, ``fem_*``, ``closure@<point>``,
-    ``wall_<stage>_s``) in order of first appearance, then ``failed_stage`` and ``error``.
+    then ``wall_<stage>_s``) in order of first appearance, then ``failed_stage`` and ``error``.
     """
     from ..config import load_config
 
@@ -132,12 +132,14 @@ def collect(directory) -> tuple[list[str], list[dict]]:
         numbered.update(dict.fromkeys(numbers))
         row.update({"failed_stage": status["failed_stage"], "error": status["error"]})
         rows.append(row)
-    columns = ["variant", *keys, "status", *numbered, "failed_stage", "error"]
+    walls = [c for c in numbered if c.startswith("wall_")]
+    heads = [c for c in numbered if c not in walls]
+    columns = ["variant", *keys, "status", *heads, *walls, "failed_stage", "error"]
     return columns, rows
 
 
-def write_summary(directory) -> tuple[Path, list[dict]]:
-    """Write ``directory/summary.csv`` (atomically); returns its path and the rows."""
+def write_summary(directory) -> tuple[Path, list[str], list[dict]]:
+    """Write ``directory/summary.csv`` (atomically); returns its path, columns and rows."""
     columns, rows = collect(directory)
     out = Path(directory) / SUMMARY
     tmp = out.with_suffix(".csv.tmp")
@@ -146,4 +148,4 @@ def write_summary(directory) -> tuple[Path, list[dict]]:
         w.writeheader()
         w.writerows(rows)
     os.replace(tmp, out)
-    return out, rows
+    return out, columns, rows

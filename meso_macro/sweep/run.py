@@ -112,7 +112,7 @@ def execute(sweep_file, directory, cores=None, dry_run=False, profile=None):
             raise InputError(f"snakemake's dry run failed (exit code {rc}; its message is "
                              "above)", path=sweep_file)
         return 0, []
-    _, rows = write_summary(directory)
+    _, _, rows = write_summary(directory)
     failed = [(r["variant"], f"{r['failed_stage']}: {r['error'] or r['status']}")
               for r in rows if r["status"] != "ok"]
     if rc and not failed:
