@@ -159,6 +159,7 @@ def main():
       mmc localize CONFIG --fem fem.h5 -o loc.h5    asperities under the FE solution
     \b
     Inspect:  mmc info ART.h5 [--json]   mmc plot ART.h5 ... -d DIR   mmc keys
+    Sweeps:   mmc sweep FILE -d DIR [--cores N] [-n] [--profile NAME]   mmc report DIR
     Units everywhere: mm, N, s, MPa.  Exit codes: 0 ok, 2 bad input, 1 numerical failure.
     """
 

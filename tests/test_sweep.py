@@ -13,6 +13,9 @@ from pathlib import Path
 
 import pytest
 import yaml
+from click.testing import CliRunner
+
+from meso_macro.cli import main
 
 pytest.importorskip("snakemake")
 
@@ -168,6 +171,11 @@ def test_a_variant_with_an_invalid_value_fails_with_its_message_and_the_others_f
     for k in ("1", "2", "3"):
         assert (out / "loc" / f"rz-0.02_press-0.2_subsample-{k}.h5").is_file()
     assert sorted(ran_jobs(proc.stdout + proc.stderr)) == ["localize"] * 4   # nft, fit, fem shared
+    r = CliRunner().invoke(main, ["report", str(out)])
+    assert r.exit_code == 0, r.output
+    md = (out / "report.md").read_text()
+    assert "3 of 4 variants finished" in md and "## Failed variants" in md
+    assert f"| {bad} | failed | localize | --set: localize.subsample: 0 is out of range" in md
 
 
 def test_the_slurm_profile_dry_run_lists_every_job_with_its_resources(tmp_path):
@@ -189,3 +197,26 @@ def test_the_slurm_profile_dry_run_lists_every_job_with_its_resources(tmp_path):
     assert all("threads: 2" in b and "mem_mb=2400" in b and "NUMBA_NUM_THREADS=2" in b
                and "--resume" in b for b in fem)
     assert not list(out.glob("*/*.h5"))
+
+
+def test_mmc_report_tables_every_headline_number_and_draws_force_against_press(swept, tmp_path):
+    """report.md: one table per stage (μ_ss per level, fitted law, FE forces and μ, closure,
+    wall times) with a row per variant; figures: the steady friction force against the press
+    with one line per roughness (and against Rz, one line per press); summary.csv rewritten
+    with the same rows as `mmc sweep` wrote."""
+    _, _, out = copy_of(swept, tmp_path)
+    before = summary(out)
+    r = CliRunner().invoke(main, ["report", str(out)])
+    assert r.exit_code == 0, r.output
+    assert summary(out) == before
+    md = (out / "report.md").read_text()
+    for title in ("## NFT: steady friction coefficient", "## Fit: identified law",
+                  "## FE: force at the end of pressing", "## Localization: steady loop-closure",
+                  "## Wall times", "## Trends"):
+        assert title in md
+    assert "Failed variants" not in md and "4 of 4 variants finished" in md
+    assert md.count("| rz-0.03_press-0.25 |") == 6          # variants + 5 stage tables
+    figs = {p.name for p in (out / "figures").glob("*.png")}
+    assert {"fem_fx_steady_N-vs-press.png", "fem_fx_steady_N-vs-rz.png", "fem_mu-vs-press.png",
+            "closure-center-vs-press.png"} <= figs
+    assert all(f"figures/{f}" in md for f in figs)

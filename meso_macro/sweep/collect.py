@@ -111,7 +111,7 @@ def _cell(v):
 def collect(directory) -> tuple[list[str], list[dict]]:
     """``(columns, rows)`` over the variants of the sweep in ``directory``.
 
-    Columns: ``variant``, the swept keys, ``status`` (ok | failed | missing), the headline
+    Columns: ``variant``, the swept keys (their values as given), ``status`` (ok | failed | missing), the headline
     numbers (``mu_ss@fn=...``, fitted parameters and residuals, ``fem_*``, ``closure@<point>``,
     then ``wall_<stage>_s``) in order of first appearance, then ``failed_stage`` and ``error``.
     """
@@ -126,7 +126,7 @@ def collect(directory) -> tuple[list[str], list[dict]]:
         numbers, status = _status(directory, v)
         row = {"variant": v["name"]}
         for k in keys:
-            row[k] = _cell(v["values"][k] if k in v["values"] else _dotted(scene, k))
+            row[k] = v["values"][k] if k in v["values"] else _dotted(scene, k)
         row["status"] = status["status"]
         row.update(numbers)
         numbered.update(dict.fromkeys(numbers))
@@ -146,6 +146,6 @@ def write_summary(directory) -> tuple[Path, list[str], list[dict]]:
     with open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=columns, restval="")
         w.writeheader()
-        w.writerows(rows)
+        w.writerows({c: _cell(x) for c, x in r.items()} for r in rows)
     os.replace(tmp, out)
     return out, columns, rows

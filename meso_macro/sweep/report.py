@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .collect import write_summary
 from .plan import read_plan
-from .spec import key_labels
+from .spec import key_labels, value_label
 
 #: Table title and the test selecting its columns, in report order.
 _GROUPS = (
@@ -36,6 +36,8 @@ _TRENDS = {"fem_fx_steady_N": "steady friction force Fx (N)",
 def _fmt(v) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"
+    if isinstance(v, (bool, list, dict)):
+        return value_label(v)
     return "" if v is None else str(v)
 
 
@@ -51,12 +53,15 @@ def _numeric(v) -> bool:
 
 
 def _series(rows, x, others, metric):
-    """``{label: ([x], [y])}`` of the ok rows, one series per value of the other keys."""
+    """``{label: ([x], [y])}`` of the ok rows, one series per value of the other keys.
+
+    ``others`` maps each other swept key to its short label (:func:`key_labels`).
+    """
     lines: dict[str, tuple[list, list]] = {}
     for r in rows:
         if r["status"] != "ok" or not _numeric(r.get(x)) or not _numeric(r.get(metric)):
             continue
-        label = ", ".join(f"{k}={_fmt(r[k])}" for k in others) or "all"
+        label = ", ".join(f"{s}={_fmt(r[k])}" for k, s in others.items()) or "all"
         xs, ys = lines.setdefault(label, ([], []))
         xs.append(float(r[x]))
         ys.append(float(r[metric]))
@@ -75,7 +80,7 @@ def trend_figures(rows, keys, columns, outdir: Path) -> list[Path]:
     xkeys = [k for k in keys if len({r[k] for r in rows if _numeric(r.get(k))}) >= 2]
     pngs = []
     for x in xkeys:
-        others = [k for k in keys if k != x]
+        others = {k: labels[k] for k in keys if k != x}
         for metric, ylabel in metrics.items():
             lines = _series(rows, x, others, metric)
             if not lines:
