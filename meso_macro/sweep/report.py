@@ -15,7 +15,7 @@ from pathlib import Path
 
 from .collect import write_summary
 from .plan import read_plan
-from .spec import key_labels, value_label
+from .spec import STAGES, first_stage, key_labels, value_label
 
 #: Table title and the test selecting its columns, in report order.
 _GROUPS = (
@@ -55,21 +55,31 @@ def _numeric(v) -> bool:
 def _series(rows, x, others, metric):
     """``{label: ([x], [y])}`` of the ok rows, one series per value of the other keys.
 
-    ``others`` maps each other swept key to its short label (:func:`key_labels`).
+    ``others`` maps each other swept key to its short label (:func:`key_labels`) and unit.
     """
     lines: dict[str, tuple[list, list]] = {}
     for r in rows:
         if r["status"] != "ok" or not _numeric(r.get(x)) or not _numeric(r.get(metric)):
             continue
-        label = ", ".join(f"{s}={_fmt(r[k])}" for k, s in others.items()) or "all"
+        label = ", ".join(f"{s}={_fmt(r[k])}" + (f" {u}" if u != "-" and _numeric(r[k]) else "")
+                          for k, (s, u) in others.items()) or "all"
         xs, ys = lines.setdefault(label, ([], []))
+        if float(r[x]) in xs:        # variants sharing this artifact: one point
+            continue
         xs.append(float(r[x]))
         ys.append(float(r[metric]))
     return lines
 
 
 def trend_figures(rows, keys, columns, outdir: Path) -> list[Path]:
-    """Each trend number against each numeric swept key with >= 2 values; returns the PNGs."""
+    """Each trend number against each numeric swept key with >= 2 values; returns the PNGs.
+
+    Notes
+    -----
+    The lines of a number are told apart by the other swept keys that its stage reads (the FE
+    numbers by the keys up to ``fem``, the closure by every key): variants that share an FE
+    artifact give one point.
+    """
     from ..config import all_keys
     from ..plot.style import pyplot, save
 
@@ -80,8 +90,11 @@ def trend_figures(rows, keys, columns, outdir: Path) -> list[Path]:
     xkeys = [k for k in keys if len({r[k] for r in rows if _numeric(r.get(k))}) >= 2]
     pngs = []
     for x in xkeys:
-        others = {k: labels[k] for k in keys if k != x}
         for metric, ylabel in metrics.items():
+            stage = "fem" if metric.startswith("fem_") else "localize"
+            reads = STAGES[:STAGES.index(stage) + 1]
+            others = {k: (labels[k], units.get(k, "-")) for k in keys
+                      if k != x and first_stage(k) in reads}
             lines = _series(rows, x, others, metric)
             if not lines:
                 continue
@@ -92,7 +105,7 @@ def trend_figures(rows, keys, columns, outdir: Path) -> list[Path]:
                 ax.plot([xs[i] for i in order], [ys[i] for i in order], "o-", label=label)
             ax.set_xlabel(f"{x} ({units[x]})" if units.get(x, "-") != "-" else x)
             ax.set_ylabel(ylabel)
-            ax.legend()
+            ax.legend(loc="upper left", bbox_to_anchor=(0.0, -0.2), frameon=False)
             outdir.mkdir(parents=True, exist_ok=True)
             name = f"{metric.replace('@', '-')}-vs-{labels[x]}.png"
             pngs.append(save(fig, outdir / name))
