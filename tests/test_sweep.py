@@ -6,6 +6,7 @@ every check runs after `mmc sweep` returned; reruns are detected from Snakemake'
 from the artifacts' nanosecond mtimes, never from timing.
 """
 import csv
+import os
 import shutil
 import subprocess
 import sys
@@ -52,8 +53,9 @@ def mmc_sweep(sweep, out, *args):
 
 
 def mtimes(folder: Path) -> dict:
+    """``{stage/name.h5: mtime in ns}`` of the artifacts (not fem checkpoints)."""
     return {str(p.relative_to(folder)): p.stat().st_mtime_ns
-            for p in folder.glob("*/*.h5")}
+            for p in folder.glob("*/*.h5") if ".ckpt" not in p.name}
 
 
 def summary(folder: Path) -> list[dict]:
@@ -148,6 +150,41 @@ def test_a_missing_artifact_after_an_interruption_is_the_only_job_rerun(swept, t
     after = mtimes(out)
     assert all(after[k] == before[k] for k in before)
     assert "loc/rz-0.03_press-0.25.h5" in after
+
+
+def test_a_sweep_interrupted_by_ctrl_c_keeps_its_artifacts_and_the_rerun_makes_the_rest(
+        tmp_path):
+    """Ctrl-C (SIGINT to the process group) once the first FE artifact exists (the hand-shake
+    is that file): exit 130 with mmc's one-line note; the rerun leaves every artifact that
+    existed untouched (even one published just before the interrupt) and makes the others."""
+    import signal
+    import time
+
+    sweep = write_sweep(tmp_path, {"fem.press": [0.2, 0.25, 0.3]})
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "meso_macro.cli", "sweep", str(sweep), "-d",
+                             str(out), "--cores", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.monotonic() + 300
+    while proc.poll() is None and not mtimes(out).keys() & {f"fem/press-{p}.h5" for p in
+                                                              ("0.2", "0.25", "0.3")}:
+        if time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail("no FE artifact within 300 s")
+        time.sleep(0.05)
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    before = mtimes(out)
+    if proc.returncode != 0:     # interrupted (it may have finished first on a fast machine)
+        assert proc.returncode == 130 and "mmc: error: interrupted; finished artifacts are " \
+            "kept; rerun mmc sweep to run only what is missing" in err
+    rerun = mmc_sweep(sweep, out, "--cores", "2")
+    assert rerun.returncode == 0, rerun.stdout + rerun.stderr
+    after = mtimes(out)
+    assert all(after[k] == before[k] for k in before)
+    assert len(after) == 1 + 1 + 3 + 3
+    assert len(ran_jobs(rerun.stdout + rerun.stderr)) == 8 - len(before)
 
 
 def test_a_variant_with_an_invalid_value_fails_with_its_message_and_the_others_finish(

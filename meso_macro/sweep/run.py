@@ -83,6 +83,26 @@ def run_snakemake(argv) -> int:
                           "missing (mmc fem continues its checkpoint)") from None
 
 
+def forget_incomplete(directory, plan) -> None:
+    """After an interrupt: clear Snakemake's "incomplete" marks of the artifacts that exist.
+
+    Notes
+    -----
+    A job interrupted just after its ``mmc`` command published the artifact is marked
+    incomplete by Snakemake, and ``--rerun-incomplete`` would run it again.  ``mmc`` writes every
+    artifact to a temporary file and renames it, so an artifact at its path is complete:
+    ``snakemake --cleanup-metadata`` on the existing ones lets the rerun keep them (their
+    reruns are then decided by their inputs' mtimes, as for files made by hand).
+    """
+    d = Path(directory)
+    done = sorted({a for v in plan["variants"] for a in v["artifacts"].values()
+                   if (d / a).is_file()})
+    if done:
+        subprocess.run([sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(d),
+                        "--config", "plan=plan.json", "--cleanup-metadata", *done],
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
 def execute(sweep_file, directory, cores=None, dry_run=False, profile=None):
     """``mmc sweep``: check the sweep file, write the plan, run Snakemake, write the summary.
 
@@ -105,8 +125,13 @@ def execute(sweep_file, directory, cores=None, dry_run=False, profile=None):
 
     sweep = load_sweep(sweep_file)
     argv = snakemake_argv(directory, cores, dry_run, profile)
-    write_plan(build_plan(sweep, mmc_command(), directory), directory)
-    rc = run_snakemake(argv)
+    plan = build_plan(sweep, mmc_command(), directory)
+    write_plan(plan, directory)
+    try:
+        rc = run_snakemake(argv)
+    except Interrupted:
+        forget_incomplete(directory, plan)
+        raise
     if dry_run:
         if rc:
             raise InputError(f"snakemake's dry run failed (exit code {rc}; its message is "
