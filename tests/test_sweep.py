@@ -154,37 +154,37 @@ def test_a_missing_artifact_after_an_interruption_is_the_only_job_rerun(swept, t
 
 def test_a_sweep_interrupted_by_ctrl_c_keeps_its_artifacts_and_the_rerun_makes_the_rest(
         tmp_path):
-    """Ctrl-C (SIGINT to the process group) once the first FE artifact exists (the hand-shake
-    is that file): exit 130 with mmc's one-line note; the rerun leaves every artifact that
-    existed untouched (even one published just before the interrupt) and makes the others."""
+    """Ctrl-C (SIGINT to the process group) when Snakemake reports the first finished FE job
+    (its log line is the hand-shake): exit 130 with mmc's one-line note; the rerun leaves
+    every artifact that existed untouched and makes exactly the others."""
     import signal
-    import time
 
-    sweep = write_sweep(tmp_path, {"fem.press": [0.2, 0.25, 0.3]})
+    sweep = write_sweep(tmp_path, {"fem.press": [0.2, 0.25]})
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "meso_macro.cli", "sweep", str(sweep), "-d",
-                             str(out), "--cores", "2"], stdout=subprocess.PIPE,
+                             str(out), "--cores", "2"], stdout=subprocess.DEVNULL,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.monotonic() + 300
-    while proc.poll() is None and not mtimes(out).keys() & {f"fem/press-{p}.h5" for p in
-                                                              ("0.2", "0.25", "0.3")}:
-        if time.monotonic() > deadline:
-            proc.kill()
-            pytest.fail("no FE artifact within 300 s")
-        time.sleep(0.05)
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=300)
+    log = []
+    for line in proc.stderr:            # Snakemake logs to stderr
+        log.append(line)
+        if line.startswith("Finished jobid:") and "(Rule: fem)" in line:
+            os.killpg(proc.pid, signal.SIGINT)
+            break
+    log.append(proc.stderr.read())
+    proc.wait(timeout=300)
+    err = "".join(log)
     before = mtimes(out)
+    assert any(k.startswith("fem/") for k in before), err
     if proc.returncode != 0:     # interrupted (it may have finished first on a fast machine)
-        assert proc.returncode == 130 and "mmc: error: interrupted; finished artifacts are " \
-            "kept; rerun mmc sweep to run only what is missing" in err
+        assert proc.returncode == 130, err
+        assert ("mmc: error: interrupted; finished artifacts are kept; rerun mmc sweep to run "
+                "only what is missing") in err
     rerun = mmc_sweep(sweep, out, "--cores", "2")
     assert rerun.returncode == 0, rerun.stdout + rerun.stderr
     after = mtimes(out)
     assert all(after[k] == before[k] for k in before)
-    assert len(after) == 1 + 1 + 3 + 3
-    assert len(ran_jobs(rerun.stdout + rerun.stderr)) == 8 - len(before)
+    assert len(after) == 1 + 1 + 2 + 2
+    assert len(ran_jobs(rerun.stdout + rerun.stderr)) == 6 - len(before)
 
 
 def test_a_variant_with_an_invalid_value_fails_with_its_message_and_the_others_finish(
