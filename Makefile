@@ -51,6 +51,7 @@ bench: $(STAMP)
 	$(BIN)/python bench/law.py
 	$(BIN)/python bench/fem.py
 	$(BIN)/python bench/checkpoint.py
+	$(BIN)/python bench/sweep.py
 
 # error against cost of every knob -> docs/accuracy.md (ACCURACY_FLAGS=--quick: a short version)
 accuracy: $(STAMP)

@@ -135,13 +135,20 @@ def main(argv=None):
     print(f"sweep / sequential = {ratio:.2f} (target <= 0.6: {'met' if ratio <= 0.6 else 'NOT met'})"
           f"; sweep / sequential-1t = {ratio1:.2f}")
     load = os.getloadavg()
+    try:
+        autogroup = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip()
+    except OSError:
+        autogroup = "unknown"
     res = {"rows": rows, "median_wall_s": med, "ratio": ratio, "ratio_1thread": ratio1,
            "presses": PRESSES, "slide_mm": a.slide, "cores": os.cpu_count(),
-           "loadavg_after": load, "host": platform.node()}
+           "loadavg_after": load, "sched_autogroup_enabled": autogroup,
+           "host": platform.node()}
     Path(a.json).parent.mkdir(parents=True, exist_ok=True)
     Path(a.json).write_text(json.dumps(res, indent=1))
     print(f"load average after the run: {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} "
-          f"({os.cpu_count()} cores); wrote {a.json}")
+          f"({os.cpu_count()} cores); sched_autogroup_enabled = {autogroup} (1: the kernel "
+          f"shares CPU between sessions, so on a loaded machine two jobs of one session get "
+          f"no more CPU than one); wrote {a.json}")
     return 0
 
 

@@ -156,7 +156,8 @@ def test_a_sweep_interrupted_by_ctrl_c_keeps_its_artifacts_and_the_rerun_makes_t
         tmp_path):
     """Ctrl-C (SIGINT to the process group) when Snakemake reports the first finished FE job
     (its log line is the hand-shake): exit 130 with mmc's one-line note; the rerun leaves
-    every artifact that existed untouched and makes exactly the others."""
+    every artifact that existed untouched and makes exactly the others; summary.csv lists the
+    unfinished variants as missing."""
     import signal
 
     sweep = write_sweep(tmp_path, {"fem.press": [0.2, 0.25]})
@@ -179,6 +180,7 @@ def test_a_sweep_interrupted_by_ctrl_c_keeps_its_artifacts_and_the_rerun_makes_t
         assert proc.returncode == 130, err
         assert ("mmc: error: interrupted; finished artifacts are kept; rerun mmc sweep to run "
                 "only what is missing") in err
+        assert [r["status"] in ("ok", "missing") for r in summary(out)] == [True, True]
     rerun = mmc_sweep(sweep, out, "--cores", "2")
     assert rerun.returncode == 0, rerun.stdout + rerun.stderr
     after = mtimes(out)

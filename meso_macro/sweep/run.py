@@ -131,6 +131,8 @@ def execute(sweep_file, directory, cores=None, dry_run=False, profile=None):
         rc = run_snakemake(argv)
     except Interrupted:
         forget_incomplete(directory, plan)
+        if not dry_run:
+            write_summary(directory)      # the finished variants, the others "missing"
         raise
     if dry_run:
         if rc:
