@@ -128,6 +128,11 @@ class Interpolant:
     nodes: np.ndarray
     sy: np.ndarray
 
+    def tributary(self) -> np.ndarray:
+        """Corner ``a`` (0..3) whose tributary quadrant of the face holds each point, (N,) int64:
+        the largest ``N_a`` (the nearest corner in ``(xi, eta)``)."""
+        return np.ascontiguousarray(np.argmax(self.weights, axis=1).astype(np.int64))
+
     def scalar(self, f):
         """A nodal scalar field ``f`` (T, c) at the points: (T, N)."""
         return np.einsum("na,tna->tn", self.weights, np.asarray(f)[:, self.nodes])

@@ -39,12 +39,36 @@ SUMS = ("qx", "qy", "w", "area", "n_contact")
 
 
 @njit(cache=True, error_model="numpy")
-def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q, dc, fnb,
-               csum, dmap, smap):
+def _slip_increment(i, t, W, nid, tri, fn, ux, uy):
+    """``Δu_i`` at step ``t``: the increment of the tributary node ``tri[i]`` if it touches
+    (``fn > 0``), else the shape-function mean over the face's touching nodes; (0, 0) if none
+    touches."""
+    a0 = tri[i]
+    n0 = nid[i, a0]
+    if fn[t, n0] > 0.0:
+        return ux[t, n0], uy[t, n0]
+    wx = 0.0
+    wy = 0.0
+    ws = 0.0
+    for a in range(4):
+        n = nid[i, a]
+        if fn[t, n] > 0.0:
+            wx += W[i, a] * ux[t, n]
+            wy += W[i, a] * uy[t, n]
+            ws += W[i, a]
+    if ws > 0.0:
+        return wx / ws, wy / ws
+    return 0.0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
+def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, tri, sy, fn, ux, uy, tile, tab, mat, q, dc,
+               fnb, csum, dmap, smap):
     """Step ``t`` of cell ``c``: interpolate, ``d_c = D(fn_c)``, stick/slip; sums in csum[c].
 
-    ``ux, uy`` (T, c) are the nodal increments ``Δu``; ``dc[c]`` is NaN once the cell is
-    released (every asperity open, ``q = 0``), so later steps without load cost nothing.
+    ``ux, uy`` (T, c) are the nodal increments ``Δu``, applied per asperity by
+    :func:`_slip_increment`; ``dc[c]`` is NaN once the cell is released (every asperity open,
+    ``q = 0``), so later steps without load cost nothing.
     """
     c4, g8, tpi, area, exact = mat[0], mat[1], mat[2], mat[3], mat[4]
     i0, i1 = cstart[c], cstart[c + 1]
@@ -84,11 +108,7 @@ def _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, ma
         dl = z[i] - d
         st = 0
         if target > 0.0 and fnb[i] > 0.0 and dl > 0.0:
-            dux = 0.0
-            duy = 0.0
-            for a in range(4):
-                dux += W[i, a] * ux[t, nid[i, a]]
-                duy += W[i, a] * uy[t, nid[i, a]]
+            dux, duy = _slip_increment(i, t, W, nid, tri, fn, ux, uy)
             duy *= sy[i]
             k = g8 * math.sqrt(bt[i] * dl)
             cc = tpi * bt[i] * dl
@@ -136,30 +156,30 @@ def _reduce(csum, t, m, tot, cmap):
 
 
 @njit(cache=True, error_model="numpy")
-def _path_serial(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos, q, dc, tot,
-                 cmap, dmap, smap):
+def _path_serial(z, sb, bt, cstart, W, nid, tri, sy, fn, ux, uy, tile, tab, mat, mpos, q, dc,
+                 tot, cmap, dmap, smap):
     C = cstart.shape[0] - 1
     fnb = np.empty(z.shape[0])
     csum = np.zeros((C, 5))
     for t in range(fn.shape[0]):
         m = mpos[t]
         for c in range(C):
-            _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q,
-                       dc, fnb, csum, dmap, smap)
+            _cell_step(c, t, m, z, sb, bt, cstart, W, nid, tri, sy, fn, ux, uy, tile, tab, mat,
+                       q, dc, fnb, csum, dmap, smap)
         _reduce(csum, t, m, tot, cmap)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def _path_parallel(z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, mpos, q, dc,
-                   tot, cmap, dmap, smap):
+def _path_parallel(z, sb, bt, cstart, W, nid, tri, sy, fn, ux, uy, tile, tab, mat, mpos, q,
+                   dc, tot, cmap, dmap, smap):
     C = cstart.shape[0] - 1
     fnb = np.empty(z.shape[0])
     csum = np.zeros((C, 5))
     for t in range(fn.shape[0]):
         m = mpos[t]
         for c in prange(C):
-            _cell_step(c, t, m, z, sb, bt, cstart, W, nid, sy, fn, ux, uy, tile, tab, mat, q,
-                       dc, fnb, csum, dmap, smap)
+            _cell_step(c, t, m, z, sb, bt, cstart, W, nid, tri, sy, fn, ux, uy, tile, tab, mat,
+                       q, dc, fnb, csum, dmap, smap)
         _reduce(csum, t, m, tot, cmap)
 
 
@@ -238,7 +258,7 @@ def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=Fal
     du = np.diff(u, axis=0, prepend=0.0)                    # nodal increments, u_{-1} = 0
     run(np.ascontiguousarray(pl.z), np.sqrt(pl.beta), np.ascontiguousarray(pl.beta),
         pl.cstart, np.ascontiguousarray(ip.weights), np.ascontiguousarray(ip.nodes),
-        np.ascontiguousarray(ip.sy, dtype=np.float64), fn, np.ascontiguousarray(du[..., 0]),
+        ip.tributary(), np.ascontiguousarray(ip.sy, dtype=np.float64), fn, np.ascontiguousarray(du[..., 0]),
         np.ascontiguousarray(du[..., 1]), (tile.zs, tile.sbs), tile.table, mat, mpos,
         np.zeros((N, 2)), np.zeros(C), tot, cmap, dmap, smap)
     return CellRun(tot, cmap, dmap, smap)
