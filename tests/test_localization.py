@@ -207,6 +207,36 @@ def test_asperities_outside_the_fe_contact_zone_stay_open():
     assert np.all(res.totals[1] == 0.0)
 
 
+def test_a_step_slip_field_slides_only_the_slipping_nodes_tributary_asperities():
+    """Uniform fn = 0.15 MPa; at step 1 the nodes with x >= 0.1 mm slip by u_x = 0.01 mm (many
+    slip distances c/k = τ π sqrt(β δ) / (8 G*)) and those with x <= 0 stay put.  The FE's
+    nodal quadrature gives the friction force τ ΣA_i over the slipping nodes' tributary areas
+    (here the asperities with x > 0.05 mm, half-way to the stick node); every other asperity
+    sticks with q = 0.  Bilinear interpolation of Δu across the face 0 < x < 0.1 would slide
+    the asperities with 0 < x < 0.05 too (measured +46 % friction here: the bias of the quick
+    scene's stick/slip transient)."""
+    xs, ys = np.linspace(-0.6, 0.6, 13), np.linspace(0.0, 0.6, 7)
+    nodes, _, cn = grid_mesh(xs, ys)
+    fn = np.full((2, cn.size), 0.15)
+    u = np.zeros(fn.shape + (2,))
+    u[1, :, 0] = np.where(nodes[cn, 0] > 0.05, 0.01, 0.0)
+    hist = hist_of(xs, ys, fn, u)
+    cfg = resolve(SCENE)
+    s = surface_from_config(cfg, 0)
+    p = AsperityParams.from_config(cfg)
+    tile = tile_relation(s, 0.01, p, 0.15)
+    pl = place_patch(hist, s, 0.01, (0.0, 0.3), None, True)
+    res = drive_cells(pl, tile, fn, u, p, [0, 1], exact=True)
+    dl = np.maximum(pl.z - tile.exact(0.15), 0.0)
+    slip = pl.x > 0.05
+    expected = p.tau * np.pi * np.sum(pl.beta[slip] * dl[slip])
+    assert 0 < expected and abs(res.totals[1, 0] / expected - 1) <= 1e-12
+    assert np.all(res.state[0] == (dl > 0))
+    on = dl > 0
+    assert np.all(res.state[1][~slip & on] == 1) and np.all(res.state[1][slip & on] == 2)
+    assert res.totals[1, 1] == 0.0
+
+
 def test_zone_on_an_fem_artifact_without_hex_cells_is_refused_naming_the_key(tmp_path):
     """No mesh/cells, no contact faces: exit 2, one line naming localize.mode, nothing written."""
     from conftest import synthetic_fem
@@ -245,17 +275,21 @@ def _zone_run(d, cell, name):
 
 
 def test_the_quick_scene_zone_force_matches_the_fe_force_at_a_b_c(quick_fem):
-    """Full-body forces at A, B, C: normal within 0.5 % of the FE's, friction within 6 % of the
-    largest FE friction force (the meso-macro closure of the law, 3-5 % at single nodes).  That
-    floor does not move with the cell size; the cell error itself shrinks: the friction
-    force's distance to the one-asperity-per-cell limit (h = 0.01 mm) falls from h = 0.3 to
-    0.05 mm (measured 0.53 % -> 0.13 % of max F_x), and the normal force stays within 0.2 %
-    of that limit (finite-population scatter, no cell bias)."""
+    """Full-body forces at A, B, C: normal within 0.5 % of the FE's (measured 0.06 %), friction
+    within 6 % and, stricter, 4 % of the largest FE friction force (measured -0.32 %,
+    +3.04 %, +2.17 % at A, B, C: the law's meso-macro closure, 1.3-1.4 % in the per-node
+    sum, plus the resolved fn gradient; bilinear slip increments across the stick/slip faces
+    gave -1.8 %, +7.7 %, +2.2 %).  That floor does not move with the cell size; the cell
+    error itself shrinks: the friction force's distance to the one-asperity-per-cell limit
+    (h = 0.01 mm) falls from h = 0.3 to 0.05 mm (measured 0.77 % -> 0.077 % of max F_x), and
+    the normal force stays within 0.2 % of that limit (finite-population scatter, no cell
+    bias)."""
     fm, ff, mt = _zone_run(quick_fem, 0.1, "zone")
     assert fm.shape == ff.shape == (3, 3) and mt.shape == (3,)
     assert np.all(np.abs(fm[:, 2] / ff[:, 2] - 1) <= 5e-3)
     fx = np.abs(ff[:, 0]).max()
     assert np.all(np.abs(fm[:, 0] - ff[:, 0]) <= 0.06 * fx)
+    assert np.all(np.abs(fm[:, 0] - ff[:, 0]) <= 0.04 * fx)
     lim, _, _ = _zone_run(quick_fem, 0.01, "zone_limit")
     dist = {}
     for h in (0.3, 0.05):
@@ -263,6 +297,67 @@ def test_the_quick_scene_zone_force_matches_the_fe_force_at_a_b_c(quick_fem):
         dist[h] = np.abs(f[:, 0] - lim[:, 0]).max() / fx
         assert np.all(np.abs(f[:, 2] / lim[:, 2] - 1) <= 2e-3), h
     assert dist[0.05] < 0.5 * dist[0.3] and dist[0.3] < 1e-2, dist
+
+
+def test_the_quick_scene_zone_friction_follows_the_per_node_sum_over_the_whole_history(
+        quick_fem):
+    """The zone against the point localization of every contact node, summed with the FE's
+    tributary areas (× 2 for the half model), ``F_x,nodes(t) = 2 Σ_a A_a ft_x,a(t)``: the
+    same FE history under the FE's own nodal quadrature.  They differ only by the resolved
+    gradient of fn within the tributary areas: measured max_t |ΔF_x| = 2.0 % of max F_x
+    (at the stick/slip transient; 0.8 % in steady sliding); bilinear slip increments across
+    the stick/slip faces gave 7.0 % and F_x(A) = -1.5 % (pressing, where by symmetry
+    F_x ≈ 0: measured 0.02 %).  Asserted: 3 % over the whole history, 0.5 % at A, and the
+    normal force within 0.5 % of the FE's at every loaded step."""
+    out = quick_fem / "zone_nodes.h5"
+    run_stage("localize", QUICK, out, sets=["localize.mode=zone", "localize.all_nodes=true"],
+              upstream={"fem": quick_fem / "fem.h5", "nft": quick_fem / "nft.h5"}, quiet=True)
+    with h5py.File(out) as f, h5py.File(quick_fem / "fem.h5") as e:
+        fz = f["zone/force_meso_history"][()]
+        ffe = f["zone/force_fem_history"][()]
+        iA = int(f["zone/map_steps"][0])
+        cand = f["field/candidates"][()]
+        nodes = 2.0 * f["field/ft_meso"][()][:, :, 0] @ e["mesh/contact_area"][()][cand]
+    scale = np.abs(nodes).max()
+    assert np.abs(fz[:, 0] - nodes).max() <= 0.03 * scale
+    assert abs(fz[iA, 0]) <= 5e-3 * scale
+    loaded = ffe[:, 2] > 1e-3 * ffe[:, 2].max()
+    assert np.all(np.abs(fz[loaded, 2] / ffe[loaded, 2] - 1) <= 5e-3)
+
+
+def test_asperities_placed_at_the_contact_nodes_reproduce_each_nodes_point_localization(
+        quick_fem):
+    """The whole tile (900 asperities) at every touching node of the quick FE run, weight 1 on
+    that node, one cell per node: with the exact separation, each cell's ``Σq / L²`` equals
+    the point localization :func:`drive_node` of its node at every step (to 1e-12 of max |ft|):
+    the zone drive adds nothing but the positions."""
+    from meso_macro.artifacts import artifact_config
+    from meso_macro.localization.cells import Placement
+    from meso_macro.localization.faces import Interpolant
+    from meso_macro.localization.history import drive_node
+
+    with h5py.File(quick_fem / "fem.h5") as f:
+        fn, u = f["contact/fn"][()], f["contact/u"][()]
+    with h5py.File(quick_fem / "nft.h5") as f:
+        cfg = artifact_config(f)
+    s = surface_from_config(cfg, 0)
+    p = AsperityParams.from_config(cfg)
+    touch = np.flatnonzero((fn > 0).any(axis=0))
+    N, nt, T = s.z.size, touch.size, fn.shape[0]
+    z = np.tile(s.z, nt)
+    w = np.zeros((z.size, 4))
+    w[:, 0] = 1.0
+    ip = Interpolant(w, np.repeat(touch, N)[:, None] * np.ones((1, 4), np.int64),
+                     np.ones(z.size))
+    pl = Placement(np.zeros(z.size), np.zeros(z.size), z, np.full(z.size, 0.01),
+                   np.arange(nt + 1) * N, np.c_[np.arange(nt), np.zeros(nt, np.int64)],
+                   np.zeros(2), s.side, s.area / N, ip)
+    steps = np.arange(T)
+    res = drive_cells(pl, tile_relation(s, 0.01, p, fn.max()), fn, u, p, steps, exact=True)
+    cell_ft = res.cells[..., :2] / s.area                          # (T, nt, 2)
+    point_ft = np.stack([drive_node(s, p, fn[:, j], u[:, j], steps)[0] for j in touch], 1)
+    assert np.abs(point_ft).max() > 0.05
+    assert np.abs(cell_ft - point_ft).max() <= 1e-12 * np.abs(point_ft).max()
 
 
 def test_zone_and_patch_write_their_datasets_and_figures(quick_fem, tmp_path):
@@ -295,8 +390,14 @@ def test_zone_and_patch_write_their_datasets_and_figures(quick_fem, tmp_path):
 def test_patch_friction_converges_as_the_cell_shrinks_on_the_quick_fe_run(quick_fem):
     """Patch at the quick scene's node (0.97, 0) (the contact edge region, where fn has its
     largest gradient) against one asperity per cell (h = 0.01 mm): the largest |Δft_x(t)| /
-    max |ft_x| falls with h — measured 0.81 %, 0.16 %, 0.084 % at h = 0.3, 0.1, 0.075 mm,
-    observed order 1.6 (docs/accuracy.md: order 2.2 at (ii) on the paper scene)."""
+    max |ft_x| is small at every h and falls from the coarsest to the finest cells — measured
+    0.121 %, 0.057 %, 0.061 %, 0.012 % at h = 0.3, 0.1, 0.075, 0.02 mm.  With the slip
+    increments of the tributary nodes the cell error is no longer systematic: between 0.3 and
+    0.02 mm it scatters at the 0.1 % level of the 900 asperities' contact thresholds
+    (0.134 % at 0.15, 0.024 % at 0.06, 0.084 % at 0.05 mm), so it is bounded at every h and
+    its trend over the whole range is asserted (observed order 0.85 from 0.3 to 0.02 mm);
+    the bilinear slip increments measured 0.81 %, 0.16 %, 0.084 % at 0.3, 0.1, 0.075 mm
+    (docs/accuracy.md: the order at (ii) on the paper scene)."""
     from meso_macro.artifacts import artifact_config
     from meso_macro.localization.history import nearest_node
 
@@ -315,7 +416,7 @@ def test_patch_friction_converges_as_the_cell_shrinks_on_the_quick_fe_run(quick_
         return drive_cells(pl, tile, h["fn"], h["u"], p, [], exact=True).totals[:, 0]
 
     ref = ft(0.01)
-    hs = np.array([0.3, 0.1, 0.075])
+    hs = np.array([0.3, 0.1, 0.075, 0.02])
     err = np.array([np.abs(ft(c) - ref).max() for c in hs]) / np.abs(ref).max()
-    assert np.all(np.diff(err) < 0) and err[-1] < 2e-3, err
-    assert np.log(err[0] / err[-1]) / np.log(hs[0] / hs[-1]) >= 1.0, err
+    assert np.all(err < 2e-3) and err[-1] < 2e-4 and err[-1] < 0.25 * err[0], err
+    assert np.log(err[0] / err[-1]) / np.log(hs[0] / hs[-1]) >= 0.6, err

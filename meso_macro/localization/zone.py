@@ -4,7 +4,25 @@ Symbols (model.md §1, §5): asperity ``i`` of a :class:`~meso_macro.localizatio
 has height ``z_i``, tip radius ``beta_i`` and FE weights ``N_ia`` on the nodes ``a`` of its
 contact face.  At FE step ``t`` it reads
 
-    fn_i(t) = sum_a N_ia fn_a(t)          u_i(t) = sum_a N_ia u_a(t)   (u_y mirrored: sy_i)
+    fn_i(t) = sum_a N_ia fn_a(t)
+    Δu_i(t) = Δu_{b_i}(t)                          if fn_{b_i}(t) > 0
+            = sum_{a: fn_a > 0} N_ia Δu_a(t) / sum_{a: fn_a > 0} N_ia   otherwise
+
+(``Δu_a(t) = u_a(t) - u_a(t-1)``, ``u_y`` mirrored: ``sy_i``), where ``b_i`` is the
+*tributary node* of the asperity: the face corner with the largest ``N_ia``, whose quadrant of
+the face (area ``A/4 = int N_a dA`` on a parallelogram face) is the node's share of the FE's
+nodal contact quadrature.  The stress is interpolated because the FE's nodal stresses are
+bilinear-consistent (``int sum_a N_a fn_a dA = sum_a A_a fn_a``, the FE force) and its
+gradient is what ``patch`` and ``zone`` resolve.  The slip is not: the FE's contact law is
+evaluated at the nodes only, and across a face whose nodes straddle the stick/slip boundary
+``u`` jumps from the law's pre-slip (microns) to the plate's travel, so a bilinear ``Δu``
+would push almost every asperity of that face past its slip distance
+``c_i / k_i = τ π sqrt(beta δ) / (8 G*)`` and move the stick boundary by up to a face toward
+the stick node (on the quick scene's 0.5 mm faces: +7 % of the friction force in the
+stick/slip transient, −1.5 % while pressing, where symmetry gives 0).  Taking the tributary
+node's increment puts the boundary where the FE's quadrature puts it.  An asperity in the
+quadrant of a node that is open at ``t`` but in contact through the interpolated stress takes
+the shape-function mean of the face's touching nodes (not the open node's free-surface motion).
 
 Cell ``c`` (asperities ``I_c``) takes the mean stress of its active sites,
 ``fn_c(t) = mean_{i in I_c, fn_i > 0} fn_i(t)``, and its local separation is the tile's
@@ -12,16 +30,20 @@ inverse normal relation at that stress, ``d_c(t) = D(fn_c(t))``
 (:mod:`meso_macro.localization.separation`: the flat position at which the whole surface
 realization carries ``fn_c``; table lookup, polished to the exact root when ``exact``).
 Asperities with ``fn_i = 0`` are outside the FE contact zone: open.  Then each asperity takes
-the stick/slip step of :func:`meso_macro.meso.kernel.update` with its own
-``Δu_i = u_i(t) - u_i(t-1)`` and tip radius: ``δ_i = z_i - d_c``, ``k_i = 8 G* sqrt(beta_i δ_i)``,
+the stick/slip step of :func:`meso_macro.meso.kernel.update` with its own ``Δu_i`` and tip
+radius: ``δ_i = z_i - d_c``, ``k_i = 8 G* sqrt(beta_i δ_i)``,
 ``c_i = τ π beta_i δ_i``, trial ``q* = q + k Δu``, radial return to ``|q| <= c``.
 
 A uniform FE field gives every cell the point localization's ``d`` (exactly, with ``exact``):
-``patch`` then equals ``point``.  In a gradient, ``d`` is piecewise constant on the cells; as
-the cell side ``h -> 0`` the drive tends to the gradient-resolved limit ``d_i = D(fn_i)``, with
-an error of order ``h²`` where the field is smooth.  The zone's normal force
-``sum_i (4/3) E* sqrt(beta_i) δ_i^1.5`` equals the FE force up to that cell error and the
-finite-population scatter of the asperities (each full tile carries exactly its mean stress).
+``patch`` then equals ``point``.  Asperities all at the nodes (weight 1) reproduce the point
+localizations of those nodes; the zone on the quick scene follows the per-node sum
+``2 sum_a A_a ft_a(t)`` to 2 % of its maximum over the whole history (the resolved fn
+gradient within the tributary areas).  In a gradient, ``d`` is piecewise constant on the
+cells; as the cell side ``h -> 0`` the drive tends to the gradient-resolved limit
+``d_i = D(fn_i)``, with an error of order ``h²`` where the field is smooth.  The zone's
+normal force ``sum_i (4/3) E* sqrt(beta_i) δ_i^1.5`` equals the FE force up to that cell error
+and the finite-population scatter of the asperities (each full tile carries exactly its mean
+stress).
 """
 
 from __future__ import annotations
@@ -237,8 +259,9 @@ def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=Fal
     -----
     The algorithm is the module docstring's; one compiled loop over steps and cells
     (no Python loop over asperities).  ``u`` starts from 0 (the state at rest), as
-    :func:`meso_macro.meso.kernel.drive`.  Memory: O(N) state plus O(M N) maps; no (T, N)
-    array is formed.
+    :func:`meso_macro.meso.kernel.drive`; the nodal increments ``Δu`` (T, c, 2) are formed once
+    and each asperity takes its tributary node's (:func:`_slip_increment`).  Memory: O(N)
+    state plus O(M N) maps; no (T, N) array is formed.
     """
     fn = np.ascontiguousarray(fn, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
@@ -258,9 +281,10 @@ def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=Fal
     du = np.diff(u, axis=0, prepend=0.0)                    # nodal increments, u_{-1} = 0
     run(np.ascontiguousarray(pl.z), np.sqrt(pl.beta), np.ascontiguousarray(pl.beta),
         pl.cstart, np.ascontiguousarray(ip.weights), np.ascontiguousarray(ip.nodes),
-        ip.tributary(), np.ascontiguousarray(ip.sy, dtype=np.float64), fn, np.ascontiguousarray(du[..., 0]),
-        np.ascontiguousarray(du[..., 1]), (tile.zs, tile.sbs), tile.table, mat, mpos,
-        np.zeros((N, 2)), np.zeros(C), tot, cmap, dmap, smap)
+        ip.tributary(), np.ascontiguousarray(ip.sy, dtype=np.float64), fn,
+        np.ascontiguousarray(du[..., 0]), np.ascontiguousarray(du[..., 1]),
+        (tile.zs, tile.sbs), tile.table, mat, mpos, np.zeros((N, 2)), np.zeros(C), tot, cmap,
+        dmap, smap)
     return CellRun(tot, cmap, dmap, smap)
 
 

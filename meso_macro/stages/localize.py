@@ -14,7 +14,8 @@ loop-closure measure (attributes ``closure`` (steady sliding) and ``closure_hist
 
 ``localize.mode`` (:mod:`meso_macro.localization`): ``point`` is the above alone.  ``patch``
 adds ``patch/<name>/``: the surface's L x L asperities placed around the point's node, each
-driven by the FE fields interpolated at its position, one separation per cell.  ``zone`` adds
+driven by the FE stress interpolated at its position and the slip of its tributary node
+(:mod:`meso_macro.localization.zone`), one separation per cell.  ``zone`` adds
 ``zone/``: the surface tiled over the whole contact zone; ``zone/map_times`` (M) s,
 ``zone/force_meso`` and ``zone/force_fem`` (M, 3) N (full-body forces, as fem.h5's ``force``),
 the per-asperity state and the cell maps and profiles at those times.  This module reads and
