@@ -191,8 +191,9 @@ def markdown(res, fig):
          "The paper localizes one node's stress on the whole 1 x 1 mm surface and warns that "
          "the representative area must be small enough for the macroscale stress to be "
          "uniform across it.  `patch` resolves the gradient (each asperity at its own "
-         "position, FE fields interpolated with the contact faces' shape functions, one "
-         "separation per cell of ~100 asperities); `point` assumes uniformity.  Scene: paper "
+         "position, the FE stress interpolated with the contact faces' shape functions, the "
+         "slip increment of its tributary node, one separation per cell of ~100 "
+         "asperities); `point` assumes uniformity.  Scene: paper "
          "Rz 20 µm, press 0.45 mm, nodes (i)-(iii) at x = 0, 1.0, 1.8 mm; surface of side L "
          "at the paper's density (bench/representative_area.py).  ΔSr = (Sr_patch − Sr_point)"
          " / Sr_point; Δft = (ft_patch − ft_point) / |ft_point(C)| (x components).", ""]
@@ -231,9 +232,33 @@ def markdown(res, fig):
         L.append(f"| {r['cell']:g} | {r['n']} | {r['cells']} | "
                  + " | ".join(_pct(v) for v in r["ez"] + r["ex"]) + f" | {r['time_s']:.1f} s |")
     L.append("")
+    L.append("**Slip of the tributary node.** Each asperity takes the slip increment of the "
+             "face corner whose quadrant holds it (the FE's nodal contact quadrature: the law "
+             "is evaluated at the nodes, each over its tributary area), or, when that node is "
+             "open but the interpolated stress is not, the shape-function mean of the face's "
+             "touching nodes; the stress stays bilinear (its integral is the FE force).  A "
+             "bilinear slip increment across a face whose nodes straddle the stick/slip "
+             "boundary (the law's pre-slip of microns against the plate's travel) slides "
+             "almost the whole face, moving the stick boundary by up to a face toward the "
+             "stick node.  Measured before -> after the change, on the same FE runs: quick "
+             "scene (0.5 mm faces, `configs/quick.yaml`, h = 0.1 mm) Fx − Fx,FE at A, B, C = "
+             "−1.8 %, +7.7 %, +2.2 % -> −0.3 %, +3.0 %, +2.2 % of max Fx,FE, and the zone "
+             "against the per-node sum 2 Σ_a A_a ft_a(t) of the point localizations of every "
+             "contact node, max over the whole history, 7.0 % -> 2.0 % (what is left is the "
+             "resolved fn gradient within the tributary areas; the per-node sum itself is "
+             "within 1.4 % of the FE); paper scene (table above, h = 0.1 mm) Fx at A, B, C "
+             "−0.19 %, +1.11 %, +0.57 % -> −0.09 %, +0.25 %, +0.56 %.  In the patch study "
+             "above Sr and ft(C) do not move (steady sliding: every node slips); Δft at A and "
+             "B moves by at most 0.9 % of ft(C) at (i), 1.3 % at (ii) and 6 % at (iii), "
+             "where faces straddle the stick/slip boundary (Δft B at L = 0.25 mm: +15.2 % -> "
+             "+9.2 %); the recommendation is the same with either drive, and the cell order "
+             "of the patch at (ii) moves from 2.09 to 1.98.  (The previous version of this "
+             "section, (i) and (ii) L = 0.25 mm, came from an FE run of the law before "
+             "`fit.sliding: table`; the recommendation moved with the law, not the drive.)")
+    L.append("")
     L.append("Cell-size choice: cells of ~100 asperities (h = 0.1 mm at the paper's density, "
              "half the FE contact element) keep the cell error of the patch means below "
-             "0.13 % here and the zone forces within 0.1 % of the finest cells, at no cost: the "
+             "0.15 % here and the zone forces within 0.1 % of the finest cells, at no cost: the "
              "separation is a table lookup per cell (`D(fn_c)`), the work is per asperity.  "
              "Verification in tests/test_localization.py: a uniform FE field gives patch = "
              "point to 1e-11; a Hertz field p0 sqrt(1 - r²/a²) gives the Hertz force "
@@ -242,8 +267,15 @@ def markdown(res, fig):
              "zone's real contact area converges to the one-asperity-per-cell limit at order "
              "0.93 (0.48 %, 0.26 %, 0.13 % at h = 0.3, 0.15, 0.075 mm: the cells cut by the "
              "contact edge dominate); on the quick FE run the zone's normal force is within "
-             "0.5 % and its friction force within 6 % of the FE's (the law's own closure) at "
-             "A, B, C, and the patch friction converges at order 1.6 near the contact edge.")
+             "0.06 % and its friction force within 3.1 % of max Fx,FE (asserted 4 %: the "
+             "law's own closure plus the resolved gradient) at A, B, C, the zone follows the "
+             "per-node sum to 2.0 % over the whole history (asserted 3 %) and |Fx(A)| = 0.02 % "
+             "(asserted 0.5 %); a step slip field slides exactly the slipping nodes' "
+             "tributary asperities; the whole tile placed at each contact node reproduces "
+             "that node's point localization to 1e-12; and near the contact edge the patch "
+             "friction's cell error is at most 0.13 % for every h from 0.3 to 0.02 mm "
+             "(scattering at the level of the asperities' contact thresholds, 0.12 % -> "
+             "0.012 % from 0.3 to 0.02 mm).")
     L.append("")
     L.append(f"![representative area](accuracy/{fig.name})")
     L.append("")
