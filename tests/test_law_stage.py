@@ -111,13 +111,13 @@ def test_localize_all_nodes_stores_the_per_node_closure_of_the_last_fifth_of_sli
     assert np.allclose(clo[held], (num / den)[held], rtol=1e-12)
 
 
-def test_the_old_import_path_of_the_builders_redirects_to_the_stage():
-    """`from meso_macro.friction.laws import law_from_config` (callers not yet moved) gets the
-    stage's builders; the friction package itself defines none."""
+def test_the_friction_package_defines_no_artifact_or_config_builders():
+    """The builders that read fit artifacts and config defaults live in the stage
+    (:mod:`meso_macro.stages.law`); the friction package neither defines nor re-exports them
+    (a lazy redirect there would close an import cycle friction.laws -> stages.law)."""
     import meso_macro.friction.laws as laws
-    from meso_macro.stages import law as stage_law
 
-    from meso_macro.friction.laws import law_from_config as old_cfg, law_from_fit as old_fit
-
-    assert old_cfg is stage_law.law_from_config and old_fit is stage_law.law_from_fit
-    assert "law_from_fit" not in vars(laws) and "law_from_config" not in vars(laws)
+    for name in ("law_from_fit", "law_from_config"):
+        assert name not in vars(laws)
+        with pytest.raises(AttributeError):
+            getattr(laws, name)

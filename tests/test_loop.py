@@ -2,7 +2,7 @@
 
 nft -> fit -> fem -> localize -> plot.  The loop closes when the mesoscale friction stress
 under the FE history matches the FE's own macroscale friction stress at that node: in steady
-sliding the macro law gives T(fn) = tau (1 - exp(-b fn)) and the asperities tau Sr(fn), so the
+sliding the macro law gives its sliding stress T(fn) and the asperities tau Sr(fn), so the
 closure error is bounded by the fit's own steady-state misfit at that fn plus the realization
 spread of the NFT.
 """
@@ -60,18 +60,21 @@ def test_the_loop_closes_at_the_centre_within_the_fits_own_residual(loop):
 
 
 def test_the_fem_force_of_the_quick_loop_slides_at_the_macro_law_limit(loop):
-    """In gross sliding every touching node is on its limit surface, |ft_i| = T(fn_i) with
-    T(fn) = tau (1 - exp(-b fn)) (R = 1), and along +x, so the plate force is the sum of the
-    nodal contact forces A_i (ft_i, fn_i) (x2 for the half model) and
+    """In gross sliding every touching node is on its limit surface, |ft_i| = T(fn_i) (R = 1)
+    with T the fitted law's sliding stress (``fit.sliding``: the PCHIP table of the NFT's
+    tau Sr by default, tau (1 - exp(-b fn)) for ``exp``), and along +x, so the plate force is
+    the sum of the nodal contact forces A_i (ft_i, fn_i) (x2 for the half model) and
 
         Fx/Fz = sum_i A_i T(fn_i) / sum_i A_i fn_i,
 
-    with tau, b the fitted parameters of fit.h5.  The quick loop slides 1 mm, far past gross
-    sliding at the centre: the last step meets the limit to 1e-6 (backward Euler leaves
-    1 - R ~ 1/(r du), r ~ 2e3 /mm); T(fn)/fn decreasing, the limit lies between T(fn_max)/fn_max
-    and the small-load slope tau b."""
-    with h5py.File(loop / "fit.h5") as f:
-        tau, b = (float(f["params"].attrs[k]) for k in ("tau", "b"))
+    the law rebuilt from fit.h5.  The quick loop slides 1 mm, far past gross sliding at the
+    centre: the last step meets the limit to 1e-6 (backward Euler leaves 1 - R ~ 1/(r du),
+    r ~ 2e3 /mm).  The limit is the (A_i fn_i)-weighted mean of the nodes' T(fn_i)/fn_i, so it
+    lies strictly between their smallest and largest value (the law is pressure dependent:
+    T(fn)/fn falls as fn grows)."""
+    from meso_macro.stages.law import law_from_fit
+
+    law = law_from_fit(loop / "fit.h5")
     with h5py.File(loop / "fem.h5") as f:
         F = f["force"][-1]
         fn, ft, R = f["contact/fn"][-1], f["contact/ft"][-1], f["contact/R"][-1]
@@ -79,13 +82,15 @@ def test_the_fem_force_of_the_quick_loop_slides_at_the_macro_law_limit(loop):
         half = bool(f["mesh"].attrs["half"])
     touch = fn > 0
     assert touch.sum() >= 10 and np.all(R[touch] > 1 - 1e-6)
-    T = tau * -np.expm1(-b * fn)
+    T = law.parameters.strength(fn)
     np.testing.assert_allclose(np.hypot(ft[:, 0], ft[:, 1])[touch], T[touch], rtol=1e-6)
     sym = 2.0 if half else 1.0
     np.testing.assert_allclose(F[[0, 2]], sym * np.array([A @ ft[:, 0], A @ fn]), rtol=1e-9)
     limit = (A @ T) / (A @ fn)
     assert F[0] / F[2] == pytest.approx(limit, rel=1e-6)
-    assert T.max() / fn.max() < limit < tau * b        # T(fn)/fn falls from tau b as fn grows
+    ratio = T[touch] / fn[touch]
+    assert ratio.min() < limit < ratio.max()
+    assert ratio[np.argmax(fn[touch])] == pytest.approx(ratio.min())   # T(fn)/fn falls with fn
 
 
 def _datasets(path):
