@@ -1,7 +1,7 @@
 """Hertz/Mindlin asperities on a rigid flat: closed forms and totals over the apparent area.
 
-Symbols (model.md §1): ``E, nu`` rubber modulus and Poisson's ratio, ``beta`` the shared tip
-radius, ``tau`` the interfacial shear strength, ``Aa = L*L`` the apparent area, ``z`` (N,)
+Symbols (model.md §1): ``E, nu`` rubber modulus and Poisson's ratio, ``beta`` the tip radius
+(shared by every asperity, or ``beta_i`` per asperity for a measured surface), ``tau`` the interfacial shear strength, ``Aa = L*L`` the apparent area, ``z`` (N,)
 asperity heights about their mean plane, ``d`` the distance from that plane to the flat and
 ``delta = z - d`` the compressions.  Units: mm, N, MPa (= N/mm^2).
 """
@@ -9,7 +9,7 @@ asperity heights about their mean plane, ``d`` the distance from that plane to t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -59,13 +59,20 @@ class AsperityParams:
     tau : float
         Shear strength of the real contact, MPa.
     area : float
-        Apparent area ``Aa = L^2``, mm^2.
+        Apparent area ``Aa``, mm^2 (``L^2`` for the lattice, ``Lx Ly`` for a height map).
+    betas : ndarray, shape (N,), or None
+        Per-asperity tip radii ``beta_i``, mm; None: every asperity has ``beta``.  Build with
+        :meth:`with_radii`, which keeps None when all radii are equal (then ``beta`` is that
+        radius), so a uniform surface runs the scalar code bit for bit.  With ``betas`` set,
+        ``beta`` is their mean (for reports only).
 
     Notes
     -----
-    Derived coefficients used by the kernels (all per apparent area):
+    Derived coefficients used by the kernels (all per apparent area), uniform ``beta``:
     ``coef_w = (4/3) E* sqrt(beta) / Aa`` so that ``fn = coef_w * sum(delta^1.5)``, and
-    ``d fn / d d = -(3/2) coef_w * sum(delta^0.5) = -kn``.
+    ``d fn / d d = -(3/2) coef_w * sum(delta^0.5) = -kn``.  Per-asperity ``beta_i``:
+    ``coef_w = (4/3) E* / Aa`` and the sums carry the weights ``w_i = sqrt(beta_i)``
+    (:attr:`root_beta`): ``fn = coef_w * sum(w_i delta_i^1.5)``.
     """
 
     beta: float
@@ -73,6 +80,7 @@ class AsperityParams:
     G_star: float
     tau: float
     area: float
+    betas: np.ndarray | None = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
         for name in ("beta", "E_star", "G_star", "area"):
@@ -82,6 +90,38 @@ class AsperityParams:
         if not (math.isfinite(self.tau) and self.tau >= 0.0):
             raise InputError(f"{self.tau!r} must be a finite number >= 0 (MPa)",
                              key="material.tau")
+        if self.betas is not None:
+            b = np.ascontiguousarray(self.betas, dtype=np.float64)
+            if b.ndim != 1 or b.size == 0 or not np.all(np.isfinite(b) & (b > 0.0)):
+                raise InputError("per-asperity tip radii must be a non-empty (N,) array of "
+                                 "finite numbers > 0 (mm)", key="surface.beta")
+            object.__setattr__(self, "betas", b)
+
+    def with_radii(self, radii) -> "AsperityParams":
+        """These parameters with per-asperity tip radii ``radii`` (N,) mm (None: unchanged).
+
+        All radii equal to one value ``b``: the uniform record with ``beta = b`` and
+        ``betas = None`` (the scalar kernels, bit for bit).  Otherwise ``betas = radii`` and
+        ``beta = mean(radii)``.
+        """
+        if radii is None:
+            return self
+        b = np.ascontiguousarray(radii, dtype=np.float64).reshape(-1)
+        if b.size and np.all(b == b[0]):
+            return replace(self, beta=float(b[0]), betas=None)
+        return replace(self, beta=float(np.mean(b)) if b.size else self.beta, betas=b)
+
+    def radii(self, mask=None):
+        """Per-asperity radii (of the asperities selected by ``mask``), or None if uniform."""
+        if self.betas is None:
+            return None
+        return self.betas if mask is None else self.betas[mask]
+
+    @property
+    def root_beta(self):
+        """The weights of the normal sums: ``sqrt(beta_i)`` (N,), or the float ``sqrt(beta)``
+        (uniform: already folded into :attr:`coef_w`)."""
+        return math.sqrt(self.beta) if self.betas is None else np.sqrt(self.betas)
 
     @classmethod
     def from_material(cls, E: float, nu: float, beta: float, tau: float,
@@ -97,9 +137,21 @@ class AsperityParams:
         s, m = cfg["surface"], cfg["material"]
         return cls.from_material(m["E"], m["nu"], s["beta"], m["tau"], s["side"])
 
+    @classmethod
+    def for_surface(cls, cfg: dict, surface) -> "AsperityParams":
+        """The parameters of one surface realization: the config's material, the surface's
+        apparent area and its per-asperity tip radii (:class:`~.surface.Surface`)."""
+        p = cls.from_config(cfg)
+        if surface.area != p.area:
+            p = replace(p, area=float(surface.area))
+        return p.with_radii(surface.beta)
+
     @property
     def coef_w(self) -> float:
-        """``(4/3) E* sqrt(beta) / Aa``: ``fn = coef_w * sum(delta_+^1.5)``, MPa/mm^1.5."""
+        """``(4/3) E* sqrt(beta) / Aa``: ``fn = coef_w * sum(delta_+^1.5)``, MPa/mm^1.5
+        (per-asperity radii: ``(4/3) E* / Aa``, the ``sqrt(beta_i)`` go into the sum)."""
+        if self.betas is not None:
+            return 4.0 / 3.0 * self.E_star / self.area
         return 4.0 / 3.0 * self.E_star * math.sqrt(self.beta) / self.area
 
     def as_tuple(self) -> tuple[float, float, float, float, float]:
@@ -117,7 +169,7 @@ class Hertz(NamedTuple):
     c: np.ndarray   #: sliding limit tau*A, N
 
 
-def hertz(delta, p: AsperityParams) -> Hertz:
+def hertz(delta, p: AsperityParams, beta=None) -> Hertz:
     """Hertz/Mindlin closed forms of each asperity at compression ``delta``.
 
     Parameters
@@ -125,6 +177,8 @@ def hertz(delta, p: AsperityParams) -> Hertz:
     delta : array_like, shape (N,)
         Compressions ``z_i - d``, mm; ``delta <= 0`` means out of contact.
     p : AsperityParams
+    beta : ndarray, shape (N,), optional
+        Tip radii of these asperities, mm; None: ``p.beta`` for all.
 
     Returns
     -------
@@ -140,15 +194,18 @@ def hertz(delta, p: AsperityParams) -> Hertz:
         k = 8 G* a                     c = tau A
     """
     dp = np.maximum(np.asarray(delta, dtype=float), 0.0)
-    a = np.sqrt(p.beta * dp)
-    A = math.pi * p.beta * dp
-    w = 4.0 / 3.0 * p.E_star * math.sqrt(p.beta) * dp * np.sqrt(dp)
+    b = p.beta if beta is None else np.asarray(beta, dtype=float)
+    a = np.sqrt(b * dp)
+    A = math.pi * b * dp
+    w = 4.0 / 3.0 * p.E_star * (math.sqrt(b) if beta is None else np.sqrt(b)) * dp * np.sqrt(dp)
     k = 8.0 * p.G_star * a
     return Hertz(a, A, w, k, p.tau * A)
 
 
-def slip_onset(delta, p: AsperityParams) -> np.ndarray:
+def slip_onset(delta, p: AsperityParams, beta=None) -> np.ndarray:
     """Tangential displacement at which an asperity starts to slide, mm.
+
+    ``beta``: tip radii (shape of ``delta``) of these asperities, mm; None: ``p.beta``.
 
     Notes
     -----
@@ -156,7 +213,8 @@ def slip_onset(delta, p: AsperityParams) -> np.ndarray:
     monotone in ``delta``; zero out of contact.
     """
     dp = np.maximum(np.asarray(delta, dtype=float), 0.0)
-    return math.pi * p.tau * np.sqrt(p.beta * dp) / (8.0 * p.G_star)
+    b = p.beta if beta is None else np.asarray(beta, dtype=float)
+    return math.pi * p.tau * np.sqrt(b * dp) / (8.0 * p.G_star)
 
 
 class Totals(NamedTuple):
@@ -194,7 +252,7 @@ def totals(z, d: float, p: AsperityParams) -> Totals:
     delta = np.asarray(z, dtype=float) - float(d)
     on = delta > 0.0
     dl = delta[on]
-    h = hertz(dl, p)
+    h = hertz(dl, p, p.radii(on))
     return Totals(float(h.w.sum() / p.area), float(h.A.sum() / p.area),
                   float(2.0 * p.E_star * h.a.sum() / p.area), float(h.k.sum() / p.area),
                   int(on.sum()))

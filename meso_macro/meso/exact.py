@@ -28,7 +28,8 @@ class ExactPath(NamedTuple):
 def _contacts(z, d, p):
     """``(k, c, A)`` of the touching asperities, each shape (N_c,)."""
     delta = np.asarray(z, dtype=float) - float(d)
-    h = hertz(delta[delta > 0.0], p)
+    on = delta > 0.0
+    h = hertz(delta[on], p, p.radii(on))
     return h.k, h.c, h.A
 
 

@@ -11,6 +11,11 @@ Two numba variants of the driver exist, defined as *separate* Python functions s
 ``cache=True`` entries do not collide (environment.md): ``_path_serial`` and
 ``_path_parallel`` (``prange`` over asperity blocks).  :func:`use_parallel` picks one from N
 and the thread count.  Both give bit-identical results.
+
+The tip radius ``beta`` (and ``tpb = tau pi beta``) reaches the compiled code either as one
+float (every asperity alike: the paper's lattice) or as (N,) arrays ``beta_i`` (a measured
+surface); :mod:`.broadcast` compiles both from the same source, the float one with exactly the
+scalar arithmetic.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ from numba import njit, prange
 
 from ..errors import InputError
 from .asperities import AsperityParams
+from .broadcast import at, gather, kernel_arg, take, unit_or, weighted
 from .normal import solve_d, solve_d_path
 
 #: Below this many asperities the serial sweep is used (a prange region costs ~10 us and
@@ -43,8 +49,10 @@ _FM = {"reassoc", "nsz", "contract"}   # vectorised reductions and FMA: round-of
 def _steps(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc):
     """Steps ``t0 <= t < t1`` of the stick/slip law for one block, structure of arrays.
 
-    ``qx, qy, zb`` (B,) are the block's state and heights; ``acc[t - t0]`` receives
-    ``(sum q_x, sum q_y, sum delta_+)``.  Branch-free (selects) so that LLVM vectorises it.
+    ``qx, qy, zb`` (B,) are the block's state and heights, ``beta, tpb`` its tip radii and
+    ``tau pi beta`` (floats, or (B,) arrays); ``acc[t - t0]`` receives
+    ``(sum q_x, sum q_y, sum beta_i delta_+)`` (the ``beta`` of a float is applied by the
+    caller).  Branch-free (selects) so that LLVM vectorises it.
     """
     n = zb.shape[0]
     for t in range(t0, t1):
@@ -58,8 +66,8 @@ def _steps(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc):
             dl = zb[i] - dt
             on = dl > 0.0
             dp = max(dl, 0.0)                      # delta_+
-            k = g8 * math.sqrt(beta * dp)          # k = 8 G* a,  a = sqrt(beta delta)
-            c = tpb * dp                           # c = tau A = tau pi beta delta
+            k = g8 * math.sqrt(at(beta, i) * dp)   # k = 8 G* a,  a = sqrt(beta delta)
+            c = at(tpb, i) * dp                    # c = tau A = tau pi beta delta
             ax = qx[i] + k * dux                   # trial  q* = q + k du
             ay = qy[i] + k * duy
             ax = ax if on else 0.0                 # out of contact: released
@@ -72,7 +80,7 @@ def _steps(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc):
             qy[i] = ay
             sx += ax
             sy += ay
-            sd += dp
+            sd += weighted(beta, i, dp)
         acc[t - t0, 0] = sx
         acc[t - t0, 1] = sy
         acc[t - t0, 2] = sd
@@ -111,8 +119,8 @@ def _steps_sorted(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc):
         sd = 0.0
         for i in range(m):
             dl = zb[i] - dt                        # delta > 0 on the prefix
-            k = g8 * math.sqrt(beta * dl)
-            c = tpb * dl
+            k = g8 * math.sqrt(at(beta, i) * dl)
+            c = at(tpb, i) * dl
             ax = qx[i] + k * dux
             ay = qy[i] + k * duy
             n2 = ax * ax + ay * ay
@@ -123,7 +131,7 @@ def _steps_sorted(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc):
             qy[i] = ay
             sx += ax
             sy += ay
-            sd += dl
+            sd += weighted(beta, i, dl)
         acc[t - t0, 0] = sx
         acc[t - t0, 1] = sy
         acc[t - t0, 2] = sd
@@ -135,7 +143,7 @@ def _block(q, z, d, du, t0, t1, i0, i1, beta, g8, tpb, acc):
 
     For segments of at least ``SORT_MIN_STEPS`` steps the block is first permuted to
     decreasing height (an O(B log B) sort amortised over the steps) so that each step visits
-    only the touching prefix (:func:`_steps_sorted`).
+    only the touching prefix (:func:`_steps_sorted`); per-asperity ``beta, tpb`` follow.
     """
     m = i1 - i0
     qx = np.empty(m)
@@ -148,7 +156,8 @@ def _block(q, z, d, du, t0, t1, i0, i1, beta, g8, tpb, acc):
             zb[j] = z[i]
             qx[j] = q[i, 0]
             qy[j] = q[i, 1]
-        _steps_sorted(qx, qy, zb, d, du, t0, t1, beta, g8, tpb, acc)
+        _steps_sorted(qx, qy, zb, d, du, t0, t1, gather(beta, i0, perm), g8,
+                      gather(tpb, i0, perm), acc)
         for j in range(m):
             i = i0 + perm[j]
             q[i, 0] = qx[j]
@@ -157,7 +166,8 @@ def _block(q, z, d, du, t0, t1, i0, i1, beta, g8, tpb, acc):
         for i in range(m):
             qx[i] = q[i0 + i, 0]
             qy[i] = q[i0 + i, 1]
-        _steps(qx, qy, z[i0:i1], d, du, t0, t1, beta, g8, tpb, acc)
+        _steps(qx, qy, z[i0:i1], d, du, t0, t1, take(beta, i0, i1), g8, take(tpb, i0, i1),
+               acc)
         for i in range(m):
             q[i0 + i, 0] = qx[i]
             q[i0 + i, 1] = qy[i]
@@ -185,7 +195,7 @@ def _path_serial(q, z, d, du, beta, g8, tpb, area, ft, sr):
     nb = (n + BLOCK - 1) // BLOCK
     T = d.shape[0]
     acc = np.empty((nb, min(SEG, T), 3))
-    pib = math.pi * beta / area
+    pib = math.pi * unit_or(beta) / area
     for t0 in range(0, T, SEG):
         t1 = min(t0 + SEG, T)
         for b in range(nb):
@@ -200,7 +210,7 @@ def _path_parallel(q, z, d, du, beta, g8, tpb, area, ft, sr):
     nb = (n + BLOCK - 1) // BLOCK
     T = d.shape[0]
     acc = np.empty((nb, min(SEG, T), 3))
-    pib = math.pi * beta / area
+    pib = math.pi * unit_or(beta) / area
     for t0 in range(0, T, SEG):
         t1 = min(t0 + SEG, T)
         for b in prange(nb):
@@ -214,9 +224,15 @@ def use_parallel(n: int) -> bool:
     return n >= PARALLEL_MIN_N and numba.get_num_threads() > 1
 
 
-def _coeffs(p: AsperityParams) -> tuple[float, float, float]:
-    """``(beta, 8 G*, tau pi beta)``: the per-asperity constants of the sweep."""
-    return p.beta, 8.0 * p.G_star, p.tau * math.pi * p.beta
+def _coeffs(p: AsperityParams, n: int):
+    """``(beta, 8 G*, tau pi beta)``: the per-asperity constants of the sweep (``beta`` and
+    ``tau pi beta`` floats for a uniform tip radius, (n,) arrays for ``p.betas``)."""
+    if p.betas is None:
+        return p.beta, 8.0 * p.G_star, p.tau * math.pi * p.beta
+    if p.betas.size != n:
+        raise InputError(f"{p.betas.size} tip radii for {n} asperities", key="surface.beta")
+    b = kernel_arg(p.betas)
+    return b, 8.0 * p.G_star, p.tau * math.pi * b
 
 
 def _check_state(q, z):
@@ -266,12 +282,13 @@ def update(q, z, d: float, du, p: AsperityParams, parallel: bool | None = None):
     For each asperity ``i`` (model.md §1), with ``delta_i = z_i - d``:
 
     1. out of contact, ``delta_i <= 0``: ``q_i = 0`` (the force is released; no memory);
-    2. trial: ``k_i = 8 G* sqrt(beta delta_i)`` at the *new* ``delta_i``,
+    2. trial: ``k_i = 8 G* sqrt(beta_i delta_i)`` at the *new* ``delta_i``,
        ``q_i* = q_i + k_i du``;
-    3. check: ``c_i = tau A_i = tau pi beta delta_i``; stick iff ``|q_i*| <= c_i``;
+    3. check: ``c_i = tau A_i = tau pi beta_i delta_i``; stick iff ``|q_i*| <= c_i``;
     4. correct (slide): ``q_i = c_i q_i* / |q_i*|`` (radial return to the circle).
 
-    Then ``ft = sum_i q_i / Aa`` (2,), ``Sr = sum_i A_i / Aa``.  The force on the rubber points
+    Then ``ft = sum_i q_i / Aa`` (2,), ``Sr = sum_i A_i / Aa`` (``beta_i = beta`` or the
+    per-asperity radii of ``p.betas``).  The force on the rubber points
     along the elastic part of ``u`` (the flat drags the rubber).  The check compares
     ``|q*|^2`` with ``c^2``.  Cost: one pass over ``z`` (8 B)
     and ``q`` (16 B read, 16 B written) per asperity.  This is :func:`path` with T = 1.
@@ -365,7 +382,7 @@ def path(q, z, d, du, p: AsperityParams, parallel: bool | None = None):
     sr = np.empty(d.size)
     par = use_parallel(z.size) if parallel is None else bool(parallel)
     run = _path_parallel if par else _path_serial
-    beta, g8, tpb = _coeffs(p)
+    beta, g8, tpb = _coeffs(p, z.size)
     run(q, z, d, du, beta, g8, tpb, p.area, ft, sr)
     return ft, sr
 

@@ -1,7 +1,8 @@
 """The normal solve: the flat position ``d`` at which the surface carries a target ``fn``.
 
-``fn(d) = coef_w * sum_i (z_i - d)_+^(3/2)`` with ``coef_w = (4/3) E* sqrt(beta) / Aa`` is
-continuous, monotone decreasing and convex in ``d`` (strictly so while anything touches), so a
+``fn(d) = coef_w * sum_i w_i (z_i - d)_+^(3/2)`` with ``coef_w = (4/3) E* sqrt(beta) / Aa`` and
+``w_i = 1`` (uniform tip radius), or ``coef_w = (4/3) E* / Aa`` and ``w_i = sqrt(beta_i)``
+(per-asperity radii; :mod:`.broadcast` compiles both from one source), is continuous, monotone decreasing and convex in ``d`` (strictly so while anything touches), so a
 bracketed Newton iteration started on the loaded side converges monotonically and
 quadratically; bisection is the safeguard against round-off.
 """
@@ -15,6 +16,7 @@ from numba import njit
 
 from ..errors import InputError, NumericalError
 from .asperities import AsperityParams
+from .broadcast import kernel_arg, weighted
 
 #: Relative residual |fn(d) - target| / target the iteration aims for.
 RTOL = 1e-13
@@ -24,16 +26,17 @@ MAX_ITER = 200
 
 
 @njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract"})
-def _sums(z, d):
-    """``(sum delta_+^1.5, sum delta_+^0.5)`` over ``z`` (N,) at ``d``: one branch-free pass
-    (the reductions may be reassociated: vectorised, round-off only)."""
+def _sums(z, d, rb):
+    """``(sum w_i delta_+^1.5, sum w_i delta_+^0.5)`` over ``z`` (N,) at ``d``: one
+    branch-free pass (the reductions may be reassociated: vectorised, round-off only).
+    ``rb``: the weights ``w_i = sqrt(beta_i)`` (N,), or a float for ``w_i = 1``."""
     s15 = 0.0
     s05 = 0.0
     for i in range(z.shape[0]):
         dl = max(z[i] - d, 0.0)
         r = math.sqrt(dl)
-        s15 += dl * r
-        s05 += r
+        s15 += weighted(rb, i, dl * r)
+        s05 += weighted(rb, i, r)
     return s15, s05
 
 
@@ -47,16 +50,17 @@ def _zmax(z):
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_d(z, target, coef, rtol, max_iter, zmax, d0):
-    """Bracketed safeguarded Newton for ``coef * sum (z - d)_+^1.5 = target > 0``.
+def _solve_d(z, rb, target, coef, cw, zmax, d0, rtol, max_iter):
+    """Bracketed safeguarded Newton for ``coef * sum w_i (z_i - d)_+^1.5 = target > 0``.
 
-    ``d0``: warm start (NaN: none).  Returns ``(d, relative residual, iterations)``.
+    ``rb``: weights (see :func:`_sums`); ``cw = (coef min w, coef max w)`` (both ``coef`` if
+    uniform); ``d0``: warm start (NaN: none).  Returns ``(d, relative residual, iterations)``.
     """
     n = z.shape[0]
     # One asperity at zmax carrying everything: fn(lo) >= target.  All N at zmax: fn(hi) <= target.
-    d1 = (target / coef) ** (2.0 / 3.0)
+    d1 = (target / cw[0]) ** (2.0 / 3.0)
     lo = zmax - d1
-    hi = zmax - d1 * float(n) ** (-2.0 / 3.0)
+    hi = zmax - (target / cw[1]) ** (2.0 / 3.0) * float(n) ** (-2.0 / 3.0)
     t23 = target ** (2.0 / 3.0)
     d = lo
     if lo < d0 < hi:
@@ -65,7 +69,7 @@ def _solve_d(z, target, coef, rtol, max_iter, zmax, d0):
     best_r = np.inf
     it = 0
     for it in range(1, max_iter + 1):
-        s15, s05 = _sums(z, d)
+        s15, s05 = _sums(z, d, rb)
         r = coef * s15 - target
         rel = abs(r) / target
         if rel < best_r:
@@ -94,7 +98,7 @@ def _solve_d(z, target, coef, rtol, max_iter, zmax, d0):
 
 
 @njit(cache=True, error_model="numpy")
-def _solve_path(z, fn, coef, rtol, max_iter, d_out, rel_out):
+def _solve_path(z, rb, fn, coef, cw, rtol, max_iter, d_out, rel_out):
     zmax = _zmax(z)
     d0 = np.nan
     for t in range(fn.shape[0]):
@@ -102,7 +106,7 @@ def _solve_path(z, fn, coef, rtol, max_iter, d_out, rel_out):
             d_out[t] = zmax
             rel_out[t] = 0.0
             continue
-        d, rel, _ = _solve_d(z, fn[t], coef, rtol, max_iter, zmax, d0)
+        d, rel, _ = _solve_d(z, rb, fn[t], coef, cw, zmax, d0, rtol, max_iter)
         d_out[t] = d
         rel_out[t] = rel
         d0 = d
@@ -115,6 +119,17 @@ def _check_z(z):
     if not np.all(np.isfinite(z)):
         raise InputError("heights must be finite numbers (mm)", key="z")
     return z
+
+
+def weights(p: AsperityParams, n: int):
+    """``(rb, (coef min w, coef max w))``: the normal sums' weights of ``p`` for ``n``
+    asperities (a float when the tip radius is uniform) and the bracket coefficients."""
+    rb = kernel_arg(p.root_beta)
+    if isinstance(rb, float):
+        return rb, (p.coef_w, p.coef_w)
+    if rb.size != n:
+        raise InputError(f"{rb.size} tip radii for {n} asperities", key="surface.beta")
+    return rb, (p.coef_w * float(rb.min()), p.coef_w * float(rb.max()))
 
 
 def solve_d(z, fn: float, p: AsperityParams, rtol: float = RTOL,
@@ -149,12 +164,14 @@ def solve_d(z, fn: float, p: AsperityParams, rtol: float = RTOL,
 
     Notes
     -----
-    With ``C = (4/3) E* sqrt(beta) / Aa`` and ``S_p(d) = sum_i (z_i - d)_+^p``:
+    With ``C = (4/3) E* sqrt(beta) / Aa`` and ``S_p(d) = sum_i w_i (z_i - d)_+^p`` (``w_i = 1``;
+    per-asperity radii: ``C = (4/3) E* / Aa``, ``w_i = sqrt(beta_i)``):
     ``f(d) = C S_1.5(d)`` and ``f'(d) = -(3/2) C S_0.5(d) = -kn``.
 
-    1. Bracket: ``d1 = (fn / C)^(2/3)`` is the compression of a single asperity carrying
-       everything, so ``lo = max z - d1`` has ``f(lo) >= fn`` and
-       ``hi = max z - d1 N^(-2/3)`` (all N asperities at ``max z``) has ``f(hi) <= fn``.
+    1. Bracket: ``d1 = (fn / (C min w))^(2/3)`` bounds the compression of a single asperity
+       carrying everything, so ``lo = max z - d1`` has ``f(lo) >= fn`` and
+       ``hi = max z - (fn / (C max w))^(2/3) N^(-2/3)`` (all N asperities at ``max z``) has
+       ``f(hi) <= fn``.
     2. Newton on ``g(d) = f(d)^(2/3)`` (``= C^(2/3) ||(z - d)_+||_1.5``: convex, decreasing
        and exactly linear while one asperity touches), from ``lo`` or the warm start:
        ``d <- d + (g(d) - fn^(2/3)) / (-g'(d))`` with ``-g' = (2/3) f^(-1/3) kn``.  Started
@@ -174,7 +191,8 @@ def solve_d(z, fn: float, p: AsperityParams, rtol: float = RTOL,
     if fn <= 0.0:
         return zmax
     d0 = np.nan if d0 is None else float(d0)
-    d, rel, it = _solve_d(z, fn, p.coef_w, float(rtol), MAX_ITER, zmax, d0)
+    rb, cw = weights(p, z.size)
+    d, rel, it = _solve_d(z, rb, fn, p.coef_w, cw, zmax, d0, float(rtol), MAX_ITER)
     if not math.isfinite(rel) or rel > RTOL_FAIL:
         raise NumericalError(f"normal solve: fn = {fn:g} MPa reached only a relative residual "
                              f"{rel:.3g} after {it} iterations")
@@ -182,8 +200,9 @@ def solve_d(z, fn: float, p: AsperityParams, rtol: float = RTOL,
 
 
 def normal_stress(z, d: float, p: AsperityParams) -> float:
-    """``fn(d) = (4/3) E* sqrt(beta) sum (z_i - d)_+^1.5 / Aa``, MPa (the solve's function)."""
-    s15, _ = _sums(np.ascontiguousarray(z, dtype=np.float64), float(d))
+    """``fn(d) = (4/3) E* sum sqrt(beta_i) (z_i - d)_+^1.5 / Aa``, MPa (the solve's function)."""
+    z = np.ascontiguousarray(z, dtype=np.float64)
+    s15, _ = _sums(z, float(d), weights(p, z.size)[0])
     return p.coef_w * s15
 
 
@@ -204,7 +223,8 @@ def solve_d_path(z, fn, p: AsperityParams, rtol: float = RTOL) -> np.ndarray:
         raise InputError("normal stress history must be finite (MPa)", key="fn")
     d = np.empty(fn.size)
     rel = np.empty(fn.size)
-    _solve_path(z, fn, p.coef_w, float(rtol), MAX_ITER, d, rel)
+    rb, cw = weights(p, z.size)
+    _solve_path(z, rb, fn, p.coef_w, cw, float(rtol), MAX_ITER, d, rel)
     bad = np.flatnonzero(~(rel <= RTOL_FAIL))
     if bad.size:
         t = int(bad[0])
