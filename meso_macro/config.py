@@ -71,6 +71,42 @@ SCHEMA: dict[str, dict] = {
         "n": _i(100, "-", "lattice side: N = n*n asperities", 1, 5000),
         "side": _f(1.0, "mm", "side L of the apparent area Aa = L*L", 0.0, 1000.0, lo_open=True),
         "seed": _i(0, "-", "seed of numpy's Generator; realization k uses (seed, k)", 0, 2**63 - 1),
+        "source": Key("gaussian", "choice", "-", "gaussian: i.i.d. heights on the n x n lattice, "
+                      "one tip radius beta; self_affine: summits of a fourier_synthesis map "
+                      "(n x n pixels over side^2, sigma = rz/6); file: summits of the scan "
+                      "surface.file (one realization)",
+                      choices=("gaussian", "self_affine", "file")),
+        "file": Key(None, "path", "-", "height map to read (source: file) through "
+                    "SurfaceTopography: x3p, datx, MetroPro, sur, opd, plu, di, al3d, frt, npy, "
+                    "xyz, ...; relative paths are relative to the config file"),
+        "file_lx": Key(None, "float_or_null", "mm", "physical size along x, used only if the "
+                       "file has none", lo=0.0, lo_open=True),
+        "file_ly": Key(None, "float_or_null", "mm", "physical size along y, used only if the "
+                       "file has none", lo=0.0, lo_open=True),
+        "file_unit": Key("auto", "choice", "-", "height/length unit, used only if the file has "
+                         "none", choices=("auto", "m", "mm", "um", "nm")),
+        "detrend": Key("plane", "choice", "-", "levelling of a scan (source: file) by least "
+                       "squares: none, height (mean), plane (tilt), curvature (quadratic); "
+                       "recorded in surface/repairs", choices=("none", "height", "plane",
+                                                               "curvature")),
+        "missing": Key("fill", "choice", "-", "missing (masked) points of a scan: fill "
+                       "(harmonic interpolation, no summit touches them) or refuse (exit 2); "
+                       "never read as height zero", choices=("fill", "refuse")),
+        "spikes": _f(10.0, "-", "a scan's points beyond this many robust standard deviations "
+                     "(1.4826 MAD) of the levelled heights are spikes, treated as missing; 0: "
+                     "off", 0.0, 1e6),
+        "lowpass": _f(0.0, "mm", "Gaussian low-pass of the height map before the summit search, "
+                      "transfer 1/2 at this wavelength; 0: off", 0.0, 1e6),
+        "hurst": _f(0.8, "-", "Hurst exponent H of the self_affine PSD C(q) ~ q^(-2-2H)",
+                    0.0, 1.0, lo_open=True, hi_open=True),
+        "rms_slope": Key(None, "float_or_null", "-", "self_affine: rescale to this rms slope "
+                         "instead of the rms height rz/6", lo=0.0, lo_open=True),
+        "short_cutoff": Key(None, "float_or_null", "mm", "self_affine: short-wavelength cutoff; "
+                            "null: 16 pixels (side/n); below 16 pixels a warning "
+                            "(under-resolved)", lo=0.0, lo_open=True),
+        "long_cutoff": Key(None, "float_or_null", "mm", "self_affine: long-wavelength cutoff "
+                           "(PSD flat below q = 2 pi/long_cutoff); null: none", lo=0.0,
+                           lo_open=True),
     },
     "material": {
         "E": _f(1.5, "MPa", "Young's modulus of the rubber (paper's PDMS)", 0.0, 1e6, lo_open=True),
@@ -217,7 +253,7 @@ def _type_name(k: Key) -> str:
             "str": "a string", "choice": "one of " + ", ".join(map(str, k.choices)),
             "floats": "a list of numbers", "points": "a mapping NAME: [x, y]",
             "times": "auto or a list [t_A, t_B, t_C]",
-            "float_or_null": "a number or null"}[k.kind]
+            "float_or_null": "a number or null", "path": "a file path or null"}[k.kind]
 
 
 def _range_text(k: Key) -> str:
@@ -268,6 +304,10 @@ def check_value(v, k: Key, where=None, key=None):
             return None
         return _check_number(v, Key(None, "float", k.unit, "", k.lo, k.hi, k.lo_open,
                                     k.hi_open), where, key)
+    if kind == "path":
+        if v is not None and not (isinstance(v, str) and v.strip()):
+            raise ConfigError(f"{v!r} is not a file path (a string) or null", path=where, key=key)
+        return v
     if kind == "bool":
         if not isinstance(v, bool):
             raise ConfigError(f"{v!r} is not true or false", path=where, key=key)
@@ -435,7 +475,39 @@ def load_config(path, overrides=(), preset: str | None = None) -> dict:
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         prob = getattr(e, "problem", None) or "syntax error"
         raise ConfigError(f"malformed YAML{at}: {prob}", path=p) from None
-    return resolve(raw, overrides, where=p, preset=preset)
+    cfg = resolve(_relative_to(raw, p.parent), overrides, where=p, preset=preset)
+    return _absolute_paths(cfg)
+
+
+def _path_keys():
+    return [name.split(".") for name, k in all_keys() if k.kind == "path"]
+
+
+def _relative_to(raw, folder: Path):
+    """``raw`` with its relative ``path`` values taken relative to ``folder`` (the config
+    file's); ``--set`` values stay relative to the working directory."""
+    if not isinstance(raw, dict):
+        return raw
+    raw = copy.deepcopy(raw)
+    for parts in _path_keys():
+        sec = raw
+        for q in parts[:-1]:
+            sec = sec.get(q) if isinstance(sec, dict) else None
+        v = sec.get(parts[-1]) if isinstance(sec, dict) else None
+        if isinstance(v, str) and v.strip() and not Path(v).expanduser().is_absolute():
+            sec[parts[-1]] = str(folder / v)
+    return raw
+
+
+def _absolute_paths(cfg: dict) -> dict:
+    """Every ``path`` value made absolute, so that artifacts record where it was read."""
+    for parts in _path_keys():
+        sec = cfg
+        for q in parts[:-1]:
+            sec = sec[q]
+        if sec[parts[-1]]:
+            sec[parts[-1]] = str(Path(sec[parts[-1]]).expanduser().resolve())
+    return cfg
 
 
 def dump_config(cfg: dict) -> str:

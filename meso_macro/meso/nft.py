@@ -1,7 +1,8 @@
 """The numerical friction test (NFT) campaign: levels x realizations (model.md §1).
 
-For each surface realization ``k`` (heights from ``(seed, k)``, shared by all levels so that
-the levels differ only in ``fn``) and each normal-stress level ``fn_l``: solve ``d``, slide
+For each surface realization ``k`` (:func:`meso_macro.meso.surface.surface_from_config`:
+the lattice heights from ``(seed, k)`` or the summits of a height map, shared by all levels so
+that the levels differ only in ``fn``) and each normal-stress level ``fn_l``: solve ``d``, slide
 ``u`` from 0 to ``u_max`` along +x at constant ``fn`` and record ``ft(u)`` and ``Sr(u)``, the
 contact stiffnesses and ``mu_ss = ft(u_max) / fn``.  Realization statistics are the mean and
 the sample standard deviation (``ddof = 1``; 0 for a single realization).
@@ -19,7 +20,7 @@ from .asperities import AsperityParams, totals
 from .exact import exact_path
 from .kernel import new_state, path
 from .normal import solve_d
-from .surface import heights
+from .surface import Surface, surface_from_config
 
 METHODS = ("exact", "incremental")
 
@@ -35,6 +36,8 @@ class NFTResult:
     mu_ss, kn, kt, d : (L, K)   -, MPa/mm, MPa/mm, mm
     n_contact : (L, K)     touching asperities
     seeds : (K, 2)         the ``(seed, k)`` key of each realization
+    n_asperities : (K,)    asperities (lattice points or summits) of each realization
+    surface : Surface      realization 0 (its summits and height map go to ``surface/``)
     delta_max : (L, K)     compression of the highest asperity ``max z - d``, mm (validity:
                            Hertz needs ``delta << beta``; ``delta > beta`` would make the
                            contact radius ``sqrt(beta delta)`` exceed the tip radius)
@@ -55,6 +58,9 @@ class NFTResult:
     n: int
     info: dict = field(default_factory=dict)
     delta_max: np.ndarray | None = None
+    delta_over_beta: np.ndarray | None = None
+    n_asperities: np.ndarray | None = None
+    surface: Surface | None = None
 
     @staticmethod
     def _std(a, axis):
@@ -116,7 +122,8 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
 
     Returns
     -------
-    dict of arrays: ``ft, sr`` (L, M); ``d, kn, kt, n_contact, delta_max`` (L,).
+    dict of arrays: ``ft, sr`` (L, M); ``d, kn, kt, n_contact, delta_max,
+    delta_over_beta`` (L,) (the largest ``delta_i / beta_i``).
 
     Notes
     -----
@@ -127,7 +134,7 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
     L, M = len(fn), len(u)
     out = {"ft": np.empty((L, M)), "sr": np.empty((L, M)), "d": np.empty(L),
            "kn": np.empty(L), "kt": np.empty(L), "n_contact": np.empty(L, dtype=np.int64),
-           "delta_max": np.empty(L)}
+           "delta_max": np.empty(L), "delta_over_beta": np.empty(L)}
     zmax = float(np.max(z))
     d_prev = None
     for l, f in enumerate(fn):
@@ -137,6 +144,8 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
         out["ft"][l], out["sr"][l] = friction_curve(z, d, u, p, method)
         out["d"][l], out["kn"][l], out["kt"][l], out["n_contact"][l] = d, t.kn, t.kt, t.n_contact
         out["delta_max"][l] = zmax - d
+        out["delta_over_beta"][l] = ((zmax - d) / p.beta if p.betas is None
+                                     else float(np.max((z - d) / p.betas)))
     return out
 
 
@@ -156,9 +165,11 @@ def campaign(cfg: dict, progress: Callable[[int], object] | None = None) -> NFTR
 
     Notes
     -----
-    Realization ``k`` has heights ``z = (Rz/6) g``, ``g = default_rng([seed, k]).normal(N)``
-    (:func:`meso_macro.meso.surface.heights`); each is generated once and used at every
-    level.  ``mu_ss[l, k] = ft[l, k, M-1] / fn[l]``.
+    Realization ``k`` is :func:`meso_macro.meso.surface.surface_from_config` ``(cfg, k)``
+    (Gaussian lattice: ``z = (Rz/6) g``, ``g = default_rng([seed, k]).normal(N)``; a height
+    map: its summits with their own ``beta_i`` and the map's area); each is generated once and
+    used at every level, with :meth:`AsperityParams.for_surface`.
+    ``mu_ss[l, k] = ft[l, k, M-1] / fn[l]``.
     """
     s, c = cfg["surface"], cfg["nft"]
     fn = np.asarray(c["fn"], dtype=float)
@@ -170,21 +181,29 @@ def campaign(cfg: dict, progress: Callable[[int], object] | None = None) -> NFTR
     if method not in METHODS:
         raise InputError(f"{method!r} is not allowed: choose one of {', '.join(METHODS)}",
                          key="nft.method")
-    p = AsperityParams.from_config(cfg)
     u = sliding_points(c["u_max"], c["n_u"])
     K, L, M = int(c["realizations"]), fn.size, u.size
+    if s.get("source", "gaussian") == "file" and K != 1:
+        raise InputError(f"{K} realizations of one scan would repeat it: a file source has one "
+                         "realization, set nft.realizations: 1", key="nft.realizations")
     seed = int(s["seed"])
     res = {k: np.empty((L, K, M)) for k in ("ft", "sr")}
-    res.update({k: np.empty((L, K)) for k in ("d", "kn", "kt", "delta_max")})
+    res.update({k: np.empty((L, K)) for k in ("d", "kn", "kt", "delta_max", "delta_over_beta")})
     res["n_contact"] = np.empty((L, K), dtype=np.int64)
+    counts = np.empty(K, dtype=np.int64)
+    first = p = None
     for k in range(K):
-        z = heights(s["rz"], s["n"], seed, k)
-        r = run_realization(z, fn, u, p, method)
+        surf = surface_from_config(cfg, k)
+        p = AsperityParams.for_surface(cfg, surf)
+        first = surf if k == 0 else first
+        counts[k] = surf.z.size
+        r = run_realization(surf.z, fn, u, p, method)
         for name, arr in r.items():
             res[name][:, k] = arr
         if progress is not None:
             progress(L)
     mu = res["ft"][:, :, -1] / fn[:, None]
     seeds = np.column_stack([np.full(K, seed, dtype=np.int64), np.arange(K, dtype=np.int64)])
-    return NFTResult(fn=fn, u=u, mu_ss=mu, seeds=seeds, method=method, params=p,
-                     n=int(s["n"]), **res)
+    return NFTResult(fn=fn, u=u, mu_ss=mu, seeds=seeds, method=method,
+                     params=AsperityParams.for_surface(cfg, first), n=int(s["n"]),
+                     n_asperities=counts, surface=first, **res)

@@ -1,5 +1,16 @@
-"""Rough-surface realizations: Gaussian asperity heights on a square lattice.
+"""Rough-surface realizations: the asperities the mesoscale model presses and slides.
 
+Three sources (``surface.source``): ``gaussian`` (the default, below), and ``self_affine``
+and ``file``, whose asperities are the summits of a height map (:mod:`.topography`,
+:mod:`.summits`): ``N`` summits with their own heights ``z_i``, tip radii ``beta_i`` and
+positions ``(x_i, y_i)`` over the map's area ``Aa = Lx Ly``.
+
+Realizations.  ``gaussian`` and ``self_affine``: realization ``k`` of seed ``s`` is drawn from
+``default_rng([s, k])``.  ``file``: the one scan is the one realization (``k = 0``); a scan is
+what it is, so more realizations of it would only repeat it (``nft.realizations`` must be 1,
+``localize.realization`` 0).
+
+Gaussian lattice.
 ``N = n * n`` asperities sit on the cell centres of an ``n x n`` lattice over the apparent area
 ``Aa = L x L``.  Asperity ``i = iy * n + ix`` (row-major) is at
 ``((ix + 1/2) L/n, (iy + 1/2) L/n)``; ``z.reshape(n, n)[iy, ix]`` is its height.  Heights are
@@ -85,6 +96,10 @@ class Surface:
     x, y : ndarray, shape (N,), or None
         Asperity positions in ``[0, L)^2``, mm; None: the lattice cell centres
         (:func:`lattice_xy`).
+    side_y : float or None
+        ``Ly`` of a height map, mm (``Aa = L Ly``); None: square.
+    heightmap : HeightMap or None
+        The levelled map the summits were found on (``self_affine``, ``file``).
     """
 
     z: np.ndarray
@@ -95,11 +110,20 @@ class Surface:
     beta: np.ndarray | None = None
     x: np.ndarray | None = None
     y: np.ndarray | None = None
+    side_y: float | None = None
+    heightmap: object = None
 
     @property
     def area(self) -> float:
-        """Apparent area ``Aa = L^2``, mm^2."""
-        return self.side * self.side
+        """Apparent area ``Aa = L^2`` (``L Ly`` for a height map), mm^2."""
+        if self.side_y is not None:
+            return self.side * self.side_y
+        return self.side ** 2
+
+    @property
+    def is_lattice(self) -> bool:
+        """Whether the asperities sit on the ``n x n`` lattice (:meth:`grid` applies)."""
+        return self.x is None and self.n * self.n == self.z.size
 
     def xy(self) -> tuple[np.ndarray, np.ndarray]:
         """Asperity positions ``(x, y)``, each (N,) mm: stored ones, else the lattice centres."""
@@ -120,7 +144,50 @@ class Surface:
 
 
 def surface_from_config(cfg: dict, realization: int) -> Surface:
-    """Realization ``realization`` of the config's surface (``surface.rz, n, side, seed``)."""
+    """Realization ``realization`` of the config's surface.
+
+    ``gaussian``: ``surface.rz, n, side, seed`` (the lattice, uniform ``surface.beta``).
+    ``self_affine`` / ``file``: the summits of the height map (:func:`surface_from_map`).
+    """
     s = cfg["surface"]
-    z = heights(s["rz"], s["n"], s["seed"], realization)
-    return Surface(z, int(s["n"]), float(s["side"]), int(s["seed"]), int(realization))
+    source = s.get("source", "gaussian")
+    if source == "gaussian":
+        z = heights(s["rz"], s["n"], s["seed"], realization)
+        return Surface(z, int(s["n"]), float(s["side"]), int(s["seed"]), int(realization))
+    from . import topography
+
+    if source == "file":
+        if int(realization) != 0:
+            raise InputError(f"realization {realization} does not exist: a file source has one "
+                             "realization, the scan (0)", key="surface.source")
+        hm = topography.read_scan(s)
+    else:
+        hm = topography.synthesize(s, int(s["seed"]), int(realization))
+    return surface_from_map(hm, s, int(s["seed"]), int(realization))
+
+
+def surface_from_map(hm, s: dict, seed: int, realization: int) -> Surface:
+    """The summits of the height map ``hm`` as a :class:`Surface` (``s``: the ``surface``
+    section, for ``lowpass``).
+
+    Notes
+    -----
+    ``surface.lowpass > 0`` first smooths the map (:func:`.summits.lowpass`; recorded in the
+    map's ``repairs``); then :func:`.summits.find_summits`.  The surface's ``z, beta, x, y``
+    are the summits' (N,), ``side, side_y = Lx, Ly``; fewer than
+    :data:`.summits.MIN_SUMMITS` summits: InputError (exit 2).
+    """
+    import dataclasses
+
+    from . import summits
+
+    lam = float(s.get("lowpass") or 0.0)
+    if lam > 0.0:
+        h = summits.lowpass(hm.h, hm.dx, hm.dy, lam, hm.periodic)
+        hm = dataclasses.replace(hm, h=h, repairs=hm.repairs + (
+            f"low-pass: Gaussian filter with transfer 1/2 at {lam:g} mm",))
+    sm = summits.require_enough(summits.find_summits(hm.h, hm.dx, hm.dy, hm.periodic,
+                                                     hm.filled), hm.info.get("file"))
+    lx, ly = hm.sizes
+    return Surface(sm.z, 0, float(lx), int(seed), int(realization), beta=sm.beta, x=sm.x,
+                   y=sm.y, side_y=float(ly), heightmap=hm)

@@ -58,9 +58,15 @@ def _map_figure(plt, f, stem, outdir, name):
         L = yaml.safe_load(f.attrs["config"])["surface"]["side"]
     except Exception:  # noqa: BLE001 - cosmetic only
         pass
+    xy = f["asperity_xy"][()] if maps.ndim == 2 else None   # summits, not a lattice
     for ax, lab, m, t in zip(axes, LABELS, maps, g["map_times"][()]):
-        im = ax.imshow(m, origin="lower", extent=(0, L, 0, L), vmin=0.0, vmax=vmax,
-                       cmap="inferno", interpolation="nearest")
+        if xy is None:
+            im = ax.imshow(m, origin="lower", extent=(0, L, 0, L), vmin=0.0, vmax=vmax,
+                           cmap="inferno", interpolation="nearest")
+        else:
+            im = ax.scatter(xy[:, 0], xy[:, 1], c=m, s=3, vmin=0.0, vmax=vmax, cmap="inferno",
+                            linewidths=0)
+            ax.set_aspect("equal")
         ax.set_title(f"{lab}: t = {t:.3g} s, $S_r$ = "
                      f"{g['sr'][int(np.argmin(np.abs(g['time'][()] - t)))]:.4f}", fontsize=9)
         ax.set_xlabel("x (mm)")

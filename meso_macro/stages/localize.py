@@ -199,11 +199,14 @@ def run(cfg, out, upstream, progress):
 
     scfg, source = _surface_config(cfg, upstream)
     surface = surface_from_config(scfg, loc["realization"])
-    params = AsperityParams.from_config(scfg)
-    beta = float(scfg["surface"]["beta"])
+    params = AsperityParams.for_surface(scfg, surface)
+    beta = surface.tip_radii(scfg["surface"]["beta"])
     out.attrs["surface_source"] = source
     out.attrs["realization"] = int(loc["realization"])
     put(out, "time", time, "s")
+    if not surface.is_lattice:
+        put(out, "asperity_xy", np.column_stack(surface.xy()), "mm",
+            doc="summit positions (N, 2) of the measured/synthetic surface: the maps' points")
 
     summary = {}
     points = out.create_group("points")
@@ -241,8 +244,12 @@ def run(cfg, out, upstream, progress):
         put(g, "map_times", time[mi], "s")
         put(g, "map_steps", mi, "-")
         delta = np.maximum(surface.z[None, :] - d[mi, None], 0.0)
-        put(g, "maps", (delta / beta).reshape(3, surface.n, surface.n), "-",
-            description="A_i / (pi beta^2) = delta_i / beta on the n x n lattice")
+        if surface.is_lattice:
+            put(g, "maps", (delta / beta).reshape(3, surface.n, surface.n), "-",
+                description="A_i / (pi beta^2) = delta_i / beta on the n x n lattice")
+        else:
+            put(g, "maps", delta / beta, "-", description="A_i / (pi beta_i^2) = delta_i / "
+                "beta_i per summit (3, N); positions in the nft artifact's surface/x, y")
         summary[name] = {"closure": c_ss, "node": node, "distance_mm": dist}
 
     if loc["all_nodes"]:

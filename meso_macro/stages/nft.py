@@ -18,6 +18,11 @@ none), and a crossing adds a one-line ``warnings`` entry to the summary (the CLI
 It also records ``delta_over_beta_max``, the largest asperity compression over the tip radius,
 for information only: the paper's stand-in parameters already exceed 1 (Hertz wants
 ``delta << beta``), so it is not a warning.
+
+Surface.  The group ``surface`` describes realization 0 (:mod:`meso_macro.stages._surface`):
+the asperities ``x, y, z, beta`` (N,) mm and, for a height-map source, ``heights`` (ny, nx) mm
+(attributes ``dx, dy``), the repairs, the spectral moments and the summit statistics counted
+and from the McCool/Nayak formulas.
 """
 
 from __future__ import annotations
@@ -28,17 +33,19 @@ import numpy as np
 
 from ..artifacts import put
 from ..meso.nft import campaign
+from ._surface import write_surface
 
 #: Datasets every nft artifact carries (interface.md).
 REQUIRED = ("fn", "u", "ft", "sr", "ft_mean", "ft_std", "mu_ss", "kn", "kt", "d")
 
 
-def validity(fn, sr, delta_max, beta) -> tuple[dict, list[str]]:
+def validity(fn, sr, delta_over_beta) -> tuple[dict, list[str]]:
     """The model's validity record over a campaign (see the module docstring).
 
     Parameters
     ----------
-    fn : (L,) MPa.   sr : (L, K, M) -.   delta_max : (L, K) mm.   beta : mm.
+    fn : (L,) MPa.   sr : (L, K, M) -.   delta_over_beta : (L, K) -, the largest
+    ``delta_i / beta_i`` of each test.
 
     Returns
     -------
@@ -52,7 +59,7 @@ def validity(fn, sr, delta_max, beta) -> tuple[dict, list[str]]:
     bad = np.flatnonzero(sr_l > 1.0)
     rec = {"sr_max": float(sr_l.max()),
            "sr_limit_fn": float(fn[bad[0]]) if bad.size else -1.0,
-           "delta_over_beta_max": float(np.max(delta_max) / float(beta))}
+           "delta_over_beta_max": float(np.max(delta_over_beta))}
     warnings = []
     if bad.size:
         warnings.append(f"Sr = {sr_l.max():.3g} > 1 from fn = {fn[bad[0]]:g} MPa: the asperity "
@@ -119,23 +126,26 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     put(out, "seeds", r.seeds, "-", doc="(seed, realization) key of each realization")
     g = out.require_group("params")
     p = r.params
+    n_asp = int(r.n_asperities[0])
     for k, v in {"E_star": p.E_star, "G_star": p.G_star, "beta": p.beta, "tau": p.tau,
-                 "area": p.area, "N": r.n * r.n, "n": r.n, "rz": float(s["rz"]),
+                 "area": p.area, "N": n_asp, "n": r.n, "rz": float(s["rz"]),
                  "sigma": float(s["rz"]) / 6.0, "seed": int(s["seed"]),
                  "method": r.method}.items():
         g.attrs[k] = v
     g.attrs["units"] = ("E_star, G_star, tau: MPa; beta, rz, sigma: mm; area: mm^2")
-    rec, warnings = validity(r.fn, r.sr, r.delta_max, p.beta)
+    rec, warnings = validity(r.fn, r.sr, r.delta_over_beta)
+    sinfo = write_surface(out.require_group("surface"), r.surface, cfg)
+    warnings = sinfo.pop("warnings") + warnings
     gv = out.require_group("validity")
     for k, v in rec.items():
         gv.attrs[k] = v
     gv.attrs["warnings"] = "\n".join(warnings)
     gv.attrs["doc"] = ("Sr <= 1: independent asperities (sr_limit_fn: first level crossing it, "
                        "-1: none); delta_over_beta_max: largest compression / tip radius")
-    summary = {"N": r.n * r.n, "levels": L, "realizations": K, "points": int(r.u.size),
+    summary = {"N": n_asp, "levels": L, "realizations": K, "points": int(r.u.size),
                "method": r.method, "rz_mm": float(s["rz"]),
                "mu_ss_mean": [round(float(x), 6) for x in mum],
-               "sr_mean": [round(float(x), 6) for x in srm[:, -1]]}
+               "sr_mean": [round(float(x), 6) for x in srm[:, -1]], **sinfo}
     if warnings:
         summary["warnings"] = warnings
     return summary

@@ -1,0 +1,103 @@
+"""The ``surface/`` group of ``nft.h5``: the asperities of realization 0 and their statistics.
+
+Datasets (fixed names; N asperities, units in ``units``)::
+
+    x, y, z, beta (N,) mm     one entry per asperity (lattice point or summit)
+    heights (ny, nx) mm       height-map sources only: the levelled map the summits were
+                              found on (attributes dx, dy: pixel sizes, mm)
+    filled (ny, nx) -         height-map sources only: 1 where a missing point or spike was
+                              interpolated
+
+Attributes: ``source``; ``count``; the counted statistics ``density_counted`` (1/mm^2),
+``mean_radius_counted`` (mm), ``mean_curvature_counted`` (1/mm), ``height_std_counted`` (mm);
+for a height map also the profile spectral moments ``m0`` (mm^2), ``m2`` (-), ``m4``
+(1/mm^2), ``nayak_alpha`` and the McCool/Nayak values ``density_nayak``,
+``mean_radius_nayak``, ``mean_curvature_nayak``, ``height_std_nayak`` (:mod:`meso_macro.meso.
+summits`), ``repairs`` and ``warnings`` (one line each), and the file's provenance (``file``,
+``sha256``, ``unit``, ``sizes_from``, ...).  The lattice has no map and no spectrum: its
+``beta`` is the one ``surface.beta`` and its statistics are the counted ones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..artifacts import put
+
+
+def statistics(surface) -> dict:
+    """Counted and (for a height map) McCool/Nayak statistics of ``surface`` (flat dict).
+
+    Notes
+    -----
+    Counted over the N asperities: ``density = N / Aa``, the mean of ``beta_i`` and of
+    ``1/beta_i``, the standard deviation of ``z_i`` (ddof 0).  Nayak: from the profile moments
+    of the height map (:func:`meso_macro.meso.summits.profile_moments`, :func:`~meso_macro.
+    meso.summits.nayak`).
+    """
+    from ..meso import summits
+
+    beta = surface.tip_radii(float("nan")) if surface.beta is not None else None
+    z = np.asarray(surface.z, dtype=float)
+    out = {"count": int(z.size), "density_counted": z.size / surface.area,
+           "height_std_counted": float(z.std())}
+    if beta is not None:
+        out["mean_radius_counted"] = float(beta.mean())
+        out["mean_curvature_counted"] = float((1.0 / beta).mean())
+    hm = surface.heightmap
+    if hm is not None:
+        m0, m2, m4 = summits.profile_moments(hm.h, hm.dx, hm.dy, hm.periodic)
+        nk = summits.nayak(m0, m2, m4)
+        out.update(m0=m0, m2=m2, m4=m4, nayak_alpha=nk["alpha"], density_nayak=nk["density"],
+                   mean_radius_nayak=nk["mean_radius"],
+                   mean_curvature_nayak=nk["mean_curvature"], height_std_nayak=nk["height_std"])
+    return out
+
+
+UNITS = ("density: 1/mm^2; mean_radius, height_std: mm; mean_curvature: 1/mm; m0: mm^2; "
+         "m2: -; m4: 1/mm^2; nayak_alpha: -")
+
+
+def write_surface(g, surface, cfg) -> dict:
+    """Write the ``surface/`` group of realization 0 into the open group ``g``.
+
+    Returns
+    -------
+    dict
+        For the stage summary: ``source``, ``summits`` (height maps), ``repairs`` (if any), and
+        ``warnings`` (a list, possibly empty; the stage prints them).
+    """
+    s = cfg["surface"]
+    source = s.get("source", "gaussian")
+    x, y = surface.xy()
+    put(g, "x", x, "mm", doc="asperity position x")
+    put(g, "y", y, "mm", doc="asperity position y")
+    put(g, "z", surface.z, "mm", doc="asperity height about the mean plane")
+    put(g, "beta", surface.tip_radii(s["beta"]), "mm", doc="asperity tip radius")
+    hm = surface.heightmap
+    repairs, warnings = [], []
+    if hm is not None:
+        ds = put(g, "heights", hm.h, "mm", doc="levelled height map the summits were found on")
+        ds.attrs["dx"] = hm.dx
+        ds.attrs["dy"] = hm.dy
+        put(g, "filled", hm.filled.astype(np.uint8), "-",
+            doc="1: missing point or spike, interpolated (no summit touches it)")
+        repairs = list(hm.repairs)
+        warnings = list(hm.info.get("warnings", []))
+        for k, v in hm.info.items():
+            if k != "warnings":
+                g.attrs[k] = v
+    g.attrs["source"] = source
+    g.attrs["realization"] = 0
+    for k, v in statistics(surface).items():
+        g.attrs[k] = v
+    g.attrs["units"] = UNITS
+    g.attrs["repairs"] = "\n".join(repairs)
+    g.attrs["warnings"] = "\n".join(warnings)
+    info = {"source": source}
+    if hm is not None:
+        info["summits"] = int(surface.z.size)
+    if repairs:
+        info["repairs"] = repairs
+    info["warnings"] = warnings
+    return info
