@@ -437,6 +437,10 @@ def resolve(raw: dict | None, overrides=(), where=None, preset: str | None = Non
 
 
 def _cross_checks(cfg, where):
+    s = cfg["surface"]
+    if s["source"] == "file" and not s["file"]:
+        raise ConfigError("must name a height map when surface.source is file", path=where,
+                          key="surface.file")
     fem = cfg["fem"]
     if fem["press"] >= fem["radius"]:
         raise ConfigError(f"{fem['press']} must be smaller than fem.radius ({fem['radius']} mm)",

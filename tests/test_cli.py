@@ -31,7 +31,8 @@ def test_help_is_instant_because_heavy_modules_are_not_imported():
     code = ("import sys; from click.testing import CliRunner; from meso_macro.cli import main;\n"
             "for c in ([], ['nft'], ['fit'], ['fem'], ['localize'], ['info'], ['plot']):\n"
             "    r = CliRunner().invoke(main, c + ['--help']); assert r.exit_code == 0, r.output\n"
-            "print(sorted(m for m in ('gmsh', 'matplotlib', 'numba', 'h5py', 'scipy') "
+            "print(sorted(m for m in ('gmsh', 'matplotlib', 'numba', 'h5py', 'scipy', "
+            "'SurfaceTopography', 'tamaas') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

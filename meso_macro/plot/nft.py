@@ -5,6 +5,8 @@
 * ``<stem>_mu_ss.png`` (one artifact) or ``mu_ss_vs_fn.png`` (several): steady friction
   coefficient ``mu_ss = ft(u_max)/fn`` against ``fn``, one series per artifact labelled by its
   roughness Rz, error bars +-1 standard deviation over realizations.
+* for a height-map surface (``surface.source`` self_affine or file) the height map with its
+  summits, the PSD and the summit histograms (:mod:`meso_macro.plot.surface`).
 """
 
 from __future__ import annotations
@@ -22,8 +24,9 @@ def _load(path):
     with open_artifact(path, "nft") as f:
         cfg = artifact_config(f)
         data = {k: f[k][()] for k in ("fn", "u", "ft_mean", "ft_std", "mu_ss")}
+        n_asp = int(f["params"].attrs["N"]) if "params" in f else 0
     data["rz"] = float(cfg["surface"]["rz"])
-    data["N"] = int(cfg["surface"]["n"]) ** 2
+    data["N"] = n_asp or int(cfg["surface"]["n"]) ** 2
     data["K"] = data["mu_ss"].shape[1]
     data["stem"] = Path(path).stem
     return data
@@ -106,4 +109,9 @@ def plot(paths, outdir) -> list[Path]:
     out = [_fig_ft_u(plt, d, outdir) for d in datas]
     if datas:
         out.append(_fig_mu(plt, datas, outdir))
+    from .surface import plot_surface
+
+    for p in paths:
+        with open_artifact(p, "nft") as f:
+            out.extend(plot_surface(plt, f, Path(p).stem, outdir))
     return out
