@@ -1,0 +1,57 @@
+# A measured surface through the whole loop: the Sensofar confocal scan plu-1.plu
+# (768 x 576 px over 1.27 x 0.96 mm, /work/shared/topography, see its README).
+#   mmc nft configs/measured-plu.yaml -o nft.h5      (then fit, fem, localize as usual)
+# The scan's sizes and unit come from the file; it is levelled (a 2.8 um tilt removed: the
+# roughness left is 18 nm rms), its spikes and missing points interpolated (recorded in
+# nft.h5 surface/repairs), and its ~21,000 strict 8-neighbour summits are the asperities,
+# each with its own tip radius beta_i = 1/kappa_i.
+# Such a smooth scan against soft PDMS comes into full contact at low pressure: Greenwood-
+# Williamson holds only while Sr stays well below 1 (README, "Measured surfaces"; here up to
+# fn ~ 0.01 MPa).  The levels still span the FE's contact pressures (up to ~0.3 MPa) so that
+# the fit is not extrapolated: nft warns "Sr > 1" from 0.02 MPa on, and that warning is the
+# honest verdict on this scan; the BEM comparison in docs/accuracy.md measures how wrong GW is
+# there.  Units: mm, N, s, MPa.
+preset: default
+
+surface:
+  source: file           # -      gaussian | self_affine | file
+  file: ../../shared/topography/plu-1.plu   # relative to this file: /work/shared/topography
+  detrend: plane         # -      none | height | plane | curvature (levelling of the scan)
+  missing: fill          # -      fill (harmonic interpolation) | refuse
+  spikes: 10.0           # -      robust std beyond which a point is a spike (0: off)
+  lowpass: 0.0           # mm     Gaussian low-pass wavelength before the summit search (0: off)
+  beta: 0.010            # mm     unused by a file source (each summit has its own beta_i)
+
+material:
+  E: 1.5                 # MPa    Young's modulus (stand-in, paper's PDMS)
+  nu: 0.49               # -      Poisson's ratio (stand-in), must be < 0.5
+  tau: 0.4               # MPa    shear strength of an asperity contact (stand-in)
+
+nft:
+  fn: [0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3]   # MPa  Sr < 1 only up to ~0.01 MPa
+  realizations: 1        # -      a scan is one realization
+  u_max: 0.01            # mm     sliding distance of the test
+  n_u: 101               # -      sliding points recorded from 0 to u_max
+  method: exact          # -      exact | incremental
+
+fit:
+  fn_ref: 0.1            # MPa    reference normal stress for alpha_n, alpha_t, r
+
+fem:
+  radius: 11.0           # mm     rubber hemisphere radius (paper)
+  press: 0.25            # mm     pressing displacement of the top face
+  velocity: 0.1          # mm/s   plate sliding velocity along +x
+  slide: 0.5             # mm     plate sliding distance
+  dt: 0.25               # s      initial sliding time step
+  n_press: 5             # -      pressing increments with the plate at rest
+  half: true             # -      half model (u_y = 0 on y = 0)
+  mesh:
+    h_contact: 0.5       # mm     element edge near the pole (coarse, as configs/quick.yaml)
+    r_refine: 2.5        # mm     radius around the pole meshed at h_contact
+    h_far: 3.0           # mm     element edge far from the contact
+
+localize:
+  points:
+    center: [0.0, 0.0]   # mm     bottom centre
+  times: auto            # s      auto | [t_A, t_B, t_C]
+  realization: 0         # -      the scan
