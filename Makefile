@@ -50,6 +50,8 @@ bench: $(STAMP)
 	$(BIN)/python bench/law.py
 	$(BIN)/python bench/fem.py
 	$(BIN)/python bench/checkpoint.py
+	$(BIN)/python bench/surface.py
+	$(BIN)/python bench/gw_vs_bem.py
 
 # error against cost of every knob -> docs/accuracy.md (ACCURACY_FLAGS=--quick: a short version)
 accuracy: $(STAMP)
