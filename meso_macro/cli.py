@@ -289,6 +289,10 @@ def info(artifact, as_json):
     for rec in s["inputs"]:
         click.echo(f"  input {rec['path']} ({rec['schema']}, sha256 {rec['sha256'][:12]})")
     for name, a in s["group_attrs"].items():
+        if name == "surface" and s.get("stage") == "nft":
+            from .stages._surface import info_lines
+            click.echo("\n".join(info_lines(a)))
+            continue
         click.echo(f"  /{name}: " + ", ".join(f"{k}={_fmt(v)}" for k, v in a.items()))
     for name, d in s["datasets"].items():
         shape = "x".join(map(str, d["shape"])) or "scalar"

@@ -84,11 +84,12 @@ class Surface:
     Attributes
     ----------
     z : ndarray, shape (N,)
-        Heights, mm (row-major over the ``n x n`` lattice).
+        Heights, mm (row-major over the ``n x n`` lattice; for a height map the summits in
+        row-major pixel order, about the mean plane of the levelled map).
     n : int
-        Lattice side.
+        Lattice side (0 for the summits of a height map).
     side : float
-        ``L``, mm; ``Aa = L^2``.
+        ``L``, mm; ``Aa = L^2`` (a height map: ``Lx``, with ``side_y = Ly``).
     seed, realization : int
         Its reproducibility key.
     beta : ndarray, shape (N,), or None

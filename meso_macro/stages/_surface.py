@@ -25,8 +25,9 @@ import numpy as np
 from ..artifacts import put
 
 
-def statistics(surface) -> dict:
-    """Counted and (for a height map) McCool/Nayak statistics of ``surface`` (flat dict).
+def statistics(surface, beta: float) -> dict:
+    """Counted and (for a height map) McCool/Nayak statistics of ``surface`` (flat dict);
+    ``beta``: the tip radius of a lattice (``surface.beta``), mm.
 
     Notes
     -----
@@ -37,13 +38,11 @@ def statistics(surface) -> dict:
     """
     from ..meso import summits
 
-    beta = surface.tip_radii(float("nan")) if surface.beta is not None else None
+    b = surface.tip_radii(beta)
     z = np.asarray(surface.z, dtype=float)
     out = {"count": int(z.size), "density_counted": z.size / surface.area,
-           "height_std_counted": float(z.std())}
-    if beta is not None:
-        out["mean_radius_counted"] = float(beta.mean())
-        out["mean_curvature_counted"] = float((1.0 / beta).mean())
+           "height_std_counted": float(z.std()), "mean_radius_counted": float(b.mean()),
+           "mean_curvature_counted": float((1.0 / b).mean())}
     hm = surface.heightmap
     if hm is not None:
         m0, m2, m4 = summits.profile_moments(hm.h, hm.dx, hm.dy, hm.periodic)
@@ -89,7 +88,7 @@ def write_surface(g, surface, cfg) -> dict:
                 g.attrs[k] = v
     g.attrs["source"] = source
     g.attrs["realization"] = 0
-    for k, v in statistics(surface).items():
+    for k, v in statistics(surface, float(s["beta"])).items():
         g.attrs[k] = v
     g.attrs["units"] = UNITS
     g.attrs["repairs"] = "\n".join(repairs)
@@ -101,3 +100,31 @@ def write_surface(g, surface, cfg) -> dict:
         info["repairs"] = repairs
     info["warnings"] = warnings
     return info
+
+
+def info_lines(a: dict) -> list[str]:
+    """The ``surface/`` attributes ``a`` as the lines ``mmc info`` prints: source and
+    provenance, the statistics counted against McCool/Nayak, the moments, repairs, warnings."""
+    src = a.get("source", "?")
+    head = f"  /surface: source={src}, realization 0, {a.get('count', 0)} asperities"
+    if "file" in a:
+        head += f", file={a['file']} ({a.get('format', '')}, unit {a.get('unit', '')})"
+    lines = [head]
+    rows = (("density (1/mm^2)", "density", 1.0), ("mean radius (um)", "mean_radius", 1e3),
+            ("mean curvature (1/mm)", "mean_curvature", 1.0),
+            ("summit height std (um)", "height_std", 1e3))
+    lines.append(f"    {'statistic':<26}{'counted':>14}{'McCool/Nayak':>16}")
+    for label, key, f in rows:
+        c, n = a.get(key + "_counted"), a.get(key + "_nayak")
+        if c is None and n is None:
+            continue
+        cs = f"{c * f:.5g}" if c is not None else "-"
+        ns = f"{n * f:.5g}" if n is not None else "-"
+        lines.append(f"    {label:<26}{cs:>14}{ns:>16}")
+    if "m0" in a:
+        lines.append(f"    moments m0 = {a['m0']:.5g} mm^2, m2 = {a['m2']:.5g}, "
+                     f"m4 = {a['m4']:.5g} 1/mm^2; Nayak alpha = {a['nayak_alpha']:.4g}")
+    for kind in ("repairs", "warnings"):
+        for line in str(a.get(kind, "")).splitlines():
+            lines.append(f"    {kind[:-1]}: {line}")
+    return lines
