@@ -105,7 +105,8 @@ def test_surface_group_has_the_fixed_names_units_and_statistics(tmp_path):
         assert g.attrs["density_counted"] == pytest.approx(N / (0.25 * 0.3))
         assert h["params"].attrs["area"] == pytest.approx(0.25 * 0.3)
     r = CliRunner().invoke(main, ["info", str(tmp_path / "nft.h5")])
-    assert "nayak_alpha" in r.output and "surface/heights" in r.output
+    assert "McCool/Nayak" in r.output and "Nayak alpha" in r.output
+    assert "surface/heights" in r.output
 
 
 def test_missing_points_are_never_read_as_height_zero(tmp_path):
@@ -249,3 +250,27 @@ def test_real_scans_read_level_and_run_nft_fit_fem_localize(tmp_path, name):
     with h5py.File(tmp_path / "loc.h5") as h:
         assert np.all(np.isfinite(h["points/center/ft_meso"][()]))
         assert h["points/center/maps"].shape[1] == s["summits"]
+
+
+def test_a_relative_surface_file_is_relative_to_the_config_file(tmp_path, monkeypatch):
+    """surface.file: scan.npy in sub/c.yaml resolves to sub/scan.npy (absolute, recorded so),
+    whatever the working directory; a --set value is relative to the working directory."""
+    from meso_macro.config import load_config
+    sub = tmp_path / "sub"
+    sub.mkdir()
+    (sub / "c.yaml").write_text(yaml.safe_dump({"surface": {"source": "file",
+                                                            "file": "scan.npy"}}))
+    monkeypatch.chdir(tmp_path)
+    assert load_config(sub / "c.yaml")["surface"]["file"] == str((sub / "scan.npy").resolve())
+    cfg = load_config(sub / "c.yaml", ["surface.file=other.npy"])
+    assert cfg["surface"]["file"] == str((tmp_path / "other.npy").resolve())
+
+
+def test_the_shipped_measured_plu_config_names_the_shared_scan():
+    """configs/measured-plu.yaml: a file source on ../../shared/topography/plu-1.plu (relative
+    to configs/), one realization, levelled by a plane."""
+    from meso_macro.config import load_config
+    cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "measured-plu.yaml")
+    s = cfg["surface"]
+    assert s["source"] == "file" and s["file"].endswith("shared/topography/plu-1.plu")
+    assert cfg["nft"]["realizations"] == 1 and s["detrend"] == "plane"
