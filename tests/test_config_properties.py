@@ -17,7 +17,8 @@ from meso_macro.config import all_keys, dump_config, resolve
 from meso_macro.errors import ConfigError
 
 KEYS = [(n, k) for n, k in all_keys() if n != "preset"]
-CROSS = {"fem.press", "fem.radius", "fem.mesh.h_contact", "fem.mesh.h_far", "fem.mesh.r_refine"}
+CROSS = {"fem.press", "fem.radius", "fem.mesh.h_contact", "fem.mesh.h_far", "fem.mesh.r_refine",
+         "surface.source"}    # surface.source: file needs surface.file (test_surface_sources)
 
 
 def _nest(name, value):
@@ -52,6 +53,8 @@ def valid_value(k):
         return st.dictionaries(st.from_regex(r"[a-z][a-z0-9_]{0,6}", fullmatch=True),
                                st.tuples(st.floats(-5, 5), st.floats(-5, 5)).map(list),
                                min_size=1, max_size=3)
+    if k.kind == "path":
+        return st.none() | st.sampled_from(["scan.x3p", "/data/scan.plu"])
     if k.kind == "times":
         return st.just("auto") | st.lists(st.floats(0, 100), min_size=3, max_size=3,
                                           unique=True).map(sorted)
@@ -77,6 +80,8 @@ def invalid_value(k):
         return st.sampled_from([[], [0.2, 0.1], [-1.0], ["a"], [0.1, float("nan")]])
     if k.kind == "points":
         return st.sampled_from([{}, {"a": [1.0]}, {"a": "x"}, [1, 2], {"a b": [0, 0]}])
+    if k.kind == "path":
+        return st.sampled_from([[1, 2], {"x": 1}, 3.0, "", True])
     if k.kind == "times":
         return st.sampled_from(["never", [1.0, 2.0], [3.0, 2.0, 1.0], [-1.0, 0.0, 1.0]])
     raise AssertionError(k.kind)
