@@ -109,8 +109,6 @@ def _open(path: Path):
     import SurfaceTopography as st
     from SurfaceTopography.Exceptions import ReadFileError
 
-    if not path.is_file():
-        raise InputError("no such file", path=path, key="surface.file")
     try:
         return st.open_topography(str(path)).default_channel
     except ReadFileError as e:
@@ -152,15 +150,42 @@ def read_scan(s: dict) -> HeightMap:
     -------
     HeightMap
         See the module docstring for the steps and the errors.
+
+    Notes
+    -----
+    ``.npy`` files are read with numpy (SurfaceTopography's convention: the array is
+    (nx, ny), x first; no sizes, no unit, so ``file_lx, file_ly, file_unit`` are needed):
+    SurfaceTopography's own npy reader takes ~20 s for 1024^2 through its MPI layer.  Every
+    other format goes through ``open_topography``.
     """
     if not s.get("file"):
         raise InputError("required when surface.source is file: the path of a height map",
                          key="surface.file")
     path = Path(s["file"])
+    if not path.is_file():
+        raise InputError("no such file", path=path, key="surface.file")
+    read = _read_npy if path.suffix.lower() == ".npy" else _read_st
+    raw, lx, ly, info = read(path, s)
+    ny, nx = raw.shape
+    if nx < 3 or ny < 3:
+        raise InputError(f"a {nx} x {ny} pixel map is too small: the summit finder needs at "
+                         "least 3 x 3 pixels", path=path, key="surface.file")
+    info.update(source="file", file=str(path.resolve()), sha256=_sha256(path), nx=int(nx),
+                ny=int(ny))
+    h, filled, repairs = level_and_repair(raw, s, path)
+    return HeightMap(h, lx / nx, ly / ny, False, filled, tuple(repairs), info)
+
+
+def _profile_error(dim, path):
+    return InputError(f"is a {dim}-D profile (line scan); the summit model needs a 2-D height "
+                      "map", path=path, key="surface.file")
+
+
+def _read_st(path: Path, s: dict):
+    """``(raw (ny, nx) masked mm, Lx, Ly, info)`` through SurfaceTopography."""
     ch = _open(path)
     if ch.dim != 2:
-        raise InputError(f"is a {ch.dim}-D profile (line scan); the summit model needs a 2-D "
-                         "height map", path=path, key="surface.file")
+        raise _profile_error(ch.dim, path)
     sizes, unit, info = _file_geometry(ch, s, path)
     kw = {}
     if sizes is not None:
@@ -170,17 +195,33 @@ def read_scan(s: dict) -> HeightMap:
         kw["unit"] = unit
     t = ch.topography(**kw)
     f = unit_factor(t.unit, path, "surface.file_unit")
-    raw = np.ma.masked_invalid(np.ma.asarray(t.heights(), dtype=float)).T * f   # (ny, nx) mm
-    nx, ny = t.nb_grid_pts
-    if nx < 3 or ny < 3:
-        raise InputError(f"a {nx} x {ny} pixel map is too small: the summit finder needs at "
-                         "least 3 x 3 pixels", path=path, key="surface.file")
+    raw = np.ma.masked_invalid(np.ma.asarray(t.heights(), dtype=float)).T * f
     lx, ly = (float(x) * f for x in t.physical_sizes)
-    info.update(source="file", file=str(path.resolve()), sha256=_sha256(path),
-                format=type(ch.reader).__name__ if hasattr(ch, "reader") else "",
-                unit=str(t.unit), nx=int(nx), ny=int(ny))
-    h, filled, repairs = level_and_repair(raw, s, path)
-    return HeightMap(h, lx / nx, ly / ny, False, filled, tuple(repairs), info)
+    info.update(format=type(getattr(ch, "reader", ch)).__name__, unit=str(t.unit))
+    return raw, lx, ly, info
+
+
+def _read_npy(path: Path, s: dict):
+    """``(raw (ny, nx) masked mm, Lx, Ly, info)`` of an ``.npy`` file (x-major array)."""
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except (ValueError, OSError) as e:
+        raise InputError(f"unknown or unreadable height-map format (npy: {e})", path=path,
+                         key="surface.file") from None
+    if arr.ndim != 2:
+        raise _profile_error(arr.ndim, path)
+    if s["file_lx"] is None or s["file_ly"] is None:
+        raise InputError("the file has no physical sizes: set surface.file_lx and "
+                         "surface.file_ly (mm)", path=path, key="surface.file_lx")
+    if s["file_unit"] == "auto":
+        raise InputError("the file has no length unit: set surface.file_unit (m, mm, um or nm)",
+                         path=path, key="surface.file_unit")
+    f = unit_factor({"um": "µm"}.get(s["file_unit"], s["file_unit"]), path, "surface.file_unit")
+    raw = np.ma.masked_invalid(np.asarray(arr, dtype=float).T) * f
+    info = {"format": "npy (numpy)", "unit": s["file_unit"],
+            "sizes_from": "config (surface.file_lx, file_ly)",
+            "unit_from": "config (surface.file_unit)"}
+    return raw, float(s["file_lx"]), float(s["file_ly"]), info
 
 
 def _sha256(path: Path) -> str:
@@ -201,6 +242,14 @@ def trend(h, valid, mode: str) -> tuple[np.ndarray, np.ndarray]:
     coeffs : ndarray
         Coefficients of the monomials ``DETREND[mode]`` in ``(x / Lx, y / Ly)`` about the map
         centre, mm.
+
+    Notes
+    -----
+    The monomials ``x^a y^b`` are separable, so the normal equations
+    ``sum_valid (x^a y^b)(x^a' y^b') c = sum_valid x^a y^b h`` are assembled from
+    matrix-vector products ``y^q . W . x^p`` with ``W`` the valid mask (and ``W h``): O(nx ny)
+    per entry, no (nx ny, k) design matrix.  The coordinates in [-1/2, 1/2] keep the small
+    system well conditioned.
     """
     ny, nx = h.shape
     terms = DETREND[mode]
@@ -208,11 +257,20 @@ def trend(h, valid, mode: str) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros_like(h), np.zeros(0)
     x = (np.arange(nx) + 0.5) / nx - 0.5
     y = (np.arange(ny) + 0.5) / ny - 0.5
-    X, Y = np.meshgrid(x, y)
-    cols = [X ** a * Y ** b for a, b in terms]
-    A = np.column_stack([c[valid] for c in cols])
-    coeffs, *_ = np.linalg.lstsq(A, h[valid], rcond=None)
-    return sum(c * col for c, col in zip(coeffs, cols)), coeffs
+    w = valid.astype(float)
+    wh = np.where(valid, h, 0.0)
+    k = len(terms)
+    A = np.empty((k, k))
+    r = np.empty(k)
+    for i, (a, b) in enumerate(terms):
+        r[i] = y ** b @ (wh @ x ** a)
+        for j, (a2, b2) in enumerate(terms):
+            A[i, j] = y ** (b + b2) @ (w @ x ** (a + a2))
+    coeffs = np.linalg.solve(A, r)
+    t = np.zeros_like(h)
+    for c, (a, b) in zip(coeffs, terms):
+        t += c * np.outer(y ** b, x ** a)
+    return t, coeffs
 
 
 def _spikes(r, valid, k):
