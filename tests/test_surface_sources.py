@@ -274,3 +274,21 @@ def test_the_shipped_measured_plu_config_names_the_shared_scan():
     s = cfg["surface"]
     assert s["source"] == "file" and s["file"].endswith("shared/topography/plu-1.plu")
     assert cfg["nft"]["realizations"] == 1 and s["detrend"] == "plane"
+
+
+@pytest.mark.parametrize("mode", ["height", "plane", "curvature"])
+def test_detrend_is_the_least_squares_polynomial_over_the_valid_points(mode):
+    """trend(h, valid, mode) (separable normal equations) equals numpy's lstsq on the design
+    matrix of the monomials x^a y^b over the valid points, to 1e-12, with and without holes."""
+    rng = np.random.default_rng(0)
+    h = rng.standard_normal((30, 40)) + np.outer(np.arange(30), np.arange(40)) * 1e-2
+    for valid in (rng.random(h.shape) > 0.3, np.ones(h.shape, bool)):
+        t, c = topography.trend(h, valid, mode)
+        x = (np.arange(40) + 0.5) / 40 - 0.5
+        y = (np.arange(30) + 0.5) / 30 - 0.5
+        X, Y = np.meshgrid(x, y)
+        cols = [X ** a * Y ** b for a, b in topography.DETREND[mode]]
+        ref, *_ = np.linalg.lstsq(np.column_stack([q[valid] for q in cols]), h[valid],
+                                  rcond=None)
+        assert np.allclose(c, ref, rtol=0, atol=1e-12)
+        assert np.allclose(t, sum(k * q for k, q in zip(ref, cols)), atol=1e-12)

@@ -197,7 +197,10 @@ def hertz(delta, p: AsperityParams, beta=None) -> Hertz:
     b = p.beta if beta is None else np.asarray(beta, dtype=float)
     a = np.sqrt(b * dp)
     A = math.pi * b * dp
-    w = 4.0 / 3.0 * p.E_star * (math.sqrt(b) if beta is None else np.sqrt(b)) * dp * np.sqrt(dp)
+    if beta is None:
+        w = 4.0 / 3.0 * p.E_star * math.sqrt(b) * dp * np.sqrt(dp)
+    else:                                   # sqrt(beta_i) delta^1.5 = a_i delta: one sqrt less
+        w = 4.0 / 3.0 * p.E_star * a * dp
     k = 8.0 * p.G_star * a
     return Hertz(a, A, w, k, p.tau * A)
 

@@ -257,15 +257,19 @@ def trend(h, valid, mode: str) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros_like(h), np.zeros(0)
     x = (np.arange(nx) + 0.5) / nx - 0.5
     y = (np.arange(ny) + 0.5) / ny - 0.5
-    w = valid.astype(float)
-    wh = np.where(valid, h, 0.0)
+    full = bool(valid.all())
+    wh = h if full else np.where(valid, h, 0.0)
+    w = None if full else valid.astype(float)
+    # u[p] = W . x^p (ny,): the row sums every normal-equation entry needs
+    top = 2 * max(a for a, _ in terms)
+    u = [np.full(ny, float(np.sum(x ** q))) if full else w @ x ** q for q in range(top + 1)]
     k = len(terms)
     A = np.empty((k, k))
     r = np.empty(k)
     for i, (a, b) in enumerate(terms):
         r[i] = y ** b @ (wh @ x ** a)
         for j, (a2, b2) in enumerate(terms):
-            A[i, j] = y ** (b + b2) @ (w @ x ** (a + a2))
+            A[i, j] = y ** (b + b2) @ u[a + a2]
     coeffs = np.linalg.solve(A, r)
     t = np.zeros_like(h)
     for c, (a, b) in zip(coeffs, terms):
@@ -273,11 +277,17 @@ def trend(h, valid, mode: str) -> tuple[np.ndarray, np.ndarray]:
     return t, coeffs
 
 
+#: The median and MAD of the spike test are taken on at most this many points (a fixed
+#: stride through the valid ones: deterministic, and plenty for two quantiles).
+SPIKE_SAMPLE = 1 << 20
+
+
 def _spikes(r, valid, k):
     """Points of ``valid`` whose levelled height ``r`` is beyond ``k`` robust stds."""
     if not k:
         return np.zeros_like(valid)
     v = r[valid]
+    v = v[::max(1, v.size // SPIKE_SAMPLE)]
     med = np.median(v)
     mad = 1.4826 * np.median(np.abs(v - med))
     if not mad > 0.0:
@@ -296,9 +306,11 @@ def level_and_repair(raw, s: dict, path=None):
         Points that were missing or spikes.
     repairs : list of str
     """
-    missing = np.ma.getmaskarray(raw) | ~np.isfinite(np.ma.filled(raw, np.nan))
-    data = np.ma.filled(raw, 0.0)          # placeholder only: missing points are never used
+    data = np.ascontiguousarray(np.ma.filled(raw, np.nan), dtype=float)
+    missing = ~np.isfinite(data)
     n_miss = int(missing.sum())
+    if n_miss:
+        data[missing] = 0.0                # placeholder only: missing points are never used
     repairs = []
     if n_miss and s["missing"] == "refuse":
         raise InputError(f"{n_miss} of {missing.size} points are missing (masked); set "
@@ -318,7 +330,7 @@ def level_and_repair(raw, s: dict, path=None):
         repairs.append(f"{int(spikes.sum())} spikes (beyond {s['spikes']:g} robust std of the "
                        "levelled heights) treated as missing")
     if mode != "none":
-        rms = float(np.sqrt(np.mean((tr[valid] - tr[valid].mean()) ** 2)))
+        rms = float(np.std(tr[valid]))
         repairs.append(f"levelled: {mode} trend removed (its rms {rms * 1e3:.4g} um about the "
                        "mean)")
     h = data - tr
