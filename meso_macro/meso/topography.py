@@ -272,8 +272,9 @@ def trend(h, valid, mode: str) -> tuple[np.ndarray, np.ndarray]:
             A[i, j] = y ** (b + b2) @ u[a + a2]
     coeffs = np.linalg.solve(A, r)
     t = np.zeros_like(h)
-    for c, (a, b) in zip(coeffs, terms):
-        t += c * np.outer(y ** b, x ** a)
+    for b in sorted({b for _, b in terms}):     # t = sum_b y^b (sum_a c_ab x^a): few passes
+        row = sum(c * x ** a for c, (a, bb) in zip(coeffs, terms) if bb == b)
+        t += np.multiply.outer(y ** b, row)
     return t, coeffs
 
 
@@ -283,16 +284,22 @@ SPIKE_SAMPLE = 1 << 20
 
 
 def _spikes(r, valid, k):
-    """Points of ``valid`` whose levelled height ``r`` is beyond ``k`` robust stds."""
+    """Points of ``valid`` whose levelled height ``r`` is beyond ``k`` robust stds of the
+    median (quantiles from a fixed stride of at most ``SPIKE_SAMPLE`` points)."""
     if not k:
         return np.zeros_like(valid)
-    v = r[valid]
-    v = v[::max(1, v.size // SPIKE_SAMPLE)]
+    step = max(1, r.size // SPIKE_SAMPLE)
+    v = r.ravel()[::step][valid.ravel()[::step]]
+    if v.size == 0:
+        return np.zeros_like(valid)
     med = np.median(v)
     mad = 1.4826 * np.median(np.abs(v - med))
     if not mad > 0.0:
         return np.zeros_like(valid)
-    return valid & (np.abs(r - med) > k * mad)
+    out = r > med + k * mad
+    out |= r < med - k * mad
+    out &= valid
+    return out
 
 
 def level_and_repair(raw, s: dict, path=None):
@@ -323,17 +330,18 @@ def level_and_repair(raw, s: dict, path=None):
     valid = ~missing
     mode = s["detrend"]
     tr, _ = trend(data, valid, mode)
-    spikes = _spikes(data - tr, valid, s["spikes"])
+    h = data - tr
+    spikes = _spikes(h, valid, s["spikes"])
     if spikes.any():
         valid = valid & ~spikes
         tr, _ = trend(data, valid, mode)
+        h = data - tr
         repairs.append(f"{int(spikes.sum())} spikes (beyond {s['spikes']:g} robust std of the "
                        "levelled heights) treated as missing")
     if mode != "none":
         rms = float(np.std(tr[valid]))
         repairs.append(f"levelled: {mode} trend removed (its rms {rms * 1e3:.4g} um about the "
                        "mean)")
-    h = data - tr
     filled = ~valid
     if filled.any():
         h = _harmonic_fill(h, filled)
