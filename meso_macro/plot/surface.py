@@ -61,7 +61,9 @@ def _psd(d):
                       periodic=str(a.get("source")) == "self_affine")
     q, C = t.power_spectrum_from_area()
     ok = np.isfinite(C) & (C > 0) & (q > 0)
-    return q[ok], C[ok]
+    q, C = q[ok], C[ok]
+    keep = C > 1e-12 * C.max() if C.size else C > 0   # drop the round-off floor past a cutoff
+    return q[keep], C[keep]
 
 
 def _fig_psd(plt, d, stem, outdir):
