@@ -2,8 +2,9 @@
 
     .venv/bin/python bench/gw_vs_bem.py [--quick] [--json bench/out/gw_vs_bem.json]
 
-For each surface (two synthetic self-affine maps and the measured scan plu-1.plu) and each
-normal stress fn, on the SAME levelled height map:
+For each surface (two synthetic self-affine maps of 256^2 pixels and the measured scan
+plu-1.plu, 768 x 576, whole or a 256^2 crop with --quick) and each normal stress fn, on the
+SAME levelled height map:
 
 * GW (this tool's mesoscale model): the strict 8-neighbour summits with their own radii
   beta_i (meso_macro.meso.summits), d solved for fn (meso_macro.meso.normal.solve_d), the
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -44,7 +46,7 @@ AGREE_GAP = 0.10
 
 def maps(quick: bool):
     """(name, HeightMap) of the three surfaces."""
-    n = 256 if quick else 512
+    n = 256
     out = []
     for name, hurst, cut in (("self-affine H=0.8, cutoff 8 px", 0.8, 8),
                              ("self-affine H=0.5, cutoff 16 px", 0.5, 16)):
@@ -94,6 +96,8 @@ def bem(hm, fns, tol=1e-10):
         p = np.array(m.traction)
         u = np.array(m.displacement)
         rows.append((float((p > 0).mean()), float(np.mean(u - h))))
+        print(f"  BEM fn = {f:.3g} MPa: contact fraction {rows[-1][0]:.4f} "
+              f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr, flush=True)
     return rows, time.perf_counter() - t0
 
 
@@ -160,7 +164,7 @@ def table(res) -> str:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="256^2 maps, a 256^2 crop of the scan")
+    ap.add_argument("--quick", action="store_true", help="a 256^2 crop of the scan")
     ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "gw_vs_bem.json"))
     a = ap.parse_args()
     res = run(a.quick)

@@ -2,7 +2,7 @@
 
     .venv/bin/python bench/surface.py [--json bench/out/surface.json]
 
-Measures, in one run on the same machine (best of 3; the machine is shared):
+Measures, in one run on the same machine (best of 5; the machine is shared):
 
 * the SurfaceTopography import (once per process; mmc imports it only for self_affine and
   file sources);
@@ -28,7 +28,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def best(fn, repeat=3):
+def best(fn, repeat=5):
     out, ts = None, []
     for _ in range(repeat):
         t0 = time.perf_counter()

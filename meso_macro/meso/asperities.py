@@ -255,7 +255,14 @@ def totals(z, d: float, p: AsperityParams) -> Totals:
     delta = np.asarray(z, dtype=float) - float(d)
     on = delta > 0.0
     dl = delta[on]
-    h = hertz(dl, p, p.radii(on))
+    if p.betas is not None:                 # per-asperity radii: only the sums (no BLAS dot:
+        bd = p.betas[on] * dl               # its threads cost more than the sum here)
+        a = np.sqrt(bd)
+        sa = float(a.sum())
+        return Totals(float(4.0 / 3.0 * p.E_star * np.sum(a * dl) / p.area),
+                      float(math.pi * bd.sum() / p.area), float(2.0 * p.E_star * sa / p.area),
+                      float(8.0 * p.G_star * sa / p.area), int(dl.size))
+    h = hertz(dl, p)
     return Totals(float(h.w.sum() / p.area), float(h.A.sum() / p.area),
                   float(2.0 * p.E_star * h.a.sum() / p.area), float(h.k.sum() / p.area),
                   int(on.sum()))

@@ -8,6 +8,7 @@ limit ``c_i = tau A_i``.  Summing gives a piecewise-linear ``F(u) = sum_i min(k_
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -29,7 +30,11 @@ def _contacts(z, d, p):
     """``(k, c, A)`` of the touching asperities, each shape (N_c,)."""
     delta = np.asarray(z, dtype=float) - float(d)
     on = delta > 0.0
-    h = hertz(delta[on], p, p.radii(on))
+    if p.betas is not None:                 # per-asperity radii: k, c, A from beta_i delta_i
+        bd = p.betas[on] * delta[on]
+        A = math.pi * bd
+        return 8.0 * p.G_star * np.sqrt(bd), p.tau * A, A
+    h = hertz(delta[on], p)
     return h.k, h.c, h.A
 
 
