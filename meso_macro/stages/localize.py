@@ -72,15 +72,19 @@ def run(cfg, out, upstream, progress):
 
     scfg, source = _surface_config(cfg, upstream)
     surface = surface_from_config(scfg, loc["realization"])
-    params = AsperityParams.from_config(scfg)
-    beta = float(scfg["surface"]["beta"])
+    params = AsperityParams.for_surface(scfg, surface)
+    beta = surface.tip_radii(scfg["surface"]["beta"])
     out.attrs["surface_source"] = source
     out.attrs["realization"] = int(loc["realization"])
     put(out, "time", time, "s")
+    if not surface.is_lattice:
+        put(out, "asperity_xy", np.column_stack(surface.xy()), "mm",
+            doc="summit positions (N, 2) of the measured/synthetic surface: the maps' points")
 
     extra = [] if loc["map_time"] is None else [loc["map_time"]]
     ctx = {"hist": hist, "idx": idx, "time": time, "plate_x": plate_x, "surface": surface,
-           "params": params, "beta": beta, "cell": loc["cell"], "extra": extra,
+           "params": params, "beta": beta, "beta0": float(scfg["surface"]["beta"]),
+           "cell": loc["cell"], "extra": extra,
            "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all}
     summary, point_steps = {}, {}
     points = out.create_group("points")
@@ -134,8 +138,12 @@ def _point(points, ctx, name, xy):
     put(g, "map_times", time[mi], "s")
     put(g, "map_steps", mi, "-")
     delta = np.maximum(surface.z[None, :] - d[mi, None], 0.0)
-    put(g, "maps", (delta / beta).reshape(3, surface.n, surface.n), "-",
-        description="A_i / (pi beta^2) = delta_i / beta on the n x n lattice")
+    if surface.is_lattice:
+        put(g, "maps", (delta / beta).reshape(3, surface.n, surface.n), "-",
+            description="A_i / (pi beta^2) = delta_i / beta on the n x n lattice")
+    else:
+        put(g, "maps", delta / beta, "-", description="A_i / (pi beta_i^2) = delta_i / "
+            "beta_i per summit (3, N); positions in asperity_xy")
     return {"closure": c_ss, "node": node, "distance_mm": dist}, (iA, iB, iC)
 
 
@@ -157,7 +165,7 @@ def _drive(ctx, pl, map_idx, exact):
 
     hist, idx = ctx["hist"], ctx["idx"]
     if "tile" not in ctx:
-        ctx["tile"] = tile_relation(ctx["surface"], ctx["beta"], ctx["params"],
+        ctx["tile"] = tile_relation(ctx["surface"], ctx["beta0"], ctx["params"],
                                     hist["fn"].max())
     used = np.unique(pl.interp.nodes)
     touching = hist["fn"][:, used] > 0.0
@@ -208,7 +216,7 @@ def _patch(grp, ctx, name, xy, abc):
     from ..localization.cells import place_patch
 
     hist, surface = ctx["hist"], ctx["surface"]
-    pl = place_patch(hist, surface, ctx["beta"], xy, ctx["cell"], hist["half"])
+    pl = place_patch(hist, surface, ctx["beta0"], xy, ctx["cell"], hist["half"])
     map_idx, labels = _map_steps(ctx, abc)
     res, pos = _drive(ctx, pl, map_idx, exact=True)
     g = grp.create_group(name)
@@ -233,7 +241,7 @@ def _zone(out, ctx):
     from ..localization.cells import place_zone
 
     hist, surface, time = ctx["hist"], ctx["surface"], ctx["time"]
-    pl = place_zone(hist, surface, ctx["beta"], ctx["cell"], hist["half"])
+    pl = place_zone(hist, surface, ctx["beta0"], ctx["cell"], hist["half"])
     F = hist["force"][ctx["idx"]]
     if ctx["times"] == "auto":
         abc, _ = characteristic_times(time, ctx["plate_x"], np.hypot(F[:, 0], F[:, 1]))
