@@ -1,17 +1,19 @@
-"""Benchmark of the FE stage (issue 4): factorise once (condensed) vs refactorise.  Not a test.
+"""Benchmark of the FE stage (issues 4, 15): solver variants side by side.  Not a test.
 
-    .venv/bin/python bench/fem.py [--scenes quick,paper,peer] [--refactor-steps 20] [--full]
-                                  [--json bench/out/fem.json]
+    .venv/bin/python bench/fem.py [--scenes quick,paper,peer,deep] [--variants condensed,refactor]
+                                  [--baseline REV] [--threads N] [--refactor-steps 20] [--full]
+                                  [--keep DIR] [--json bench/out/fem.json]
 
 For each scene, in one run on the same machine, ``mmc fem`` (the library entry point
-``run_stage``, artifact and fields included) is run in a child process per solver mode so that
-each gets its own peak resident memory (``ru_maxrss``):
+``run_stage``, artifact, fields and XDMF side files included) is run in a child process per
+variant so that each gets its own peak resident memory (``ru_maxrss``) and its whole-process
+wall time (interpreter start and imports included):
 
-* ``condensed`` (``fem.solver_mode=condensed``, the default): the stiffness factorised once
-  with the candidates' DOFs ordered last, Newton on the contact loads through the compliance
-  ``S = P K⁻¹ Pᵀ`` (see ``meso_macro/fem/newton.py``);
-* ``refactor``: Newton on all free DOFs, ``K + Pᵀ k P`` assembled and factorised at every
-  iteration (CHOLMOD with a reused analysis when symmetric, SuperLU on a METIS order when not).
+* a value of ``fem.solver_mode`` (``condensed``, the default, or ``refactor``: Newton on all
+  free DOFs, ``K + Pᵀ k P`` factorised at every iteration);
+* ``base`` (with ``--baseline REV``): the default mode of the package as it was at git revision
+  REV (extracted with ``git archive``; or a folder holding ``meso_macro``), to compare a change
+  against the code before it in the same run.
 
 Scenes:
 
@@ -20,15 +22,17 @@ Scenes:
 ``paper``  the default mesh (0.2 mm within 3 mm of the pole, 1.5 mm far), press 0.45 mm in 10
            steps, 1 mm of sliding at 0.1 mm/s, dt 0.1 s (100 steps); subloading law.
 ``peer``   the same mesh, Coulomb μ = 0.5 (αn = αt = 100 E/h), press 0.25 mm in 10 increments,
-           0.5 mm of sliding in 50 (dt 0.1 s).  FElupe 11.3 needed ~330 Newton iterations and
-           400-800 s for it.
+           0.5 mm of sliding in 50 (dt 0.1 s).  FElupe 11.3 + pypardiso needed 596 s and 310
+           Newton iterations for it (recorded on this machine kind, issue 15; not rerun here).
+``deep``   the paper scene pressed 1.0 mm (about 3× the contact area), 0.3 mm of sliding: the
+           time per Newton iteration against the contact-node count (observed exponent).
 
-The refactorising runs of ``paper`` and ``peer`` are cut after the pressing phase and
+The refactorising runs of ``paper``, ``peer`` and ``deep`` are cut after the pressing phase and
 ``--refactor-steps`` sliding steps (``--full``: the whole history); the speed-up is measured on
-exactly those steps: ``(setup + those steps)`` of both modes, from the artifacts' per-step
-wall times; the full refactorising time is also extrapolated (setup + mean step time × all
-steps).  Targets: peer ≥ 20× faster than FElupe (≤ 20 s), paper < 5 min, condensed ≥ 5×
-faster than refactorising.
+exactly those steps.  Columns: nodes, free DOFs, candidates, most candidates in contact, steps,
+Newton iterations, sparse factorisations, whole-process wall time, set-up (mesh + stiffness +
+solver), stepping, displacement fields, publishing + XDMF, stepping time per Newton iteration,
+peak RSS.
 """
 
 from __future__ import annotations
@@ -48,8 +52,10 @@ import numpy as np
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-FELUPE_S = (400.0, 800.0)
-FELUPE_ITERATIONS = 330
+#: FElupe 11.3 + pypardiso on the peer scene, measured once on this machine kind (issue 15);
+#: recorded, not rerun by this benchmark.
+FELUPE_RECORDED_S = 596.0
+FELUPE_ITERATIONS = 310
 
 #: Subloading parameters of the quick loop's fit (configs/quick.yaml, fit.h5), stand-ins.
 SUBLOADING = {"alpha_n": 104.367, "alpha_t": 76.1989, "tau": 0.4, "b": 2.57516, "r": 1802.46,
@@ -63,6 +69,8 @@ SCENES = {
                       "law": {"type": "subloading"}}},
     "peer": {"fem": {"press": 0.25, "slide": 0.5, "dt": 0.1, "n_press": 10,
                      "law": {"type": "coulomb", "mu": 0.5}}},
+    "deep": {"fem": {"press": 1.0, "slide": 0.3, "dt": 0.1, "n_press": 10,
+                     "law": {"type": "subloading"}}},
 }
 
 
@@ -86,8 +94,9 @@ def write_scene(tmp, data):
     return cfg_path, upstream
 
 
-def _child(scene, mode, slide, out_json):
-    """Run one scene in one mode (in this process) and dump its metrics to ``out_json``."""
+def _child(scene, mode, slide, out_json, keep=None):
+    """Run one scene in one mode (in this process) and dump its metrics to ``out_json``;
+    copy the artifact to ``keep/<scene>-<mode>.h5`` when ``keep`` is given."""
     from meso_macro.cli import run_stage
 
     data = json.loads(json.dumps(SCENES[scene]))
@@ -102,6 +111,11 @@ def _child(scene, mode, slide, out_json):
         summary = run_stage("fem", cfg_path, out, quiet=True, upstream=upstream)
         wall = time.perf_counter() - t0
         m = _metrics(out, wall, summary)
+        if keep:
+            import shutil
+
+            Path(keep).mkdir(parents=True, exist_ok=True)
+            shutil.copy(out, Path(keep) / f"{scene}-{mode}.h5")
     m["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     Path(out_json).write_text(json.dumps(m))
 
@@ -127,7 +141,10 @@ def _metrics(out, wall, summary):
             "timings": timings, "step_wall_s": steps_wall.tolist(),
             "force_end_N": f["force"][-1].tolist(),
             "max_active": int(f["contact/n_contact"][()].max()),
+            "mean_active": float(f["contact/n_contact"][()][1:].mean()),
+            "stage_s": float(f.attrs["wall_time_s"]),
         }
+    m["finalize_s"] = wall - m["stage_s"]          # publishing + XDMF side files
     m["setup_s"] = timings["mesh"] + timings["stiffness"] + timings["solver"]
     m["time_per_step_s"] = float(np.mean(steps_wall[1:])) if steps_wall.size > 1 else 0.0
     m["time_per_iteration_s"] = (float(np.sum(steps_wall[1:]) / max(its.sum(), 1)))
@@ -136,15 +153,36 @@ def _metrics(out, wall, summary):
 
 
 # ------------------------------------------------------------------ parent
-def _run_case(scene, mode, slide=None):
+def baseline_source(rev, into):
+    """The package ``meso_macro`` of git revision ``rev`` extracted into ``into`` (or ``rev``
+    itself when it is a folder holding ``meso_macro``); returns the folder for PYTHONPATH."""
+    if (Path(rev) / "meso_macro").is_dir():
+        return str(Path(rev).resolve())
+    arc = subprocess.run(["git", "archive", rev, "meso_macro"], cwd=ROOT, check=True,
+                         capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(into)], input=arc, check=True)
+    return str(into)
+
+
+def _run_case(scene, variant, slide=None, keep=None, src=None, threads=None):
+    """One child process: ``variant`` is a solver mode, or ``base`` (the condensed mode of
+    the baseline source ``src``)."""
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
         out_json = tf.name
-    cmd = [sys.executable, __file__, "--child", scene, mode, str(slide), out_json]
+    mode = "condensed" if variant == "base" else variant
+    cmd = [sys.executable, __file__, "--child", scene, mode, str(slide), out_json, str(keep)]
+    env = dict(os.environ)
+    if variant == "base":
+        env["PYTHONPATH"] = src
+        cmd[-1] = str(keep) + "/base" if keep else "None"
+    if threads:
+        env["MMC_THREADS"] = str(threads)
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, cwd=ROOT)
+    subprocess.run(cmd, check=True, cwd=ROOT, env=env)
     m = json.loads(Path(out_json).read_text())
     os.unlink(out_json)
     m["process_s"] = time.perf_counter() - t0
+    m["variant"] = variant
     return m
 
 
@@ -163,92 +201,132 @@ def _compare(cond, ref):
             / max(cond["time_per_iteration_s"], 1e-12)}
 
 
-def _table(results):
-    head = (f"{'scene':7} {'mode':9} {'nodes':>6} {'dofs':>6} {'cand':>5} {'steps':>5} "
-            f"{'iters':>5} {'fact':>5} {'wall s':>8} {'setup s':>8} {'s/step':>7} "
-            f"{'s/iter':>7} {'RSS MB':>7}")
+def _table(results, variants):
+    head = (f"{'scene':7} {'variant':10} {'nodes':>6} {'dofs':>6} {'cand':>5} {'maxA':>5} "
+            f"{'steps':>5} {'iters':>5} {'fact':>4} {'proc s':>7} {'setup s':>7} "
+            f"{'steps s':>7} {'fields':>6} {'xdmf':>5} {'s/iter':>7} {'RSS MB':>7}")
     lines = [head, "-" * len(head)]
     for scene, r in results.items():
-        for mode in ("condensed", "refactor"):
-            m = r.get(mode)
+        for v in variants:
+            m = r.get(v)
             if m is None:
                 continue
-            lines.append(f"{scene:7} {mode:9} {m['nodes']:6d} {m['dofs']:6d} "
-                         f"{m['candidates']:5d} {m['steps']:5d} {m['newton_iterations']:5d} "
-                         f"{m['factorizations']:5d} {m['wall_s']:8.2f} {m['setup_s']:8.2f} "
-                         f"{m['time_per_step_s']:7.3f} {m['time_per_iteration_s']:7.3f} "
-                         f"{m['peak_rss_mb']:7.0f}")
+            t = m["timings"]
+            lines.append(f"{scene:7} {v:10} {m['nodes']:6d} {m['dofs']:6d} "
+                         f"{m['candidates']:5d} {m['max_active']:5d} {m['steps']:5d} "
+                         f"{m['newton_iterations']:5d} {m['factorizations']:4d} "
+                         f"{m['process_s']:7.2f} {m['setup_s']:7.2f} {t['steps']:7.2f} "
+                         f"{t['fields']:6.2f} {m['finalize_s']:5.2f} "
+                         f"{m['time_per_iteration_s']:7.4f} {m['peak_rss_mb']:7.0f}")
         c = r.get("comparison")
         if c:
-            lines.append(f"{'':7} speed-up over the {c['steps_compared']} steps both ran: "
-                         f"{c['speedup']:.1f}x ({c['condensed_s']:.1f} s vs "
+            lines.append(f"{'':7} condensed over refactor on the {c['steps_compared']} steps "
+                         f"both ran: {c['speedup']:.1f}x ({c['condensed_s']:.1f} s vs "
                          f"{c['refactor_s']:.1f} s); full history (refactor extrapolated "
                          f"{c['refactor_full_extrapolated_s']:.0f} s): "
                          f"{c['speedup_full_extrapolated']:.1f}x; per iteration "
                          f"{c['speedup_per_iteration']:.1f}x")
+        if "base" in r:
+            for v in variants:
+                if v != "base" and v in r:
+                    lines.append(f"{'':7} {v} / base: whole process "
+                                 f"{r[v]['process_s'] / r['base']['process_s']:.3f}, stage "
+                                 f"{r[v]['stage_s'] / r['base']['stage_s']:.3f}, stepping "
+                                 f"{r[v]['timings']['steps'] / r['base']['timings']['steps']:.3f}")
     return "\n".join(lines)
 
 
-def _targets(results):
+def _scaling(results, variant):
+    """Observed exponent of time per Newton iteration against the mean touching-node count,
+    paper (press 0.45) → deep (press 1.0)."""
+    a, b = results["paper"].get(variant), results["deep"].get(variant)
+    if a is None or b is None:
+        return None
+    ratio_t = b["time_per_iteration_s"] / a["time_per_iteration_s"]
+    ratio_n = b["mean_active"] / a["mean_active"]
+    return {"variant": variant, "contact_nodes": [a["mean_active"], b["mean_active"]],
+            "s_per_iteration": [a["time_per_iteration_s"], b["time_per_iteration_s"]],
+            "exponent": float(np.log(ratio_t) / np.log(ratio_n)), "target": "<= 1.5"}
+
+
+def _targets(results, main_variant):
     out = {}
-    if "peer" in results:
-        w = results["peer"]["condensed"]["wall_s"]
-        out["peer_vs_felupe"] = {"wall_s": w, "speedup_vs_400s": FELUPE_S[0] / w,
-                                 "speedup_vs_800s": FELUPE_S[1] / w, "target": ">= 20x",
-                                 "met": FELUPE_S[0] / w >= 20.0,
-                                 "newton_iterations": results["peer"]["condensed"][
-                                     "newton_iterations"],
-                                 "felupe_iterations": FELUPE_ITERATIONS}
-    if "paper" in results:
-        w = results["paper"]["condensed"]["wall_s"]
-        out["paper_under_5_min"] = {"wall_s": w, "met": w < 300.0}
+    if "peer" in results and main_variant in results["peer"]:
+        m = results["peer"][main_variant]
+        out["peer_whole_process"] = {
+            "process_s": m["process_s"], "target_s": 6.0, "met": m["process_s"] <= 6.0,
+            "felupe_recorded_s": FELUPE_RECORDED_S,
+            "ratio_vs_felupe_recorded": FELUPE_RECORDED_S / m["process_s"],
+            "newton_iterations": m["newton_iterations"],
+            "felupe_recorded_iterations": FELUPE_ITERATIONS}
+    if "paper" in results and main_variant in results["paper"]:
+        m = results["paper"][main_variant]
+        out["paper_alone"] = {"process_s": m["process_s"], "stage_s": m["stage_s"],
+                              "target_s": 15.0, "met": m["process_s"] <= 15.0,
+                              "peak_rss_mb": m["peak_rss_mb"], "rss_target_mb": 830.0,
+                              "output_share": (m["timings"]["fields"] + m["finalize_s"])
+                              / m["process_s"]}
+    if "paper" in results and "deep" in results:
+        out["scaling"] = _scaling(results, main_variant)
     sp = {s: r["comparison"]["speedup_full_extrapolated"] for s, r in results.items()
           if "comparison" in r}
-    out["condensed_vs_refactor"] = {"speedup_full": sp, "target": ">= 5x",
-                                    "met": all(v >= 5.0 for v in sp.values())}
+    if sp:
+        out["condensed_vs_refactor"] = {"speedup_full": sp}
     return out
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenes", default="quick,paper,peer")
+    p.add_argument("--variants", default="condensed,refactor",
+                   help="solver modes to run side by side (fem.solver_mode values)")
+    p.add_argument("--baseline", default=None, metavar="REV",
+                   help="also run the condensed mode of git revision REV (or of a folder "
+                        "holding meso_macro) as variant 'base'")
+    p.add_argument("--threads", type=int, default=None, help="MMC_THREADS of the children")
     p.add_argument("--refactor-steps", type=int, default=20,
                    help="sliding steps of the refactorising runs of paper and peer")
     p.add_argument("--full", action="store_true", help="refactorising runs over the whole history")
-    p.add_argument("--no-refactor", action="store_true")
+    p.add_argument("--keep", default=None, help="copy every run's fem.h5 into this folder")
     p.add_argument("--json", default=str(ROOT / "bench" / "out" / "fem.json"))
-    p.add_argument("--child", nargs=4, metavar=("SCENE", "MODE", "SLIDE", "OUT"),
+    p.add_argument("--child", nargs=5, metavar=("SCENE", "MODE", "SLIDE", "OUT", "KEEP"),
                    help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.child:
-        scene, mode, slide, out = a.child
-        _child(scene, mode, None if slide == "None" else float(slide), out)
+        scene, mode, slide, out, keep = a.child
+        _child(scene, mode, None if slide == "None" else float(slide), out,
+               None if keep == "None" else keep)
         return
+    variants = (["base"] if a.baseline else []) + a.variants.split(",")
     results = {}
     load0 = os.getloadavg()
-    for scene in a.scenes.split(","):
-        r = results[scene] = {}
-        print(f"[{scene}] condensed ...", flush=True)
-        r["condensed"] = _run_case(scene, "condensed")
-        if a.no_refactor:
-            continue
-        slide = None
-        if scene != "quick" and not a.full:
-            f = SCENES[scene]["fem"]
-            slide = a.refactor_steps * f["dt"] * 0.1          # velocity 0.1 mm/s
-        print(f"[{scene}] refactor{'' if slide is None else f' (slide {slide:g} mm)'} ...",
-              flush=True)
-        r["refactor"] = _run_case(scene, "refactor", slide)
-        r["comparison"] = _compare(r["condensed"], r["refactor"])
+    with tempfile.TemporaryDirectory() as tmp:
+        src = baseline_source(a.baseline, tmp) if a.baseline else None
+        for scene in a.scenes.split(","):
+            r = results[scene] = {}
+            for v in variants:
+                slide = None
+                if v == "refactor" and scene != "quick" and not a.full:
+                    slide = a.refactor_steps * SCENES[scene]["fem"]["dt"] * 0.1   # 0.1 mm/s
+                print(f"[{scene}] {v}{'' if slide is None else f' (slide {slide:g} mm)'} ...",
+                      flush=True)
+                r[v] = _run_case(scene, v, slide, a.keep, src, a.threads)
+            if "condensed" in r and "refactor" in r:
+                r["comparison"] = _compare(r["condensed"], r["refactor"])
+    main_variant = next(v for v in variants if v != "base")
     report = {"machine": {"platform": platform.platform(), "python": platform.python_version(),
                           "cpus": os.cpu_count(), "loadavg_start": load0,
-                          "loadavg_end": os.getloadavg(),
-                          "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS")},
+                          "loadavg_end": os.getloadavg(), "mmc_threads": a.threads},
+              "baseline": a.baseline, "variants": variants,
               "scenes": {k: v["fem"] for k, v in SCENES.items() if k in results},
               "subloading_parameters": SUBLOADING, "results": results,
-              "targets": _targets(results)}
-    table = _table(results)
-    print(table)
+              "targets": _targets(results, main_variant)}
+    print(_table(results, variants))
+    t = report["targets"].get("peer_whole_process")
+    if t:
+        print(f"peer scene, whole process: {t['process_s']:.2f} s; FElupe 11.3 + pypardiso "
+              f"needed {FELUPE_RECORDED_S:.0f} s (recorded on this machine kind, not rerun "
+              f"here): {t['ratio_vs_felupe_recorded']:.0f}x")
     print(json.dumps(report["targets"], indent=1))
     Path(a.json).parent.mkdir(parents=True, exist_ok=True)
     Path(a.json).write_text(json.dumps(report, indent=1))

@@ -53,6 +53,16 @@ def _interrupt_at(t_stop):
     return progress
 
 
+def _run_interrupted(model, law, schedule, t_stop, ckpt):
+    """Run until the interrupt at ``t_stop``, then flush the checkpointer as the stage does."""
+    with pytest.raises(KeyboardInterrupt):
+        try:
+            run_analysis(model, law, schedule, progress=_interrupt_at(t_stop),
+                         observers=(ckpt,))
+        finally:
+            ckpt.flush()
+
+
 def _every_step(path):
     return ck.Checkpointer(path, {"config": {}, "upstream": {}}, 1.0, clock=iter(range(10**6)).__next__)
 
@@ -68,9 +78,8 @@ def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_hi
     ref = run_analysis(model, law, schedule).arrays()
     path = tmp_path / "run.ckpt.h5"
     t_stop = schedule.t_press + 0.45 * (schedule.t_end - schedule.t_press)
-    with pytest.raises(KeyboardInterrupt):
-        run_analysis(model, law, schedule, progress=_interrupt_at(t_stop),
-                     checkpoint=ck.Checkpointer(path, {"config": {}, "upstream": {}}, 0.0))
+    _run_interrupted(model, law, schedule, t_stop,
+                 ck.Checkpointer(path, {"config": {}, "upstream": {}}, 0.0))
     snap = ck.load(path, {"config": {}, "upstream": {}}, model.solver.initial().size,
                    model.contact.n)
     assert schedule.t_press < snap.t < schedule.t_end and snap.phase == 1
@@ -93,10 +102,10 @@ def test_periodic_checkpoints_are_written_when_due_and_each_step_once(tmp_path, 
     law = make_law("coulomb", **LAWS["coulomb"])
     path = tmp_path / "c.ckpt.h5"
     ckpt = _every_step(path)
-    hist = run_analysis(model, law, schedule, checkpoint=ckpt).arrays()
+    hist = run_analysis(model, law, schedule, observers=(ckpt,)).arrays()
     T = hist["time"].size
     assert ckpt.saves == T - 1 and ckpt.last_step == T - 1
-    ckpt.save(ckpt.final)
+    ckpt.flush()
     assert ckpt.saves == T - 1
     with h5py.File(path) as f:
         assert f.attrs["kind"] == ck.KIND and f.attrs["step"] == T - 1
@@ -235,9 +244,8 @@ def test_resume_refuses_a_checkpoint_made_with_another_fit_artifact(tmp_path, sc
     cfg, model, schedule = scene
     path = tmp_path / "fem.ckpt.h5"
     ckpt = ck.Checkpointer(path, ck.identity(cfg, {"fit": "a" * 64}), 0.0)
-    with pytest.raises(KeyboardInterrupt):
-        run_analysis(model, make_law("coulomb", **LAWS["coulomb"]), schedule,
-                     progress=_interrupt_at(schedule.t_press + 0.1), checkpoint=ckpt)
+    _run_interrupted(model, make_law("coulomb", **LAWS["coulomb"]), schedule,
+                 schedule.t_press + 0.1, ckpt)
     with pytest.raises(InputError, match="--fit"):
         ck.load(path, ck.identity(cfg, {"fit": "b" * 64}), model.solver.initial().size,
                 model.contact.n)

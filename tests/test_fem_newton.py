@@ -11,7 +11,8 @@ from meso_macro.errors import NumericalError
 from meso_macro.fem.analysis import Schedule, build_model, run
 from meso_macro.fem.linalg import reduce_dirichlet
 from meso_macro.fem.mesh import hemisphere_mesh
-from meso_macro.fem.newton import (CondensedSolver, Linearization, NewtonError, newton)
+from meso_macro.fem.condensed import CondensedSolver
+from meso_macro.fem.newton import Linearization, NewtonError, newton
 from meso_macro.friction.laws import make_law
 
 E, NU, R, H = 1.5, 0.49, 11.0, 0.5

@@ -1,6 +1,6 @@
 r"""Checkpoints of a running FE analysis, and resuming from them (``mmc fem --resume``).
 
-A checkpoint is everything the load stepping of :func:`meso_macro.fem.analysis.run` needs to
+A checkpoint is everything the load stepping of :func:`meso_macro.fem.stepping.run` needs to
 continue from its last converged step as if it had never stopped: the phase and time reached,
 the step size the step control would try next, the committed state (solver unknowns ``x``,
 friction-law state, tangential displacement ``u``, press, plate position), the state before it
@@ -26,13 +26,13 @@ from __future__ import annotations
 import datetime as _dt
 import json
 import time
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .. import __version__
 from ..errors import InputError
+from .state import Committed, History, Snapshot
 
 __all__ = ["Snapshot", "Checkpointer", "checkpoint_path", "identity", "save", "load",
            "FREE_KEYS", "KIND"]
@@ -48,38 +48,6 @@ def checkpoint_path(out) -> Path:
     """``fem.h5`` → ``fem.ckpt.h5`` (beside the artifact)."""
     out = Path(out)
     return out.with_name(out.stem + ".ckpt.h5")
-
-
-@dataclass
-class Snapshot:
-    """The resumable state of a run after a converged step.
-
-    Attributes
-    ----------
-    phase : int
-        Index of the phase in :meth:`~meso_macro.fem.analysis.Schedule.phases` being stepped.
-    t : float
-        Time reached (s).
-    h : float
-        The step the step control tries next (s).
-    committed, previous : meso_macro.fem.newton.Committed
-        Last converged state and the one before it (``previous`` is None at a phase start).
-    history : meso_macro.fem.analysis.History
-        Every step recorded so far (step 0 included); a resumed run appends to it.
-    step : int
-        Number of the last recorded step when the snapshot was taken.
-    wall_s : float
-        Wall time spent stepping so far, over all resumed sessions (s).
-    """
-
-    phase: int
-    t: float
-    h: float
-    committed: object
-    previous: object
-    history: object
-    step: int
-    wall_s: float = 0.0
 
 
 def _strip(cfg: dict) -> dict:
@@ -115,8 +83,6 @@ def _put_committed(g, c):
 
 
 def _get_committed(g):
-    from .newton import Committed
-
     return Committed(x=g["x"][()], state=g["state"][()], u=g["u"][()],
                      press=float(g.attrs["press"]), plate_x=float(g.attrs["plate_x"]))
 
@@ -204,8 +170,6 @@ def load(path, ident: dict, n_unknowns: int, n_candidates: int) -> Snapshot:
     """
     import h5py
 
-    from .analysis import History
-
     path = Path(path)
     try:
         f = h5py.File(path, "r")
@@ -246,7 +210,12 @@ def load(path, ident: dict, n_unknowns: int, n_candidates: int) -> Snapshot:
 
 
 class Checkpointer:
-    """Writes a :class:`Snapshot` at most every ``every_s`` seconds of wall time.
+    """An observer of the load stepping that writes its snapshots to a checkpoint file.
+
+    Called with a :class:`~meso_macro.fem.state.Snapshot` after each committed step
+    (:func:`meso_macro.fem.stepping.run` ``observers``), it keeps the latest and writes it
+    when at least ``every_s`` seconds of wall time passed since the last write;
+    :meth:`flush` (after an interrupt) writes the latest if it is not on disk yet.
 
     Parameters
     ----------
@@ -255,15 +224,27 @@ class Checkpointer:
     ident : dict
         :func:`identity` of the run.
     every_s : float
-        Wall time between periodic checkpoints (s); 0 disables them (an interrupt still
+        Wall time between periodic checkpoints (s); 0 disables them (:meth:`flush` still
         writes one).
     config_text : str
         Resolved config (recorded for the reader).
     clock : callable
         Monotonic clock (s); injectable for tests.
+    saved_step : int, optional
+        Step already on disk (a resumed run: the step it continued from).
+
+    Attributes
+    ----------
+    saves : int
+        Checkpoints written.
+    time_s : float
+        Wall time spent writing them (s).
+    last_step : int or None
+        Step of the checkpoint on disk.
     """
 
-    def __init__(self, path, ident, every_s, config_text="", clock=time.monotonic):
+    def __init__(self, path, ident, every_s, config_text="", clock=time.monotonic,
+                 saved_step=None):
         self.path = Path(path)
         self.ident = ident
         self.every_s = float(every_s)
@@ -271,13 +252,24 @@ class Checkpointer:
         self.clock = clock
         self.saves = 0
         self.time_s = 0.0
-        self.last_step = None
-        self.final = None          # snapshot of the finished stepping (set by the analysis)
+        self.last_step = saved_step
+        self._latest = None
         self._last = clock()
+
+    def __call__(self, snap: Snapshot) -> None:
+        """Observe a committed step: keep it, write it if a periodic checkpoint is due."""
+        self._latest = snap
+        if self.due():
+            self.save(snap)
 
     def due(self) -> bool:
         """A periodic checkpoint is due."""
         return self.every_s > 0.0 and self.clock() - self._last >= self.every_s
+
+    def flush(self) -> None:
+        """Write the latest observed snapshot (nothing if none, or if it is on disk)."""
+        if self._latest is not None:
+            self.save(self._latest)
 
     def save(self, snap: Snapshot) -> None:
         """Write ``snap`` (skipped if that step is already on disk)."""

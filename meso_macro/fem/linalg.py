@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = ["BACKENDS", "Factor", "SlowSolverWarning", "available_backends", "factorize",
+           "cholmod_analysis",
            "node_dofs", "Reduced", "reduce_dirichlet", "expand_dirichlet"]
 
 BACKENDS = ("cholmod", "pardiso", "splu")
@@ -142,6 +143,29 @@ def _factor_pardiso(K):
         return solver.solve(upper, b)
 
     return solve, None
+
+
+def cholmod_analysis(A):
+    """CHOLMOD's supernodal symbolic analysis of ``A`` with a METIS ordering (AMD when this
+    CHOLMOD was built without METIS).
+
+    Parameters
+    ----------
+    A : scipy.sparse.csc_matrix, shape (n, n)
+        Symmetric; only the pattern matters.
+
+    Returns
+    -------
+    sksparse.cholmod.Factor
+        Symbolic factor (``.P()`` the fill-reducing permutation; ``cholesky_inplace``
+        factorises a matrix of the same pattern).
+    """
+    from sksparse.cholmod import CholmodError, analyze
+
+    try:
+        return analyze(A, mode="supernodal", ordering_method="metis")
+    except CholmodError:                    # built without METIS
+        return analyze(A, mode="supernodal", ordering_method="amd")
 
 
 def factorize(K, backend="auto"):

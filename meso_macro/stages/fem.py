@@ -91,7 +91,13 @@ def build(cfg):
     return mesh, model, rc, mesh_time
 
 
-def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=False) -> dict:
+def _stderr_note(text):
+    """Default note sink: one line on stderr."""
+    print(text, file=sys.stderr)
+
+
+def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=False,
+        note=None) -> dict:
     """Run the FE analysis of ``cfg`` and write its datasets into the open artifact ``out``.
 
     Parameters
@@ -110,6 +116,9 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
     resume : bool
         Continue from that checkpoint if it exists (after checking it belongs to this config
         and upstream artifact); start from step 0 (saying so) if it does not.
+    note : callable, optional
+        ``note(text)`` receives the stage's notes (a checkpoint ignored, missing or resumed
+        from); default: one line on stderr.
 
     Returns
     -------
@@ -120,28 +129,30 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
 
     Notes
     -----
-    mesh → model → (checkpoint, if resuming) → :func:`meso_macro.fem.analysis.run` →
+    mesh → model → (checkpoint, if resuming) → :func:`meso_macro.fem.stepping.run` (the
+    checkpointer observes every committed step) →
     datasets → displacement fields (:func:`meso_macro.fem.analysis.displacement_fields`,
     block back-solves, written step by step into the chunked dataset).  A Ctrl-C / SIGTERM
     while stepping saves the last converged step and ends with
     :class:`~meso_macro.errors.Interrupted` saying how to continue.
     """
-    from ..fem.analysis import Schedule
-    from ..fem.analysis import run as run_analysis
+    from ..fem.stepping import Schedule
+    from ..fem.stepping import run as run_analysis
 
     fem = cfg["fem"]
     law = build_law(cfg, upstream)
     t0 = time.perf_counter()
     mesh, model, rc, mesh_time = build(cfg)
     schedule = Schedule.from_config(fem)
-    ckpt, snap = _checkpointing(cfg, out, output, resume, model)
+    ckpt, snap = _checkpointing(cfg, out, output, resume, model, note or _stderr_note)
     with _checkpoint_on_interrupt(ckpt):
         with _bar(schedule.t_end, progress) as bar:
             if snap is not None:
                 bar.update(snap.t)
             hist = run_analysis(model, law, schedule, tol=fem["newton"]["tol"],
                                 max_iter=fem["newton"]["max_iter"], progress=bar.update,
-                                checkpoint=ckpt, resume=snap).arrays()
+                                observers=() if ckpt is None else (ckpt,),
+                                resume=snap).arrays()
         t_run = time.perf_counter()
         _write_mesh(out, mesh, model, rc)
         _write_history(out, hist, model)
@@ -180,12 +191,11 @@ def _write_attrs(out, law, model, timings, ckpt, snap, every_s):
     g.attrs["every_s"] = every_s
     return st
 
-def _checkpointing(cfg, out, output, resume, model):
-    """The run's :class:`~meso_macro.fem.checkpoint.Checkpointer` and the snapshot to resume
-    from (or None), with a note on stderr when a checkpoint is ignored or missing.  The
-    upstream artifacts' SHA-256 are the ``lineage`` already recorded in ``out``."""
-    import click
 
+def _checkpointing(cfg, out, output, resume, model, note):
+    """The run's :class:`~meso_macro.fem.checkpoint.Checkpointer` and the snapshot to resume
+    from (or None), with a ``note`` when a checkpoint is ignored, missing or resumed from.
+    The upstream artifacts' SHA-256 are the ``lineage`` already recorded in ``out``."""
     from ..config import dump_config
     from ..fem import checkpoint as _ck
 
@@ -195,35 +205,33 @@ def _checkpointing(cfg, out, output, resume, model):
         return None, None
     path = _ck.checkpoint_path(output)
     ident = _ck.identity(cfg, json.loads(str(out.attrs.get("lineage", "{}"))))
-    ckpt = _ck.Checkpointer(path, ident, cfg["fem"]["checkpoint_every"],
-                            config_text=dump_config(cfg))
+    snap = None
     if not path.exists():
         if resume:
-            click.echo(f"mmc fem: no checkpoint at {path}; starting from step 0", err=True)
-        return ckpt, None
-    if not resume:
-        click.echo(f"mmc fem: ignoring the checkpoint {path} (pass --resume to continue from "
-                   "it); it is replaced by this run's", err=True)
-        return ckpt, None
-    snap = _ck.load(path, ident, model.solver.initial().size, model.contact.n)
-    ckpt.last_step = snap.step
-    click.echo(f"mmc fem: resuming from step {snap.step} (t = {snap.t:.6g} s) of {path}",
-               err=True)
+            note(f"mmc fem: no checkpoint at {path}; starting from step 0")
+    elif not resume:
+        note(f"mmc fem: ignoring the checkpoint {path} (pass --resume to continue from it); "
+             "it is replaced by this run's")
+    else:
+        snap = _ck.load(path, ident, model.solver.initial().size, model.contact.n)
+        note(f"mmc fem: resuming from step {snap.step} (t = {snap.t:.6g} s) of {path}")
+    ckpt = _ck.Checkpointer(path, ident, cfg["fem"]["checkpoint_every"],
+                            config_text=dump_config(cfg),
+                            saved_step=None if snap is None else snap.step)
     return ckpt, snap
 
 
 @contextlib.contextmanager
 def _checkpoint_on_interrupt(ckpt):
     """On Ctrl-C / SIGTERM: make sure the checkpoint holds the last converged step (the
-    finished stepping, if the signal came while writing the artifact) and raise
-    :class:`~meso_macro.errors.Interrupted` saying how to continue."""
+    checkpointer's latest snapshot: the finished stepping, if the signal came while writing
+    the artifact) and raise :class:`~meso_macro.errors.Interrupted` saying how to continue."""
     try:
         yield
     except KeyboardInterrupt:
         if ckpt is None:
             raise
-        if ckpt.final is not None:
-            ckpt.save(ckpt.final)
+        ckpt.flush()
         if ckpt.last_step is None:
             raise
         raise Interrupted(f"no artifact written; step {ckpt.last_step} is checkpointed in "
@@ -297,12 +305,11 @@ def _write_history(out, hist, model):
 
 def _write_fields(out, model, hist, every):
     """Displacement fields every ``every``-th step into ``displacement``; returns the count."""
-    from ..fem.analysis import displacement_fields
+    from ..fem.analysis import displacement_fields, field_steps
 
     if every <= 0:
         return 0
-    T = hist["time"].size
-    steps = np.unique(np.r_[np.arange(0, T, every), T - 1])
+    steps = field_steps(hist["time"].size, every)
     n = model.mesh.n_nodes
     ds = out.create_dataset("displacement", shape=(steps.size, n, 3), dtype="f8",
                             chunks=(1, n, 3))

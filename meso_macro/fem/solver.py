@@ -1,0 +1,127 @@
+r"""The protocol of the FE's linear solvers, their cost counters and the shared bookkeeping.
+
+The body is linear elastic; only the contact candidates are nonlinear.  With the free DOFs
+``u_f`` (Dirichlet conditions eliminated: top face ``u = (0, 0, −press)``, ``u_y = 0`` on the
+symmetry plane), the stiffness ``K`` (= ``K_ff``, SPD), the load of a unit pressing
+displacement ``l`` (the lift of the Dirichlet values) and ``P`` the selection of the candidates'
+DOFs, equilibrium at a step is
+
+    K u_f − press l − Pᵀ F(P u_f) = 0                                          (1)
+
+with ``F`` the contact load (:func:`meso_macro.fem.contact.evaluate`), ``∂F/∂a = −k``.  A
+:class:`Solver` turns (1) at one step into a problem for :func:`meso_macro.fem.newton.newton`:
+
+:class:`~meso_macro.fem.condensed.CondensedSolver` (``"condensed"``, the default)
+    factorises ``K`` once and solves (1) condensed onto the contact loads;
+:class:`~meso_macro.fem.refactor.RefactorSolver` (``"refactor"``, the reference)
+    Newton over all free DOFs, factorising ``K + Pᵀ k P`` at every iteration.
+
+Both take the same first iterate and, (1) being the same equations in affinely related
+unknowns, give the same Newton iterates up to round-off; the tests check that they give the
+same history.  :func:`meso_macro.fem.analysis.make_solver` builds one by name.
+Units: forces N, displacements mm, stiffness N/mm, compliance mm/N.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator, Protocol
+
+import numpy as np
+
+__all__ = ["Solver", "SolverStats", "dof_map", "roundoff_noise", "ROUNDOFF"]
+
+
+class Solver(Protocol):
+    """What the load stepping needs of a linear solver (``N`` unknowns, ``c`` candidates).
+
+    Attributes
+    ----------
+    mode : str
+        ``"condensed"`` or ``"refactor"``.
+    stats : SolverStats
+    """
+
+    mode: str
+    stats: "SolverStats"
+
+    def initial(self) -> np.ndarray:
+        """Unknowns of the unloaded body, (N,)."""
+
+    def candidate_displacement(self, x, press) -> np.ndarray:
+        """Candidates' displacements at the unknowns ``x``, (c, 3) (mm)."""
+
+    def predict(self, law, press, plate_x, committed) -> np.ndarray:
+        """Tangent predictor of the step to ``(press, plate_x)`` from ``committed``, (N,)."""
+
+    def problem(self, law, press, plate_x, committed):
+        """``evaluate(x) -> Linearization`` of eq. (1) at one step."""
+
+    def fields(self, press, xs, block=32) -> Iterator:
+        """``(start, u_f (nf, k))`` free-DOF displacements of converged steps, in blocks."""
+
+
+@dataclass
+class SolverStats:
+    """Cost counters of a solver (the benchmark reads them).
+
+    Attributes
+    ----------
+    factorizations : int
+        Sparse factorisations (the condensed solver: 1).
+    solves : int
+        Sparse back-solves, counted per right-hand side.
+    time_factor, time_solve, time_setup : float
+        Wall time in sparse factorisations, sparse back-solves and the rest of the set-up
+        (the Schur complement and ``S``) (s).
+    nnz_factor : int
+        Non-zeros of the (last) sparse factor.
+    backend : str
+    """
+
+    factorizations: int = 0
+    solves: int = 0
+    time_factor: float = 0.0
+    time_solve: float = 0.0
+    time_setup: float = 0.0
+    nnz_factor: int = 0
+    backend: str = ""
+
+    def as_dict(self) -> dict:
+        """Plain dict."""
+        return dict(self.__dict__)
+
+
+def dof_map(cs, free):
+    """Position of each candidate component among the free DOFs, (c, 3), −1 if not free.
+
+    Raises
+    ------
+    ValueError
+        If the candidates' ``free`` flags disagree with the free DOFs.
+    """
+    free = np.asarray(free, dtype=np.int64)
+    size = max(int(free.max(initial=-1)), 3 * int(cs.nodes.max(initial=0)) + 2) + 1
+    pos = np.full(size, -1, dtype=np.int64)
+    pos[free] = np.arange(free.size)
+    dofs = pos[cs.dofs()]
+    if not np.array_equal(dofs >= 0, cs.free):
+        raise ValueError("contact candidates' free components disagree with the free DOFs "
+                         "(a candidate on the top face?)")
+    return dofs
+
+
+#: Safety factor times machine epsilon of the residual's round-off estimate.
+ROUNDOFF = 1e3 * np.finfo(float).eps
+
+
+def roundoff_noise(resp, a, cs, plate_x, f):
+    """Round-off level of a contact residual (N).
+
+    ``1e3 eps (|f| + |(|k_i|_max (|z_i| + |a_i| + |X|))_i|)``: the load's sensitivity to a
+    displacement error of the order of the round-off of the candidates' positions.
+    """
+    if resp.k is None:
+        return 0.0
+    kmax = np.abs(resp.k).max(axis=(1, 2))
+    scale = np.abs(cs.xyz[:, 2]) + np.abs(a).max(axis=1) + abs(plate_x)
+    return ROUNDOFF * (float(np.linalg.norm(f)) + float(np.linalg.norm(kmax * scale)))
