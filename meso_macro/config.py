@@ -126,9 +126,11 @@ SCHEMA: dict[str, dict] = {
                       "SuperLU, slow beyond ~30k DOFs)",
                       choices=("auto", "cholmod", "pardiso", "splu")),
         "solver_mode": Key("condensed", "choice", "-", "condensed: factorise the stiffness once "
-                           "and solve Newton on the contact DOFs (Schur complement); refactor: "
-                           "factorise K + contact tangent at every iteration (reference)",
-                           choices=("condensed", "refactor")),
+                           "and solve Newton on the contact DOFs (Schur complement), each "
+                           "correction by GMRES preconditioned with a reused LU; condensed-lu: "
+                           "the same with a dense LU at every iteration; refactor: factorise "
+                           "K + contact tangent at every iteration (reference)",
+                           choices=("condensed", "condensed-lu", "refactor")),
         "field_every": _i(1, "-", "store the displacement field of every k-th step (the last "
                           "is always stored); 0: none (no XDMF)", 0, 1_000_000),
         "xdmf": Key(True, "bool", "-", "write <output>_fields.xdmf/.h5/.vtu for ParaView "

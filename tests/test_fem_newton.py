@@ -109,6 +109,28 @@ def test_factorising_once_gives_the_solution_of_refactorising_every_iteration(me
     assert ref.solver.stats.factorizations >= b["iterations"].sum()
 
 
+def test_gmres_corrections_give_the_history_of_a_dense_lu_at_every_iteration(mesh, model):
+    """The condensed mode's corrections (GMRES to 1e-9, preconditioned with a kept float32 LU)
+    against a float64 LU of I + k S at every correction, subloading law, pressing and sliding:
+    the same steps, each within two iterations of the other (the line search may take another
+    branch on round-off), forces within 1e-7 of the reaction, nodal fn and ft within 1e-6 MPa;
+    and GMRES ran with fewer LUs than corrections (the preconditioner is reused)."""
+    lu = build_model(mesh, E, NU, 3.0, mode="condensed-lu")
+    sch = _schedule(slide=0.1, dt=0.05, n_press=4)
+    st = model.solver.stats
+    before = (st.dense_factorizations, st.krylov_iterations)
+    a = run(model, SUBLOADING, sch).arrays()
+    lus, its = st.dense_factorizations - before[0], st.krylov_iterations - before[1]
+    b = run(lu, SUBLOADING, sch).arrays()
+    np.testing.assert_array_equal(a["time"], b["time"])
+    assert np.abs(a["iterations"] - b["iterations"]).max() <= 2
+    scale = np.abs(b["force"]).max()
+    np.testing.assert_allclose(a["force"], b["force"], rtol=0, atol=1e-7 * scale)
+    np.testing.assert_allclose(a["fn"], b["fn"], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(a["ft"], b["ft"], rtol=0, atol=1e-6)
+    assert its > 0 and 0 < lus < lu.solver.stats.dense_factorizations
+
+
 # ---------------------------------------------------------------- quadratic convergence
 def test_newton_converges_quadratically_in_a_frictional_sliding_step(model):
     """Subloading law, partial slip at X = 0.06 mm: once |R| < 1e-2 |F|, every contraction above

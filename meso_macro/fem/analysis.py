@@ -16,6 +16,7 @@ Shapes: ``T`` steps (including step 0), ``c`` candidates, ``n`` nodes.
 """
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 
@@ -32,8 +33,11 @@ from .stepping import FORCE_FLOOR, Schedule, run
 __all__ = ["Model", "Schedule", "History", "build_model", "make_solver", "SOLVER_MODES", "run",
            "field_steps", "displacement_fields", "FORCE_FLOOR"]
 
-#: The solvers by ``fem.solver_mode`` (:mod:`meso_macro.fem.solver`).
-SOLVERS = {"condensed": CondensedSolver, "refactor": RefactorSolver}
+#: The solvers by ``fem.solver_mode`` (:mod:`meso_macro.fem.solver`): the condensed one with
+#: GMRES corrections (default) or a dense LU at every iteration, and the refactorising one.
+SOLVERS = {"condensed": functools.partial(CondensedSolver, inner="krylov"),
+           "condensed-lu": functools.partial(CondensedSolver, inner="lu"),
+           "refactor": RefactorSolver}
 SOLVER_MODES = tuple(SOLVERS)
 
 

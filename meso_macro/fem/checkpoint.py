@@ -14,7 +14,7 @@ temporary file + rename, so a kill during the write keeps the previous checkpoin
 
     attrs: kind "mmc.fem-checkpoint/1", mmc_version, created, config (YAML), identity (JSON),
            phase, t (s), h (s), step, wall_s (s), saves
-    committed/{x, state, u} + attrs press, plate_x     previous/... (sliding phase only)
+    committed/{x, state, u[, memo]} + attrs press, plate_x   previous/... (sliding phase only)
     history/<field> (T, ...) one row per recorded step  history/residuals + residual_offsets
 
 What must match on resume is the *identity*: the resolved config without the keys that only
@@ -80,11 +80,14 @@ def _put_committed(g, c):
     g.create_dataset("u", data=np.asarray(c.u))
     g.attrs["press"] = float(c.press)
     g.attrs["plate_x"] = float(c.plate_x)
+    if c.memo is not None:
+        g.create_dataset("memo", data=np.asarray(c.memo))
 
 
 def _get_committed(g):
     return Committed(x=g["x"][()], state=g["state"][()], u=g["u"][()],
-                     press=float(g.attrs["press"]), plate_x=float(g.attrs["plate_x"]))
+                     press=float(g.attrs["press"]), plate_x=float(g.attrs["plate_x"]),
+                     memo=g["memo"][()] if "memo" in g else None)
 
 
 def save(path, snap: Snapshot, ident: dict, config_text: str = "", saves: int = 1) -> None:

@@ -13,6 +13,22 @@ needs only a dense solve of the size of the active set:
 
     δ_I = R_I,      (I + k_AA S_AA) δ_A = R_A − k_AA S_AI R_I.
 
+Solving over the contact.  The candidates are numbered by distance from the pole, so the
+contact zone is a leading block: the system is solved over the leading ``n = 3 m`` components
+(``m`` = last active candidate + 1; the few open candidates inside have ``k = 0``, identity
+rows), with the strided view ``S[:n, :n]`` (no copy), and ``S f`` reads only the columns up to
+``f``'s last non-zero.  The tangent ``k`` is block-diagonal, its normal row (``∂fn/∂p``) is
+constant and its tangential rows change for the nodes whose stick/slip state moves, fewer
+and fewer as Newton converges.  So the correction is GMRES (:func:`meso_macro.fem.krylov.gmres`,
+relative residual ``KRYLOV_TOL``) on ``I + k S_pp`` preconditioned with the LU of an earlier
+``I + k₀ S_pp`` (float32: half the time and memory; GMRES restores float64 accuracy), kept
+across iterations and steps and refreshed from the current tangent when GMRES needed more than
+``KRYLOV_REFRESH`` iterations (or failed: then GMRES is rerun with the fresh one, and a float64
+LU is the last resort).  The kept ``k₀`` is the solver's memo (:meth:`CondensedSolver.memo`):
+checkpoints store it so that a resumed run refactorises the same matrix and repeats the
+uninterrupted run bit for bit.  The ``lu`` inner mode (``fem.solver_mode = condensed-lu``)
+factorises ``I + k S_pp`` in float64 at every correction instead.
+
 ``S`` comes out of one Cholesky factorisation: the candidates' DOFs are ordered *last* (after a
 METIS ordering of the others), so the trailing block ``L_cc`` of ``K = L Lᵀ`` is the Cholesky
 factor of the Schur complement ``K_c = K_cc − K_ci K_ii⁻¹ K_ic`` and
@@ -29,10 +45,10 @@ import time
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
-from threadpoolctl import threadpool_limits
 
 from ..errors import NumericalError
 from . import contact as _contact
+from .krylov import gmres
 from .linalg import available_backends, cholmod_analysis, factorize
 from .newton import Linearization
 from .solver import SolverStats, dof_map, roundoff_noise
@@ -86,16 +102,66 @@ def _schur_cholmod(K, cidx, stats):
     return solve, S_cc
 
 
-def _spd_inverse_from_cholesky(L):
-    """``(L Lᵀ)⁻¹`` from a dense lower Cholesky factor (LAPACK potri), symmetric."""
+def _spd_inverse_from_cholesky(L, block=512):
+    """``(L Lᵀ)⁻¹`` from a dense lower Cholesky factor, in place (LAPACK potri on ``L``'s own
+    memory, then the upper triangle copied from the lower one block by block: no temporary
+    of the matrix's size)."""
     if L.shape[0] == 0:
         return np.zeros((0, 0))
-    with threadpool_limits(1, user_api="blas"):
-        inv, info = sla.lapack.dpotri(L, lower=1)
+    L = np.asfortranarray(L)
+    inv, info = sla.lapack.dpotri(L, lower=1, overwrite_c=1)
     if info != 0:
         raise NumericalError(f"potri failed on the Schur complement (info {info})")
-    inv = np.tril(inv)
-    return inv + np.tril(inv, -1).T
+    n = inv.shape[0]
+    for j in range(0, n, block):                 # column block j: rows below it are valid
+        e = min(j + block, n)
+        d = inv[j:e, j:e]
+        d[...] = np.tril(d) + np.tril(d, -1).T
+        inv[j:e, e:] = inv[e:, j:e].T
+    return inv
+
+
+#: Inner solves of the Newton correction: preconditioned GMRES, or a dense LU every time.
+INNER = ("krylov", "lu")
+#: GMRES: relative residual, iterations before the direct fallback, iterations above which
+#: the preconditioner is refreshed from the current tangent.
+KRYLOV_TOL = 1e-9
+KRYLOV_MAXITER = 30
+KRYLOV_REFRESH = 10
+
+
+def _apply_k(k, v):
+    """``blockdiag(k) v`` for blocks ``k`` (m, 3, 3) and ``v`` (3m,)."""
+    return np.einsum("aij,aj->ai", k, v.reshape(-1, 3)).reshape(-1)
+
+
+class _Preconditioner:
+    """LU of ``I + blockdiag(k₀) S_pp`` over the leading ``3 m`` components (m = len(k₀)).
+
+    ``precision`` float64 for an exact solve (``solve``), float32 for a preconditioner (half
+    the time and memory; GMRES restores float64 accuracy).  ``apply`` extends it by the
+    identity to longer vectors (candidates after the first ``m``).
+    """
+
+    def __init__(self, S, k0, precision=np.float64):
+        self.k0 = np.array(k0, dtype=float, copy=True)
+        self.m = self.k0.shape[0]
+        self.dtype = np.dtype(precision)
+        n = 3 * self.m
+        M = np.matmul(self.k0, S[:n, :n].reshape(self.m, 3, n)).reshape(n, n)
+        M.flat[::n + 1] += 1.0
+        self.lu = sla.lu_factor(M.astype(self.dtype, copy=False), overwrite_a=True,
+                                check_finite=False)
+
+    def solve(self, v):
+        x = sla.lu_solve(self.lu, np.asarray(v, dtype=self.dtype), check_finite=False)
+        return x.astype(float, copy=False)
+
+    def apply(self, v):
+        out = np.array(v, dtype=float, copy=True)
+        n = 3 * self.m
+        out[:n] = self.solve(v[:n])
+        return out
 
 
 class CondensedSolver:
@@ -126,7 +192,12 @@ class CondensedSolver:
 
     mode = "condensed"
 
-    def __init__(self, K, lift, free, cs, backend="auto", block=256):
+    def __init__(self, K, lift, free, cs, backend="auto", block=256, inner="krylov"):
+        if inner not in INNER:
+            raise ValueError(f"inner solve must be one of {INNER}, got {inner!r}")
+        self.inner = inner
+        self.mode = "condensed" if inner == "krylov" else "condensed-lu"
+        self._pc = None
         self.cs = cs
         self.nf = K.shape[0]
         self.stats = SolverStats()
@@ -142,8 +213,13 @@ class CondensedSolver:
         else:
             self._solve, S_cc = self._schur_by_solves(K, backend, block)
         c3 = 3 * cs.n
-        self.S = np.zeros((c3, c3))
-        self.S[np.ix_(self._cpos, self._cpos)] = S_cc
+        if self._cpos.size == c3:                 # every component is a DOF
+            self.S = S_cc.T if S_cc.flags.f_contiguous else S_cc   # symmetric: C order, no copy
+        else:
+            self.S = np.zeros((c3, c3))
+            for j in range(0, S_cc.shape[0], 512):
+                self.S[self._cpos[j:j + 512, None], self._cpos[None, :]] = S_cc[j:j + 512]
+        del S_cc
         self.w = self.solve(np.asarray(lift, dtype=float))   # unit-press field, (nf,)
         self.g = np.zeros(c3)
         self.g[self._cpos] = self.w[self._cidx]
@@ -181,7 +257,7 @@ class CondensedSolver:
 
     def candidate_displacement(self, x, press):
         """Candidates' displacements ``press g + S f``, shape (c, 3)."""
-        return (press * self.g + self.S @ x).reshape(self.cs.n, 3)
+        return (press * self.g + self._s_times(slice(None), x, 0)).reshape(self.cs.n, 3)
 
     def predict(self, law, press, plate_x, committed: Committed):
         """Tangent predictor of a step: one linear solve from the committed state.
@@ -204,41 +280,94 @@ class CondensedSolver:
 
         Notes
         -----
-        ``a = press g + S f``; contact response at ``a``; ``R = f − load``;
-        the solve uses the active-set reduction of the module notes (dense LU of size
-        ``3 |A|``).
+        ``a = press g + S f`` (only the leading columns of ``S`` that ``f`` reaches); contact
+        response at ``a``; ``R = f − load``; the solve is :meth:`_correction`.
         """
-        cs, S = self.cs, self.S
+        cs = self.cs
 
         def evaluate(f):
-            a = (press * self.g + S @ f).reshape(cs.n, 3)
+            a = (press * self.g + self._s_times(slice(None), f, 0)).reshape(cs.n, 3)
             resp = _contact.evaluate(law, cs, a, plate_x, committed.u, committed.state)
             load = resp.load.reshape(-1)
-            R = f - load
-
-            def solve(r):
-                act = resp.active()
-                dx = np.array(r, dtype=float, copy=True)
-                if act.size == 0:
-                    return dx
-                A = (3 * act[:, None] + np.arange(3)).reshape(-1)
-                k = resp.k[act]
-                r_inact = dx.copy()
-                r_inact[A] = 0.0
-                s_ai = (S @ r_inact)[A].reshape(act.size, 3)          # S_AI r_I
-                S_aa = S[np.ix_(A, A)].reshape(act.size, 3, -1)
-                M = (k[:, :, 0, None] * S_aa[:, None, 0] + k[:, :, 1, None] * S_aa[:, None, 1]
-                     + k[:, :, 2, None] * S_aa[:, None, 2]).reshape(A.size, -1)    # k_AA S_AA
-                M[np.diag_indices_from(M)] += 1.0
-                rhs = r[A] - np.einsum("aij,aj->ai", k, s_ai).reshape(-1)
-                dx[A] = sla.solve(M, rhs, overwrite_a=True, overwrite_b=True,
-                                  check_finite=False)
-                return dx
-
-            return Linearization(R, float(np.linalg.norm(load)), solve, resp,
+            return Linearization(f - load, float(np.linalg.norm(load)),
+                                 lambda r: self._correction(resp, r), resp,
                                  roundoff_noise(resp, a, cs, plate_x, f))
 
         return evaluate
+
+    def _s_times(self, rows, v, start):
+        """``S[rows, start:] @ v[start:]``, reading only the columns up to ``v``'s last
+        non-zero."""
+        nz = np.flatnonzero(v[start:])
+        if nz.size == 0:
+            return np.zeros(self.S[rows, 0].shape)
+        end = start + int(nz[-1]) + 1
+        return self.S[rows, start:end] @ v[start:end]
+
+    def _correction(self, resp, r):
+        """``δ = J⁻¹ r`` with ``J = I + k S`` (module notes, "Solving over the contact").
+
+        The system is solved over the leading ``n = 3 m`` components, ``m`` the last active
+        candidate + 1 (or the preconditioner's size if larger); the inactive candidates in
+        it have ``k = 0`` (identity rows), those after it ``δ = r``.
+        """
+        act = resp.active()
+        dx = np.array(r, dtype=float, copy=True)
+        if act.size == 0:
+            return dx
+        pc = self._pc if self.inner == "krylov" else None
+        m = max(int(act[-1]) + 1, 0 if pc is None else pc.m)
+        n = 3 * m
+        k = resp.k[:m]
+        rhs = dx[:n] - _apply_k(k, self._s_times(slice(0, n), dx, n))
+        t0 = time.perf_counter()
+        if self.inner == "lu":
+            dx[:n] = self._refresh(k).solve(rhs)
+        else:
+            dx[:n] = self._krylov(k, rhs, pc)
+        self.stats.time_contact_solve += time.perf_counter() - t0
+        return dx
+
+    def _krylov(self, k, rhs, pc):
+        """GMRES on ``(I + k S_pp) y = rhs`` preconditioned with the kept LU ``pc``; a fresh
+        preconditioner from ``k`` when there is none, when GMRES fails, or after it needed
+        more than ``KRYLOV_REFRESH`` iterations; a float64 LU if even that fails."""
+        n = rhs.size
+        S_pp = self.S[:n, :n]
+
+        def apply_m(v):
+            return v + _apply_k(k, S_pp @ v)
+
+        for attempt in range(2):
+            if pc is None:
+                pc = self._refresh(k)
+            y, its, ok = gmres(apply_m, pc.apply, rhs, KRYLOV_TOL, KRYLOV_MAXITER)
+            self.stats.krylov_iterations += its
+            if ok:
+                if its > KRYLOV_REFRESH:
+                    self._refresh(k)
+                return y
+            pc = None
+        return _Preconditioner(self.S, k).solve(rhs)
+
+    def _refresh(self, k):
+        """LU of ``I + k S`` over the leading ``3 len(k)`` components: exact (float64) in the
+        ``lu`` mode, the kept float32 preconditioner in the ``krylov`` mode."""
+        self.stats.dense_factorizations += 1
+        if self.inner == "lu":
+            return _Preconditioner(self.S, k)
+        self._pc = _Preconditioner(self.S, k, np.float32)
+        return self._pc
+
+    def memo(self):
+        """What a resumed run needs to rebuild the preconditioner bit for bit: the tangent
+        blocks ``k₀`` (m, 3, 3) it was factorised from (None: none yet)."""
+        return None if self._pc is None else self._pc.k0
+
+    def restore(self, memo):
+        """Start from the preconditioner of ``memo`` (:meth:`memo`; None: none)."""
+        self._pc = None if memo is None else _Preconditioner(self.S, np.asarray(memo),
+                                                              np.float32)
 
     def fields(self, press, xs, block=32):
         """Free-DOF displacements of many converged steps, yielded in blocks.

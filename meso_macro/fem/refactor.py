@@ -102,6 +102,13 @@ class RefactorSolver:
         self._factor = _TangentFactorizer(self.K, backend, self.stats)
         self._kabs = float(abs(self.K).sum(axis=1).max()) if self.nf else 0.0
 
+    def memo(self):
+        """Nothing carries over between steps: None."""
+        return None
+
+    def restore(self, memo):
+        """Nothing to restore."""
+
     def initial(self) -> np.ndarray:
         """Unknowns of the unloaded body: ``u_f = 0``, (nf,)."""
         return np.zeros(self.nf)

@@ -59,6 +59,13 @@ class Solver(Protocol):
     def fields(self, press, xs, block=32) -> Iterator:
         """``(start, u_f (nf, k))`` free-DOF displacements of converged steps, in blocks."""
 
+    def memo(self):
+        """The solver's reusable state after a committed step (stored in checkpoints so that
+        a resumed run computes bit for bit what the uninterrupted one did), or None."""
+
+    def restore(self, memo) -> None:
+        """Start a run from ``memo`` (None: a fresh run)."""
+
 
 @dataclass
 class SolverStats:
@@ -76,6 +83,12 @@ class SolverStats:
     nnz_factor : int
         Non-zeros of the (last) sparse factor.
     backend : str
+    dense_factorizations : int
+        Dense LU factorisations of the condensed Newton systems ``I + k S``.
+    krylov_iterations : int
+        GMRES iterations of the condensed Newton corrections.
+    time_contact_solve : float
+        Wall time in the condensed Newton corrections (s).
     """
 
     factorizations: int = 0
@@ -85,6 +98,9 @@ class SolverStats:
     time_setup: float = 0.0
     nnz_factor: int = 0
     backend: str = ""
+    dense_factorizations: int = 0
+    krylov_iterations: int = 0
+    time_contact_solve: float = 0.0
 
     def as_dict(self) -> dict:
         """Plain dict."""

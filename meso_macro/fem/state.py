@@ -43,6 +43,9 @@ class Committed:
         Tangential displacement ``u`` of the candidates (mm).
     press, plate_x : float
         Pressing displacement and plate position of that state (mm).
+    memo : ndarray or None
+        The solver's reusable state after the step (:meth:`~meso_macro.fem.solver.Solver
+        .memo`; condensed: the tangent blocks of its preconditioner).
     """
 
     x: np.ndarray
@@ -50,6 +53,7 @@ class Committed:
     u: np.ndarray
     press: float = 0.0
     plate_x: float = 0.0
+    memo: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

@@ -31,12 +31,12 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ..errors import InputError, NumericalError
 from . import contact as _contact
 from .newton import NewtonError, newton
 from .state import Committed, History, LoadPoint, Snapshot, record_step
+from .threads import limit_threads
 
 __all__ = ["Schedule", "Phase", "Stepper", "run", "FORCE_FLOOR"]
 
@@ -224,7 +224,7 @@ class Stepper:
         resp = res.final.response
         hist.append(record_step(self.law, self.cs, point, resp, res.x, res, cur.cut, wall))
         committed = Committed(x=res.x, state=resp.state, u=resp.u, press=point.press,
-                              plate_x=point.plate_x)
+                              plate_x=point.plate_x, memo=self.solver.memo())
         h = cur.h
         if res.iterations <= max(3, self.max_iter // 4):
             h = min(2.0 * h, phase.h_max)
@@ -257,6 +257,7 @@ class Stepper:
 def _start(model, law, resume):
     """History and cursor of a fresh run (step 0 recorded) or of a resumed one."""
     cs, solver = model.contact, model.solver
+    solver.restore(None if resume is None else resume.committed.memo)
     if resume is not None:
         hist = resume.history
         return hist, _Cursor(t=resume.t, h=resume.h, h_next=resume.h,
@@ -335,7 +336,7 @@ def run(model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=None, ob
                       floor=FORCE_FLOOR * model.E * float(model.mesh.radius or 1.0) ** 2)
     hist, cur = _start(model, law, resume)
     first = 0 if resume is None else resume.phase
-    with threadpool_limits(limits=1, user_api="blas"):
+    with limit_threads():
         for phase in (Phase(i, *p) for i, p in enumerate(schedule.phases())):
             if phase.index < first:
                 continue

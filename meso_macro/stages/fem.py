@@ -15,7 +15,8 @@ sequence, step ``k`` is ``history[offsets[k]:offsets[k+1]]``), ``newton/cutbacks
 ``newton/wall`` (T) s, ``mesh/top``, ``mesh/symmetry``, ``displacement`` (k,n,3) mm with
 ``displacement_steps`` (k) (every ``fem.field_every``-th step, chunked one step per chunk),
 attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters),
-``solver`` (mode, backend, factorisations, back-solves, times) and ``checkpoint``
+``solver`` (mode, backend, factorisations, back-solves, dense LUs and GMRES iterations of the
+condensed Newton, times, ``threads``) and ``checkpoint``
 (``resumed_from_step`` −1 or the step a ``--resume`` continued from, ``resumed_from_time``,
 ``saves``, ``time_s`` spent writing checkpoints, ``every_s``).
 
@@ -132,10 +133,38 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
     mesh → model → (checkpoint, if resuming) → :func:`meso_macro.fem.stepping.run` (the
     checkpointer observes every committed step) →
     datasets → displacement fields (:func:`meso_macro.fem.analysis.displacement_fields`,
-    block back-solves, written step by step into the chunked dataset).  A Ctrl-C / SIGTERM
+    block back-solves, written step by step into the chunked dataset), all inside
+    :func:`meso_macro.fem.threads.limit_threads` (``MMC_THREADS``, else the cores divided
+    among the jobs of a ``make -jN``, else the process's cores).  A Ctrl-C / SIGTERM
     while stepping saves the last converged step and ends with
     :class:`~meso_macro.errors.Interrupted` saying how to continue.
     """
+    from ..fem.threads import limit_threads, thread_count
+
+    try:
+        threads = thread_count()
+    except ValueError as err:
+        raise InputError(str(err), key="MMC_THREADS") from None
+    with limit_threads(threads):
+        hist, mesh, model, ckpt, snap, st, timings = _analyse(cfg, out, upstream, progress,
+                                                              output, resume,
+                                                              note or _stderr_note)
+    out["solver"].attrs["threads"] = threads
+    n_fields = int(out["displacement"].shape[0]) if "displacement" in out else 0
+    t_end = timings["total"]
+    F = hist["force"][-1]
+    return {"nodes": mesh.n_nodes, "cells": mesh.n_cells, "candidates": model.contact.n,
+            "steps": int(hist["time"].size - 1),
+            "newton_iterations": int(hist["iterations"].sum()),
+            "force_N": [float(x) for x in F], "mu_final": float(F[0] / F[2]) if F[2] > 0 else 0.0,
+            "factorizations": st["factorizations"], "fields": n_fields,
+            "wall_s": round(t_end, 3)} | _checkpoint_summary(ckpt, snap)
+
+
+def _analyse(cfg, out, upstream, progress, output, resume, note):
+    """Build, step and write the datasets (the body of :func:`run`, inside its thread
+    limit); returns the history, mesh, model, checkpointer, resumed snapshot, solver
+    statistics and timings."""
     from ..fem.stepping import Schedule
     from ..fem.stepping import run as run_analysis
 
@@ -144,7 +173,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
     t0 = time.perf_counter()
     mesh, model, rc, mesh_time = build(cfg)
     schedule = Schedule.from_config(fem)
-    ckpt, snap = _checkpointing(cfg, out, output, resume, model, note or _stderr_note)
+    ckpt, snap = _checkpointing(cfg, out, output, resume, model, note)
     with _checkpoint_on_interrupt(ckpt):
         with _bar(schedule.t_end, progress) as bar:
             if snap is not None:
@@ -156,18 +185,12 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
         t_run = time.perf_counter()
         _write_mesh(out, mesh, model, rc)
         _write_history(out, hist, model)
-        n_fields = _write_fields(out, model, hist, fem["field_every"])
+        _write_fields(out, model, hist, fem["field_every"])
         t_end = time.perf_counter()
         timings = dict(model.timings, mesh=mesh_time, steps=t_run - t0 - mesh_time
                        - sum(model.timings.values()), fields=t_end - t_run, total=t_end - t0)
         st = _write_attrs(out, law, model, timings, ckpt, snap, fem["checkpoint_every"])
-    F = hist["force"][-1]
-    return {"nodes": mesh.n_nodes, "cells": mesh.n_cells, "candidates": model.contact.n,
-            "steps": int(hist["time"].size - 1),
-            "newton_iterations": int(hist["iterations"].sum()),
-            "force_N": [float(x) for x in F], "mu_final": float(F[0] / F[2]) if F[2] > 0 else 0.0,
-            "factorizations": st["factorizations"], "fields": n_fields,
-            "wall_s": round(t_end - t0, 3)} | _checkpoint_summary(ckpt, snap)
+    return hist, mesh, model, ckpt, snap, st, timings
 
 
 def _write_attrs(out, law, model, timings, ckpt, snap, every_s):
