@@ -110,7 +110,7 @@ def test_factorising_once_gives_the_solution_of_refactorising_every_iteration(me
 
 
 def test_gmres_corrections_give_the_history_of_a_dense_lu_at_every_iteration(mesh, model):
-    """The condensed mode's corrections (GMRES to 1e-9, preconditioned with a kept float32 LU)
+    """The condensed mode's corrections (GMRES to 1e-12, preconditioned with a kept float32 LU)
     against a float64 LU of I + k S at every correction, subloading law, pressing and sliding:
     the same steps, each within two iterations of the other (the line search may take another
     branch on round-off), forces within 1e-7 of the reaction, nodal fn and ft within 1e-6 MPa;

@@ -125,7 +125,7 @@ def _spd_inverse_from_cholesky(L, block=512):
 INNER = ("krylov", "lu")
 #: GMRES: relative residual, iterations before the direct fallback, iterations above which
 #: the preconditioner is refreshed from the current tangent.
-KRYLOV_TOL = 1e-9
+KRYLOV_TOL = 1e-12
 KRYLOV_MAXITER = 30
 KRYLOV_REFRESH = 10
 
