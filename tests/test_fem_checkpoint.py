@@ -67,12 +67,18 @@ def _every_step(path):
     return ck.Checkpointer(path, {"config": {}, "upstream": {}}, 1.0, clock=iter(range(10**6)).__next__)
 
 
-@pytest.mark.parametrize("kind", ["coulomb", "subloading"])
+@pytest.mark.parametrize("kind, krylov", [("coulomb", False), ("subloading", False),
+                                          ("subloading", True)])
 def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_history(
-        tmp_path, scene, kind):
+        tmp_path, scene, kind, krylov, monkeypatch):
     """Stepping is deterministic and the checkpoint holds the committed state (x, law state,
-    u), the one before it (extrapolation predictor), the next step size and every recorded
-    step: the resumed history equals the uninterrupted one exactly, field by field."""
+    u, the tangent blocks of the kept GMRES preconditioner), the one before it (extrapolation
+    predictor), the next step size and every recorded step: the resumed history equals the
+    uninterrupted one exactly, field by field (krylov: GMRES forced on this small scene)."""
+    from meso_macro.fem import condensed
+
+    if krylov:
+        monkeypatch.setattr(condensed, "KRYLOV_MIN_SIZE", 0)
     cfg, model, schedule = scene
     law = make_law(kind, **LAWS[kind])
     ref = run_analysis(model, law, schedule).arrays()

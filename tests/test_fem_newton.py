@@ -109,12 +109,17 @@ def test_factorising_once_gives_the_solution_of_refactorising_every_iteration(me
     assert ref.solver.stats.factorizations >= b["iterations"].sum()
 
 
-def test_gmres_corrections_give_the_history_of_a_dense_lu_at_every_iteration(mesh, model):
+def test_gmres_corrections_give_the_history_of_a_dense_lu_at_every_iteration(mesh, model,
+                                                                             monkeypatch):
     """The condensed mode's corrections (GMRES to 1e-12, preconditioned with a kept float32 LU)
     against a float64 LU of I + k S at every correction, subloading law, pressing and sliding:
     the same steps, each within two iterations of the other (the line search may take another
     branch on round-off), forces within 1e-7 of the reaction, nodal fn and ft within 1e-6 MPa;
-    and GMRES ran with fewer LUs than corrections (the preconditioner is reused)."""
+    and GMRES ran with fewer LUs than corrections (the preconditioner is reused).  (This
+    scene's systems are small: GMRES is forced for all sizes.)"""
+    from meso_macro.fem import condensed
+
+    monkeypatch.setattr(condensed, "KRYLOV_MIN_SIZE", 0)
     lu = build_model(mesh, E, NU, 3.0, mode="condensed-lu")
     sch = _schedule(slide=0.1, dt=0.05, n_press=4)
     st = model.solver.stats

@@ -22,9 +22,10 @@ constant and its tangential rows change for the nodes whose stick/slip state mov
 and fewer as Newton converges.  So the correction is GMRES (:func:`meso_macro.fem.krylov.gmres`,
 relative residual ``KRYLOV_TOL``) on ``I + k S_pp`` preconditioned with the LU of an earlier
 ``I + k₀ S_pp`` (float32: half the time and memory; GMRES restores float64 accuracy), kept
-across iterations and steps and refreshed from the current tangent when GMRES needed more than
-``KRYLOV_REFRESH`` iterations (or failed: then GMRES is rerun with the fresh one, and a float64
-LU is the last resort).  The kept ``k₀`` is the solver's memo (:meth:`CondensedSolver.memo`):
+across iterations and steps; after a correction that needed more than ``KRYLOV_REFRESH``
+iterations it is dropped and the next correction factorises its own tangent (when GMRES fails,
+it is rerun with a fresh LU, and a float64 LU is the last resort).  Systems smaller than ``KRYLOV_MIN_SIZE`` are solved by a float64 LU.
+The kept ``k₀`` is the solver's memo (:meth:`CondensedSolver.memo`):
 checkpoints store it so that a resumed run refactorises the same matrix and repeats the
 uninterrupted run bit for bit.  The ``lu`` inner mode (``fem.solver_mode = condensed-lu``)
 factorises ``I + k S_pp`` in float64 at every correction instead.
@@ -126,8 +127,11 @@ INNER = ("krylov", "lu")
 #: GMRES: relative residual, iterations before the direct fallback, iterations above which
 #: the preconditioner is refreshed from the current tangent.
 KRYLOV_TOL = 1e-12
-KRYLOV_MAXITER = 30
+KRYLOV_MAXITER = 40
 KRYLOV_REFRESH = 10
+#: Below this many unknowns the corrections are dense LUs in every mode (GMRES's per-iteration
+#: overhead exceeds a small LU).
+KRYLOV_MIN_SIZE = 450
 
 
 def _apply_k(k, v):
@@ -321,41 +325,46 @@ class CondensedSolver:
         k = resp.k[:m]
         rhs = dx[:n] - _apply_k(k, self._s_times(slice(0, n), dx, n))
         t0 = time.perf_counter()
-        if self.inner == "lu":
-            dx[:n] = self._refresh(k).solve(rhs)
+        if self.inner == "lu" or n < KRYLOV_MIN_SIZE:
+            self.stats.dense_factorizations += 1
+            dx[:n] = _Preconditioner(self.S, k).solve(rhs)
         else:
             dx[:n] = self._krylov(k, rhs, pc)
         self.stats.time_contact_solve += time.perf_counter() - t0
         return dx
 
     def _krylov(self, k, rhs, pc):
-        """GMRES on ``(I + k S_pp) y = rhs`` preconditioned with the kept LU ``pc``; a fresh
-        preconditioner from ``k`` when there is none, when GMRES fails, or after it needed
-        more than ``KRYLOV_REFRESH`` iterations; a float64 LU if even that fails."""
+        """GMRES on ``(I + k S_pp) y = rhs`` preconditioned with the kept LU ``pc``, or with a
+        fresh one from ``k`` when none is kept; when GMRES fails, once more with a fresh one,
+        and a float64 LU if even that fails.  A solve that needed more than
+        ``KRYLOV_REFRESH`` iterations drops the kept LU: the next correction factorises its
+        own tangent."""
         n = rhs.size
         S_pp = self.S[:n, :n]
 
         def apply_m(v):
             return v + _apply_k(k, S_pp @ v)
 
+        total = 0
         for attempt in range(2):
             if pc is None:
                 pc = self._refresh(k)
             y, its, ok = gmres(apply_m, pc.apply, rhs, KRYLOV_TOL, KRYLOV_MAXITER)
-            self.stats.krylov_iterations += its
+            total += its
             if ok:
-                if its > KRYLOV_REFRESH:
-                    self._refresh(k)
-                return y
+                break
             pc = None
-        return _Preconditioner(self.S, k).solve(rhs)
+        else:
+            y = _Preconditioner(self.S, k).solve(rhs)
+        self.stats.krylov_iterations += total
+        if total > KRYLOV_REFRESH:
+            self._pc = None
+        return y
 
     def _refresh(self, k):
-        """LU of ``I + k S`` over the leading ``3 len(k)`` components: exact (float64) in the
-        ``lu`` mode, the kept float32 preconditioner in the ``krylov`` mode."""
+        """The kept float32 preconditioner: LU of ``I + k S`` over the leading ``3 len(k)``
+        components."""
         self.stats.dense_factorizations += 1
-        if self.inner == "lu":
-            return _Preconditioner(self.S, k)
         self._pc = _Preconditioner(self.S, k, np.float32)
         return self._pc
 
