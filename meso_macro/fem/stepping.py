@@ -31,6 +31,7 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..errors import InputError, NumericalError
 from . import contact as _contact
@@ -324,6 +325,13 @@ def run(model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=None, ob
        resumed run starts at 1. of the next step with exactly that state, so it takes the
        same steps with the same iterates as the uninterrupted run.
 
+    Threads: numba runs the job's count (:func:`~meso_macro.fem.threads.thread_count`), the
+    dense linear algebra of the steps one BLAS thread: its systems (a few thousand unknowns,
+    matrix-vector products, LUs of the contact block) gain little from a second thread and,
+    on a machine shared with other jobs, OpenBLAS threads spin-waiting for each other made
+    them 5-20× slower (measured, bench/fem.py under a load of 5 on 2 cores).  The set-up
+    (sparse factorisation, ``potri``) and the displacement fields run on the job's count.
+
     The candidates' outer ring that must stay open is the mesh's ``h_contact`` wide (5 % of
     the candidate radius if the mesh does not say).  The Newton reference force never falls
     below ``1e-6 E R²`` (no contact).  Step 0 records the unloaded state.
@@ -336,7 +344,7 @@ def run(model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=None, ob
                       floor=FORCE_FLOOR * model.E * float(model.mesh.radius or 1.0) ** 2)
     hist, cur = _start(model, law, resume)
     first = 0 if resume is None else resume.phase
-    with limit_threads():
+    with limit_threads(), threadpool_limits(limits=1, user_api="blas"):   # (Notes: threads)
         for phase in (Phase(i, *p) for i, p in enumerate(schedule.phases())):
             if phase.index < first:
                 continue
