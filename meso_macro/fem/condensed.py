@@ -24,11 +24,12 @@ relative residual ``KRYLOV_TOL``) on ``I + k S_pp`` preconditioned with the LU o
 ``I + k₀ S_pp`` (float32: half the time and memory; GMRES restores float64 accuracy), kept
 across iterations and steps; after a correction that needed more than ``KRYLOV_REFRESH``
 iterations it is dropped and the next correction factorises its own tangent (when GMRES fails,
-it is rerun with a fresh LU, and a float64 LU is the last resort).  Systems smaller than ``KRYLOV_MIN_SIZE`` are solved by a float64 LU.
-The kept ``k₀`` is the solver's memo (:meth:`CondensedSolver.memo`):
-checkpoints store it so that a resumed run refactorises the same matrix and repeats the
-uninterrupted run bit for bit.  The ``lu`` inner mode (``fem.solver_mode = condensed-lu``)
-factorises ``I + k S_pp`` in float64 at every correction instead.
+it is rerun with a fresh LU, and a float64 LU is the last resort).  Systems smaller than
+``KRYLOV_MIN_SIZE`` are solved by a float64 LU.  The kept ``k₀`` is the solver's memo
+(:meth:`CondensedSolver.memo`): checkpoints store it so that a resumed run refactorises the
+same matrix and repeats the uninterrupted run bit for bit.  The ``lu`` inner mode
+(``fem.solver_mode = condensed-lu``) factorises ``I + k S_pp`` in float64 at every correction
+instead.
 
 ``S`` comes out of one Cholesky factorisation: the candidates' DOFs are ordered *last* (after a
 METIS ordering of the others), so the trailing block ``L_cc`` of ``K = L Lᵀ`` is the Cholesky
@@ -139,8 +140,14 @@ def _apply_k(k, v):
     return np.einsum("aij,aj->ai", k, v.reshape(-1, 3)).reshape(-1)
 
 
+def _active_components(k):
+    """Components (3m,) of the candidates whose block of ``k`` (m, 3, 3) is not zero."""
+    return np.repeat(np.any(k != 0.0, axis=(1, 2)), 3)
+
+
 class _Preconditioner:
-    """LU of ``I + blockdiag(k₀) S_pp`` over the leading ``3 m`` components (m = len(k₀)).
+    """LU of ``I + blockdiag(k₀) S_pA`` over the leading ``3 m`` components (m = len(k₀);
+    ``S_pA``: ``S_pp`` with the columns of the open candidates zeroed, eliminated exactly).
 
     ``precision`` float64 for an exact solve (``solve``), float32 for a preconditioner (half
     the time and memory; GMRES restores float64 accuracy).  ``apply`` extends it by the
@@ -153,6 +160,7 @@ class _Preconditioner:
         self.dtype = np.dtype(precision)
         n = 3 * self.m
         M = np.matmul(self.k0, S[:n, :n].reshape(self.m, 3, n)).reshape(n, n)
+        M[:, ~_active_components(self.k0)] = 0.0      # open candidates: eliminated
         M.flat[::n + 1] += 1.0
         self.lu = sla.lu_factor(M.astype(self.dtype, copy=False), overwrite_a=True,
                                 check_finite=False)
@@ -312,8 +320,9 @@ class CondensedSolver:
         """``δ = J⁻¹ r`` with ``J = I + k S`` (module notes, "Solving over the contact").
 
         The system is solved over the leading ``n = 3 m`` components, ``m`` the last active
-        candidate + 1 (or the preconditioner's size if larger); the inactive candidates in
-        it have ``k = 0`` (identity rows), those after it ``δ = r``.
+        candidate + 1 (or the preconditioner's size if larger).  Open candidates (``k = 0``)
+        have ``δ = r``: inside the block their columns are eliminated into the right-hand
+        side, ``rhs = r_p − k S_{p,open} r_open``, and their rows are identity rows.
         """
         act = resp.active()
         dx = np.array(r, dtype=float, copy=True)
@@ -323,18 +332,21 @@ class CondensedSolver:
         m = max(int(act[-1]) + 1, 0 if pc is None else pc.m)
         n = 3 * m
         k = resp.k[:m]
-        rhs = dx[:n] - _apply_k(k, self._s_times(slice(0, n), dx, n))
+        mask = _active_components(k)
+        r_open = dx.copy()
+        r_open[:n][mask] = 0.0
+        rhs = dx[:n] - _apply_k(k, self._s_times(slice(0, n), r_open, 0))
         t0 = time.perf_counter()
         if self.inner == "lu" or n < KRYLOV_MIN_SIZE:
             self.stats.dense_factorizations += 1
             dx[:n] = _Preconditioner(self.S, k).solve(rhs)
         else:
-            dx[:n] = self._krylov(k, rhs, pc)
+            dx[:n] = self._krylov(k, mask, rhs, pc)
         self.stats.time_contact_solve += time.perf_counter() - t0
         return dx
 
-    def _krylov(self, k, rhs, pc):
-        """GMRES on ``(I + k S_pp) y = rhs`` preconditioned with the kept LU ``pc``, or with a
+    def _krylov(self, k, mask, rhs, pc):
+        """GMRES on ``(I + k S_pA) y = rhs`` (``mask``: the active components) preconditioned with the kept LU ``pc``, or with a
         fresh one from ``k`` when none is kept; when GMRES fails, once more with a fresh one,
         and a float64 LU if even that fails.  A solve that needed more than
         ``KRYLOV_REFRESH`` iterations drops the kept LU: the next correction factorises its
@@ -343,7 +355,7 @@ class CondensedSolver:
         S_pp = self.S[:n, :n]
 
         def apply_m(v):
-            return v + _apply_k(k, S_pp @ v)
+            return v + _apply_k(k, S_pp @ np.where(mask, v, 0.0))
 
         total = 0
         for attempt in range(2):
