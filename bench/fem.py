@@ -9,8 +9,11 @@ For each scene, in one run on the same machine, ``mmc fem`` (the library entry p
 variant so that each gets its own peak resident memory (``ru_maxrss``) and its whole-process
 wall time (interpreter start and imports included):
 
-* a value of ``fem.solver_mode`` (``condensed``, the default, or ``refactor``: Newton on all
-  free DOFs, ``K + Pᵀ k P`` factorised at every iteration);
+* a value of ``fem.solver_mode``: ``condensed`` (the default: the stiffness factorised once,
+  Newton on the contact loads, each correction by GMRES preconditioned with a kept float32 LU
+  of the contact block), ``condensed-lu`` (the same with a float64 LU of the contact block at
+  every correction) or ``refactor`` (Newton on all free DOFs, ``K + Pᵀ k P`` factorised at
+  every iteration);
 * ``base`` (with ``--baseline REV``): the default mode of the package as it was at git revision
   REV (extracted with ``git archive``; or a folder holding ``meso_macro``), to compare a change
   against the code before it in the same run.
