@@ -48,3 +48,20 @@ def test_the_limit_holds_every_blas_library_and_numba_and_is_undone_after():
     after = {d["filepath"]: d["num_threads"] for d in threadpool_info()}
     assert {k: after[k] for k in before} == before      # (numba may have loaded OpenMP since)
     assert numba.get_num_threads() == numba_before
+
+
+def test_mmc_fem_with_a_bad_mmc_threads_exits_2_naming_it_and_writes_nothing(tmp_path):
+    """`MMC_THREADS=0 mmc fem ...`: exit code 2, one line naming MMC_THREADS, no artifact."""
+    from pathlib import Path
+
+    from click.testing import CliRunner
+
+    from meso_macro.cli import main
+
+    cfg = Path(__file__).resolve().parents[1] / "configs" / "quick.yaml"
+    out = tmp_path / "fem.h5"
+    r = CliRunner().invoke(main, ["fem", str(cfg), "--set", "fem.law.type=coulomb", "-o",
+                                  str(out), "-q"], env={ENV: "0"})
+    assert r.exit_code == 2, r.output
+    assert ENV in r.output and "Traceback" not in r.output
+    assert not out.exists()
