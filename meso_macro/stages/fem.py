@@ -17,7 +17,8 @@ sequence, step ``k`` is ``history[offsets[k]:offsets[k+1]]``), ``newton/cutbacks
 attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters;
 ``n_outside_nft_range``: contact node-steps with fn outside ``nft_range``, the fit's levels,
 where the law extrapolates; ``n_contact_node_steps``),
-``solver`` (mode, backend, factorisations, back-solves, times) and ``checkpoint``
+``solver`` (mode, backend, factorisations, back-solves, dense LUs and GMRES iterations of the
+condensed Newton, times, ``threads``) and ``checkpoint``
 (``resumed_from_step`` −1 or the step a ``--resume`` continued from, ``resumed_from_time``,
 ``saves``, ``time_s`` spent writing checkpoints, ``every_s``).
 
@@ -61,11 +62,9 @@ def build_law(cfg, upstream):
     return law_from_config(cfg, fit if cfg["fem"]["law"]["type"] == "subloading" else None)
 
 
-def _range_honesty(out, hist, cfg, upstream):
+def _range_honesty(out, hist, cfg, upstream, note):
     """Count the node-steps whose fn left the NFT's level range (the law extrapolates there),
-    record it in the ``law`` group and warn once on stderr; returns the count."""
-    import click
-
+    record it in the ``law`` group and warn once through ``note``; returns the count."""
     from .law import count_outside, nft_range
 
     fit = upstream.get("fit") if upstream else None
@@ -76,9 +75,9 @@ def _range_honesty(out, hist, cfg, upstream):
     g.attrs["nft_range"] = np.asarray(rng if rng is not None else (np.nan, np.nan), float)
     g.attrs["n_contact_node_steps"] = int(np.count_nonzero(np.asarray(hist["fn"]) > 0.0))
     if n:
-        click.echo(f"mmc fem: warning: {n} of {g.attrs['n_contact_node_steps']} contact "
-                   f"node-steps had fn outside the NFT's levels [{rng[0]:g}, {rng[1]:g}] MPa; "
-                   "the law is extrapolated there (fem.h5 law/n_outside_nft_range)", err=True)
+        note(f"mmc fem: warning: {n} of {g.attrs['n_contact_node_steps']} contact "
+             f"node-steps had fn outside the NFT's levels [{rng[0]:g}, {rng[1]:g}] MPa; "
+             "the law is extrapolated there (fem.h5 law/n_outside_nft_range)")
     return n
 
 
@@ -114,7 +113,13 @@ def build(cfg):
     return mesh, model, rc, mesh_time
 
 
-def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=False) -> dict:
+def _stderr_note(text):
+    """Default note sink: one line on stderr."""
+    print(text, file=sys.stderr)
+
+
+def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=False,
+        note=None) -> dict:
     """Run the FE analysis of ``cfg`` and write its datasets into the open artifact ``out``.
 
     Parameters
@@ -133,6 +138,9 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
     resume : bool
         Continue from that checkpoint if it exists (after checking it belongs to this config
         and upstream artifact); start from step 0 (saying so) if it does not.
+    note : callable, optional
+        ``note(text)`` receives the stage's notes (a checkpoint ignored, missing or resumed
+        from); default: one line on stderr.
 
     Returns
     -------
@@ -143,45 +151,69 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
 
     Notes
     -----
-    mesh → model → (checkpoint, if resuming) → :func:`meso_macro.fem.analysis.run` →
+    mesh → model → (checkpoint, if resuming) → :func:`meso_macro.fem.stepping.run` (the
+    checkpointer observes every committed step) →
     datasets → displacement fields (:func:`meso_macro.fem.analysis.displacement_fields`,
-    block back-solves, written step by step into the chunked dataset).  A Ctrl-C / SIGTERM
+    block back-solves, written step by step into the chunked dataset), all inside
+    :func:`meso_macro.fem.threads.limit_threads` (``MMC_THREADS``, else the cores divided
+    among the jobs of a ``make -jN``, else the process's cores).  A Ctrl-C / SIGTERM
     while stepping saves the last converged step and ends with
     :class:`~meso_macro.errors.Interrupted` saying how to continue.
     """
-    from ..fem.analysis import Schedule
-    from ..fem.analysis import run as run_analysis
+    from ..fem.threads import limit_threads, thread_count
 
-    fem = cfg["fem"]
-    law = build_law(cfg, upstream)
-    t0 = time.perf_counter()
-    mesh, model, rc, mesh_time = build(cfg)
-    schedule = Schedule.from_config(fem)
-    ckpt, snap = _checkpointing(cfg, out, output, resume, model)
-    with _checkpoint_on_interrupt(ckpt):
-        with _bar(schedule.t_end, progress) as bar:
-            if snap is not None:
-                bar.update(snap.t)
-            hist = run_analysis(model, law, schedule, tol=fem["newton"]["tol"],
-                                max_iter=fem["newton"]["max_iter"], progress=bar.update,
-                                checkpoint=ckpt, resume=snap).arrays()
-        t_run = time.perf_counter()
-        _write_mesh(out, mesh, model, rc)
-        _write_history(out, hist, model)
-        n_fields = _write_fields(out, model, hist, fem["field_every"])
-        t_end = time.perf_counter()
-        timings = dict(model.timings, mesh=mesh_time, steps=t_run - t0 - mesh_time
-                       - sum(model.timings.values()), fields=t_end - t_run, total=t_end - t0)
-        st = _write_attrs(out, law, model, timings, ckpt, snap, fem["checkpoint_every"])
-        n_out = _range_honesty(out, hist, cfg, upstream)
+    try:
+        threads = thread_count()
+    except ValueError as err:
+        raise InputError(str(err), key="MMC_THREADS") from None
+    with limit_threads(threads):
+        hist, mesh, model, ckpt, snap, st, timings = _analyse(cfg, out, upstream, progress,
+                                                              output, resume,
+                                                              note or _stderr_note)
+    out["solver"].attrs["threads"] = threads
+    n_out = _range_honesty(out, hist, cfg, upstream, note or _stderr_note)
+    n_fields = int(out["displacement"].shape[0]) if "displacement" in out else 0
+    t_end = timings["total"]
     F = hist["force"][-1]
     return {"nodes": mesh.n_nodes, "cells": mesh.n_cells, "candidates": model.contact.n,
             "steps": int(hist["time"].size - 1),
             "newton_iterations": int(hist["iterations"].sum()),
             "force_N": [float(x) for x in F], "mu_final": float(F[0] / F[2]) if F[2] > 0 else 0.0,
             "factorizations": st["factorizations"], "fields": n_fields,
-            "wall_s": round(t_end - t0, 3), "outside_nft_range": n_out} \
+            "wall_s": round(t_end, 3), "outside_nft_range": n_out} \
         | _checkpoint_summary(ckpt, snap)
+
+
+def _analyse(cfg, out, upstream, progress, output, resume, note):
+    """Build, step and write the datasets (the body of :func:`run`, inside its thread
+    limit); returns the history, mesh, model, checkpointer, resumed snapshot, solver
+    statistics and timings."""
+    from ..fem.stepping import Schedule
+    from ..fem.stepping import run as run_analysis
+
+    fem = cfg["fem"]
+    law = build_law(cfg, upstream)
+    t0 = time.perf_counter()
+    mesh, model, rc, mesh_time = build(cfg)
+    schedule = Schedule.from_config(fem)
+    ckpt, snap = _checkpointing(cfg, out, output, resume, model, note)
+    with _checkpoint_on_interrupt(ckpt):
+        with _bar(schedule.t_end, progress) as bar:
+            if snap is not None:
+                bar.update(snap.t)
+            hist = run_analysis(model, law, schedule, tol=fem["newton"]["tol"],
+                                max_iter=fem["newton"]["max_iter"], progress=bar.update,
+                                observers=() if ckpt is None else (ckpt,),
+                                resume=snap).arrays()
+        t_run = time.perf_counter()
+        _write_mesh(out, mesh, model, rc)
+        _write_history(out, hist, model)
+        _write_fields(out, model, hist, fem["field_every"])
+        t_end = time.perf_counter()
+        timings = dict(model.timings, mesh=mesh_time, steps=t_run - t0 - mesh_time
+                       - sum(model.timings.values()), fields=t_end - t_run, total=t_end - t0)
+        st = _write_attrs(out, law, model, timings, ckpt, snap, fem["checkpoint_every"])
+    return hist, mesh, model, ckpt, snap, st, timings
 
 
 def _write_attrs(out, law, model, timings, ckpt, snap, every_s):
@@ -205,12 +237,11 @@ def _write_attrs(out, law, model, timings, ckpt, snap, every_s):
     g.attrs["every_s"] = every_s
     return st
 
-def _checkpointing(cfg, out, output, resume, model):
-    """The run's :class:`~meso_macro.fem.checkpoint.Checkpointer` and the snapshot to resume
-    from (or None), with a note on stderr when a checkpoint is ignored or missing.  The
-    upstream artifacts' SHA-256 are the ``lineage`` already recorded in ``out``."""
-    import click
 
+def _checkpointing(cfg, out, output, resume, model, note):
+    """The run's :class:`~meso_macro.fem.checkpoint.Checkpointer` and the snapshot to resume
+    from (or None), with a ``note`` when a checkpoint is ignored, missing or resumed from.
+    The upstream artifacts' SHA-256 are the ``lineage`` already recorded in ``out``."""
     from ..config import dump_config
     from ..fem import checkpoint as _ck
 
@@ -220,35 +251,33 @@ def _checkpointing(cfg, out, output, resume, model):
         return None, None
     path = _ck.checkpoint_path(output)
     ident = _ck.identity(cfg, json.loads(str(out.attrs.get("lineage", "{}"))))
-    ckpt = _ck.Checkpointer(path, ident, cfg["fem"]["checkpoint_every"],
-                            config_text=dump_config(cfg))
+    snap = None
     if not path.exists():
         if resume:
-            click.echo(f"mmc fem: no checkpoint at {path}; starting from step 0", err=True)
-        return ckpt, None
-    if not resume:
-        click.echo(f"mmc fem: ignoring the checkpoint {path} (pass --resume to continue from "
-                   "it); it is replaced by this run's", err=True)
-        return ckpt, None
-    snap = _ck.load(path, ident, model.solver.initial().size, model.contact.n)
-    ckpt.last_step = snap.step
-    click.echo(f"mmc fem: resuming from step {snap.step} (t = {snap.t:.6g} s) of {path}",
-               err=True)
+            note(f"mmc fem: no checkpoint at {path}; starting from step 0")
+    elif not resume:
+        note(f"mmc fem: ignoring the checkpoint {path} (pass --resume to continue from it); "
+             "it is replaced by this run's")
+    else:
+        snap = _ck.load(path, ident, model.solver.initial().size, model.contact.n)
+        note(f"mmc fem: resuming from step {snap.step} (t = {snap.t:.6g} s) of {path}")
+    ckpt = _ck.Checkpointer(path, ident, cfg["fem"]["checkpoint_every"],
+                            config_text=dump_config(cfg),
+                            saved_step=None if snap is None else snap.step)
     return ckpt, snap
 
 
 @contextlib.contextmanager
 def _checkpoint_on_interrupt(ckpt):
     """On Ctrl-C / SIGTERM: make sure the checkpoint holds the last converged step (the
-    finished stepping, if the signal came while writing the artifact) and raise
-    :class:`~meso_macro.errors.Interrupted` saying how to continue."""
+    checkpointer's latest snapshot: the finished stepping, if the signal came while writing
+    the artifact) and raise :class:`~meso_macro.errors.Interrupted` saying how to continue."""
     try:
         yield
     except KeyboardInterrupt:
         if ckpt is None:
             raise
-        if ckpt.final is not None:
-            ckpt.save(ckpt.final)
+        ckpt.flush()
         if ckpt.last_step is None:
             raise
         raise Interrupted(f"no artifact written; step {ckpt.last_step} is checkpointed in "
@@ -322,12 +351,11 @@ def _write_history(out, hist, model):
 
 def _write_fields(out, model, hist, every):
     """Displacement fields every ``every``-th step into ``displacement``; returns the count."""
-    from ..fem.analysis import displacement_fields
+    from ..fem.analysis import displacement_fields, field_steps
 
     if every <= 0:
         return 0
-    T = hist["time"].size
-    steps = np.unique(np.r_[np.arange(0, T, every), T - 1])
+    steps = field_steps(hist["time"].size, every)
     n = model.mesh.n_nodes
     ds = out.create_dataset("displacement", shape=(steps.size, n, 3), dtype="f8",
                             chunks=(1, n, 3))
