@@ -20,21 +20,10 @@ PKG = Path(__file__).resolve().parents[1] / "meso_macro"
 
 MAX_LINES, MAX_PARAMS = 60, 8
 
-#: The import edges tolerated today, by (importer, imported).
-#: TODO(issue 11, at merge): remove -- fem/analysis.py <-> fem/checkpoint.py is the cycle the
-#: FE layering (fem/state.py, fem/stepping.py) removes on the FE engineer's branch.
-ALLOWED_CYCLE_EDGES = {("meso_macro.fem.checkpoint", "meso_macro.fem.analysis")}
-
 #: Today's exceptions to the function rules: "module:qualname" -> reason.
 ALLOWED_LONG = {
     "meso_macro.cli:localize":
         "a click handler takes one keyword per command-line option (9 options)",
-    "meso_macro.fem.analysis:_record":
-        "issue 11 (FE part): replaced by a typed step record on the FE branch",
-    "meso_macro.fem.analysis:run":
-        "issue 11 (FE part): the stepper's options move into the schedule/observers",
-    "meso_macro.fem.analysis:_Stepper.phase":
-        "issue 11 (FE part): split on the FE branch",
     "meso_macro.stages.localize:_all_nodes":
         "issue 13 reworks the localize stage (9 parameters)",
 }
@@ -134,21 +123,18 @@ def test_tarjan_finds_a_planted_cycle_and_nothing_in_a_tree():
 
 
 def test_the_import_graph_sees_lazy_and_relative_imports():
-    """fem/checkpoint.py imports fem/analysis.py inside a function, and analysis imports
+    """stages/fem.py imports fem/stepping.py inside a function, and stages/localize.py imports
     artifacts through ``from ..artifacts import``: both are edges."""
     g = import_graph()
-    assert "meso_macro.fem.analysis" in g["meso_macro.fem.checkpoint"]
-    assert "meso_macro.artifacts" in g["meso_macro.fem.analysis"]
+    assert "meso_macro.fem.stepping" in g["meso_macro.stages.fem"]
+    assert "meso_macro.artifacts" in g["meso_macro.stages.localize"]
     assert "meso_macro.fit.identify" in g["meso_macro.fit"]
 
 
 def test_there_is_no_import_cycle_in_meso_macro():
-    """Every strongly connected component of the import graph is one module (apart from the
-    listed edge of the fem/analysis.py <-> fem/checkpoint.py cycle, removed by the FE part of
-    issue 11)."""
+    """Every strongly connected component of the import graph is one module, lazy imports
+    inside functions included."""
     g = import_graph()
-    for a, b in ALLOWED_CYCLE_EDGES:
-        g.get(a, set()).discard(b)
     cycles = [c for c in strongly_connected(g) if len(c) > 1]
     assert cycles == [], f"import cycles: {cycles}"
 

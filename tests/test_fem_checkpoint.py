@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 
 import h5py
 import numpy as np
@@ -22,6 +21,7 @@ from meso_macro.fem.analysis import Schedule
 from meso_macro.fem.analysis import run as run_analysis
 from meso_macro.friction.laws import make_law
 from meso_macro.stages.fem import build
+from meso_macro.testing import TIMEOUT, StopAfter, paused_command, wait_for_ready
 
 SCENE = {"fem": {"press": 0.25, "slide": 0.4, "dt": 0.05, "dt_max": 0.1, "n_press": 3,
                  "field_every": 0,
@@ -148,24 +148,6 @@ def _same_artifacts(a, b):
         return len(names)
 
 
-class _StopBar:
-    """A progress bar whose ``update`` raises KeyboardInterrupt after ``n`` updates."""
-
-    def __init__(self, n):
-        self.n = n
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def update(self, dt):
-        self.n -= 1
-        if self.n < 0:
-            raise KeyboardInterrupt
-
-
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     d = tmp_path_factory.mktemp("ref")
@@ -180,7 +162,7 @@ def test_ctrl_c_writes_a_checkpoint_and_resume_completes_the_same_artifact(
     artifact, the message says how to continue; `--resume` continues from step 9, writes the artifact equal to the uninterrupted one and
     removes the checkpoint."""
     cfg, out = _write(tmp_path), tmp_path / "fem.h5"
-    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: _StopBar(8))
+    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: StopAfter(8))
     r = _mmc("fem", cfg, "-o", out, "-q", "--set", "fem.checkpoint_every=0")
     assert r.exit_code == 130
     assert "--resume" in r.stderr and "step 9 is checkpointed" in r.stderr
@@ -215,7 +197,7 @@ def test_an_interrupt_while_writing_the_artifact_checkpoints_the_finished_steppi
 
 
 def _interrupted(tmp_path, monkeypatch, cfg):
-    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: _StopBar(6))
+    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: StopAfter(6))
     r = _mmc("fem", cfg, "-o", tmp_path / "fem.h5", "-q")
     monkeypatch.undo()
     assert r.exit_code == 130 and (tmp_path / "fem.ckpt.h5").exists()
@@ -278,7 +260,7 @@ def test_the_cli_refuses_to_resume_with_another_fit_artifact(tmp_path, monkeypat
     cfg_file = _write(tmp_path, data)
     fit_a = _fit_artifact(tmp_path / "fit_a.h5", resolve(data), 400.0)
     fit_b = _fit_artifact(tmp_path / "fit_b.h5", resolve(data), 500.0)
-    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: _StopBar(6))
+    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: StopAfter(6))
     r = _mmc("fem", cfg_file, "--fit", fit_a, "-o", tmp_path / "fem.h5", "-q")
     monkeypatch.undo()
     assert r.exit_code == 130 and (tmp_path / "fem.ckpt.h5").exists()
@@ -312,26 +294,25 @@ def test_a_run_without_resume_ignores_and_replaces_an_old_checkpoint(tmp_path, m
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_a_killed_process_resumes_to_the_uninterrupted_artifact(tmp_path, reference, sig):
-    """A real signal to a real process, mid-run: the commit of a step is never torn (signals
-    are held while a step is recorded and committed), so the resumed artifact is the same."""
-    data = yaml.safe_load(yaml.safe_dump(SCENE))
-    cfg, out = _write(tmp_path, data), tmp_path / "fem.h5"
-    cmd = [sys.executable, "-m", "meso_macro.cli", "fem", str(cfg), "-o", str(out), "-q",
-           "--set", "fem.checkpoint_every=0.02"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    t0, ckpt = time.monotonic(), tmp_path / "fem.ckpt.h5"
-    while not ckpt.exists() and proc.poll() is None and time.monotonic() - t0 < 120:
-        time.sleep(0.01)
-    if proc.poll() is None:
-        os.kill(proc.pid, sig)
-    _, err = proc.communicate(timeout=120)
-    if proc.returncode == 0:
-        pytest.skip("the run finished before the signal arrived")
+    """A real signal to a real process, mid-slide: the child (``python -m
+    meso_macro.testing``) pauses after 6 converged steps with a checkpoint after every step,
+    and signals it only once it said so through a ready file (no race: the signal always
+    lands mid-run).  Exit 130 naming the checkpointed step 7 (step 0 is the rest state); signals are held while a step is
+    recorded and committed, so `--resume` writes the uninterrupted artifact."""
+    cfg, out = _write(tmp_path), tmp_path / "fem.h5"
+    args = ["fem", cfg, "-o", out, "-q", "--set", "fem.checkpoint_every=1e-9"]
+    ready, ckpt = tmp_path / "ready", tmp_path / "fem.ckpt.h5"
+    proc = subprocess.Popen(paused_command(args, ready, after=6), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    assert wait_for_ready(ready, proc), proc.communicate()
+    os.kill(proc.pid, sig)
+    _, err = proc.communicate(timeout=TIMEOUT)
     assert proc.returncode == 130 and "Traceback" not in err and not out.exists(), err
-    assert ckpt.exists() and "--resume" in err
-    r = subprocess.run(cmd + ["--resume"], capture_output=True, text=True, timeout=120)
+    assert ckpt.exists() and "step 7 is checkpointed" in err and "--resume" in err
+    r = subprocess.run([sys.executable, "-m", "meso_macro.cli", *map(str, args), "--resume"],
+                       capture_output=True, text=True, timeout=TIMEOUT)
     assert r.returncode == 0, r.stderr
-    assert "resumed_from_step=" in r.stdout and not ckpt.exists()
+    assert "resumed_from_step=7" in r.stdout and not ckpt.exists()
     _same_artifacts(reference, out)
 
 
