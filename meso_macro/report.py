@@ -120,9 +120,9 @@ def _fit_section(study, lines):
     names = study.names("fit")
     if not names:
         return
-    lines.append("| fit | αn (MPa/mm) | αt (MPa/mm) | r (1/mm) | b (1/MPa) | τ (MPa) | "
+    lines.append("| fit | form | αn (MPa/mm) | αt (MPa/mm) | r (1/mm) | b (1/MPa) | τ (MPa) | "
                  "evolution | max rms / τSr | steady residual |")
-    lines.append("|---|---|---|---|---|---|---|---|---|")
+    lines.append("|---|---|---|---|---|---|---|---|---|---|")
     for n in names:
         with study.open(n, "fit") as f:
             p = dict(f["params"].attrs)
@@ -130,8 +130,12 @@ def _fit_section(study, lines):
             ss_m, ss_M = f["ft_ss_meso"][()], f["ft_ss_macro"][()]
             rel = np.max(np.abs(ss_M - ss_m) / np.maximum(np.abs(ss_m), 1e-300))
             scale = np.max(np.abs(ss_m))
-        lines.append(f"| {n} | {p['alpha_n']:.4g} | {p['alpha_t']:.4g} | {p['r']:.4g} | "
-                     f"{p['b']:.4g} | {p['tau']:.4g} | {p['evolution']} | "
+        form = str(p.get("form", "exp-constant"))
+        # b parametrises T(fn) only in the exp sliding form; a table form's T is the NFT's
+        b = f"{p['b']:.4g}" if form.startswith("exp") else "– (table)"
+        at = f"{p['alpha_t']:.4g}" + (" at fn_ref" if form.endswith("kt") else "")
+        lines.append(f"| {n} | {form} | {p['alpha_n']:.4g} | {at} | {p['r']:.4g} | "
+                     f"{b} | {p['tau']:.4g} | {p['evolution']} | "
                      f"{np.max(rms) / scale:.2%} | {rel:.2%} |")
     lines.append("")
 
