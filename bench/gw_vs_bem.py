@@ -38,6 +38,9 @@ from meso_macro.meso.surface import surface_from_map
 ROOT = Path(__file__).resolve().parents[1]
 PLU = Path("/work/shared/topography/plu-1.plu")
 E, NU = 1.5, 0.49
+#: Polonsky-Keer iterations per load (a quantised scan near full contact may stall: the
+#: final error is recorded with each row, and a row above tolerance is marked).
+MAX_ITER = 3000
 #: GW is called trustworthy while its contact fraction is within AGREE of the BEM's and its
 #: mean gap within AGREE_GAP.
 AGREE = 0.25
@@ -88,15 +91,15 @@ def bem(hm, fns, tol=1e-10):
     m.E, m.nu = E, NU
     h = np.ascontiguousarray(hm.h - hm.h.max())
     solver = tm.PolonskyKeerRey(m, h, tol)
-    solver.max_iter = 20000
+    solver.max_iter = MAX_ITER
     rows = []
     t0 = time.perf_counter()
     for f in fns:
-        solver.solve(float(f))
+        err = float(solver.solve(float(f)))
         p = np.array(m.traction)
         u = np.array(m.displacement)
-        rows.append((float((p > 0).mean()), float(np.mean(u - h))))
-        print(f"  BEM fn = {f:.3g} MPa: contact fraction {rows[-1][0]:.4f} "
+        rows.append((float((p > 0).mean()), float(np.mean(u - h)), err))
+        print(f"  BEM fn = {f:.3g} MPa: contact fraction {rows[-1][0]:.4f}, error {err:.2g} "
               f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr, flush=True)
     return rows, time.perf_counter() - t0
 
@@ -147,8 +150,10 @@ def table(res) -> str:
              "mean gap BEM (µm) | time GW / BEM (s) |", "|---|---|---|---|---|---|---|---|"]
     for r in res["results"]:
         for i, f in enumerate(r["fn"]):
-            (sg, dg), (sb, db) = r["gw"][i], r["bem"][i]
+            (sg, dg), (sb, db) = r["gw"][i], r["bem"][i][:2]
             t = f"{r['t_gw_s']:.2f} / {r['t_bem_s']:.1f}" if i == 0 else ""
+            if len(r["bem"][i]) > 2 and r["bem"][i][2] > 1e-8:
+                t += f" BEM not converged (error {r['bem'][i][2]:.1g})"
             lines.append(f"| {r['surface'] if i == 0 else ''} | {f:.3g} | {sg:.4f} | {sb:.4f} | "
                          f"{sg / sb if sb else float('inf'):.2f} | {dg * 1e3:.4g} | "
                          f"{db * 1e3:.4g} | {t} |")
