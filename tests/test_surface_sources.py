@@ -85,8 +85,8 @@ def test_lattice_round_trip_through_a_file_gives_the_same_nft(tmp_path):
 
 def test_surface_group_has_the_fixed_names_units_and_statistics(tmp_path):
     """nft.h5 surface/: heights (ny, nx) mm with dx, dy; x, y, z, beta (N,) mm; m0, m2, m4,
-    nayak_alpha and density / mean radius / height std counted and from Nayak; and mmc info
-    prints them."""
+    nayak_alpha and density / mean radius / height std counted and from Nayak; mmc info prints
+    them and mmc plot draws the map with its summits, the PSD and the histograms."""
     f = _npy(tmp_path / "rough.npy", _rough(96, 0)[:, :80])
     cfg = _file_cfg(tmp_path, f, file_lx=0.25, file_ly=0.3)
     run_stage("nft", cfg, tmp_path / "nft.h5")
@@ -107,6 +107,11 @@ def test_surface_group_has_the_fixed_names_units_and_statistics(tmp_path):
     r = CliRunner().invoke(main, ["info", str(tmp_path / "nft.h5")])
     assert "McCool/Nayak" in r.output and "Nayak alpha" in r.output
     assert "surface/heights" in r.output
+    r = CliRunner().invoke(main, ["plot", str(tmp_path / "nft.h5"), "-d", str(tmp_path / "fig")])
+    assert r.exit_code == 0, r.output
+    for kind in ("map", "psd", "hist"):
+        png = tmp_path / "fig" / f"nft_surface_{kind}.png"
+        assert png.stat().st_size > 10_000 and png.read_bytes()[:4] == b"\x89PNG"
 
 
 def test_missing_points_are_never_read_as_height_zero(tmp_path):
