@@ -65,10 +65,13 @@ SCHEMA: dict[str, dict] = {
                   "(see docs/accuracy.md)", choices=("fast", "default", "fine")),
     "surface": {
         "rz": _f(0.020, "mm", "maximum roughness height Rz; heights are Normal(0, sigma^2), "
-                 "sigma = Rz/6 (paper: 20.0 um and 56.5 um)", 0.0, 10.0),
-        "beta": _f(0.010, "mm", "asperity tip radius, shared by all asperities (stand-in)",
+                 "sigma = Rz/6 (paper: 20.0 um and 56.5 um); self_affine: rms height Rz/6",
+                 0.0, 10.0),
+        "beta": _f(0.010, "mm", "asperity tip radius, shared by all asperities (stand-in); "
+                   "source gaussian only: a height map gives each summit its own beta_i",
                    0.0, 100.0, lo_open=True),
-        "n": _i(100, "-", "lattice side: N = n*n asperities", 1, 5000),
+        "n": _i(100, "-", "lattice side: N = n*n asperities (gaussian); pixels per side of the "
+                "map (self_affine)", 1, 5000),
         "side": _f(1.0, "mm", "side L of the apparent area Aa = L*L", 0.0, 1000.0, lo_open=True),
         "seed": _i(0, "-", "seed of numpy's Generator; realization k uses (seed, k)", 0, 2**63 - 1),
         "source": Key("gaussian", "choice", "-", "gaussian: i.i.d. heights on the n x n lattice, "
