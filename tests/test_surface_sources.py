@@ -60,13 +60,20 @@ def lattice_as_paraboloids(z, n, m, side, beta):
     return np.kron(z.reshape(n, n), np.ones((m, m))) - (X ** 2 + Y ** 2) / (2 * beta)
 
 
-def test_lattice_round_trip_through_a_file_gives_the_same_nft(tmp_path):
-    """The n x n Gaussian lattice written as a paraboloid height map (npy; sizes and unit from
-    the config keys) and read back: N summits at the cell centres with z_i exactly and
-    beta_i = beta to round-off, so ft, sr, d, mu_ss equal the lattice NFT to 1e-9."""
+@pytest.mark.parametrize("fmt", ["npy", "asc"])
+def test_lattice_round_trip_through_a_file_gives_the_same_nft(tmp_path, fmt):
+    """The n x n Gaussian lattice written as a paraboloid height map (npy, read by numpy, or an
+    ASCII matrix, read by SurfaceTopography; sizes and unit from the config keys) and read
+    back: N summits at the cell centres with z_i exactly and beta_i = beta to round-off, so
+    ft, sr, d, mu_ss equal the lattice NFT to 1e-9."""
     n, side = 12, 0.12
     z = heights(0.02, n, 0, 0)
-    f = _npy(tmp_path / "lattice.npy", lattice_as_paraboloids(z, n, 3, side, 0.01))
+    h = lattice_as_paraboloids(z, n, 3, side, 0.01)
+    if fmt == "npy":
+        f = _npy(tmp_path / "lattice.npy", h)
+    else:                                   # rows along y, columns along x; exact digits
+        f = tmp_path / "lattice.asc"
+        np.savetxt(f, h, fmt="%.17g")
     cfg = _file_cfg(tmp_path, f, file_lx=side, file_ly=side, detrend="none", spikes=0.0)
     run_stage("nft", cfg, tmp_path / "file.h5")
     lat = tmp_path / "lat.yaml"
