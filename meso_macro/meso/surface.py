@@ -27,14 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-
-
-def realization_rng(seed: int, realization: int) -> np.random.Generator:
-    """The Generator of realization ``realization`` of ``seed``: ``default_rng([seed, k])``."""
-    if int(seed) < 0 or int(realization) < 0:
-        raise InputError(f"seed {seed!r} and realization {realization!r} must be >= 0",
-                         key="surface.seed")
-    return np.random.default_rng([int(seed), int(realization)])
+from .realizations import realization_rng
 
 
 def heights(rz: float, n: int, seed: int, realization: int) -> np.ndarray:

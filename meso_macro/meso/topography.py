@@ -373,7 +373,7 @@ def synthesize(s: dict, seed: int, realization: int) -> HeightMap:
     """
     from SurfaceTopography.Generation import fourier_synthesis
 
-    from .surface import realization_rng
+    from .realizations import realization_rng
 
     n, side = int(s["n"]), float(s["side"])
     if n < 8:
