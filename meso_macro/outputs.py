@@ -18,8 +18,19 @@ Shape symbols: ``L`` normal-stress levels, ``K`` realizations, ``M`` sliding poi
 steps (FE steps; in ``loc.h5`` those used after ``localize.subsample``), ``n`` mesh nodes,
 ``m`` cells, ``c`` contact candidates, ``F`` stored displacement fields, ``I`` Newton
 iterations of the whole run, ``n_top``/``n_sym`` nodes of the top face/symmetry plane, ``s``
-the lattice side (``surface.n``), ``c'`` candidates that touch at some step.  ``{point}`` in
-a name stands for each evaluation point of ``localize.points``.
+the lattice side (``surface.n``), ``c'`` candidates that touch at some step, ``N`` asperities
+of the surface (``s^2`` on the lattice, the summits of a height map), ``ny, nx`` pixels of a
+height map, ``P`` asperities a patch or the zone places, ``Q`` map times (A, B, C and
+``localize.map_time`` if set), ``cy, cx`` cells of a patch/zone grid, ``B`` radial bins.
+``{point}`` in a name stands for each evaluation point of ``localize.points``, ``{form}`` for
+each fitted form of :data:`FORMS` (``<sliding>-<stiffness>``; a form the data refuse holds no
+datasets, only its attribute ``refused``).
+
+A row's ``when`` is one condition on the resolved config, or several joined by `` | `` (any of
+them): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or ``"key!=value"`` (the
+value compared as text, e.g. ``"localize.mode=zone"``, ``"surface.source!=gaussian"``).
+Localize takes its surface from the nft artifact's config when ``--nft`` is given (the loop
+checks it equals this config's).
 """
 
 from __future__ import annotations
@@ -44,8 +55,9 @@ class Output:
     required_by : tuple of str
         Downstream stages that refuse the artifact without it.
     when : str
-        Dotted config key (a flag or a count) that must be true / > 0 for the dataset to be
-        written; ``""``: always written.
+        The config condition under which it is written (module docstring); ``""``: always.
+    optional_for : tuple of str
+        Downstream stages that read it when present (and do without it).
     """
 
     name: str
@@ -54,30 +66,43 @@ class Output:
     doc: str
     required_by: tuple[str, ...] = ()
     when: str = ""
+    optional_for: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
 class Attribute:
-    """A group attribute a downstream stage reads (``group`` ``""``: the root)."""
+    """An attribute of a group or dataset (``group`` ``""``: the root) that a downstream
+    stage reads or the artifact documents; ``when``, ``optional_for`` as in :class:`Output`."""
 
     group: str
     name: str
     units: str
     doc: str
     required_by: tuple[str, ...] = ()
+    when: str = ""
+    optional_for: tuple[str, ...] = ()
 
 
-def _o(name, units, shape, doc, required_by=(), when=""):
-    return Output(name, units, shape, doc, tuple(required_by), when)
+#: The forms ``mmc fit`` fits side by side (:data:`meso_macro.fit.identify.FORMS`, a test
+#: keeps them equal), as named in ``fit.h5`` ``forms/``.
+FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
+
+_HEIGHT_MAP = "surface.source!=gaussian"
+
+
+def _o(name, units, shape, doc, required_by=(), when="", optional_for=()):
+    return Output(name, units, shape, doc, tuple(required_by), when, tuple(optional_for))
 
 
 NFT = (
     _o("fn", "MPa", "(L,)", "normal stress levels", ["fit"]),
     _o("u", "mm", "(M,)", "sliding displacement of the flat along +x", ["fit"]),
-    _o("ft", "MPa", "(L, K, M)", "friction stress (level, realization, u)"),
-    _o("sr", "-", "(L, K, M)", "real contact ratio Sr = sum A_i / Aa"),
+    _o("ft", "MPa", "(L, K, M)", "friction stress (level, realization, u)",
+       optional_for=["fit"]),
+    _o("sr", "-", "(L, K, M)", "real contact ratio Sr = sum A_i / Aa", optional_for=["fit"]),
     _o("ft_mean", "MPa", "(L, M)", "realization mean of ft", ["fit"]),
-    _o("ft_std", "MPa", "(L, M)", "realization standard deviation of ft (ddof 1)"),
+    _o("ft_std", "MPa", "(L, M)", "realization standard deviation of ft (ddof 1)",
+       optional_for=["fit"]),
     _o("mu_ss", "-", "(L, K)", "steady friction coefficient ft(u_max) / fn", ["fit"]),
     _o("kn", "MPa/mm", "(L, K)", "normal contact stiffness sum 2 E* a_i / Aa", ["fit"]),
     _o("kt", "MPa/mm", "(L, K)", "tangential contact stiffness sum 8 G* a_i / Aa", ["fit"]),
@@ -92,10 +117,19 @@ NFT = (
     _o("n_contact", "-", "(L, K)", "asperities in contact"),
     _o("delta_max", "mm", "(L, K)", "compression of the highest asperity"),
     _o("seeds", "-", "(K, 2)", "(seed, realization) key of each realization"),
+    _o("surface/x", "mm", "(N,)", "asperity position x (realization 0)"),
+    _o("surface/y", "mm", "(N,)", "asperity position y"),
+    _o("surface/z", "mm", "(N,)", "asperity height about the mean plane"),
+    _o("surface/beta", "mm", "(N,)", "asperity tip radius"),
+    _o("surface/heights", "mm", "(ny, nx)", "levelled height map the summits were found on "
+       "(attributes dx, dy)", when=_HEIGHT_MAP),
+    _o("surface/filled", "-", "(ny, nx)",
+       "1: missing point or spike, interpolated (no summit touches it)", when=_HEIGHT_MAP),
 )
 
 FIT = (
-    _o("fn", "MPa", "(L,)", "normal-stress levels of the NFT"),
+    _o("fn", "MPa", "(L,)", "normal-stress levels of the NFT (fem: the range the law was "
+       "identified on, law/n_outside_nft_range)", optional_for=["fem"]),
     _o("u", "mm", "(M,)", "sliding path of the NFT"),
     _o("ft_ss_meso", "MPa", "(L,)",
        "mean steady friction stress of the NFT (mean over the steady window)"),
@@ -107,14 +141,31 @@ FIT = (
     _o("ft_meso", "MPa", "(L, M)", "mean NFT curve per level"),
     _o("ft_macro", "MPa", "(L, M)", "macro law driven at each level along u"),
     _o("R_macro", "-", "(L, M)", "normal-sliding ratio of the macro law per level"),
-    _o("ft_meso_std", "MPa", "(L, M)", "realization std of the NFT curves"),
+    _o("ft_meso_std", "MPa", "(L, M)",
+       "realization std of the NFT curves (written when nft.h5 has ft_std)"),
     _o("mu_ss_meso", "-", "(L,)", "ft_ss_meso / fn"),
     _o("mu_ss_meso_std", "-", "(L,)", "realization std of the steady-window mean ft / fn"),
     _o("mu_ss_macro", "-", "(L,)", "T(fn) / fn"),
     _o("mu_ss_nft", "-", "(L,)", "realization mean of the NFT's mu_ss"),
     _o("rms_rel", "-", "(L,)", "rms / ft_ss_meso"),
+    _o("steady_err", "-", "(L,)", "steady-window mean of the macro curve / ft_ss_meso - 1"),
+    _o("slope_ratio", "-", "(L,)", "initial slope of the macro curve alpha_t(fn) / the NFT's kt"),
+    _o("alpha_t_levels", "MPa/mm", "(L,)",
+       "tangential stiffness alpha_t(fn) of the macro law at the levels"),
+    _o("se", "MPa", "(L,)",
+       "standard error of each level's mean curve (the fit weights the level by 1/se)"),
     _o("kn", "MPa/mm", "(L,)", "realization mean NFT normal stiffness"),
     _o("kt", "MPa/mm", "(L,)", "realization mean NFT tangential stiffness"),
+    _o("forms/{form}/ft_macro", "MPa", "(L, M)", "macro law of this form at each level"),
+    _o("forms/{form}/ft_ss_macro", "MPa", "(L,)", "T(fn) of this form"),
+    _o("forms/{form}/rms", "MPa", "(L,)", "RMS of macro - meso along u, per level"),
+    _o("forms/{form}/rms_rel", "-", "(L,)", "rms / ft_ss_meso"),
+    _o("forms/{form}/steady_err", "-", "(L,)",
+       "steady-window mean of the macro curve / ft_ss_meso - 1"),
+    _o("forms/{form}/slope_ratio", "-", "(L,)",
+       "initial slope of the macro curve alpha_t(fn) / the NFT's kt"),
+    _o("forms/{form}/alpha_t_levels", "MPa/mm", "(L,)",
+       "tangential stiffness alpha_t(fn) of this form at the levels"),
 )
 
 FEM = (
@@ -131,7 +182,7 @@ FEM = (
     _o("press", "mm", "(T,)", "pressing displacement of the top face"),
     _o("plate_x", "mm", "(T,)", "plate position along +x", ["localize"]),
     _o("force", "N", "(T, 3)", "force of the plate on the whole hemisphere (half model: x and "
-       "z doubled, y = 0); x friction, z normal"),
+       "z doubled, y = 0); x friction, z normal", ["localize"]),
     _o("contact/fn", "MPa", "(T, c)", "normal stress at the candidates", ["localize"]),
     _o("contact/ft", "MPa", "(T, c, 2)", "friction stress on the rubber", ["localize"]),
     _o("contact/u", "mm", "(T, c, 2)", "tangential displacement of the plate relative to the "
@@ -157,8 +208,37 @@ FEM = (
        when="fem.field_every"),
 )
 
+def _placement(prefix: str, when: str) -> tuple[Output, ...]:
+    """The datasets patch and zone share (``stages.localize._write_placement``)."""
+    rows = (
+        ("map_times", "s", "(Q,)", "the map times: A, B, C (and localize.map_time)"),
+        ("map_steps", "-", "(Q,)", "their step indices"),
+        ("x", "mm", "(P,)", "asperity positions x"),
+        ("y", "mm", "(P,)", "asperity positions y"),
+        ("beta", "mm", "(P,)", "tip radius of each asperity (float32)"),
+        ("delta_beta", "-", "(Q, P)", "A_i / (pi beta_i^2) = delta_i / beta_i of each asperity "
+         "at the map times (float32)"),
+        ("state", "-", "(Q, P)", "0 open, 1 stick, 2 slip at the map times"),
+        ("cell_x", "mm", "(cx,)", "cell centres along x"),
+        ("cell_y", "mm", "(cy,)", "cell centres along y"),
+        ("sr_map", "-", "(Q, cy, cx)", "real contact ratio per cell (NaN: no cell)"),
+        ("ft_map", "MPa", "(Q, cy, cx, 2)", "friction stress per cell"),
+        ("fn_map", "MPa", "(Q, cy, cx)", "normal stress per cell"),
+        ("profile_r", "mm", "(B,)", "radius of the profile bins (centres)"),
+        ("sr_profile", "-", "(Q, B)", "sr averaged over the cells in each radial bin"),
+        ("ft_profile", "MPa", "(Q, B, 2)", "ft averaged over the cells in each radial bin"),
+        ("fn_profile", "MPa", "(Q, B)", "fn averaged over the cells in each radial bin"),
+        ("real_area", "mm^2", "(T,)", "real contact area sum A_i"),
+        ("n_contact", "-", "(T,)", "asperities in contact"))
+    return tuple(_o(prefix + n, u, sh, d, when=when) for n, u, sh, d in rows)
+
+
+_PATCH, _ZONE = "localize.mode=patch", "localize.mode=zone"
+
 LOCALIZE = (
     _o("time", "s", "(T,)", "FE step times used (every localize.subsample-th and the last)"),
+    _o("asperity_xy", "mm", "(N, 2)", "summit positions of the height map: the maps' points",
+       when=_HEIGHT_MAP),
     _o("points/{point}/time", "s", "(T,)", "the same step times"),
     _o("points/{point}/fn", "MPa", "(T,)", "FE normal stress at the point's node"),
     _o("points/{point}/u", "mm", "(T, 2)", "FE tangential displacement at the node"),
@@ -170,7 +250,8 @@ LOCALIZE = (
     _o("points/{point}/map_times", "s", "(3,)", "characteristic times A, B, C of the maps"),
     _o("points/{point}/map_steps", "-", "(3,)", "their step indices"),
     _o("points/{point}/maps", "-", "(3, s, s)",
-       "A_i / (pi beta^2) = delta_i / beta on the s x s lattice at A, B, C"),
+       "A_i / (pi beta^2) = delta_i / beta on the s x s lattice at A, B, C (height maps: "
+       "(3, N), delta_i / beta_i per summit of asperity_xy)"),
     _o("field/candidates", "-", "(c',)", "candidate indices of the nodes that touch",
        when="localize.all_nodes"),
     _o("field/nodes", "-", "(c',)", "their node numbers", when="localize.all_nodes"),
@@ -181,28 +262,77 @@ LOCALIZE = (
        when="localize.all_nodes"),
     _o("field/closure_history", "-", "(c',)", "loop-closure error over the history per node",
        when="localize.all_nodes"),
+    _o("field/closure", "-", "(c',)", "mean |ft_meso - ft_macro| / mean |ft_macro| over the "
+       "closure window of steady sliding; NaN for nodes not in contact over all of it",
+       when="localize.all_nodes"),
     _o("field/map_steps", "-", "(3,)", "step indices of the characteristic times",
        when="localize.all_nodes"),
+    *_placement("patch/{point}/", _PATCH),
+    _o("patch/{point}/time", "s", "(T,)", "the step times", when=_PATCH),
+    _o("patch/{point}/sr", "-", "(T,)", "real contact ratio of the patch sum A_i / L^2",
+       when=_PATCH),
+    _o("patch/{point}/ft_meso", "MPa", "(T, 2)", "friction stress of the patch sum q_i / L^2",
+       when=_PATCH),
+    _o("patch/{point}/fn_meso", "MPa", "(T,)", "normal stress of the patch sum w_i / L^2",
+       when=_PATCH),
+    _o("patch/{point}/force_meso", "N", "(T, 3)", "(sum q_x, sum q_y, sum w)", when=_PATCH),
+    _o("patch/{point}/force_fem", "N", "(T, 3)", "the FE tractions interpolated at the "
+       "asperity sites and summed times the area per asperity", when=_PATCH),
+    *_placement("zone/", _ZONE),
+    _o("zone/force_meso", "N", "(Q, 3)", "force of the plate on the whole body from the "
+       "asperities (sum q_x, sum q_y, sum w) at the map times", when=_ZONE),
+    _o("zone/force_fem", "N", "(Q, 3)", "fem.h5 force at the map times", when=_ZONE),
+    _o("zone/force_meso_history", "N", "(T, 3)", "force_meso at every step", when=_ZONE),
+    _o("zone/force_fem_history", "N", "(T, 3)", "fem.h5 force at every step", when=_ZONE),
+    _o("zone/fem_xy", "mm", "(c', 2)",
+       "contact nodes that touch at some step (half model: y >= 0)", when=_ZONE),
+    _o("zone/fem_fn", "MPa", "(Q, c')", "their fn at the map times", when=_ZONE),
 )
 
 #: Every stage's datasets, in the order of the loop.
 OUTPUTS: dict[str, tuple[Output, ...]] = {"nft": NFT, "fit": FIT, "fem": FEM,
                                           "localize": LOCALIZE}
 
-#: Group attributes downstream stages read (the fitted law: spec 2's parameters).
+#: Attributes of groups/datasets: those downstream stages read (the fitted law: spec 2's
+#: parameters) and a few the artifacts document (the range honesty of fem, the surface).
 ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
+    "nft": (Attribute("surface", "source", "-", "surface.source of the NFT"),
+            Attribute("surface", "count", "-", "asperities N of realization 0"),
+            Attribute("surface/heights", "dx", "mm", "pixel size along x", when=_HEIGHT_MAP),
+            Attribute("surface/heights", "dy", "mm", "pixel size along y", when=_HEIGHT_MAP)),
     "fit": tuple(Attribute("params", k, u, d, ("fem",)) for k, u, d in (
         ("alpha_n", "MPa/mm", "normal contact stiffness alpha_n = kn(fn_ref)"),
         ("alpha_t", "MPa/mm", "tangential elastic stiffness"),
         ("r", "1/mm", "evolution rate of the normal-sliding ratio R"),
         ("b", "1/MPa", "pressure sensitivity of T(fn) = tau (1 - exp(-b fn))"),
         ("tau", "MPa", "shear strength of an asperity contact")))
-        + (Attribute("params", "evolution", "-", "U(R): cot | log"),
-           Attribute("params", "fn_ref", "MPa", "reference normal stress of the fit")),
+        + (Attribute("params", "evolution", "-", "U(R): cot | log", optional_for=("fem",)),
+           Attribute("params", "fn_ref", "MPa", "reference normal stress of the fit"),
+           Attribute("params", "sliding", "-", "form of T(fn): table | exp",
+                     optional_for=("fem",)),
+           Attribute("params", "stiffness", "-", "form of alpha_t(fn): kt | constant",
+                     optional_for=("fem",)),
+           Attribute("params", "fn_levels", "MPa", "abscissae of the law's tables",
+                     when="fit.sliding=table | fit.stiffness=kt", optional_for=("fem",)),
+           Attribute("params", "T_levels", "MPa", "sliding stress T at fn_levels",
+                     when="fit.sliding=table", optional_for=("fem",)),
+           Attribute("params", "alpha_t_levels", "MPa/mm", "alpha_t at fn_levels",
+                     when="fit.stiffness=kt", optional_for=("fem",)),
+           Attribute("params", "alpha_t_scale", "-", "alpha_t_levels / kt",
+                     when="fit.stiffness=kt")),
+    "fem": (Attribute("law", "n_outside_nft_range", "-", "contact node-steps with fn outside "
+                      "the NFT's levels (the law extrapolated there)"),
+            Attribute("law", "nft_range", "MPa", "(fn_1, fn_L) of fit.h5 fn (NaN: coulomb)"),
+            Attribute("law", "n_contact_node_steps", "-", "contact node-steps with fn > 0")),
     "localize": (Attribute("points/{point}", "closure", "-",
                            "loop-closure error in steady sliding (meso vs macro)"),
                  Attribute("points/{point}", "node", "-", "the FE node of the point"),
-                 Attribute("points/{point}", "xy", "mm", "the requested position")),
+                 Attribute("points/{point}", "xy", "mm", "the requested position"),
+                 Attribute("patch/{point}", "n_asperities", "-", "P of the patch",
+                           when=_PATCH),
+                 Attribute("zone", "n_asperities", "-", "P of the zone", when=_ZONE),
+                 Attribute("zone", "half_mirrored", "-", "half model mirrored to y < 0",
+                           when=_ZONE)),
 }
 
 
@@ -216,14 +346,59 @@ def required_attributes(stage: str, reader: str) -> tuple[tuple[str, str], ...]:
     return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ()) if reader in a.required_by)
 
 
-def _enabled(cfg: dict, key: str) -> bool:
+def conditions(when: str) -> list[tuple[str, str, str | None]]:
+    """``when`` split into ``(key, op, value)``: op ``"="``, ``"!="`` or ``"on"`` (value None).
+
+    Notes
+    -----
+    ``"a.b=v | c.d"`` -> ``[("a.b", "=", "v"), ("c.d", "on", None)]``; ``""`` -> ``[]``.
+    """
+    out = []
+    for part in filter(None, (p.strip() for p in when.split("|"))):
+        if "!=" in part:
+            k, v = part.split("!=", 1)
+            out.append((k.strip(), "!=", v.strip()))
+        elif "=" in part:
+            k, v = part.split("=", 1)
+            out.append((k.strip(), "=", v.strip()))
+        else:
+            out.append((part, "on", None))
+    return out
+
+
+def _value(cfg: dict, key: str):
     v = cfg
     for part in key.split("."):
         v = v[part]
-    return bool(v) and not (isinstance(v, (int, float)) and v <= 0)
+    return v
 
 
-def expected(stage: str, cfg: dict, points=()) -> dict[str, str]:
+def enabled(cfg: dict, when: str) -> bool:
+    """Whether a row with condition ``when`` (module docstring) is written under ``cfg``.
+
+    Notes
+    -----
+    Any of the ``|``-joined conditions holds: ``key`` -- the value is true and, if a number,
+    > 0; ``key=v`` / ``key!=v`` -- ``str(value) == v`` / ``!=``.  ``""`` always holds.
+    """
+    if not when:
+        return True
+    for key, op, want in conditions(when):
+        v = _value(cfg, key)
+        if op == "on" and bool(v) and not (isinstance(v, (int, float)) and v <= 0):
+            return True
+        if op != "on" and (str(v) == want) == (op == "="):
+            return True
+    return False
+
+
+def _expand(name: str, points, forms) -> list[str]:
+    names = [name.format(point=p, form="{form}") for p in points] if "{point}" in name \
+        else [name]
+    return [n.format(form=f) for n in names for f in forms] if "{form}" in name else names
+
+
+def expected(stage: str, cfg: dict, points=(), forms=FORMS) -> dict[str, str]:
     """``{dataset name: units}`` a ``stage`` artifact written with ``cfg`` holds.
 
     Parameters
@@ -233,15 +408,32 @@ def expected(stage: str, cfg: dict, points=()) -> dict[str, str]:
         The resolved config the artifact was written with.
     points : iterable of str
         Evaluation point names substituted for ``{point}`` (default: ``localize.points``).
+    forms : iterable of str
+        Forms substituted for ``{form}``: the fitted ones (default: all of :data:`FORMS`;
+        leave out those the data refused).
     """
     points = list(points) or list(cfg.get("localize", {}).get("points", {}))
     out = {}
     for o in OUTPUTS[stage]:
-        if o.when and not _enabled(cfg, o.when):
-            continue
-        names = [o.name.format(point=p) for p in points] if "{point}" in o.name else [o.name]
-        out.update(dict.fromkeys(names, o.units))
+        if enabled(cfg, o.when):
+            out.update(dict.fromkeys(_expand(o.name, points, forms), o.units))
     return out
+
+
+def expected_attributes(stage: str, cfg: dict, points=()) -> dict[tuple[str, str], str]:
+    """``{(group, attribute): units}`` of the table a ``stage`` artifact of ``cfg`` holds."""
+    points = list(points) or list(cfg.get("localize", {}).get("points", {}))
+    return {(g, a.name): a.units for a in ATTRIBUTES.get(stage, ()) if enabled(cfg, a.when)
+            for g in _expand(a.group, points, FORMS)}
+
+
+def _readers(row) -> str:
+    r = list(row.required_by) + [f"{s} (if present)" for s in row.optional_for]
+    return ", ".join(r) or "-"
+
+
+def _when(row) -> str:
+    return f" (only when `{row.when}`)" if row.when else ""
 
 
 def outputs_markdown() -> str:
@@ -251,15 +443,14 @@ def outputs_markdown() -> str:
         lines += [f"### `{stage}`", "", "| dataset | units | shape | read by | meaning |",
                   "|---|---|---|---|---|"]
         for o in rows:
-            doc = o.doc + (f" (only when `{o.when}`)" if o.when else "")
-            lines.append(f"| `{o.name}` | {o.units} | {o.shape} | "
-                         f"{', '.join(o.required_by) or '-'} | {doc} |")
+            lines.append(f"| `{o.name}` | {o.units} | {o.shape} | {_readers(o)} | "
+                         f"{o.doc}{_when(o)} |")
         attrs = ATTRIBUTES.get(stage, ())
         if attrs:
             lines += ["", "| attribute | units | read by | meaning |", "|---|---|---|---|"]
             for a in attrs:
-                lines.append(f"| `/{a.group}` `{a.name}` | {a.units} | "
-                             f"{', '.join(a.required_by) or '-'} | {a.doc} |")
+                lines.append(f"| `/{a.group}` `{a.name}` | {a.units} | {_readers(a)} | "
+                             f"{a.doc}{_when(a)} |")
         lines.append("")
     return "\n".join(lines)
 

@@ -104,19 +104,27 @@ def _datasets(path):
 
 def test_the_quick_loop_artifacts_hold_exactly_the_datasets_of_the_output_table(loop):
     """meso_macro/outputs.py lists every dataset each stage writes (docs/outputs.md): the
-    four artifacts of the quick scene, and a localize run with --all-nodes (the field/*
-    datasets), hold exactly those names, each with the table's units -- the writers and
-    the table cannot drift apart."""
+    four artifacts of the quick scene, and localize runs with --all-nodes (the field/*
+    datasets), localize.mode=patch (patch/<point>/*) and localize.mode=zone (zone/*), hold
+    exactly those names, each with the table's units, and every attribute the table lists
+    for their config -- the writers and the table cannot drift apart."""
     from meso_macro.config import load_config
-    from meso_macro.outputs import expected
+    from meso_macro.outputs import expected, expected_attributes
 
-    cfg = load_config(QUICK)
-    out = loop / "loc_all.h5"
-    res = CliRunner().invoke(main, ["localize", str(QUICK), "--fem", str(loop / "fem.h5"),
-                                    "--all-nodes", "-o", str(out), "-q"])
-    assert res.exit_code == 0, res.output
-    cfg_all = load_config(QUICK, ["localize.all_nodes=true"])
-    for stage, path, c in (("nft", "nft.h5", cfg), ("fit", "fit.h5", cfg),
-                           ("fem", "fem.h5", cfg), ("localize", "loc.h5", cfg),
-                           ("localize", "loc_all.h5", cfg_all)):
+    runs = [("nft", "nft.h5", []), ("fit", "fit.h5", []), ("fem", "fem.h5", []),
+            ("localize", "loc.h5", [])]
+    for name, sets in (("loc_all.h5", ["localize.all_nodes=true"]),
+                       ("loc_patch.h5", ["localize.mode=patch"]),
+                       ("loc_zone.h5", ["localize.mode=zone"])):
+        args = [a for kv in sets for a in ("--set", kv)]
+        res = CliRunner().invoke(main, ["localize", str(QUICK), "--fem", str(loop / "fem.h5"),
+                                        *args, "-o", str(loop / name), "-q"])
+        assert res.exit_code == 0, res.output
+        runs.append(("localize", name, sets))
+    for stage, path, sets in runs:
+        c = load_config(QUICK, sets)
         assert _datasets(loop / path) == expected(stage, c), path
+        with h5py.File(loop / path) as f:
+            missing = [(g, a) for g, a in expected_attributes(stage, c)
+                       if g not in f or a not in f[g].attrs]
+        assert not missing, (path, missing)

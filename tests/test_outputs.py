@@ -6,6 +6,7 @@ The quick-scene check that the artifacts hold exactly the table's datasets is in
 
 from pathlib import Path
 
+import h5py
 import numpy as np
 import pytest
 import yaml
@@ -108,3 +109,105 @@ def test_a_complete_upstream_artifact_passes_the_check(tmp_path):
     with open_artifact(nft, "nft") as f:
         check_required(f, "nft", "fit")
         check_required(f, "nft", "localize")        # localize reads only the nft's config
+
+
+def test_the_tables_forms_are_the_forms_mmc_fit_fits():
+    """outputs.FORMS names fit.h5's forms/<sliding>-<stiffness>: identify.FORMS, in order."""
+    from meso_macro.fit.identify import FORMS as FIT_FORMS, form_name
+    from meso_macro.outputs import FORMS
+
+    assert FORMS == tuple(form_name(sl, st) for sl, st in FIT_FORMS)
+
+
+def _all_rows():
+    from meso_macro.outputs import ATTRIBUTES
+
+    for stage, rows in OUTPUTS.items():
+        yield from ((stage, o.name, o) for o in rows)
+    for stage, rows in ATTRIBUTES.items():
+        yield from ((stage, f"{a.group}.{a.name}", a) for a in rows)
+
+
+def test_every_when_names_a_schema_key_and_an_allowed_choice():
+    """Each condition of a `when` is a key of the config schema; for key=value / key!=value
+    on a choice key, the value is one of its choices (a typo would silently drop rows)."""
+    from meso_macro.config import SCHEMA
+    from meso_macro.outputs import conditions
+
+    for stage, name, row in _all_rows():
+        for key, op, value in conditions(row.when):
+            node = SCHEMA
+            for part in key.split("."):
+                assert part in node, (stage, name, key)
+                node = node[part]
+            if op != "on" and node.choices:
+                assert value in node.choices, (stage, name, row.when)
+
+
+def test_when_conditions_compare_flags_counts_and_choice_values():
+    """"k" is true for a true flag / a count > 0; "k=v" / "k!=v" compare str(value) with v;
+    "a | b" holds when either holds; "" always."""
+    from meso_macro.outputs import enabled
+
+    cfg = {"a": {"flag": False, "n": 3, "mode": "zone"}}
+    assert enabled(cfg, "") and enabled(cfg, "a.n") and not enabled(cfg, "a.flag")
+    assert enabled(cfg, "a.mode=zone") and not enabled(cfg, "a.mode=patch")
+    assert enabled(cfg, "a.mode!=patch") and not enabled(cfg, "a.mode!=zone")
+    assert enabled(cfg, "a.mode=patch | a.n") and not enabled(cfg, "a.flag | a.mode=point")
+
+
+def test_localize_modes_and_height_maps_select_their_rows():
+    """mode patch adds patch/<point>/* only, zone adds zone/* only; a height-map source adds
+    nft surface/heights, surface/filled and loc asperity_xy; {form} expands over the forms."""
+    from meso_macro.outputs import FORMS
+
+    base = expected("localize", resolve({}))
+    patch = expected("localize", resolve({"localize": {"mode": "patch"}}))
+    zone = expected("localize", resolve({"localize": {"mode": "zone"}}))
+    assert set(patch) - set(base) == {n for n in patch if n.startswith("patch/center/")}
+    assert set(zone) - set(base) == {n for n in zone if n.startswith("zone/")}
+    assert "patch/center/force_fem" in patch and "zone/force_fem_history" in zone
+    sa = resolve({"surface": {"source": "self_affine"}})
+    assert {"surface/heights", "surface/filled"} <= set(expected("nft", sa))
+    assert "surface/heights" not in expected("nft", resolve({}))
+    assert "asperity_xy" in expected("localize", sa) and "asperity_xy" not in base
+    fit = expected("fit", resolve({}))
+    assert all(f"forms/{f}/ft_macro" in fit for f in FORMS)
+    assert not any("{" in n for n in fit)
+
+
+def test_a_height_map_nft_and_its_localization_hold_exactly_the_tables_datasets(tmp_path):
+    """self_affine surface (summits of a 128 x 128 map): nft.h5 holds exactly the table's
+    datasets for it (surface/heights, surface/filled included) and the table's attributes
+    (heights dx, dy); localize on a synthetic FE history (constant fn, sliding u) holds
+    asperity_xy and maps (3, N) per summit."""
+    from conftest import synthetic_fem
+
+    from meso_macro.config import load_config
+
+    data = {"surface": {"source": "self_affine", "n": 128, "side": 0.3, "rz": 0.02},
+            "nft": {"fn": [0.05, 0.1, 0.25], "realizations": 1, "n_u": 21},
+            "localize": {"points": {"c": [0.0, 0.0]}, "times": [1.0, 2.0, 4.0]}}
+    cfg_file = tmp_path / "c.yaml"
+    cfg_file.write_text(yaml.safe_dump(data))
+    cfg = load_config(cfg_file)
+    run_stage("nft", cfg_file, tmp_path / "nft.h5", quiet=True)
+    T = 6
+    u = np.zeros((T, 2, 2))
+    u[:, :, 0] = np.linspace(0.0, 0.02, T)[:, None]
+    synthetic_fem(tmp_path / "fem.h5", np.full((T, 2), 0.1), u, cfg=cfg)
+    run_stage("localize", cfg_file, tmp_path / "loc.h5", quiet=True,
+              upstream={"fem": tmp_path / "fem.h5", "nft": tmp_path / "nft.h5"})
+    from meso_macro.outputs import expected_attributes
+
+    for stage, name in (("nft", "nft.h5"), ("localize", "loc.h5")):
+        got = {}
+        with h5py.File(tmp_path / name) as f:
+            f.visititems(lambda n, o: got.__setitem__(n, str(o.attrs.get("units", "")))
+                         if isinstance(o, h5py.Dataset) else None)
+            attrs_ok = all(g in f and a in f[g].attrs for g, a in expected_attributes(stage, cfg))
+            if stage == "localize":
+                n = f["asperity_xy"].shape[0]
+                assert f["points/c/maps"].shape == (3, n) and n >= 10
+        assert got == expected(stage, cfg), name
+        assert attrs_ok, name
