@@ -72,6 +72,33 @@ def put(group, name: str, data, units: str, **attrs):
     return ds
 
 
+def write(group, stage: str, name: str, data, **attrs):
+    """:func:`put` with the ``units`` and ``doc`` of the output table's row (``docs/outputs.md``).
+
+    Parameters
+    ----------
+    group : h5py.Group
+        Where to create the dataset; its path plus ``name`` is the dataset's name in the
+        artifact, matched against the rows of ``stage`` (``{point}``, ``{form}``: any one
+        path component).
+    stage : str
+    name : str
+    data : array_like
+    **attrs
+        Further attributes (e.g. a pixel size).
+
+    Raises
+    ------
+    KeyError
+        The dataset is not in the table (a writer out of step with :mod:`meso_macro.outputs`).
+    """
+    from .outputs import row
+
+    path = f"{group.name.strip('/')}/{name}".lstrip("/")
+    o = row(stage, path)
+    return put(group, name, data, o.units, doc=o.doc, **attrs)
+
+
 @contextlib.contextmanager
 def deferred_interrupts():
     """Hold SIGINT/SIGTERM inside the block (a rename, a commit) and deliver them after it."""

@@ -11,8 +11,10 @@ shape in the symbols below and what it holds, plus the downstream stages that re
 * a test runs the quick scene and checks that each artifact holds exactly the datasets listed
   for its config, with these units.
 
-The stage writers still call :func:`meso_macro.artifacts.put` themselves; the test above is
-what keeps them and the table from drifting.
+The fit and localize writers create their datasets through :func:`meso_macro.artifacts.write`,
+which takes each dataset's ``units`` and ``doc`` from its row (:func:`row`); nft and fem still
+call :func:`meso_macro.artifacts.put` with their own units, and the test above is what keeps
+them and the table from drifting.
 
 Shape symbols: ``L`` normal-stress levels, ``K`` realizations, ``M`` sliding points, ``T``
 steps (FE steps; in ``loc.h5`` those used after ``localize.subsample``), ``n`` mesh nodes,
@@ -35,6 +37,8 @@ checks it equals this config's).
 
 from __future__ import annotations
 
+import functools
+import re
 from dataclasses import dataclass
 
 
@@ -133,8 +137,7 @@ FIT = (
     _o("u", "mm", "(M,)", "sliding path of the NFT"),
     _o("ft_ss_meso", "MPa", "(L,)",
        "mean steady friction stress of the NFT (mean over the steady window)"),
-    _o("ft_ss_macro", "MPa", "(L,)",
-       "sliding stress of the macro law T(fn) = tau (1 - exp(-b fn))"),
+    _o("ft_ss_macro", "MPa", "(L,)", "sliding stress T(fn) of the macro law at the levels"),
     _o("ft_meso_ref", "MPa", "(M,)", "mean NFT curve at fn_ref"),
     _o("ft_macro_ref", "MPa", "(M,)", "macro law driven at fn_ref along u"),
     _o("rms", "MPa", "(L,)", "RMS of macro - meso curve along u, per level"),
@@ -344,6 +347,28 @@ def required(stage: str, reader: str) -> tuple[str, ...]:
 def required_attributes(stage: str, reader: str) -> tuple[tuple[str, str], ...]:
     """``(group, attribute)`` of ``stage``'s artifact that ``reader`` needs."""
     return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ()) if reader in a.required_by)
+
+
+@functools.lru_cache(maxsize=None)
+def _patterns(stage: str) -> tuple:
+    return tuple((re.compile(re.escape(o.name).replace(r"\{point\}", "[^/]+")
+                             .replace(r"\{form\}", "[^/]+")), o) for o in OUTPUTS[stage])
+
+
+def row(stage: str, path: str) -> Output:
+    """The row of ``stage`` whose name matches the dataset ``path`` (placeholders: any one
+    path component).
+
+    Raises
+    ------
+    KeyError
+        No row matches.
+    """
+    for pattern, o in _patterns(stage):
+        if pattern.fullmatch(path):
+            return o
+    raise KeyError(f"{stage}: dataset {path!r} is not in the output table "
+                   "(meso_macro/outputs.py)")
 
 
 def conditions(when: str) -> list[tuple[str, str, str | None]]:

@@ -211,3 +211,19 @@ def test_a_height_map_nft_and_its_localization_hold_exactly_the_tables_datasets(
                 assert f["points/c/maps"].shape == (3, n) and n >= 10
         assert got == expected(stage, cfg), name
         assert attrs_ok, name
+
+
+def test_write_takes_units_and_doc_from_the_table_row_and_refuses_unlisted_names(tmp_path):
+    """artifacts.write(group, stage, name, data): the dataset at group/name gets the units and
+    doc of the row whose name matches ({point}, {form}: one path component); a name the table
+    does not list raises KeyError naming it."""
+    from meso_macro.artifacts import write
+    from meso_macro.outputs import row
+
+    with h5py.File(tmp_path / "x.h5", "w") as f:
+        ds = write(f.create_group("forms/exp-kt"), "fit", "rms", np.zeros(3))
+        assert ds.attrs["units"] == "MPa" and ds.attrs["doc"] == row("fit", "forms/x/rms").doc
+        ds = write(f.require_group("points/p1"), "localize", "u", np.zeros((2, 2)))
+        assert ds.name == "/points/p1/u" and ds.attrs["units"] == "mm"
+        with pytest.raises(KeyError, match="not_listed"):
+            write(f, "fit", "not_listed", np.zeros(1))

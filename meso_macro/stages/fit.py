@@ -32,7 +32,7 @@ import json
 
 import numpy as np
 
-from ..artifacts import artifact_config, put
+from ..artifacts import artifact_config, write
 from ..errors import ArtifactError
 from ..fit.identify import FitOptions, identify_nft, macro_curves
 
@@ -139,34 +139,29 @@ def _write_params(out, res, steady_window):
 
 
 def _write_curves(out, res) -> dict:
-    put(out, "fn", res.fn, "MPa", doc="normal-stress levels of the NFT")
-    put(out, "u", res.u, "mm", doc="sliding path of the NFT")
-    put(out, "ft_ss_meso", res.ft_ss_meso, "MPa",
-        doc="mean steady friction stress of the NFT (mean over the steady window)")
-    put(out, "ft_ss_macro", res.ft_ss_macro, "MPa",
-        doc="sliding stress T(fn) of the macro law at the levels")
-    put(out, "ft_meso_ref", res.ft_meso_ref, "MPa", doc="mean NFT curve at fn_ref")
-    put(out, "ft_macro_ref", res.ft_macro_ref, "MPa", doc="macro law driven at fn_ref along u")
-    put(out, "rms", res.rms, "MPa", doc="RMS of macro - meso curve along u, per level")
-    put(out, "ft_meso", res.ft_meso, "MPa", doc="mean NFT curve per level")
-    put(out, "ft_macro", res.ft_macro, "MPa", doc="macro law driven at each level along u")
+    write(out, "fit", "fn", res.fn)
+    write(out, "fit", "u", res.u)
+    write(out, "fit", "ft_ss_meso", res.ft_ss_meso)
+    write(out, "fit", "ft_ss_macro", res.ft_ss_macro)
+    write(out, "fit", "ft_meso_ref", res.ft_meso_ref)
+    write(out, "fit", "ft_macro_ref", res.ft_macro_ref)
+    write(out, "fit", "rms", res.rms)
+    write(out, "fit", "ft_meso", res.ft_meso)
+    write(out, "fit", "ft_macro", res.ft_macro)
     _, R = macro_curves(res.params, res.fn, res.u, res.substeps)
-    put(out, "R_macro", R, "-", doc="normal-sliding ratio of the macro law per level")
+    write(out, "fit", "R_macro", R)
     std = res.info.get("ft_meso_std")
     if std is not None:
-        put(out, "ft_meso_std", std, "MPa", doc="realization std of the NFT curves")
-    put(out, "mu_ss_meso", res.ft_ss_meso / res.fn, "-", doc="ft_ss_meso / fn")
-    put(out, "mu_ss_meso_std", res.info["mu_ss_meso_std"], "-",
-        doc="realization std of the steady-window mean ft / fn")
-    put(out, "mu_ss_macro", res.ft_ss_macro / res.fn, "-", doc="T(fn) / fn")
-    put(out, "mu_ss_nft", res.info["mu_ss_nft"], "-", doc="realization mean of the NFT's mu_ss")
+        write(out, "fit", "ft_meso_std", std)
+    write(out, "fit", "mu_ss_meso", res.ft_ss_meso / res.fn)
+    write(out, "fit", "mu_ss_meso_std", res.info["mu_ss_meso_std"])
+    write(out, "fit", "mu_ss_macro", res.ft_ss_macro / res.fn)
+    write(out, "fit", "mu_ss_nft", res.info["mu_ss_nft"])
     rr = res.residuals()
     _put_levels(out, res)
-    put(out, "se", res.se, "MPa", doc="standard error of each level's mean curve (the fit "
-        "weights the level by 1/se)")
-    put(out, "kn", res.info["kn_mean"], "MPa/mm", doc="realization mean NFT normal stiffness")
-    put(out, "kt", res.info["kt_mean"], "MPa/mm",
-        doc="realization mean NFT tangential stiffness")
+    write(out, "fit", "se", res.se)
+    write(out, "fit", "kn", res.info["kn_mean"])
+    write(out, "fit", "kt", res.info["kt_mean"])
     gr = out.require_group("residuals")
     for k, a in (("rms_ref", "rms_ref_MPa"), ("rms_ref_rel", "rms_ref_rel"),
                  ("rms_ss", "rms_ss_MPa"), ("rms_ss_rel", "rms_ss_rel"),
@@ -179,13 +174,10 @@ def _write_curves(out, res) -> dict:
 def _put_levels(g, res):
     """The per-level residuals and stiffness of one form into group/file ``g``."""
     lv = res.per_level()
-    put(g, "rms_rel", lv["rms_rel"], "-", doc="rms / ft_ss_meso")
-    put(g, "steady_err", lv["steady_err"], "-", doc="steady-window mean of the macro curve / "
-        "ft_ss_meso - 1")
-    put(g, "slope_ratio", lv["slope_ratio"], "-", doc="initial slope of the macro curve "
-        "alpha_t(fn) / the NFT's kt")
-    put(g, "alpha_t_levels", res.alpha_t_levels, "MPa/mm",
-        doc="tangential stiffness alpha_t(fn) of the macro law at the levels")
+    write(g, "fit", "rms_rel", lv["rms_rel"])
+    write(g, "fit", "steady_err", lv["steady_err"])
+    write(g, "fit", "slope_ratio", lv["slope_ratio"])
+    write(g, "fit", "alpha_t_levels", res.alpha_t_levels)
 
 
 def _write_forms(out, forms):
@@ -198,7 +190,7 @@ def _write_forms(out, forms):
             continue
         for k, v in r.params.items():
             g.attrs[k] = np.asarray(v, dtype=np.float64) if isinstance(v, list) else v
-        put(g, "ft_macro", r.ft_macro, "MPa", doc="macro law of this form at each level")
-        put(g, "ft_ss_macro", r.ft_ss_macro, "MPa", doc="T(fn) of this form")
-        put(g, "rms", r.rms, "MPa", doc="RMS of macro - meso along u, per level")
+        write(g, "fit", "ft_macro", r.ft_macro)
+        write(g, "fit", "ft_ss_macro", r.ft_ss_macro)
+        write(g, "fit", "rms", r.rms)
         _put_levels(g, r)

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..artifacts import artifact_config, put
+from ..artifacts import artifact_config, write
 from ..localization.history import (CLOSURE_WINDOW, STEADY_TOL,  # noqa: F401
                                     characteristic_times, closure, drive_node, nearest_node,
                                     node_steps, window_start)
@@ -76,10 +76,9 @@ def run(cfg, out, upstream, progress):
     beta = surface.tip_radii(scfg["surface"]["beta"])
     out.attrs["surface_source"] = source
     out.attrs["realization"] = int(loc["realization"])
-    put(out, "time", time, "s")
+    write(out, "localize", "time", time)
     if not surface.is_lattice:
-        put(out, "asperity_xy", np.column_stack(surface.xy()), "mm",
-            doc="summit positions (N, 2) of the measured/synthetic surface: the maps' points")
+        write(out, "localize", "asperity_xy", np.column_stack(surface.xy()))
 
     extra = [] if loc["map_time"] is None else [loc["map_time"]]
     ctx = {"hist": hist, "idx": idx, "time": time, "plate_x": plate_x, "surface": surface,
@@ -127,23 +126,21 @@ def _point(points, ctx, name, xy):
                    xy_node=hist["nodes"][node, :2], distance=dist, closure=c_ss,
                    closure_history=c_hist, steady_reached=bool(steady), times_method=how,
                    map_labels=np.array(["A", "B", "C"], dtype="S1"))
-    put(g, "time", time, "s")
-    put(g, "fn", ctx["fn"][:, j], "MPa")
-    put(g, "u", ctx["u"][:, j], "mm")
-    put(g, "ft_meso", ft, "MPa")
-    put(g, "ft_macro", ftm, "MPa")
-    put(g, "sr", sr, "-")
-    put(g, "d", d, "mm")
+    write(g, "localize", "time", time)
+    write(g, "localize", "fn", ctx["fn"][:, j])
+    write(g, "localize", "u", ctx["u"][:, j])
+    write(g, "localize", "ft_meso", ft)
+    write(g, "localize", "ft_macro", ftm)
+    write(g, "localize", "sr", sr)
+    write(g, "localize", "d", d)
     mi = np.array([iA, iB, iC])
-    put(g, "map_times", time[mi], "s")
-    put(g, "map_steps", mi, "-")
+    write(g, "localize", "map_times", time[mi])
+    write(g, "localize", "map_steps", mi)
     delta = np.maximum(surface.z[None, :] - d[mi, None], 0.0)
     if surface.is_lattice:
-        put(g, "maps", (delta / beta).reshape(3, surface.n, surface.n), "-",
-            description="A_i / (pi beta^2) = delta_i / beta on the n x n lattice")
+        write(g, "localize", "maps", (delta / beta).reshape(3, surface.n, surface.n))
     else:
-        put(g, "maps", delta / beta, "-", description="A_i / (pi beta_i^2) = delta_i / "
-            "beta_i per summit (3, N); positions in asperity_xy")
+        write(g, "localize", "maps", delta / beta)
     return {"closure": c_ss, "node": node, "distance_mm": dist}, (iA, iB, iC)
 
 
@@ -185,28 +182,26 @@ def _write_placement(g, ctx, pl, res, pos, map_idx, labels):
     g.attrs.update(n_asperities=pl.n, n_cells=pl.n_cells, cell=pl.h,
                    asperities_per_cell=pl.n / max(pl.n_cells, 1), area_per_asperity=pl.aper,
                    map_labels=np.array(labels, dtype="S16"))
-    put(g, "map_times", time[map_idx], "s")
-    put(g, "map_steps", map_idx, "-")
-    put(g, "x", pl.x, "mm")
-    put(g, "y", pl.y, "mm")
-    put(g, "beta", pl.beta.astype(np.float32), "mm", description="tip radius of each asperity")
-    put(g, "delta_beta", res.delta_beta, "-",
-        description="A_i / (pi beta_i^2) = delta_i / beta_i of each asperity at the map times")
-    put(g, "state", res.state, "-", description="0 open, 1 stick, 2 slip at the map times")
+    write(g, "localize", "map_times", time[map_idx])
+    write(g, "localize", "map_steps", map_idx)
+    write(g, "localize", "x", pl.x)
+    write(g, "localize", "y", pl.y)
+    write(g, "localize", "beta", pl.beta.astype(np.float32))
+    write(g, "localize", "delta_beta", res.delta_beta)
+    write(g, "localize", "state", res.state)
     grids = cell_grids(pl, res.cells)
-    put(g, "cell_x", grids["x"], "mm", description="cell centres along x")
-    put(g, "cell_y", grids["y"], "mm", description="cell centres along y")
-    put(g, "sr_map", grids["sr"], "-", description="real contact ratio per cell (NaN: no cell)")
-    put(g, "ft_map", grids["ft"], "MPa", description="friction stress per cell")
-    put(g, "fn_map", grids["fn"], "MPa", description="normal stress per cell")
+    write(g, "localize", "cell_x", grids["x"])
+    write(g, "localize", "cell_y", grids["y"])
+    write(g, "localize", "sr_map", grids["sr"])
+    write(g, "localize", "ft_map", grids["ft"])
+    write(g, "localize", "fn_map", grids["fn"])
     prof = radial_profiles(pl, res.cells)
-    put(g, "profile_r", prof["r"], "mm", description="radius of the profile bins (centres)")
+    write(g, "localize", "profile_r", prof["r"])
     for k in ("sr", "ft", "fn"):
-        put(g, f"{k}_profile", prof[k], "MPa" if k != "sr" else "-",
-            description=f"{k} averaged over the cells in each radial bin")
+        write(g, "localize", f"{k}_profile", prof[k])
     tot = res.totals[pos]
-    put(g, "real_area", tot[:, 3], "mm^2")
-    put(g, "n_contact", tot[:, 4].astype(np.int64), "-")
+    write(g, "localize", "real_area", tot[:, 3])
+    write(g, "localize", "n_contact", tot[:, 4].astype(np.int64))
     return tot
 
 
@@ -223,15 +218,14 @@ def _patch(grp, ctx, name, xy, abc):
     g.attrs["centre"] = np.asarray(xy, float)
     tot = _write_placement(g, ctx, pl, res, pos, map_idx, labels)
     area = surface.area
-    put(g, "time", ctx["time"], "s")
-    put(g, "sr", tot[:, 3] / area, "-", description="sum A_i / L^2")
-    put(g, "ft_meso", tot[:, :2] / area, "MPa", description="sum q_i / L^2")
-    put(g, "fn_meso", tot[:, 2] / area, "MPa", description="sum w_i / L^2")
-    put(g, "force_meso", tot[:, [0, 1, 2]], "N", description="(sum q_x, sum q_y, sum w)")
+    write(g, "localize", "time", ctx["time"])
+    write(g, "localize", "sr", tot[:, 3] / area)
+    write(g, "localize", "ft_meso", tot[:, :2] / area)
+    write(g, "localize", "fn_meso", tot[:, 2] / area)
+    write(g, "localize", "force_meso", tot[:, [0, 1, 2]])
     w, ws = pl.interp.nodal_weights(hist["fn"].shape[1], pl.aper)
     ffe = np.c_[ctx["ftm"][..., 0] @ w, ctx["ftm"][..., 1] @ ws, ctx["fn"] @ w]
-    put(g, "force_fem", ffe, "N", description="the FE tractions interpolated at the "
-        "asperity sites and summed times the area per asperity")
+    write(g, "localize", "force_fem", ffe)
     iC = int(map_idx[2])
     return {"sr_C": float(tot[iC, 3] / area), "n_asperities": pl.n, "n_cells": pl.n_cells}
 
@@ -253,15 +247,13 @@ def _zone(out, ctx):
     g.attrs["half_mirrored"] = bool(hist["half"])
     tot = _write_placement(g, ctx, pl, res, pos, map_idx, labels)
     fm = tot[:, [0, 1, 2]]
-    put(g, "force_meso", fm[map_idx], "N", description="force of the plate on the whole "
-        "body from the asperities (sum q_x, sum q_y, sum w) at the map times")
-    put(g, "force_fem", F[map_idx], "N", description="fem.h5 force at the map times")
-    put(g, "force_meso_history", fm, "N")
-    put(g, "force_fem_history", F, "N")
+    write(g, "localize", "force_meso", fm[map_idx])
+    write(g, "localize", "force_fem", F[map_idx])
+    write(g, "localize", "force_meso_history", fm)
+    write(g, "localize", "force_fem_history", F)
     touch = np.flatnonzero(np.any(ctx["fn"] > 0.0, axis=0))
-    put(g, "fem_xy", hist["nodes"][hist["contact_nodes"][touch], :2], "mm",
-        description="contact nodes that touch at some step (half model: y >= 0)")
-    put(g, "fem_fn", ctx["fn"][map_idx][:, touch], "MPa", description="their fn at map times")
+    write(g, "localize", "fem_xy", hist["nodes"][hist["contact_nodes"][touch], :2])
+    write(g, "localize", "fem_fn", ctx["fn"][map_idx][:, touch])
     err = np.abs(fm[map_idx] - F[map_idx])
     scale = np.maximum(np.abs(F[map_idx]).max(axis=0), 1e-300)
     return {"n_asperities": pl.n, "n_cells": pl.n_cells, "cell_mm": pl.h,
@@ -288,16 +280,14 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
         if held[j]:
             clo_w[k] = closure(ft, ftm_all[:, j], i_w)[0]
     g = out.create_group("field")
-    put(g, "candidates", touch, "-")
-    put(g, "nodes", hist["contact_nodes"][touch], "-")
-    put(g, "xy", hist["nodes"][hist["contact_nodes"][touch], :2], "mm")
-    put(g, "sr", sr, "-")
-    put(g, "ft_meso", ftm, "MPa")
-    put(g, "closure_history", clo, "-")
-    put(g, "closure", clo_w, "-", doc=f"mean |ft_meso - ft_macro| / mean |ft_macro| over the "
-        f"last {CLOSURE_WINDOW:g} of the sliding distance; NaN for nodes not in contact over "
-        "that whole window")
-    put(g, "map_steps", np.asarray(map_idx), "-")
+    write(g, "localize", "candidates", touch)
+    write(g, "localize", "nodes", hist["contact_nodes"][touch])
+    write(g, "localize", "xy", hist["nodes"][hist["contact_nodes"][touch], :2])
+    write(g, "localize", "sr", sr)
+    write(g, "localize", "ft_meso", ftm)
+    write(g, "localize", "closure_history", clo)
+    write(g, "localize", "closure", clo_w)
+    write(g, "localize", "map_steps", np.asarray(map_idx))
 
 
 def finalize(out_path, cfg):
