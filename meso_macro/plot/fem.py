@@ -37,7 +37,7 @@ def _load(path):
         d["velocity"] = np.zeros_like(d["u"])
         d["velocity"][1:] = np.diff(d["u"], axis=0) / np.diff(d["time"])[:, None, None]
     d["stem"] = Path(path).stem
-    d["t_press"] = float(cfg["fem"].get("t_press", 1.0))
+    d["t_press"] = float(cfg["fem"]["t_press"])
     d["label"] = (f"Rz = {cfg['surface']['rz'] * 1e3:.1f} µm, press {cfg['fem']['press']:g} mm"
                   f", {d['law'].get('kind', cfg['fem']['law']['type'])}")
     return d

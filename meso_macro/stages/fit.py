@@ -80,10 +80,10 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         raise ArtifactError("fit needs the nft artifact (--nft nft.h5)", key="nft")
     c = cfg["fit"]
     res = identify_nft(nft, FitOptions(
-        fn_ref=float(c["fn_ref"]), evolution=c["evolution"], substeps=int(c.get("substeps", 20)),
-        steady_window=float(c.get("steady_window", 0.1)), sliding=c.get("sliding", "table"),
-        stiffness=c.get("stiffness", "kt")))
-    _write_params(out, res, float(c.get("steady_window", 0.1)))
+        fn_ref=float(c["fn_ref"]), evolution=c["evolution"], substeps=int(c["substeps"]),
+        steady_window=float(c["steady_window"]), sliding=c["sliding"],
+        stiffness=c["stiffness"]))
+    _write_params(out, res, float(c["steady_window"]))
     rr = _write_curves(out, res)
     _write_forms(out, res.info["forms"])
     go = out.require_group("optimizer")
