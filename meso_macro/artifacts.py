@@ -92,11 +92,25 @@ def write(group, stage: str, name: str, data, **attrs):
     KeyError
         The dataset is not in the table (a writer out of step with :mod:`meso_macro.outputs`).
     """
+    o = _table_row(group, stage, name)
+    return put(group, name, data, o.units, doc=o.doc, **attrs)
+
+
+def create(group, stage: str, name: str, **kwargs):
+    """An empty dataset filled by the caller (``group.create_dataset(name, **kwargs)``, e.g. a
+    chunked field written step by step), with the ``units`` and ``doc`` of the output table's
+    row as in :func:`write`."""
+    o = _table_row(group, stage, name)
+    ds = group.create_dataset(name, **kwargs)
+    ds.attrs["units"] = o.units
+    ds.attrs["doc"] = o.doc
+    return ds
+
+
+def _table_row(group, stage: str, name: str):
     from .outputs import row
 
-    path = f"{group.name.strip('/')}/{name}".lstrip("/")
-    o = row(stage, path)
-    return put(group, name, data, o.units, doc=o.doc, **attrs)
+    return row(stage, f"{group.name.strip('/')}/{name}".lstrip("/"))
 
 
 @contextlib.contextmanager

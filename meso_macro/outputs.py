@@ -11,10 +11,9 @@ shape in the symbols below and what it holds, plus the downstream stages that re
 * a test runs the quick scene and checks that each artifact holds exactly the datasets listed
   for its config, with these units.
 
-The fit and localize writers create their datasets through :func:`meso_macro.artifacts.write`,
-which takes each dataset's ``units`` and ``doc`` from its row (:func:`row`); nft and fem still
-call :func:`meso_macro.artifacts.put` with their own units, and the test above is what keeps
-them and the table from drifting.
+Every stage's writer creates its datasets through :func:`meso_macro.artifacts.write` (or
+:func:`meso_macro.artifacts.create` for a field filled step by step), which takes each
+dataset's ``units`` and ``doc`` from its row (:func:`row`).
 
 Shape symbols: ``L`` normal-stress levels, ``K`` realizations, ``M`` sliding points, ``T``
 steps (FE steps; in ``loc.h5`` those used after ``localize.subsample``), ``n`` mesh nodes,

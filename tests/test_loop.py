@@ -107,8 +107,8 @@ def test_the_quick_loop_artifacts_hold_exactly_the_datasets_of_the_output_table(
     four artifacts of the quick scene, and localize runs with --all-nodes (the field/*
     datasets), localize.mode=patch (patch/<point>/*) and localize.mode=zone (zone/*), hold
     exactly those names, each with the table's units, and every attribute the table lists
-    for their config -- the writers and the table cannot drift apart.  fit and localize
-    write through artifacts.write, so their datasets' doc is the table row's."""
+    for their config -- the writers and the table cannot drift apart.  Every stage writes
+    through artifacts.write, so each dataset's doc is the table row's."""
     from meso_macro.config import load_config
     from meso_macro.outputs import expected, expected_attributes, row
 
@@ -129,8 +129,7 @@ def test_the_quick_loop_artifacts_hold_exactly_the_datasets_of_the_output_table(
             missing = [(g, a) for g, a in expected_attributes(stage, c)
                        if g not in f or a not in f[g].attrs]
         assert not missing, (path, missing)
-        if stage in ("fit", "localize"):       # written through artifacts.write: table docs
-            with h5py.File(loop / path) as f:
-                stale = [n for n in expected(stage, c)
-                         if f[n].attrs.get("doc") != row(stage, n).doc]
-            assert not stale, (path, stale)
+        with h5py.File(loop / path) as f:     # written through artifacts.write: table docs
+            stale = [n for n in expected(stage, c)
+                     if f[n].attrs.get("doc") != row(stage, n).doc]
+        assert not stale, (path, stale)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..artifacts import put
+from ..artifacts import write
 
 
 def statistics(surface, beta: float) -> dict:
@@ -69,18 +69,14 @@ def write_surface(g, surface, cfg) -> dict:
     s = cfg["surface"]
     source = s.get("source", "gaussian")
     x, y = surface.xy()
-    put(g, "x", x, "mm", doc="asperity position x")
-    put(g, "y", y, "mm", doc="asperity position y")
-    put(g, "z", surface.z, "mm", doc="asperity height about the mean plane")
-    put(g, "beta", surface.tip_radii(s["beta"]), "mm", doc="asperity tip radius")
+    for name, data in (("x", x), ("y", y), ("z", surface.z),
+                       ("beta", surface.tip_radii(s["beta"]))):
+        write(g, "nft", name, data)
     hm = surface.heightmap
     repairs, warnings = [], []
     if hm is not None:
-        ds = put(g, "heights", hm.h, "mm", doc="levelled height map the summits were found on")
-        ds.attrs["dx"] = hm.dx
-        ds.attrs["dy"] = hm.dy
-        put(g, "filled", hm.filled.astype(np.uint8), "-",
-            doc="1: missing point or spike, interpolated (no summit touches it)")
+        write(g, "nft", "heights", hm.h, dx=hm.dx, dy=hm.dy)
+        write(g, "nft", "filled", hm.filled.astype(np.uint8))
         repairs = list(hm.repairs)
         warnings = list(hm.info.get("warnings", []))
         for k, v in hm.info.items():

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..artifacts import put
+from ..artifacts import create, write
 from ..errors import InputError, Interrupted
 
 #: Datasets every fem artifact carries (interface.md).
@@ -295,14 +295,10 @@ def _checkpoint_summary(ckpt, snap):
 
 def _write_mesh(out, mesh, model, rc):
     cs = model.contact
-    put(out, "mesh/nodes", mesh.nodes, "mm", doc="undeformed node coordinates; pole at the "
-        "origin, centre (0, 0, R), top face z = R, plate z = 0")
-    put(out, "mesh/cells", mesh.cells, "-", doc="hexahedra, VTK ordering")
-    put(out, "mesh/contact_nodes", cs.nodes, "-", doc="node numbers of the contact candidates")
-    put(out, "mesh/contact_area", cs.area, "mm^2",
-        doc="tributary area projected on the plate (half model: symmetry-plane nodes half)")
-    put(out, "mesh/top", mesh.top, "-", doc="nodes of the pressed top face")
-    put(out, "mesh/symmetry", mesh.symmetry, "-", doc="nodes on the symmetry plane y = 0")
+    for name, data in (("nodes", mesh.nodes), ("cells", mesh.cells),
+                       ("contact_nodes", cs.nodes), ("contact_area", cs.area),
+                       ("top", mesh.top), ("symmetry", mesh.symmetry)):
+        write(out, "fem", f"mesh/{name}", data)
     g = out["mesh"]
     for k, v in mesh.quality.as_dict().items():
         g.attrs[k] = v
@@ -314,39 +310,26 @@ def _write_mesh(out, mesh, model, rc):
 
 
 def _write_history(out, hist, model):
-    put(out, "time", hist["time"], "s", doc="step times; pressing on [0, t_press], then sliding")
-    put(out, "press", hist["press"], "mm", doc="pressing displacement of the top face")
-    put(out, "plate_x", hist["plate_x"], "mm", doc="plate position along +x")
-    put(out, "force", hist["force"], "N", doc="force of the plate on the whole hemisphere "
-        "(half model: x and z doubled, y = 0); x friction, z normal")
-    put(out, "contact/fn", hist["fn"], "MPa", doc="normal stress at the candidates")
-    put(out, "contact/ft", hist["ft"], "MPa", doc="friction stress on the rubber")
-    put(out, "contact/u", hist["u"], "mm", doc="tangential displacement of the plate "
-        "relative to the node, X e_x - (u_x, u_y)")
-    put(out, "contact/R", hist["R"], "-", doc="normal-sliding ratio (Coulomb: |ft|/(mu fn))")
-    put(out, "contact/p", hist["p"], "mm", doc="penetration -(z + u_z)")
     dt = np.diff(hist["time"])
     vel = np.zeros_like(hist["u"])
     if dt.size:
         vel[1:] = np.diff(hist["u"], axis=0) / dt[:, None, None]
-    put(out, "contact/velocity", vel, "mm/s", doc="sliding velocity du/dt (backward "
-        "differences; 0 at step 0)")
-    put(out, "contact/n_stick", hist["n_stick"], "-")
-    put(out, "contact/n_slip", hist["n_slip"], "-")
-    put(out, "contact/n_contact", hist["n_contact"], "-", doc="candidates with fn > 0")
-    put(out, "contact/area", hist["contact_area"], "mm^2",
-        doc="apparent contact area of the whole body (tributary areas of touching nodes)")
-    put(out, "newton/iterations", hist["iterations"], "-", doc="Newton corrections per step")
-    put(out, "newton/residual", hist["residual"], "-",
-        doc="final force residual relative to the contact reaction")
     seqs = hist["residuals"]
     offsets = np.r_[0, np.cumsum([len(s) for s in seqs])].astype(np.int64)
     flat = np.concatenate([np.asarray(s, dtype=float) for s in seqs]) if seqs else np.zeros(0)
-    put(out, "newton/history", flat, "-", doc="relative residuals of every iteration")
-    put(out, "newton/history_offsets", offsets, "-",
-        doc="step k: history[offsets[k]:offsets[k+1]]")
-    put(out, "newton/cutbacks", hist["cutbacks"], "-", doc="failed attempts before the step")
-    put(out, "newton/wall", hist["wall"], "s", doc="wall time of the step")
+    for name, data in (("time", hist["time"]), ("press", hist["press"]),
+                       ("plate_x", hist["plate_x"]), ("force", hist["force"]),
+                       ("contact/fn", hist["fn"]), ("contact/ft", hist["ft"]),
+                       ("contact/u", hist["u"]), ("contact/R", hist["R"]),
+                       ("contact/p", hist["p"]), ("contact/velocity", vel),
+                       ("contact/n_stick", hist["n_stick"]), ("contact/n_slip", hist["n_slip"]),
+                       ("contact/n_contact", hist["n_contact"]),
+                       ("contact/area", hist["contact_area"]),
+                       ("newton/iterations", hist["iterations"]),
+                       ("newton/residual", hist["residual"]), ("newton/history", flat),
+                       ("newton/history_offsets", offsets),
+                       ("newton/cutbacks", hist["cutbacks"]), ("newton/wall", hist["wall"])):
+        write(out, "fem", name, data)
 
 
 def _write_fields(out, model, hist, every):
@@ -357,15 +340,13 @@ def _write_fields(out, model, hist, every):
         return 0
     steps = field_steps(hist["time"].size, every)
     n = model.mesh.n_nodes
-    ds = out.create_dataset("displacement", shape=(steps.size, n, 3), dtype="f8",
-                            chunks=(1, n, 3))
-    ds.attrs["units"] = "mm"
-    ds.attrs["doc"] = "nodal displacements at the steps displacement_steps"
+    ds = create(out, "fem", "displacement", shape=(steps.size, n, 3), dtype="f8",
+                chunks=(1, n, 3))
     k = 0
     for idx, u in displacement_fields(model, hist, every=every):
         ds[k:k + idx.size] = u
         k += idx.size
-    put(out, "displacement_steps", steps, "-", doc="step numbers of the displacement fields")
+    write(out, "fem", "displacement_steps", steps)
     return int(steps.size)
 
 

@@ -31,7 +31,7 @@ import sys
 
 import numpy as np
 
-from ..artifacts import put
+from ..artifacts import write
 from ..meso.nft import campaign
 from ._surface import write_surface
 
@@ -102,28 +102,16 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     L, K = len(c["fn"]), int(c["realizations"])
     with _bar(L * K, progress) as bar:
         r = campaign(cfg, progress=bar.update)
-    put(out, "fn", r.fn, "MPa", doc="normal stress levels")
-    put(out, "u", r.u, "mm", doc="sliding displacement of the flat along +x")
-    put(out, "ft", r.ft, "MPa", doc="friction stress (level, realization, u)")
-    put(out, "sr", r.sr, "-", doc="real contact ratio Sr = sum A_i / Aa")
-    put(out, "ft_mean", r.ft_mean, "MPa", doc="realization mean of ft")
-    put(out, "ft_std", r.ft_std, "MPa", doc="realization standard deviation of ft (ddof 1)")
-    put(out, "mu_ss", r.mu_ss, "-", doc="steady friction coefficient ft(u_max) / fn")
-    put(out, "kn", r.kn, "MPa/mm", doc="normal contact stiffness sum 2 E* a_i / Aa")
-    put(out, "kt", r.kt, "MPa/mm", doc="tangential contact stiffness sum 8 G* a_i / Aa")
-    put(out, "d", r.d, "mm", doc="flat position above the mean plane of the heights")
     srm, srs = r.mean_std("sr")
     mum, mus = r.mean_std("mu_ss")
-    put(out, "sr_mean", srm, "-")
-    put(out, "sr_std", srs, "-")
-    put(out, "mu_ss_mean", mum, "-")
-    put(out, "mu_ss_std", mus, "-")
-    put(out, "kn_mean", r.kn.mean(axis=1), "MPa/mm")
-    put(out, "kt_mean", r.kt.mean(axis=1), "MPa/mm")
-    put(out, "d_mean", r.d.mean(axis=1), "mm")
-    put(out, "n_contact", r.n_contact, "-", doc="asperities in contact")
-    put(out, "delta_max", r.delta_max, "mm", doc="compression of the highest asperity")
-    put(out, "seeds", r.seeds, "-", doc="(seed, realization) key of each realization")
+    for name, data in (("fn", r.fn), ("u", r.u), ("ft", r.ft), ("sr", r.sr),
+                       ("ft_mean", r.ft_mean), ("ft_std", r.ft_std), ("mu_ss", r.mu_ss),
+                       ("kn", r.kn), ("kt", r.kt), ("d", r.d), ("sr_mean", srm),
+                       ("sr_std", srs), ("mu_ss_mean", mum), ("mu_ss_std", mus),
+                       ("kn_mean", r.kn.mean(axis=1)), ("kt_mean", r.kt.mean(axis=1)),
+                       ("d_mean", r.d.mean(axis=1)), ("n_contact", r.n_contact),
+                       ("delta_max", r.delta_max), ("seeds", r.seeds)):
+        write(out, "nft", name, data)
     g = out.require_group("params")
     p = r.params
     n_asp = int(r.n_asperities[0])
