@@ -130,6 +130,19 @@ NFT = (
        "1: missing point or spike, interpolated (no summit touches it)", when=_HEIGHT_MAP),
 )
 
+#: Measures of a fit written both for the selected form (top level) and per form (forms/).
+_FIT_MEASURES = {
+    "rms": ("MPa", "(L,)", "RMS of macro - meso curve along u, per level"),
+    "rms_rel": ("-", "(L,)", "rms / ft_ss_meso"),
+    "steady_err": ("-", "(L,)", "steady-window mean of the macro curve / ft_ss_meso - 1"),
+    "slope_ratio": ("-", "(L,)", "initial slope of the macro curve alpha_t(fn) / the NFT's kt"),
+}
+
+
+def _fit_row(name: str, prefix: str = "") -> Output:
+    return _o(prefix + name, *_FIT_MEASURES[name])
+
+
 FIT = (
     _o("fn", "MPa", "(L,)", "normal-stress levels of the NFT (fem: the range the law was "
        "identified on, law/n_outside_nft_range)", optional_for=["fem"]),
@@ -139,7 +152,7 @@ FIT = (
     _o("ft_ss_macro", "MPa", "(L,)", "sliding stress T(fn) of the macro law at the levels"),
     _o("ft_meso_ref", "MPa", "(M,)", "mean NFT curve at fn_ref"),
     _o("ft_macro_ref", "MPa", "(M,)", "macro law driven at fn_ref along u"),
-    _o("rms", "MPa", "(L,)", "RMS of macro - meso curve along u, per level"),
+    _fit_row("rms"),
     _o("ft_meso", "MPa", "(L, M)", "mean NFT curve per level"),
     _o("ft_macro", "MPa", "(L, M)", "macro law driven at each level along u"),
     _o("R_macro", "-", "(L, M)", "normal-sliding ratio of the macro law per level"),
@@ -149,9 +162,9 @@ FIT = (
     _o("mu_ss_meso_std", "-", "(L,)", "realization std of the steady-window mean ft / fn"),
     _o("mu_ss_macro", "-", "(L,)", "T(fn) / fn"),
     _o("mu_ss_nft", "-", "(L,)", "realization mean of the NFT's mu_ss"),
-    _o("rms_rel", "-", "(L,)", "rms / ft_ss_meso"),
-    _o("steady_err", "-", "(L,)", "steady-window mean of the macro curve / ft_ss_meso - 1"),
-    _o("slope_ratio", "-", "(L,)", "initial slope of the macro curve alpha_t(fn) / the NFT's kt"),
+    _fit_row("rms_rel"),
+    _fit_row("steady_err"),
+    _fit_row("slope_ratio"),
     _o("alpha_t_levels", "MPa/mm", "(L,)",
        "tangential stiffness alpha_t(fn) of the macro law at the levels"),
     _o("se", "MPa", "(L,)",
@@ -160,12 +173,7 @@ FIT = (
     _o("kt", "MPa/mm", "(L,)", "realization mean NFT tangential stiffness"),
     _o("forms/{form}/ft_macro", "MPa", "(L, M)", "macro law of this form at each level"),
     _o("forms/{form}/ft_ss_macro", "MPa", "(L,)", "T(fn) of this form"),
-    _o("forms/{form}/rms", "MPa", "(L,)", "RMS of macro - meso along u, per level"),
-    _o("forms/{form}/rms_rel", "-", "(L,)", "rms / ft_ss_meso"),
-    _o("forms/{form}/steady_err", "-", "(L,)",
-       "steady-window mean of the macro curve / ft_ss_meso - 1"),
-    _o("forms/{form}/slope_ratio", "-", "(L,)",
-       "initial slope of the macro curve alpha_t(fn) / the NFT's kt"),
+    *(_fit_row(n, "forms/{form}/") for n in ("rms", "rms_rel", "steady_err", "slope_ratio")),
     _o("forms/{form}/alpha_t_levels", "MPa/mm", "(L,)",
        "tangential stiffness alpha_t(fn) of this form at the levels"),
 )

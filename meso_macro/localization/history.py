@@ -155,12 +155,9 @@ def drive_node(surface, params, fn_full, u_full, idx):
 
     Returns
     -------
-    ft : ndarray, shape (T, 2)
-        Mesoscale friction stress, MPa.
-    sr : ndarray, shape (T,)
-        Real contact ratio.
-    d : ndarray, shape (T,)
-        Flat position, mm.
+    ft, sr, d : ndarray, shapes (T, 2), (T,), (T,)
+        As :func:`meso_macro.meso.kernel.drive` returns them: mesoscale friction stress
+        (MPa), real contact ratio, flat position (mm) at the kept steps.
 
     Notes
     -----

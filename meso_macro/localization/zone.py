@@ -177,6 +177,7 @@ def _reduce(csum, t, m, tot, cmap):
                 cmap[m, c, j] = csum[c, j]
 
 
+# Deliberate twin of _path_parallel (range vs prange): cache=True would merge one function's.
 @njit(cache=True, error_model="numpy")
 def _path_serial(z, sb, bt, cstart, W, nid, tri, sy, fn, ux, uy, tile, tab, mat, mpos, q, dc,
                  tot, cmap, dmap, smap):

@@ -189,6 +189,7 @@ def _reduce_blocks(acc, t0, t1, area, pib, ft, sr):
         sr[t] = pib * sd
 
 
+# Deliberate twin of _path_parallel (range vs prange): cache=True would merge one function's.
 @njit(cache=True, error_model="numpy")
 def _path_serial(q, z, d, du, beta, g8, tpb, area, ft, sr):
     n = z.shape[0]
