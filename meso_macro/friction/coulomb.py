@@ -33,7 +33,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from numba import njit
 
-from .subloading import _prepare
+from .subloading import _prepare, kernel_outputs, store_point
 
 
 @dataclass(frozen=True)
@@ -115,19 +115,11 @@ def _make_kernel(tangent: bool):
         """Jitted Coulomb return mapping (see :func:`kernel`)."""
         n = p.shape[0]
         mu, an, at = prm[0], prm[1], prm[2]
-        fn = np.empty(n)
-        ft = np.empty((n, 2))
-        C = np.zeros((n if tangent else 0, 3, 3))
-        ns = np.empty((n, 3))
+        fn, ft, C, ns = kernel_outputs(n, tangent)
         for i in range(n):
             f, fx, fy, R, kind, nx, ny, T, s = _point(p[i], du[i, 0], du[i, 1], state[i, 0],
                                                       state[i, 1], mu, an, at)
-            fn[i] = f
-            ft[i, 0] = fx
-            ft[i, 1] = fy
-            ns[i, 0] = fx
-            ns[i, 1] = fy
-            ns[i, 2] = R
+            store_point(i, f, fx, fy, R, fn, ft, ns)
             if tangent and kind != 0:
                 _tangent(C[i], kind, mu, an, at, nx, ny, T, s)
         return fn, ft, C, ns

@@ -401,6 +401,26 @@ def _tangent(Ci, kind, an, dux, duy, R, nx, ny, q, T, Tp, at, atp, s):
         Ci[1, 2] = an * (dm * ny + cm * (vy - nv * ny))
 
 
+@njit(cache=True, inline="always")
+def kernel_outputs(n, tangent):
+    """The arrays a friction kernel returns for ``n`` points: ``fn`` (n,), ``ft`` (n, 2), the
+    tangents ``C`` (n, 3, 3), or (0, 3, 3) without ``tangent``, zeros, and ``ns`` (n, 3)."""
+    return (np.empty(n), np.empty((n, 2)), np.zeros((n if tangent else 0, 3, 3)),
+            np.empty((n, 3)))
+
+
+@njit(cache=True, inline="always")
+def store_point(i, f, fx, fy, R, fn, ft, ns):
+    """Point ``i``'s result into a kernel's outputs: ``fn[i] = f``, ``ft[i] = ns[i, :2] =
+    (fx, fy)``, ``ns[i, 2] = R`` (the new state: friction stress and ratio)."""
+    fn[i] = f
+    ft[i, 0] = fx
+    ft[i, 1] = fy
+    ns[i, 0] = fx
+    ns[i, 1] = fy
+    ns[i, 2] = R
+
+
 def _make_kernel(tangent: bool):
     """The vectorised return mapping, with (``tangent``) or without the tangent compiled in."""
 
@@ -408,20 +428,12 @@ def _make_kernel(tangent: bool):
     def update_kernel(p, du, state, prm, codes, tab):
         """Jitted return mapping over ``n`` points (see :func:`kernel`)."""
         n = p.shape[0]
-        fn = np.empty(n)
-        ft = np.empty((n, 2))
-        C = np.zeros((n if tangent else 0, 3, 3))
-        ns = np.empty((n, 3))
+        fn, ft, C, ns = kernel_outputs(n, tangent)
         for i in range(n):
             f, fx, fy, R, kind, nx, ny, q, T, Tp, at, atp, s = _point(
                 p[i], du[i, 0], du[i, 1], state[i, 0], state[i, 1], state[i, 2],
                 prm, codes, tab)
-            fn[i] = f
-            ft[i, 0] = fx
-            ft[i, 1] = fy
-            ns[i, 0] = fx
-            ns[i, 1] = fy
-            ns[i, 2] = R
+            store_point(i, f, fx, fy, R, fn, ft, ns)
             if tangent and kind != 0:
                 _tangent(C[i], kind, prm[0], du[i, 0], du[i, 1], R, nx, ny, q, T, Tp, at,
                          atp, s)
