@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import pyplot, save
+from .style import save, start
 
 from ..artifacts import artifact_config, open_artifact
 
@@ -149,10 +149,7 @@ def plot(paths, outdir) -> list[Path]:
     list of Path
         The PNG files written.
     """
-    plt = pyplot()
-
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
+    plt, outdir = start(outdir)
     ds = [_load(p) for p in paths]
     out = [_fig_friction(plt, ds, outdir)]
     for d in ds:

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import pyplot, save
+from .style import save, start
 
 
 
@@ -156,9 +156,7 @@ def plot(paths, outdir) -> list[Path]:
     list of Path
         The PNG files written.
     """
-    plt = pyplot()
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
+    plt, outdir = start(outdir)
     ds, written = [], []
     for p in paths:
         d = _load(p)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import pyplot, save
+from .style import save, start
 
 LABELS = ("A", "B", "C")
 
@@ -112,8 +112,7 @@ def plot(paths, outdir) -> list[Path]:
     """
     from ..artifacts import open_artifact
 
-    plt = pyplot()
-    outdir = Path(outdir)
+    plt, outdir = start(outdir)
     written = []
     for p in paths:
         with open_artifact(p, "localize") as f:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import pyplot, save
+from .style import save, start
 
 from ..artifacts import artifact_config, open_artifact
 
@@ -101,10 +101,7 @@ def plot(paths, outdir) -> list[Path]:
     ``ft_mean +- ft_std``.  Fig. 4 analog: ``mean_k mu_ss[l, k]`` against ``fn[l]`` with
     ``std_k`` error bars, one series per artifact.  matplotlib (Agg) is imported here only.
     """
-    plt = pyplot()
-
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
+    plt, outdir = start(outdir)
     datas = [_load(p) for p in paths]
     out = [_fig_ft_u(plt, d, outdir) for d in datas]
     if datas:

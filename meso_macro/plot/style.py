@@ -2,7 +2,7 @@
 
 :func:`pyplot` imports matplotlib lazily (``mmc --help`` never does), selects Agg and sets the
 shared style: 9 pt text, inward ticks on all four sides, a light grid, 200 dpi.  :func:`save`
-writes a figure tightly cropped and closes it.
+writes a figure tightly cropped and closes it; :func:`start` opens a stage's ``plot``.
 """
 from __future__ import annotations
 
@@ -27,6 +27,14 @@ def pyplot():
 
     plt.rcParams.update(STYLE)
     return plt
+
+
+def start(outdir):
+    """:func:`pyplot` and ``outdir`` as a :class:`~pathlib.Path`, created if missing: the
+    opening of every stage's ``plot``."""
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    return pyplot(), outdir
 
 
 def save(fig, path) -> Path:
