@@ -116,13 +116,22 @@ def _nft_section(study, lines):
     lines.append("")
 
 
+def _table(study, kind, lines, columns):
+    """The study's runs of ``kind``; if there are any, the head of their Markdown table (the
+    ``columns`` and the separator row) is appended to ``lines``."""
+    names = study.names(kind)
+    if names:
+        lines.append("| " + " | ".join(columns) + " |")
+        lines.append("|" + "---|" * len(columns))
+    return names
+
+
 def _fit_section(study, lines):
-    names = study.names("fit")
+    names = _table(study, "fit", lines, ("fit", "form", "αn (MPa/mm)", "αt (MPa/mm)",
+                                          "r (1/mm)", "b (1/MPa)", "τ (MPa)", "evolution",
+                                          "max rms / τSr", "steady residual"))
     if not names:
         return
-    lines.append("| fit | form | αn (MPa/mm) | αt (MPa/mm) | r (1/mm) | b (1/MPa) | τ (MPa) | "
-                 "evolution | max rms / τSr | steady residual |")
-    lines.append("|---|---|---|---|---|---|---|---|---|---|")
     for n in names:
         with study.open(n, "fit") as f:
             p = dict(f["params"].attrs)
@@ -147,12 +156,11 @@ def _centre_index(f):
 
 
 def _fem_section(study, lines):
-    names = study.names("fem")
+    names = _table(study, "fem", lines, ("run", "steps", "Newton iterations",
+                                          "Fz end of pressing (N)", "Fx steady (N)", "Fx/Fz",
+                                          "wall time (s)"))
     if not names:
         return {}
-    lines.append("| run | steps | Newton iterations | Fz end of pressing (N) | Fx steady (N) | "
-                 "Fx/Fz | wall time (s) |")
-    lines.append("|---|---|---|---|---|---|---|")
     steady = {}
     for n in names:
         with study.open(n, "fem") as f:
@@ -190,12 +198,11 @@ def _gross_sliding_time(g):
 
 
 def _loc_section(study, lines):
-    names = study.names("loc")
+    names = _table(study, "loc", lines, ("localization", "point", "node (x, y) mm",
+                                          "distance (mm)", "fn at C (MPa)", "Sr at C",
+                                          "steady closure", "history closure"))
     if not names:
         return
-    lines.append("| localization | point | node (x, y) mm | distance (mm) | fn at C (MPa) | "
-                 "Sr at C | steady closure | history closure |")
-    lines.append("|---|---|---|---|---|---|---|---|")
     info = {}
     for n in names:
         with study.open(n, "localize") as f:
