@@ -93,6 +93,7 @@ FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 _HEIGHT_MAP = "surface.source!=gaussian"
 
 
+# The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
 def _o(name, units, shape, doc, required_by=(), when="", optional_for=()):
     return Output(name, units, shape, doc, tuple(required_by), when, tuple(optional_for))
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import save, start
+from .style import save, shared_name, start
 
 from ..artifacts import artifact_config, open_artifact
 
@@ -76,9 +76,7 @@ def _fig_friction(plt, ds, outdir):
     ax.set_xlim(left=0.0)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    name = f"{ds[0]['stem']}_friction_force.png" if len(ds) == 1 else "fem_friction_force.png"
-    p = outdir / name
-    return save(fig, p)
+    return save(fig, outdir / shared_name(ds, "friction_force", "fem_friction_force.png"))
 
 
 def _law_limit(law, fn):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import save, start
+from .style import save, shared_name, start
 
 from ..artifacts import artifact_config, open_artifact
 
@@ -75,9 +75,7 @@ def _fig_mu(plt, datas, outdir: Path) -> Path:
     ax.set_xlim(left=0.0)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    name = f"{datas[0]['stem']}_mu_ss.png" if len(datas) == 1 else "mu_ss_vs_fn.png"
-    p = outdir / name
-    return save(fig, p)
+    return save(fig, outdir / shared_name(datas, "mu_ss", "mu_ss_vs_fn.png"))
 
 
 def plot(paths, outdir) -> list[Path]:

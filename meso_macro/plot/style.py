@@ -37,6 +37,12 @@ def start(outdir):
     return pyplot(), outdir
 
 
+def shared_name(ds, suffix: str, shared: str) -> str:
+    """File name of a figure over the loaded artifacts ``ds`` (dicts with a ``stem``):
+    ``<stem>_<suffix>.png`` for one, ``shared`` for several."""
+    return f"{ds[0]['stem']}_{suffix}.png" if len(ds) == 1 else shared
+
+
 def save(fig, path) -> Path:
     """Write ``fig`` to ``path`` (PNG, :data:`DPI`, tight bounding box), close it, return the
     path."""
