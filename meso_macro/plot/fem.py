@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import pyplot, save
+from .style import save, shared_name, start
 
 from ..artifacts import artifact_config, open_artifact
 
@@ -76,9 +76,7 @@ def _fig_friction(plt, ds, outdir):
     ax.set_xlim(left=0.0)
     ax.legend(fontsize=8)
     fig.tight_layout()
-    name = f"{ds[0]['stem']}_friction_force.png" if len(ds) == 1 else "fem_friction_force.png"
-    p = outdir / name
-    return save(fig, p)
+    return save(fig, outdir / shared_name(ds, "friction_force", "fem_friction_force.png"))
 
 
 def _law_limit(law, fn):
@@ -149,10 +147,7 @@ def plot(paths, outdir) -> list[Path]:
     list of Path
         The PNG files written.
     """
-    plt = pyplot()
-
-    outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
+    plt, outdir = start(outdir)
     ds = [_load(p) for p in paths]
     out = [_fig_friction(plt, ds, outdir)]
     for d in ds:
