@@ -59,11 +59,11 @@ from .state import Committed
 __all__ = ["CondensedSolver"]
 
 
-def _schur_cholmod(K, cidx, stats):
-    """Factor ``K`` with the DOFs ``cidx`` ordered last; return (solve, S_cc).
+def _schur_cholmod(K, cidx, stats, lead):
+    """Factor ``K`` with the DOFs ``cidx`` ordered last; return (solve, S_cl).
 
-    ``S_cc = (K⁻¹)[cidx][:, cidx]`` (dense, len(cidx)²) is obtained from the trailing block
-    of the Cholesky factor (see the module notes).
+    ``S_cl = (K⁻¹)[cidx][:, cidx[:lead]]`` (dense, len(cidx) × lead) is obtained from the
+    trailing block of the Cholesky factor (see the module notes, "Memory").
     """
     from sksparse.cholmod import cholesky
 
@@ -92,7 +92,7 @@ def _schur_cholmod(K, cidx, stats):
     L_cc = sp.csc_matrix((tail.data, tail.indices - (n - nc), tail.indptr),
                          shape=(nc, nc)).toarray()
     del tail
-    S_cc = _spd_inverse_from_cholesky(L_cc)
+    S_cc = _leading_inverse_columns(L_cc, lead)
     stats.time_setup += time.perf_counter() - t0
     inv = np.empty(n, dtype=np.int64)
     inv[perm] = np.arange(n)
@@ -102,6 +102,27 @@ def _schur_cholmod(K, cidx, stats):
         return np.asarray(factor(b[perm]), dtype=float).reshape(b.shape)[inv]
 
     return solve, S_cc
+
+
+def _leading_inverse_columns(L, lead):
+    """The first ``lead`` columns of ``(L Lᵀ)⁻¹`` (n × lead) from a dense lower Cholesky
+    factor ``L`` (n × n); all of it, in place, when ``lead == n``.
+
+    Notes
+    -----
+    ``X = L⁻ᵀ (L⁻¹ E)`` with ``E`` the first ``lead`` columns of the identity: two dense
+    triangular solves, ``2 n² lead`` flops, ``n lead`` memory besides ``L``.
+    """
+    n = L.shape[0]
+    if lead >= n:
+        return _spd_inverse_from_cholesky(L)
+    Lt = L.T                                       # upper, Fortran order when L is C order
+    E = np.zeros((n, lead), order="F")
+    E[np.arange(lead), np.arange(lead)] = 1.0
+    Y = sla.solve_triangular(Lt, E, trans="T", lower=False, overwrite_b=True,
+                             check_finite=False)
+    return sla.solve_triangular(Lt, Y, trans="N", lower=False, overwrite_b=True,
+                                check_finite=False)
 
 
 def _spd_inverse_from_cholesky(L, block=512):
@@ -123,6 +144,12 @@ def _spd_inverse_from_cholesky(L, block=512):
     return inv
 
 
+#: Memory: the columns of ``S`` computed at set-up are those of the candidates within
+#: ``LEAD_FRACTION`` of the candidate radius (rounded up to ``LEAD_CHUNK`` candidates); more
+#: are back-solved, ``LEAD_CHUNK`` candidates at a time on a fixed grid, when the contact loads
+#: or the active set reach beyond them.  ``LEAD_FRACTION >= 1`` computes all of ``S``.
+LEAD_FRACTION = 0.8
+LEAD_CHUNK = 64
 #: Inner solves of the Newton correction: preconditioned GMRES, or a dense LU every time.
 INNER = ("krylov", "lu")
 #: GMRES: relative residual, iterations before the direct fallback, iterations above which
@@ -220,39 +247,89 @@ class CondensedSolver:
         if backend == "auto":
             backend = available_backends()[0]
         self.stats.backend = backend
+        self._b = self._initial_lead(cs)                 # candidates with columns in S
+        lead = int(np.searchsorted(self._cpos, 3 * self._b))   # their DOF columns
         if backend == "cholmod":
-            self._solve, S_cc = _schur_cholmod(K, self._cidx, self.stats)
+            self._solve, S_cl = _schur_cholmod(K, self._cidx, self.stats, lead)
         else:
-            self._solve, S_cc = self._schur_by_solves(K, backend, block)
+            self._solve, S_cl = self._schur_by_solves(K, backend, block, lead)
         c3 = 3 * cs.n
-        if self._cpos.size == c3:                 # every component is a DOF
-            self.S = S_cc.T if S_cc.flags.f_contiguous else S_cc   # symmetric: C order, no copy
+        if self._cpos.size == c3 and lead == c3:  # every component is a DOF, all of S
+            self._S = S_cl.T if S_cl.flags.f_contiguous else S_cl  # symmetric: C order
         else:
-            self.S = np.zeros((c3, c3))
-            for j in range(0, S_cc.shape[0], 512):
-                self.S[self._cpos[j:j + 512, None], self._cpos[None, :]] = S_cc[j:j + 512]
-        del S_cc
+            self._S = np.zeros((c3, 3 * self._b))
+            self._put_columns(S_cl, 0)
+        del S_cl
         self.w = self.solve(np.asarray(lift, dtype=float))   # unit-press field, (nf,)
         self.g = np.zeros(c3)
         self.g[self._cpos] = self.w[self._cidx]
 
-    def _schur_by_solves(self, K, backend, block):
+    @staticmethod
+    def _initial_lead(cs):
+        """Candidates whose columns of ``S`` are computed at set-up: those within
+        ``LEAD_FRACTION`` of the candidate radius, rounded up to ``LEAD_CHUNK`` (module notes,
+        "Memory")."""
+        if LEAD_FRACTION >= 1.0 or cs.n == 0:
+            return cs.n
+        b = int(np.count_nonzero(cs.r <= LEAD_FRACTION * cs.radius))
+        return min(cs.n, max(LEAD_CHUNK, -(-b // LEAD_CHUNK) * LEAD_CHUNK))
+
+    def _put_columns(self, X, j0):
+        """Store the DOF columns ``X`` (nc × k) of ``S``, starting at DOF column ``j0``, into
+        ``self._S`` (3c × 3b) by component."""
+        cols = self._cpos[j0:j0 + X.shape[1]]
+        for i in range(0, X.shape[0], 512):
+            self._S[self._cpos[i:i + 512, None], cols[None, :]] = X[i:i + 512]
+
+    @property
+    def S(self):
+        """The computed leading columns of the compliance, (3c, 3b) (mm/N): all rows, the
+        columns of the first ``b`` candidates (module notes, "Memory")."""
+        return self._S
+
+    @property
+    def columns(self):
+        """Number of candidates whose columns of ``S`` are stored, ``b``."""
+        return self._b
+
+    def _ensure(self, n):
+        """Grow ``S`` so that it holds the first ``n`` component columns: back-solves of the
+        factorisation, ``LEAD_CHUNK`` candidates at a time on a fixed grid (so that a column's
+        value never depends on when it was computed)."""
+        need = -(-int(n) // 3)
+        if need <= self._b:
+            return
+        while self._b < need:
+            start = self._b
+            stop = min(self.cs.n, (start // LEAD_CHUNK + 1) * LEAD_CHUNK)
+            j0, j1 = np.searchsorted(self._cpos, [3 * start, 3 * stop])
+            rhs = np.zeros((self.nf, j1 - j0))
+            rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
+            X = self.solve(rhs)[self._cidx]
+            grown = np.zeros((self._S.shape[0], 3 * stop))
+            grown[:, :self._S.shape[1]] = self._S
+            self._S = grown
+            self._b = stop
+            self._put_columns(X, j0)
+            self.stats.grown_columns += j1 - j0
+
+    def _schur_by_solves(self, K, backend, block, lead):
         t0 = time.perf_counter()
         fac = factorize(sp.csc_matrix(K), backend=backend)
         self.stats.time_factor += time.perf_counter() - t0
         self.stats.factorizations += 1
         self.stats.nnz_factor = int(fac.nnz_factor or 0)
         nc = self._cidx.size
-        S_cc = np.empty((nc, nc))
-        for j in range(0, nc, block):
-            cols = self._cidx[j:j + block]
+        S_cc = np.empty((nc, lead))
+        for j in range(0, lead, block):
+            cols = self._cidx[j:min(j + block, lead)]
             B = np.zeros((self.nf, cols.size))
             B[cols, np.arange(cols.size)] = 1.0
             t0 = time.perf_counter()
             S_cc[:, j:j + block] = fac.solve(B)[self._cidx]
             self.stats.time_solve += time.perf_counter() - t0
             self.stats.solves += cols.size
-        S_cc = 0.5 * (S_cc + S_cc.T)
+        S_cc[:lead] = 0.5 * (S_cc[:lead] + S_cc[:lead].T)
         return fac.solve, S_cc
 
     def solve(self, b):
@@ -312,9 +389,10 @@ class CondensedSolver:
         non-zero."""
         nz = np.flatnonzero(v[start:])
         if nz.size == 0:
-            return np.zeros(self.S[rows, 0].shape)
+            return np.zeros(self._S[rows, 0].shape)
         end = start + int(nz[-1]) + 1
-        return self.S[rows, start:end] @ v[start:end]
+        self._ensure(end)
+        return self._S[rows, start:end] @ v[start:end]
 
     def _correction(self, resp, r):
         """``δ = J⁻¹ r`` with ``J = I + k S`` (module notes, "Solving over the contact").
@@ -331,6 +409,7 @@ class CondensedSolver:
         pc = self._pc if self.inner == "krylov" else None
         m = max(int(act[-1]) + 1, 0 if pc is None else pc.m)
         n = 3 * m
+        self._ensure(n)
         k = resp.k[:m]
         mask = _active_components(k)
         r_open = dx.copy()
@@ -387,6 +466,8 @@ class CondensedSolver:
 
     def restore(self, memo):
         """Start from the preconditioner of ``memo`` (:meth:`memo`; None: none)."""
+        if memo is not None:
+            self._ensure(3 * np.shape(memo)[0])
         self._pc = None if memo is None else _Preconditioner(self.S, np.asarray(memo),
                                                               np.float32)
 

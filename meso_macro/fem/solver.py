@@ -89,6 +89,9 @@ class SolverStats:
         GMRES iterations of the condensed Newton corrections.
     time_contact_solve : float
         Wall time in the condensed Newton corrections (s).
+    grown_columns : int
+        Columns of the compliance back-solved after the set-up because the contact reached
+        beyond the ones computed at set-up (condensed solver).
     """
 
     factorizations: int = 0
@@ -101,6 +104,7 @@ class SolverStats:
     dense_factorizations: int = 0
     krylov_iterations: int = 0
     time_contact_solve: float = 0.0
+    grown_columns: int = 0
 
     def as_dict(self) -> dict:
         """Plain dict."""
