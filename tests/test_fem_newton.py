@@ -230,3 +230,35 @@ def test_a_failure_below_dt_min_says_where(model):
                    dt_min=0.9, dt_max=0.1)
     with pytest.raises(NumericalError, match=r"press step 1 from t = 0 s to 1 s .*press 0.25"):
         run(model, COULOMB, sch, max_iter=1)
+
+
+def test_compliance_columns_grown_on_demand_give_the_history_of_the_full_compliance(
+        mesh, monkeypatch):
+    """S computed at set-up only for the first 8 candidates (by radius) and back-solved 8
+    candidates at a time when the contact reaches beyond them, against all of S computed at
+    set-up, subloading law, pressing 0.25 mm and sliding 0.2 mm: the same step times, forces
+    within 1e-7 of the reaction, nodal fn and ft within 1e-6 MPa (the Newton tolerance); the
+    grown columns equal those of the full S to 1e-10 of its largest entry, and fewer
+    candidates' columns are stored than there are candidates."""
+    from meso_macro.fem import condensed
+
+    sch = _schedule(press=0.25, slide=0.2, dt=0.1, n_press=5)
+    monkeypatch.setattr(condensed, "LEAD_FRACTION", 1.0)
+    full = build_model(mesh, E, NU, 3.0)
+    monkeypatch.setattr(condensed, "LEAD_FRACTION", 0.1)
+    monkeypatch.setattr(condensed, "LEAD_CHUNK", 8)
+    grown = build_model(mesh, E, NU, 3.0)
+    assert grown.solver.columns == 8
+    b = run(full, SUBLOADING, sch).arrays()
+    a = run(grown, SUBLOADING, sch).arrays()
+    touching = np.flatnonzero(np.any(b["fn"] != 0.0, axis=0))
+    c, kept = grown.contact.n, grown.solver.columns
+    assert 8 < touching.max() < kept < c and grown.solver.stats.grown_columns > 0
+    np.testing.assert_array_equal(a["time"], b["time"])
+    scale = np.abs(b["force"]).max()
+    np.testing.assert_allclose(a["force"], b["force"], rtol=0, atol=1e-7 * scale)
+    np.testing.assert_allclose(a["fn"], b["fn"], rtol=0, atol=1e-6)
+    np.testing.assert_allclose(a["ft"], b["ft"], rtol=0, atol=1e-6)
+    S = full.solver.S
+    np.testing.assert_allclose(grown.solver.S, S[:, :3 * kept], rtol=0,
+                               atol=1e-10 * np.abs(S).max())
