@@ -31,6 +31,20 @@ same matrix and repeats the uninterrupted run bit for bit.  The ``lu`` inner mod
 (``fem.solver_mode = condensed-lu``) factorises ``I + k S_pp`` in float64 at every correction
 instead.
 
+Memory.  Only the leading columns of ``S`` are stored, ``S[:, :3b]`` (3c × 3b, all rows): the
+columns of the first ``b`` candidates by radius, those within ``LEAD_FRACTION`` of the
+candidate radius rounded up to ``LEAD_CHUNK`` candidates.  That is all the solver reads while
+the contact loads ``f`` and the active set stay within them: ``S f`` needs the columns up to
+``f``'s last non-zero (all rows: the gaps of every candidate are exact), the correction the
+block ``S[:3m, :3m]``.  When either reaches beyond ``3b`` (:meth:`CondensedSolver._ensure`),
+the next ``LEAD_CHUNK`` candidates' columns are back-solved with the factorisation,
+``S[:, J] = P K⁻¹ Pᵀ E_J``, on a fixed grid of chunks, so that a column's value does not
+depend on when it was computed (a resumed run repeats the uninterrupted one).  At set-up the
+leading columns come from the trailing factor block (below) by two triangular solves,
+``S[:, :3b] = L_cc⁻ᵀ (L_cc⁻¹ E_b)``, instead of ``potri`` on all of it (used when ``b = c``).
+The set-up still holds the dense ``L_cc`` (nc², nc = number of candidate DOFs) for a moment;
+what is kept for the stepping is 3c × 3b.
+
 ``S`` comes out of one Cholesky factorisation: the candidates' DOFs are ordered *last* (after a
 METIS ordering of the others), so the trailing block ``L_cc`` of ``K = L Lᵀ`` is the Cholesky
 factor of the Schur complement ``K_c = K_cc − K_ci K_ii⁻¹ K_ic`` and
@@ -221,9 +235,10 @@ class CondensedSolver:
 
     Attributes
     ----------
-    S : ndarray, shape (3c, 3c)
-        Compliance of the candidates' components (mm/N); zero rows/columns for non-DOF
-        components.
+    S : ndarray, shape (3c, 3b)
+        Leading columns of the compliance of the candidates' components (mm/N), those of the
+        first ``b`` candidates (``columns``, grown on demand, module notes "Memory"); zero
+        rows/columns for non-DOF components.
     g : ndarray, shape (3c,)
         Candidates' displacement for a unit pressing displacement without contact (mm/mm).
     stats : SolverStats
@@ -299,19 +314,18 @@ class CondensedSolver:
         need = -(-int(n) // 3)
         if need <= self._b:
             return
-        while self._b < need:
-            start = self._b
-            stop = min(self.cs.n, (start // LEAD_CHUNK + 1) * LEAD_CHUNK)
-            j0, j1 = np.searchsorted(self._cpos, [3 * start, 3 * stop])
+        stop = min(self.cs.n, -(-need // LEAD_CHUNK) * LEAD_CHUNK)
+        old = self._S
+        self._S = np.zeros((old.shape[0], 3 * stop))
+        self._S[:, :old.shape[1]] = old
+        del old
+        for start in range(self._b, stop, LEAD_CHUNK):
+            j0, j1 = np.searchsorted(self._cpos, [3 * start, 3 * min(start + LEAD_CHUNK, stop)])
             rhs = np.zeros((self.nf, j1 - j0))
             rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
-            X = self.solve(rhs)[self._cidx]
-            grown = np.zeros((self._S.shape[0], 3 * stop))
-            grown[:, :self._S.shape[1]] = self._S
-            self._S = grown
-            self._b = stop
-            self._put_columns(X, j0)
-            self.stats.grown_columns += j1 - j0
+            self._put_columns(self.solve(rhs)[self._cidx], j0)
+            self.stats.grown_columns += int(j1 - j0)
+        self._b = stop
 
     def _schur_by_solves(self, K, backend, block, lead):
         t0 = time.perf_counter()
