@@ -35,7 +35,7 @@ The refactorising runs of ``paper``, ``peer`` and ``deep`` are cut after the pre
 exactly those steps.  Columns: nodes, free DOFs, candidates, most candidates in contact, steps,
 Newton iterations, sparse factorisations, whole-process wall time, set-up (mesh + stiffness +
 solver), stepping, displacement fields, publishing + XDMF, stepping time per Newton iteration,
-peak RSS.
+peak RSS, candidates whose compliance columns are stored at the end (``Scols``, of ``cand``).
 """
 
 from __future__ import annotations
@@ -146,6 +146,9 @@ def _metrics(out, wall, summary):
             "max_active": int(f["contact/n_contact"][()].max()),
             "mean_active": float(f["contact/n_contact"][()][1:].mean()),
             "stage_s": float(f.attrs["wall_time_s"]),
+            # candidates whose compliance columns are stored (all of them before issue 15's
+            # memory part, whose solvers do not record it)
+            "s_columns": int(st.get("s_columns", f["mesh"].attrs["n_candidates"])),
         }
     m["finalize_s"] = wall - m["stage_s"]          # publishing + XDMF side files
     m["setup_s"] = timings["mesh"] + timings["stiffness"] + timings["solver"]
@@ -207,7 +210,7 @@ def _compare(cond, ref):
 def _table(results, variants):
     head = (f"{'scene':7} {'variant':10} {'nodes':>6} {'dofs':>6} {'cand':>5} {'maxA':>5} "
             f"{'steps':>5} {'iters':>5} {'fact':>4} {'proc s':>7} {'setup s':>7} "
-            f"{'steps s':>7} {'fields':>6} {'xdmf':>5} {'s/iter':>7} {'RSS MB':>7}")
+            f"{'steps s':>7} {'fields':>6} {'xdmf':>5} {'s/iter':>7} {'RSS MB':>7} {'Scols':>5}")
     lines = [head, "-" * len(head)]
     for scene, r in results.items():
         for v in variants:
@@ -220,7 +223,8 @@ def _table(results, variants):
                          f"{m['newton_iterations']:5d} {m['factorizations']:4d} "
                          f"{m['process_s']:7.2f} {m['setup_s']:7.2f} {t['steps']:7.2f} "
                          f"{t['fields']:6.2f} {m['finalize_s']:5.2f} "
-                         f"{m['time_per_iteration_s']:7.4f} {m['peak_rss_mb']:7.0f}")
+                         f"{m['time_per_iteration_s']:7.4f} {m['peak_rss_mb']:7.0f} "
+                         f"{m.get('s_columns', m['candidates']):5d}")
         c = r.get("comparison")
         if c:
             lines.append(f"{'':7} condensed over refactor on the {c['steps_compared']} steps "

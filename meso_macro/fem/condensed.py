@@ -262,7 +262,7 @@ class CondensedSolver:
         if backend == "auto":
             backend = available_backends()[0]
         self.stats.backend = backend
-        self._b = self._initial_lead(cs)                 # candidates with columns in S
+        self._b = self.stats.s_columns = self._initial_lead(cs)   # candidates with columns
         lead = int(np.searchsorted(self._cpos, 3 * self._b))   # their DOF columns
         if backend == "cholmod":
             self._solve, S_cl = _schur_cholmod(K, self._cidx, self.stats, lead)
@@ -325,7 +325,7 @@ class CondensedSolver:
             rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
             self._put_columns(self.solve(rhs)[self._cidx], j0)
             self.stats.grown_columns += int(j1 - j0)
-        self._b = stop
+        self._b = self.stats.s_columns = stop
 
     def _schur_by_solves(self, K, backend, block, lead):
         t0 = time.perf_counter()

@@ -92,6 +92,8 @@ class SolverStats:
     grown_columns : int
         Columns of the compliance back-solved after the set-up because the contact reached
         beyond the ones computed at set-up (condensed solver).
+    s_columns : int
+        Candidates whose columns of the compliance are stored (condensed solver; of ``c``).
     """
 
     factorizations: int = 0
@@ -105,6 +107,7 @@ class SolverStats:
     krylov_iterations: int = 0
     time_contact_solve: float = 0.0
     grown_columns: int = 0
+    s_columns: int = 0
 
     def as_dict(self) -> dict:
         """Plain dict."""
