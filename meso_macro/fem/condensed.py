@@ -40,10 +40,10 @@ block ``S[:3m, :3m]``.  When either reaches beyond ``3b`` (:meth:`CondensedSolve
 the next ``LEAD_CHUNK`` candidates' columns are back-solved with the factorisation,
 ``S[:, J] = P K⁻¹ Pᵀ E_J``, on a fixed grid of chunks, so that a column's value does not
 depend on when it was computed (a resumed run repeats the uninterrupted one).  At set-up the
-leading columns come from the trailing factor block (below) by two triangular solves,
-``S[:, :3b] = L_cc⁻ᵀ (L_cc⁻¹ E_b)``, instead of ``potri`` on all of it (used when ``b = c``).
-The set-up still holds the dense ``L_cc`` (nc², nc = number of candidate DOFs) for a moment;
-what is kept for the stepping is 3c × 3b.
+leading columns are copied out of the lower triangle that ``potri`` leaves in the trailing
+factor block (below; the same values as the full ``S``, bit for bit).  The set-up still holds
+the dense ``L_cc`` (nc², nc = number of candidate DOFs) for a moment; what is kept for the
+stepping is 3c × 3b.
 
 ``S`` comes out of one Cholesky factorisation: the candidates' DOFs are ordered *last* (after a
 METIS ordering of the others), so the trailing block ``L_cc`` of ``K = L Lᵀ`` is the Cholesky
@@ -124,19 +124,30 @@ def _leading_inverse_columns(L, lead):
 
     Notes
     -----
-    ``X = L⁻ᵀ (L⁻¹ E)`` with ``E`` the first ``lead`` columns of the identity: two dense
-    triangular solves, ``2 n² lead`` flops, ``n lead`` memory besides ``L``.
+    LAPACK ``potri`` on ``L``'s own memory gives the lower triangle of ``S = (L Lᵀ)⁻¹``; the
+    lower triangle already holds every entry of the leading columns (``S[i, j]`` for
+    ``i ≥ j``, and ``S[i, j] = S[j, i]`` for ``i < j < lead``), so they are copied out
+    (``n lead``) and the square is freed by the caller.  The values are those of the full
+    inverse, bit for bit; the flops are those of ``potri``, ``2 n³ / 3``.
     """
     n = L.shape[0]
     if lead >= n:
         return _spd_inverse_from_cholesky(L)
-    Lt = L.T                                       # upper, Fortran order when L is C order
-    E = np.zeros((n, lead), order="F")
-    E[np.arange(lead), np.arange(lead)] = 1.0
-    Y = sla.solve_triangular(Lt, E, trans="T", lower=False, overwrite_b=True,
-                             check_finite=False)
-    return sla.solve_triangular(Lt, Y, trans="N", lower=False, overwrite_b=True,
-                                check_finite=False)
+    inv = _potri_lower(L)
+    X = np.array(inv[:, :lead], order="F")
+    del inv
+    d = X[:lead, :lead]
+    d[...] = np.tril(d) + np.tril(d, -1).T
+    return X
+
+
+def _potri_lower(L):
+    """Lower triangle of ``(L Lᵀ)⁻¹`` in ``L``'s memory (Fortran order), LAPACK ``potri``."""
+    L = np.asfortranarray(L)
+    inv, info = sla.lapack.dpotri(L, lower=1, overwrite_c=1)
+    if info != 0:
+        raise NumericalError(f"potri failed on the Schur complement (info {info})")
+    return inv
 
 
 def _spd_inverse_from_cholesky(L, block=512):
@@ -145,10 +156,7 @@ def _spd_inverse_from_cholesky(L, block=512):
     of the matrix's size)."""
     if L.shape[0] == 0:
         return np.zeros((0, 0))
-    L = np.asfortranarray(L)
-    inv, info = sla.lapack.dpotri(L, lower=1, overwrite_c=1)
-    if info != 0:
-        raise NumericalError(f"potri failed on the Schur complement (info {info})")
+    inv = _potri_lower(L)
     n = inv.shape[0]
     for j in range(0, n, block):                 # column block j: rows below it are valid
         e = min(j + block, n)
