@@ -40,8 +40,8 @@ block ``S[:3m, :3m]``.  When either reaches beyond ``3b`` (:meth:`CondensedSolve
 the next ``LEAD_CHUNK`` candidates' columns are back-solved with the factorisation,
 ``S[:, J] = P K⁻¹ Pᵀ E_J``, on a fixed grid of chunks, so that a column's value does not
 depend on when it was computed (a resumed run repeats the uninterrupted one).  At set-up the
-leading columns are copied out of the lower triangle that ``potri`` leaves in the trailing
-factor block (below; the same values as the full ``S``, bit for bit).  The set-up still holds
+leading columns are copied out of the triangle that ``potri`` leaves in the trailing factor
+block (below; the full ``S`` to round-off).  The set-up still holds
 the dense ``L_cc`` (nc², nc = number of candidate DOFs) for a moment; what is kept for the
 stepping is 3c × 3b.
 
@@ -107,6 +107,7 @@ def _schur_cholmod(K, cidx, stats, lead):
                          shape=(nc, nc)).toarray()
     del tail
     S_cc = _leading_inverse_columns(L_cc, lead)
+    del L_cc
     stats.time_setup += time.perf_counter() - t0
     inv = np.empty(n, dtype=np.int64)
     inv[perm] = np.arange(n)
@@ -124,18 +125,22 @@ def _leading_inverse_columns(L, lead):
 
     Notes
     -----
-    LAPACK ``potri`` on ``L``'s own memory gives the lower triangle of ``S = (L Lᵀ)⁻¹``; the
-    lower triangle already holds every entry of the leading columns (``S[i, j]`` for
-    ``i ≥ j``, and ``S[i, j] = S[j, i]`` for ``i < j < lead``), so they are copied out
-    (``n lead``) and the square is freed by the caller.  The values are those of the full
-    inverse, bit for bit; the flops are those of ``potri``, ``2 n³ / 3``.
+    LAPACK ``potri`` on ``L``'s own memory (as the upper factor ``U = Lᵀ``, which is
+    ``L``'s C-order buffer read in Fortran order: no copy) gives the upper triangle of
+    ``S = (Uᵀ U)⁻¹ = (L Lᵀ)⁻¹``, i.e. the lower triangle in C order; the lower triangle holds
+    every entry of the leading columns (``S[i, j]`` for ``i ≥ j``, and ``S[i, j] = S[j, i]``
+    for ``i < j < lead``), so they are copied out (``n lead``).  Memory: ``n² + n lead``;
+    flops those of ``potri``, ``2 n³ / 3``.
     """
     n = L.shape[0]
     if lead >= n:
         return _spd_inverse_from_cholesky(L)
-    inv = _potri_lower(L)
-    X = np.array(inv[:, :lead], order="F")
-    del inv
+    L = np.ascontiguousarray(L)
+    inv, info = sla.lapack.dpotri(L.T, lower=0, overwrite_c=1)
+    if info != 0:
+        raise NumericalError(f"potri failed on the Schur complement (info {info})")
+    X = np.array(inv.T[:, :lead], order="F")       # inv.T: C-order lower triangle
+    del inv, L
     d = X[:lead, :lead]
     d[...] = np.tril(d) + np.tril(d, -1).T
     return X
