@@ -141,9 +141,18 @@ def _leading_inverse_columns(L, lead):
         raise NumericalError(f"potri failed on the Schur complement (info {info})")
     X = np.array(inv.T[:, :lead], order="F")       # inv.T: C-order lower triangle
     del inv, L
-    d = X[:lead, :lead]
-    d[...] = np.tril(d) + np.tril(d, -1).T
+    _symmetrize_leading_block(X, lead)
     return X
+
+
+def _symmetrize_leading_block(X, lead, block=512):
+    """Copy the lower triangle of ``X[:lead, :lead]`` onto its upper one, block by block (no
+    temporary of the block's size)."""
+    for j in range(0, lead, block):
+        e = min(j + block, lead)
+        d = X[j:e, j:e]
+        d[...] = np.tril(d) + np.tril(d, -1).T
+        X[j:e, e:lead] = X[e:lead, j:e].T
 
 
 def _potri_lower(L):
