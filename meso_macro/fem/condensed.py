@@ -125,9 +125,9 @@ def _leading_inverse_columns(L, lead):
 
     Notes
     -----
-    LAPACK ``potri`` on ``L``'s own memory (as the upper factor ``U = Lᵀ``, which is
-    ``L``'s C-order buffer read in Fortran order: no copy) gives the upper triangle of
-    ``S = (Uᵀ U)⁻¹ = (L Lᵀ)⁻¹``, i.e. the lower triangle in C order; the lower triangle holds
+    LAPACK ``potri`` on ``L``'s own memory (a C-order ``L`` is passed as the upper factor
+    ``U = Lᵀ`` in Fortran order: no copy either way) gives the lower triangle of
+    ``S = (L Lᵀ)⁻¹``; the lower triangle holds
     every entry of the leading columns (``S[i, j]`` for ``i ≥ j``, and ``S[i, j] = S[j, i]``
     for ``i < j < lead``), so they are copied out (``n lead``).  Memory: ``n² + n lead``;
     flops those of ``potri``, ``2 n³ / 3``.
@@ -135,12 +135,15 @@ def _leading_inverse_columns(L, lead):
     n = L.shape[0]
     if lead >= n:
         return _spd_inverse_from_cholesky(L)
-    L = np.ascontiguousarray(L)
-    inv, info = sla.lapack.dpotri(L.T, lower=0, overwrite_c=1)
-    if info != 0:
-        raise NumericalError(f"potri failed on the Schur complement (info {info})")
-    X = np.array(inv.T[:, :lead], order="F")       # inv.T: C-order lower triangle
-    del inv, L
+    if L.flags.f_contiguous:                       # scipy's toarray of a CSC matrix
+        low = _potri_lower(L)
+    else:
+        inv, info = sla.lapack.dpotri(L.T, lower=0, overwrite_c=1)
+        if info != 0:
+            raise NumericalError(f"potri failed on the Schur complement (info {info})")
+        low = inv.T                                # C-order lower triangle
+    X = np.array(low[:, :lead], order="F")
+    del low, L
     _symmetrize_leading_block(X, lead)
     return X
 
