@@ -31,6 +31,20 @@ same matrix and repeats the uninterrupted run bit for bit.  The ``lu`` inner mod
 (``fem.solver_mode = condensed-lu``) factorises ``I + k S_pp`` in float64 at every correction
 instead.
 
+Memory.  Only the leading columns of ``S`` are stored, ``S[:, :3b]`` (3c × 3b, all rows): the
+columns of the first ``b`` candidates by radius, those within ``LEAD_FRACTION`` of the
+candidate radius rounded up to ``LEAD_CHUNK`` candidates.  That is all the solver reads while
+the contact loads ``f`` and the active set stay within them: ``S f`` needs the columns up to
+``f``'s last non-zero (all rows: the gaps of every candidate are exact), the correction the
+block ``S[:3m, :3m]``.  When either reaches beyond ``3b`` (:meth:`CondensedSolver._ensure`),
+the next ``LEAD_CHUNK`` candidates' columns are back-solved with the factorisation,
+``S[:, J] = P K⁻¹ Pᵀ E_J``, on a fixed grid of chunks, so that a column's value does not
+depend on when it was computed (a resumed run repeats the uninterrupted one).  At set-up the
+leading columns are copied out of the triangle that ``potri`` leaves in the trailing factor
+block (below; the full ``S`` to round-off).  The set-up still holds
+the dense ``L_cc`` (nc², nc = number of candidate DOFs) for a moment; what is kept for the
+stepping is 3c × 3b.
+
 ``S`` comes out of one Cholesky factorisation: the candidates' DOFs are ordered *last* (after a
 METIS ordering of the others), so the trailing block ``L_cc`` of ``K = L Lᵀ`` is the Cholesky
 factor of the Schur complement ``K_c = K_cc − K_ci K_ii⁻¹ K_ic`` and
@@ -59,11 +73,11 @@ from .state import Committed
 __all__ = ["CondensedSolver"]
 
 
-def _schur_cholmod(K, cidx, stats):
-    """Factor ``K`` with the DOFs ``cidx`` ordered last; return (solve, S_cc).
+def _schur_cholmod(K, cidx, stats, lead):
+    """Factor ``K`` with the DOFs ``cidx`` ordered last; return (solve, S_cl).
 
-    ``S_cc = (K⁻¹)[cidx][:, cidx]`` (dense, len(cidx)²) is obtained from the trailing block
-    of the Cholesky factor (see the module notes).
+    ``S_cl = (K⁻¹)[cidx][:, cidx[:lead]]`` (dense, len(cidx) × lead) is obtained from the
+    trailing block of the Cholesky factor (see the module notes, "Memory").
     """
     from sksparse.cholmod import cholesky
 
@@ -92,7 +106,8 @@ def _schur_cholmod(K, cidx, stats):
     L_cc = sp.csc_matrix((tail.data, tail.indices - (n - nc), tail.indptr),
                          shape=(nc, nc)).toarray()
     del tail
-    S_cc = _spd_inverse_from_cholesky(L_cc)
+    S_cc = _leading_inverse_columns(L_cc, lead)
+    del L_cc
     stats.time_setup += time.perf_counter() - t0
     inv = np.empty(n, dtype=np.int64)
     inv[perm] = np.arange(n)
@@ -104,16 +119,61 @@ def _schur_cholmod(K, cidx, stats):
     return solve, S_cc
 
 
+def _leading_inverse_columns(L, lead):
+    """The first ``lead`` columns of ``(L Lᵀ)⁻¹`` (n × lead) from a dense lower Cholesky
+    factor ``L`` (n × n); all of it, in place, when ``lead == n``.
+
+    Notes
+    -----
+    LAPACK ``potri`` on ``L``'s own memory (a C-order ``L`` is passed as the upper factor
+    ``U = Lᵀ`` in Fortran order: no copy either way) gives the lower triangle of
+    ``S = (L Lᵀ)⁻¹``; the lower triangle holds
+    every entry of the leading columns (``S[i, j]`` for ``i ≥ j``, and ``S[i, j] = S[j, i]``
+    for ``i < j < lead``), so they are copied out (``n lead``).  Memory: ``n² + n lead``;
+    flops those of ``potri``, ``2 n³ / 3``.
+    """
+    n = L.shape[0]
+    if lead >= n:
+        return _spd_inverse_from_cholesky(L)
+    if L.flags.f_contiguous:                       # scipy's toarray of a CSC matrix
+        low = _potri_lower(L)
+    else:
+        inv, info = sla.lapack.dpotri(L.T, lower=0, overwrite_c=1)
+        if info != 0:
+            raise NumericalError(f"potri failed on the Schur complement (info {info})")
+        low = inv.T                                # C-order lower triangle
+    X = np.array(low[:, :lead], order="F")
+    del low, L
+    _symmetrize_leading_block(X, lead)
+    return X
+
+
+def _symmetrize_leading_block(X, lead, block=512):
+    """Copy the lower triangle of ``X[:lead, :lead]`` onto its upper one, block by block (no
+    temporary of the block's size)."""
+    for j in range(0, lead, block):
+        e = min(j + block, lead)
+        d = X[j:e, j:e]
+        d[...] = np.tril(d) + np.tril(d, -1).T
+        X[j:e, e:lead] = X[e:lead, j:e].T
+
+
+def _potri_lower(L):
+    """Lower triangle of ``(L Lᵀ)⁻¹`` in ``L``'s memory (Fortran order), LAPACK ``potri``."""
+    L = np.asfortranarray(L)
+    inv, info = sla.lapack.dpotri(L, lower=1, overwrite_c=1)
+    if info != 0:
+        raise NumericalError(f"potri failed on the Schur complement (info {info})")
+    return inv
+
+
 def _spd_inverse_from_cholesky(L, block=512):
     """``(L Lᵀ)⁻¹`` from a dense lower Cholesky factor, in place (LAPACK potri on ``L``'s own
     memory, then the upper triangle copied from the lower one block by block: no temporary
     of the matrix's size)."""
     if L.shape[0] == 0:
         return np.zeros((0, 0))
-    L = np.asfortranarray(L)
-    inv, info = sla.lapack.dpotri(L, lower=1, overwrite_c=1)
-    if info != 0:
-        raise NumericalError(f"potri failed on the Schur complement (info {info})")
+    inv = _potri_lower(L)
     n = inv.shape[0]
     for j in range(0, n, block):                 # column block j: rows below it are valid
         e = min(j + block, n)
@@ -123,6 +183,12 @@ def _spd_inverse_from_cholesky(L, block=512):
     return inv
 
 
+#: Memory: the columns of ``S`` computed at set-up are those of the candidates within
+#: ``LEAD_FRACTION`` of the candidate radius (rounded up to ``LEAD_CHUNK`` candidates); more
+#: are back-solved, ``LEAD_CHUNK`` candidates at a time on a fixed grid, when the contact loads
+#: or the active set reach beyond them.  ``LEAD_FRACTION >= 1`` computes all of ``S``.
+LEAD_FRACTION = 0.8
+LEAD_CHUNK = 64
 #: Inner solves of the Newton correction: preconditioned GMRES, or a dense LU every time.
 INNER = ("krylov", "lu")
 #: GMRES: relative residual, iterations before the direct fallback, iterations above which
@@ -194,9 +260,10 @@ class CondensedSolver:
 
     Attributes
     ----------
-    S : ndarray, shape (3c, 3c)
-        Compliance of the candidates' components (mm/N); zero rows/columns for non-DOF
-        components.
+    S : ndarray, shape (3c, 3b)
+        Leading columns of the compliance of the candidates' components (mm/N), those of the
+        first ``b`` candidates (``columns``, grown on demand, module notes "Memory"); zero
+        rows/columns for non-DOF components.
     g : ndarray, shape (3c,)
         Candidates' displacement for a unit pressing displacement without contact (mm/mm).
     stats : SolverStats
@@ -220,39 +287,88 @@ class CondensedSolver:
         if backend == "auto":
             backend = available_backends()[0]
         self.stats.backend = backend
+        self._b = self.stats.s_columns = self._initial_lead(cs)   # candidates with columns
+        lead = int(np.searchsorted(self._cpos, 3 * self._b))   # their DOF columns
         if backend == "cholmod":
-            self._solve, S_cc = _schur_cholmod(K, self._cidx, self.stats)
+            self._solve, S_cl = _schur_cholmod(K, self._cidx, self.stats, lead)
         else:
-            self._solve, S_cc = self._schur_by_solves(K, backend, block)
+            self._solve, S_cl = self._schur_by_solves(K, backend, block, lead)
         c3 = 3 * cs.n
-        if self._cpos.size == c3:                 # every component is a DOF
-            self.S = S_cc.T if S_cc.flags.f_contiguous else S_cc   # symmetric: C order, no copy
+        if self._cpos.size == c3 and lead == c3:  # every component is a DOF, all of S
+            self._S = S_cl.T if S_cl.flags.f_contiguous else S_cl  # symmetric: C order
         else:
-            self.S = np.zeros((c3, c3))
-            for j in range(0, S_cc.shape[0], 512):
-                self.S[self._cpos[j:j + 512, None], self._cpos[None, :]] = S_cc[j:j + 512]
-        del S_cc
+            self._S = np.zeros((c3, 3 * self._b))
+            self._put_columns(S_cl, 0)
+        del S_cl
         self.w = self.solve(np.asarray(lift, dtype=float))   # unit-press field, (nf,)
         self.g = np.zeros(c3)
         self.g[self._cpos] = self.w[self._cidx]
 
-    def _schur_by_solves(self, K, backend, block):
+    @staticmethod
+    def _initial_lead(cs):
+        """Candidates whose columns of ``S`` are computed at set-up: those within
+        ``LEAD_FRACTION`` of the candidate radius, rounded up to ``LEAD_CHUNK`` (module notes,
+        "Memory")."""
+        if LEAD_FRACTION >= 1.0 or cs.n == 0:
+            return cs.n
+        b = int(np.count_nonzero(cs.r <= LEAD_FRACTION * cs.radius))
+        return min(cs.n, max(LEAD_CHUNK, -(-b // LEAD_CHUNK) * LEAD_CHUNK))
+
+    def _put_columns(self, X, j0):
+        """Store the DOF columns ``X`` (nc × k) of ``S``, starting at DOF column ``j0``, into
+        ``self._S`` (3c × 3b) by component."""
+        cols = self._cpos[j0:j0 + X.shape[1]]
+        for i in range(0, X.shape[0], 512):
+            self._S[self._cpos[i:i + 512, None], cols[None, :]] = X[i:i + 512]
+
+    @property
+    def S(self):
+        """The computed leading columns of the compliance, (3c, 3b) (mm/N): all rows, the
+        columns of the first ``b`` candidates (module notes, "Memory")."""
+        return self._S
+
+    @property
+    def columns(self):
+        """Number of candidates whose columns of ``S`` are stored, ``b``."""
+        return self._b
+
+    def _ensure(self, n):
+        """Grow ``S`` so that it holds the first ``n`` component columns: back-solves of the
+        factorisation, ``LEAD_CHUNK`` candidates at a time on a fixed grid (so that a column's
+        value never depends on when it was computed)."""
+        need = -(-int(n) // 3)
+        if need <= self._b:
+            return
+        stop = min(self.cs.n, -(-need // LEAD_CHUNK) * LEAD_CHUNK)
+        old = self._S
+        self._S = np.zeros((old.shape[0], 3 * stop))
+        self._S[:, :old.shape[1]] = old
+        del old
+        for start in range(self._b, stop, LEAD_CHUNK):
+            j0, j1 = np.searchsorted(self._cpos, [3 * start, 3 * min(start + LEAD_CHUNK, stop)])
+            rhs = np.zeros((self.nf, j1 - j0))
+            rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
+            self._put_columns(self.solve(rhs)[self._cidx], j0)
+            self.stats.grown_columns += int(j1 - j0)
+        self._b = self.stats.s_columns = stop
+
+    def _schur_by_solves(self, K, backend, block, lead):
         t0 = time.perf_counter()
         fac = factorize(sp.csc_matrix(K), backend=backend)
         self.stats.time_factor += time.perf_counter() - t0
         self.stats.factorizations += 1
         self.stats.nnz_factor = int(fac.nnz_factor or 0)
         nc = self._cidx.size
-        S_cc = np.empty((nc, nc))
-        for j in range(0, nc, block):
-            cols = self._cidx[j:j + block]
+        S_cc = np.empty((nc, lead))
+        for j in range(0, lead, block):
+            cols = self._cidx[j:min(j + block, lead)]
             B = np.zeros((self.nf, cols.size))
             B[cols, np.arange(cols.size)] = 1.0
             t0 = time.perf_counter()
             S_cc[:, j:j + block] = fac.solve(B)[self._cidx]
             self.stats.time_solve += time.perf_counter() - t0
             self.stats.solves += cols.size
-        S_cc = 0.5 * (S_cc + S_cc.T)
+        S_cc[:lead] = 0.5 * (S_cc[:lead] + S_cc[:lead].T)
         return fac.solve, S_cc
 
     def solve(self, b):
@@ -312,9 +428,10 @@ class CondensedSolver:
         non-zero."""
         nz = np.flatnonzero(v[start:])
         if nz.size == 0:
-            return np.zeros(self.S[rows, 0].shape)
+            return np.zeros(self._S[rows, 0].shape)
         end = start + int(nz[-1]) + 1
-        return self.S[rows, start:end] @ v[start:end]
+        self._ensure(end)
+        return self._S[rows, start:end] @ v[start:end]
 
     def _correction(self, resp, r):
         """``δ = J⁻¹ r`` with ``J = I + k S`` (module notes, "Solving over the contact").
@@ -331,6 +448,7 @@ class CondensedSolver:
         pc = self._pc if self.inner == "krylov" else None
         m = max(int(act[-1]) + 1, 0 if pc is None else pc.m)
         n = 3 * m
+        self._ensure(n)
         k = resp.k[:m]
         mask = _active_components(k)
         r_open = dx.copy()
@@ -387,6 +505,8 @@ class CondensedSolver:
 
     def restore(self, memo):
         """Start from the preconditioner of ``memo`` (:meth:`memo`; None: none)."""
+        if memo is not None:
+            self._ensure(3 * np.shape(memo)[0])
         self._pc = None if memo is None else _Preconditioner(self.S, np.asarray(memo),
                                                               np.float32)
 
