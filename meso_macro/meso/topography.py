@@ -20,8 +20,9 @@ so.  Two sources (``surface.source``):
     3. spikes: valid points whose levelled height is more than ``surface.spikes`` robust
        standard deviations (1.4826 x the median absolute deviation) from the median are
        marked like missing points and the trend is refitted without them;
-    4. the marked points are filled by SurfaceTopography's harmonic interpolation
-       (``interpolate_undefined_data``).  A discrete harmonic function has no strict interior
+    4. the marked points are filled by harmonic interpolation (:func:`.fill.harmonic_fill`:
+       SurfaceTopography's ``interpolate_undefined_data`` definition, solved over the
+       missing points only).  A discrete harmonic function has no strict interior
        maximum, so a filled hole yields no summit; summits whose 3 x 3 stencil touches a
        filled point are dropped as well (:func:`.summits.find_summits`).
 
@@ -48,6 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .fill import harmonic_fill
 
 #: Height units SurfaceTopography reports, in mm.
 UNITS_MM = {"m": 1e3, "mm": 1.0, "um": 1e-3, "µm": 1e-3, "μm": 1e-3, "nm": 1e-6, "Å": 1e-7,
@@ -344,20 +346,10 @@ def level_and_repair(raw, s: dict, path=None):
                        "mean)")
     filled = ~valid
     if filled.any():
-        h = _harmonic_fill(h, filled)
+        h = harmonic_fill(h, filled)
         repairs.append(f"{int(filled.sum())} missing points ({100 * filled.mean():.2f} %) "
                        "filled by harmonic interpolation; no summit touches them")
     return h, filled, repairs
-
-
-def _harmonic_fill(h, filled):
-    """``h`` with the points ``filled`` replaced by SurfaceTopography's harmonic interpolation."""
-    import SurfaceTopography as st
-
-    ny, nx = h.shape
-    t = st.Topography(np.ma.masked_array(h.T, mask=filled.T), (float(nx), float(ny)),
-                      periodic=False)
-    return np.asarray(t.interpolate_undefined_data().heights(), dtype=float).T.copy()
 
 
 def synthesize(s: dict, seed: int, realization: int) -> HeightMap:
