@@ -96,6 +96,9 @@ class AsperityParams:
                 raise InputError("per-asperity tip radii must be a non-empty (N,) array of "
                                  "finite numbers > 0 (mm)", key="surface.beta")
             object.__setattr__(self, "betas", b)
+            rb = np.sqrt(b)              # the normal sums' weights, computed once per record
+            object.__setattr__(self, "_root_beta", rb)
+            object.__setattr__(self, "_root_beta_range", (float(rb.min()), float(rb.max())))
 
     def with_radii(self, radii) -> "AsperityParams":
         """These parameters with per-asperity tip radii ``radii`` (N,) mm (None: unchanged).
@@ -120,8 +123,16 @@ class AsperityParams:
     @property
     def root_beta(self):
         """The weights of the normal sums: ``sqrt(beta_i)`` (N,), or the float ``sqrt(beta)``
-        (uniform: already folded into :attr:`coef_w`)."""
-        return math.sqrt(self.beta) if self.betas is None else np.sqrt(self.betas)
+        (uniform: already folded into :attr:`coef_w`).  The array is computed once, when the
+        record is built, and shared (read-only use)."""
+        return math.sqrt(self.beta) if self.betas is None else self._root_beta
+
+    @property
+    def root_beta_range(self) -> tuple[float, float]:
+        """``(min, max)`` of :attr:`root_beta` (both ``sqrt(beta)`` if uniform)."""
+        if self.betas is None:
+            return (math.sqrt(self.beta),) * 2
+        return self._root_beta_range
 
     @classmethod
     def from_material(cls, E: float, nu: float, beta: float, tau: float,

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from numba import njit
 
 from ..errors import InputError
 from .asperities import AsperityParams, totals
@@ -113,6 +114,18 @@ def friction_curve(z, d: float, u, p: AsperityParams, method: str = "exact"):
                      key="nft.method")
 
 
+@njit(cache=True)
+def _max_ratio(z, d, betas):
+    """``max_i (z_i - d) / beta_i`` over ``z, betas`` (N,): ``np.max((z - d) / betas)`` in one
+    pass without temporaries (the same IEEE operations, so the same value)."""
+    m = -np.inf
+    for i in range(z.shape[0]):
+        r = (z[i] - d) / betas[i]
+        if r > m:
+            m = r
+    return m
+
+
 def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
     """All levels of one realization.
 
@@ -145,7 +158,7 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
         out["d"][l], out["kn"][l], out["kt"][l], out["n_contact"][l] = d, t.kn, t.kt, t.n_contact
         out["delta_max"][l] = zmax - d
         out["delta_over_beta"][l] = ((zmax - d) / p.beta if p.betas is None
-                                     else float(np.max((z - d) / p.betas)))
+                                     else _max_ratio(z, d, p.betas))
     return out
 
 

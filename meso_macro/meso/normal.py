@@ -129,7 +129,8 @@ def weights(p: AsperityParams, n: int):
         return rb, (p.coef_w, p.coef_w)
     if rb.size != n:
         raise InputError(f"{rb.size} tip radii for {n} asperities", key="surface.beta")
-    return rb, (p.coef_w * float(rb.min()), p.coef_w * float(rb.max()))
+    lo, hi = p.root_beta_range
+    return rb, (p.coef_w * lo, p.coef_w * hi)
 
 
 def solve_d(z, fn: float, p: AsperityParams, rtol: float = RTOL,
