@@ -9,10 +9,13 @@ Measures, in one run on the same machine (best of 5; the machine is shared):
 * reading a 2048 x 2048 height map from a file (npy through SurfaceTopography's reader),
   levelling (plane), the spike test, and the summit search: :func:`read_scan` +
   :func:`find_summits`, the target being <= 2 s; with 1 % of the points missing (harmonic
-  fill) as well;
+  fill) as well, and the fill alone: SurfaceTopography's ``interpolate_undefined_data`` (the
+  definition; what mmc used before) against :func:`meso_macro.meso.fill.harmonic_fill` on the
+  same map, with their largest difference;
 * the NFT of one realization (8 levels, 201 sliding points; exact and incremental) on 10^5
   summits with per-asperity radii beta_i against the lattice of the same size (316^2 =
-  99,856 asperities, one beta): the ratio is the cost of per-asperity radii.
+  99,856 asperities, one beta): the ratio is the cost of per-asperity radii.  The two are
+  timed alternately (lattice, summits, lattice, ...) so that a change of load hits both.
 """
 
 from __future__ import annotations
@@ -68,7 +71,29 @@ def bench_read(tmp: Path) -> dict:
         t_sum, _ = best(lambda: summits.find_summits(hm.h, hm.dx, hm.dy, hm.periodic, hm.filled))
         out[name] = {"read_level_summits_s": t_all, "summits_only_s": t_sum,
                      "summits": int(sm.z.size), "repairs": list(hm.repairs)}
+    out["fill"] = bench_fill(h + X)
     return out
+
+
+def bench_fill(h) -> dict:
+    """The harmonic fill alone, 1 % missing: SurfaceTopography against meso.fill."""
+    import SurfaceTopography as st
+
+    from meso_macro.meso.fill import harmonic_fill
+
+    filled = np.zeros(h.shape, dtype=bool)
+    filled.ravel()[np.random.default_rng(0).choice(h.size, h.size // 100, replace=False)] = True
+    ny, nx = h.shape
+
+    def old():
+        t = st.Topography(np.ma.masked_array(h.T, mask=filled.T), (float(nx), float(ny)),
+                          periodic=False)
+        return np.asarray(t.interpolate_undefined_data().heights(), dtype=float).T
+
+    t_old, ref = best(old, 3)
+    t_new, ours = best(lambda: harmonic_fill(h, filled), 3)
+    return {"surface_topography_s": t_old, "meso_fill_s": t_new, "speedup": t_old / t_new,
+            "max_abs_diff_over_ptp": float(np.max(np.abs(ours - ref)) / np.ptp(h))}
 
 
 def bench_nft() -> dict:
@@ -89,8 +114,10 @@ def bench_nft() -> dict:
     for method in ("exact", "incremental"):
         run_realization(z_lat, fn[:1], u[:3], p, method)          # compile both variants
         run_realization(z_sum, fn[:1], u[:3], p_sum, method)
-        t_lat, _ = best(lambda: run_realization(z_lat, fn, u, p, method))
-        t_sum, _ = best(lambda: run_realization(z_sum, fn, u, p_sum, method))
+        t_lat, t_sum = np.inf, np.inf
+        for _ in range(7):                                        # alternate, best of 7
+            t_lat = min(t_lat, best(lambda: run_realization(z_lat, fn, u, p, method), 1)[0])
+            t_sum = min(t_sum, best(lambda: run_realization(z_sum, fn, u, p_sum, method), 1)[0])
         out[method] = {"lattice_s": t_lat, "summits_s": t_sum, "ratio": t_sum / t_lat}
     return out
 
@@ -108,6 +135,10 @@ def main():
     for k in ("clean", "missing_1pct"):
         print(f"2048^2 {k:<13} read+level+summits {r[k]['read_level_summits_s']:.2f} s "
               f"(summit search alone {r[k]['summits_only_s']:.2f} s; {r[k]['summits']} summits)")
+    f = r["fill"]
+    print(f"2048^2 harmonic fill of 1 % missing: SurfaceTopography {f['surface_topography_s']:.3f}"
+          f" s, meso.fill {f['meso_fill_s']:.3f} s (x{f['speedup']:.1f}); largest difference "
+          f"{f['max_abs_diff_over_ptp']:.1e} of the height range")
     for m in ("exact", "incremental"):
         print(f"NFT {m:<11} N = {n['N']}: lattice {n[m]['lattice_s']:.3f} s, summits with "
               f"beta_i {n[m]['summits_s']:.3f} s, ratio {n[m]['ratio']:.2f}")
