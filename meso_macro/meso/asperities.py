@@ -231,6 +231,25 @@ def slip_onset(delta, p: AsperityParams, beta=None) -> np.ndarray:
     return math.pi * p.tau * np.sqrt(b * dp) / (8.0 * p.G_star)
 
 
+class Contacts(NamedTuple):
+    """The touching asperities of a surface at one flat position ``d``."""
+
+    delta: np.ndarray         #: (N_c,) compressions ``z_i - d > 0`` of the touching ones, mm
+    beta: np.ndarray | None   #: (N_c,) their tip radii ``beta_i``, mm; None: uniform ``beta``
+
+
+def contacts(z, d: float, p: AsperityParams) -> Contacts:
+    """The compressions (and per-asperity radii) of the asperities with ``z_i - d > 0``.
+
+    One pass over ``z`` (N,): ``delta = z - d``, the mask ``delta > 0`` and the compaction of
+    ``delta`` and ``p.betas`` by it.  :func:`totals`, :func:`.exact.exact_path` and the NFT
+    share one such set per level instead of each building its own.
+    """
+    delta = np.asarray(z, dtype=float) - float(d)
+    on = delta > 0.0
+    return Contacts(delta[on], None if p.betas is None else p.betas[on])
+
+
 class Totals(NamedTuple):
     """Totals over the apparent area at one flat position ``d``."""
 
@@ -241,7 +260,7 @@ class Totals(NamedTuple):
     n_contact: int   #: asperities with delta > 0
 
 
-def totals(z, d: float, p: AsperityParams) -> Totals:
+def totals(z, d: float, p: AsperityParams, c: Contacts | None = None) -> Totals:
     """Normal stress, real contact ratio and contact stiffnesses of a surface at ``d``.
 
     Parameters
@@ -251,6 +270,8 @@ def totals(z, d: float, p: AsperityParams) -> Totals:
     d : float
         Flat position above the mean plane, mm.
     p : AsperityParams
+    c : Contacts, optional
+        :func:`contacts` ``(z, d, p)`` if already built (the same values either way).
 
     Returns
     -------
@@ -263,11 +284,10 @@ def totals(z, d: float, p: AsperityParams) -> Totals:
         fn = sum w_i / Aa       Sr = sum A_i / Aa
         kn = sum 2 E* a_i / Aa  kt = sum k_i / Aa = sum 8 G* a_i / Aa
     """
-    delta = np.asarray(z, dtype=float) - float(d)
-    on = delta > 0.0
-    dl = delta[on]
-    if p.betas is not None:                 # per-asperity radii: only the sums (no BLAS dot:
-        bd = p.betas[on] * dl               # its threads cost more than the sum here)
+    c = contacts(z, d, p) if c is None else c
+    dl = c.delta
+    if c.beta is not None:                  # per-asperity radii: only the sums (no BLAS dot:
+        bd = c.beta * dl                    # its threads cost more than the sum here)
         a = np.sqrt(bd)
         sa = float(a.sum())
         return Totals(float(4.0 / 3.0 * p.E_star * np.sum(a * dl) / p.area),
@@ -276,4 +296,4 @@ def totals(z, d: float, p: AsperityParams) -> Totals:
     h = hertz(dl, p)
     return Totals(float(h.w.sum() / p.area), float(h.A.sum() / p.area),
                   float(2.0 * p.E_star * h.a.sum() / p.area), float(h.k.sum() / p.area),
-                  int(on.sum()))
+                  int(dl.size))

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import InputError
-from .asperities import AsperityParams, hertz
+from .asperities import AsperityParams, Contacts, contacts, hertz
 
 
 class ExactPath(NamedTuple):
@@ -26,19 +26,19 @@ class ExactPath(NamedTuple):
     ft_slide: float    #: full-sliding limit tau*Sr, MPa
 
 
-def _contacts(z, d, p):
-    """``(k, c, A)`` of the touching asperities, each shape (N_c,)."""
-    delta = np.asarray(z, dtype=float) - float(d)
-    on = delta > 0.0
-    if p.betas is not None:                 # per-asperity radii: k, c, A from beta_i delta_i
-        bd = p.betas[on] * delta[on]
+def _contacts(z, d, p, cs=None):
+    """``(k, c, A)`` of the touching asperities, each shape (N_c,) (``cs``: their
+    :class:`~.asperities.Contacts` if already built)."""
+    cs = contacts(z, d, p) if cs is None else cs
+    if cs.beta is not None:                 # per-asperity radii: k, c, A from beta_i delta_i
+        bd = cs.beta * cs.delta
         A = math.pi * bd
         return 8.0 * p.G_star * np.sqrt(bd), p.tau * A, A
-    h = hertz(delta[on], p)
+    h = hertz(cs.delta, p)
     return h.k, h.c, h.A
 
 
-def exact_path(z, d: float, u, p: AsperityParams) -> ExactPath:
+def exact_path(z, d: float, u, p: AsperityParams, cs: Contacts | None = None) -> ExactPath:
     """``ft(u) = sum_i min(k_i u, tau A_i) / Aa`` at the sliding points ``u``.
 
     Parameters
@@ -50,6 +50,8 @@ def exact_path(z, d: float, u, p: AsperityParams) -> ExactPath:
     u : array_like, shape (M,)
         Sliding displacements, mm: finite, >= 0, non-decreasing.
     p : AsperityParams
+    cs : Contacts, optional
+        :func:`~.asperities.contacts` ``(z, d, p)`` if already built (the same values).
 
     Returns
     -------
@@ -75,7 +77,7 @@ def exact_path(z, d: float, u, p: AsperityParams) -> ExactPath:
                          key="u")
     if u[0] < 0.0 or np.any(np.diff(u) < 0.0):
         raise InputError("sliding points must be >= 0 and non-decreasing (mm)", key="u")
-    k, c, A = _contacts(z, d, p)
+    k, c, A = _contacts(z, d, p, cs)
     m = u.size
     ustar = c / k if k.size else k
     b = np.searchsorted(u, ustar, side="left")

@@ -17,7 +17,7 @@ import numpy as np
 from numba import njit
 
 from ..errors import InputError
-from .asperities import AsperityParams, totals
+from .asperities import AsperityParams, Contacts, contacts, totals
 from .exact import exact_path
 from .kernel import new_state, path
 from .normal import solve_d
@@ -91,8 +91,10 @@ def sliding_points(u_max: float, n_u: int) -> np.ndarray:
     return np.linspace(0.0, float(u_max), int(n_u))
 
 
-def friction_curve(z, d: float, u, p: AsperityParams, method: str = "exact"):
-    """``ft(u)`` (M,) and ``Sr(u)`` (M,) of one surface at fixed ``d``, sliding along +x.
+def friction_curve(z, d: float, u, p: AsperityParams, method: str = "exact",
+                   cs: Contacts | None = None):
+    """``ft(u)`` (M,) and ``Sr(u)`` (M,) of one surface at fixed ``d``, sliding along +x
+    (``cs``: the contact set at ``d`` if already built; used by ``exact``).
 
     Notes
     -----
@@ -102,7 +104,7 @@ def friction_curve(z, d: float, u, p: AsperityParams, method: str = "exact"):
     the two agree to round-off (tests/test_meso_kernel.py).
     """
     if method == "exact":
-        ep = exact_path(z, d, u, p)
+        ep = exact_path(z, d, u, p, cs)
         return ep.ft, np.full(len(u), ep.sr)
     if method == "incremental":
         u = np.asarray(u, dtype=float)
@@ -126,6 +128,15 @@ def _max_ratio(z, d, betas):
     return m
 
 
+def _max_ratio_of(cs: Contacts, z, d: float, betas) -> float:
+    """``max_i (z_i - d) / beta_i``: over the touching asperities ``cs`` when there are any
+    (the others have a ratio <= 0 < theirs, so the maximum is the same value), else over all
+    ``z`` (N,)."""
+    if cs.delta.size:
+        return float(np.max(cs.delta / cs.beta))
+    return _max_ratio(z, d, betas)
+
+
 def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
     """All levels of one realization.
 
@@ -142,7 +153,8 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
     -----
     Per level: ``d`` from :func:`solve_d` (warm started from the previous level's ``d``:
     levels are increasing, so it lies on the unloaded side and one Newton step overshoots
-    onto the loaded side), :func:`totals` for ``kn, kt, N_c``, then :func:`friction_curve`.
+    onto the loaded side), the contact set (:func:`contacts`, built once and shared),
+    :func:`totals` for ``kn, kt, N_c``, then :func:`friction_curve`.
     """
     L, M = len(fn), len(u)
     out = {"ft": np.empty((L, M)), "sr": np.empty((L, M)), "d": np.empty(L),
@@ -153,12 +165,13 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
     for l, f in enumerate(fn):
         d = solve_d(z, f, p, d0=d_prev)
         d_prev = d
-        t = totals(z, d, p)
-        out["ft"][l], out["sr"][l] = friction_curve(z, d, u, p, method)
+        cs = contacts(z, d, p)
+        t = totals(z, d, p, cs)
+        out["ft"][l], out["sr"][l] = friction_curve(z, d, u, p, method, cs)
         out["d"][l], out["kn"][l], out["kt"][l], out["n_contact"][l] = d, t.kn, t.kt, t.n_contact
         out["delta_max"][l] = zmax - d
         out["delta_over_beta"][l] = ((zmax - d) / p.beta if p.betas is None
-                                     else _max_ratio(z, d, p.betas))
+                                     else _max_ratio_of(cs, z, d, p.betas))
     return out
 
 
