@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from ..errors import InputError
 
@@ -241,13 +242,33 @@ class Contacts(NamedTuple):
 def contacts(z, d: float, p: AsperityParams) -> Contacts:
     """The compressions (and per-asperity radii) of the asperities with ``z_i - d > 0``.
 
-    One pass over ``z`` (N,): ``delta = z - d``, the mask ``delta > 0`` and the compaction of
-    ``delta`` and ``p.betas`` by it.  :func:`totals`, :func:`.exact.exact_path` and the NFT
-    share one such set per level instead of each building its own.
+    ``delta = z - d`` (N,), the mask ``delta > 0`` and the compaction of ``delta`` (and of
+    ``p.betas``) by it, in index order.  Per-asperity radii: one fused compiled pass over
+    ``z, betas`` (:func:`_compact`, the same values as the numpy masks).  :func:`totals`,
+    :func:`.exact.exact_path` and the NFT share one such set per level instead of each
+    building its own.
     """
+    if p.betas is not None:
+        dl, b = _compact(np.asarray(z, dtype=float), float(d), p.betas)
+        return Contacts(dl, b)
     delta = np.asarray(z, dtype=float) - float(d)
-    on = delta > 0.0
-    return Contacts(delta[on], None if p.betas is None else p.betas[on])
+    return Contacts(delta[delta > 0.0], None)
+
+
+@njit(cache=True)
+def _compact(z, d, betas):
+    """``(delta[on], betas[on])`` with ``delta = z - d``, ``on = delta > 0`` (z, betas (N,)):
+    one pass, no (N,) temporaries but the two outputs' buffers."""
+    dl = np.empty(z.shape[0])
+    b = np.empty(z.shape[0])
+    k = 0
+    for i in range(z.shape[0]):
+        x = z[i] - d
+        if x > 0.0:
+            dl[k] = x
+            b[k] = betas[i]
+            k += 1
+    return dl[:k], b[:k]
 
 
 class Totals(NamedTuple):
