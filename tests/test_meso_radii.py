@@ -127,3 +127,29 @@ def test_a_radius_count_that_does_not_match_the_heights_is_refused():
     p = P.with_radii(_varied(10))
     with pytest.raises(InputError, match="surface.beta"):
         solve_d(Z, 0.1, p)
+
+
+def test_the_shared_contact_set_is_the_numpy_masks_bit_for_bit():
+    """contacts(z, d, p) = ((z - d)[on], beta[on]) with on = z - d > 0, in index order, exactly
+    (array_equal), for per-asperity and uniform radii; totals and the exact path give the same
+    values with and without it; max delta_i/beta_i = np.max((z - d) / beta) exactly, also with
+    no contact at all (d above every asperity)."""
+    from meso_macro.meso.asperities import contacts
+    from meso_macro.meso.nft import _max_ratio_of
+
+    rng = np.random.default_rng(7)
+    z = rng.standard_normal(5000) * 0.003
+    b = 0.01 * np.exp(0.3 * rng.standard_normal(z.size))
+    p0 = AsperityParams.from_material(1.5, 0.49, 0.010, 0.4, 1.0)
+    u = np.linspace(0.0, 0.02, 11)
+    for p in (p0, p0.with_radii(b)):
+        for d in (-0.004, 0.0, 0.005, z.max(), z.max() + 1e-3):
+            delta = z - d
+            on = delta > 0.0
+            cs = contacts(z, d, p)
+            assert np.array_equal(cs.delta, delta[on])
+            assert (cs.beta is None) if p.betas is None else np.array_equal(cs.beta, b[on])
+            assert totals(z, d, p, cs) == totals(z, d, p)
+            assert np.array_equal(exact_path(z, d, u, p, cs).ft, exact_path(z, d, u, p).ft)
+            if p.betas is not None:
+                assert _max_ratio_of(cs, z, d, b) == np.max(delta / b)
