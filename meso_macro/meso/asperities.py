@@ -13,6 +13,7 @@ from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from ..errors import InputError
 
@@ -96,6 +97,9 @@ class AsperityParams:
                 raise InputError("per-asperity tip radii must be a non-empty (N,) array of "
                                  "finite numbers > 0 (mm)", key="surface.beta")
             object.__setattr__(self, "betas", b)
+            rb = np.sqrt(b)              # the normal sums' weights, computed once per record
+            object.__setattr__(self, "_root_beta", rb)
+            object.__setattr__(self, "_root_beta_range", (float(rb.min()), float(rb.max())))
 
     def with_radii(self, radii) -> "AsperityParams":
         """These parameters with per-asperity tip radii ``radii`` (N,) mm (None: unchanged).
@@ -120,8 +124,16 @@ class AsperityParams:
     @property
     def root_beta(self):
         """The weights of the normal sums: ``sqrt(beta_i)`` (N,), or the float ``sqrt(beta)``
-        (uniform: already folded into :attr:`coef_w`)."""
-        return math.sqrt(self.beta) if self.betas is None else np.sqrt(self.betas)
+        (uniform: already folded into :attr:`coef_w`).  The array is computed once, when the
+        record is built, and shared (read-only use)."""
+        return math.sqrt(self.beta) if self.betas is None else self._root_beta
+
+    @property
+    def root_beta_range(self) -> tuple[float, float]:
+        """``(min, max)`` of :attr:`root_beta` (both ``sqrt(beta)`` if uniform)."""
+        if self.betas is None:
+            return (math.sqrt(self.beta),) * 2
+        return self._root_beta_range
 
     @classmethod
     def from_material(cls, E: float, nu: float, beta: float, tau: float,
@@ -220,6 +232,45 @@ def slip_onset(delta, p: AsperityParams, beta=None) -> np.ndarray:
     return math.pi * p.tau * np.sqrt(b * dp) / (8.0 * p.G_star)
 
 
+class Contacts(NamedTuple):
+    """The touching asperities of a surface at one flat position ``d``."""
+
+    delta: np.ndarray         #: (N_c,) compressions ``z_i - d > 0`` of the touching ones, mm
+    beta: np.ndarray | None   #: (N_c,) their tip radii ``beta_i``, mm; None: uniform ``beta``
+
+
+def contacts(z, d: float, p: AsperityParams) -> Contacts:
+    """The compressions (and per-asperity radii) of the asperities with ``z_i - d > 0``.
+
+    ``delta = z - d`` (N,), the mask ``delta > 0`` and the compaction of ``delta`` (and of
+    ``p.betas``) by it, in index order.  Per-asperity radii: one fused compiled pass over
+    ``z, betas`` (:func:`_compact`, the same values as the numpy masks).  :func:`totals`,
+    :func:`.exact.exact_path` and the NFT share one such set per level instead of each
+    building its own.
+    """
+    if p.betas is not None:
+        dl, b = _compact(np.asarray(z, dtype=float), float(d), p.betas)
+        return Contacts(dl, b)
+    delta = np.asarray(z, dtype=float) - float(d)
+    return Contacts(delta[delta > 0.0], None)
+
+
+@njit(cache=True)
+def _compact(z, d, betas):
+    """``(delta[on], betas[on])`` with ``delta = z - d``, ``on = delta > 0`` (z, betas (N,)):
+    one pass, no (N,) temporaries but the two outputs' buffers."""
+    dl = np.empty(z.shape[0])
+    b = np.empty(z.shape[0])
+    k = 0
+    for i in range(z.shape[0]):
+        x = z[i] - d
+        if x > 0.0:
+            dl[k] = x
+            b[k] = betas[i]
+            k += 1
+    return dl[:k], b[:k]
+
+
 class Totals(NamedTuple):
     """Totals over the apparent area at one flat position ``d``."""
 
@@ -230,7 +281,7 @@ class Totals(NamedTuple):
     n_contact: int   #: asperities with delta > 0
 
 
-def totals(z, d: float, p: AsperityParams) -> Totals:
+def totals(z, d: float, p: AsperityParams, c: Contacts | None = None) -> Totals:
     """Normal stress, real contact ratio and contact stiffnesses of a surface at ``d``.
 
     Parameters
@@ -240,6 +291,8 @@ def totals(z, d: float, p: AsperityParams) -> Totals:
     d : float
         Flat position above the mean plane, mm.
     p : AsperityParams
+    c : Contacts, optional
+        :func:`contacts` ``(z, d, p)`` if already built (the same values either way).
 
     Returns
     -------
@@ -252,11 +305,10 @@ def totals(z, d: float, p: AsperityParams) -> Totals:
         fn = sum w_i / Aa       Sr = sum A_i / Aa
         kn = sum 2 E* a_i / Aa  kt = sum k_i / Aa = sum 8 G* a_i / Aa
     """
-    delta = np.asarray(z, dtype=float) - float(d)
-    on = delta > 0.0
-    dl = delta[on]
-    if p.betas is not None:                 # per-asperity radii: only the sums (no BLAS dot:
-        bd = p.betas[on] * dl               # its threads cost more than the sum here)
+    c = contacts(z, d, p) if c is None else c
+    dl = c.delta
+    if c.beta is not None:                  # per-asperity radii: only the sums (no BLAS dot:
+        bd = c.beta * dl                    # its threads cost more than the sum here)
         a = np.sqrt(bd)
         sa = float(a.sum())
         return Totals(float(4.0 / 3.0 * p.E_star * np.sum(a * dl) / p.area),
@@ -265,4 +317,4 @@ def totals(z, d: float, p: AsperityParams) -> Totals:
     h = hertz(dl, p)
     return Totals(float(h.w.sum() / p.area), float(h.A.sum() / p.area),
                   float(2.0 * p.E_star * h.a.sum() / p.area), float(h.k.sum() / p.area),
-                  int(on.sum()))
+                  int(dl.size))
