@@ -156,3 +156,26 @@ def test_sweep_and_report_help_import_neither_snakemake_nor_the_numerics():
             "'scipy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_a_job_stopped_by_an_interrupt_is_missing_and_a_job_that_reported_an_error_failed(
+        tmp_path):
+    """summary.csv's status of a variant whose artifact is absent: ``failed`` only when the
+    job's log ends in an mmc error; an interrupted job (mmc's ``interrupted; ...``, a
+    KeyboardInterrupt before mmc's handler, or a job killed before it wrote a line) is
+    ``missing``: the rerun makes it."""
+    from meso_macro.sweep.collect import _status
+
+    logs = tmp_path / "logs" / "nft"
+    logs.mkdir(parents=True)
+    variant = {"artifacts": {"nft": "nft/a.h5"}}
+    cases = {"mmc: error: interrupted; no artifact written": "missing",
+             "Traceback (most recent call last):\nKeyboardInterrupt": "missing",
+             "": "missing",
+             "mmc: error: --set: nft.n_u: 0 is out of range: must be >= 2": "failed"}
+    for text, want in cases.items():
+        (logs / "a.log").write_text(text)
+        _, st = _status(tmp_path, variant)
+        assert (st["status"], st["failed_stage"]) == (want, "nft"), text
+    (logs / "a.log").unlink()
+    assert _status(tmp_path, variant)[1]["status"] == "missing"

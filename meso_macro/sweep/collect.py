@@ -17,6 +17,7 @@ from .spec import STAGES
 #: The summary's file name inside the sweep directory.
 SUMMARY = "summary.csv"
 _ERROR_PREFIX = "mmc: error:"
+_NO_OUTPUT = "no output (killed?)"
 
 
 def _nft_numbers(f) -> dict:
@@ -77,7 +78,17 @@ def log_error(log: Path) -> str | None:
     errors = [ln for ln in lines if ln.startswith(_ERROR_PREFIX)]
     if errors:
         return errors[-1][len(_ERROR_PREFIX):].strip()
-    return lines[-1] if lines else "no output (killed?)"
+    return lines[-1] if lines else _NO_OUTPUT
+
+
+def interrupted(msg: str) -> bool:
+    """Whether a job's last word says it was stopped rather than that it failed: mmc's
+    ``interrupted; ...`` (exit 130, Ctrl-C or SIGTERM: a cluster's pre-emption or the sweep's
+    own Ctrl-C), a ``KeyboardInterrupt`` that arrived before mmc's handler was installed, or no
+    output at all (killed before it wrote a line).  Such a job is *missing* (the rerun makes
+    it), not *failed*."""
+    return (msg.startswith("interrupted") or "KeyboardInterrupt" in msg
+            or msg == _NO_OUTPUT)
 
 
 def _status(directory: Path, variant: dict) -> tuple[dict, dict]:
@@ -88,7 +99,7 @@ def _status(directory: Path, variant: dict) -> tuple[dict, dict]:
         if not art.is_file():
             log = directory / "logs" / stage / (Path(art).stem + ".log")
             msg = log_error(log)
-            state = "failed" if msg is not None else "missing"
+            state = "failed" if msg is not None and not interrupted(msg) else "missing"
             return numbers, {"status": state, "failed_stage": stage, "error": msg or ""}
         numbers.update(stage_numbers(art, stage))
     return numbers, {"status": "ok", "failed_stage": "", "error": ""}
