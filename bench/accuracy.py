@@ -232,7 +232,7 @@ def _scaled_surface(n):
 
 
 def _campaign(n, K, n_u=None, side=None, fn=None, method="exact"):
-    from meso_macro.meso.nft import campaign
+    from meso_macro.stages.nft import campaign_from_config as campaign
     s = _scaled_surface(n) if side is None else {"n": int(n), "side": float(side)}
     nft = {"realizations": int(K), "method": method}
     if n_u is not None:
@@ -1183,7 +1183,7 @@ def pct_s(v):
 def presets_fit(quick):
     """Stage cost from ``mmc fit``; error: parameter spread over surface seeds (1 sigma) and
     the backward-Euler step bias of r (Richardson against 4x the substeps)."""
-    from meso_macro.meso.nft import campaign
+    from meso_macro.stages.nft import campaign_from_config as campaign
     res = {}
     S = 6 if quick else 16
     for pr in PRESET_NAMES:

@@ -47,7 +47,8 @@ from meso_macro.config import resolve
 from meso_macro.meso import kernel
 from meso_macro.meso.asperities import AsperityParams
 from meso_macro.meso.exact import exact_path
-from meso_macro.meso.nft import campaign, sliding_points
+from meso_macro.meso.nft import sliding_points
+from meso_macro.stages.nft import campaign_from_config as campaign
 from meso_macro.meso.normal import solve_d
 from meso_macro.meso.surface import heights
 

@@ -11,7 +11,8 @@ from meso_macro.config import resolve
 from meso_macro.meso.asperities import AsperityParams, hertz, totals
 from meso_macro.meso.exact import exact_path
 from meso_macro.meso.kernel import drive, new_state
-from meso_macro.meso.nft import campaign, run_realization, sliding_points
+from meso_macro.meso.nft import run_realization, sliding_points
+from meso_macro.stages.nft import campaign_from_config as campaign
 from meso_macro.meso.normal import normal_stress, solve_d, solve_d_path
 from meso_macro.meso.surface import Surface, heights
 

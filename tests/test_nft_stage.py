@@ -6,7 +6,7 @@ import pytest
 from meso_macro.artifacts import atomic_artifact, open_artifact
 from meso_macro.config import dump_config, resolve
 from meso_macro.errors import InputError
-from meso_macro.meso.nft import campaign
+from meso_macro.stages.nft import campaign_from_config as campaign
 from meso_macro.stages import nft as stage
 
 SMALL = {"surface": {"n": 20, "rz": 0.02}, "nft": {"fn": [0.05, 0.1, 0.25],
@@ -131,3 +131,33 @@ def test_plot_writes_a_curve_figure_per_artifact_and_one_shared_mu_figure(tmp_pa
     assert names == ["mu_ss_vs_fn.png", "rz20_ft_u.png", "rz56_ft_u.png"]
     for p in files:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and p.stat().st_size > 10_000
+
+
+def test_the_library_campaign_takes_surfaces_parameters_and_levels_without_a_config():
+    """meso.nft.campaign(realize, K, fn, u) knows no config: hand-built realizations (the
+    config's own Gaussian lattice) give the campaign of the config exactly; and with every tip
+    radius scaled by 4, Hertz w_i = (4/3) E* sqrt(beta) delta_i^(3/2) doubles at the same
+    compression, fn(d; 4 beta) = 2 fn(d; beta), so the separation at fn is the original
+    surface's separation at fn / 2."""
+    from meso_macro.meso.asperities import AsperityParams
+    from meso_macro.meso.nft import campaign as library_campaign, sliding_points
+    from meso_macro.meso.surface import surface_from_config
+
+    cfg = small()
+    c = cfg["nft"]
+    u = sliding_points(c["u_max"], c["n_u"])
+
+    def realize(k, beta_scale=1.0):
+        s = surface_from_config(cfg, k)
+        p = AsperityParams.for_surface(cfg, s)
+        return s, (p if beta_scale == 1.0 else p.with_radii(np.full(s.z.size,
+                                                                    p.beta * beta_scale)))
+
+    lib = library_campaign(realize, c["realizations"], c["fn"], u)
+    ref = campaign(cfg)
+    for name in ("ft", "sr", "d", "kn", "kt", "mu_ss", "seeds"):
+        np.testing.assert_array_equal(getattr(lib, name), getattr(ref, name), err_msg=name)
+    blunt = library_campaign(lambda k: realize(k, 4.0), c["realizations"], c["fn"], u)
+    half = library_campaign(realize, c["realizations"], np.asarray(c["fn"]) / 2.0, u)
+    np.testing.assert_allclose(blunt.d, half.d, rtol=0, atol=1e-12 * cfg["surface"]["rz"])
+    assert np.all(blunt.d > ref.d)

@@ -21,7 +21,7 @@ from .asperities import AsperityParams, Contacts, contacts, totals
 from .exact import exact_path
 from .kernel import new_state, path
 from .normal import solve_d
-from .surface import Surface, surface_from_config
+from .surface import Surface
 
 METHODS = ("exact", "incremental")
 
@@ -175,13 +175,38 @@ def run_realization(z, fn, u, p: AsperityParams, method: str = "exact"):
     return out
 
 
-def campaign(cfg: dict, progress: Callable[[int], object] | None = None) -> NFTResult:
-    """Run the NFT of a resolved config (sections ``surface, material, nft``).
+#: A realization source: ``k -> (surface, its asperity parameters)``.
+Realize = Callable[[int], "tuple[Surface, AsperityParams]"]
+
+
+def check_levels(fn) -> np.ndarray:
+    """The normal stress levels as an array, checked: non-empty, finite, > 0, strictly
+    increasing (``nft.fn``)."""
+    arr = np.asarray(fn, dtype=float)
+    if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0.0) \
+            or np.any(np.diff(arr) <= 0.0):
+        raise InputError(f"{fn!r} must be a non-empty, strictly increasing list of "
+                         "normal stresses > 0 (MPa)", key="nft.fn")
+    return arr
+
+
+def campaign(realize: Realize, K: int, fn, u, method: str = "exact",
+             progress: Callable[[int], object] | None = None) -> NFTResult:
+    """Run the NFT: ``K`` surface realizations, each pressed to every level and slid.
 
     Parameters
     ----------
-    cfg : dict
-        Resolved config (:func:`meso_macro.config.load_config`).
+    realize : callable
+        ``realize(k) -> (surface, params)``: realization ``k`` (a
+        :class:`~meso_macro.meso.surface.Surface`) and its asperity parameters (its own tip
+        radii and area).  Called once per realization, in order; each is used at every level.
+    K : int
+        Number of realizations (>= 1).
+    fn : array_like, shape (L,)
+        Normal stress levels, MPa, strictly increasing.
+    u : ndarray, shape (M,)
+        Sliding points, mm (:func:`sliding_points`).
+    method : {"exact", "incremental"}
     progress : callable, optional
         Called with the number of (level, realization) pairs just finished.
 
@@ -191,45 +216,32 @@ def campaign(cfg: dict, progress: Callable[[int], object] | None = None) -> NFTR
 
     Notes
     -----
-    Realization ``k`` is :func:`meso_macro.meso.surface.surface_from_config` ``(cfg, k)``
-    (Gaussian lattice: ``z = (Rz/6) g``, ``g = default_rng([seed, k]).normal(N)``; a height
-    map: its summits with their own ``beta_i`` and the map's area); each is generated once and
-    used at every level, with :meth:`AsperityParams.for_surface`.
-    ``mu_ss[l, k] = ft[l, k, M-1] / fn[l]``.
+    Per realization :func:`run_realization`; ``mu_ss[l, k] = ft[l, k, M-1] / fn[l]``.  The
+    library knows no config: :func:`meso_macro.stages.nft.campaign_from_config` builds
+    ``realize`` from ``surface_from_config`` and ``AsperityParams.for_surface``.
     """
-    s, c = cfg["surface"], cfg["nft"]
-    fn = np.asarray(c["fn"], dtype=float)
-    if fn.ndim != 1 or fn.size == 0 or not np.all(np.isfinite(fn)) or np.any(fn <= 0.0) \
-            or np.any(np.diff(fn) <= 0.0):
-        raise InputError(f"{c['fn']!r} must be a non-empty, strictly increasing list of "
-                         "normal stresses > 0 (MPa)", key="nft.fn")
-    method = c.get("method", "exact")
+    fn = check_levels(fn)
     if method not in METHODS:
         raise InputError(f"{method!r} is not allowed: choose one of {', '.join(METHODS)}",
                          key="nft.method")
-    u = sliding_points(c["u_max"], c["n_u"])
-    K, L, M = int(c["realizations"]), fn.size, u.size
-    if s.get("source", "gaussian") == "file" and K != 1:
-        raise InputError(f"{K} realizations of one scan would repeat it: a file source has one "
-                         "realization, set nft.realizations: 1", key="nft.realizations")
-    seed = int(s["seed"])
+    u = np.asarray(u, dtype=float)
+    K, L, M = int(K), fn.size, u.size
     res = {k: np.empty((L, K, M)) for k in ("ft", "sr")}
     res.update({k: np.empty((L, K)) for k in ("d", "kn", "kt", "delta_max", "delta_over_beta")})
     res["n_contact"] = np.empty((L, K), dtype=np.int64)
     counts = np.empty(K, dtype=np.int64)
-    first = p = None
+    seeds = np.empty((K, 2), dtype=np.int64)
+    first = None
     for k in range(K):
-        surf = surface_from_config(cfg, k)
-        p = AsperityParams.for_surface(cfg, surf)
-        first = surf if k == 0 else first
+        surf, p = realize(k)
+        first = (surf, p) if k == 0 else first
         counts[k] = surf.z.size
+        seeds[k] = (surf.seed, surf.realization)
         r = run_realization(surf.z, fn, u, p, method)
         for name, arr in r.items():
             res[name][:, k] = arr
         if progress is not None:
             progress(L)
     mu = res["ft"][:, :, -1] / fn[:, None]
-    seeds = np.column_stack([np.full(K, seed, dtype=np.int64), np.arange(K, dtype=np.int64)])
-    return NFTResult(fn=fn, u=u, mu_ss=mu, seeds=seeds, method=method,
-                     params=AsperityParams.for_surface(cfg, first), n=int(s["n"]),
-                     n_asperities=counts, surface=first, **res)
+    return NFTResult(fn=fn, u=u, mu_ss=mu, seeds=seeds, method=method, params=first[1],
+                     n=int(first[0].n), n_asperities=counts, surface=first[0], **res)

@@ -32,7 +32,8 @@ import sys
 import numpy as np
 
 from ..artifacts import write
-from ..meso.nft import campaign
+from ..errors import InputError
+from ..meso.nft import campaign, sliding_points
 from ._surface import write_surface
 
 #: Datasets every nft artifact carries (interface.md).
@@ -74,6 +75,37 @@ def _bar(total, progress):
                 leave=False, dynamic_ncols=True)
 
 
+
+def campaign_from_config(cfg: dict, progress=None):
+    """The NFT campaign of a resolved config (sections ``surface, material, nft``).
+
+    Realization ``k`` is :func:`meso_macro.meso.surface.surface_from_config` ``(cfg, k)``
+    (Gaussian lattice: ``z = (Rz/6) g``, ``g = default_rng([seed, k]).normal(N)``; a height
+    map: its summits with their own ``beta_i`` and the map's area) with
+    :meth:`~meso_macro.meso.asperities.AsperityParams.for_surface`; the levels ``nft.fn`` and
+    the path ``sliding_points(nft.u_max, nft.n_u)`` go to :func:`meso_macro.meso.nft.campaign`.
+
+    Raises
+    ------
+    InputError
+        A file source with more than one realization (a scan is one realization).
+    """
+    from ..meso.asperities import AsperityParams
+    from ..meso.surface import surface_from_config
+
+    s, c = cfg["surface"], cfg["nft"]
+    K = int(c["realizations"])
+    if s["source"] == "file" and K != 1:
+        raise InputError(f"{K} realizations of one scan would repeat it: a file source has one "
+                         "realization, set nft.realizations: 1", key="nft.realizations")
+
+    def realize(k):
+        surf = surface_from_config(cfg, k)
+        return surf, AsperityParams.for_surface(cfg, surf)
+
+    return campaign(realize, K, c["fn"], sliding_points(c["u_max"], c["n_u"]), c["method"],
+                    progress)
+
 def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     """Run the NFT campaign of ``cfg`` and write its datasets into the open artifact ``out``.
 
@@ -95,13 +127,13 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
 
     Notes
     -----
-    :func:`meso_macro.meso.nft.campaign` does the work; this writes
+    :func:`campaign_from_config` (:func:`meso_macro.meso.nft.campaign`) does the work; this writes
     ``ft_mean = mean_k ft[:, k]``, ``ft_std = std_k ft[:, k]`` (ddof 1) and the extras.
     """
     s, c = cfg["surface"], cfg["nft"]
     L, K = len(c["fn"]), int(c["realizations"])
     with _bar(L * K, progress) as bar:
-        r = campaign(cfg, progress=bar.update)
+        r = campaign_from_config(cfg, progress=bar.update)
     srm, srs = r.mean_std("sr")
     mum, mus = r.mean_std("mu_ss")
     for name, data in (("fn", r.fn), ("u", r.u), ("ft", r.ft), ("sr", r.sr),
