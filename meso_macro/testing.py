@@ -141,3 +141,40 @@ def main(argv=None) -> None:
 
 if __name__ == "__main__":  # pragma: no cover
     main()
+
+
+def fd_tangent(law, p, du, state, scale_u, rel=1e-6):
+    """Central differences of ``(ft_x, ft_y, fn)`` w.r.t. ``(Δu_x, Δu_y, p)`` at one point.
+
+    Parameters
+    ----------
+    law : meso_macro.friction.laws.Law
+    p : float
+        Penetration (mm).
+    du : (2,) increment of u (mm).   state : (3,) ``[ft_x, ft_y, R]``.
+    scale_u : float
+        Smallest step scale of the Δu columns (mm); the step is ``rel`` times
+        ``max(|Δu_x|, |Δu_y|, scale_u)`` for Δu and ``rel |p|`` for p.
+
+    Returns
+    -------
+    C : ndarray, shape (3, 3)
+        The tangent the law's consistent tangent is checked against.
+    """
+    import numpy as np
+
+    x0 = np.array([du[0], du[1], p], float)
+    scale = np.array([max(abs(du[0]), abs(du[1]), scale_u)] * 2 + [abs(p)])
+    st = np.asarray(state, float).reshape(1, 3)
+
+    def f(x):
+        fn, ft, _, _ = law.update(np.array([x[2]]), x[:2].reshape(1, 2), st, tangent=False)
+        return np.array([ft[0, 0], ft[0, 1], fn[0]])
+
+    C = np.empty((3, 3))
+    for j in range(3):
+        h = rel * scale[j]
+        e = np.zeros(3)
+        e[j] = h
+        C[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * h)
+    return C

@@ -27,12 +27,15 @@ def _cfg(tmp_path, data, name="c.yaml"):
 
 
 def test_help_is_instant_because_heavy_modules_are_not_imported():
-    """`mmc --help` and each subcommand's help import neither gmsh, matplotlib, numba nor h5py."""
+    """`mmc --help` and each subcommand's help (sweep and report included: Snakemake runs as
+    a subprocess, never imported by mmc) import neither gmsh, matplotlib, numba, h5py, scipy,
+    SurfaceTopography, tamaas nor snakemake."""
     code = ("import sys; from click.testing import CliRunner; from meso_macro.cli import main;\n"
-            "for c in ([], ['nft'], ['fit'], ['fem'], ['localize'], ['info'], ['plot']):\n"
+            "for c in ([], ['nft'], ['fit'], ['fem'], ['localize'], ['info'], ['plot'], "
+            "['sweep'], ['report']):\n"
             "    r = CliRunner().invoke(main, c + ['--help']); assert r.exit_code == 0, r.output\n"
             "print(sorted(m for m in ('gmsh', 'matplotlib', 'numba', 'h5py', 'scipy', "
-            "'SurfaceTopography', 'tamaas') "
+            "'SurfaceTopography', 'tamaas', 'snakemake') "
             "if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

@@ -19,6 +19,7 @@ from meso_macro.friction import subloading as sub
 from meso_macro.friction import tables
 from meso_macro.friction.driver import drive
 from meso_macro.friction.laws import REGISTRY, make_law
+from meso_macro.testing import fd_tangent
 
 LEVELS = np.array([0.02, 0.05, 0.1, 0.2, 0.3, 0.5])
 T_LEV = 0.8 * (0.13 * LEVELS ** 0.93)                 # GW-like concave T(fn) (MPa)
@@ -119,23 +120,6 @@ def test_the_tabulated_stiffness_is_hypoelastic_like_the_asperities():
 
 
 # ----------------------------------------------------------------------------- tangent
-def fd_tangent(law, p, du, state, scale_u, rel=1e-6):
-    """Central differences of (ft_x, ft_y, fn) w.r.t. (Δu_x, Δu_y, p) at one point."""
-    x0 = np.array([du[0], du[1], p], float)
-    scale = np.array([max(abs(du[0]), abs(du[1]), scale_u)] * 2 + [abs(p)])
-    st = np.asarray(state, float).reshape(1, 3)
-
-    def f(x):
-        fn, ft, _, _ = law.update(np.array([x[2]]), x[:2].reshape(1, 2), st, tangent=False)
-        return np.array([ft[0, 0], ft[0, 1], fn[0]])
-
-    C = np.empty((3, 3))
-    for j in range(3):
-        h = rel * scale[j]
-        e = np.zeros(3)
-        e[j] = h
-        C[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * h)
-    return C
 
 
 #: normal stresses of the regimes: between levels, on a knot, below the first level, above

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from meso_macro.friction.laws import make_law
+from meso_macro.testing import fd_tangent as _fd_tangent
 
 AN, AT, TAU, B, R_ = 60.0, 35.0, 0.4, 4.0, 400.0
 P0 = 0.004                                # fn = 0.24 MPa
@@ -25,22 +26,9 @@ def law_of(kind):
 
 
 def fd_tangent(law, p, du, state, rel=1e-6):
-    """Central differences of (ft_x, ft_y, fn) w.r.t. (Δu_x, Δu_y, p) at one point."""
-    x0 = np.array([du[0], du[1], p], float)
-    scale = np.array([max(abs(du[0]), abs(du[1]), 1e-3 * ONSET)] * 2 + [abs(p)])
-    st = np.asarray(state, float).reshape(1, 3)
-
-    def f(x):
-        fn, ft, _, _ = law.update(np.array([x[2]]), x[:2].reshape(1, 2), st, tangent=False)
-        return np.array([ft[0, 0], ft[0, 1], fn[0]])
-
-    C = np.empty((3, 3))
-    for j in range(3):
-        h = rel * scale[j]
-        e = np.zeros(3)
-        e[j] = h
-        C[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * h)
-    return C
+    """Central differences at one point (:func:`meso_macro.testing.fd_tangent`), with the Δu
+    step scale floored at 1e-3 of the slip onset."""
+    return _fd_tangent(law, p, du, state, 1e-3 * ONSET, rel)
 
 
 def state_at(R, direction=(1.0, 0.0), T=T0):

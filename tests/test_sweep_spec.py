@@ -3,8 +3,6 @@
 No job runs here: these are the pure parts of `mmc sweep` (and the CLI's bad-input paths).
 """
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -144,18 +142,6 @@ def test_an_unknown_profile_and_a_folder_without_a_plan_are_one_line_errors(tmp_
     assert r.exit_code == 2 and "--profile: no profile 'nope'" in r.output
     r = CliRunner().invoke(main, ["report", str(tmp_path)])
     assert r.exit_code == 2 and "not a sweep directory" in r.output
-
-
-def test_sweep_and_report_help_import_neither_snakemake_nor_the_numerics():
-    """`mmc sweep --help` / `mmc report --help` stay instant: Snakemake runs as a subprocess
-    and is never imported by mmc itself."""
-    code = ("import sys; from click.testing import CliRunner; from meso_macro.cli import main\n"
-            "for c in ([], ['sweep'], ['report']):\n"
-            "    r = CliRunner().invoke(main, c + ['--help']); assert r.exit_code == 0\n"
-            "print(sorted(m for m in ('snakemake', 'gmsh', 'matplotlib', 'numba', 'h5py', "
-            "'scipy') if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
 
 
 def test_a_job_stopped_by_an_interrupt_is_missing_and_a_job_that_reported_an_error_failed(
