@@ -72,13 +72,16 @@ def _every_step(path):
 def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_history(
         tmp_path, scene, kind, krylov, monkeypatch):
     """Stepping is deterministic and the checkpoint holds the committed state (x, law state,
-    u, the tangent blocks of the kept GMRES preconditioner), the one before it (extrapolation
-    predictor), the next step size and every recorded step: the resumed history equals the
-    uninterrupted one exactly, field by field (krylov: GMRES forced on this small scene)."""
+    u, the kept GMRES preconditioner: its tangent blocks and the groups of candidates whose
+    rows were updated), the one before it (extrapolation predictor), the next step size and
+    every recorded step: the resumed history equals the uninterrupted one exactly, field by
+    field (krylov: GMRES forced on this small scene, row updates from a 1 % change on, LU kept up to 40 iterations)."""
     from meso_macro.fem import condensed
 
     if krylov:
         monkeypatch.setattr(condensed, "KRYLOV_MIN_SIZE", 0)
+        monkeypatch.setattr(condensed, "ROWS_THRESHOLD", 0.01)
+        monkeypatch.setattr(condensed, "KRYLOV_REFRESH", 40)
     cfg, model, schedule = scene
     law = make_law(kind, **LAWS[kind])
     ref = run_analysis(model, law, schedule).arrays()
@@ -90,6 +93,8 @@ def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_hi
                    model.contact.n)
     assert schedule.t_press < snap.t < schedule.t_end and snap.phase == 1
     assert snap.previous is not None and 3 < snap.step < ref["time"].size - 1
+    if krylov:                      # the resumed run rebuilds a row-updated preconditioner
+        assert snap.committed.memo.shape[1] == 10 and snap.committed.memo[:, 9].max() >= 1
     out = run_analysis(model, law, schedule, resume=snap).arrays()
     assert out["time"].size == ref["time"].size
     for k, v in ref.items():

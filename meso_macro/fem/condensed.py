@@ -65,6 +65,7 @@ import scipy.sparse as sp
 from ..errors import NumericalError
 from . import contact as _contact
 from .krylov import gmres
+from .preconditioner import BlockLU, RowUpdatedLU, active_components, apply_blocks
 from .linalg import available_backends, cholmod_analysis, factorize
 from .newton import Linearization
 from .solver import SolverStats, dof_map, roundoff_noise
@@ -196,50 +197,19 @@ INNER = ("krylov", "lu")
 KRYLOV_TOL = 1e-12
 KRYLOV_MAXITER = 40
 KRYLOV_REFRESH = 10
+KRYLOV_REFRESH_PER = 130
+KRYLOV_ETA_MAX = 0.1
+KRYLOV_PATIENCE = 4
+#: Relative accuracy of the tangent predictor's solve (a starting iterate: Newton corrects it).
+PREDICTOR_TOL = 1e-6
+#: Row updates of the kept LU: a candidate's rows follow the current tangent once its block
+#: moved by more than ``ROWS_THRESHOLD`` (relative); more than ``ROWS_MAX`` of the LU's
+#: candidates updated, and the LU is refactorised.
+ROWS_THRESHOLD = 0.3
+ROWS_MAX = 0.15
 #: Below this many unknowns the corrections are dense LUs in every mode (GMRES's per-iteration
 #: overhead exceeds a small LU).
 KRYLOV_MIN_SIZE = 450
-
-
-def _apply_k(k, v):
-    """``blockdiag(k) v`` for blocks ``k`` (m, 3, 3) and ``v`` (3m,)."""
-    return np.einsum("aij,aj->ai", k, v.reshape(-1, 3)).reshape(-1)
-
-
-def _active_components(k):
-    """Components (3m,) of the candidates whose block of ``k`` (m, 3, 3) is not zero."""
-    return np.repeat(np.any(k != 0.0, axis=(1, 2)), 3)
-
-
-class _Preconditioner:
-    """LU of ``I + blockdiag(k₀) S_pA`` over the leading ``3 m`` components (m = len(k₀);
-    ``S_pA``: ``S_pp`` with the columns of the open candidates zeroed, eliminated exactly).
-
-    ``precision`` float64 for an exact solve (``solve``), float32 for a preconditioner (half
-    the time and memory; GMRES restores float64 accuracy).  ``apply`` extends it by the
-    identity to longer vectors (candidates after the first ``m``).
-    """
-
-    def __init__(self, S, k0, precision=np.float64):
-        self.k0 = np.array(k0, dtype=float, copy=True)
-        self.m = self.k0.shape[0]
-        self.dtype = np.dtype(precision)
-        n = 3 * self.m
-        M = np.matmul(self.k0, S[:n, :n].reshape(self.m, 3, n)).reshape(n, n)
-        M[:, ~_active_components(self.k0)] = 0.0      # open candidates: eliminated
-        M.flat[::n + 1] += 1.0
-        self.lu = sla.lu_factor(M.astype(self.dtype, copy=False), overwrite_a=True,
-                                check_finite=False)
-
-    def solve(self, v):
-        x = sla.lu_solve(self.lu, np.asarray(v, dtype=self.dtype), check_finite=False)
-        return x.astype(float, copy=False)
-
-    def apply(self, v):
-        out = np.array(v, dtype=float, copy=True)
-        n = 3 * self.m
-        out[:n] = self.solve(v[:n])
-        return out
 
 
 class CondensedSolver:
@@ -401,7 +371,8 @@ class CondensedSolver:
         k = lin.response.k
         rhs = (k[:, :, 0] * (plate_x - committed.plate_x)
                - (press - committed.press) * np.einsum("cij,cj->ci", k, self.g.reshape(-1, 3)))
-        return committed.x + lin.solve(rhs.reshape(-1) - lin.residual)
+        b = rhs.reshape(-1) - lin.residual
+        return committed.x + lin.solve_to(b, PREDICTOR_TOL * float(np.linalg.norm(b)))
 
     def problem(self, law, press, plate_x, committed: Committed):
         """``evaluate(f) -> Linearization`` of eq. (2) for one step.
@@ -419,21 +390,26 @@ class CondensedSolver:
             load = resp.load.reshape(-1)
             return Linearization(f - load, float(np.linalg.norm(load)),
                                  lambda r: self._correction(resp, r), resp,
-                                 roundoff_noise(resp, a, cs, plate_x, f))
+                                 roundoff_noise(resp, a, cs, plate_x, f),
+                                 solve_to=lambda r, atol: self._correction(resp, r, atol))
 
         return evaluate
 
     def _s_times(self, rows, v, start):
         """``S[rows, start:] @ v[start:]``, reading only the columns up to ``v``'s last
-        non-zero."""
+        non-zero, or only ``v``'s non-zero columns when they are fewer than a quarter of
+        those."""
         nz = np.flatnonzero(v[start:])
         if nz.size == 0:
             return np.zeros(self._S[rows, 0].shape)
         end = start + int(nz[-1]) + 1
         self._ensure(end)
+        if 4 * nz.size < end - start:
+            cols = start + nz
+            return self._S[rows][:, cols] @ v[cols]
         return self._S[rows, start:end] @ v[start:end]
 
-    def _correction(self, resp, r):
+    def _correction(self, resp, r, atol=0.0):
         """``δ = J⁻¹ r`` with ``J = I + k S`` (module notes, "Solving over the contact").
 
         The system is solved over the leading ``n = 3 m`` components, ``m`` the last active
@@ -450,65 +426,78 @@ class CondensedSolver:
         n = 3 * m
         self._ensure(n)
         k = resp.k[:m]
-        mask = _active_components(k)
+        mask = active_components(k)
         r_open = dx.copy()
         r_open[:n][mask] = 0.0
-        rhs = dx[:n] - _apply_k(k, self._s_times(slice(0, n), r_open, 0))
+        rhs = dx[:n] - apply_blocks(k, self._s_times(slice(0, n), r_open, 0))
         t0 = time.perf_counter()
         if self.inner == "lu" or n < KRYLOV_MIN_SIZE:
             self.stats.dense_factorizations += 1
-            dx[:n] = _Preconditioner(self.S, k).solve(rhs)
+            dx[:n] = BlockLU(self.S, k).solve(rhs)
         else:
-            dx[:n] = self._krylov(k, mask, rhs, pc)
+            dx[:n] = self._krylov(k, mask, rhs, pc, atol)
         self.stats.time_contact_solve += time.perf_counter() - t0
         return dx
 
-    def _krylov(self, k, mask, rhs, pc):
-        """GMRES on ``(I + k S_pA) y = rhs`` (``mask``: the active components) preconditioned with the kept LU ``pc``, or with a
-        fresh one from ``k`` when none is kept; when GMRES fails, once more with a fresh one,
-        and a float64 LU if even that fails.  A solve that needed more than
-        ``KRYLOV_REFRESH`` iterations drops the kept LU: the next correction factorises its
-        own tangent."""
+    def _krylov(self, k, mask, rhs, pc, atol=0.0):
+        """GMRES on ``(I + k S_pA) y = rhs`` (``mask``: the active components) to
+        ``|rhs − M y| <= max(atol, KRYLOV_TOL |rhs|)``, preconditioned with the kept LU ``pc``
+        row-updated to ``k`` (:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`), or with
+        a fresh one from ``k`` when none is kept or the update grew past ``ROWS_MAX`` of its
+        size; when GMRES fails, once more with a fresh one, and a float64 LU if even that
+        fails.  A solve that needed more than ``KRYLOV_REFRESH`` iterations drops the kept LU:
+        the next correction factorises its own tangent."""
         n = rhs.size
         S_pp = self.S[:n, :n]
+        tol = KRYLOV_TOL
+        if atol > 0.0:
+            tol = min(KRYLOV_ETA_MAX, max(KRYLOV_TOL, atol / max(float(np.linalg.norm(rhs)),
+                                                                 1e-300)))
 
         def apply_m(v):
-            return v + _apply_k(k, S_pp @ np.where(mask, v, 0.0))
+            return v + apply_blocks(k, S_pp @ np.where(mask, v, 0.0))
 
         total = 0
         for attempt in range(2):
+            if pc is not None:
+                self.stats.row_updates += pc.update(k)
+                if pc.q > ROWS_MAX * pc.m:
+                    pc = None
             if pc is None:
                 pc = self._refresh(k)
-            y, its, ok = gmres(apply_m, pc.apply, rhs, KRYLOV_TOL, KRYLOV_MAXITER)
+            y, its, ok = gmres(apply_m, pc.apply, rhs, tol, KRYLOV_MAXITER,
+                                 KRYLOV_PATIENCE)
             total += its
             if ok:
                 break
             pc = None
         else:
-            y = _Preconditioner(self.S, k).solve(rhs)
+            y = BlockLU(self.S, k).solve(rhs)
         self.stats.krylov_iterations += total
-        if total > KRYLOV_REFRESH:
+        if total > max(KRYLOV_REFRESH, n // KRYLOV_REFRESH_PER):
             self._pc = None
         return y
 
     def _refresh(self, k):
         """The kept float32 preconditioner: LU of ``I + k S`` over the leading ``3 len(k)``
-        components."""
+        components, no rows updated yet."""
         self.stats.dense_factorizations += 1
-        self._pc = _Preconditioner(self.S, k, np.float32)
+        self._pc = RowUpdatedLU(BlockLU(self.S, k, np.float32), self.S, ROWS_THRESHOLD)
+        self._pc.update(k)
         return self._pc
 
     def memo(self):
         """What a resumed run needs to rebuild the preconditioner bit for bit: the tangent
-        blocks ``k₀`` (m, 3, 3) it was factorised from (None: none yet)."""
-        return None if self._pc is None else self._pc.k0
+        blocks ``k₀`` it was factorised from and the candidates whose rows are updated,
+        :meth:`~meso_macro.fem.preconditioner.RowUpdatedLU.memo` (m₀, 10) (None: none yet)."""
+        return None if self._pc is None else self._pc.memo()
 
     def restore(self, memo):
         """Start from the preconditioner of ``memo`` (:meth:`memo`; None: none)."""
         if memo is not None:
             self._ensure(3 * np.shape(memo)[0])
-        self._pc = None if memo is None else _Preconditioner(self.S, np.asarray(memo),
-                                                              np.float32)
+        self._pc = None if memo is None else RowUpdatedLU.from_memo(memo, self.S,
+                                                                    ROWS_THRESHOLD)
 
     def fields(self, press, xs, block=32):
         """Free-DOF displacements of many converged steps, yielded in blocks.

@@ -32,7 +32,17 @@ def _givens(a, b):
     return a / r, b / r
 
 
-def gmres(apply_m, apply_pinv, b, tol, maxiter):
+def _hopeless(ratio, its, tol, maxiter):
+    """True when ``its`` iterations reduced the residual by ``ratio`` and that mean rate would
+    need more than ``maxiter`` iterations to reach ``tol``."""
+    if ratio <= 0.0:
+        return False
+    if ratio >= 1.0:
+        return True
+    return its * np.log(tol) / np.log(ratio) > maxiter
+
+
+def gmres(apply_m, apply_pinv, b, tol, maxiter, patience=None):
     """Solve ``M x = b`` by right-preconditioned GMRES (module notes).
 
     Parameters
@@ -44,6 +54,11 @@ def gmres(apply_m, apply_pinv, b, tol, maxiter):
         Stop when ``|b − M x| <= tol |b|``.
     maxiter : int
         Largest number of iterations (Krylov dimension).
+    patience : int, optional
+        Give up early: after ``patience`` iterations, stop as soon as the mean reduction per
+        iteration so far, ``(|r_j| / |b|)^(1/j)``, would need more than ``maxiter``
+        iterations to reach ``tol`` (a preconditioner too far from ``M``: the caller
+        refactorises instead of iterating on).
 
     Returns
     -------
@@ -84,6 +99,9 @@ def gmres(apply_m, apply_pinv, b, tol, maxiter):
             converged = True
             break
         if H[j, j] == 0.0 or not np.isfinite(g[j + 1]):
+            break
+        if patience is not None and j + 1 >= patience and _hopeless(abs(g[j + 1]) / beta,
+                                                                    j + 1, tol, maxiter):
             break
         V[j + 1] = w / np.linalg.norm(w)
     k = j + 1

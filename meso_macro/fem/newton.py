@@ -42,6 +42,9 @@ class Linearization:
         Round-off level of the residual (N): an iterate with ``|R| <= noise`` cannot be
         improved in floating point and counts as converged (a barely touching contact or a
         very stiff penalty makes ``tol |F|`` unattainable).
+    solve_to : callable or None
+        ``solve_to(r, atol) -> dx`` with ``|J dx − r| <= atol`` (N): an iterative solve that
+        may stop early (inexact Newton, see :func:`newton`); None when ``solve`` is direct.
     """
 
     residual: np.ndarray
@@ -49,6 +52,7 @@ class Linearization:
     solve: Callable[[np.ndarray], np.ndarray]
     response: object = None
     noise: float = 0.0
+    solve_to: Callable[[np.ndarray, float], np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -102,6 +106,11 @@ class NewtonError(NumericalError):
         super().__init__(f"Newton: {reason}" + (f" (last residuals {tail})" if tail else ""))
 
 
+#: Inexact Newton: a correction's linear residual may be this fraction of the force the
+#: convergence test accepts, ``FORCING tol |F|`` (module :func:`newton`, Notes).
+FORCING = 0.1
+
+
 def newton(evaluate, x0, *, tol, max_iter, floor=1e-300, diverge=1e8,
            min_step=1.0 / 64.0) -> NewtonResult:
     """Newton's method with a consistent tangent and a backtracking line search.
@@ -144,6 +153,14 @@ def newton(evaluate, x0, *, tol, max_iter, floor=1e-300, diverge=1e8,
     line search breaks the two-cycles that stick/slip and open/closed switches of the contact
     nodes otherwise cause.  The residual is checked before each correction, so
     ``iterations`` counts the linear solves and ``history`` has ``iterations + 1`` entries.
+
+    Inexact corrections.  When the linearization offers ``solve_to``, the correction is solved
+    only to ``|J dx − R| <= η``, ``η = FORCING · tol · max(|F|, floor)``: then
+    ``R(x − dx) = R − J dx + O(|dx|²)`` is within ``η`` of the exact Newton step's residual,
+    a tenth of what the convergence test accepts, so the convergence and the converged
+    solution are those of exact Newton to the tolerance, while the early and the last
+    corrections (a large ``|R|``, or ``|R|`` already near ``tol |F|``) need far fewer
+    iterations of the linear solver than a solve to round-off.
     """
     x = np.array(x0, dtype=float, copy=True)
     history = []
@@ -164,7 +181,10 @@ def newton(evaluate, x0, *, tol, max_iter, floor=1e-300, diverge=1e8,
         if k > 0 and rel > diverge * max(history[0], tol):
             raise NewtonError(f"diverging at iteration {k}", history)
         try:
-            dx = lin.solve(lin.residual)
+            if lin.solve_to is None:
+                dx = lin.solve(lin.residual)
+            else:
+                dx = lin.solve_to(lin.residual, FORCING * tol * max(float(lin.reference), floor))
         except (np.linalg.LinAlgError, RuntimeError, ValueError) as err:
             raise NewtonError(f"singular tangent at iteration {k}: {err}", history) from None
         if not np.all(np.isfinite(dx)):

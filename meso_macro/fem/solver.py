@@ -87,6 +87,9 @@ class SolverStats:
         Dense LU factorisations of the condensed Newton systems ``I + k S``.
     krylov_iterations : int
         GMRES iterations of the condensed Newton corrections.
+    row_updates : int
+        Candidates whose rows of the kept preconditioner were updated to the current tangent
+        (:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`).
     time_contact_solve : float
         Wall time in the condensed Newton corrections (s).
     grown_columns : int
@@ -105,6 +108,7 @@ class SolverStats:
     backend: str = ""
     dense_factorizations: int = 0
     krylov_iterations: int = 0
+    row_updates: int = 0
     time_contact_solve: float = 0.0
     grown_columns: int = 0
     s_columns: int = 0

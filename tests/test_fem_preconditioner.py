@@ -1,0 +1,139 @@
+"""The condensed Newton's preconditioners, GMRES's early exit and inexact Newton corrections.
+
+Closed forms: the row-updated LU is the exact inverse of ``P₀`` with the rows of the moved
+candidates replaced by those of ``M = I + k S_A`` (Woodbury); a preconditioner rebuilt from its
+memo is the same function bit for bit; Newton with corrections solved only to
+``FORCING tol |F|`` converges to the exact Newton solution within the tolerance.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from meso_macro.fem.krylov import gmres
+from meso_macro.fem.newton import Linearization, newton
+from meso_macro.fem.preconditioner import BlockLU, RowUpdatedLU, active_components
+
+
+def _compliance(c, seed=0):
+    """A dense SPD compliance (3c × 3c) with a decaying off-diagonal, like a Green's function."""
+    rng = np.random.default_rng(seed)
+    x = rng.uniform(0.0, 1.0, (c, 2))
+    d = np.linalg.norm(x[:, None] - x[None], axis=2)
+    G = 1.0 / (1.0 + 20.0 * d)
+    A = rng.standard_normal((3 * c, 3 * c)) * 0.05
+    return np.kron(G, np.eye(3)) + A @ A.T / (3 * c)
+
+
+def _blocks(c, seed, open_=()):
+    rng = np.random.default_rng(seed)
+    k = rng.uniform(0.5, 2.0, (c, 3, 3)) * np.array([[1.0, 0.1, 0.3], [0.1, 1.0, 0.3],
+                                                     [0.0, 0.0, 2.0]])
+    k[list(open_)] = 0.0
+    return k
+
+
+def _matrix(S, k, n):
+    """``I + blockdiag(k) S_A`` over ``n`` components (columns of open candidates zeroed)."""
+    m = k.shape[0]
+    M = np.einsum("aij,ajn->ain", k, S[:n, :n].reshape(m, 3, n)).reshape(n, n)
+    M[:, ~active_components(k)] = 0.0
+    return M + np.eye(n)
+
+
+def test_row_updated_lu_inverts_the_lu_matrix_with_the_moved_candidates_rows_replaced():
+    """k moved at candidates 2, 5 (tangent), 4 (open -> touching) and 9 (touching -> open):
+    after ``update(k)``, ``apply(v) = P_Q⁻¹ v`` with ``P_Q`` = ``P₀`` whose rows of those
+    candidates are ``M``'s, to 1e-10; also with two active candidates beyond the LU's block
+    (``P = blockdiag(P₀, I)`` there)."""
+    c, m0 = 14, 12
+    S = _compliance(c)
+    k0 = _blocks(m0, 1, open_=(4, 11))
+    for m in (m0, m0 + 2):
+        k = np.concatenate([k0, _blocks(m - m0, 7)]) if m > m0 else k0.copy()
+        k[2] *= 0.2
+        k[5, :2] *= -1.5
+        k[4] = _blocks(1, 3)[0]
+        k[9] = 0.0
+        k[7] *= 1.001                                    # below the threshold: stays k₀
+        pc = RowUpdatedLU(BlockLU(S, k0), S, threshold=0.1)
+        assert pc.update(k) == 4
+        np.testing.assert_array_equal(np.sort(pc.Q), [2, 4, 5, 9])
+        n, n0 = 3 * m, 3 * m0
+        P = np.eye(n)
+        P[:n0, :n0] = _matrix(S, k0, n0)
+        M = _matrix(S, k, n)
+        rows = (3 * pc.Q[:, None] + np.arange(3)).reshape(-1)
+        P[rows] = M[rows]
+        v = np.random.default_rng(5).standard_normal(n)
+        np.testing.assert_allclose(pc.apply(v), np.linalg.solve(P, v), rtol=1e-10, atol=1e-12)
+
+
+def test_a_preconditioner_rebuilt_from_its_memo_applies_bit_for_bit():
+    """Two updates add two groups of candidates; ``from_memo(memo())`` repeats the same solves
+    in the same order, so its ``apply`` equals the original's exactly (float32 LU)."""
+    c = 16
+    S = _compliance(c, 2)
+    k0 = _blocks(c, 4, open_=(15,))
+    pc = RowUpdatedLU(BlockLU(S, k0, np.float32), S, threshold=0.1)
+    k1 = k0.copy()
+    k1[[1, 6]] *= 0.3
+    pc.update(k1)
+    k2 = k1.copy()
+    k2[[3, 15]] = _blocks(2, 8)
+    pc.update(k2)
+    memo = pc.memo()
+    assert memo.shape == (c, 10) and set(memo[:, 9]) == {0.0, 1.0, 2.0}
+    again = RowUpdatedLU.from_memo(memo, S, threshold=0.1)
+    again.update(k2)
+    v = np.random.default_rng(1).standard_normal(3 * c)
+    np.testing.assert_array_equal(again.apply(v), pc.apply(v))
+
+
+def test_gmres_gives_up_early_when_the_preconditioner_is_hopeless():
+    """``M = diag(1 ... 1e6)`` with the identity as preconditioner converges too slowly: with
+    patience 4 GMRES stops after a few iterations unconverged; with ``M`` itself as
+    preconditioner it converges in one iteration."""
+    n = 200
+    d = np.logspace(0, 6, n)
+    b = np.ones(n)
+    x, its, ok = gmres(lambda v: d * v, lambda v: v, b, 1e-12, 40, patience=4)
+    assert not ok and 4 <= its < 40
+    x, its, ok = gmres(lambda v: d * v, lambda v: v / d, b, 1e-12, 40, patience=4)
+    assert ok and its == 1
+    np.testing.assert_allclose(d * x, b, rtol=1e-11)
+
+
+def _cubic(A, b, err):
+    """``R(x) = A x + x³ − b``; ``solve_to`` returns the exact correction plus an error of
+    norm ``err(atol)`` (the worst an iterative solver may leave)."""
+    rng = np.random.default_rng(3)
+
+    def evaluate(x):
+        J = A + np.diag(3.0 * x ** 2)
+
+        def solve_to(r, atol):
+            dx = np.linalg.solve(J, r)
+            e = rng.standard_normal(r.size)
+            return dx + np.linalg.solve(J, err(atol) * e / np.linalg.norm(e))
+
+        return Linearization(A @ x + x ** 3 - b, float(np.linalg.norm(b)),
+                             lambda r: np.linalg.solve(J, r),
+                             solve_to=None if err is None else solve_to)
+
+    return evaluate
+
+
+@pytest.mark.parametrize("tol", [1e-8, 1e-11])
+def test_newton_with_corrections_solved_to_the_forcing_bound_converges_like_exact_newton(tol):
+    """Corrections with a linear residual of exactly ``FORCING tol |F|``: Newton converges
+    in at most one more iteration than exact Newton, and the two solutions agree to the
+    tolerance (|x − x*| <= tol |x*| times the condition number's order)."""
+    rng = np.random.default_rng(0)
+    A = np.diag(rng.uniform(1.0, 3.0, 30)) + 0.1 * rng.standard_normal((30, 30))
+    b = 3.0 * rng.standard_normal(30)
+    exact = newton(_cubic(A, b, None), np.zeros(30), tol=tol, max_iter=50)
+    inexact = newton(_cubic(A, b, lambda atol: atol), np.zeros(30), tol=tol, max_iter=50)
+    assert inexact.iterations <= exact.iterations + 1
+    assert inexact.residual <= tol
+    np.testing.assert_allclose(inexact.x, exact.x, rtol=0, atol=50 * tol * np.abs(exact.x).max())
