@@ -1,7 +1,8 @@
 """The condensed Newton's preconditioners, GMRES's early exit and inexact Newton corrections.
 
-Closed forms: the row-updated LU is the exact inverse of ``P₀`` with the rows of the moved
-candidates replaced by those of ``M = I + k S_A`` (Woodbury); a preconditioner rebuilt from its
+Closed forms: the eliminated LU solves ``J δ = r`` with the open candidates substituted; the
+row-updated LU is the exact inverse of the kept LU's matrix with the rows of the moved
+candidates replaced by those of ``J = I + k S`` (Woodbury); a preconditioner rebuilt from its
 memo is the same function bit for bit; Newton with corrections solved only to
 ``FORCING tol |F|`` converges to the exact Newton solution within the tolerance.
 """
@@ -33,19 +34,33 @@ def _blocks(c, seed, open_=()):
     return k
 
 
-def _matrix(S, k, n):
-    """``I + blockdiag(k) S_A`` over ``n`` components (columns of open candidates zeroed)."""
-    m = k.shape[0]
-    M = np.einsum("aij,ajn->ain", k, S[:n, :n].reshape(m, 3, n)).reshape(n, n)
-    M[:, ~active_components(k)] = 0.0
-    return M + np.eye(n)
+def _jacobian(S, k, n):
+    """``J = I + blockdiag(k) S_pp`` over ``n`` components (k zero-padded to n / 3 blocks)."""
+    kk = np.zeros((n // 3, 3, 3))
+    kk[:k.shape[0]] = k
+    return np.eye(n) + np.einsum("aij,ajn->ain", kk, S[:n, :n].reshape(n // 3, 3, n)).reshape(n, n)
 
 
-def test_row_updated_lu_inverts_the_lu_matrix_with_the_moved_candidates_rows_replaced():
+def test_block_lu_in_the_eliminated_form_solves_the_system_with_open_columns_zeroed():
+    """``eliminate=True``: the LU of ``I + k S_A`` (columns of open candidates zeroed), whose
+    solution is that of ``J δ = r`` after ``δ_open = r_open`` is substituted:
+    ``(I + k S_A) δ = r − k S_open r_open``."""
+    c = 10
+    S = _compliance(c, 3)
+    k = _blocks(c, 2, open_=(3, 8))
+    r = np.random.default_rng(0).standard_normal(3 * c)
+    J = _jacobian(S, k, 3 * c)
+    op = ~active_components(k)
+    r_open = np.where(op, r, 0.0)
+    rhs = r - (J - np.eye(3 * c)) @ r_open
+    np.testing.assert_allclose(BlockLU(S, k).solve(rhs), np.linalg.solve(J, r), rtol=1e-10)
+
+
+def test_row_updated_lu_inverts_the_kept_lu_with_the_moved_candidates_rows_replaced():
     """k moved at candidates 2, 5 (tangent), 4 (open -> touching) and 9 (touching -> open):
-    after ``update(k)``, ``apply(v) = P_Q⁻¹ v`` with ``P_Q`` = ``P₀`` whose rows of those
-    candidates are ``M``'s, to 1e-10; also with two active candidates beyond the LU's block
-    (``P = blockdiag(P₀, I)`` there)."""
+    after ``update(k)``, ``apply(v) = P_Q⁻¹ v`` to 1e-10, with ``P_Q`` the kept
+    ``P = [[I + k₀ S_00, k₀ S_01], [0, I]]`` whose rows of those candidates are ``J``'s; also
+    with two active candidates beyond the LU's block."""
     c, m0 = 14, 12
     S = _compliance(c)
     k0 = _blocks(m0, 1, open_=(4, 11))
@@ -56,15 +71,15 @@ def test_row_updated_lu_inverts_the_lu_matrix_with_the_moved_candidates_rows_rep
         k[4] = _blocks(1, 3)[0]
         k[9] = 0.0
         k[7] *= 1.001                                    # below the threshold: stays k₀
-        pc = RowUpdatedLU(BlockLU(S, k0), S, threshold=0.1)
+        pc = RowUpdatedLU(BlockLU(S, k0, eliminate=False), S, threshold=0.1)
         assert pc.update(k) == 4
         np.testing.assert_array_equal(np.sort(pc.Q), [2, 4, 5, 9])
         n, n0 = 3 * m, 3 * m0
-        P = np.eye(n)
-        P[:n0, :n0] = _matrix(S, k0, n0)
-        M = _matrix(S, k, n)
+        P = _jacobian(S, k0, n)
+        P[n0:] = np.eye(n)[n0:]
+        J = _jacobian(S, k, n)
         rows = (3 * pc.Q[:, None] + np.arange(3)).reshape(-1)
-        P[rows] = M[rows]
+        P[rows] = J[rows]
         v = np.random.default_rng(5).standard_normal(n)
         np.testing.assert_allclose(pc.apply(v), np.linalg.solve(P, v), rtol=1e-10, atol=1e-12)
 
@@ -75,7 +90,7 @@ def test_a_preconditioner_rebuilt_from_its_memo_applies_bit_for_bit():
     c = 16
     S = _compliance(c, 2)
     k0 = _blocks(c, 4, open_=(15,))
-    pc = RowUpdatedLU(BlockLU(S, k0, np.float32), S, threshold=0.1)
+    pc = RowUpdatedLU(BlockLU(S, k0, np.float32, eliminate=False), S, threshold=0.1)
     k1 = k0.copy()
     k1[[1, 6]] *= 0.3
     pc.update(k1)

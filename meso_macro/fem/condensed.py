@@ -15,21 +15,34 @@ needs only a dense solve of the size of the active set:
 
 Solving over the contact.  The candidates are numbered by distance from the pole, so the
 contact zone is a leading block: the system is solved over the leading ``n = 3 m`` components
-(``m`` = last active candidate + 1; the few open candidates inside have ``k = 0``, identity
-rows), with the strided view ``S[:n, :n]`` (no copy), and ``S f`` reads only the columns up to
-``f``'s last non-zero.  The tangent ``k`` is block-diagonal, its normal row (``∂fn/∂p``) is
-constant and its tangential rows change for the nodes whose stick/slip state moves, fewer
-and fewer as Newton converges.  So the correction is GMRES (:func:`meso_macro.fem.krylov.gmres`,
-relative residual ``KRYLOV_TOL``) on ``I + k S_pp`` preconditioned with the LU of an earlier
-``I + k₀ S_pp`` (float32: half the time and memory; GMRES restores float64 accuracy), kept
-across iterations and steps; after a correction that needed more than ``KRYLOV_REFRESH``
-iterations it is dropped and the next correction factorises its own tangent (when GMRES fails,
-it is rerun with a fresh LU, and a float64 LU is the last resort).  Systems smaller than
-``KRYLOV_MIN_SIZE`` are solved by a float64 LU.  The kept ``k₀`` is the solver's memo
-(:meth:`CondensedSolver.memo`): checkpoints store it so that a resumed run refactorises the
-same matrix and repeats the uninterrupted run bit for bit.  The ``lu`` inner mode
-(``fem.solver_mode = condensed-lu``) factorises ``I + k S_pp`` in float64 at every correction
-instead.
+(``m`` = last active candidate + 1, or the kept preconditioner's size; the few open candidates
+inside have ``k = 0``, identity rows), with the strided view ``S[:n, :n]`` (no copy), and
+``S f`` reads only the columns up to ``f``'s last non-zero (or only its non-zero columns when
+they are few).  The tangent ``k`` is block-diagonal, its normal row (``∂fn/∂p``) is constant
+and its tangential rows change for the nodes whose stick/slip state moves, fewer and fewer as
+Newton converges.  So the correction is GMRES (:func:`meso_macro.fem.krylov.gmres`) on
+``J = I + k S_pp``, preconditioned with the float32 LU of an earlier ``I + k₀ S_pp`` kept
+across iterations and steps, whose rows of the candidates whose block moved by more than
+``ROWS_THRESHOLD`` follow the current tangent by a Woodbury update
+(:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`).  A new LU is factorised when none is
+kept, when more than ``ROWS_MAX`` of its candidates are updated, when the contact reaches
+past it (it covers ``LU_MARGIN`` more candidates than the contact when it is made), after a
+correction that needed more than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations
+(an LU costs about ``n / 70`` GMRES iterations), and when GMRES gives up (no convergence, or a
+mean rate too slow after ``KRYLOV_PATIENCE`` iterations), after which it reruns; a float64 LU
+is the last resort.  Systems smaller than ``KRYLOV_MIN_SIZE`` are solved by a float64 LU.
+
+Inexact corrections.  GMRES stops at ``|J δ − r| <= max(atol, KRYLOV_TOL |r|)`` with the
+``atol = FORCING tol |F|`` that :func:`~meso_macro.fem.newton.newton` passes (a tenth of the
+residual its convergence test accepts; relative accuracy at most ``KRYLOV_ETA_MAX``): the
+convergence and the converged loads are those of exact corrections to the Newton tolerance.
+The tangent predictor's solve stops at ``PREDICTOR_TOL`` relative.
+
+The kept preconditioner is the solver's memo (:meth:`CondensedSolver.memo`: ``k₀`` and the
+groups of updated candidates): checkpoints store it so that a resumed run rebuilds the same
+preconditioner and repeats the uninterrupted run bit for bit.  The ``lu`` inner mode
+(``fem.solver_mode = condensed-lu``) factorises the eliminated ``I + k S_pA`` in float64 at
+every correction instead (exact to round-off; the reference).
 
 Memory.  Only the leading columns of ``S`` are stored, ``S[:, :3b]`` (3c × 3b, all rows): the
 columns of the first ``b`` candidates by radius, those within ``LEAD_FRACTION`` of the
@@ -207,6 +220,9 @@ PREDICTOR_TOL = 1e-6
 #: candidates updated, and the LU is refactorised.
 ROWS_THRESHOLD = 0.3
 ROWS_MAX = 0.15
+#: A new kept LU covers this fraction more candidates than the last active one: those that
+#: may close within the next iterations (their rows are then updated, not refactorised).
+LU_MARGIN = 0.1
 #: Below this many unknowns the corrections are dense LUs in every mode (GMRES's per-iteration
 #: overhead exceeds a small LU).
 KRYLOV_MIN_SIZE = 450
@@ -413,40 +429,54 @@ class CondensedSolver:
         """``δ = J⁻¹ r`` with ``J = I + k S`` (module notes, "Solving over the contact").
 
         The system is solved over the leading ``n = 3 m`` components, ``m`` the last active
-        candidate + 1 (or the preconditioner's size if larger).  Open candidates (``k = 0``)
-        have ``δ = r``: inside the block their columns are eliminated into the right-hand
-        side, ``rhs = r_p − k S_{p,open} r_open``, and their rows are identity rows.
+        candidate + 1 (or the preconditioner's size if larger; a new preconditioner is
+        factorised over ``LU_MARGIN`` more candidates, those that may close next).  The
+        candidates after them are open (``k = 0``, ``δ = r``) and their columns are
+        eliminated into the right-hand side.  For a dense LU (``condensed-lu``, small
+        systems) the open candidates inside the block are eliminated too,
+        ``rhs = r_p − k S_{p,open} r_open``, leaving identity rows; GMRES solves the block of
+        ``J`` itself, whose rows differ from the kept LU's only where ``k`` moved
+        (:mod:`~meso_macro.fem.preconditioner`).
         """
         act = resp.active()
         dx = np.array(r, dtype=float, copy=True)
         if act.size == 0:
             return dx
-        pc = self._pc if self.inner == "krylov" else None
-        m = max(int(act[-1]) + 1, 0 if pc is None else pc.m)
-        n = 3 * m
-        self._ensure(n)
-        k = resp.k[:m]
-        mask = active_components(k)
-        r_open = dx.copy()
-        r_open[:n][mask] = 0.0
-        rhs = dx[:n] - apply_blocks(k, self._s_times(slice(0, n), r_open, 0))
+        last = int(act[-1]) + 1
+        n_lu = 3 * last
         t0 = time.perf_counter()
-        if self.inner == "lu" or n < KRYLOV_MIN_SIZE:
+        if self.inner == "lu" or n_lu < KRYLOV_MIN_SIZE:
+            self._ensure(n_lu)
+            k = resp.k[:last]
+            mask = active_components(k)
+            r_open = dx.copy()
+            r_open[:n_lu][mask] = 0.0
+            rhs = dx[:n_lu] - apply_blocks(k, self._s_times(slice(0, n_lu), r_open, 0))
             self.stats.dense_factorizations += 1
-            dx[:n] = BlockLU(self.S, k).solve(rhs)
+            dx[:n_lu] = BlockLU(self.S, k).solve(rhs)
         else:
-            dx[:n] = self._krylov(k, mask, rhs, pc, atol)
+            pc = self._pc
+            m = pc.m if pc is not None and pc.m >= last else \
+                min(self.cs.n, last + int(np.ceil(LU_MARGIN * last)))
+            if pc is not None and pc.m < last:
+                pc = self._pc = None
+            n = 3 * m
+            self._ensure(n)
+            k = resp.k[:m]
+            rhs = dx[:n] - apply_blocks(k, self._s_times(slice(0, n), dx, n))
+            dx[:n] = self._krylov(k, rhs, pc, atol)
         self.stats.time_contact_solve += time.perf_counter() - t0
         return dx
 
-    def _krylov(self, k, mask, rhs, pc, atol=0.0):
-        """GMRES on ``(I + k S_pA) y = rhs`` (``mask``: the active components) to
-        ``|rhs − M y| <= max(atol, KRYLOV_TOL |rhs|)``, preconditioned with the kept LU ``pc``
-        row-updated to ``k`` (:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`), or with
-        a fresh one from ``k`` when none is kept or the update grew past ``ROWS_MAX`` of its
-        size; when GMRES fails, once more with a fresh one, and a float64 LU if even that
-        fails.  A solve that needed more than ``KRYLOV_REFRESH`` iterations drops the kept LU:
-        the next correction factorises its own tangent."""
+    def _krylov(self, k, rhs, pc, atol=0.0):
+        """GMRES on ``(I + k S_pp) y = rhs`` to ``|rhs − M y| <= max(atol, KRYLOV_TOL |rhs|)``,
+        preconditioned with the kept LU ``pc`` row-updated to ``k``
+        (:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`), or with a fresh one from
+        ``k`` when none is kept or the update grew past ``ROWS_MAX`` of its size; when GMRES
+        fails, once more with a fresh one, and a float64 LU if even that fails.  A solve that
+        needed more than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations (an LU
+        costs about as many GMRES iterations as the block has components / 70) drops the
+        kept LU: the next correction factorises its own tangent."""
         n = rhs.size
         S_pp = self.S[:n, :n]
         tol = KRYLOV_TOL
@@ -455,7 +485,7 @@ class CondensedSolver:
                                                                  1e-300)))
 
         def apply_m(v):
-            return v + apply_blocks(k, S_pp @ np.where(mask, v, 0.0))
+            return v + apply_blocks(k, S_pp @ v)
 
         total = 0
         for attempt in range(2):
@@ -465,14 +495,13 @@ class CondensedSolver:
                     pc = None
             if pc is None:
                 pc = self._refresh(k)
-            y, its, ok = gmres(apply_m, pc.apply, rhs, tol, KRYLOV_MAXITER,
-                                 KRYLOV_PATIENCE)
+            y, its, ok = gmres(apply_m, pc.apply, rhs, tol, KRYLOV_MAXITER, KRYLOV_PATIENCE)
             total += its
             if ok:
                 break
             pc = None
         else:
-            y = BlockLU(self.S, k).solve(rhs)
+            y = BlockLU(self.S, k, eliminate=False).solve(rhs)
         self.stats.krylov_iterations += total
         if total > max(KRYLOV_REFRESH, n // KRYLOV_REFRESH_PER):
             self._pc = None
@@ -482,7 +511,8 @@ class CondensedSolver:
         """The kept float32 preconditioner: LU of ``I + k S`` over the leading ``3 len(k)``
         components, no rows updated yet."""
         self.stats.dense_factorizations += 1
-        self._pc = RowUpdatedLU(BlockLU(self.S, k, np.float32), self.S, ROWS_THRESHOLD)
+        self._pc = RowUpdatedLU(BlockLU(self.S, k, np.float32, eliminate=False), self.S,
+                                ROWS_THRESHOLD)
         self._pc.update(k)
         return self._pc
 

@@ -1,47 +1,50 @@
-r"""Preconditioners of the condensed Newton correction ``(I + k S_pA) δ = r``.
+r"""Preconditioners of the condensed Newton correction ``J δ = r``, ``J = I + k S``.
 
-The correction system of :mod:`meso_macro.fem.condensed` over the leading ``n = 3 m``
-components is ``M = I + blockdiag(k) S_pA``: ``k`` (m, 3, 3) the contact tangent blocks,
-``S_pA`` the compliance block with the columns of the open candidates (``k = 0``) zeroed
-(eliminated exactly).  Two preconditioners approximate ``M⁻¹``:
+The correction of :mod:`meso_macro.fem.condensed` over the leading ``n = 3 m`` components has
+``J = I + blockdiag(k) S_pp``: ``k`` (m, 3, 3) the contact tangent blocks (zero for open
+candidates: identity rows), ``S_pp`` the compliance block.  Substituting ``δ_open = r_open``
+gives the *eliminated* system ``(I + k S_pA) δ = r − k S_{p,open} r_open`` (``S_pA``: the
+columns of the open candidates zeroed).
 
 :class:`BlockLU`
-    The LU of ``P₀ = I + k₀ S_pA₀`` of an earlier tangent ``k₀`` over ``n₀ = 3 m₀``
-    components, extended by the identity to longer vectors.  Float64 for an exact solve,
-    float32 as a preconditioner (half the time and memory; GMRES restores float64 accuracy).
+    The LU of ``I + k₀ S_pA₀`` (eliminated, ``eliminate=True``) or of ``J₀ = I + k₀ S_00``
+    itself (``eliminate=False``) for tangent blocks ``k₀`` over ``n₀ = 3 m₀`` components.
+    Float64 for an exact solve, float32 as a preconditioner (half the time and memory;
+    GMRES restores float64 accuracy).  Applied to a longer vector (``N > n₀``), it is the
+    inverse of ``blockdiag(P₀, I)`` (eliminated), or of ``P = [[J₀, k₀ S_01], [0, I]]``
+    (``S_01 = S[:n₀, n₀:N]``: the known coupling to the later candidates).
 
 :class:`RowUpdatedLU`
-    ``BlockLU`` with the rows of the candidates ``Q`` whose tangent moved replaced by the
-    current tangent's rows (a Woodbury update of rank ``3 |Q|``), so that the candidates
-    that switched between stick, slip and open are exact while the LU stays.
+    The form-``J`` ``BlockLU`` with the rows of the candidates ``Q`` whose tangent moved
+    replaced by the current ``J``'s rows (a Woodbury update of rank ``3 |Q|``): candidates that
+    switched between stick, slip and open, or closed inside the LU's block, are exact while
+    the LU stays.
 
 Notes
 -----
-Row update.  Let ``E`` (n × 3q) select the components of the candidates ``Q`` and
-``S_Q = S[E, :n]`` (3q × n) their rows of the compliance.  Replacing the rows ``Q`` of
-``P = blockdiag(P₀, I)`` by those of ``M`` gives ``P_Q = P + E D`` with
+Row update.  ``J − P`` has non-zero rows only where ``k`` differs from ``k₀``: the rows of a
+candidate ``i < m₀`` are ``(k_i − k₀_i) S_{i,:}`` (activity changes included: no column
+changes, because ``J`` is not eliminated), those of a candidate beyond ``m₀`` are
+``k_i S_{i,:}``.  Let ``E`` (N × 3q) select the components of ``Q`` (candidates ``< m₀``) and
+``S_Q = S[E, :N]`` their rows.  Replacing the rows ``Q`` of ``P`` by ``J``'s gives
+``P_Q = P + E Δ_Q S_Q`` with ``Δ_Q = blockdiag(k_Q − k₀_Q)``, and by Woodbury
 
-    D z = k_Q S_Q (a ⊙ z) − k₀_Q S_Q (a₀ ⊙ z)
+    P_Q⁻¹ v = z − Y C⁻¹ Δ_Q S_Q z,   z = P⁻¹ v,   Y = P⁻¹ E = [J₀⁻¹ E; 0],
+    C = I + Δ_Q G,   G = S_Q Y   (3q × 3q).
 
-(``a``, ``a₀`` the active-component masks of ``k`` and ``k₀``), and by Woodbury
-
-    P_Q⁻¹ v = z − Y C⁻¹ D z,   z = P⁻¹ v,   Y = P⁻¹ E (n × 3q),
-    C = I + D Y = I + k_Q G − k₀_Q G₀,   G = S_Q (a ⊙ Y),  G₀ = S_Q (a₀ ⊙ Y)   (3q × 3q).
-
-``Y`` and ``G₀`` depend on ``Q`` only (not on the current ``k``): a candidate joins ``Q`` once
-(three solves with the kept LU, ``6 n₀²`` flops), and at every correction the rows of all of
-``Q`` follow the current tangent at the cost of a (3q)³ LU of ``C``.  One application costs
-the LU solve, two products with ``S_Q`` and one with ``Y`` (``≈ n₀² + 9 q n`` multiply-adds).
+``Y`` and ``G`` depend on ``Q`` only, not on the current ``k``: a candidate joins ``Q`` once
+(three solves with the kept LU), and at every correction the rows of all of ``Q`` follow the
+current tangent at the cost of a (3q)³ LU of ``C``.  One application costs the LU solve and
+one product each with ``S_Q`` and ``Y`` (float32, like the LU).
 
 What is not exact.  The rows of the candidates outside ``Q`` keep ``k₀``: their blocks moved
-by less than ``threshold`` (relative, Frobenius) when they were last compared, which GMRES
-absorbs in a few iterations; and, in those rows, the columns of the candidates whose
-activity changed (all of them are in ``Q``) and of active candidates beyond ``m₀``.
+by less than ``threshold`` (relative, Frobenius) since the LU, which GMRES absorbs in a few
+iterations; and the rows of active candidates beyond ``m₀``.
 
-Determinism.  ``Q`` is kept sorted and each candidate's columns of ``Y`` are solved alone,
-so the preconditioner is a function of ``(k₀, Q)`` and the current ``k`` only: a resumed
-run that rebuilds it from :meth:`RowUpdatedLU.memo` applies it bit for bit as the
-uninterrupted run does.
+Determinism.  ``Q`` is kept in groups, in the order they joined, and each group's ``Y`` comes
+from the same solves whenever it is rebuilt, so the preconditioner is a function of
+``(k₀, groups)`` and the current ``k``: a resumed run that rebuilds it from
+:meth:`RowUpdatedLU.memo` applies it bit for bit as the uninterrupted run does.
 """
 from __future__ import annotations
 
@@ -81,17 +84,20 @@ class BlockLU:
         float64 for an exact solve, float32 for a preconditioner.
     """
 
-    def __init__(self, S, k0, precision=np.float64):
+    def __init__(self, S, k0, precision=np.float64, eliminate=True):
         self.k0 = np.array(k0, dtype=float, copy=True)
         self.m = self.k0.shape[0]
         self.mask = active_components(self.k0)
         self.dtype = np.dtype(precision)
+        self.eliminate = bool(eliminate)
         n = 3 * self.m
         M = np.matmul(self.k0, S[:n, :n].reshape(self.m, 3, n)).reshape(n, n)
-        M[:, ~self.mask] = 0.0                        # open candidates: eliminated
+        if self.eliminate:
+            M[:, ~self.mask] = 0.0                    # open candidates: eliminated
         M.flat[::n + 1] += 1.0
         self.lu = sla.lu_factor(M.astype(self.dtype, copy=False), overwrite_a=True,
                                 check_finite=False)
+        self._S = None if self.eliminate else S
 
     def solve(self, v):
         """``P₀⁻¹ v`` for ``v`` of shape (3m₀,) or (3m₀, j), float64 out."""
@@ -99,21 +105,26 @@ class BlockLU:
         return x.astype(float, copy=False)
 
     def apply(self, v):
-        """``blockdiag(P₀, I)⁻¹ v`` for ``v`` of length >= 3m₀."""
+        """``P⁻¹ v`` for ``v`` of length ``N >= 3m₀``: ``P = blockdiag(P₀, I)`` (eliminated
+        form), or ``[[P₀, k₀ S_01], [0, I]]`` with the known coupling of the first ``m₀``
+        candidates to the later ones (``S_01 = S[:3m₀, 3m₀:N]``) in the form of ``J``."""
         out = np.array(v, dtype=float, copy=True)
         n = 3 * self.m
-        out[:n] = self.solve(v[:n])
+        rhs = out[:n]
+        if self._S is not None and out.size > n and np.any(out[n:]):
+            rhs = rhs - apply_blocks(self.k0, self._S[:n, n:out.size] @ out[n:])
+        out[:n] = self.solve(rhs)
         return out
 
 
 class RowUpdatedLU:
-    """The kept :class:`BlockLU` with the rows of the candidates ``Q`` replaced by the
-    current tangent's (module notes, "Row update").
+    """The kept :class:`BlockLU` (form of ``J``, ``eliminate=False``) with the rows of the
+    candidates ``Q`` replaced by the current tangent's (module notes, "Row update").
 
     Parameters
     ----------
     base : BlockLU
-        LU of ``I + k₀ S_pA₀`` (float32).
+        LU of ``I + k₀ S_pp`` (float32, not eliminated).
     S : ndarray, shape (3c, 3b)
         The compliance columns the base was factorised from (read, not copied).
     threshold : float
@@ -123,23 +134,24 @@ class RowUpdatedLU:
     Notes
     -----
     ``Q`` is kept in the order the candidates joined, in groups (one group per
-    :meth:`update` that added some, sorted within the group); ``Y`` of a group comes from one
-    multi-right-hand-side solve.  The preconditioner is therefore a function of ``k₀``, the
-    groups and the current ``k``: :meth:`memo` records the groups and :meth:`from_memo`
-    repeats the same solves.
+    :meth:`update` that added some, sorted within the group); ``Y`` of a group comes from the
+    same solves whenever the group is rebuilt.  The preconditioner is therefore a function of
+    ``k₀``, the groups and the current ``k``: :meth:`memo` records the groups and
+    :meth:`from_memo` repeats the same solves.
     """
 
     def __init__(self, base, S, threshold):
+        if base.eliminate:
+            raise ValueError("the row update needs the LU of J itself (eliminate=False)")
         self.base = base
         self.S = S
         self.threshold = float(threshold)
         self.Q = np.zeros(0, dtype=np.int64)
         self._group = np.zeros(0, dtype=np.int64)
-        n0 = 3 * base.m
-        self._Y = np.zeros((n0, 0), dtype=base.dtype)
+        self._Y = np.zeros((3 * base.m, 0), dtype=base.dtype)
         self._SQ = np.zeros((0, S.shape[1]), dtype=base.dtype)
-        self._G0 = np.zeros((0, 0))
-        self._cur = None                   # (n, k_Q, mask, LU of C) of the last update
+        self._G = np.zeros((0, 0))
+        self._cur = None                   # (Δ_Q, LU of C) of the last update
 
     @property
     def m(self):
@@ -169,7 +181,8 @@ class RowUpdatedLU:
         memo = np.asarray(memo, dtype=float)
         if memo.ndim == 3:                      # (m₀, 3, 3): no row updated
             memo = memo.reshape(memo.shape[0], 9)
-        pc = cls(BlockLU(S, memo[:, :9].reshape(-1, 3, 3), np.float32), S, threshold)
+        base = BlockLU(S, memo[:, :9].reshape(-1, 3, 3), np.float32, eliminate=False)
+        pc = cls(base, S, threshold)
         if memo.shape[1] > 9:
             groups = memo[:, 9].astype(np.int64)
             for g in np.unique(groups[groups > 0]):
@@ -195,8 +208,8 @@ class RowUpdatedLU:
     def _join(self, nodes):
         """Let ``nodes`` (sorted) join ``Q`` as one group: their ``Y = P⁻¹ E`` (one solve per
         right-hand side below ``_BATCH`` of them, one multi-right-hand-side solve above: the
-        choice depends on the group's size only), their rows of ``S``, and ``G₀`` extended
-        by the group's rows and columns."""
+        choice depends on the group's size only), their rows of ``S``, and ``G = S_Q Y``
+        extended by the group's rows and columns."""
         n0 = 3 * self.m
         rows = self._components(nodes)
         dt = self.base.dtype
@@ -213,14 +226,13 @@ class RowUpdatedLU:
         if self._SQ.shape[1] != self.S.shape[1]:                  # S grew since
             self._SQ = self.S[self._components(self.Q)].astype(dt)
         SQ = self.S[rows].astype(dt)
-        a0 = self.base.mask[:, None]
-        G0 = np.empty((self._G0.shape[0] + rows.size,) * 2)
-        q0 = self._G0.shape[0]
-        G0[:q0, :q0] = self._G0
-        G0[:q0, q0:] = self._SQ[:, :n0] @ (Y * a0)
-        G0[q0:, :q0] = SQ[:, :n0] @ (self._Y * a0)
-        G0[q0:, q0:] = SQ[:, :n0] @ (Y * a0)
-        self._G0 = G0
+        q0 = self._G.shape[0]
+        G = np.empty((q0 + rows.size,) * 2)
+        G[:q0, :q0] = self._G
+        G[:q0, q0:] = self._SQ[:, :n0] @ Y
+        G[q0:, :q0] = SQ[:, :n0] @ self._Y
+        G[q0:, q0:] = SQ[:, :n0] @ Y
+        self._G = G
         self._Y = np.hstack([self._Y, Y])
         self._SQ = np.vstack([self._SQ, SQ])
         self._group = np.concatenate([self._group, np.full(nodes.size, self._group.max(
@@ -230,7 +242,7 @@ class RowUpdatedLU:
 
     def update(self, k):
         """Follow the current tangent ``k`` (m, 3, 3), m >= m₀: the candidates that moved join
-        ``Q``, then ``C = I + k_Q G − k₀_Q G₀`` is factorised.
+        ``Q``, then ``C = I + Δ_Q G`` (``Δ_Q = k_Q − k₀_Q``) is factorised.
 
         Returns
         -------
@@ -240,36 +252,25 @@ class RowUpdatedLU:
         new = self.moved(k)
         if new.size:
             self._join(new)
-        n = 3 * k.shape[0]
-        mask = active_components(k)
         if self.q == 0:
-            self._cur = (n, None, mask, None)
+            self._cur = None
             return int(new.size)
         if self._SQ.shape[1] != self.S.shape[1]:                  # S grew since
             self._SQ = self.S[self._components(self.Q)].astype(self.base.dtype)
-        n0 = 3 * self.m
-        change = np.flatnonzero(mask[:n0] != self.base.mask)
-        G = self._G0
-        if change.size:
-            sign = np.where(mask[change], 1.0, -1.0)
-            G = G + (self._SQ[:, change] @ (self._Y[change] * sign[:, None])).astype(float)
-        kQ = k[self.Q]
-        C = apply_blocks(kQ, G) - apply_blocks(self.k0[self.Q], self._G0)
+        dQ = k[self.Q] - self.k0[self.Q]
+        C = apply_blocks(dQ, self._G)
         C.flat[::C.shape[0] + 1] += 1.0
-        self._cur = (n, kQ, mask, sla.lu_factor(C, check_finite=False))
+        self._cur = (dQ, sla.lu_factor(C, check_finite=False))
         return int(new.size)
 
     def apply(self, v):
-        """``P_Q⁻¹ v`` (module notes) for ``v`` of the length of the last :meth:`update`."""
+        """``P_Q⁻¹ v = z − Y C⁻¹ Δ_Q S_Q z``, ``z = P⁻¹ v`` (module notes) for ``v`` of the
+        length of the system of the last :meth:`update`."""
         z = self.base.apply(v)
-        n, kQ, mask, C = self._cur
-        if kQ is None:
+        if self._cur is None:
             return z
-        n0 = 3 * self.m
-        zz = np.zeros((n, 2), dtype=self.base.dtype)
-        zz[:, 0] = np.where(mask, z, 0.0)
-        zz[:n0, 1] = np.where(self.base.mask, z[:n0], 0.0)
-        w = (self._SQ[:, :n] @ zz).astype(float)
-        d = apply_blocks(kQ, w[:, 0]) - apply_blocks(self.k0[self.Q], w[:, 1])
-        z[:n0] -= self._Y @ sla.lu_solve(C, d, check_finite=False).astype(self.base.dtype)
+        dQ, C = self._cur
+        w = (self._SQ[:, :z.size] @ z.astype(self.base.dtype)).astype(float)
+        c = sla.lu_solve(C, apply_blocks(dQ, w), check_finite=False)
+        z[:3 * self.m] -= self._Y @ c.astype(self.base.dtype)
         return z
