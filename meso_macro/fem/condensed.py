@@ -218,8 +218,8 @@ PREDICTOR_TOL = 1e-6
 #: Row updates of the kept LU: a candidate's rows follow the current tangent once its block
 #: moved by more than ``ROWS_THRESHOLD`` (relative); more than ``ROWS_MAX`` of the LU's
 #: candidates updated, and the LU is refactorised.
-ROWS_THRESHOLD = 0.3
-ROWS_MAX = 0.15
+ROWS_THRESHOLD = 0.1
+ROWS_MAX = 0.3
 #: A new kept LU covers this fraction more candidates than the last active one: those that
 #: may close within the next iterations (their rows are then updated, not refactorised).
 LU_MARGIN = 0.1
