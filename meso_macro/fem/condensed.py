@@ -62,125 +62,15 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from ..errors import NumericalError
 from . import contact as _contact
+from .compliance import cholmod_compliance, compliance_by_solves
 from .krylov import gmres
-from .linalg import available_backends, cholmod_analysis, factorize
+from .linalg import available_backends, factorize
 from .newton import Linearization
 from .solver import SolverStats, dof_map, roundoff_noise
 from .state import Committed
 
 __all__ = ["CondensedSolver"]
-
-
-def _schur_cholmod(K, cidx, stats, lead):
-    """Factor ``K`` with the DOFs ``cidx`` ordered last; return (solve, S_cl).
-
-    ``S_cl = (K⁻¹)[cidx][:, cidx[:lead]]`` (dense, len(cidx) × lead) is obtained from the
-    trailing block of the Cholesky factor (see the module notes, "Memory").
-    """
-    from sksparse.cholmod import cholesky
-
-    n = K.shape[0]
-    nc = cidx.size
-    mask = np.ones(n, dtype=bool)
-    mask[cidx] = False
-    inner = np.flatnonzero(mask)
-    K = sp.csr_matrix(K)
-    t0 = time.perf_counter()
-    K_ii = K[inner][:, inner].tocsc()
-    p_ii = cholmod_analysis(K_ii).P()
-    perm = np.concatenate([inner[p_ii], cidx])
-    Kp = K[perm][:, perm].tocsc()
-    factor = cholesky(Kp, mode="supernodal", ordering_method="natural")
-    stats.time_factor += time.perf_counter() - t0
-    stats.factorizations += 1
-    if not np.array_equal(factor.P(), np.arange(n)):
-        raise NumericalError("cholmod permuted a matrix factorised with the natural ordering")
-    t0 = time.perf_counter()
-    L = factor.L().tocsc()
-    stats.nnz_factor = int(L.nnz)
-    # trailing columns of a lower-triangular L hold only trailing rows
-    tail = L[:, n - nc:]
-    del L
-    L_cc = sp.csc_matrix((tail.data, tail.indices - (n - nc), tail.indptr),
-                         shape=(nc, nc)).toarray()
-    del tail
-    S_cc = _leading_inverse_columns(L_cc, lead)
-    del L_cc
-    stats.time_setup += time.perf_counter() - t0
-    inv = np.empty(n, dtype=np.int64)
-    inv[perm] = np.arange(n)
-
-    def solve(b):
-        b = np.asarray(b, dtype=float)
-        return np.asarray(factor(b[perm]), dtype=float).reshape(b.shape)[inv]
-
-    return solve, S_cc
-
-
-def _leading_inverse_columns(L, lead):
-    """The first ``lead`` columns of ``(L Lᵀ)⁻¹`` (n × lead) from a dense lower Cholesky
-    factor ``L`` (n × n); all of it, in place, when ``lead == n``.
-
-    Notes
-    -----
-    LAPACK ``potri`` on ``L``'s own memory (a C-order ``L`` is passed as the upper factor
-    ``U = Lᵀ`` in Fortran order: no copy either way) gives the lower triangle of
-    ``S = (L Lᵀ)⁻¹``; the lower triangle holds
-    every entry of the leading columns (``S[i, j]`` for ``i ≥ j``, and ``S[i, j] = S[j, i]``
-    for ``i < j < lead``), so they are copied out (``n lead``).  Memory: ``n² + n lead``;
-    flops those of ``potri``, ``2 n³ / 3``.
-    """
-    n = L.shape[0]
-    if lead >= n:
-        return _spd_inverse_from_cholesky(L)
-    if L.flags.f_contiguous:                       # scipy's toarray of a CSC matrix
-        low = _potri_lower(L)
-    else:
-        inv, info = sla.lapack.dpotri(L.T, lower=0, overwrite_c=1)
-        if info != 0:
-            raise NumericalError(f"potri failed on the Schur complement (info {info})")
-        low = inv.T                                # C-order lower triangle
-    X = np.array(low[:, :lead], order="F")
-    del low, L
-    _symmetrize_leading_block(X, lead)
-    return X
-
-
-def _symmetrize_leading_block(X, lead, block=512):
-    """Copy the lower triangle of ``X[:lead, :lead]`` onto its upper one, block by block (no
-    temporary of the block's size)."""
-    for j in range(0, lead, block):
-        e = min(j + block, lead)
-        d = X[j:e, j:e]
-        d[...] = np.tril(d) + np.tril(d, -1).T
-        X[j:e, e:lead] = X[e:lead, j:e].T
-
-
-def _potri_lower(L):
-    """Lower triangle of ``(L Lᵀ)⁻¹`` in ``L``'s memory (Fortran order), LAPACK ``potri``."""
-    L = np.asfortranarray(L)
-    inv, info = sla.lapack.dpotri(L, lower=1, overwrite_c=1)
-    if info != 0:
-        raise NumericalError(f"potri failed on the Schur complement (info {info})")
-    return inv
-
-
-def _spd_inverse_from_cholesky(L, block=512):
-    """``(L Lᵀ)⁻¹`` from a dense lower Cholesky factor, in place (LAPACK potri on ``L``'s own
-    memory, then the upper triangle copied from the lower one block by block: no temporary
-    of the matrix's size)."""
-    if L.shape[0] == 0:
-        return np.zeros((0, 0))
-    inv = _potri_lower(L)
-    n = inv.shape[0]
-    for j in range(0, n, block):                 # column block j: rows below it are valid
-        e = min(j + block, n)
-        d = inv[j:e, j:e]
-        d[...] = np.tril(d) + np.tril(d, -1).T
-        inv[j:e, e:] = inv[e:, j:e].T
-    return inv
 
 
 #: Memory: the columns of ``S`` computed at set-up are those of the candidates within
@@ -288,18 +178,13 @@ class CondensedSolver:
             backend = available_backends()[0]
         self.stats.backend = backend
         self._b = self.stats.s_columns = self._initial_lead(cs)   # candidates with columns
-        lead = int(np.searchsorted(self._cpos, 3 * self._b))   # their DOF columns
+        shape = (3 * cs.n, 3 * self._b)
         if backend == "cholmod":
-            self._solve, S_cl = _schur_cholmod(K, self._cidx, self.stats, lead)
+            self._solve, self._S = cholmod_compliance(K, self._cidx, self._cpos, shape,
+                                                      self.stats)
         else:
-            self._solve, S_cl = self._schur_by_solves(K, backend, block, lead)
+            self._solve, self._S = self._schur_by_solves(K, backend, block, shape)
         c3 = 3 * cs.n
-        if self._cpos.size == c3 and lead == c3:  # every component is a DOF, all of S
-            self._S = S_cl.T if S_cl.flags.f_contiguous else S_cl  # symmetric: C order
-        else:
-            self._S = np.zeros((c3, 3 * self._b))
-            self._put_columns(S_cl, 0)
-        del S_cl
         self.w = self.solve(np.asarray(lift, dtype=float))   # unit-press field, (nf,)
         self.g = np.zeros(c3)
         self.g[self._cpos] = self.w[self._cidx]
@@ -352,24 +237,14 @@ class CondensedSolver:
             self.stats.grown_columns += int(j1 - j0)
         self._b = self.stats.s_columns = stop
 
-    def _schur_by_solves(self, K, backend, block, lead):
+    def _schur_by_solves(self, K, backend, block, shape):
         t0 = time.perf_counter()
         fac = factorize(sp.csc_matrix(K), backend=backend)
         self.stats.time_factor += time.perf_counter() - t0
         self.stats.factorizations += 1
         self.stats.nnz_factor = int(fac.nnz_factor or 0)
-        nc = self._cidx.size
-        S_cc = np.empty((nc, lead))
-        for j in range(0, lead, block):
-            cols = self._cidx[j:min(j + block, lead)]
-            B = np.zeros((self.nf, cols.size))
-            B[cols, np.arange(cols.size)] = 1.0
-            t0 = time.perf_counter()
-            S_cc[:, j:j + block] = fac.solve(B)[self._cidx]
-            self.stats.time_solve += time.perf_counter() - t0
-            self.stats.solves += cols.size
-        S_cc[:lead] = 0.5 * (S_cc[:lead] + S_cc[:lead].T)
-        return fac.solve, S_cc
+        return fac.solve, compliance_by_solves(fac, self._cidx, self._cpos, shape, self.stats,
+                                               block)
 
     def solve(self, b):
         """``K⁻¹ b`` for b of shape (nf,) or (nf, k), counted in ``stats``."""
