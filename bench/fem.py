@@ -29,6 +29,10 @@ Scenes:
            Newton iterations for it (recorded on this machine kind, issue 15; not rerun here).
 ``deep``   the paper scene pressed 1.0 mm (about 3× the contact area), 0.3 mm of sliding: the
            time per Newton iteration against the contact-node count (observed exponent).
+``fine``   a finer contact mesh (h_contact 0.11 mm within 3 mm of the pole: 164k free DOFs,
+           c ≈ 2800 candidates) pressed 1.0 mm in 5 steps, 0.1 mm of sliding: the memory of
+           the compliance ``S`` (3c × 3b) and of its set-up when c is in the thousands
+           (issue 15); the line ``S stored`` gives S's size per variant.
 
 The refactorising runs of ``paper``, ``peer`` and ``deep`` are cut after the pressing phase and
 ``--refactor-steps`` sliding steps (``--full``: the whole history); the speed-up is measured on
@@ -73,6 +77,9 @@ SCENES = {
     "peer": {"fem": {"press": 0.25, "slide": 0.5, "dt": 0.1, "n_press": 10,
                      "law": {"type": "coulomb", "mu": 0.5}}},
     "deep": {"fem": {"press": 1.0, "slide": 0.3, "dt": 0.1, "n_press": 10,
+                     "law": {"type": "subloading"}}},
+    "fine": {"fem": {"press": 1.0, "slide": 0.1, "dt": 0.1, "n_press": 5,
+                     "mesh": {"h_contact": 0.11, "r_refine": 3.0, "h_far": 1.5},
                      "law": {"type": "subloading"}}},
 }
 
@@ -151,6 +158,8 @@ def _metrics(out, wall, summary):
             "s_columns": int(st.get("s_columns", f["mesh"].attrs["n_candidates"])),
         }
     m["finalize_s"] = wall - m["stage_s"]          # publishing + XDMF side files
+    # the stored compliance S (3c × 3b float64) at the end of the run
+    m["s_mb"] = 3 * m["candidates"] * 3 * m["s_columns"] * 8 / 2**20
     m["setup_s"] = timings["mesh"] + timings["stiffness"] + timings["solver"]
     m["time_per_step_s"] = float(np.mean(steps_wall[1:])) if steps_wall.size > 1 else 0.0
     m["time_per_iteration_s"] = (float(np.sum(steps_wall[1:]) / max(its.sum(), 1)))
@@ -329,6 +338,9 @@ def main(argv=None):
               "subloading_parameters": SUBLOADING, "results": results,
               "targets": _targets(results, main_variant)}
     print(_table(results, variants))
+    for scene, r in results.items():
+        print(f"{scene:7} S stored (MB, 3c x 3b float64): "
+              + ", ".join(f"{v} {r[v]['s_mb']:.0f}" for v in variants if v in r))
     t = report["targets"].get("peer_whole_process")
     if t:
         print(f"peer scene, whole process: {t['process_s']:.2f} s; FElupe 11.3 + pypardiso "
