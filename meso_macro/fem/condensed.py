@@ -39,16 +39,15 @@ the contact loads ``f`` and the active set stay within them: ``S f`` needs the c
 block ``S[:3m, :3m]``.  When either reaches beyond ``3b`` (:meth:`CondensedSolver._ensure`),
 the next ``LEAD_CHUNK`` candidates' columns are back-solved with the factorisation,
 ``S[:, J] = P K⁻¹ Pᵀ E_J``, on a fixed grid of chunks, so that a column's value does not
-depend on when it was computed (a resumed run repeats the uninterrupted one).  At set-up the
-leading columns are copied out of the triangle that ``potri`` leaves in the trailing factor
-block (below; the full ``S`` to round-off).  The set-up still holds
-the dense ``L_cc`` (nc², nc = number of candidate DOFs) for a moment; what is kept for the
-stepping is 3c × 3b.
+depend on when it was computed (a resumed run repeats the uninterrupted one).
 
-``S`` comes out of one Cholesky factorisation: the candidates' DOFs are ordered *last* (after a
-METIS ordering of the others), so the trailing block ``L_cc`` of ``K = L Lᵀ`` is the Cholesky
-factor of the Schur complement ``K_c = K_cc − K_ci K_ii⁻¹ K_ic`` and
-``S = K_c⁻¹ = (L_cc L_ccᵀ)⁻¹`` (LAPACK ``potri``).  Without CHOLMOD, ``S`` is computed by block
+``S`` comes out of one Cholesky factorisation (:mod:`meso_macro.fem.compliance`): the
+candidates' DOFs are ordered *last* (after a METIS ordering of the others), the far ones
+(without stored columns) before the near ones, so the trailing block of ``K = L Lᵀ`` is the
+Cholesky factor of the Schur complement ``K_c = K_cc − K_ci K_ii⁻¹ K_ic`` and the stored
+columns follow from it alone (potri of its near block, a product and a triangular solve for
+the far rows), read in place from CHOLMOD's supernodal factor and computed in the memory of
+``S``: the set-up's peak is the factor plus ``S``.  Without CHOLMOD, ``S`` is computed by block
 back-solves of the factorisation (:func:`meso_macro.fem.linalg.factorize`).  The displacement
 field of a step is ``u_f = K⁻¹ (press l + Pᵀ f)``, back-solved in blocks of steps at the end.
 

@@ -83,9 +83,11 @@ class Factor:
 
     @property
     def nnz_factor(self):
-        """Non-zeros of the factor, computed on first access for CHOLMOD."""
+        """Non-zeros of the factor, computed on first access for CHOLMOD (from the supernodal
+        factor in place, :func:`trailing_factor_block`; through a copy, ``L()``, otherwise)."""
         if self._nnz_factor is None and self.backend == "cholmod":
-            self._nnz_factor = int(self._solver.L().nnz)
+            block, nnz = trailing_factor_block(self._solver, 0)
+            self._nnz_factor = nnz if block is not None else int(self._solver.L().nnz)
         return self._nnz_factor
 
     def solve(self, b):
