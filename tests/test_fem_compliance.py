@@ -137,3 +137,24 @@ def test_spreading_in_place_equals_a_scatter_into_zeros(chunk):
     S.reshape(-1)[:X.size] = X.reshape(-1)
     compliance.expand_in_place(S, cpos, 5, chunk=chunk)
     np.testing.assert_array_equal(S, ref)
+
+
+def test_columns_grown_from_the_trailing_factor_block_equal_direct_sparse_solves(
+        scene, monkeypatch):
+    """With the columns of 8 candidates computed at set-up and the rest grown 8 candidates at
+    a time from the factor's trailing block alone (``(K⁻¹)[cand, J] = (T Tᵀ)⁻¹ E_J``), all
+    of ``S`` equals ``(K⁻¹ e_j)[dof i]`` from SuperLU to 1e-10 of its largest entry, and the
+    back-solve path (no trailing block) gives the same columns."""
+    K, lift, free, cs = scene
+    monkeypatch.setattr(condensed, "LEAD_FRACTION", 0.1)
+    monkeypatch.setattr(condensed, "LEAD_CHUNK", 8)
+    solver = CondensedSolver(K, lift, free, cs, backend="cholmod")
+    assert solver.columns == 8 and solver._grow is not None
+    solver._ensure(3 * cs.n)
+    ref = _direct_columns(K, free, cs, 3 * cs.n)
+    assert solver.columns == cs.n and solver.stats.grown_columns > 0
+    np.testing.assert_allclose(solver.S, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
+    solves = CondensedSolver(K, lift, free, cs, backend="cholmod")
+    solves._grow = None
+    solves._ensure(3 * cs.n)
+    np.testing.assert_allclose(solves.S, solver.S, rtol=0, atol=1e-12 * np.abs(ref).max())

@@ -49,7 +49,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..errors import NumericalError
-from .linalg import cholmod_analysis, trailing_factor_block
+from .linalg import cholmod_analysis, last_supernode, trailing_factor_block
 
 __all__ = ["cholmod_compliance", "compliance_by_solves", "expand_in_place",
            "leading_columns_from_factor"]
@@ -113,6 +113,10 @@ def cholmod_compliance(K, cidx, cpos, shape, stats):
         ``K⁻¹ b`` for b of shape (nf,) or (nf, k).
     S : ndarray, shape (3c, 3b), C order
         ``S[i, j] = (K⁻¹)[dof i, dof j]`` (mm/N), zero rows/columns for non-DOF components.
+    grow : callable or None
+        ``grow(j0, j1)``: the DOF columns ``j0 … j1−1`` of ``S`` (nc × (j1 − j0), rows by
+        DOF) from the factor's trailing block (:func:`_columns_by_trailing_solves`); None
+        when the factor could not be read in place (then columns are back-solved).
 
     Notes
     -----
@@ -137,7 +141,37 @@ def cholmod_compliance(K, cidx, cpos, shape, stats):
         b = np.asarray(b, dtype=float)
         return np.asarray(factor(b[perm]), dtype=float).reshape(b.shape)[inv]
 
-    return solve, S
+    F = last_supernode(factor)
+    grow = None if F is None or F.shape[0] < nc else _columns_by_trailing_solves(factor, F,
+                                                                                 nc, lead)
+    return solve, S, grow
+
+
+def _columns_by_trailing_solves(factor, F, nc, lead):
+    """``columns(j0, j1)``: the DOF columns ``j0 … j1−1`` of ``S`` (nc × k, rows by DOF)
+    from the last supernode ``F`` (ns × ns, holding the trailing block ``T``) alone.
+
+    Notes
+    -----
+    The candidates' rows are the trailing ones, so ``(K⁻¹)[cand, J] = (T Tᵀ)⁻¹ E_J``
+    exactly: ``L⁻¹ E_J`` lives in the trailing rows, and the trailing rows of the back-solve
+    depend only on them.  Two dense triangular solves with ``F`` (contiguous: no copy; the
+    zero right-hand side above ``T`` stays zero in the forward solve), ``4 ns² k`` flops
+    instead of a whole back-solve's ``4 nnz(L) k``.  ``factor`` is held so that ``F`` stays
+    valid.
+    """
+    ns = F.shape[0]
+    no = nc - lead
+
+    def columns(j0, j1, _keep=factor):
+        j = np.arange(j0, j1)
+        Z = np.zeros((ns, j.size), order="F")
+        Z[ns - nc + np.where(j < lead, no + j, j - lead), np.arange(j.size)] = 1.0
+        W = sla.blas.dtrsm(1.0, F, Z, lower=1, overwrite_b=1)
+        Y = sla.blas.dtrsm(1.0, F, W, lower=1, trans_a=1, overwrite_b=1)[ns - nc:]
+        return np.concatenate([Y[no:], Y[:no]])
+
+    return columns
 
 
 def leading_columns_from_factor(T, no, X):

@@ -37,9 +37,10 @@ candidate radius rounded up to ``LEAD_CHUNK`` candidates.  That is all the solve
 the contact loads ``f`` and the active set stay within them: ``S f`` needs the columns up to
 ``f``'s last non-zero (all rows: the gaps of every candidate are exact), the correction the
 block ``S[:3m, :3m]``.  When either reaches beyond ``3b`` (:meth:`CondensedSolver._ensure`),
-the next ``LEAD_CHUNK`` candidates' columns are back-solved with the factorisation,
-``S[:, J] = P K⁻¹ Pᵀ E_J``, on a fixed grid of chunks, so that a column's value does not
-depend on when it was computed (a resumed run repeats the uninterrupted one).
+the next ``LEAD_CHUNK`` candidates' columns are solved, ``S[:, J] = P K⁻¹ Pᵀ E_J`` (with
+the factor's trailing block alone, :mod:`meso_macro.fem.compliance`), on a fixed grid of
+chunks, so that a column's value does not depend on when it was computed (a resumed run
+repeats the uninterrupted one).
 
 ``S`` comes out of one Cholesky factorisation (:mod:`meso_macro.fem.compliance`): the
 candidates' DOFs are ordered *last* (after a METIS ordering of the others), the far ones
@@ -178,9 +179,10 @@ class CondensedSolver:
         self.stats.backend = backend
         self._b = self.stats.s_columns = self._initial_lead(cs)   # candidates with columns
         shape = (3 * cs.n, 3 * self._b)
+        self._grow = None                               # columns from the factor's tail
         if backend == "cholmod":
-            self._solve, self._S = cholmod_compliance(K, self._cidx, self._cpos, shape,
-                                                      self.stats)
+            self._solve, self._S, self._grow = cholmod_compliance(K, self._cidx, self._cpos,
+                                                                  shape, self.stats)
         else:
             self._solve, self._S = self._schur_by_solves(K, backend, block, shape)
         c3 = 3 * cs.n
@@ -217,9 +219,10 @@ class CondensedSolver:
         return self._b
 
     def _ensure(self, n):
-        """Grow ``S`` so that it holds the first ``n`` component columns: back-solves of the
-        factorisation, ``LEAD_CHUNK`` candidates at a time on a fixed grid (so that a column's
-        value never depends on when it was computed)."""
+        """Grow ``S`` so that it holds the first ``n`` component columns: dense solves with the
+        factor's trailing block (:mod:`meso_macro.fem.compliance`; back-solves of the
+        factorisation without it), ``LEAD_CHUNK`` candidates at a time on a fixed grid (so
+        that a column's value never depends on when it was computed)."""
         need = -(-int(n) // 3)
         if need <= self._b:
             return
@@ -230,9 +233,13 @@ class CondensedSolver:
         del old
         for start in range(self._b, stop, LEAD_CHUNK):
             j0, j1 = np.searchsorted(self._cpos, [3 * start, 3 * min(start + LEAD_CHUNK, stop)])
-            rhs = np.zeros((self.nf, j1 - j0))
-            rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
-            self._put_columns(self.solve(rhs)[self._cidx], j0)
+            if self._grow is not None:                   # from the factor's trailing block
+                X = self._grow(j0, j1)
+            else:
+                rhs = np.zeros((self.nf, j1 - j0))
+                rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
+                X = self.solve(rhs)[self._cidx]
+            self._put_columns(X, j0)
             self.stats.grown_columns += int(j1 - j0)
         self._b = self.stats.s_columns = stop
 

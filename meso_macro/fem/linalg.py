@@ -28,7 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 __all__ = ["BACKENDS", "Factor", "SlowSolverWarning", "available_backends", "factorize",
-           "cholmod_analysis", "trailing_factor_block",
+           "cholmod_analysis", "last_supernode", "trailing_factor_block",
            "node_dofs", "Reduced", "reduce_dirichlet", "expand_dirichlet"]
 
 BACKENDS = ("cholmod", "pardiso", "splu")
@@ -232,6 +232,28 @@ def _supernodes(factor):
     return sup, pi, px, view(st.s, st.ssize, it), view(st.x, st.xsize, ctypes.c_double)
 
 
+def _supernode_block(arrays, s):
+    """Dense column-major block (rows × columns) of supernode ``s``, a view of ``x``."""
+    sup, pi, px, _, x = arrays
+    ncols, nrows = int(sup[s + 1] - sup[s]), int(pi[s + 1] - pi[s])
+    return x[px[s]:px[s] + nrows * ncols].reshape(ncols, nrows).T
+
+
+def last_supernode(factor):
+    """The last supernode of a CHOLMOD supernodal factor: ``L[n-k:, n-k:]`` (k × k,
+    Fortran order, lower triangle) as a view of the factor's memory, or None.
+
+    The last supernode's rows are its own columns ``n−k … n−1`` (the rows of a column of
+    ``L`` are at or below it), so its block is square and contiguous.  Valid only while
+    ``factor`` lives; do not write to it.  See :func:`trailing_factor_block`.
+    """
+    arrays = _supernodes(factor)
+    if arrays is None:
+        return None
+    blk = _supernode_block(arrays, arrays[0].size - 2)
+    return blk if blk.shape[0] == blk.shape[1] else None
+
+
 def trailing_factor_block(factor, m):
     """The trailing ``m × m`` block of the Cholesky factor ``L`` of a CHOLMOD factorisation,
     read from the factor's own memory.
@@ -267,7 +289,7 @@ def trailing_factor_block(factor, m):
     arrays = _supernodes(factor)
     if arrays is None:
         return None, 0
-    sup, pi, px, rows, x = arrays
+    sup, pi, _, rows, _ = arrays
     n = int(sup[-1])
     if not 0 <= m <= n:
         raise ValueError(f"trailing block of size {m} of a factor of size {n}")
@@ -278,14 +300,15 @@ def trailing_factor_block(factor, m):
     if m == 0:
         return np.zeros((0, 0), order="F"), nnz
     first = int(np.searchsorted(sup, k0, side="right")) - 1
-    out = None if first == sup.size - 2 else np.zeros((m, m), order="F")
+    if first == sup.size - 2:              # the last supernode holds every column: a view
+        blk = _supernode_block(arrays, first)
+        if blk.shape[0] != blk.shape[1]:
+            return None, 0
+        return blk[k0 - sup[first]:, k0 - sup[first]:], nnz
+    out = np.zeros((m, m), order="F")
     for s in range(first, sup.size - 1):
-        k1, k2, ns = int(sup[s]), int(sup[s + 1]), int(nrows[s])
-        blk = x[px[s]:px[s] + ns * (k2 - k1)].reshape(k2 - k1, ns).T
-        if out is None:                    # the last supernode holds every column: a view
-            if ns != n - k1:
-                return None, 0
-            return blk[k0 - k1:, k0 - k1:], nnz
+        k1, k2 = int(sup[s]), int(sup[s + 1])
+        blk = _supernode_block(arrays, s)
         r = rows[pi[s]:pi[s + 1]]
         j = max(k1, k0)
         keep = r >= k0
