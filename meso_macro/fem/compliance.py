@@ -34,9 +34,14 @@ triangular solve (``|O|²``).  Flops: ``2/3 |B|³ + 2 |O| |B|² + |O|² |B|``.  
 candidate has columns (``O`` empty) this is ``potri`` of the whole trailing block, as before.
 
 Memory, peak at set-up: the factor (whose trailing supernode holds ``T``, ``nc²/2``) plus the
-output ``3c × 3b`` plus ``|O|²``.  (Before: plus a simplicial copy of the whole factor from
-``Factor.L()``, a dense ``nc × nc`` copy of ``T`` and a second ``nc × lead`` copy of the
-columns.)
+output ``3c × 3b`` plus ``|O|²`` (and a block of 256 rows while spreading).  (Before: plus a
+simplicial copy of the whole factor from ``Factor.L()``, a dense ``nc × nc`` copy of ``T``
+and a second ``nc × lead`` copy of the columns.)
+
+Columns added later (the far candidates', when the contact reaches them) need ``T`` alone
+too: every candidate row is a trailing row, so ``(K⁻¹)[cand, J] = (T Tᵀ)⁻¹ E_J`` — two dense
+triangular solves with the last supernode instead of whole sparse back-solves
+(:func:`_columns_by_trailing_solves`).
 
 Units: ``K`` N/mm, ``S`` mm/N.
 """
