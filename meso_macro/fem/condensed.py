@@ -50,18 +50,18 @@ candidate radius rounded up to ``LEAD_CHUNK`` candidates.  That is all the solve
 the contact loads ``f`` and the active set stay within them: ``S f`` needs the columns up to
 ``f``'s last non-zero (all rows: the gaps of every candidate are exact), the correction the
 block ``S[:3m, :3m]``.  When either reaches beyond ``3b`` (:meth:`CondensedSolver._ensure`),
-the next ``LEAD_CHUNK`` candidates' columns are back-solved with the factorisation,
-``S[:, J] = P K⁻¹ Pᵀ E_J``, on a fixed grid of chunks, so that a column's value does not
-depend on when it was computed (a resumed run repeats the uninterrupted one).  At set-up the
-leading columns are copied out of the triangle that ``potri`` leaves in the trailing factor
-block (below; the full ``S`` to round-off).  The set-up still holds
-the dense ``L_cc`` (nc², nc = number of candidate DOFs) for a moment; what is kept for the
-stepping is 3c × 3b.
+the next ``LEAD_CHUNK`` candidates' columns are solved, ``S[:, J] = P K⁻¹ Pᵀ E_J`` (with
+the factor's trailing block alone, :mod:`meso_macro.fem.compliance`), on a fixed grid of
+chunks, so that a column's value does not depend on when it was computed (a resumed run
+repeats the uninterrupted one).
 
-``S`` comes out of one Cholesky factorisation: the candidates' DOFs are ordered *last* (after a
-METIS ordering of the others), so the trailing block ``L_cc`` of ``K = L Lᵀ`` is the Cholesky
-factor of the Schur complement ``K_c = K_cc − K_ci K_ii⁻¹ K_ic`` and
-``S = K_c⁻¹ = (L_cc L_ccᵀ)⁻¹`` (LAPACK ``potri``).  Without CHOLMOD, ``S`` is computed by block
+``S`` comes out of one Cholesky factorisation (:mod:`meso_macro.fem.compliance`): the
+candidates' DOFs are ordered *last* (after a METIS ordering of the others), the far ones
+(without stored columns) before the near ones, so the trailing block of ``K = L Lᵀ`` is the
+Cholesky factor of the Schur complement ``K_c = K_cc − K_ci K_ii⁻¹ K_ic`` and the stored
+columns follow from it alone (potri of its near block, a product and a triangular solve for
+the far rows), read in place from CHOLMOD's supernodal factor and computed in the memory of
+``S``: the set-up's peak is the factor plus ``S``.  Without CHOLMOD, ``S`` is computed by block
 back-solves of the factorisation (:func:`meso_macro.fem.linalg.factorize`).  The displacement
 field of a step is ``u_f = K⁻¹ (press l + Pᵀ f)``, back-solved in blocks of steps at the end.
 
@@ -72,129 +72,18 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 
-from ..errors import NumericalError
 from . import contact as _contact
+from .compliance import cholmod_compliance, compliance_by_solves
 from .krylov import gmres
+from .linalg import available_backends, factorize
 from .preconditioner import BlockLU, RowUpdatedLU, active_components, apply_blocks
-from .linalg import available_backends, cholmod_analysis, factorize
 from .newton import Linearization
 from .solver import SolverStats, dof_map, roundoff_noise
 from .state import Committed
 
 __all__ = ["CondensedSolver"]
-
-
-def _schur_cholmod(K, cidx, stats, lead):
-    """Factor ``K`` with the DOFs ``cidx`` ordered last; return (solve, S_cl).
-
-    ``S_cl = (K⁻¹)[cidx][:, cidx[:lead]]`` (dense, len(cidx) × lead) is obtained from the
-    trailing block of the Cholesky factor (see the module notes, "Memory").
-    """
-    from sksparse.cholmod import cholesky
-
-    n = K.shape[0]
-    nc = cidx.size
-    mask = np.ones(n, dtype=bool)
-    mask[cidx] = False
-    inner = np.flatnonzero(mask)
-    K = sp.csr_matrix(K)
-    t0 = time.perf_counter()
-    K_ii = K[inner][:, inner].tocsc()
-    p_ii = cholmod_analysis(K_ii).P()
-    perm = np.concatenate([inner[p_ii], cidx])
-    Kp = K[perm][:, perm].tocsc()
-    factor = cholesky(Kp, mode="supernodal", ordering_method="natural")
-    stats.time_factor += time.perf_counter() - t0
-    stats.factorizations += 1
-    if not np.array_equal(factor.P(), np.arange(n)):
-        raise NumericalError("cholmod permuted a matrix factorised with the natural ordering")
-    t0 = time.perf_counter()
-    L = factor.L().tocsc()
-    stats.nnz_factor = int(L.nnz)
-    # trailing columns of a lower-triangular L hold only trailing rows
-    tail = L[:, n - nc:]
-    del L
-    L_cc = sp.csc_matrix((tail.data, tail.indices - (n - nc), tail.indptr),
-                         shape=(nc, nc)).toarray()
-    del tail
-    S_cc = _leading_inverse_columns(L_cc, lead)
-    del L_cc
-    stats.time_setup += time.perf_counter() - t0
-    inv = np.empty(n, dtype=np.int64)
-    inv[perm] = np.arange(n)
-
-    def solve(b):
-        b = np.asarray(b, dtype=float)
-        return np.asarray(factor(b[perm]), dtype=float).reshape(b.shape)[inv]
-
-    return solve, S_cc
-
-
-def _leading_inverse_columns(L, lead):
-    """The first ``lead`` columns of ``(L Lᵀ)⁻¹`` (n × lead) from a dense lower Cholesky
-    factor ``L`` (n × n); all of it, in place, when ``lead == n``.
-
-    Notes
-    -----
-    LAPACK ``potri`` on ``L``'s own memory (a C-order ``L`` is passed as the upper factor
-    ``U = Lᵀ`` in Fortran order: no copy either way) gives the lower triangle of
-    ``S = (L Lᵀ)⁻¹``; the lower triangle holds
-    every entry of the leading columns (``S[i, j]`` for ``i ≥ j``, and ``S[i, j] = S[j, i]``
-    for ``i < j < lead``), so they are copied out (``n lead``).  Memory: ``n² + n lead``;
-    flops those of ``potri``, ``2 n³ / 3``.
-    """
-    n = L.shape[0]
-    if lead >= n:
-        return _spd_inverse_from_cholesky(L)
-    if L.flags.f_contiguous:                       # scipy's toarray of a CSC matrix
-        low = _potri_lower(L)
-    else:
-        inv, info = sla.lapack.dpotri(L.T, lower=0, overwrite_c=1)
-        if info != 0:
-            raise NumericalError(f"potri failed on the Schur complement (info {info})")
-        low = inv.T                                # C-order lower triangle
-    X = np.array(low[:, :lead], order="F")
-    del low, L
-    _symmetrize_leading_block(X, lead)
-    return X
-
-
-def _symmetrize_leading_block(X, lead, block=512):
-    """Copy the lower triangle of ``X[:lead, :lead]`` onto its upper one, block by block (no
-    temporary of the block's size)."""
-    for j in range(0, lead, block):
-        e = min(j + block, lead)
-        d = X[j:e, j:e]
-        d[...] = np.tril(d) + np.tril(d, -1).T
-        X[j:e, e:lead] = X[e:lead, j:e].T
-
-
-def _potri_lower(L):
-    """Lower triangle of ``(L Lᵀ)⁻¹`` in ``L``'s memory (Fortran order), LAPACK ``potri``."""
-    L = np.asfortranarray(L)
-    inv, info = sla.lapack.dpotri(L, lower=1, overwrite_c=1)
-    if info != 0:
-        raise NumericalError(f"potri failed on the Schur complement (info {info})")
-    return inv
-
-
-def _spd_inverse_from_cholesky(L, block=512):
-    """``(L Lᵀ)⁻¹`` from a dense lower Cholesky factor, in place (LAPACK potri on ``L``'s own
-    memory, then the upper triangle copied from the lower one block by block: no temporary
-    of the matrix's size)."""
-    if L.shape[0] == 0:
-        return np.zeros((0, 0))
-    inv = _potri_lower(L)
-    n = inv.shape[0]
-    for j in range(0, n, block):                 # column block j: rows below it are valid
-        e = min(j + block, n)
-        d = inv[j:e, j:e]
-        d[...] = np.tril(d) + np.tril(d, -1).T
-        inv[j:e, e:] = inv[e:, j:e].T
-    return inv
 
 
 #: Memory: the columns of ``S`` computed at set-up are those of the candidates within
@@ -274,18 +163,14 @@ class CondensedSolver:
             backend = available_backends()[0]
         self.stats.backend = backend
         self._b = self.stats.s_columns = self._initial_lead(cs)   # candidates with columns
-        lead = int(np.searchsorted(self._cpos, 3 * self._b))   # their DOF columns
+        shape = (3 * cs.n, 3 * self._b)
+        self._grow = None                               # columns from the factor's tail
         if backend == "cholmod":
-            self._solve, S_cl = _schur_cholmod(K, self._cidx, self.stats, lead)
+            self._solve, self._S, self._grow = cholmod_compliance(K, self._cidx, self._cpos,
+                                                                  shape, self.stats)
         else:
-            self._solve, S_cl = self._schur_by_solves(K, backend, block, lead)
+            self._solve, self._S = self._schur_by_solves(K, backend, block, shape)
         c3 = 3 * cs.n
-        if self._cpos.size == c3 and lead == c3:  # every component is a DOF, all of S
-            self._S = S_cl.T if S_cl.flags.f_contiguous else S_cl  # symmetric: C order
-        else:
-            self._S = np.zeros((c3, 3 * self._b))
-            self._put_columns(S_cl, 0)
-        del S_cl
         self.w = self.solve(np.asarray(lift, dtype=float))   # unit-press field, (nf,)
         self.g = np.zeros(c3)
         self.g[self._cpos] = self.w[self._cidx]
@@ -319,9 +204,10 @@ class CondensedSolver:
         return self._b
 
     def _ensure(self, n):
-        """Grow ``S`` so that it holds the first ``n`` component columns: back-solves of the
-        factorisation, ``LEAD_CHUNK`` candidates at a time on a fixed grid (so that a column's
-        value never depends on when it was computed)."""
+        """Grow ``S`` so that it holds the first ``n`` component columns: dense solves with the
+        factor's trailing block (:mod:`meso_macro.fem.compliance`; back-solves of the
+        factorisation without it), ``LEAD_CHUNK`` candidates at a time on a fixed grid (so
+        that a column's value never depends on when it was computed)."""
         need = -(-int(n) // 3)
         if need <= self._b:
             return
@@ -332,30 +218,24 @@ class CondensedSolver:
         del old
         for start in range(self._b, stop, LEAD_CHUNK):
             j0, j1 = np.searchsorted(self._cpos, [3 * start, 3 * min(start + LEAD_CHUNK, stop)])
-            rhs = np.zeros((self.nf, j1 - j0))
-            rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
-            self._put_columns(self.solve(rhs)[self._cidx], j0)
+            if self._grow is not None:                   # from the factor's trailing block
+                X = self._grow(j0, j1)
+            else:
+                rhs = np.zeros((self.nf, j1 - j0))
+                rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
+                X = self.solve(rhs)[self._cidx]
+            self._put_columns(X, j0)
             self.stats.grown_columns += int(j1 - j0)
         self._b = self.stats.s_columns = stop
 
-    def _schur_by_solves(self, K, backend, block, lead):
+    def _schur_by_solves(self, K, backend, block, shape):
         t0 = time.perf_counter()
         fac = factorize(sp.csc_matrix(K), backend=backend)
         self.stats.time_factor += time.perf_counter() - t0
         self.stats.factorizations += 1
         self.stats.nnz_factor = int(fac.nnz_factor or 0)
-        nc = self._cidx.size
-        S_cc = np.empty((nc, lead))
-        for j in range(0, lead, block):
-            cols = self._cidx[j:min(j + block, lead)]
-            B = np.zeros((self.nf, cols.size))
-            B[cols, np.arange(cols.size)] = 1.0
-            t0 = time.perf_counter()
-            S_cc[:, j:j + block] = fac.solve(B)[self._cidx]
-            self.stats.time_solve += time.perf_counter() - t0
-            self.stats.solves += cols.size
-        S_cc[:lead] = 0.5 * (S_cc[:lead] + S_cc[:lead].T)
-        return fac.solve, S_cc
+        return fac.solve, compliance_by_solves(fac, self._cidx, self._cpos, shape, self.stats,
+                                               block)
 
     def solve(self, b):
         """``K⁻¹ b`` for b of shape (nf,) or (nf, k), counted in ``stats``."""
