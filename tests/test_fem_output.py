@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from meso_macro.fem.mesh import box_mesh
-from meso_macro.fem.output import write_xdmf
+from meso_macro.fem.output import OnNodes, write_xdmf
 
 
 @pytest.fixture
@@ -76,3 +76,45 @@ def test_an_mmc_artifact_with_the_same_stem_is_never_overwritten(tmp_path, field
     with h5py.File(tmp_path / "fem.h5", "r") as f:
         assert f.attrs["schema"] == "mmc.fem/1"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fem.h5"]
+
+
+def test_fields_on_a_few_nodes_and_an_h5py_source_read_back_exactly_with_zeros_elsewhere(
+        tmp_path, fields):
+    """An OnNodes field is its values on its nodes and exactly 0 on every other node, at
+    every step, in the XDMF (meshio's reader) and the VTU; a field given as an h5py dataset
+    (read step by step) round-trips bit for bit."""
+    import h5py
+
+    mesh, times, data = fields
+    idx = np.array([0, 3, 5])
+    fc = np.random.default_rng(1).standard_normal((3, idx.size, 2))
+    with h5py.File(tmp_path / "src.h5", "w") as f:
+        f["u"] = data["displacement"]
+    with h5py.File(tmp_path / "src.h5", "r") as f:
+        paths = write_xdmf(tmp_path / "a.xdmf", mesh.nodes, mesh.cells, times,
+                           {"displacement": f["u"], "fc": OnNodes(idx, fc)})
+    full = np.zeros((3, mesh.n_nodes, 2))
+    full[:, idx] = fc
+    with meshio.xdmf.TimeSeriesReader(paths[0]) as reader:
+        reader.read_points_cells()
+        for k in range(3):
+            t, pd, _ = reader.read_data(k)
+            assert t == times[k]
+            assert pd["displacement"].dtype == np.float64
+            assert np.array_equal(pd["displacement"], data["displacement"][k])
+            assert np.array_equal(pd["fc"], full[k])
+    m = meshio.read(paths[2])
+    assert np.array_equal(m.points, mesh.nodes)
+    assert np.array_equal(m.point_data["fc"], full[-1])
+    assert np.array_equal(m.point_data["displacement"], data["displacement"][-1])
+
+
+def test_point_data_names_that_would_break_the_paths_are_refused(tmp_path, fields):
+    """Names become HDF5 paths and XML attributes: '/', ':' or quotes are refused, nothing is
+    written."""
+    mesh, times, data = fields
+    for bad in ("a/b", "c:d", 'e"f', ""):
+        with pytest.raises(ValueError, match="point data name"):
+            write_xdmf(tmp_path / "a.xdmf", mesh.nodes, mesh.cells, times,
+                       {bad: data["fn"]})
+    assert list(tmp_path.iterdir()) == []

@@ -108,6 +108,32 @@ def test_xdmf_time_series_is_written_beside_the_artifact_and_reads_back(artifact
     np.testing.assert_allclose(pd["displacement"], U[-1])
 
 
+def test_every_xdmf_step_holds_the_artifact_fields_bit_for_bit(artifact):
+    """Each step of fem_fields.xdmf (meshio's reader) is the artifact's float64 displacement
+    of that stored step and its fn, ft (x, y, 0), R on the candidates, 0 on the other nodes;
+    the step times are the artifact's."""
+    import meshio
+
+    with h5py.File(artifact) as f:
+        steps, U = f["displacement_steps"][()], f["displacement"][()]
+        cn, n = f["mesh/contact_nodes"][()], f["mesh/nodes"].shape[0]
+        times = f["time"][()][steps]
+        contact = {k: f[f"contact/{k}"][()][steps] for k in ("fn", "ft", "R")}
+    off = np.setdiff1d(np.arange(n), cn)
+    with meshio.xdmf.TimeSeriesReader(artifact.with_name("fem_fields.xdmf")) as reader:
+        reader.read_points_cells()
+        assert reader.num_steps == steps.size
+        for k in range(steps.size):
+            t, pd, _ = reader.read_data(k)
+            assert t == times[k]
+            assert np.array_equal(pd["displacement"], U[k])
+            assert np.array_equal(pd["fn"][cn], contact["fn"][k])
+            assert np.array_equal(pd["R"][cn], contact["R"][k])
+            assert np.array_equal(pd["ft"][cn, :2], contact["ft"][k])
+            assert not pd["ft"][:, 2].any()
+            assert not (pd["fn"][off].any() or pd["R"][off].any() or pd["ft"][off].any())
+
+
 def test_half_and_full_model_give_the_same_whole_body_force(tmp_path, artifact):
     """The full hemisphere (another mesh) reports the half model's forces within 3 % (after
     0.05 mm of sliding)."""

@@ -354,17 +354,23 @@ def finalize(out_path, cfg):
     """Remove the run's checkpoint; write ``<stem>_fields.xdmf`` (+ ``.h5``, ``.vtu``) next to
     the artifact.
 
-    Point data per stored step: ``displacement`` (mm), and on the candidates (zero elsewhere)
-    ``fn`` (MPa), ``ft`` (MPa, 3 components, z = 0) and ``R``.
+    Point data per stored step (float64, the artifact's values): ``displacement`` (mm), and on
+    the candidates (zero elsewhere) ``fn`` (MPa), ``ft`` (MPa, 3 components, z = 0) and ``R``.
 
     Returns
     -------
     list of Path
         The written files (empty when ``fem.xdmf`` is false or no field was stored).
+
+    Notes
+    -----
+    The displacement is streamed from the artifact one stored step (one chunk) at a time; the
+    contact fields are :class:`~meso_macro.fem.output.OnNodes` (only the HDF5 chunks holding
+    candidates are written).
     """
     import h5py
 
-    from ..fem.output import write_xdmf
+    from ..fem.output import OnNodes, write_xdmf
 
     from ..fem.checkpoint import checkpoint_path
 
@@ -373,22 +379,16 @@ def finalize(out_path, cfg):
     if not fem["xdmf"] or fem["field_every"] <= 0:
         return []
     out_path = Path(out_path)
+    target = out_path.with_name(out_path.stem + "_fields.xdmf")
     with h5py.File(out_path, "r") as f:
         if "displacement" not in f:
             return []
         steps = f["displacement_steps"][()]
-        nodes, cells = f["mesh/nodes"][()], f["mesh/cells"][()]
         cn = f["mesh/contact_nodes"][()]
-        disp = f["displacement"][()]
-        times = f["time"][()][steps]
-        fn_c, ft_c, R_c = (f[k][()][steps] for k in ("contact/fn", "contact/ft", "contact/R"))
-    n = nodes.shape[0]
-    fn = np.zeros((steps.size, n))
-    ft = np.zeros((steps.size, n, 3))
-    R = np.zeros((steps.size, n))
-    fn[:, cn] = fn_c
-    ft[:, cn, :2] = ft_c
-    R[:, cn] = R_c
-    target = out_path.with_name(out_path.stem + "_fields.xdmf")
-    return write_xdmf(target, nodes, cells, times, {"displacement": disp, "fn": fn, "ft": ft,
-                                                    "R": R})
+        fn, ft_c, R = (f[k][()][steps] for k in ("contact/fn", "contact/ft", "contact/R"))
+        ft = np.zeros(ft_c.shape[:2] + (3,))
+        ft[:, :, :2] = ft_c
+        return write_xdmf(target, f["mesh/nodes"][()], f["mesh/cells"][()],
+                          f["time"][()][steps],
+                          {"displacement": f["displacement"], "fn": OnNodes(cn, fn),
+                           "ft": OnNodes(cn, ft), "R": OnNodes(cn, R)})
