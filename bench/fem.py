@@ -36,6 +36,9 @@ exactly those steps.  Columns: nodes, free DOFs, candidates, most candidates in 
 Newton iterations, sparse factorisations, whole-process wall time, set-up (mesh + stiffness +
 solver), stepping, displacement fields, publishing + XDMF, stepping time per Newton iteration,
 peak RSS, candidates whose compliance columns are stored at the end (``Scols``, of ``cand``).
+Below each scene, the output's share (issue 15, item 2): the fields (back-solves and
+``fem.h5`` writes), the publishing (``xdmf`` minus the timed ``finalize``) and the XDMF side
+files, against the stage's wall time with its side files.
 """
 
 from __future__ import annotations
@@ -102,6 +105,7 @@ def _child(scene, mode, slide, out_json, keep=None):
     copy the artifact to ``keep/<scene>-<mode>.h5`` when ``keep`` is given."""
     from meso_macro.runner import run_stage
 
+    output = _time_output()
     data = json.loads(json.dumps(SCENES[scene]))
     data["fem"]["solver_mode"] = mode
     if slide is not None:
@@ -114,6 +118,8 @@ def _child(scene, mode, slide, out_json, keep=None):
         summary = run_stage("fem", cfg_path, out, quiet=True, upstream=upstream)
         wall = time.perf_counter() - t0
         m = _metrics(out, wall, summary)
+        m["xdmf_s"], m["xdmf_cpu_s"] = output["finalize"]
+        m["write_fields_s"], m["write_fields_cpu_s"] = output["_write_fields"]
         if keep:
             import shutil
 
@@ -121,6 +127,34 @@ def _child(scene, mode, slide, out_json, keep=None):
             shutil.copy(out, Path(keep) / f"{scene}-{mode}.h5")
     m["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     Path(out_json).write_text(json.dumps(m))
+
+
+def _time_output():
+    """Wrap the fem stage's ``_write_fields`` (back-solves + ``fem.h5`` writes) and
+    ``finalize`` (the XDMF side files) to time them; returns ``{name: [wall s, CPU s]}``
+    filled as they run (CPU: the process's, all threads; less sensitive to a loaded
+    machine than wall time)."""
+    import meso_macro.stages.fem as stage
+
+    spent = {}
+
+    def timed(name):
+        inner = getattr(stage, name)
+        spent[name] = [0.0, 0.0]
+
+        def wrapper(*args, **kwargs):
+            t0, c0 = time.perf_counter(), time.process_time()
+            try:
+                return inner(*args, **kwargs)
+            finally:
+                spent[name][0] += time.perf_counter() - t0
+                spent[name][1] += time.process_time() - c0
+
+        setattr(stage, name, wrapper)
+
+    timed("_write_fields")
+    timed("finalize")
+    return spent
 
 
 def _metrics(out, wall, summary):
@@ -225,6 +259,16 @@ def _table(results, variants):
                          f"{t['fields']:6.2f} {m['finalize_s']:5.2f} "
                          f"{m['time_per_iteration_s']:7.4f} {m['peak_rss_mb']:7.0f} "
                          f"{m.get('s_columns', m['candidates']):5d}")
+        for v in variants:
+            m = r.get(v)
+            if m is not None and "xdmf_s" in m:
+                out = m["timings"]["fields"] + m["finalize_s"]
+                lines.append(f"{'':7} {v} output: fields {m['timings']['fields']:.3f} s, "
+                             f"publish {m['finalize_s'] - m['xdmf_s']:.3f} s, XDMF "
+                             f"{m['xdmf_s']:.3f} s: {out:.3f} s = "
+                             f"{100 * out / m['wall_s']:.1f} % of the stage with its side "
+                             f"files; CPU: displacement fields {m['write_fields_cpu_s']:.3f} s,"
+                             f" XDMF {m['xdmf_cpu_s']:.3f} s")
         c = r.get("comparison")
         if c:
             lines.append(f"{'':7} condensed over refactor on the {c['steps_compared']} steps "

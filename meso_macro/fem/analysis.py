@@ -4,8 +4,9 @@ r"""Model assembly of the hemisphere-on-plate scene (spec §4) and its displacem
     Mesh → B-bar stiffness → Dirichlet conditions (top face ``u = (0, 0, −press)``,
     ``u_y = 0`` on the symmetry plane of the half model) → contact candidates → the solver
     (:func:`make_solver`: factorise once and condense, or refactorise).
-:func:`field_steps`, :func:`displacement_fields`
-    Which steps store a displacement field, and those fields from the converged unknowns.
+:func:`field_steps`, :func:`field_blocks`, :func:`displacement_fields`
+    Which steps store a displacement field, how many are back-solved together, and those
+    fields from the converged unknowns.
 
 The load stepping is :mod:`meso_macro.fem.stepping` (:class:`Schedule` and :func:`run` are
 re-exported here), its data :mod:`meso_macro.fem.state`.
@@ -31,7 +32,7 @@ from .state import History
 from .stepping import FORCE_FLOOR, Schedule, run
 
 __all__ = ["Model", "Schedule", "History", "build_model", "make_solver", "SOLVER_MODES", "run",
-           "field_steps", "displacement_fields", "FORCE_FLOOR"]
+           "field_steps", "field_blocks", "displacement_fields", "FORCE_FLOOR"]
 
 #: The solvers by ``fem.solver_mode`` (:mod:`meso_macro.fem.solver`): the condensed one with
 #: GMRES corrections (default) or a dense LU at every iteration, and the refactorising one.
@@ -138,7 +139,21 @@ def field_steps(n_steps, every):
     return np.unique(np.r_[np.arange(0, n_steps, max(1, int(every))), n_steps - 1])
 
 
-def displacement_fields(model: Model, hist: dict, every=1, block=32):
+#: Right-hand sides of one block back-solve of the displacement fields: as many steps as fit
+#: in this many bytes (nf float64 each; the whole paper history, 111 steps of 37 614 DOFs, is
+#: one block).  The transient memory of a block is about four times this.
+FIELD_BLOCK_BYTES = 32 << 20
+
+
+def field_blocks(n_steps, nf):
+    """Steps per block back-solve: the fewest blocks whose (nf, block) float64 right-hand
+    side fits in :data:`FIELD_BLOCK_BYTES`, split evenly (at least 1)."""
+    most = max(1, FIELD_BLOCK_BYTES // (8 * max(int(nf), 1)))
+    n_blocks = max(1, -(-int(n_steps) // most))
+    return max(1, -(-int(n_steps) // n_blocks))
+
+
+def displacement_fields(model: Model, hist: dict, every=1, block=None):
     """Nodal displacement fields of the recorded steps, in blocks.
 
     Parameters
@@ -149,7 +164,7 @@ def displacement_fields(model: Model, hist: dict, every=1, block=32):
     every : int, optional
         Keep every ``every``-th step (:func:`field_steps`).
     block : int, optional
-        Steps per block back-solve.
+        Steps per block back-solve; default :func:`field_blocks`.
 
     Yields
     ------
@@ -161,15 +176,18 @@ def displacement_fields(model: Model, hist: dict, every=1, block=32):
     Notes
     -----
     Condensed solver: ``u_f = press w + K⁻¹ Pᵀ f`` with one block back-solve per ``block``
-    steps; refactorising solver: the stored ``u_f``.
+    steps; refactorising solver: the stored ``u_f``.  The solver's rows (its own DOF order,
+    :meth:`~meso_macro.fem.solver.Solver.fields`) are scattered straight into ``u``.
     """
     steps = field_steps(hist["time"].size, every)
     xs, press = hist["x"][steps], hist["press"][steps]
     n = model.mesh.n_nodes
     fixed, values = model.lift_dofs
-    for start, u_f in model.solver.fields(press, xs, block=block):
+    if block is None:
+        block = field_blocks(steps.size, model.free.size)
+    for start, rows, u_f in model.solver.fields(press, xs, block=block):
         k = u_f.shape[1]
         u = np.zeros((k, 3 * n))
-        u[:, model.free] = u_f.T
+        u[:, model.free[rows]] = u_f.T
         u[:, fixed] = press[start:start + k, None] * values[None, :]
         yield steps[start:start + k], u.reshape(k, n, 3)

@@ -74,7 +74,8 @@ __all__ = ["CondensedSolver"]
 
 
 def _schur_cholmod(K, cidx, stats, lead):
-    """Factor ``K`` with the DOFs ``cidx`` ordered last; return (solve, S_cl).
+    """Factor ``K`` with the DOFs ``cidx`` ordered last; return (solve, S_cl), ``solve`` a
+    :class:`_PermutedFactor`.
 
     ``S_cl = (K⁻¹)[cidx][:, cidx[:lead]]`` (dense, len(cidx) × lead) is obtained from the
     trailing block of the Cholesky factor (see the module notes, "Memory").
@@ -109,14 +110,35 @@ def _schur_cholmod(K, cidx, stats, lead):
     S_cc = _leading_inverse_columns(L_cc, lead)
     del L_cc
     stats.time_setup += time.perf_counter() - t0
-    inv = np.empty(n, dtype=np.int64)
-    inv[perm] = np.arange(n)
+    return _PermutedFactor(factor, perm), S_cc
 
-    def solve(b):
+
+class _PermutedFactor:
+    """``K⁻¹`` through the CHOLMOD factor of ``K[perm][:, perm]`` (the candidates' DOFs
+    last, :func:`_schur_cholmod`).
+
+    Calling it solves ``K x = b`` for ``b`` (n,) or (n, k) in the free-DOF order;
+    :meth:`solve_last` takes a right-hand side that lives on the last DOFs of the factor's
+    order (the candidates) and answers in that order, without either permutation.
+    """
+
+    def __init__(self, factor, perm):
+        self.factor = factor
+        self.perm = np.asarray(perm, dtype=np.int64)
+        self.inv = np.empty_like(self.perm)
+        self.inv[self.perm] = np.arange(self.perm.size)
+
+    def __call__(self, b):
         b = np.asarray(b, dtype=float)
-        return np.asarray(factor(b[perm]), dtype=float).reshape(b.shape)[inv]
+        return np.asarray(self.factor(b[self.perm]), dtype=float).reshape(b.shape)[self.inv]
 
-    return solve, S_cc
+    def solve_last(self, y):
+        """``x = (K[perm][:, perm])⁻¹ [0; y]`` for ``y`` (m, k) on the last ``m`` DOFs of the
+        factor's order; ``x`` (n, k) in the factor's order (free DOF ``perm[i]`` is row i)."""
+        n, m = self.perm.size, y.shape[0]
+        b = np.zeros((n, y.shape[1]), order="F")
+        b[n - m:] = y
+        return np.asarray(self.factor(b), dtype=float)
 
 
 def _leading_inverse_columns(L, lead):
@@ -525,13 +547,36 @@ class CondensedSolver:
         ------
         start : int
             First step of the block.
+        rows : ndarray of int, shape (nf,)
+            The free DOF (index into the free DOFs) of each row of ``u_f``.
         u_f : ndarray, shape (nf, k)
-            ``press w + K⁻¹ Pᵀ f`` of the block's ``k`` steps.
+            ``press w + K⁻¹ Pᵀ f`` of the block's ``k`` steps, row ``i`` for free DOF
+            ``rows[i]``.
+
+        Notes
+        -----
+        With CHOLMOD the rows are in the factor's order (``rows = perm``, the candidates'
+        DOFs last): the right-hand side ``Pᵀ f`` is the block's loads on the last rows and
+        the solution is not permuted back (:meth:`_PermutedFactor.solve_last`), so a block
+        costs the back-solve and the ``press w`` update only.  Otherwise ``rows`` is the
+        identity.
         """
         press = np.asarray(press, dtype=float)
         xs = np.asarray(xs, dtype=float)
+        fac = self._solve if isinstance(self._solve, _PermutedFactor) else None
+        rows = np.arange(self.nf) if fac is None else fac.perm
+        w = self.w[rows]
         for start in range(0, press.size, block):
-            fb = xs[start:start + block]
-            B = np.zeros((self.nf, fb.shape[0]))
-            B[self._cidx] = fb[:, self._cpos].T
-            yield start, self.solve(B) + self.w[:, None] * press[None, start:start + block]
+            fb = xs[start:start + block, self._cpos].T          # (nc, k)
+            if fac is None:
+                B = np.zeros((self.nf, fb.shape[1]))
+                B[self._cidx] = fb
+                u_f = self.solve(B)
+            else:
+                t0 = time.perf_counter()
+                u_f = fac.solve_last(fb)
+                self.stats.time_solve += time.perf_counter() - t0
+                self.stats.solves += fb.shape[1]
+            for j, p in enumerate(press[start:start + block]):
+                u_f[:, j] += p * w
+            yield start, rows, u_f

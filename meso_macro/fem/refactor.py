@@ -162,7 +162,10 @@ class RefactorSolver:
         return evaluate
 
     def fields(self, press, xs, block=32):
-        """Free-DOF displacements of the steps (the unknowns themselves), in blocks."""
+        """Free-DOF displacements of the steps (the unknowns themselves), in blocks:
+        ``(start, rows, u_f)`` with ``rows`` the identity (see
+        :meth:`meso_macro.fem.solver.Solver.fields`)."""
         xs = np.asarray(xs, dtype=float)
+        rows = np.arange(xs.shape[1])
         for start in range(0, xs.shape[0], block):
-            yield start, xs[start:start + block].T
+            yield start, rows, xs[start:start + block].T

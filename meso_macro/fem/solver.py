@@ -57,7 +57,9 @@ class Solver(Protocol):
         """``evaluate(x) -> Linearization`` of eq. (1) at one step."""
 
     def fields(self, press, xs, block=32) -> Iterator:
-        """``(start, u_f (nf, k))`` free-DOF displacements of converged steps, in blocks."""
+        """``(start, rows (nf,), u_f (nf, k))``: free-DOF displacements of converged steps, in
+        blocks; row ``i`` of ``u_f`` is free DOF ``rows[i]`` (the solver's own order: no
+        permutation is paid to return the free-DOF order)."""
 
     def memo(self):
         """The solver's reusable state after a committed step (stored in checkpoints so that
