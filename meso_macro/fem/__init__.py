@@ -35,7 +35,7 @@ _EXPORTS = {
     "Checkpointer": "checkpoint",
     "Model": "analysis", "build_model": "analysis", "make_solver": "analysis",
     "displacement_fields": "analysis", "field_steps": "analysis",
-    "write_xdmf": "output",
+    "write_xdmf": "output", "OnNodes": "output",
     "thread_count": "threads", "limit_threads": "threads",
 }
 

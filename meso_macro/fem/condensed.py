@@ -118,8 +118,8 @@ class _PermutedFactor:
     last, :func:`_schur_cholmod`).
 
     Calling it solves ``K x = b`` for ``b`` (n,) or (n, k) in the free-DOF order;
-    :meth:`solve_last` takes a right-hand side that lives on the last DOFs of the factor's
-    order (the candidates) and answers in that order, without either permutation.
+    :meth:`solve_on` takes a right-hand side that lives on a few DOFs (the candidates') and
+    answers in the factor's order, without permuting the (n, k) arrays either way.
     """
 
     def __init__(self, factor, perm):
@@ -132,12 +132,12 @@ class _PermutedFactor:
         b = np.asarray(b, dtype=float)
         return np.asarray(self.factor(b[self.perm]), dtype=float).reshape(b.shape)[self.inv]
 
-    def solve_last(self, y):
-        """``x = (K[perm][:, perm])⁻¹ [0; y]`` for ``y`` (m, k) on the last ``m`` DOFs of the
-        factor's order; ``x`` (n, k) in the factor's order (free DOF ``perm[i]`` is row i)."""
-        n, m = self.perm.size, y.shape[0]
-        b = np.zeros((n, y.shape[1]), order="F")
-        b[n - m:] = y
+    def solve_on(self, dofs, y):
+        """``K⁻¹ b`` for ``b`` (n, k) zero but on the free DOFs ``dofs`` (m,), where it is
+        ``y`` (m, k); the answer (n, k) in the factor's order (row ``i`` is free DOF
+        ``perm[i]``)."""
+        b = np.zeros((self.perm.size, y.shape[1]), order="F")
+        b[self.inv[dofs]] = y
         return np.asarray(self.factor(b), dtype=float)
 
 
@@ -555,11 +555,10 @@ class CondensedSolver:
 
         Notes
         -----
-        With CHOLMOD the rows are in the factor's order (``rows = perm``, the candidates'
-        DOFs last): the right-hand side ``Pᵀ f`` is the block's loads on the last rows and
-        the solution is not permuted back (:meth:`_PermutedFactor.solve_last`), so a block
-        costs the back-solve and the ``press w`` update only.  Otherwise ``rows`` is the
-        identity.
+        With CHOLMOD the rows are in the factor's order (``rows = perm``): the right-hand
+        side ``Pᵀ f`` is put straight into that order and the solution is not permuted back
+        (:meth:`_PermutedFactor.solve_on`), so a block costs the back-solve and the
+        ``press w`` update only.  Otherwise ``rows`` is the identity.
         """
         press = np.asarray(press, dtype=float)
         xs = np.asarray(xs, dtype=float)
@@ -574,7 +573,7 @@ class CondensedSolver:
                 u_f = self.solve(B)
             else:
                 t0 = time.perf_counter()
-                u_f = fac.solve_last(fb)
+                u_f = fac.solve_on(self._cidx, fb)
                 self.stats.time_solve += time.perf_counter() - t0
                 self.stats.solves += fb.shape[1]
             for j, p in enumerate(press[start:start + block]):
