@@ -364,9 +364,9 @@ def finalize(out_path, cfg):
 
     Notes
     -----
-    The displacement is streamed from the artifact one stored step (one chunk) at a time; the
-    contact fields are :class:`~meso_macro.fem.output.OnNodes` (only the HDF5 chunks holding
-    candidates are written).
+    The displacement is streamed from the artifact one stored step (one chunk) at a time and
+    the contact fields are :class:`~meso_macro.fem.output.OnNodes`, expanded to all nodes one
+    step at a time: no (k, n, ...) array is built (it was 93 MB on the paper scene).
     """
     import h5py
 
