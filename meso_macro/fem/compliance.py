@@ -56,7 +56,7 @@ import scipy.sparse as sp
 from ..errors import NumericalError
 from .linalg import cholmod_analysis, last_supernode, trailing_factor_block
 
-__all__ = ["cholmod_compliance", "compliance_by_solves", "expand_in_place",
+__all__ = ["PermutedFactor", "cholmod_compliance", "compliance_by_solves", "expand_in_place",
            "leading_columns_from_factor"]
 
 
@@ -138,18 +138,39 @@ def cholmod_compliance(K, cidx, cpos, shape, stats):
     del T
     expand_in_place(S, cpos, lead)
     stats.time_setup += time.perf_counter() - t0
-    n = K.shape[0]
-    inv = np.empty(n, dtype=np.int64)
-    inv[perm] = np.arange(n)
-
-    def solve(b):
-        b = np.asarray(b, dtype=float)
-        return np.asarray(factor(b[perm]), dtype=float).reshape(b.shape)[inv]
-
+    solve = PermutedFactor(factor, perm)
     F = last_supernode(factor)
     grow = None if F is None or F.shape[0] < nc else _columns_by_trailing_solves(factor, F,
                                                                                  nc, lead)
     return solve, S, grow
+
+
+class PermutedFactor:
+    """``K⁻¹`` through the CHOLMOD factor of ``K[perm][:, perm]`` (the candidates' DOFs
+    last, :func:`cholmod_compliance`).
+
+    Calling it solves ``K x = b`` for ``b`` (n,) or (n, k) in the free-DOF order;
+    :meth:`solve_on` takes a right-hand side that lives on a few DOFs (the candidates') and
+    answers in the factor's order, without permuting the (n, k) arrays either way.
+    """
+
+    def __init__(self, factor, perm):
+        self.factor = factor
+        self.perm = np.asarray(perm, dtype=np.int64)
+        self.inv = np.empty_like(self.perm)
+        self.inv[self.perm] = np.arange(self.perm.size)
+
+    def __call__(self, b):
+        b = np.asarray(b, dtype=float)
+        return np.asarray(self.factor(b[self.perm]), dtype=float).reshape(b.shape)[self.inv]
+
+    def solve_on(self, dofs, y):
+        """``K⁻¹ b`` for ``b`` (n, k) zero but on the free DOFs ``dofs`` (m,), where it is
+        ``y`` (m, k); the answer (n, k) in the factor's order (row ``i`` is free DOF
+        ``perm[i]``)."""
+        b = np.zeros((self.perm.size, y.shape[1]), order="F")
+        b[self.inv[dofs]] = y
+        return np.asarray(self.factor(b), dtype=float)
 
 
 def _columns_by_trailing_solves(factor, F, nc, lead):

@@ -75,7 +75,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import contact as _contact
-from .compliance import cholmod_compliance, compliance_by_solves
+from .compliance import PermutedFactor, cholmod_compliance, compliance_by_solves
 from .krylov import gmres
 from .linalg import available_backends, factorize
 from .preconditioner import BlockLU, RowUpdatedLU, active_components, apply_blocks
@@ -424,13 +424,35 @@ class CondensedSolver:
         ------
         start : int
             First step of the block.
+        rows : ndarray of int, shape (nf,)
+            The free DOF (index into the free DOFs) of each row of ``u_f``.
         u_f : ndarray, shape (nf, k)
-            ``press w + K⁻¹ Pᵀ f`` of the block's ``k`` steps.
+            ``press w + K⁻¹ Pᵀ f`` of the block's ``k`` steps, row ``i`` for free DOF
+            ``rows[i]``.
+
+        Notes
+        -----
+        With CHOLMOD the rows are in the factor's order (``rows = perm``): the right-hand
+        side ``Pᵀ f`` is put straight into that order and the solution is not permuted back
+        (:meth:`~meso_macro.fem.compliance.PermutedFactor.solve_on`), so a block costs the back-solve and the
+        ``press w`` update only.  Otherwise ``rows`` is the identity.
         """
         press = np.asarray(press, dtype=float)
         xs = np.asarray(xs, dtype=float)
+        fac = self._solve if isinstance(self._solve, PermutedFactor) else None
+        rows = np.arange(self.nf) if fac is None else fac.perm
+        w = self.w[rows]
         for start in range(0, press.size, block):
-            fb = xs[start:start + block]
-            B = np.zeros((self.nf, fb.shape[0]))
-            B[self._cidx] = fb[:, self._cpos].T
-            yield start, self.solve(B) + self.w[:, None] * press[None, start:start + block]
+            fb = xs[start:start + block, self._cpos].T          # (nc, k)
+            if fac is None:
+                B = np.zeros((self.nf, fb.shape[1]))
+                B[self._cidx] = fb
+                u_f = self.solve(B)
+            else:
+                t0 = time.perf_counter()
+                u_f = fac.solve_on(self._cidx, fb)
+                self.stats.time_solve += time.perf_counter() - t0
+                self.stats.solves += fb.shape[1]
+            for j, p in enumerate(press[start:start + block]):
+                u_f[:, j] += p * w
+            yield start, rows, u_f
