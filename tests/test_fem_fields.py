@@ -56,7 +56,9 @@ def test_block_back_solved_fields_equal_a_direct_sparse_solve(mesh, backend):
     """u_f = press w + K⁻¹ Pᵀ f (the CHOLMOD factor's rows in its own order, the candidates
     last; or the identity order of splu) equals the direct solve of
     K_ff u_f = press l + Pᵀ f to 1e-10 of the largest displacement, in blocks of 2 steps and
-    in one block alike; the unloaded step 0 is exactly zero."""
+    in one block alike; the unloaded step 0 is exactly zero.  With CHOLMOD the right-hand
+    sides on the trailing candidate rows skip the forward solve of the interior (one dense
+    triangular solve with the last supernode, then ``Lᵀ x = z``)."""
     model = build_model(mesh, E, NU, 3.0, backend=backend)
     hist = _history(model)
     ref = _direct(mesh, model, hist)
@@ -65,6 +67,8 @@ def test_block_back_solved_fields_equal_a_direct_sparse_solve(mesh, backend):
         assert np.max(np.abs(got - ref)) <= 1e-10 * np.max(np.abs(ref))
         assert not got[0].any()
     assert model.solver.stats.solves >= 2 * hist["time"].size
+    if backend == "cholmod":
+        assert model.solver._solve.half_solves == 2 * hist["time"].size
 
 
 def test_fields_blocks_fit_the_byte_budget_and_are_as_few_as_possible():

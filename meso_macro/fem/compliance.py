@@ -138,8 +138,8 @@ def cholmod_compliance(K, cidx, cpos, shape, stats):
     del T
     expand_in_place(S, cpos, lead)
     stats.time_setup += time.perf_counter() - t0
-    solve = PermutedFactor(factor, perm)
     F = last_supernode(factor)
+    solve = PermutedFactor(factor, perm, F)
     grow = None if F is None or F.shape[0] < nc else _columns_by_trailing_solves(factor, F,
                                                                                  nc, lead)
     return solve, S, grow
@@ -152,13 +152,25 @@ class PermutedFactor:
     Calling it solves ``K x = b`` for ``b`` (n,) or (n, k) in the free-DOF order;
     :meth:`solve_on` takes a right-hand side that lives on a few DOFs (the candidates') and
     answers in the factor's order, without permuting the (n, k) arrays either way.
+
+    Parameters
+    ----------
+    factor : sksparse.cholmod.Factor
+        Supernodal ``L Lᵀ`` of ``K[perm][:, perm]`` (natural ordering).
+    perm : ndarray of int, shape (n,)
+    last : ndarray, shape (ns, ns), or None
+        The factor's last supernode ``L[n-ns:, n-ns:]`` (:func:`~.linalg.last_supernode`),
+        a view valid while ``factor`` lives; with it :meth:`solve_on` skips the forward
+        solve of the interior.
     """
 
-    def __init__(self, factor, perm):
+    def __init__(self, factor, perm, last=None):
         self.factor = factor
         self.perm = np.asarray(perm, dtype=np.int64)
         self.inv = np.empty_like(self.perm)
         self.inv[self.perm] = np.arange(self.perm.size)
+        self.last = last
+        self.half_solves = 0                   # right-hand sides solved by solve_on's half
 
     def __call__(self, b):
         b = np.asarray(b, dtype=float)
@@ -167,10 +179,28 @@ class PermutedFactor:
     def solve_on(self, dofs, y):
         """``K⁻¹ b`` for ``b`` (n, k) zero but on the free DOFs ``dofs`` (m,), where it is
         ``y`` (m, k); the answer (n, k) in the factor's order (row ``i`` is free DOF
-        ``perm[i]``)."""
-        b = np.zeros((self.perm.size, y.shape[1]), order="F")
-        b[self.inv[dofs]] = y
-        return np.asarray(self.factor(b), dtype=float)
+        ``perm[i]``).
+
+        Notes
+        -----
+        When the rows of ``dofs`` all lie in the last supernode (the candidates are ordered
+        last), the forward solve ``L z = b`` is zero above the first of them, ``p₀``, and is
+        one dense triangular solve with ``L[p₀:, p₀:]`` (a block of the last supernode); only
+        the backward solve ``Lᵀ x = z`` runs over the whole factor: about half the flops of
+        a full solve.
+        """
+        n = self.perm.size
+        pos = self.inv[dofs]
+        b = np.zeros((n, y.shape[1]), order="F")
+        b[pos] = y
+        ns = 0 if self.last is None else self.last.shape[0]
+        p0 = int(pos.min(initial=n))
+        if ns == 0 or p0 < n - ns:
+            return np.asarray(self.factor(b), dtype=float)
+        T = self.last[p0 - (n - ns):, p0 - (n - ns):]
+        b[p0:] = sla.solve_triangular(T, b[p0:], lower=True, check_finite=False)
+        self.half_solves += b.shape[1]
+        return np.asarray(self.factor.solve_Lt(b, use_LDLt_decomposition=False), dtype=float)
 
 
 def _columns_by_trailing_solves(factor, F, nc, lead):
