@@ -11,8 +11,10 @@ iteration, orthogonal to working precision), Givens rotations on the Hessenberg 
 (``(j+2) × (j+1)``) so that ``|g_{j+1}|`` is the residual norm of the current iterate without
 forming it; at the end ``y = H⁻¹ g`` (triangular) and ``x = Z y`` with the stored
 ``z_j = P⁻¹ v_j`` (flexible form: exact even when ``P⁻¹`` is applied in lower precision).  The
-residual is measured in the 2-norm against ``|b|``, and once more for the returned ``x`` (one
-more product with ``M``): convergence is claimed only if ``|b − M x| <= 10 tol |b|``.  Cost
+residual is measured in the 2-norm against ``|b|``; for a tolerance below ``CHECK_BELOW`` once
+more for the returned ``x`` (one more product with ``M``): convergence is then claimed only if
+``|b − M x| <= 10 tol |b|`` (looser tolerances, as an inexact Newton's, trust the recurrence:
+its drift is round-off, far below them).  Cost
 per iteration: one product with ``M``, one with ``P⁻¹`` and ``4 n j`` flops of
 orthogonalisation; memory ``(2 maxiter + 1) n``.
 """
@@ -22,6 +24,10 @@ import numpy as np
 import scipy.linalg as sla
 
 __all__ = ["gmres"]
+
+#: Tolerances below which a converged solve is checked with one more product with ``M``
+#: (the recurrence's residual drifts from the true one by round-off: orders below this).
+CHECK_BELOW = 1e-10
 
 
 def _givens(a, b):
@@ -107,6 +113,6 @@ def gmres(apply_m, apply_pinv, b, tol, maxiter, patience=None):
     k = j + 1
     y = sla.solve_triangular(H[:k, :k], g[:k], check_finite=False)
     x = y @ Z[:k]
-    if converged:                   # the recurrence can drift from the true residual
+    if converged and tol < CHECK_BELOW:     # the recurrence can drift from the true residual
         converged = bool(np.linalg.norm(b - apply_m(x)) <= 10.0 * tol * beta)
     return x, k, converged

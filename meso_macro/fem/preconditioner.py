@@ -54,8 +54,9 @@ import scipy.linalg as sla
 __all__ = ["BlockLU", "RowUpdatedLU", "apply_blocks", "active_components"]
 
 #: Right-hand sides from which ``Y`` of a group is one multi-right-hand-side solve (LAPACK's
-#: ``getrs`` with a few right-hand sides is slower than as many single solves).
-_BATCH = 16
+#: ``getrs`` with 3 right-hand sides is slower than 3 single solves; measured, float32, one
+#: thread: one call wins from 6 right-hand sides at 1300 unknowns, from 9 at 2600).
+_BATCH = 9
 
 
 def apply_blocks(k, v):
