@@ -185,9 +185,9 @@ class PermutedFactor:
         -----
         When the rows of ``dofs`` all lie in the last supernode (the candidates are ordered
         last), the forward solve ``L z = b`` is zero above the first of them, ``p₀``, and is
-        one dense triangular solve with ``L[p₀:, p₀:]`` (a block of the last supernode); only
-        the backward solve ``Lᵀ x = z`` runs over the whole factor: about half the flops of
-        a full solve.
+        one dense triangular solve with the last supernode (``b`` is zero above ``p₀`` in it
+        too); only the backward solve ``Lᵀ x = z`` runs over the whole factor: about half the
+        flops of a full solve.
         """
         n = self.perm.size
         pos = self.inv[dofs]
@@ -197,8 +197,9 @@ class PermutedFactor:
         p0 = int(pos.min(initial=n))
         if ns == 0 or p0 < n - ns:
             return np.asarray(self.factor(b), dtype=float)
-        T = self.last[p0 - (n - ns):, p0 - (n - ns):]
-        b[p0:] = sla.solve_triangular(T, b[p0:], lower=True, check_finite=False)
+        # the whole last supernode (contiguous: no copy of it); b is zero above p0 there
+        b[n - ns:] = sla.solve_triangular(self.last, b[n - ns:], lower=True,
+                                          check_finite=False)
         self.half_solves += b.shape[1]
         return np.asarray(self.factor.solve_Lt(b, use_LDLt_decomposition=False), dtype=float)
 
