@@ -10,7 +10,10 @@ columns of the open candidates zeroed).
     The LU of ``I + k₀ S_pA₀`` (eliminated, ``eliminate=True``) or of ``J₀ = I + k₀ S_00``
     itself (``eliminate=False``) for tangent blocks ``k₀`` over ``n₀ = 3 m₀`` components.
     Float64 for an exact solve, float32 as a preconditioner (half the time and memory;
-    GMRES restores float64 accuracy).  Applied to a longer vector (``N > n₀``), it is the
+    GMRES restores float64 accuracy).  The matrix is built by row blocks straight into an
+    array of that precision and factorised in place (as ``Mᵀ``, which is Fortran-ordered
+    there, then solved transposed): the LU costs ``n₀²`` numbers of its precision, nothing
+    more.  Applied to a longer vector (``N > n₀``), it is the
     inverse of ``blockdiag(P₀, I)`` (eliminated), or of ``P = [[J₀, k₀ S_01], [0, I]]``
     (``S_01 = S[:n₀, n₀:N]``: the known coupling to the later candidates).
 
@@ -53,6 +56,8 @@ import scipy.linalg as sla
 
 __all__ = ["BlockLU", "RowUpdatedLU", "apply_blocks", "active_components"]
 
+#: Candidates per row block when the LU's matrix is built (its float64 products stay small).
+_ROW_BLOCK = 128
 #: Right-hand sides from which ``Y`` of a group is one multi-right-hand-side solve (LAPACK's
 #: ``getrs`` with 3 right-hand sides is slower than 3 single solves; measured, float32, one
 #: thread: one call wins from 6 right-hand sides at 1300 unknowns, from 9 at 2600).
@@ -92,17 +97,23 @@ class BlockLU:
         self.dtype = np.dtype(precision)
         self.eliminate = bool(eliminate)
         n = 3 * self.m
-        M = np.matmul(self.k0, S[:n, :n].reshape(self.m, 3, n)).reshape(n, n)
-        if self.eliminate:
-            M[:, ~self.mask] = 0.0                    # open candidates: eliminated
+        M = np.empty((n, n), dtype=self.dtype)        # built by row blocks in its precision
+        for i0 in range(0, self.m, _ROW_BLOCK):
+            i1 = min(i0 + _ROW_BLOCK, self.m)
+            blk = np.matmul(self.k0[i0:i1], S[3 * i0:3 * i1, :n].reshape(i1 - i0, 3, n))
+            blk = blk.reshape(3 * (i1 - i0), n)
+            if self.eliminate:
+                blk[:, ~self.mask] = 0.0              # open candidates: eliminated
+            M[3 * i0:3 * i1] = blk
         M.flat[::n + 1] += 1.0
-        self.lu = sla.lu_factor(M.astype(self.dtype, copy=False), overwrite_a=True,
-                                check_finite=False)
+        # LAPACK wants Fortran order: the LU of Mᵀ (M's own memory, no copy), solved transposed
+        self.lu = sla.lu_factor(M.T, overwrite_a=True, check_finite=False)
         self._S = None if self.eliminate else S
 
     def solve(self, v):
         """``P₀⁻¹ v`` for ``v`` of shape (3m₀,) or (3m₀, j), float64 out."""
-        x = sla.lu_solve(self.lu, np.asarray(v, dtype=self.dtype), check_finite=False)
+        x = sla.lu_solve(self.lu, np.asarray(v, dtype=self.dtype), trans=1,
+                         check_finite=False)
         return x.astype(float, copy=False)
 
     def apply(self, v):
