@@ -20,7 +20,6 @@ Columns: steps, checkpoints written, size of the last checkpoint (MB), mean time
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
 import platform
@@ -33,10 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
+from _load import bench_module  # noqa: E402  (bench/ is sys.path[0])
+
 ROOT = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location("bench_fem", ROOT / "bench" / "fem.py")
-_bench_fem = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(_bench_fem)
+_bench_fem = bench_module("fem")
 SCENES = _bench_fem.SCENES
 
 VARIANTS = {"off": 0.0, "10 s": 10.0, "every step": 1e-9, "resume": 0.0}

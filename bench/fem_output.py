@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.util
 import json
 import shutil
 import sys
@@ -28,15 +27,14 @@ from pathlib import Path
 
 import numpy as np
 
+from _load import bench_module  # noqa: E402  (bench/ is sys.path[0])
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _bench_fem():
     """bench/fem.py as a module (its scenes, scene writer and baseline extraction)."""
-    spec = importlib.util.spec_from_file_location("bench_fem", ROOT / "bench" / "fem.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return bench_module("fem")
 
 
 def _baseline_package(rev, tmp, bench):

@@ -17,7 +17,6 @@ hence ``/proc``.  One thread per child (``MMC_THREADS=1``) unless set.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import os
 import re
@@ -27,14 +26,14 @@ import tempfile
 import time
 from pathlib import Path
 
+from _load import bench_module  # noqa: E402  (bench/ is sys.path[0])
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def _bench_fem():
-    spec = importlib.util.spec_from_file_location("bench_fem", ROOT / "bench" / "fem.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    """bench/fem.py as a module (its scenes, scene writer and baseline extraction)."""
+    return bench_module("fem")
 
 
 def _status():
