@@ -94,7 +94,7 @@ def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_hi
     assert schedule.t_press < snap.t < schedule.t_end and snap.phase == 1
     assert snap.previous is not None and 3 < snap.step < ref["time"].size - 1
     if krylov:                      # the resumed run rebuilds a row-updated preconditioner
-        assert snap.committed.memo.shape[1] == 10 and snap.committed.memo[:, 9].max() >= 1
+        assert snap.committed.memo.shape[1] == 11 and snap.committed.memo[:, 9].max() >= 1
     out = run_analysis(model, law, schedule, resume=snap).arrays()
     assert out["time"].size == ref["time"].size
     for k, v in ref.items():

@@ -60,7 +60,8 @@ def test_row_updated_lu_inverts_the_kept_lu_with_the_moved_candidates_rows_repla
     """k moved at candidates 2, 5 (tangent), 4 (open -> touching) and 9 (touching -> open):
     after ``update(k)``, ``apply(v) = P_Q⁻¹ v`` to 1e-10, with ``P_Q`` the kept
     ``P = [[I + k₀ S_00, k₀ S_01], [0, I]]`` whose rows of those candidates are ``J``'s; also
-    with two active candidates beyond the LU's block."""
+    with two touching candidates beyond the LU's block, which join ``Q`` (their ``Y`` is
+    ``P⁻¹ e_j = [−J₀⁻¹ k₀ S_0j; e_j]``)."""
     c, m0 = 14, 12
     S = _compliance(c)
     k0 = _blocks(m0, 1, open_=(4, 11))
@@ -72,8 +73,9 @@ def test_row_updated_lu_inverts_the_kept_lu_with_the_moved_candidates_rows_repla
         k[9] = 0.0
         k[7] *= 1.001                                    # below the threshold: stays k₀
         pc = RowUpdatedLU(BlockLU(S, k0, eliminate=False), S, threshold=0.1)
-        assert pc.update(k) == 4
-        np.testing.assert_array_equal(np.sort(pc.Q), [2, 4, 5, 9])
+        moved = [2, 4, 5, 9] + list(range(m0, m))        # beyond the LU: the touching ones
+        assert pc.update(k) == len(moved) and pc.cover == m
+        np.testing.assert_array_equal(np.sort(pc.Q), moved)
         n, n0 = 3 * m, 3 * m0
         P = _jacobian(S, k0, n)
         P[n0:] = np.eye(n)[n0:]
@@ -85,22 +87,25 @@ def test_row_updated_lu_inverts_the_kept_lu_with_the_moved_candidates_rows_repla
 
 
 def test_a_preconditioner_rebuilt_from_its_memo_applies_bit_for_bit():
-    """Two updates add two groups of candidates; ``from_memo(memo())`` repeats the same solves
-    in the same order, so its ``apply`` equals the original's exactly (float32 LU)."""
-    c = 16
+    """Two updates add two groups of candidates, one of them beyond the LU's block;
+    ``from_memo(memo())`` repeats the same solves in the same order, so its ``apply`` equals
+    the original's exactly (float32 LU)."""
+    c, m0 = 16, 13
     S = _compliance(c, 2)
-    k0 = _blocks(c, 4, open_=(15,))
+    k0 = _blocks(m0, 4, open_=(12,))
     pc = RowUpdatedLU(BlockLU(S, k0, np.float32, eliminate=False), S, threshold=0.1)
-    k1 = k0.copy()
+    k1 = np.concatenate([k0, np.zeros((c - m0, 3, 3))])
     k1[[1, 6]] *= 0.3
     pc.update(k1)
     k2 = k1.copy()
-    k2[[3, 15]] = _blocks(2, 8)
+    k2[[3, 12, 14]] = _blocks(3, 8)
     pc.update(k2)
     memo = pc.memo()
-    assert memo.shape == (c, 10) and set(memo[:, 9]) == {0.0, 1.0, 2.0}
+    assert memo.shape == (15, 11) and set(memo[:, 9]) == {0.0, 1.0, 2.0}
+    assert memo[:, 10].sum() == m0 and memo[14, 9] == 2.0
     again = RowUpdatedLU.from_memo(memo, S, threshold=0.1)
     again.update(k2)
+    np.testing.assert_array_equal(again.Q, pc.Q)
     v = np.random.default_rng(1).standard_normal(3 * c)
     np.testing.assert_array_equal(again.apply(v), pc.apply(v))
 

@@ -24,10 +24,9 @@ Newton converges.  So the correction is GMRES (:func:`meso_macro.fem.krylov.gmre
 ``J = I + k S_pp``, preconditioned with the float32 LU of an earlier ``I + k₀ S_pp`` kept
 across iterations and steps, whose rows of the candidates whose block moved by more than
 ``ROWS_THRESHOLD`` follow the current tangent by a Woodbury update
-(:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`).  A new LU is factorised when none is
-kept, when more than ``ROWS_MAX`` of its candidates are updated, when the contact reaches
-past it (the new one then covers ``LU_MARGIN`` more candidates than the contact), after a
-correction that needed more than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations
+(:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`; candidates that close beyond the
+LU's block join that update as well).  A new LU is factorised when none is kept, when more
+than ``ROWS_MAX`` of its candidates' rows are updated, after a correction that needed more than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations
 (an LU costs about ``n / 70`` GMRES iterations), and when GMRES gives up (no convergence, or a
 mean rate too slow after ``KRYLOV_PATIENCE`` iterations), after which it reruns; a float64 LU
 is the last resort.  Systems smaller than ``KRYLOV_MIN_SIZE`` are solved by a float64 LU.
@@ -109,10 +108,6 @@ PREDICTOR_TOL = 1e-6
 #: candidates updated, and the LU is refactorised.
 ROWS_THRESHOLD = 0.1
 ROWS_MAX = 0.3
-#: An LU made because the contact outgrew the kept one covers this fraction more candidates
-#: than the last active one: those that may close next (their rows are then updated, not
-#: refactorised).
-LU_MARGIN = 0.1
 #: Below this many unknowns the corrections are dense LUs in every mode (GMRES's per-iteration
 #: overhead exceeds a small LU).
 KRYLOV_MIN_SIZE = 450
@@ -310,9 +305,8 @@ class CondensedSolver:
         """``δ = J⁻¹ r`` with ``J = I + k S`` (module notes, "Solving over the contact").
 
         The system is solved over the leading ``n = 3 m`` components, ``m`` the last active
-        candidate + 1 (or the preconditioner's size if larger; when the contact outgrew the
-        kept preconditioner, the new one covers ``LU_MARGIN`` more candidates, those that may
-        close next).  The
+        candidate + 1, or the candidates the kept preconditioner spans if more; candidates
+        that close beyond its LU join its row update).  The
         candidates after them are open (``k = 0``, ``δ = r``) and their columns are
         eliminated into the right-hand side.  For a dense LU (``condensed-lu``, small
         systems) the open candidates inside the block are eliminated too,
@@ -338,13 +332,7 @@ class CondensedSolver:
             dx[:n_lu] = BlockLU(self.S, k).solve(rhs)
         else:
             pc = self._pc
-            if pc is None:
-                m = last
-            elif pc.m >= last:
-                m = pc.m
-            else:                 # the contact outgrew the kept LU: the next one has a margin
-                m = min(self.cs.n, last + int(np.ceil(LU_MARGIN * last)))
-                pc = self._pc = None
+            m = last if pc is None else max(last, pc.cover)
             n = 3 * m
             self._ensure(n)
             k = resp.k[:m]

@@ -20,8 +20,8 @@ columns of the open candidates zeroed).
 :class:`RowUpdatedLU`
     The form-``J`` ``BlockLU`` with the rows of the candidates ``Q`` whose tangent moved
     replaced by the current ``J``'s rows (a Woodbury update of rank ``3 |Q|``): candidates that
-    switched between stick, slip and open, or closed inside the LU's block, are exact while
-    the LU stays.
+    switched between stick, slip and open, or closed inside the LU's block or beyond it, are
+    exact while the LU stays.
 
 Notes
 -----
@@ -40,9 +40,14 @@ changes, because ``J`` is not eliminated), those of a candidate beyond ``m₀`` 
 current tangent at the cost of a (3q)³ LU of ``C``.  One application costs the LU solve and
 one product each with ``S_Q`` and ``Y`` (float32, like the LU).
 
+Candidates beyond the LU.  When the contact grows past ``m₀``, a touching candidate ``j``
+beyond it joins ``Q`` too: ``P`` (block triangular) differs from ``J`` only in ``j``'s rows
+(``e_j`` against ``e_j + k_j S_{j,:}``), and ``Y_j = P⁻¹ e_j = [−J₀⁻¹ k₀ S_0j; e_j]``; so
+growth costs the joins, not a new LU, until ``Q`` is too large.
+
 What is not exact.  The rows of the candidates outside ``Q`` keep ``k₀``: their blocks moved
 by less than ``threshold`` (relative, Frobenius) since the LU, which GMRES absorbs in a few
-iterations; and the rows of active candidates beyond ``m₀``.
+iterations.
 
 Determinism.  ``Q`` is kept in groups, in the order they joined, and each group's ``Y`` comes
 from the same solves whenever it is rebuilt, so the preconditioner is a function of
@@ -112,9 +117,12 @@ class BlockLU:
 
     def solve(self, v):
         """``P₀⁻¹ v`` for ``v`` of shape (3m₀,) or (3m₀, j), float64 out."""
-        x = sla.lu_solve(self.lu, np.asarray(v, dtype=self.dtype), trans=1,
-                         check_finite=False)
-        return x.astype(float, copy=False)
+        return self.solve_native(v).astype(float, copy=False)
+
+    def solve_native(self, v):
+        """``P₀⁻¹ v`` in the LU's precision (no float64 copy of a many-column answer)."""
+        return sla.lu_solve(self.lu, np.asarray(v, dtype=self.dtype), trans=1,
+                            check_finite=False)
 
     def apply(self, v):
         """``P⁻¹ v`` for ``v`` of length ``N >= 3m₀``: ``P = blockdiag(P₀, I)`` (eliminated
@@ -136,20 +144,21 @@ class RowUpdatedLU:
     Parameters
     ----------
     base : BlockLU
-        LU of ``I + k₀ S_pp`` (float32, not eliminated).
+        LU of ``J₀ = I + k₀ S_00`` over ``m₀`` candidates (float32, not eliminated).
     S : ndarray, shape (3c, 3b)
         The compliance columns the base was factorised from (read, not copied).
     threshold : float
-        A candidate joins ``Q`` when its block moved from ``k₀`` by more than this fraction
-        (Frobenius norm, relative to the larger of the two blocks).
+        A candidate ``< m₀`` joins ``Q`` when its block moved from ``k₀`` by more than this
+        fraction (Frobenius norm, relative to the larger of the two blocks); a candidate
+        beyond the base (``k₀ = 0`` there) when it touches.
 
     Notes
     -----
     ``Q`` is kept in the order the candidates joined, in groups (one group per
     :meth:`update` that added some, sorted within the group); ``Y`` of a group comes from the
     same solves whenever the group is rebuilt.  The preconditioner is therefore a function of
-    ``k₀``, the groups and the current ``k``: :meth:`memo` records the groups and
-    :meth:`from_memo` repeats the same solves.
+    ``k₀``, the groups and the current ``k``: :meth:`memo` records them and :meth:`from_memo`
+    repeats the same solves.
     """
 
     def __init__(self, base, S, threshold):
@@ -160,15 +169,21 @@ class RowUpdatedLU:
         self.threshold = float(threshold)
         self.Q = np.zeros(0, dtype=np.int64)
         self._group = np.zeros(0, dtype=np.int64)
-        self._Y = np.zeros((3 * base.m, 0), dtype=base.dtype)
+        self._Y = np.zeros((3 * base.m, 0), dtype=base.dtype)     # Y's first n₀ rows
         self._SQ = np.zeros((0, S.shape[1]), dtype=base.dtype)
         self._G = np.zeros((0, 0))
+        self._far = (np.zeros(0, dtype=np.int64),) * 2
         self._cur = None                   # (Δ_Q, LU of C) of the last update
 
     @property
     def m(self):
         """Candidates ``m₀`` of the base LU."""
         return self.base.m
+
+    @property
+    def cover(self):
+        """Candidates a system must span: ``m₀`` and every member of ``Q``."""
+        return max(self.m, int(self.Q.max(initial=-1)) + 1)
 
     @property
     def k0(self):
@@ -181,11 +196,14 @@ class RowUpdatedLU:
         return int(self.Q.size)
 
     def memo(self):
-        """``(m₀, 10)``: the base blocks ``k₀`` flattened, then the group number (1, 2, ...)
-        in which each candidate joined ``Q`` (0: not a member)."""
-        flag = np.zeros((self.m, 1))
-        flag[self.Q, 0] = self._group
-        return np.hstack([self.k0.reshape(self.m, 9), flag])
+        """``(cover, 11)``: the base blocks ``k₀`` flattened (zero beyond ``m₀``), the group
+        number (1, 2, ...) in which each candidate joined ``Q`` (0: not a member), and 1.0 on
+        the base's ``m₀`` rows."""
+        out = np.zeros((self.cover, 11))
+        out[:self.m, :9] = self.k0.reshape(self.m, 9)
+        out[self.Q, 9] = self._group
+        out[:self.m, 10] = 1.0
+        return out
 
     @classmethod
     def from_memo(cls, memo, S, threshold):
@@ -193,7 +211,8 @@ class RowUpdatedLU:
         memo = np.asarray(memo, dtype=float)
         if memo.ndim == 3:                      # (m₀, 3, 3): no row updated
             memo = memo.reshape(memo.shape[0], 9)
-        base = BlockLU(S, memo[:, :9].reshape(-1, 3, 3), np.float32, eliminate=False)
+        m0 = int(np.count_nonzero(memo[:, 10])) if memo.shape[1] > 10 else memo.shape[0]
+        base = BlockLU(S, memo[:m0, :9].reshape(-1, 3, 3), np.float32, eliminate=False)
         pc = cls(base, S, threshold)
         if memo.shape[1] > 9:
             groups = memo[:, 9].astype(np.int64)
@@ -201,60 +220,90 @@ class RowUpdatedLU:
                 pc._join(np.flatnonzero(groups == g))
         return pc
 
+    def _k0(self, nodes):
+        """``k₀`` of ``nodes``, zero beyond the base, (len, 3, 3)."""
+        out = np.zeros((nodes.size, 3, 3))
+        inside = nodes < self.m
+        out[inside] = self.k0[nodes[inside]]
+        return out
+
     def moved(self, k):
-        """Candidates (< m₀, not in ``Q``), sorted, whose block of ``k`` (m, 3, 3) moved from
-        ``k₀`` by more than ``threshold``."""
+        """Candidates not in ``Q``, sorted, whose block of ``k`` (m, 3, 3) moved from ``k₀`` by
+        more than ``threshold`` (beyond ``m₀``: that touch)."""
         m0 = min(self.m, k.shape[0])
         k1 = k[:m0].reshape(m0, 9)
         k0 = self.k0[:m0].reshape(m0, 9)
         diff = np.linalg.norm(k1 - k0, axis=1)
         ref = np.maximum(np.linalg.norm(k1, axis=1), np.linalg.norm(k0, axis=1))
-        out = diff > self.threshold * ref
-        out[self.Q[self.Q < m0]] = False
+        out = np.zeros(k.shape[0], dtype=bool)
+        out[:m0] = diff > self.threshold * ref
+        out[m0:] = np.any(k[m0:] != 0.0, axis=(1, 2))
+        out[self.Q[self.Q < k.shape[0]]] = False
         return np.flatnonzero(out)
 
     @staticmethod
     def _components(nodes):
         return (3 * np.asarray(nodes)[:, None] + np.arange(3)).reshape(-1)
 
-    def _join(self, nodes):
-        """Let ``nodes`` (sorted) join ``Q`` as one group: their ``Y = P⁻¹ E`` (one solve per
-        right-hand side below ``_BATCH`` of them, one multi-right-hand-side solve above: the
-        choice depends on the group's size only), their rows of ``S``, and ``G = S_Q Y``
-        extended by the group's rows and columns."""
+    def _identity_part(self, SQ, nodes):
+        """``S_Q``-rows times the part of ``Y`` below ``n₀`` for the columns of ``nodes``:
+        ``S_Q[:, comps(j)]`` for a member beyond the base (its ``Y`` is ``e_j`` there), zero
+        for the others; (rows, 3 len(nodes))."""
+        out = np.zeros((SQ.shape[0], 3 * nodes.size))
+        far = np.flatnonzero(nodes >= self.m)
+        if far.size:
+            cols = self._components(far)
+            out[:, cols] = SQ[:, self._components(nodes[far])]
+        return out
+
+    def _solve_columns(self, nodes):
+        """``Y``'s first ``n₀`` rows for ``nodes``: ``J₀⁻¹ e_j`` inside the base,
+        ``−J₀⁻¹ k₀ S[:n₀, j]`` beyond it (``P⁻¹ e_j`` of the block-triangular ``P``); one
+        solve per right-hand side below ``_BATCH`` of them, one multi-right-hand-side solve
+        above (the choice depends on the group's size only)."""
         n0 = 3 * self.m
         rows = self._components(nodes)
         dt = self.base.dtype
-        if rows.size < _BATCH:
-            Y = np.zeros((n0, rows.size), dtype=dt)
-            for i, j in enumerate(rows):
-                e = np.zeros(n0)
-                e[j] = 1.0
-                Y[:, i] = self.base.solve(e)
-        else:
-            E = np.zeros((n0, rows.size))
-            E[rows, np.arange(rows.size)] = 1.0
-            Y = self.base.solve(E).astype(dt)
+        E = np.zeros((n0, rows.size), dtype=dt, order="F")      # in the LU's precision
+        inside = np.flatnonzero(rows < n0)
+        E[rows[inside], inside] = 1.0
+        outside = np.flatnonzero(rows >= n0)
+        if outside.size:
+            E[:, outside] = -apply_blocks(self.k0, self.S[:n0, rows[outside]])
+        if rows.size >= _BATCH:
+            return self.base.solve_native(E)
+        for i in range(rows.size):
+            E[:, i] = self.base.solve_native(E[:, i])
+        return E
+
+    def _join(self, nodes):
+        """Let ``nodes`` (sorted) join ``Q`` as one group: their columns of ``Y``, their rows
+        of ``S``, and ``G = S_Q Y`` extended by the group's rows and columns."""
+        n0 = 3 * self.m
+        dt = self.base.dtype
+        Y = self._solve_columns(nodes)
         if self._SQ.shape[1] != self.S.shape[1]:                  # S grew since
             self._SQ = self.S[self._components(self.Q)].astype(dt)
-        SQ = self.S[rows].astype(dt)
+        SQ = self.S[self._components(nodes)].astype(dt)
         q0 = self._G.shape[0]
-        G = np.empty((q0 + rows.size,) * 2)
+        G = np.empty((q0 + 3 * nodes.size,) * 2)
         G[:q0, :q0] = self._G
-        G[:q0, q0:] = self._SQ[:, :n0] @ Y
-        G[q0:, :q0] = SQ[:, :n0] @ self._Y
-        G[q0:, q0:] = SQ[:, :n0] @ Y
+        G[:q0, q0:] = self._SQ[:, :n0] @ Y + self._identity_part(self._SQ, nodes)
+        G[q0:, :q0] = SQ[:, :n0] @ self._Y + self._identity_part(SQ, self.Q)
+        G[q0:, q0:] = SQ[:, :n0] @ Y + self._identity_part(SQ, nodes)
         self._G = G
         self._Y = np.hstack([self._Y, Y])
         self._SQ = np.vstack([self._SQ, SQ])
         self._group = np.concatenate([self._group, np.full(nodes.size, self._group.max(
             initial=0) + 1)])
         self.Q = np.concatenate([self.Q, nodes])
+        far = np.flatnonzero(self.Q >= self.m)          # members beyond the base:
+        self._far = (self._components(self.Q[far]), self._components(far))  # (z, c) indices
         self._cur = None
 
     def update(self, k):
-        """Follow the current tangent ``k`` (m, 3, 3), m >= m₀: the candidates that moved join
-        ``Q``, then ``C = I + Δ_Q G`` (``Δ_Q = k_Q − k₀_Q``) is factorised.
+        """Follow the current tangent ``k`` (m, 3, 3), m >= :attr:`cover`: the candidates that
+        moved join ``Q``, then ``C = I + Δ_Q G`` (``Δ_Q = k_Q − k₀_Q``) is factorised.
 
         Returns
         -------
@@ -269,7 +318,7 @@ class RowUpdatedLU:
             return int(new.size)
         if self._SQ.shape[1] != self.S.shape[1]:                  # S grew since
             self._SQ = self.S[self._components(self.Q)].astype(self.base.dtype)
-        dQ = k[self.Q] - self.k0[self.Q]
+        dQ = k[self.Q] - self._k0(self.Q)
         C = apply_blocks(dQ, self._G)
         C.flat[::C.shape[0] + 1] += 1.0
         self._cur = (dQ, sla.lu_factor(C, check_finite=False))
@@ -285,4 +334,6 @@ class RowUpdatedLU:
         w = (self._SQ[:, :z.size] @ z.astype(self.base.dtype)).astype(float)
         c = sla.lu_solve(C, apply_blocks(dQ, w), check_finite=False)
         z[:3 * self.m] -= self._Y @ c.astype(self.base.dtype)
+        if self._far[0].size:                   # members beyond the base: Y = e_j below n₀
+            z[self._far[0]] -= c[self._far[1]]
         return z
