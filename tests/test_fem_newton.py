@@ -232,15 +232,20 @@ def test_a_failure_below_dt_min_says_where(model):
         run(model, COULOMB, sch, max_iter=1)
 
 
+@pytest.mark.parametrize("krylov", [False, True])
 def test_compliance_columns_grown_on_demand_give_the_history_of_the_full_compliance(
-        mesh, monkeypatch):
+        mesh, monkeypatch, krylov):
     """S computed at set-up only for the first 8 candidates (by radius) and back-solved 8
     candidates at a time when the contact reaches beyond them, against all of S computed at
     set-up, subloading law, pressing 0.25 mm and sliding 0.2 mm: the same step times, forces
     within 1e-7 of the reaction, nodal fn and ft within 1e-6 MPa (the Newton tolerance); the
     grown columns equal those of the full S to 1e-10 of its largest entry, and fewer
-    candidates' columns are stored than there are candidates."""
+    candidates' columns are stored than there are candidates (krylov: GMRES forced, so the
+    kept preconditioner reads the grown S and gets rows beyond its LU)."""
     from meso_macro.fem import condensed
+
+    if krylov:
+        monkeypatch.setattr(condensed, "KRYLOV_MIN_SIZE", 0)
 
     sch = _schedule(press=0.25, slide=0.2, dt=0.1, n_press=5)
     monkeypatch.setattr(condensed, "LEAD_FRACTION", 1.0)
@@ -262,3 +267,5 @@ def test_compliance_columns_grown_on_demand_give_the_history_of_the_full_complia
     S = full.solver.S
     np.testing.assert_allclose(grown.solver.S, S[:, :3 * kept], rtol=0,
                                atol=1e-10 * np.abs(S).max())
+    if krylov:
+        assert grown.solver.stats.krylov_iterations > 0 and grown.solver.stats.row_updates > 0

@@ -26,8 +26,10 @@ across iterations and steps, whose rows of the candidates whose block moved by m
 ``ROWS_THRESHOLD`` follow the current tangent by a Woodbury update
 (:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`; candidates that close beyond the
 LU's block join that update as well).  A new LU is factorised when none is kept, when more
-than ``ROWS_MAX`` of its candidates' rows are updated, after a correction that needed more than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations
-(an LU costs about ``n / 70`` GMRES iterations), and when GMRES gives up (no convergence, or a
+than ``ROWS_MAX`` of its candidates' rows are updated, after a correction that needed more
+than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations (an LU costs about ``n / 70``
+GMRES iterations: the threshold is about half of that, as the next corrections gain from the
+new LU too), and when GMRES gives up (no convergence, or a
 mean rate too slow after ``KRYLOV_PATIENCE`` iterations), after which it reruns; a float64 LU
 is the last resort.  Systems smaller than ``KRYLOV_MIN_SIZE`` are solved by a float64 LU.
 
@@ -223,6 +225,8 @@ class CondensedSolver:
             self._put_columns(X, j0)
             self.stats.grown_columns += int(j1 - j0)
         self._b = self.stats.s_columns = stop
+        if self._pc is not None:                 # the kept preconditioner reads S's rows
+            self._pc.rebind(self._S)
 
     def _schur_by_solves(self, K, backend, block, shape):
         t0 = time.perf_counter()
@@ -305,7 +309,7 @@ class CondensedSolver:
         """``δ = J⁻¹ r`` with ``J = I + k S`` (module notes, "Solving over the contact").
 
         The system is solved over the leading ``n = 3 m`` components, ``m`` the last active
-        candidate + 1, or the candidates the kept preconditioner spans if more; candidates
+        candidate + 1, or the candidates the kept preconditioner spans if more (candidates
         that close beyond its LU join its row update).  The
         candidates after them are open (``k = 0``, ``δ = r``) and their columns are
         eliminated into the right-hand side.  For a dense LU (``condensed-lu``, small
@@ -347,9 +351,9 @@ class CondensedSolver:
         (:class:`~meso_macro.fem.preconditioner.RowUpdatedLU`), or with a fresh one from
         ``k`` when none is kept or the update grew past ``ROWS_MAX`` of its size; when GMRES
         fails, once more with a fresh one, and a float64 LU if even that fails.  A solve that
-        needed more than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations (an LU
-        costs about as many GMRES iterations as the block has components / 70) drops the
-        kept LU: the next correction factorises its own tangent."""
+        needed more than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations (about
+        half of what an LU costs, ``n / 70`` GMRES iterations) drops the kept LU: the next
+        correction factorises its own tangent."""
         n = rhs.size
         S_pp = self.S[:n, :n]
         tol = KRYLOV_TOL
@@ -392,7 +396,8 @@ class CondensedSolver:
     def memo(self):
         """What a resumed run needs to rebuild the preconditioner bit for bit: the tangent
         blocks ``k₀`` it was factorised from and the candidates whose rows are updated,
-        :meth:`~meso_macro.fem.preconditioner.RowUpdatedLU.memo` (m₀, 10) (None: none yet)."""
+        :meth:`~meso_macro.fem.preconditioner.RowUpdatedLU.memo` (cover, 11): ``k₀``, the
+        groups, the base's rows (None: none yet)."""
         return None if self._pc is None else self._pc.memo()
 
     def restore(self, memo):
@@ -427,8 +432,8 @@ class CondensedSolver:
         -----
         With CHOLMOD the rows are in the factor's order (``rows = perm``): the right-hand
         side ``Pᵀ f`` is put straight into that order and the solution is not permuted back
-        (:meth:`~meso_macro.fem.compliance.PermutedFactor.solve_on`), so a block costs the back-solve and the
-        ``press w`` update only.  Otherwise ``rows`` is the identity.
+        (:meth:`~meso_macro.fem.compliance.PermutedFactor.solve_on`: the backward half of a
+        solve), so a block costs that and the ``press w`` update only.  Otherwise ``rows`` is the identity.
         """
         press = np.asarray(press, dtype=float)
         xs = np.asarray(xs, dtype=float)

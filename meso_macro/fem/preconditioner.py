@@ -83,7 +83,8 @@ def active_components(k):
 
 
 class BlockLU:
-    """LU of ``I + blockdiag(k₀) S_pA₀`` over the leading ``3 m₀`` components (module notes).
+    """LU of ``I + blockdiag(k₀) S_pA₀`` (eliminated) or of ``J₀ = I + blockdiag(k₀) S_00``
+    over the leading ``3 m₀`` components (module notes).
 
     Parameters
     ----------
@@ -93,6 +94,11 @@ class BlockLU:
         Tangent blocks (N/mm); open candidates have zero blocks.
     precision : numpy dtype
         float64 for an exact solve, float32 for a preconditioner.
+    eliminate : bool
+        True: the columns of the open candidates are zeroed (the eliminated system, solved
+        exactly by ``condensed-lu`` and small systems); False: ``J₀`` itself, the form the
+        row update of :class:`RowUpdatedLU` needs (``S`` is then kept for the coupling of
+        longer vectors, :meth:`apply`).
     """
 
     def __init__(self, S, k0, precision=np.float64, eliminate=True):
@@ -114,6 +120,12 @@ class BlockLU:
         # LAPACK wants Fortran order: the LU of Mᵀ (M's own memory, no copy), solved transposed
         self.lu = sla.lu_factor(M.T, overwrite_a=True, check_finite=False)
         self._S = None if self.eliminate else S
+
+    def rebind(self, S):
+        """Read the coupling to later candidates from ``S`` (the same columns and more, after
+        it grew)."""
+        if self._S is not None:
+            self._S = S
 
     def solve(self, v):
         """``P₀⁻¹ v`` for ``v`` of shape (3m₀,) or (3m₀, j), float64 out."""
@@ -243,6 +255,7 @@ class RowUpdatedLU:
 
     @staticmethod
     def _components(nodes):
+        """Component indices (3 len(nodes),) of candidates ``nodes``."""
         return (3 * np.asarray(nodes)[:, None] + np.arange(3)).reshape(-1)
 
     def _identity_part(self, SQ, nodes):
@@ -260,7 +273,7 @@ class RowUpdatedLU:
         """``Y``'s first ``n₀`` rows for ``nodes``: ``J₀⁻¹ e_j`` inside the base,
         ``−J₀⁻¹ k₀ S[:n₀, j]`` beyond it (``P⁻¹ e_j`` of the block-triangular ``P``); one
         solve per right-hand side below ``_BATCH`` of them, one multi-right-hand-side solve
-        above (the choice depends on the group's size only)."""
+        from ``_BATCH`` on (the choice depends on the group's size only)."""
         n0 = 3 * self.m
         rows = self._components(nodes)
         dt = self.base.dtype
@@ -282,8 +295,6 @@ class RowUpdatedLU:
         n0 = 3 * self.m
         dt = self.base.dtype
         Y = self._solve_columns(nodes)
-        if self._SQ.shape[1] != self.S.shape[1]:                  # S grew since
-            self._SQ = self.S[self._components(self.Q)].astype(dt)
         SQ = self.S[self._components(nodes)].astype(dt)
         q0 = self._G.shape[0]
         G = np.empty((q0 + 3 * nodes.size,) * 2)
@@ -301,6 +312,13 @@ class RowUpdatedLU:
         self._far = (self._components(self.Q[far]), self._components(far))  # (z, c) indices
         self._cur = None
 
+    def rebind(self, S):
+        """Read the compliance from ``S`` (the same columns and more, after it grew): its
+        stored values are unchanged, so ``Y`` and ``G`` stay; ``S_Q`` is gathered again."""
+        self.S = S
+        self.base.rebind(S)
+        self._SQ = S[self._components(self.Q)].astype(self.base.dtype)
+
     def update(self, k):
         """Follow the current tangent ``k`` (m, 3, 3), m >= :attr:`cover`: the candidates that
         moved join ``Q``, then ``C = I + Δ_Q G`` (``Δ_Q = k_Q − k₀_Q``) is factorised.
@@ -310,14 +328,15 @@ class RowUpdatedLU:
         int
             Candidates that joined ``Q``.
         """
+        if k.shape[0] < self.cover:
+            raise ValueError(f"tangent of {k.shape[0]} candidates; the preconditioner spans "
+                             f"{self.cover}")
         new = self.moved(k)
         if new.size:
             self._join(new)
         if self.q == 0:
             self._cur = None
             return int(new.size)
-        if self._SQ.shape[1] != self.S.shape[1]:                  # S grew since
-            self._SQ = self.S[self._components(self.Q)].astype(self.base.dtype)
         dQ = k[self.Q] - self._k0(self.Q)
         C = apply_blocks(dQ, self._G)
         C.flat[::C.shape[0] + 1] += 1.0

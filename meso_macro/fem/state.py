@@ -45,7 +45,8 @@ class Committed:
         Pressing displacement and plate position of that state (mm).
     memo : ndarray or None
         The solver's reusable state after the step (:meth:`~meso_macro.fem.solver.Solver
-        .memo`; condensed: the tangent blocks of its preconditioner).
+        .memo`; condensed: the tangent blocks of its preconditioner and the groups of its
+        updated rows).
     """
 
     x: np.ndarray
