@@ -4,8 +4,9 @@ r"""The compliance of the contact candidates at set-up: the leading columns of `
     One CHOLMOD factorisation of ``K`` with the candidates' DOFs ordered last gives the
     leading columns ``S[:, :3b]`` (all 3c rows, the columns of the first ``b`` candidates)
     without a dense ``nc × nc`` transient and without a copy of the factor.
-:func:`compliance_by_solves`
-    The same columns by block back-solves of any factorisation (PARDISO, SuperLU).
+:func:`compliance_by_solves`, :func:`columns_by_solves`
+    The same columns by block back-solves of any factorisation (PARDISO, SuperLU); a few of
+    them (growing ``S`` when the factor cannot be read).
 :func:`expand_in_place`
     From the DOF numbering (nc × lead) to the components' one (3c × 3b), in the same memory.
 
@@ -56,8 +57,8 @@ import scipy.sparse as sp
 from ..errors import NumericalError
 from .linalg import cholmod_analysis, last_supernode, trailing_factor_block
 
-__all__ = ["PermutedFactor", "cholmod_compliance", "compliance_by_solves", "expand_in_place",
-           "leading_columns_from_factor"]
+__all__ = ["PermutedFactor", "cholmod_compliance", "columns_by_solves", "compliance_by_solves",
+           "expand_in_place", "leading_columns_from_factor"]
 
 
 def _factor_candidates_last(K, cidx, lead, stats):
@@ -321,6 +322,16 @@ def expand_in_place(S, cpos, lead, chunk=256):
     flat[:end] = 0.0
 
 
+def columns_by_solves(solve, n, cidx, j0, j1):
+    """The DOF columns ``j0 … j1−1`` of ``S`` (nc × (j1 − j0), rows by DOF): ``solve``
+    (``K⁻¹`` of (n, k) right-hand sides) on the unit vectors of the DOFs ``cidx[j0:j1]``,
+    read at the DOFs ``cidx``."""
+    cols = cidx[j0:j1]
+    B = np.zeros((n, cols.size))
+    B[cols, np.arange(cols.size)] = 1.0
+    return solve(B)[cidx]
+
+
 def compliance_by_solves(fac, cidx, cpos, shape, stats, block=256):
     """``S`` (3c × 3b, as :func:`cholmod_compliance`) by block back-solves of ``fac``
     (:class:`meso_macro.fem.linalg.Factor`), ``block`` right-hand sides at a time; the
@@ -330,13 +341,11 @@ def compliance_by_solves(fac, cidx, cpos, shape, stats, block=256):
     S = np.zeros(shape)
     X = S.reshape(-1)[:nc * lead].reshape(nc, lead)
     for j in range(0, lead, block):
-        cols = cidx[j:min(j + block, lead)]
-        B = np.zeros((fac.n, cols.size))
-        B[cols, np.arange(cols.size)] = 1.0
+        j1 = min(j + block, lead)
         t0 = time.perf_counter()
-        X[:, j:j + block] = fac.solve(B)[cidx]
+        X[:, j:j1] = columns_by_solves(fac.solve, fac.n, cidx, j, j1)
         stats.time_solve += time.perf_counter() - t0
-        stats.solves += cols.size
+        stats.solves += j1 - j
     head = X[:lead]
     for j in range(0, lead, block):            # symmetrise block by block
         e = min(j + block, lead)

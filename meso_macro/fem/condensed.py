@@ -29,9 +29,9 @@ LU's block join that update as well).  A new LU is factorised when none is kept,
 than ``ROWS_MAX`` of its candidates' rows are updated, after a correction that needed more
 than ``max(KRYLOV_REFRESH, n / KRYLOV_REFRESH_PER)`` iterations (an LU costs about ``n / 70``
 GMRES iterations: the threshold is about half of that, as the next corrections gain from the
-new LU too), and when GMRES gives up (no convergence, or a
-mean rate too slow after ``KRYLOV_PATIENCE`` iterations), after which it reruns; a float64 LU
-is the last resort.  Systems smaller than ``KRYLOV_MIN_SIZE`` are solved by a float64 LU.
+new LU too), and when GMRES gives up (no convergence, or a mean rate too slow after
+``KRYLOV_PATIENCE`` iterations), after which it reruns; a float64 LU is the last resort.
+Systems smaller than ``KRYLOV_MIN_SIZE`` are solved by a float64 LU.
 
 Inexact corrections.  GMRES stops at ``|J δ − r| <= max(atol, KRYLOV_TOL |r|)`` with the
 ``atol = FORCING tol |F|`` that :func:`~meso_macro.fem.newton.newton` passes (a tenth of the
@@ -76,7 +76,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from . import contact as _contact
-from .compliance import PermutedFactor, cholmod_compliance, compliance_by_solves
+from .compliance import (PermutedFactor, cholmod_compliance, columns_by_solves,
+                         compliance_by_solves)
 from .krylov import gmres
 from .linalg import available_backends, factorize
 from .preconditioner import BlockLU, RowUpdatedLU, active_components, apply_blocks
@@ -219,9 +220,7 @@ class CondensedSolver:
             if self._grow is not None:                   # from the factor's trailing block
                 X = self._grow(j0, j1)
             else:
-                rhs = np.zeros((self.nf, j1 - j0))
-                rhs[self._cidx[j0:j1], np.arange(j1 - j0)] = 1.0
-                X = self.solve(rhs)[self._cidx]
+                X = columns_by_solves(self.solve, self.nf, self._cidx, j0, j1)
             self._put_columns(X, j0)
             self.stats.grown_columns += int(j1 - j0)
         self._b = self.stats.s_columns = stop
@@ -310,13 +309,12 @@ class CondensedSolver:
 
         The system is solved over the leading ``n = 3 m`` components, ``m`` the last active
         candidate + 1, or the candidates the kept preconditioner spans if more (candidates
-        that close beyond its LU join its row update).  The
-        candidates after them are open (``k = 0``, ``δ = r``) and their columns are
-        eliminated into the right-hand side.  For a dense LU (``condensed-lu``, small
-        systems) the open candidates inside the block are eliminated too,
-        ``rhs = r_p − k S_{p,open} r_open``, leaving identity rows; GMRES solves the block of
-        ``J`` itself, whose rows differ from the kept LU's only where ``k`` moved
-        (:mod:`~meso_macro.fem.preconditioner`).
+        that close beyond its LU join its row update).  The candidates after them are open
+        (``k = 0``, ``δ = r``) and their columns are eliminated into the right-hand side.
+        For a dense LU (``condensed-lu``, small systems) the open candidates inside the block
+        are eliminated too, ``rhs = r_p − k S_{p,open} r_open``, leaving identity rows; GMRES
+        solves the block of ``J`` itself, whose rows differ from the kept LU's only where
+        ``k`` moved (:mod:`~meso_macro.fem.preconditioner`).
         """
         act = resp.active()
         dx = np.array(r, dtype=float, copy=True)
@@ -433,7 +431,8 @@ class CondensedSolver:
         With CHOLMOD the rows are in the factor's order (``rows = perm``): the right-hand
         side ``Pᵀ f`` is put straight into that order and the solution is not permuted back
         (:meth:`~meso_macro.fem.compliance.PermutedFactor.solve_on`: the backward half of a
-        solve), so a block costs that and the ``press w`` update only.  Otherwise ``rows`` is the identity.
+        solve), so a block costs that and the ``press w`` update only.  Otherwise ``rows`` is
+        the identity.
         """
         press = np.asarray(press, dtype=float)
         xs = np.asarray(xs, dtype=float)
