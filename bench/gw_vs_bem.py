@@ -36,7 +36,7 @@ from meso_macro.meso.normal import solve_d
 from meso_macro.meso.surface import surface_from_map
 
 ROOT = Path(__file__).resolve().parents[1]
-PLU = Path("/work/shared/topography/plu-1.plu")
+PLU = Path(__file__).resolve().parents[1] / "data" / "topography" / "plu-1.plu"
 E, NU = 1.5, 0.49
 #: Polonsky-Keer iterations per load (a quantised scan near full contact may stall: the
 #: final error is recorded with each row, and a row above tolerance is marked).

@@ -1,5 +1,5 @@
 # A measured surface through the whole loop: the Sensofar confocal scan plu-1.plu
-# (768 x 576 px over 1.27 x 0.96 mm, /work/shared/topography, see its README).
+# (768 x 576 px over 1.27 x 0.96 mm, shipped in data/topography/, see its README).
 #   mmc nft configs/measured-plu.yaml -o nft.h5      (then fit, fem, localize as usual)
 # The scan's sizes and unit come from the file; it is levelled (a 2.8 um tilt removed: the
 # roughness left is 18 nm rms), its spikes and missing points interpolated (recorded in
@@ -15,7 +15,7 @@ preset: default
 
 surface:
   source: file           # -      gaussian | self_affine | file
-  file: ../../shared/topography/plu-1.plu   # relative to this file: /work/shared/topography
+  file: ../data/topography/plu-1.plu        # relative to this file: the repository's data/topography
   detrend: plane         # -      none | height | plane | curvature (levelling of the scan)
   missing: fill          # -      fill (harmonic interpolation) | refuse
   spikes: 10.0           # -      robust std beyond which a point is a spike (0: off)

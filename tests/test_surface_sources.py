@@ -16,7 +16,7 @@ from meso_macro.errors import InputError
 from meso_macro.meso import topography
 from meso_macro.meso.surface import heights, surface_from_config
 
-TOPO = Path("/work/shared/topography")
+TOPO = Path(__file__).resolve().parents[1] / "data" / "topography"
 NFT = {"fn": [0.05, 0.1, 0.25], "realizations": 1, "n_u": 21}
 
 
@@ -238,7 +238,6 @@ def test_self_affine_source_runs_the_nft_with_per_realization_maps(tmp_path):
         assert h["ft"].shape[1] == 2 and np.all(np.isfinite(h["ft"][()]))
 
 
-@pytest.mark.skipif(not TOPO.is_dir(), reason="the shared real topographies are not here")
 @pytest.mark.parametrize("name", ["plu-1.plu", "frt-1.frt", "al3d-1.al3d", "x3p-2.x3p"])
 def test_real_scans_read_level_and_run_nft_fit_fem_localize(tmp_path, name):
     """Each real instrument file: read with its own sizes and unit, levelled (recorded),
@@ -278,13 +277,14 @@ def test_a_relative_surface_file_is_relative_to_the_config_file(tmp_path, monkey
     assert cfg["surface"]["file"] == str((tmp_path / "other.npy").resolve())
 
 
-def test_the_shipped_measured_plu_config_names_the_shared_scan():
-    """configs/measured-plu.yaml: a file source on ../../shared/topography/plu-1.plu (relative
-    to configs/), one realization, levelled by a plane."""
+def test_the_shipped_measured_plu_config_names_the_scan_in_the_repository():
+    """configs/measured-plu.yaml: a file source on ../data/topography/plu-1.plu (relative
+    to configs/, inside the repository), one realization, levelled by a plane."""
     from meso_macro.config import load_config
     cfg = load_config(Path(__file__).resolve().parents[1] / "configs" / "measured-plu.yaml")
     s = cfg["surface"]
-    assert s["source"] == "file" and s["file"].endswith("shared/topography/plu-1.plu")
+    assert s["source"] == "file" and Path(s["file"]) == TOPO.resolve() / "plu-1.plu"
+    assert Path(s["file"]).is_file()
     assert cfg["nft"]["realizations"] == 1 and s["detrend"] == "plane"
 
 
