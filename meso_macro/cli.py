@@ -279,15 +279,9 @@ def plot(artifacts, outdir):
 @click.option("--markdown", is_flag=True, help="as a Markdown table")
 def keys(markdown):
     """Every config key: default, unit, allowed values, meaning."""
-    from .config import all_keys, config_doc_markdown, _range_text
+    from .config import config_doc_markdown, config_doc_text
 
-    if markdown:
-        click.echo(config_doc_markdown(), nl=False)
-        return
-    for name, k in all_keys():
-        allowed = ("one of " + ", ".join(map(str, k.choices))) if k.choices else _range_text(k)
-        click.echo(f"{name:<24} default {k.default!s:<14} [{k.unit}] {allowed}")
-        click.echo(f"{'':<24} {k.doc}")
+    click.echo(config_doc_markdown() if markdown else config_doc_text(), nl=False)
 
 
 @main.command("config")

@@ -1,0 +1,21 @@
+"""YAML text in and out of the config: the one place that parses YAML for it.
+
+:func:`read_yaml` parses a config file's text and every ``--set`` value; :func:`dump_config`
+writes the resolved config that artifacts record.
+"""
+
+from __future__ import annotations
+
+
+def read_yaml(text: str):
+    """The YAML document ``text`` as Python objects (``yaml.YAMLError`` when malformed)."""
+    import yaml
+
+    return yaml.safe_load(text)
+
+
+def dump_config(cfg: dict) -> str:
+    """The resolved config as YAML text (what artifacts record; stable key order)."""
+    import yaml
+
+    return yaml.safe_dump(cfg, sort_keys=False, default_flow_style=None)
