@@ -426,9 +426,12 @@ FIT_KEYS = ("alpha_n", "alpha_t", "r", "b")
 
 
 def _identify(r, substeps=20, fn_ref=0.25):
+    from meso_macro.config import resolve
     from meso_macro.fit import FitOptions, LevelData, identify
+    opts = FitOptions.from_section(resolve({"fit": {"fn_ref": fn_ref,
+                                                     "substeps": substeps}})["fit"])
     return identify(LevelData(r.fn, r.u, r.ft_mean, r.kn.mean(axis=1), r.kt.mean(axis=1),
-                              r.params.tau), FitOptions(fn_ref=fn_ref, substeps=substeps))
+                              r.params.tau), opts)
 
 
 def _params(f):

@@ -25,6 +25,7 @@ import numpy as np
 
 from . import __version__
 from .errors import ArtifactError
+from .nested import first_difference  # noqa: F401  (re-exported)
 
 #: Current schema major version of every stage's artifact.
 SCHEMA_MAJOR = {"nft": 1, "fit": 1, "fem": 1, "localize": 1}
@@ -318,19 +319,6 @@ def artifact_config(f) -> dict:
 
 #: Config sections every stage of one scene must share with its upstream artifacts.
 SHARED_SECTIONS = ("surface", "material")
-
-
-def first_difference(a, b, prefix=""):
-    """First dotted key at which the nested dicts ``a`` and ``b`` differ (or None)."""
-    for k in list(a) + [k for k in b if k not in a]:
-        va, vb = a.get(k, "<missing>"), b.get(k, "<missing>")
-        if isinstance(va, dict) and isinstance(vb, dict):
-            d = first_difference(va, vb, f"{prefix}{k}.")
-            if d:
-                return d
-        elif va != vb:
-            return f"{prefix}{k}", va, vb
-    return None
 
 
 def check_upstream(cfg: dict, f, path) -> None:

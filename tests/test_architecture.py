@@ -4,6 +4,11 @@
   inside functions: a lazy import that closes a cycle is still a cycle) is an edge of a
   directed graph between its modules; its strongly connected components (Tarjan) must all be
   single modules.
+* Layers: no numerics package (meso, friction, fit, fem, localization) imports
+  ``meso_macro.artifacts``, ``meso_macro.config`` or ``click`` (the stages read files and
+  configs; the numerics take arrays and options).
+* Modules: no module of ``meso_macro`` is longer than 500 lines, apart from those listed below
+  with a reason (an entry that is no longer over fails too).
 * Functions: no function or method is longer than 60 lines of code (from the first statement
   after its docstring to its last line: docstrings carry the algorithms and do not count) or
   takes more than 8 parameters (``self``/``cls`` and ``*args``/``**kwargs`` not counted).
@@ -25,7 +30,8 @@ ALLOWED_LONG = {
     "meso_macro.cli:localize":
         "a click handler takes one keyword per command-line option (9 options)",
     "meso_macro.stages.localize:_all_nodes":
-        "issue 13 reworks the localize stage (9 parameters)",
+        "the all-nodes pass takes the stage's artifact, surface, law, times, history and map "
+        "steps (9 parameters)",
 }
 
 
@@ -199,3 +205,76 @@ def test_functions_are_at_most_60_lines_and_8_parameters_or_listed_with_a_reason
     assert unlisted == {}, f"(lines, params) over {MAX_LINES}/{MAX_PARAMS}: {unlisted}"
     stale = sorted(set(ALLOWED_LONG) - set(over))
     assert stale == [], f"no longer over the limits, remove from ALLOWED_LONG: {stale}"
+
+
+#: The numerics packages and what they must not import.
+NUMERICS = ("meso", "friction", "fit", "fem", "localization")
+FORBIDDEN = ("meso_macro.artifacts", "meso_macro.config", "click")
+MAX_MODULE_LINES = 500
+#: Modules over MAX_MODULE_LINES: "module" -> reason.
+ALLOWED_LONG_MODULES = {
+    "meso_macro.friction.subloading": "being split on branch i22",
+    "meso_macro.fem.linalg": "being split on branch i20fe",
+}
+#: Imports of FORBIDDEN by numerics modules: "module -> import" -> reason.
+ALLOWED_NUMERICS_IMPORTS = {
+    "meso_macro.fem.checkpoint -> meso_macro.artifacts":
+        "atomic_path moves to meso_macro.diskio on branch i21",
+}
+
+
+def _top_imports(path: Path) -> set[str]:
+    """Absolute top-level names imported by a module (``import click``, ``from click ...``)."""
+    out = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            out.update(a.name.split(".")[0] for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+def forbidden_imports() -> set[str]:
+    """``"module -> import"`` for every import of FORBIDDEN by a numerics module."""
+    g, mods = import_graph(), _modules()
+    out = set()
+    for m in g:
+        if m.split(".")[1:2] and m.split(".")[1] in NUMERICS:
+            hits = {t for t in g[m] if any(t == f or t.startswith(f + ".") for f in FORBIDDEN)}
+            hits |= {"click"} & _top_imports(mods[m])
+            out |= {f"{m} -> {'meso_macro.config' if t.startswith('meso_macro.config.') else t}"
+                    for t in hits}
+    return out
+
+
+def test_the_layer_check_sees_a_package_import_inside_a_function(tmp_path):
+    """The checker itself: ``from ..config import x`` inside a function of a fit module and
+    ``import click`` at the top are both found (config's modules count as config)."""
+    src = "import click\n\ndef f():\n    from ..config.check import check_value\n"
+    p = tmp_path / "m.py"
+    p.write_text(src)
+    assert "click" in _top_imports(p)
+    mods = {"meso_macro.fit.m": p, "meso_macro.config.check": p}
+    assert _imports("meso_macro.fit.m", p, mods) == {"meso_macro.config.check"}
+
+
+def test_numerics_packages_import_no_artifacts_config_or_click():
+    """No module of meso, friction, fit, fem or localization imports meso_macro.artifacts,
+    meso_macro.config (or any of its modules) or click, lazily or not, apart from the
+    listed exceptions; a listed exception that is gone fails too."""
+    found = forbidden_imports()
+    unlisted = sorted(found - set(ALLOWED_NUMERICS_IMPORTS))
+    assert unlisted == [], f"numerics importing {FORBIDDEN}: {unlisted}"
+    stale = sorted(set(ALLOWED_NUMERICS_IMPORTS) - found)
+    assert stale == [], f"no longer imported, remove from ALLOWED_NUMERICS_IMPORTS: {stale}"
+
+
+def test_modules_are_at_most_500_lines_or_listed_with_a_reason():
+    """Every module of meso_macro has at most 500 lines or is listed in ALLOWED_LONG_MODULES;
+    every listed one is still over (else remove it from the list)."""
+    sizes = {m: len(p.read_text().splitlines()) for m, p in _modules().items()}
+    over = {m: n for m, n in sizes.items() if n > MAX_MODULE_LINES}
+    unlisted = {m: n for m, n in over.items() if m not in ALLOWED_LONG_MODULES}
+    assert unlisted == {}, f"modules over {MAX_MODULE_LINES} lines: {unlisted}"
+    stale = sorted(set(ALLOWED_LONG_MODULES) - set(over))
+    assert stale == [], f"no longer over {MAX_MODULE_LINES} lines, remove: {stale}"

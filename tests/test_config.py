@@ -162,3 +162,14 @@ def test_the_readme_key_table_is_the_schema():
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
     table = text.split("<!-- keys:begin -->\n", 1)[1].split("<!-- keys:end -->", 1)[0]
     assert table == config_doc_markdown(), "run: python tools/readme_keys.py"
+
+
+def test_every_kind_in_the_schema_has_a_checker_and_a_name():
+    """Validation is a table kind -> checker: every key's kind is in it and named in words,
+    and every checker returns a key's own default unchanged (the defaults are valid)."""
+    from meso_macro.config import CHECKERS, check_value, type_name
+
+    for name, k in all_keys():
+        assert k.kind in CHECKERS, name
+        assert type_name(k), name
+        assert check_value(k.default, k, key=name) == k.default, name

@@ -23,6 +23,11 @@ from meso_macro.stages import fit as fit_stage
 FN = np.array([0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3])
 
 
+def options(**fit) -> FitOptions:
+    """The fit's options from the schema's defaults with the ``fit`` keys ``fit`` set."""
+    return FitOptions.from_section(resolve({"fit": fit})["fit"])
+
+
 # ----------------------------------------------------------------------------- synthetic
 @pytest.mark.parametrize("evolution,r", [("cot", 400.0), ("log", 600.0)])
 def test_fit_recovers_known_parameters_from_noisy_synthetic_curves(evolution, r):
@@ -40,8 +45,8 @@ def test_fit_recovers_known_parameters_from_noisy_synthetic_curves(evolution, r)
     assert R[:, -1].min() > 0.999
     noisy = ft * (1 + 0.01 * np.random.default_rng(0).standard_normal(ft.shape))
     res = identify(LevelData(FN, u, noisy, kn=np.full(8, 60.0), kt=np.full(8, 30.0), tau=0.4),
-                   FitOptions(fn_ref=0.25, evolution=evolution, substeps=5, sliding="exp",
-                              stiffness="constant"))
+                   options(fn_ref=0.25, evolution=evolution, substeps=5, sliding="exp",
+                           stiffness="constant"))
     assert res.alpha_n == 60.0
     for k in ("alpha_t", "r", "b"):
         assert abs(getattr(res, k) / true[k] - 1) < 0.02, (k, getattr(res, k), true[k])
@@ -71,7 +76,7 @@ def test_levels_are_checked_and_fn_ref_interpolated():
     ft, _ = macro_curves(true, FN, u, substeps=5)
     kn = 300.0 * FN
     res = identify(LevelData(FN, u, ft, kn, np.full(8, 30.0), 0.4),
-                   FitOptions(fn_ref=0.225, substeps=5))
+                   options(fn_ref=0.225, substeps=5))
     assert abs(res.alpha_n - 300.0 * 0.225) < 1e-9
 
 
@@ -289,7 +294,7 @@ def test_fit_recovers_a_known_table_law_from_curves_made_with_a_finer_step():
     u = u_fine[::20]
     res = identify(LevelData(fn, u, ft_fine[:, ::20], kn=np.full(6, 50.0), kt=kt, tau=0.4,
                              T_full=T),
-                   FitOptions(fn_ref=0.1, substeps=20, sliding="table", stiffness="kt"))
+                   options(fn_ref=0.1, substeps=20, sliding="table", stiffness="kt"))
     assert abs(res.alpha_t_scale / c - 1) < 0.005, res.alpha_t_scale
     assert abs(res.r / r - 1) < 0.01, res.r
     assert np.allclose(res.alpha_t_levels, res.alpha_t_scale * kt, rtol=1e-12)

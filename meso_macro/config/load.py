@@ -29,7 +29,7 @@ def load_config(path, overrides=(), preset: str | None = None) -> dict:
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"cannot read: {e.__class__.__name__}", path=p) from None
     try:
-        raw = read_yaml(text)
+        raw = read_yaml(text, p)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

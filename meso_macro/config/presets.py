@@ -61,7 +61,7 @@ def parse_override(text: str, where="--set"):
     if not key:
         raise ConfigError(f"{text!r} must be section.key=value", path=where)
     try:
-        value = read_yaml(raw) if raw.strip() else None
+        value = read_yaml(raw, where) if raw.strip() else None
     except yaml.YAMLError:
         raise ConfigError(f"value {raw!r} is not valid YAML", path=where, key=key) from None
     return key.split("."), value

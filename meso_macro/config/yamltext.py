@@ -7,8 +7,9 @@ writes the resolved config that artifacts record.
 from __future__ import annotations
 
 
-def read_yaml(text: str):
-    """The YAML document ``text`` as Python objects (``yaml.YAMLError`` when malformed)."""
+def read_yaml(text: str, path=None):
+    """The YAML document ``text`` (read from ``path``, the file or ``--set``) as Python
+    objects (``yaml.YAMLError`` when malformed)."""
     import yaml
 
     return yaml.safe_load(text)

@@ -134,7 +134,7 @@ def save(path, snap: Snapshot, ident: dict, config_text: str = "", saves: int = 
 
 
 def _mismatch(path, ident, stored):
-    from ..artifacts import first_difference
+    from ..nested import first_difference
 
     for name in sorted(set(ident["upstream"]) | set(stored.get("upstream", {}))):
         a, b = ident["upstream"].get(name), stored.get("upstream", {}).get(name)

@@ -249,8 +249,8 @@ def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=Fal
         Polish every cell's ``d`` to the exact root of the tile relation (cost O(N_tile) per
         cell and step; the table alone is within ~1e-5 of ``fn`` at low stress).
     parallel : bool
-        ``prange`` over cells.  Off by default: on the shared 2-core machine it measured 2.6x
-        slower than the serial sweep (bench/localize.py); bit-identical either way.
+        ``prange`` over cells.  Off by default (bench/localize.py times both side by side);
+        bit-identical either way.
 
     Returns
     -------

@@ -366,7 +366,7 @@ def finalize(out_path, cfg):
     -----
     The displacement is streamed from the artifact one stored step (one chunk) at a time and
     the contact fields are :class:`~meso_macro.fem.output.OnNodes`, expanded to all nodes one
-    step at a time: no (k, n, ...) array is built (it was 93 MB on the paper scene).
+    step at a time: no (k, n, ...) array of all stored steps is built.
     """
     import h5py
 

@@ -29,12 +29,14 @@ form fitted on the same data (the chosen one included): datasets ``ft_macro`` (L
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 
 import numpy as np
 
 from ..artifacts import artifact_config, write
 from ..errors import ArtifactError
-from ..fit.identify import FitOptions, identify_nft, macro_curves
+from ..fit import FitOptions, form_lines, identify_forms, macro_curves
+from ._nft_levels import read_nft
 
 #: Units of the /params attributes.
 PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MPa",
@@ -78,17 +80,15 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     nft = upstream.get("nft") if upstream else None
     if nft is None:
         raise ArtifactError("fit needs the nft artifact (--nft nft.h5)", key="nft")
-    c = cfg["fit"]
-    res = identify_nft(nft, FitOptions(
-        fn_ref=float(c["fn_ref"]), evolution=c["evolution"], substeps=int(c["substeps"]),
-        steady_window=float(c["steady_window"]), sliding=c["sliding"],
-        stiffness=c["stiffness"]))
-    _write_params(out, res, float(c["steady_window"]))
-    rr = _write_curves(out, res)
-    _write_forms(out, res.info["forms"])
+    opts = FitOptions.from_section(cfg["fit"])
+    src = read_nft(nft, opts)
+    res, forms = identify_forms(src.levels, opts, src.path)
+    _write_params(out, res, opts.steady_window)
+    rr = _write_curves(out, res, src)
+    _write_forms(out, forms)
     go = out.require_group("optimizer")
-    for part in ("b", "alpha_t_r"):
-        for k, v in res.info[part].items():
+    for part, solve in (("b", res.b_solve), ("alpha_t_r", res.alpha_t_r_solve)):
+        for k, v in asdict(solve).items():
             go.attrs[f"{part}.{k}"] = v
     tau_cfg = cfg.get("material", {}).get("tau")
     tau_nft = artifact_config(nft)["material"]["tau"]
@@ -98,27 +98,11 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                "residuals": {k: (round(v, 8) if isinstance(v, float) else
                                  [round(x, 8) for x in v]) for k, v in rr.items()},
                "tau_source": "nft artifact config material.tau",
-               "lines": res.lines() + form_lines(res.info["forms"], res.name)}
+               "lines": res.lines() + form_lines(forms, res.name)}
     if tau_cfg is not None and float(tau_cfg) != float(tau_nft):
         summary["note"] = (f"material.tau of this config ({tau_cfg}) differs from the NFT's "
                            f"({tau_nft}); the NFT's value is used")
     return summary
-
-
-def form_lines(forms: dict, chosen: str) -> list[str]:
-    """One line per fitted form: worst |steady error|, worst curve RMS, αt/kt range."""
-    lines = []
-    for name, r in forms.items():
-        tag = " (chosen)" if name == chosen else ""
-        if isinstance(r, str):
-            lines.append(f"form {name}{tag}: refused: {r}")
-            continue
-        lv = r.per_level()
-        worst = 100 * np.nanmax(np.abs(lv["steady_err"]))
-        lines.append(f"form {name}{tag}: worst steady {worst:.2f} %"
-                     f", worst curve rms {100 * np.nanmax(lv['rms_rel']):.2f} %, alpha_t/kt "
-                     f"{np.nanmin(lv['slope_ratio']):.3g}-{np.nanmax(lv['slope_ratio']):.3g}")
-    return lines
 
 
 def _write_params(out, res, steady_window):
@@ -138,7 +122,7 @@ def _write_params(out, res, steady_window):
                       "-r ln R; fitted over all levels (meso_macro.fit.identify)")
 
 
-def _write_curves(out, res) -> dict:
+def _write_curves(out, res, src) -> dict:
     write(out, "fit", "fn", res.fn)
     write(out, "fit", "u", res.u)
     write(out, "fit", "ft_ss_meso", res.ft_ss_meso)
@@ -150,18 +134,17 @@ def _write_curves(out, res) -> dict:
     write(out, "fit", "ft_macro", res.ft_macro)
     _, R = macro_curves(res.params, res.fn, res.u, res.substeps)
     write(out, "fit", "R_macro", R)
-    std = res.info.get("ft_meso_std")
-    if std is not None:
-        write(out, "fit", "ft_meso_std", std)
+    if src.levels.ft_std is not None:
+        write(out, "fit", "ft_meso_std", src.levels.ft_std)
     write(out, "fit", "mu_ss_meso", res.ft_ss_meso / res.fn)
-    write(out, "fit", "mu_ss_meso_std", res.info["mu_ss_meso_std"])
+    write(out, "fit", "mu_ss_meso_std", src.mu_ss_meso_std)
     write(out, "fit", "mu_ss_macro", res.ft_ss_macro / res.fn)
-    write(out, "fit", "mu_ss_nft", res.info["mu_ss_nft"])
+    write(out, "fit", "mu_ss_nft", src.mu_ss_nft)
     rr = res.residuals()
     _put_levels(out, res)
     write(out, "fit", "se", res.se)
-    write(out, "fit", "kn", res.info["kn_mean"])
-    write(out, "fit", "kt", res.info["kt_mean"])
+    write(out, "fit", "kn", src.levels.kn)
+    write(out, "fit", "kt", src.levels.kt)
     gr = out.require_group("residuals")
     for k, a in (("rms_ref", "rms_ref_MPa"), ("rms_ref_rel", "rms_ref_rel"),
                  ("rms_ss", "rms_ss_MPa"), ("rms_ss_rel", "rms_ss_rel"),
