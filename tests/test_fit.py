@@ -136,13 +136,20 @@ def run_fit(tmp_path, nft_path, cfg, name="fit.h5"):
 
 def test_fit_stage_on_a_small_nft_reports_small_residuals(tmp_path):
     """On a 30×30 GW surface (3 realizations, 5 levels) the fitted law follows the NFT curve
-    at fn_ref within 3 % RMS and the steady stresses within 15 %; fit.h5 carries interface.md's
-    datasets with units and /params attributes, and law_from_fit rebuilds the law."""
+    at fn_ref within 3 % RMS, and its steady stresses equal the NFT's to round-off: every
+    asperity slides in the steady window (ft = τ Sr there, checked), so the window mean is
+    τ Sr_l, which is the default table's T(fn_l) (rms_ss_rel ≤ 1e-12).  fit.h5 carries
+    docs/outputs.md's datasets with units and /params attributes, and law_from_fit rebuilds
+    the law."""
     nft_path, cfg = gw_nft(tmp_path / "nft.h5", [0.05, 0.1, 0.15, 0.25, 0.3])
+    with open_artifact(nft_path, "nft") as f:
+        window = f["u"][()] >= 0.9 * f["u"][-1]
+        ft, sr = f["ft"][:, :, window], f["sr"][:, :, window]
+    assert np.allclose(ft, cfg["material"]["tau"] * sr, rtol=1e-12, atol=0)
     out, summary = run_fit(tmp_path, nft_path, cfg)
     res = summary["residuals"]
+    assert summary["form"] == "table-kt"
     assert res["rms_ref_rel"] < 0.03, res
-    assert res["rms_ss_rel"] < 0.15, res
     json.dumps(summary)
     with open_artifact(out, "fit") as f:
         for k in ("alpha_n", "alpha_t", "r", "b", "tau", "fn_ref", "evolution"):
@@ -157,6 +164,7 @@ def test_fit_stage_on_a_small_nft_reports_small_residuals(tmp_path):
             if hasattr(ds, "shape"):
                 assert "units" in ds.attrs, name
         assert f["params"].attrs["tau"] == cfg["material"]["tau"]
+        assert f["residuals"].attrs["rms_ss_rel"] <= 1e-12
         assert abs(f["rms"][3] - f["residuals"].attrs["rms_ref"]) < 1e-12  # 0.25 is level 3
         law = law_from_fit(f)
         assert law.params["alpha_t"] == f["params"].attrs["alpha_t"]
@@ -187,19 +195,70 @@ def test_fit_refuses_an_incomplete_nft_artifact(tmp_path):
             fit_stage.run(cfg, None, {"nft": nft}, progress=False)
 
 
-def test_fit_figures_are_drawn(tmp_path):
-    """mmc plot fit.h5: Figs 3 and 4 analogs and the forms comparison as PNG (and a joint
-    Fig 4 for two surfaces)."""
+def _drawn_lines(monkeypatch):
+    """Patch the fit figures' ``save`` to record, per PNG name, every axis's lines as
+    ``(x, y, linestyle, marker)`` before the figure is written."""
+    from meso_macro.plot import fit as plot_fit
+
+    drawn, save = {}, plot_fit.save
+
+    def record(fig, path):
+        drawn[path.name] = [[(np.asarray(ln.get_xdata(), float), np.asarray(ln.get_ydata(),
+                                                                            float),
+                              ln.get_linestyle(), ln.get_marker()) for ln in ax.get_lines()]
+                            for ax in fig.axes]
+        return save(fig, path)
+
+    monkeypatch.setattr(plot_fit, "save", record)
+    return drawn
+
+
+def _has_line(lines, x, y, style=None, marker=None):
+    """One of ``lines`` draws exactly ``(x, y)`` (to 1e-12), with the style/marker if given."""
+    return any(lx.shape == np.shape(x) and np.allclose(lx, x, rtol=1e-12, atol=0)
+               and np.allclose(ly, y, rtol=1e-12, atol=0)
+               and style in (None, ls) and marker in (None, mk) for lx, ly, ls, mk in lines)
+
+
+def test_fit_figures_draw_the_artifacts_curves(tmp_path, monkeypatch):
+    """mmc plot fit.h5 draws fit.h5's own data: Fig 3 the NFT mean curve of every level
+    (solid, u in µm) and the macro law's curve (open circles, every k-th point); Fig 4 the
+    NFT's and the law's μ_ss = ft_ss/fn at the levels and the law's T(fn)/fn (dashed);
+    the forms figure every form's 100·rms_rel and 100·|steady_err|.  Two artifacts: 7 PNGs,
+    one joint Fig 4 holding both surfaces' points."""
     from meso_macro.plot.fit import plot
 
+    drawn = _drawn_lines(monkeypatch)
     outs = []
     for rz, name in ((0.02, "a"), (0.0565, "b")):
         nft_path, cfg = gw_nft(tmp_path / f"nft_{name}.h5", [0.05, 0.15, 0.3], n=12, K=2,
                                M=41, rz=rz)
         outs.append(run_fit(tmp_path, nft_path, cfg, f"fit_{name}.h5")[0])
     pngs = plot(outs, tmp_path / "fig")
-    assert len(pngs) == 7 and all(p.stat().st_size > 10_000 for p in pngs)
-    assert sum(p.name.endswith("_forms.png") for p in pngs) == 2
+    assert sorted(p.name for p in pngs) == sorted(drawn) and len(pngs) == 7
+    assert all(p.read_bytes()[:4] == b"\x89PNG" for p in pngs)
+    for out in outs:
+        with open_artifact(out, "fit") as f:
+            fn, u, meso, macro = (f[k][()] for k in ("fn", "u", "ft_meso", "ft_macro"))
+            ss_meso, ss_macro = f["ft_ss_meso"][()], f["ft_ss_macro"][()]
+            forms = {k: (g["rms_rel"][()], g["steady_err"][()]) for k, g in f["forms"].items()
+                     if "rms_rel" in g}
+            law = law_from_fit(f)
+        (fig3,) = drawn[f"{out.stem}_fig3_ft_u.png"]
+        step = max(1, u.size // 18)
+        for lvl in range(fn.size):
+            assert _has_line(fig3, 1e3 * u, meso[lvl], style="-"), lvl
+            assert _has_line(fig3, 1e3 * u[::step], macro[lvl, ::step], marker="o"), lvl
+        for fig4 in (drawn[f"{out.stem}_fig4_mu_fn.png"][0], drawn["fit_fig4_mu_fn.png"][0]):
+            assert _has_line(fig4, fn, ss_meso / fn) and _has_line(fig4, fn, ss_macro / fn)
+        x = np.linspace(fn[0] * 0.8, fn[-1] * 1.05, 200)
+        assert _has_line(drawn[f"{out.stem}_fig4_mu_fn.png"][0], x, law.strength(x) / x,
+                         style="--")
+        rms_ax, err_ax = drawn[f"{out.stem}_forms.png"]
+        assert len(forms) == 4
+        for rms_rel, steady_err in forms.values():
+            assert _has_line(rms_ax, fn, 100 * rms_rel)
+            assert _has_line(err_ax, fn, 100 * np.abs(steady_err))
 
 
 # ----------------------------------------------------------------------------- CLI

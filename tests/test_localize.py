@@ -120,11 +120,23 @@ def test_characteristic_times_are_end_of_pressing_transient_and_steady_sliding()
     assert abs(f[c] - f[-1]) <= 0.02 * f[-1] and c > b
 
 
-def test_all_nodes_writes_the_sr_field_and_an_xdmf(tmp_path):
+def test_all_nodes_writes_the_nft_sr_at_each_nodes_fn_and_an_xdmf(tmp_path):
+    """Sr of Greenwood-Williamson contact depends on fn alone (A_i = π β δ_i, δ_i from
+    fn(d) = fn_t), not on the sliding: each touching node's field/sr(t) equals the NFT's Sr of
+    the same surface realization interpolated at the node's fn(t) (here at the NFT's levels,
+    so to round-off); a node that never touches is not in the field."""
+    levels = [0.05, 0.1, 0.2]
+    nftp = tmp_path / "nft.yaml"
+    nftp.write_text(yaml.safe_dump(dict(SCENE, nft={"fn": levels, "realizations": 1,
+                                                    "n_u": 11})))
+    run_stage("nft", nftp, tmp_path / "nft.h5", quiet=True)
+    with h5py.File(tmp_path / "nft.h5") as f:
+        sr_levels = f["sr"][:, 0, -1]
     cfgp = _cfg_file(tmp_path, localize={"points": {"c": [0.0, 0.0]}, "all_nodes": True})
     T, c = 8, 4
-    fn = np.full((T, c), 0.1)
-    fn[:, 3] = 0.0
+    fn = np.empty((T, c))
+    fn[:, 0], fn[:, 1], fn[:, 3] = 0.05, 0.1, 0.0
+    fn[:, 2] = [0.05, 0.05, 0.1, 0.1, 0.2, 0.2, 0.1, 0.05]        # loading and unloading
     u = np.zeros((T, c, 2))
     u[:, :, 0] = np.linspace(0, 0.01, T)[:, None]
     fem = tmp_path / "fem.h5"
@@ -138,8 +150,9 @@ def test_all_nodes_writes_the_sr_field_and_an_xdmf(tmp_path):
         f["mesh/cells"] = np.arange(8)[None, :]
     run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, quiet=True)
     with h5py.File(tmp_path / "loc.h5") as f:
-        assert f["field/sr"].shape == (T, 3)
-        assert np.all(f["field/sr"][()] > 0)
+        assert list(f["field/candidates"][()]) == [0, 1, 2]
+        expected = np.interp(fn[:, :3], levels, sr_levels)
+        assert np.allclose(f["field/sr"][()], expected, rtol=1e-12, atol=0.0)
     assert (tmp_path / "loc_sr.xdmf").exists() and (tmp_path / "loc_sr.h5").exists()
 
 

@@ -224,18 +224,46 @@ def test_a_file_source_has_exactly_one_realization():
         surface_from_config(cfg, 1)
 
 
-def test_self_affine_source_runs_the_nft_with_per_realization_maps(tmp_path):
-    """source self_affine: K realizations, each its own map and summit count, surface/ of
-    realization 0 with a periodic map; an under-resolved cutoff shows in the summary."""
+def _mode_psd(h, side, short_cutoff):
+    """``(log k, log |FFT h|^2)`` of every Fourier mode with ``1 <= k <= side/short_cutoff - 1``
+    (``k = q L/(2 pi)``: inside the self-affine band, clear of the cutoff)."""
+    n = h.shape[0]
+    k = np.fft.fftfreq(n, 1.0 / n)
+    K = np.hypot(*np.meshgrid(k, k, indexing="ij"))
+    m = (K >= 1) & (K <= side / short_cutoff - 1)
+    return np.log(K[m]), np.log(np.abs(np.fft.fft2(h))[m] ** 2)
+
+
+def test_self_affine_source_runs_the_nft_with_maps_of_the_requested_spectrum(tmp_path):
+    """source self_affine (H = 0.8, rms slope 0.1 requested): K realizations, surface/ of
+    realization 0 with a periodic map; an under-resolved cutoff shows in the summary.
+
+    The stored map has the requested rms slope (central differences, periodic) to
+    round-off.  Its PSD follows ``C(q) ~ q^(-2-2H)``: the mode-by-mode log-log regression gives
+    H within 0.3 of 0.8 (one 64 x 64 map: the estimate's spread over seeds is 0.12, from the
+    random amplitudes), and against the same-seed map of H = 0.5, whose random amplitudes are
+    the same, ``C_0.8/C_0.5 ~ q^(-0.6)`` exactly (slope -0.6 to 1e-9)."""
+    side, lam = 0.3, 4 * 0.3 / 64
+    surface = {"source": "self_affine", "n": 64, "side": side, "short_cutoff": lam,
+               "hurst": 0.8, "rms_slope": 0.1}
     p = tmp_path / "sa.yaml"
-    p.write_text(yaml.safe_dump({"surface": {"source": "self_affine", "n": 64, "side": 0.3,
-                                             "short_cutoff": 4 * 0.3 / 64},
-                                 "nft": dict(NFT, realizations=2)}))
+    p.write_text(yaml.safe_dump({"surface": surface, "nft": dict(NFT, realizations=2)}))
     summary = run_stage("nft", p, tmp_path / "sa.h5")
     assert any("under-resolved" in w for w in summary["warnings"])
     with h5py.File(tmp_path / "sa.h5") as h:
         assert h["surface"].attrs["source"] == "self_affine"
         assert h["ft"].shape[1] == 2 and np.all(np.isfinite(h["ft"][()]))
+        z = h["surface/heights"][()]
+    dx = side / 64
+    gx = (np.roll(z, -1, 1) - np.roll(z, 1, 1)) / (2 * dx)
+    gy = (np.roll(z, -1, 0) - np.roll(z, 1, 0)) / (2 * dx)
+    assert np.sqrt(np.mean(gx ** 2 + gy ** 2)) == pytest.approx(0.1, rel=1e-12)
+    logk, logc = _mode_psd(z, side, lam)
+    hurst = -(np.polyfit(logk, logc, 1)[0] + 2) / 2
+    assert abs(hurst - 0.8) < 0.3, hurst
+    half = resolve({"surface": dict(surface, hurst=0.5)})["surface"]
+    _, logc_half = _mode_psd(topography.synthesize(half, 0, 0).h, side, lam)
+    assert np.polyfit(logk, logc - logc_half, 1)[0] == pytest.approx(-0.6, abs=1e-9)
 
 
 @pytest.mark.parametrize("name", ["plu-1.plu", "frt-1.frt", "al3d-1.al3d", "x3p-2.x3p"])
