@@ -25,7 +25,7 @@ import numpy as np
 
 from . import __version__
 from .errors import ArtifactError
-from .nested import first_difference  # noqa: F401  (re-exported)
+from .nested import first_difference
 
 #: Current schema major version of every stage's artifact.
 SCHEMA_MAJOR = {"nft": 1, "fit": 1, "fem": 1, "localize": 1}

@@ -1,4 +1,5 @@
-r"""Identification of the subloading-friction law from a numerical friction test (docs/model.md §3).
+r"""Identification of the subloading-friction law from a numerical friction test
+(docs/model.md §3): the optimisation.
 
 From the NFT of one surface (levels ``fn_l``, ``l = 1..L``; mean curves ``ft_meso_l(u)`` with
 their realization standard deviations; mean stiffnesses ``kn_l``, ``kt_l``; full-sliding
@@ -29,8 +30,10 @@ stresses ``τ Sr_l``) for a choice of pressure-dependence forms (:data:`FORMS`):
 Per level the fit reports the steady error (window mean of the macro curve against
 ``ft_ss_l``, relative), the curve RMS relative to ``ft_ss_l`` and the initial slope ``αt(fn_l)``
 against the NFT's ``kt_l``.  :func:`identify_forms` fits every form for the side-by-side
-comparison.  The result type and its reporting are in :mod:`.result`, the checks of the
-input in :mod:`.validate`.  ``scipy.optimize.least_squares`` (trust-region reflective, bounds) does the fits.
+comparison.  ``scipy.optimize.least_squares`` (trust-region reflective, bounds) does the
+fits.  The result type and its reporting are in :mod:`.result`, the checks of the input in
+:mod:`.validate`; the functions take arrays (:class:`LevelData`) and options
+(:class:`FitOptions`, built from the resolved config) and return a :class:`FitResult`.
 """
 
 from __future__ import annotations
