@@ -171,7 +171,8 @@ def build(z, beta, area, E_star, fmax, K=TABLE_SIZE) -> TileRelation:
     started from ``d_{k-1}``), slopes ``dd/dg = -(3/2) f^(1/3) / kn``; at ``k = 0`` the one-
     asperity limit ``-(Aa / (c4 sqrt(beta_max)))^(2/3)``.  Cost O(K N_touching).  The
     interpolation error is largest at low stress, where the relation has a kink at every
-    height (measured in tests: below 1e-4 relative in ``fn`` at K = 4096).
+    height (tests/test_localization.py asserts below 1e-4 relative in ``fn`` from 1e-3 to
+    0.3 MPa at K = :data:`TABLE_SIZE`).
     """
     order = np.argsort(-np.asarray(z, float), kind="stable")
     zs = np.ascontiguousarray(np.asarray(z, float)[order])

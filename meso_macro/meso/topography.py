@@ -157,8 +157,8 @@ def read_scan(s: dict) -> HeightMap:
     -----
     ``.npy`` files are read with numpy (SurfaceTopography's convention: the array is
     (nx, ny), x first; no sizes, no unit, so ``file_lx, file_ly, file_unit`` are needed):
-    SurfaceTopography's own npy reader takes ~20 s for 1024^2 through its MPI layer.  Every
-    other format goes through ``open_topography``.
+    SurfaceTopography's own npy reader goes through its MPI layer, slow for large maps.
+    Every other format goes through ``open_topography``.
     """
     if not s.get("file"):
         raise InputError("required when surface.source is file: the path of a height map",
