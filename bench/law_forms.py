@@ -1,13 +1,13 @@
 """Side-by-side FE cost of two friction-law forms (issue 10).  Not a test.
 
     .venv/bin/python bench/law_forms.py [--config configs/paper-rz20.yaml] [--press 0.45]
-        [--baseline-root /work/main] [--repeat 1] [--json bench/out/law_forms.json]
+        [--baseline-root DIR] [--repeat 1] [--json bench/out/law_forms.json]
 
 One NFT artifact of the config is made, then, alternating in child processes on the same
 machine in one run, ``mmc fit`` + ``mmc fem`` (library entry point ``run_stage``) for:
 
-* ``baseline``: the package under ``--baseline-root`` (today's code: exp sliding stress,
-  constant αt fitted at fn_ref) — skipped if that root is this worktree;
+* ``baseline``: the package under ``--baseline-root DIR`` (another checkout, e.g. a git
+  worktree of an older commit) — skipped without the option or if DIR is this checkout;
 * ``exp-constant``: this package with ``fit.sliding=exp fit.stiffness=constant``;
 * ``table-kt``: this package's default (PCHIP T(fn), αt = c kt(fn)).
 
@@ -87,14 +87,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper-rz20.yaml"))
     ap.add_argument("--press", type=float, default=0.45)
-    ap.add_argument("--baseline-root", default="/work/main")
+    ap.add_argument("--baseline-root", default=None,
+                    help="another checkout whose package runs as the baseline")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "law_forms.json"))
     a = ap.parse_args(argv)
     variants = [("exp-constant", ROOT, ["fit.sliding=exp", "fit.stiffness=constant"]),
                 ("table-kt", ROOT, [])]
-    base = Path(a.baseline_root).resolve()
-    if base != ROOT and (base / "meso_macro").is_dir():
+    base = None if a.baseline_root is None else Path(a.baseline_root).resolve()
+    if base is not None and base != ROOT and (base / "meso_macro").is_dir():
         variants.insert(0, ("baseline", base, []))
     rows = {name: [] for name, _, _ in variants}
     with tempfile.TemporaryDirectory() as tmp:
