@@ -98,13 +98,14 @@ def test_no_file_names_a_path_outside_the_repository():
 def test_every_repository_path_a_file_names_exists():
     """A path such as ``docs/outputs.md`` or ``bench/fem.py`` named in any scanned file is a
     file (or folder) of the repository (run outputs under bench/out/ and placeholders such as
-    ``profiles/NAME/config.yaml``, an upper-case part, excepted)."""
+    ``profiles/NAME/config.yaml`` or ``configs/my-scene.yaml``, excepted)."""
     rx = (r"(?<![\w/.$<-])((?:" + "|".join(TOP_DIRS) + r")/(?:[\w.-]+/)*[\w-][\w.-]*\.(?:"
           + "|".join(EXTENSIONS) + r"))\b")
     bad = []
     for rel, line, m in _hits(rx, exempt=set()):
         path = m.group(1)
-        if path.startswith(RUN_OUTPUTS) or any(s.isupper() for s in path.split("/")):
+        if path.startswith(RUN_OUTPUTS) or any(s.isupper() or s.startswith(("my-", "my_"))
+                                               for s in path.split("/")):
             continue
         if not (ROOT / path).exists():
             bad.append(f"{rel}:{line}: {path}")
@@ -245,9 +246,16 @@ def test_the_readme_is_a_short_path_that_links_every_document():
     assert png.stat().st_size < 150_000
 
 
-@pytest.mark.parametrize("doc", ["sweeps", "surfaces", "performance", "config"])
-def test_the_topics_moved_out_of_the_readme_have_their_documents(doc):
-    """The topics cut from the README live in docs/: each document exists with a title."""
+@pytest.mark.parametrize("doc, must", [
+    ("sweeps", ("mmc sweep", "profiles/slurm/config.yaml", "summary.csv", "make paper")),
+    ("surfaces", ("surface.source", "surface.detrend", "data/topography/", "Nayak")),
+    ("performance", ("MMC_THREADS", "threadpool_limits", "CHOLMOD", "cache=True")),
+    ("config", ("mmc keys", "--set", "fit.sliding", "localize.mode", "<!-- keys:begin -->")),
+])
+def test_the_topics_moved_out_of_the_readme_have_their_documents(doc, must):
+    """Each topic cut from the README lives in its docs/ page: a titled page that holds the
+    topic's commands and keys."""
     text = (ROOT / "docs" / f"{doc}.md").read_text(encoding="utf-8")
     assert text.startswith("# ")
-    assert len(text.splitlines()) > 10
+    missing = [m for m in must if m not in text]
+    assert not missing, f"docs/{doc}.md lacks {missing}"
