@@ -213,7 +213,8 @@ def _tracked_top_dirs():
 
 def test_the_readme_layout_lists_every_directory_and_module_once():
     """The Layout block of README.md lists every top-level directory and every package and
-    module of ``meso_macro/`` exactly once, and nothing that does not exist."""
+    public module of ``meso_macro/`` exactly once (private ``_*.py`` helpers may be left
+    out), and nothing that does not exist."""
     top, pkg = _layout()
     assert len(top) == len(set(top)), f"listed twice: {sorted(n for n in top if top.count(n) > 1)}"
     assert len(pkg) == len(set(pkg)), f"listed twice: {sorted(n for n in pkg if pkg.count(n) > 1)}"
@@ -221,7 +222,7 @@ def test_the_readme_layout_lists_every_directory_and_module_once():
     assert set(top) == want_top, f"missing {want_top - set(top)}, extra {set(top) - want_top}"
     base = ROOT / "meso_macro"
     want_pkg = {p.name + "/" for p in base.iterdir() if (p / "__init__.py").is_file()}
-    want_pkg |= {p.name for p in base.glob("*.py") if p.name != "__init__.py"}
+    want_pkg |= {p.name for p in base.glob("*.py") if not p.name.startswith("_")}
     listed = set(pkg)
     assert want_pkg <= listed, f"not listed: {sorted(want_pkg - listed)}"
     missing = [n for n in listed if not (base / n.rstrip("/")).exists()]
