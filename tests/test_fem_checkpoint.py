@@ -17,8 +17,9 @@ from meso_macro.cli import main
 from meso_macro.config import resolve
 from meso_macro.errors import InputError
 from meso_macro.fem import checkpoint as ck
-from meso_macro.fem.analysis import Schedule
+from meso_macro.fem.analysis import Schedule, build_model
 from meso_macro.fem.analysis import run as run_analysis
+from meso_macro.fem.options import CondensedOptions
 from meso_macro.friction.laws import make_law
 from meso_macro.stages.fem import build
 from meso_macro.testing import TIMEOUT, StopAfter, paused_command, wait_for_ready
@@ -70,20 +71,18 @@ def _every_step(path):
 @pytest.mark.parametrize("kind, krylov", [("coulomb", False), ("subloading", False),
                                           ("subloading", True)])
 def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_history(
-        tmp_path, scene, kind, krylov, monkeypatch):
+        tmp_path, scene, kind, krylov):
     """Stepping is deterministic and the checkpoint holds the committed state (x, law state,
     u, the kept GMRES preconditioner: its tangent blocks and the groups of candidates whose
     rows were updated), the one before it (extrapolation predictor), the next step size and
     every recorded step: the resumed history equals the uninterrupted one exactly, field by
     field (krylov: GMRES forced on this small scene, row updates from a 1 % change on, the
     LU kept up to 40 iterations)."""
-    from meso_macro.fem import condensed
-
-    if krylov:
-        monkeypatch.setattr(condensed, "KRYLOV_MIN_SIZE", 0)
-        monkeypatch.setattr(condensed, "ROWS_THRESHOLD", 0.01)
-        monkeypatch.setattr(condensed, "KRYLOV_REFRESH", 40)
     cfg, model, schedule = scene
+    if krylov:
+        model = build_model(model.mesh, model.E, model.nu, model.contact.radius,
+                            options=CondensedOptions(krylov_min_size=0, rows_threshold=0.01,
+                                                     krylov_refresh=40))
     law = make_law(kind, **LAWS[kind])
     ref = run_analysis(model, law, schedule).arrays()
     path = tmp_path / "run.ckpt.h5"

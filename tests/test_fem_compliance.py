@@ -10,12 +10,14 @@ import pytest
 import scipy.sparse as sp
 from scipy.sparse.linalg import splu
 
-from meso_macro.fem import compliance, condensed
+from meso_macro.fem import compliance
+from meso_macro.fem.cholmod_struct import trailing_factor_block
 from meso_macro.fem.condensed import CondensedSolver
 from meso_macro.fem.contact import candidate_set
 from meso_macro.fem.hex8 import stiffness
-from meso_macro.fem.linalg import node_dofs, reduce_dirichlet, trailing_factor_block
+from meso_macro.fem.dirichlet import node_dofs, reduce_dirichlet
 from meso_macro.fem.mesh import hemisphere_mesh
+from meso_macro.fem.options import CondensedOptions
 from meso_macro.fem.solver import dof_map
 
 E, NU, R, H = 1.5, 0.49, 11.0, 0.5
@@ -51,16 +53,15 @@ def _direct_columns(K, free, cs, ncols):
 @pytest.mark.parametrize("backend", ["cholmod", "splu"])
 @pytest.mark.parametrize("fraction, chunk", [(1.0, 64), (0.5, 8)])
 def test_compliance_columns_equal_direct_sparse_solves_at_the_candidate_dofs(
-        scene, monkeypatch, backend, fraction, chunk):
+        scene, backend, fraction, chunk):
     """``S[:, :3b]`` of the set-up (all of S, and the columns of the candidates within half
     the candidate radius: far candidates ordered before the near ones) equals
     ``(K⁻¹ e_j)[dof i]`` from a SuperLU solve of each unit column, to 1e-10 of the largest
     entry, with zero rows/columns for the components that are not DOFs (symmetry plane);
     the stored block ``S[:3b, :3b]`` is exactly symmetric."""
     K, lift, free, cs = scene
-    monkeypatch.setattr(condensed, "LEAD_FRACTION", fraction)
-    monkeypatch.setattr(condensed, "LEAD_CHUNK", chunk)
-    solver = CondensedSolver(K, lift, free, cs, backend=backend)
+    options = CondensedOptions(lead_fraction=fraction, lead_chunk=chunk)
+    solver = CondensedSolver(K, lift, free, cs, backend=backend, options=options)
     S = solver.S
     b3 = 3 * solver.columns
     assert S.shape == (3 * cs.n, b3) and S.flags.c_contiguous
@@ -76,11 +77,10 @@ def test_the_factor_read_in_place_gives_the_compliance_of_the_factor_copied_by_L
     """The set-up through ``Factor.L()`` (the fallback for another scikit-sparse) and through
     the supernodal factor's own memory give the same ``S`` to 1e-13 of its largest entry."""
     K, lift, free, cs = scene
-    monkeypatch.setattr(condensed, "LEAD_FRACTION", 0.5)
-    monkeypatch.setattr(condensed, "LEAD_CHUNK", 8)
-    viewed = CondensedSolver(K, lift, free, cs, backend="cholmod").S
+    options = CondensedOptions(lead_fraction=0.5, lead_chunk=8)
+    viewed = CondensedSolver(K, lift, free, cs, backend="cholmod", options=options).S
     monkeypatch.setattr(compliance, "trailing_factor_block", lambda f, m: (None, 0))
-    copied = CondensedSolver(K, lift, free, cs, backend="cholmod").S
+    copied = CondensedSolver(K, lift, free, cs, backend="cholmod", options=options).S
     np.testing.assert_allclose(viewed, copied, rtol=0, atol=1e-13 * np.abs(copied).max())
 
 
@@ -140,21 +140,20 @@ def test_spreading_in_place_equals_a_scatter_into_zeros(chunk):
 
 
 def test_columns_grown_from_the_trailing_factor_block_equal_direct_sparse_solves(
-        scene, monkeypatch):
+        scene):
     """With the columns of 8 candidates computed at set-up and the rest grown 8 candidates at
     a time from the factor's trailing block alone (``(K⁻¹)[cand, J] = (T Tᵀ)⁻¹ E_J``), all
     of ``S`` equals ``(K⁻¹ e_j)[dof i]`` from SuperLU to 1e-10 of its largest entry, and the
     back-solve path (no trailing block) gives the same columns."""
     K, lift, free, cs = scene
-    monkeypatch.setattr(condensed, "LEAD_FRACTION", 0.1)
-    monkeypatch.setattr(condensed, "LEAD_CHUNK", 8)
-    solver = CondensedSolver(K, lift, free, cs, backend="cholmod")
-    assert solver.columns == 8 and solver._grow is not None
-    solver._ensure(3 * cs.n)
+    options = CondensedOptions(lead_fraction=0.1, lead_chunk=8)
+    solver = CondensedSolver(K, lift, free, cs, backend="cholmod", options=options)
+    assert solver.columns == 8 and solver.store.from_factor is not None
+    solver.store.ensure(3 * cs.n)
     ref = _direct_columns(K, free, cs, 3 * cs.n)
     assert solver.columns == cs.n and solver.stats.grown_columns > 0
     np.testing.assert_allclose(solver.S, ref, rtol=0, atol=1e-10 * np.abs(ref).max())
-    solves = CondensedSolver(K, lift, free, cs, backend="cholmod")
-    solves._grow = None
-    solves._ensure(3 * cs.n)
+    solves = CondensedSolver(K, lift, free, cs, backend="cholmod", options=options)
+    solves.store.from_factor = None
+    solves.store.ensure(3 * cs.n)
     np.testing.assert_allclose(solves.S, solver.S, rtol=0, atol=1e-12 * np.abs(ref).max())

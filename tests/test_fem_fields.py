@@ -11,7 +11,7 @@ import scipy.sparse.linalg as spla
 from meso_macro.fem.analysis import (FIELD_BLOCK_BYTES, build_model, displacement_fields,
                                      field_blocks)
 from meso_macro.fem.hex8 import stiffness
-from meso_macro.fem.linalg import reduce_dirichlet
+from meso_macro.fem.dirichlet import reduce_dirichlet
 from meso_macro.fem.mesh import hemisphere_mesh
 from meso_macro.fem.solver import dof_map
 
@@ -68,7 +68,7 @@ def test_block_back_solved_fields_equal_a_direct_sparse_solve(mesh, backend):
         assert not got[0].any()
     assert model.solver.stats.solves >= 2 * hist["time"].size
     if backend == "cholmod":
-        assert model.solver._solve.half_solves == 2 * hist["time"].size
+        assert model.solver.factor.half_solves == 2 * hist["time"].size
 
 
 def test_fields_blocks_fit_the_byte_budget_and_are_as_few_as_possible():

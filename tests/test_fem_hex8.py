@@ -4,7 +4,7 @@ import pytest
 import scipy.sparse as sp
 
 from meso_macro.errors import NumericalError
-from meso_macro.fem import hex8, linalg
+from meso_macro.fem import dirichlet, hex8, linalg
 from meso_macro.fem.mesh import box_mesh, hemisphere_mesh
 
 E = 1.5
@@ -27,8 +27,8 @@ def _patch_solution(mesh, boundary, nu, formulation):
     """Solve with the linear field imposed on ``boundary``; return (u, exact u, exact strain)."""
     exact, eps = _linear_field(mesh.nodes)
     K = hex8.stiffness(mesh.nodes, mesh.cells, E, nu, formulation)
-    dofs = linalg.node_dofs(boundary)
-    red = linalg.reduce_dirichlet(K, dofs, exact[boundary].ravel())
+    dofs = dirichlet.node_dofs(boundary)
+    red = dirichlet.reduce_dirichlet(K, dofs, exact[boundary].ravel())
     u = red.expand(linalg.factorize(red.K_ff).solve(red.lift)).reshape(-1, 3)
     return u, exact, eps
 
@@ -102,9 +102,9 @@ def _lame_cylinder_error(nr, nt, nu, formulation, a=1.0, b=2.0, p=1e-3):
     K = hex8.stiffness(nodes, cells, E, nu, formulation)
     on_x0 = np.flatnonzero(np.abs(nodes[:, 0]) < 1e-12)
     on_y0 = np.flatnonzero(np.abs(nodes[:, 1]) < 1e-12)
-    fixed = np.concatenate([linalg.node_dofs(np.arange(nodes.shape[0]), [2]),
-                            linalg.node_dofs(on_x0, [0]), linalg.node_dofs(on_y0, [1])])
-    red = linalg.reduce_dirichlet(K, fixed, 0.0)
+    fixed = np.concatenate([dirichlet.node_dofs(np.arange(nodes.shape[0]), [2]),
+                            dirichlet.node_dofs(on_x0, [0]), dirichlet.node_dofs(on_y0, [1])])
+    red = dirichlet.reduce_dirichlet(K, fixed, 0.0)
     f = _pressure_forces(nodes, quads, p)
     u = red.expand(linalg.factorize(red.K_ff).solve(f[red.free] + red.lift)).reshape(-1, 3)
     r = np.hypot(nodes[:, 0], nodes[:, 1])

@@ -9,10 +9,11 @@ import pytest
 
 from meso_macro.errors import NumericalError
 from meso_macro.fem.analysis import Schedule, build_model, run
-from meso_macro.fem.linalg import reduce_dirichlet
+from meso_macro.fem.dirichlet import reduce_dirichlet
 from meso_macro.fem.mesh import hemisphere_mesh
 from meso_macro.fem.condensed import CondensedSolver
 from meso_macro.fem.newton import Linearization, NewtonError, newton
+from meso_macro.fem.options import CondensedOptions
 from meso_macro.friction.laws import make_law
 
 E, NU, R, H = 1.5, 0.49, 11.0, 0.5
@@ -45,7 +46,7 @@ def _toy(x):
     """R(x) = (x0³ + x1 − 1, x1³ − x0 + 1) / reference 1: root (1, 0), smooth."""
     r = np.array([x[0] ** 3 + x[1] - 1.0, x[1] ** 3 - x[0] + 1.0])
     J = np.array([[3 * x[0] ** 2, 1.0], [-1.0, 3 * x[1] ** 2]])
-    return Linearization(r, 1.0, lambda b: np.linalg.solve(J, b))
+    return Linearization(r, 1.0, lambda b, atol=0.0: np.linalg.solve(J, b))
 
 
 def test_newton_converges_quadratically_on_a_smooth_system():
@@ -53,7 +54,7 @@ def test_newton_converges_quadratically_on_a_smooth_system():
     res = newton(_toy, np.array([1.3, 0.4]), tol=1e-14, max_iter=20)
     np.testing.assert_allclose(res.x, [1.0, 0.0], atol=1e-13)
     h = np.array(res.history)
-    assert res.converged and res.iterations == h.size - 1
+    assert res.iterations == h.size - 1 and res.residual <= 1e-14
     tail = [(a, b) for a, b in zip(h[:-1], h[1:]) if a < 1e-2 and b > 1e-15]
     assert tail and all(b <= 10.0 * a * a for a, b in tail), h
 
@@ -61,13 +62,13 @@ def test_newton_converges_quadratically_on_a_smooth_system():
 def test_newton_refuses_a_nan_residual_and_stops_at_the_iteration_limit():
     """NaN residual → NewtonError; no convergence within max_iter → NewtonError with history."""
     def nan(x):
-        return Linearization(np.array([np.nan]), 1.0, lambda b: b)
+        return Linearization(np.array([np.nan]), 1.0, lambda b, atol=0.0: b)
 
     with pytest.raises(NewtonError, match="non-finite residual"):
         newton(nan, np.zeros(1), tol=1e-8, max_iter=5)
 
     def slow(x):                                       # contraction by 1/2: linear convergence
-        return Linearization(np.array([x[0]]), 1.0, lambda b: 0.5 * b)
+        return Linearization(np.array([x[0]]), 1.0, lambda b, atol=0.0: 0.5 * b)
 
     with pytest.raises(NewtonError, match="no convergence in 4") as err:
         newton(slow, np.ones(1), tol=1e-12, max_iter=4)
@@ -80,7 +81,7 @@ def test_compliance_of_the_candidates_is_the_inverse_stiffness_block(mesh):
     pytest.importorskip("sksparse.cholmod")
     from meso_macro.fem.contact import candidate_set
     from meso_macro.fem.hex8 import stiffness
-    from meso_macro.fem.linalg import node_dofs
+    from meso_macro.fem.dirichlet import node_dofs
 
     K = stiffness(mesh.nodes, mesh.cells, E, NU)
     fixed = np.r_[node_dofs(mesh.top), node_dofs(mesh.symmetry, (1,))]
@@ -109,17 +110,14 @@ def test_factorising_once_gives_the_solution_of_refactorising_every_iteration(me
     assert ref.solver.stats.factorizations >= b["iterations"].sum()
 
 
-def test_gmres_corrections_give_the_history_of_a_dense_lu_at_every_iteration(mesh, model,
-                                                                             monkeypatch):
+def test_gmres_corrections_give_the_history_of_a_dense_lu_at_every_iteration(mesh):
     """The condensed mode's corrections (GMRES to 1e-12, preconditioned with a kept float32 LU)
     against a float64 LU of I + k S at every correction, subloading law, pressing and sliding:
     the same steps, each within two iterations of the other (the line search may take another
     branch on round-off), forces within 1e-7 of the reaction, nodal fn and ft within 1e-6 MPa;
     and GMRES ran with fewer LUs than corrections (the preconditioner is reused).  (This
     scene's systems are small: GMRES is forced for all sizes.)"""
-    from meso_macro.fem import condensed
-
-    monkeypatch.setattr(condensed, "KRYLOV_MIN_SIZE", 0)
+    model = build_model(mesh, E, NU, 3.0, options=CondensedOptions(krylov_min_size=0))
     lu = build_model(mesh, E, NU, 3.0, mode="condensed-lu")
     sch = _schedule(slide=0.1, dt=0.05, n_press=4)
     st = model.solver.stats
@@ -234,7 +232,7 @@ def test_a_failure_below_dt_min_says_where(model):
 
 @pytest.mark.parametrize("krylov", [False, True])
 def test_compliance_columns_grown_on_demand_give_the_history_of_the_full_compliance(
-        mesh, monkeypatch, krylov):
+        mesh, krylov):
     """S computed at set-up only for the first 8 candidates (by radius) and back-solved 8
     candidates at a time when the contact reaches beyond them, against all of S computed at
     set-up, subloading law, pressing 0.25 mm and sliding 0.2 mm: the same step times, forces
@@ -242,17 +240,12 @@ def test_compliance_columns_grown_on_demand_give_the_history_of_the_full_complia
     grown columns equal those of the full S to 1e-10 of its largest entry, and fewer
     candidates' columns are stored than there are candidates (krylov: GMRES forced, so the
     kept preconditioner reads the grown S and gets rows beyond its LU)."""
-    from meso_macro.fem import condensed
-
-    if krylov:
-        monkeypatch.setattr(condensed, "KRYLOV_MIN_SIZE", 0)
-
+    min_size = 0 if krylov else CondensedOptions().krylov_min_size
     sch = _schedule(press=0.25, slide=0.2, dt=0.1, n_press=5)
-    monkeypatch.setattr(condensed, "LEAD_FRACTION", 1.0)
-    full = build_model(mesh, E, NU, 3.0)
-    monkeypatch.setattr(condensed, "LEAD_FRACTION", 0.1)
-    monkeypatch.setattr(condensed, "LEAD_CHUNK", 8)
-    grown = build_model(mesh, E, NU, 3.0)
+    full = build_model(mesh, E, NU, 3.0, options=CondensedOptions(
+        lead_fraction=1.0, krylov_min_size=min_size))
+    grown = build_model(mesh, E, NU, 3.0, options=CondensedOptions(
+        lead_fraction=0.1, lead_chunk=8, krylov_min_size=min_size))
     assert grown.solver.columns == 8
     b = run(full, SUBLOADING, sch).arrays()
     a = run(grown, SUBLOADING, sch).arrays()

@@ -125,21 +125,21 @@ def test_gmres_gives_up_early_when_the_preconditioner_is_hopeless():
 
 
 def _cubic(A, b, err):
-    """``R(x) = A x + x³ − b``; ``solve_to`` returns the exact correction plus an error of
-    norm ``err(atol)`` (the worst an iterative solver may leave)."""
+    """``R(x) = A x + x³ − b``; ``solve(r, atol)`` returns the exact correction plus an error
+    of norm ``err(atol)`` (the worst an iterative solver may leave; none for ``err`` None)."""
     rng = np.random.default_rng(3)
 
     def evaluate(x):
         J = A + np.diag(3.0 * x ** 2)
 
-        def solve_to(r, atol):
+        def solve(r, atol=0.0):
             dx = np.linalg.solve(J, r)
+            if err is None:
+                return dx
             e = rng.standard_normal(r.size)
             return dx + np.linalg.solve(J, err(atol) * e / np.linalg.norm(e))
 
-        return Linearization(A @ x + x ** 3 - b, float(np.linalg.norm(b)),
-                             lambda r: np.linalg.solve(J, r),
-                             solve_to=None if err is None else solve_to)
+        return Linearization(A @ x + x ** 3 - b, float(np.linalg.norm(b)), solve)
 
     return evaluate
 

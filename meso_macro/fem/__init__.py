@@ -1,12 +1,19 @@
-r"""The FE of the hemisphere on a rigid plate, in layers (FElupe style: one flat namespace).
+r"""The FE of the hemisphere on a rigid plate (docs/model.md §4), in layers (one flat namespace).
 
-Layers, each importing only those above it::
+Layers, each importing only from its own layer or those above it (tests/test_architecture.py
+checks it against :data:`LAYERS`)::
 
-    mesh, hex8, linalg, contact          the discretisation (mesh, stiffness, sparse solves,
-                                         node-to-plane contact)
-    newton                               Newton's method on any ``evaluate(x) -> Linearization``
+    mesh, hex8, contact, threads,        the discretisation (mesh, stiffness, node-to-plane
+    dirichlet, cholmod_struct            contact, thread policy, prescribed DOFs, reading
+                                         CHOLMOD's factor in place)
+    linalg                               the sparse factorisations: one Factor type
+    compliance                           the candidates' compliance at set-up
+    krylov, preconditioner, newton,      GMRES and its preconditioners, Newton's method on any
+    options                              ``evaluate(x) -> Linearization``, the condensed tuning
     state                                the data: Committed, StepRecord, History, Snapshot
     solver                               the linear solvers' protocol and bookkeeping
+    columns, inner, backsolve            the condensed solver's pieces: the store of S, the
+                                         inner solve of a correction, the field back-solves
     condensed, refactor                  the two solvers (factorise once / every iteration)
     stepping                             Schedule, the stepper and its observers, run()
     checkpoint                           snapshots on disk (an observer) and resuming
@@ -20,10 +27,27 @@ from __future__ import annotations
 
 import importlib
 
+#: The layers above, top first (a module imports from its own layer or those before it).
+LAYERS = (
+    ("mesh", "hex8", "contact", "threads", "dirichlet", "cholmod_struct"),
+    ("linalg",),
+    ("compliance",),
+    ("krylov", "preconditioner", "newton", "options"),
+    ("state",),
+    ("solver",),
+    ("columns", "inner", "backsolve"),
+    ("condensed", "refactor"),
+    ("stepping",),
+    ("checkpoint",),
+    ("analysis",),
+    ("output",),
+)
+
 #: Public name → submodule that defines it.
 _EXPORTS = {
     "Mesh": "mesh", "hemisphere_mesh": "mesh", "box_mesh": "mesh",
-    "stiffness": "hex8", "factorize": "linalg", "reduce_dirichlet": "linalg",
+    "stiffness": "hex8", "factorize": "linalg", "Factor": "linalg",
+    "reduce_dirichlet": "dirichlet",
     "ContactSet": "contact", "candidate_set": "contact", "auto_contact_radius": "contact",
     "Linearization": "newton", "NewtonResult": "newton", "NewtonError": "newton",
     "newton": "newton",
@@ -31,6 +55,7 @@ _EXPORTS = {
     "Snapshot": "state",
     "Solver": "solver", "SolverStats": "solver",
     "CondensedSolver": "condensed", "RefactorSolver": "refactor",
+    "CondensedOptions": "options", "ColumnStore": "columns", "InnerSolve": "inner",
     "Schedule": "stepping", "Phase": "stepping", "Stepper": "stepping", "run": "stepping",
     "Checkpointer": "checkpoint",
     "Model": "analysis", "build_model": "analysis", "make_solver": "analysis",

@@ -1,4 +1,4 @@
-r"""Model assembly of the hemisphere-on-plate scene (spec §4) and its displacement fields.
+r"""Model assembly of the hemisphere-on-plate scene (docs/model.md §4) and its displacement fields.
 
 :func:`build_model`
     Mesh → B-bar stiffness → Dirichlet conditions (top face ``u = (0, 0, −press)``,
@@ -8,8 +8,8 @@ r"""Model assembly of the hemisphere-on-plate scene (spec §4) and its displacem
     Which steps store a displacement field, how many are back-solved together, and those
     fields from the converged unknowns.
 
-The load stepping is :mod:`meso_macro.fem.stepping` (:class:`Schedule` and :func:`run` are
-re-exported here), its data :mod:`meso_macro.fem.state`.
+The load stepping is :mod:`meso_macro.fem.stepping` (:class:`Schedule`, :func:`run`), its data
+:mod:`meso_macro.fem.state` (:class:`History`); all three are importable from here too.
 
 Notes
 -----
@@ -26,7 +26,7 @@ import numpy as np
 from . import contact as _contact
 from .condensed import CondensedSolver
 from .hex8 import stiffness
-from .linalg import node_dofs, reduce_dirichlet
+from .dirichlet import node_dofs, reduce_dirichlet
 from .refactor import RefactorSolver
 from .state import History
 from .stepping import FORCE_FLOOR, Schedule, run
@@ -42,9 +42,10 @@ SOLVERS = {"condensed": functools.partial(CondensedSolver, inner="krylov"),
 SOLVER_MODES = tuple(SOLVERS)
 
 
-def make_solver(mode, K, lift, free, cs, backend="auto"):
+def make_solver(mode, K, lift, free, cs, backend="auto", options=None):
     """The solver of ``mode`` (:data:`SOLVER_MODES`) on the free-DOF stiffness ``K``
-    (nf × nf), unit-press load ``lift`` (nf,), free DOFs ``free`` (nf,) and candidates ``cs``.
+    (nf × nf), unit-press load ``lift`` (nf,), free DOFs ``free`` (nf,) and candidates ``cs``;
+    ``options`` (:class:`~meso_macro.fem.options.CondensedOptions`) tunes the condensed modes.
 
     Raises
     ------
@@ -53,7 +54,9 @@ def make_solver(mode, K, lift, free, cs, backend="auto"):
     """
     if mode not in SOLVERS:
         raise ValueError(f"solver mode must be one of {SOLVER_MODES}, got {mode!r}")
-    return SOLVERS[mode](K, lift, free, cs, backend)
+    if mode == "refactor":
+        return SOLVERS[mode](K, lift, free, cs, backend)
+    return SOLVERS[mode](K, lift, free, cs, backend, options=options)
 
 
 # ---------------------------------------------------------------- model
@@ -88,7 +91,7 @@ class Model:
 
 
 def build_model(mesh, E, nu, contact_radius, mode="condensed", backend="auto",
-                formulation="bbar") -> Model:
+                formulation="bbar", options=None) -> Model:
     """Stiffness, boundary conditions, contact candidates and solver of a hemisphere mesh.
 
     Parameters
@@ -99,9 +102,11 @@ def build_model(mesh, E, nu, contact_radius, mode="condensed", backend="auto",
         Young's modulus (MPa) and Poisson's ratio.
     contact_radius : float
         Candidate radius (mm), see :func:`~meso_macro.fem.contact.candidate_set`.
-    mode : {"condensed", "refactor"}
+    mode : {"condensed", "condensed-lu", "refactor"}
     backend : {"auto", "cholmod", "pardiso", "splu"}
     formulation : {"bbar", "full"}
+    options : meso_macro.fem.options.CondensedOptions, optional
+        Tuning of the condensed modes (default: its defaults).
 
     Returns
     -------
@@ -112,7 +117,7 @@ def build_model(mesh, E, nu, contact_radius, mode="condensed", backend="auto",
     ``K`` (3n × 3n) from :func:`~.hex8.stiffness`; prescribed: all components of the top face
     (value ``(0, 0, −1)`` per unit pressing displacement) and ``u_y`` on the symmetry plane
     (half model); ``K_ff`` (nf × nf) and the unit-press lift ``l = −K_fc g`` (nf,) from
-    :func:`~.linalg.reduce_dirichlet`.  The solver is built on ``K_ff`` (the condensed one
+    :func:`~.dirichlet.reduce_dirichlet`.  The solver is built on ``K_ff`` (the condensed one
     factorises it here, once).
     """
     t0 = time.perf_counter()
@@ -126,7 +131,7 @@ def build_model(mesh, E, nu, contact_radius, mode="condensed", backend="auto",
         values.append(np.zeros(len(mesh.symmetry)))
     red = reduce_dirichlet(K, np.concatenate(fixed), np.concatenate(values))
     cs = _contact.candidate_set(mesh, contact_radius)
-    solver = make_solver(mode, red.K_ff, red.lift, red.free, cs, backend)
+    solver = make_solver(mode, red.K_ff, red.lift, red.free, cs, backend, options)
     t2 = time.perf_counter()
     return Model(mesh=mesh, E=float(E), nu=float(nu), free=red.free, contact=cs,
                  solver=solver, lift_dofs=(red.fixed, red.values),
@@ -140,8 +145,8 @@ def field_steps(n_steps, every):
 
 
 #: Right-hand sides of one block back-solve of the displacement fields: as many steps as fit
-#: in this many bytes (nf float64 each; the whole paper history, 111 steps of 37 614 DOFs, is
-#: one block).  The transient memory of a block is about four times this.
+#: in this many bytes (nf float64 each).  The transient memory of a block is about four times
+#: this.
 FIELD_BLOCK_BYTES = 32 << 20
 
 
@@ -189,7 +194,7 @@ def displacement_fields(model: Model, hist: dict, every=1, block=None):
         k = u_f.shape[1]
         dofs = model.free[rows]
         u = np.zeros((k, 3 * n))
-        for j in range(k):                     # step by step: 2x faster than one 2-D scatter
+        for j in range(k):                     # step by step: contiguous rows of u
             u[j, dofs] = u_f[:, j]
         u[:, fixed] = press[start:start + k, None] * values[None, :]
         yield steps[start:start + k], u.reshape(k, n, 3)

@@ -28,16 +28,16 @@ is the Cholesky factor of the Schur complement onto the candidates, and ``L⁻¹
     S_OB = −L_OO⁻ᵀ L_BOᵀ S_BB                  (a product, then a triangular solve).
 
 ``T`` is read from the supernodal factor's own memory
-(:func:`meso_macro.fem.linalg.trailing_factor_block`: a view, no copy); ``S_BB`` is
+(:func:`meso_macro.fem.cholmod_struct.trailing_factor_block`: a view, no copy); ``S_BB`` is
 computed in the output's memory (potri on a copy of ``L_BB`` placed there), ``S_OB`` too.
 The only transient besides the factor and the output is ``L_OO`` made contiguous for the
 triangular solve (``|O|²``).  Flops: ``2/3 |B|³ + 2 |O| |B|² + |O|² |B|``.  When every
-candidate has columns (``O`` empty) this is ``potri`` of the whole trailing block, as before.
+candidate has columns (``O`` empty) this is ``potri`` of the whole trailing block.
 
 Memory, peak at set-up: the factor (whose trailing supernode holds ``T``, ``nc²/2``) plus the
-output ``3c × 3b`` plus ``|O|²`` (and a block of 256 rows while spreading).  (Before: plus a
-simplicial copy of the whole factor from ``Factor.L()``, a dense ``nc × nc`` copy of ``T``
-and a second ``nc × lead`` copy of the columns.)
+output ``3c × 3b`` plus ``|O|²`` (and a block of 256 rows while spreading): no simplicial
+copy of the factor (``Factor.L()``), no dense ``nc × nc`` copy of ``T``, no second copy of the
+columns.
 
 Columns added later (the far candidates', when the contact reaches them) need ``T`` alone
 too: every candidate row is a trailing row, so ``(K⁻¹)[cand, J] = (T Tᵀ)⁻¹ E_J`` — two dense
@@ -55,9 +55,10 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from ..errors import NumericalError
-from .linalg import cholmod_analysis, last_supernode, trailing_factor_block
+from .cholmod_struct import last_supernode, trailing_factor_block
+from .linalg import Factor, cholmod_analysis
 
-__all__ = ["PermutedFactor", "cholmod_compliance", "columns_by_solves", "compliance_by_solves",
+__all__ = ["cholmod_compliance", "columns_by_solves", "compliance_by_solves",
            "expand_in_place", "leading_columns_from_factor"]
 
 
@@ -98,7 +99,7 @@ def _trailing_block(factor, m):
 
 
 def cholmod_compliance(K, cidx, cpos, shape, stats):
-    """Factor ``K`` with the candidates' DOFs last; return ``(solve, S)``.
+    """Factor ``K`` with the candidates' DOFs last; return ``(factor, S, grow)``.
 
     Parameters
     ----------
@@ -115,8 +116,9 @@ def cholmod_compliance(K, cidx, cpos, shape, stats):
 
     Returns
     -------
-    solve : callable
-        ``K⁻¹ b`` for b of shape (nf,) or (nf, k).
+    factor : meso_macro.fem.linalg.Factor
+        Of ``K[perm][:, perm]`` (``perm`` the order above), with the last supernode for
+        :meth:`~meso_macro.fem.linalg.Factor.solve_on`.
     S : ndarray, shape (3c, 3b), C order
         ``S[i, j] = (K⁻¹)[dof i, dof j]`` (mm/N), zero rows/columns for non-DOF components.
     grow : callable or None
@@ -140,69 +142,11 @@ def cholmod_compliance(K, cidx, cpos, shape, stats):
     expand_in_place(S, cpos, lead)
     stats.time_setup += time.perf_counter() - t0
     F = last_supernode(factor)
-    solve = PermutedFactor(factor, perm, F)
+    fac = Factor("cholmod", K.shape[0], factor, stats.time_factor, stats.nnz_factor, perm=perm,
+                 last=F)
     grow = None if F is None or F.shape[0] < nc else _columns_by_trailing_solves(factor, F,
                                                                                  nc, lead)
-    return solve, S, grow
-
-
-class PermutedFactor:
-    """``K⁻¹`` through the CHOLMOD factor of ``K[perm][:, perm]`` (the candidates' DOFs
-    last, :func:`cholmod_compliance`).
-
-    Calling it solves ``K x = b`` for ``b`` (n,) or (n, k) in the free-DOF order;
-    :meth:`solve_on` takes a right-hand side that lives on a few DOFs (the candidates') and
-    answers in the factor's order, without permuting the (n, k) arrays either way.
-
-    Parameters
-    ----------
-    factor : sksparse.cholmod.Factor
-        Supernodal ``L Lᵀ`` of ``K[perm][:, perm]`` (natural ordering).
-    perm : ndarray of int, shape (n,)
-    last : ndarray, shape (ns, ns), or None
-        The factor's last supernode ``L[n-ns:, n-ns:]`` (:func:`~.linalg.last_supernode`),
-        a view valid while ``factor`` lives; with it :meth:`solve_on` skips the forward
-        solve of the interior.
-    """
-
-    def __init__(self, factor, perm, last=None):
-        self.factor = factor
-        self.perm = np.asarray(perm, dtype=np.int64)
-        self.inv = np.empty_like(self.perm)
-        self.inv[self.perm] = np.arange(self.perm.size)
-        self.last = last
-        self.half_solves = 0                   # right-hand sides solved by solve_on's half
-
-    def __call__(self, b):
-        b = np.asarray(b, dtype=float)
-        return np.asarray(self.factor(b[self.perm]), dtype=float).reshape(b.shape)[self.inv]
-
-    def solve_on(self, dofs, y):
-        """``K⁻¹ b`` for ``b`` (n, k) zero but on the free DOFs ``dofs`` (m,), where it is
-        ``y`` (m, k); the answer (n, k) in the factor's order (row ``i`` is free DOF
-        ``perm[i]``).
-
-        Notes
-        -----
-        When the rows of ``dofs`` all lie in the last supernode (the candidates are ordered
-        last), the forward solve ``L z = b`` is zero above the first of them, ``p₀``, and is
-        one dense triangular solve with the last supernode (``b`` is zero above ``p₀`` in it
-        too); only the backward solve ``Lᵀ x = z`` runs over the whole factor: about half the
-        flops of a full solve.
-        """
-        n = self.perm.size
-        pos = self.inv[dofs]
-        b = np.zeros((n, y.shape[1]), order="F")
-        b[pos] = y
-        ns = 0 if self.last is None else self.last.shape[0]
-        p0 = int(pos.min(initial=n))
-        if ns == 0 or p0 < n - ns:
-            return np.asarray(self.factor(b), dtype=float)
-        # the whole last supernode (contiguous: no copy of it); b is zero above p0 there
-        b[n - ns:] = sla.solve_triangular(self.last, b[n - ns:], lower=True,
-                                          check_finite=False)
-        self.half_solves += b.shape[1]
-        return np.asarray(self.factor.solve_Lt(b, use_LDLt_decomposition=False), dtype=float)
+    return fac, S, grow
 
 
 def _columns_by_trailing_solves(factor, F, nc, lead):

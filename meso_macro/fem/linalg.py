@@ -1,35 +1,39 @@
-"""Sparse symmetric positive-definite solves for the FE stage.
+r"""Sparse symmetric positive-definite factorisations for the FE stage (docs/model.md §4).
 
 :func:`factorize` factorises a stiffness once; the returned :class:`Factor` back-solves any
-number of right-hand sides.  Backends:
+number of right-hand sides (:meth:`Factor.solve`) and right-hand sides that live on a few DOFs
+(:meth:`Factor.solve_on`, answering in the factor's own row order :attr:`Factor.perm`).
+Backends:
 
 ``"cholmod"``
     Supernodal Cholesky of SuiteSparse's CHOLMOD through scikit-sparse 0.4.x (the default
-    when importable).  About 1 s for 26k DOFs, 6 s for 95k, 31 s for 286k on a 2-core machine.
+    when importable).
 ``"pardiso"``
     Intel MKL PARDISO through pypardiso, symmetric positive definite (``mtype=2``), used only
     when asked for or when CHOLMOD is missing and pypardiso is importable.
 ``"splu"``
-    SciPy's SuperLU (the documented fallback, always available): correct but slow and memory
-    hungry beyond ~30k DOFs (263 s and 10.8 GB at 95k DOFs); a warning says so.
+    SciPy's SuperLU (the documented fallback, always available): correct, but its factor
+    grows much faster with the mesh than a Cholesky factor with a nested-dissection ordering;
+    above ``SPLU_WARN_DOFS`` unknowns a warning says so.
 
-:func:`trailing_factor_block` reads the trailing block of a CHOLMOD supernodal factor in
-place (no copy of the factor).  :func:`reduce_dirichlet` and :func:`expand_dirichlet`
-eliminate prescribed DOFs.
+The condensed solver's factor of ``K[perm][:, perm]`` (the contact candidates ordered last,
+:mod:`meso_macro.fem.compliance`) is a :class:`Factor` too.  Reading CHOLMOD's factor in place
+is :mod:`meso_macro.fem.cholmod_struct`; eliminating prescribed DOFs is
+:mod:`meso_macro.fem.dirichlet`.
 """
 from __future__ import annotations
 
-import ctypes
 import time
 import warnings
-from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 
+from .cholmod_struct import trailing_factor_block
+
 __all__ = ["BACKENDS", "Factor", "SlowSolverWarning", "available_backends", "factorize",
-           "cholmod_analysis", "last_supernode", "trailing_factor_block",
-           "node_dofs", "Reduced", "reduce_dirichlet", "expand_dirichlet"]
+           "cholmod_analysis"]
 
 BACKENDS = ("cholmod", "pardiso", "splu")
 #: Above this many unknowns SuperLU is warned against.
@@ -57,34 +61,62 @@ def available_backends() -> tuple[str, ...]:
 
 
 class Factor:
-    """A factorised symmetric positive-definite matrix.
+    """A factorised symmetric positive-definite matrix ``K`` (n × n).
 
-    Use :func:`factorize` to make one.
+    :func:`factorize` makes one for ``K`` itself; the condensed solver's set-up
+    (:func:`meso_macro.fem.compliance.cholmod_compliance`) for ``K[perm][:, perm]``.
 
-    Attributes
+    Parameters
     ----------
     backend : str
         ``"cholmod"``, ``"pardiso"`` or ``"splu"``.
     n : int
         Matrix size.
-    nnz_factor : int or None
-        Non-zeros of the factor(s) (``L`` for Cholesky, ``L + U`` for SuperLU; ``None`` when
-        the backend does not say).
+    solver : object
+        The backend's factor: a scikit-sparse ``Factor`` (cholmod), a solve function
+        (pardiso), a SuperLU object (splu).
     time_factor : float
         Wall time of analysis + numerical factorisation, s.
+    nnz_factor : int, optional
+        Non-zeros of the factor(s); computed on first access for CHOLMOD when not given.
+    perm : ndarray of int, shape (n,), optional
+        The backend factorised ``K[perm][:, perm]`` (CHOLMOD with the natural ordering);
+        None: ``K`` itself (any fill-reducing ordering is the backend's own business).
+    last : ndarray, shape (ns, ns), optional
+        The CHOLMOD factor's last supernode ``L[n-ns:, n-ns:]``
+        (:func:`~meso_macro.fem.cholmod_struct.last_supernode`), a view valid while the
+        factor lives; with it :meth:`solve_on` skips the forward solve of the interior.
+
+    Attributes
+    ----------
+    backend, n, time_factor
+        As given.
+    perm : ndarray of int, shape (n,)
+        Row ``i`` of the factor's order is DOF ``perm[i]`` (the identity without ``perm``).
+    half_solves : int
+        Right-hand sides :meth:`solve_on` solved by the backward half alone.
     """
 
-    def __init__(self, backend, n, solver, time_factor, nnz_factor=None):
+    def __init__(self, backend, n, solver, time_factor, nnz_factor=None, perm=None,
+                 last=None):
         self.backend = backend
         self.n = int(n)
         self._solver = solver
         self.time_factor = float(time_factor)
         self._nnz_factor = nnz_factor
+        self._permuted = perm is not None
+        self.perm = (np.arange(self.n) if perm is None
+                     else np.asarray(perm, dtype=np.int64))
+        self._inv = np.empty_like(self.perm)
+        self._inv[self.perm] = np.arange(self.n)
+        self._last = last
+        self.half_solves = 0
 
     @property
     def nnz_factor(self):
         """Non-zeros of the factor, computed on first access for CHOLMOD (from the supernodal
-        factor in place, :func:`trailing_factor_block`; through a copy, ``L()``, otherwise)."""
+        factor in place, :func:`~meso_macro.fem.cholmod_struct.trailing_factor_block`;
+        through a copy, ``L()``, otherwise)."""
         if self._nnz_factor is None and self.backend == "cholmod":
             block, nnz = trailing_factor_block(self._solver, 0)
             self._nnz_factor = nnz if block is not None else int(self._solver.L().nnz)
@@ -96,8 +128,8 @@ class Factor:
         Parameters
         ----------
         b : array_like, shape (n,) or (n, k)
-            One or ``k`` right-hand sides (a block of them back-solves several times cheaper
-            per right-hand side than one by one).
+            One or ``k`` right-hand sides in the DOF order (a block of them back-solves
+            several times cheaper per right-hand side than one by one).
 
         Returns
         -------
@@ -109,13 +141,45 @@ class Factor:
                              f"({self.n}, k)")
         if b.ndim == 2 and b.shape[1] == 0:
             return np.zeros_like(b)
-        if self.backend == "cholmod":
-            x = self._solver(b)
-        elif self.backend == "pardiso":
-            x = self._solver(b)
-        else:
+        if self._permuted:
+            x = self._solver(b[self.perm])
+            return np.asarray(x, dtype=float).reshape(b.shape)[self._inv]
+        if self.backend == "splu":
             x = self._solver.solve(np.ascontiguousarray(b))
+        else:
+            x = self._solver(b)
         return np.asarray(x, dtype=float).reshape(b.shape)
+
+    def solve_on(self, dofs, y):
+        """``K⁻¹ b`` for ``b`` (n, k) zero but on the DOFs ``dofs`` (m,), where it is ``y``
+        (m, k); the answer (n, k) in the factor's order (row ``i`` is DOF ``perm[i]``).
+
+        Notes
+        -----
+        Without ``perm`` this is :meth:`solve` of the scattered ``b``.  With it the answer is
+        not permuted back, and when the rows of ``dofs`` all lie in the last supernode (the
+        candidates ordered last), the forward solve ``L z = b`` is zero above the first of
+        them, ``p₀``, and is one dense triangular solve with the last supernode (``b`` is zero
+        above ``p₀`` in it too); only the backward solve ``Lᵀ x = z`` runs over the whole
+        factor: about half the flops of a full solve.
+        """
+        if not self._permuted:
+            b = np.zeros((self.n, y.shape[1]))
+            b[dofs] = y
+            return self.solve(b)
+        n = self.n
+        pos = self._inv[dofs]
+        b = np.zeros((n, y.shape[1]), order="F")
+        b[pos] = y
+        ns = 0 if self._last is None else self._last.shape[0]
+        p0 = int(pos.min(initial=n))
+        if ns == 0 or p0 < n - ns:
+            return np.asarray(self._solver(b), dtype=float)
+        # the whole last supernode (contiguous: no copy of it); b is zero above p0 there
+        b[n - ns:] = sla.solve_triangular(self._last, b[n - ns:], lower=True,
+                                          check_finite=False)
+        self.half_solves += b.shape[1]
+        return np.asarray(self._solver.solve_Lt(b, use_LDLt_decomposition=False), dtype=float)
 
     def __repr__(self):
         return (f"Factor(backend={self.backend!r}, n={self.n}, "
@@ -173,148 +237,6 @@ def cholmod_analysis(A):
         return analyze(A, mode="supernodal", ordering_method="amd")
 
 
-class _CholmodFactorStruct(ctypes.Structure):
-    """``cholmod_factor`` of CHOLMOD 3-5 (``cholmod_core.h``), the fields up to ``dtype``."""
-
-    _fields_ = [(name, ctypes.c_size_t) for name in ("n", "minor")] + [
-        (name, ctypes.c_void_p) for name in ("Perm", "ColCount", "IPerm")] + [
-        ("nzmax", ctypes.c_size_t)] + [
-        (name, ctypes.c_void_p) for name in ("p", "i", "x", "z", "nz", "next", "prev")] + [
-        (name, ctypes.c_size_t) for name in ("nsuper", "ssize", "xsize", "maxcsize",
-                                             "maxesize")] + [
-        (name, ctypes.c_void_p) for name in ("super", "pi", "px", "s")] + [
-        (name, ctypes.c_int) for name in ("ordering", "is_ll", "is_super", "is_monotonic",
-                                          "itype", "xtype", "dtype")]
-
-
-def _cholmod_struct(factor):
-    """The ``cholmod_factor`` behind a scikit-sparse 0.4 ``Factor``, or None.
-
-    The ``Factor`` object holds ``_common`` (a Python object) and the ``cholmod_factor *``
-    in its C slots (``__basicsize__``); the pointer is the slot that is not ``_common`` and
-    whose struct has the factor's size ``n`` and, as ``Perm``, the very memory that
-    ``factor.P()`` views.  Anything else (another scikit-sparse layout) gives None.
-    """
-    try:
-        perm = factor.P()
-        common = id(factor._common)
-        size = type(factor).__basicsize__
-    except Exception:                      # noqa: BLE001 - not a scikit-sparse 0.4 Factor
-        return None
-    if not isinstance(perm, np.ndarray) or perm.base is None:
-        return None                        # P() is a copy: Perm's address is unknown
-    for off in range(16, size - 7, 8):
-        ptr = ctypes.c_void_p.from_address(id(factor) + off).value
-        if not ptr or ptr == common:
-            continue
-        st = _CholmodFactorStruct.from_address(ptr)
-        if st.n == perm.size and st.Perm == perm.ctypes.data:
-            return st
-    return None
-
-
-def _supernodes(factor):
-    """Supernodal arrays of a real LLᵀ CHOLMOD factor as NumPy views of its memory:
-    ``(super, pi, px, s, x)``, or None when ``factor`` is not one (module notes of
-    :func:`trailing_factor_block`)."""
-    st = _cholmod_struct(factor)
-    if (st is None or not st.is_super or not st.is_ll or st.xtype != 1 or st.dtype != 0
-            or st.itype not in (0, 2) or st.nsuper < 1):
-        return None
-    it = ctypes.c_int32 if st.itype == 0 else ctypes.c_int64
-
-    def view(addr, k, ct):
-        return np.ctypeslib.as_array((ct * int(k)).from_address(addr))
-
-    sup, pi, px = (view(a, st.nsuper + 1, it) for a in (st.super, st.pi, st.px))
-    if sup[-1] != st.n or pi[-1] > st.ssize or px[-1] > st.xsize:
-        return None
-    return sup, pi, px, view(st.s, st.ssize, it), view(st.x, st.xsize, ctypes.c_double)
-
-
-def _supernode_block(arrays, s):
-    """Dense column-major block (rows × columns) of supernode ``s``, a view of ``x``."""
-    sup, pi, px, _, x = arrays
-    ncols, nrows = int(sup[s + 1] - sup[s]), int(pi[s + 1] - pi[s])
-    return x[px[s]:px[s] + nrows * ncols].reshape(ncols, nrows).T
-
-
-def last_supernode(factor):
-    """The last supernode of a CHOLMOD supernodal factor: ``L[n-k:, n-k:]`` (k × k,
-    Fortran order, lower triangle) as a view of the factor's memory, or None.
-
-    The last supernode's rows are its own columns ``n−k … n−1`` (the rows of a column of
-    ``L`` are at or below it), so its block is square and contiguous.  Valid only while
-    ``factor`` lives; do not write to it.  See :func:`trailing_factor_block`.
-    """
-    arrays = _supernodes(factor)
-    if arrays is None:
-        return None
-    blk = _supernode_block(arrays, arrays[0].size - 2)
-    return blk if blk.shape[0] == blk.shape[1] else None
-
-
-def trailing_factor_block(factor, m):
-    """The trailing ``m × m`` block of the Cholesky factor ``L`` of a CHOLMOD factorisation,
-    read from the factor's own memory.
-
-    Parameters
-    ----------
-    factor : sksparse.cholmod.Factor
-        Supernodal LLᵀ factorisation of an n × n matrix (scikit-sparse 0.4).
-    m : int
-        Size of the trailing block, ``0 <= m <= n``.
-
-    Returns
-    -------
-    block : ndarray, shape (m, m), Fortran order, or None
-        ``L[n-m:, n-m:]``: its lower triangle (the upper one holds whatever CHOLMOD left
-        there).  A **view** of the factor's memory when one supernode holds all ``m``
-        columns (then it is valid only while ``factor`` lives: do not write to it), else a
-        copy.  None when the factor's layout is not the one read here.
-    nnz : int
-        Non-zeros of ``L`` (as ``factor.L().nnz``).
-
-    Notes
-    -----
-    scikit-sparse 0.4 gives the factor only through ``L()``, which copies it to a simplicial
-    SciPy matrix (a transient of the factor's size).  CHOLMOD's supernodal ``L`` holds, for
-    supernode ``s`` with columns ``k₁ … k₂−1`` (``super[s]``, ``super[s+1]``) and row
-    pattern ``rows = s[pi[s]:pi[s+1]]`` (its own columns first), the dense column-major
-    block ``x[px[s]:]`` of ``len(rows) × (k₂ − k₁)``.  The last supernode has the rows
-    ``k₁ … n−1``, so when ``k₁ <= n − m`` the trailing block is a sub-block of it.  The
-    struct is found through ctypes (:func:`_cholmod_struct`) and checked against ``n``,
-    ``P()``'s memory and the supernodal invariants; the caller falls back to ``L()`` on None.
-    """
-    arrays = _supernodes(factor)
-    if arrays is None:
-        return None, 0
-    sup, pi, _, rows, _ = arrays
-    n = int(sup[-1])
-    if not 0 <= m <= n:
-        raise ValueError(f"trailing block of size {m} of a factor of size {n}")
-    ncols = np.diff(sup)
-    nrows = np.diff(pi)
-    nnz = int(np.sum(ncols * nrows - ncols * (ncols - 1) // 2))
-    k0 = n - int(m)
-    if m == 0:
-        return np.zeros((0, 0), order="F"), nnz
-    first = int(np.searchsorted(sup, k0, side="right")) - 1
-    if first == sup.size - 2:              # the last supernode holds every column: a view
-        blk = _supernode_block(arrays, first)
-        if blk.shape[0] != blk.shape[1]:
-            return None, 0
-        return blk[k0 - sup[first]:, k0 - sup[first]:], nnz
-    out = np.zeros((m, m), order="F")
-    for s in range(first, sup.size - 1):
-        k1, k2 = int(sup[s]), int(sup[s + 1])
-        blk = _supernode_block(arrays, s)
-        r = rows[pi[s]:pi[s + 1]]
-        j = max(k1, k0)
-        keep = r >= k0
-        out[(r[keep] - k0)[:, None], np.arange(j - k0, k2 - k0)[None, :]] = blk[keep, j - k1:]
-    return out, nnz
-
 
 def factorize(K, backend="auto"):
     """Factorise a sparse symmetric positive-definite matrix.
@@ -357,8 +279,8 @@ def factorize(K, backend="auto"):
                           f"(available: {', '.join(available_backends())})")
     n = K.shape[0]
     if backend == "splu" and n > SPLU_WARN_DOFS:
-        warnings.warn(f"SciPy SuperLU on {n} unknowns is slow and memory hungry (263 s and "
-                      "10.8 GB at 95k DOFs); install scikit-sparse 0.4.16 for CHOLMOD",
+        warnings.warn(f"SciPy SuperLU on {n} unknowns (more than {SPLU_WARN_DOFS}) is slow and "
+                      "memory hungry; install scikit-sparse 0.4.16 for CHOLMOD",
                       SlowSolverWarning, stacklevel=2)
     make = {"cholmod": _factor_cholmod, "pardiso": _factor_pardiso, "splu": _factor_splu}
     t0 = time.perf_counter()
@@ -371,138 +293,3 @@ def factorize(K, backend="auto"):
             raise np.linalg.LinAlgError(f"cholmod: {err}") from err
         raise
     return Factor(backend, n, solver, time.perf_counter() - t0, nnz)
-
-
-# ---------------------------------------------------------------- Dirichlet conditions
-def node_dofs(node_ids, components=(0, 1, 2)):
-    """Global DOF numbers ``3 * node + component``.
-
-    Parameters
-    ----------
-    node_ids : array_like of int, shape (k,)
-    components : sequence of int, optional
-        Subset of ``(0, 1, 2)`` (x, y, z).
-
-    Returns
-    -------
-    ndarray, shape (k * len(components),), int64
-        Node-major: all components of the first node, then the next.
-    """
-    node_ids = np.asarray(node_ids, dtype=np.int64).reshape(-1)
-    comp = np.asarray(components, dtype=np.int64).reshape(-1)
-    return (3 * node_ids[:, None] + comp[None, :]).reshape(-1)
-
-
-@dataclass(frozen=True)
-class Reduced:
-    """A system with its prescribed DOFs eliminated (see :func:`reduce_dirichlet`).
-
-    Attributes
-    ----------
-    K_ff : scipy.sparse.csr_matrix, shape (nf, nf)
-        Free-free block (symmetric positive definite once rigid motions are suppressed).
-    K_fc : scipy.sparse.csr_matrix, shape (nf, nc)
-        Free-constrained block; the lift of other prescribed values ``g`` is ``-K_fc @ g``.
-    lift : ndarray, shape (nf,) or (nf, k)
-        ``-K_fc @ values``: add it to the free-DOF load.
-    free : ndarray, shape (nf,), int64
-        Free DOFs, ascending.
-    fixed : ndarray, shape (nc,), int64
-        Prescribed DOFs, ascending (duplicates removed).
-    values : ndarray, shape (nc,) or (nc, k)
-        Prescribed values, in the order of ``fixed``.
-    ndof : int
-        Size of the full system.
-    """
-
-    K_ff: sp.csr_matrix
-    K_fc: sp.csr_matrix
-    lift: np.ndarray
-    free: np.ndarray
-    fixed: np.ndarray
-    values: np.ndarray
-    ndof: int
-
-    def expand(self, u_free, values=None):
-        """Full DOF vector from the free part; see :func:`expand_dirichlet`."""
-        return expand_dirichlet(u_free, self.free, self.fixed,
-                                self.values if values is None else values, self.ndof)
-
-
-def _unique_prescribed(fixed_dofs, values, ndof):
-    """Sort prescribed DOFs and drop duplicates, refusing conflicting duplicate values."""
-    fixed_dofs = np.asarray(fixed_dofs, dtype=np.int64).reshape(-1)
-    values = np.asarray(values, dtype=float)
-    if values.ndim == 0:
-        values = np.full(fixed_dofs.shape, float(values))
-    if values.shape[0] != fixed_dofs.shape[0]:
-        raise ValueError(f"{fixed_dofs.shape[0]} prescribed DOFs but values of shape "
-                         f"{values.shape}")
-    if fixed_dofs.size and (fixed_dofs.min() < 0 or fixed_dofs.max() >= ndof):
-        raise ValueError(f"prescribed DOFs outside 0..{ndof - 1}")
-    order = np.argsort(fixed_dofs, kind="stable")
-    fixed_dofs, values = fixed_dofs[order], values[order]
-    first = np.ones(fixed_dofs.shape, dtype=bool)
-    first[1:] = fixed_dofs[1:] != fixed_dofs[:-1]
-    group = np.cumsum(first) - 1
-    if not np.array_equal(values, values[first][group]):
-        raise ValueError("a DOF is prescribed twice with different values")
-    return fixed_dofs[first], values[first]
-
-
-def reduce_dirichlet(K, fixed_dofs, values=0.0):
-    """Eliminate prescribed DOFs from ``K u = f``.
-
-    Parameters
-    ----------
-    K : scipy.sparse matrix, shape (ndof, ndof)
-    fixed_dofs : array_like of int, shape (nc,)
-        Prescribed DOFs (any order; repeats allowed when their values agree, e.g. a node both
-        on the symmetry plane and on the top face).
-    values : float or array_like, shape (nc,) or (nc, k)
-        Prescribed values (a scalar for all), in the order of ``fixed_dofs``.
-
-    Returns
-    -------
-    Reduced
-        With ``u[free]`` solving ``K_ff u_f = f[free] + lift`` and ``u[fixed] = values``.
-
-    Notes
-    -----
-    The reaction at the prescribed DOFs is ``(K @ u - f)[fixed]``.  Prescribed values that
-    vary from step to step (load stepping) need only ``K_fc``: the lift is ``-K_fc @ g``.
-    """
-    K = sp.csr_matrix(K)
-    ndof = K.shape[0]
-    fixed, vals = _unique_prescribed(fixed_dofs, values, ndof)
-    mask = np.ones(ndof, dtype=bool)
-    mask[fixed] = False
-    free = np.flatnonzero(mask)
-    rows = K[free]
-    K_ff = rows[:, free].tocsr()
-    K_fc = rows[:, fixed].tocsr()
-    return Reduced(K_ff=K_ff, K_fc=K_fc, lift=-(K_fc @ vals), free=free, fixed=fixed,
-                   values=vals, ndof=ndof)
-
-
-def expand_dirichlet(u_free, free, fixed, values, ndof):
-    """Assemble the full DOF vector.
-
-    Parameters
-    ----------
-    u_free : ndarray, shape (nf,) or (nf, k)
-    free : ndarray, shape (nf,)
-    fixed : ndarray, shape (nc,)
-    values : float or ndarray, shape (nc,) or (nc, k)
-    ndof : int
-
-    Returns
-    -------
-    ndarray, shape (ndof,) or (ndof, k)
-        ``u[free] = u_free`` and ``u[fixed] = values``.
-    """
-    u_free = np.asarray(u_free, dtype=float)
-    u = np.zeros((ndof,) + u_free.shape[1:])
-    u[free] = u_free
-    u[fixed] = values
-    return u

@@ -1,4 +1,4 @@
-r"""Newton's method with a consistent tangent and a backtracking line search.
+r"""Newton's method with a consistent tangent and a backtracking line search (docs/model.md §4).
 
 :func:`newton` drives any problem given as ``evaluate(x) -> Linearization`` (residual, the
 force it is measured against, a solve with the consistent tangent, the model's state at the
@@ -34,25 +34,22 @@ class Linearization:
     reference : float
         Force the residual is measured against (N): the norm of the contact reaction.
     solve : callable
-        ``solve(r) -> dx`` with ``J dx = r`` (``J`` the consistent tangent); the next iterate
-        is ``x − dx``.
+        ``solve(r, atol=0) -> dx`` with ``J dx = r`` (``J`` the consistent tangent); the next
+        iterate is ``x − dx``.  An iterative solve may stop at ``|J dx − r| <= atol`` (N;
+        inexact Newton, see :func:`newton`); a direct one ignores ``atol``.
     response : object
         The model's state at this iterate (here a :class:`~.contact.ContactResponse`).
     noise : float
         Round-off level of the residual (N): an iterate with ``|R| <= noise`` cannot be
         improved in floating point and counts as converged (a barely touching contact or a
         very stiff penalty makes ``tol |F|`` unattainable).
-    solve_to : callable or None
-        ``solve_to(r, atol) -> dx`` with ``|J dx − r| <= atol`` (N): an iterative solve that
-        may stop early (inexact Newton, see :func:`newton`); None when ``solve`` is direct.
     """
 
     residual: np.ndarray
     reference: float
-    solve: Callable[[np.ndarray], np.ndarray]
+    solve: Callable[..., np.ndarray]
     response: object = None
     noise: float = 0.0
-    solve_to: Callable[[np.ndarray, float], np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -67,9 +64,8 @@ class NewtonResult:
         Newton corrections taken (linear solves).
     history : tuple of float
         Relative residual ``|R| / max(|F|, floor)`` at every iterate, the first one before any
-        correction; the last one is the converged value.
-    converged : bool
-        Always True for a returned result (failures raise).
+        correction; the last one is the converged value.  (A returned result is converged:
+        failures raise :class:`NewtonError`.)
     final : Linearization
         The linearization at the converged iterate (its ``response`` is the converged state).
     evaluations : int
@@ -79,7 +75,6 @@ class NewtonResult:
     x: np.ndarray
     iterations: int
     history: tuple
-    converged: bool
     final: Linearization
     evaluations: int = 0
 
@@ -154,13 +149,13 @@ def newton(evaluate, x0, *, tol, max_iter, floor=1e-300, diverge=1e8,
     nodes otherwise cause.  The residual is checked before each correction, so
     ``iterations`` counts the linear solves and ``history`` has ``iterations + 1`` entries.
 
-    Inexact corrections.  When the linearization offers ``solve_to``, the correction is solved
-    only to ``|J dx − R| <= η``, ``η = FORCING · tol · max(|F|, floor)``: then
+    Inexact corrections.  The correction is asked for only to ``|J dx − R| <= η``,
+    ``η = FORCING · tol · max(|F|, floor)`` (a direct solve ignores it): then
     ``R(x − dx) = R − J dx + O(|dx|²)`` is within ``η`` of the exact Newton step's residual,
     a tenth of what the convergence test accepts, so the convergence and the converged
     solution are those of exact Newton to the tolerance, while the early and the last
     corrections (a large ``|R|``, or ``|R|`` already near ``tol |F|``) need far fewer
-    iterations of the linear solver than a solve to round-off.
+    iterations of an iterative linear solver than a solve to round-off.
     """
     x = np.array(x0, dtype=float, copy=True)
     history = []
@@ -174,17 +169,14 @@ def newton(evaluate, x0, *, tol, max_iter, floor=1e-300, diverge=1e8,
             raise NewtonError(f"non-finite residual at iteration {k}", history)
         history.append(rel)
         if rel <= tol or norm <= lin.noise:
-            return NewtonResult(x=x, iterations=k, history=tuple(history), converged=True,
-                                final=lin, evaluations=evaluations)
+            return NewtonResult(x=x, iterations=k, history=tuple(history), final=lin,
+                                evaluations=evaluations)
         if k == max_iter:
             break
         if k > 0 and rel > diverge * max(history[0], tol):
             raise NewtonError(f"diverging at iteration {k}", history)
         try:
-            if lin.solve_to is None:
-                dx = lin.solve(lin.residual)
-            else:
-                dx = lin.solve_to(lin.residual, FORCING * tol * max(float(lin.reference), floor))
+            dx = lin.solve(lin.residual, FORCING * tol * max(float(lin.reference), floor))
         except (np.linalg.LinAlgError, RuntimeError, ValueError) as err:
             raise NewtonError(f"singular tangent at iteration {k}: {err}", history) from None
         if not np.all(np.isfinite(dx)):

@@ -59,7 +59,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["BlockLU", "RowUpdatedLU", "apply_blocks", "active_components"]
+__all__ = ["BlockLU", "RowUpdatedLU", "FixedColumns", "apply_blocks", "active_components"]
 
 #: Candidates per row block when the LU's matrix is built (its float64 products stay small).
 _ROW_BLOCK = 128
@@ -67,6 +67,23 @@ _ROW_BLOCK = 128
 #: ``getrs`` with 3 right-hand sides is slower than 3 single solves; measured, float32, one
 #: thread: one call wins from 6 right-hand sides at 1300 unknowns, from 9 at 2600).
 _BATCH = 9
+
+
+class FixedColumns:
+    """An array of compliance columns seen as a column source: ``.S`` is ``S``.
+
+    The preconditioners read the compliance through a source's ``.S`` at every use (the
+    condensed solver's :class:`~meso_macro.fem.columns.ColumnStore`, whose array grows);
+    a plain array is wrapped in this.
+    """
+
+    def __init__(self, S):
+        self.S = S
+
+
+def _source(S):
+    """``S`` as a column source (an ndarray is wrapped in :class:`FixedColumns`)."""
+    return FixedColumns(S) if isinstance(S, np.ndarray) else S
 
 
 def apply_blocks(k, v):
@@ -88,8 +105,9 @@ class BlockLU:
 
     Parameters
     ----------
-    S : ndarray, shape (3c, 3b), 3b >= 3 m₀
-        Compliance columns (mm/N).
+    S : ndarray, shape (3c, 3b), 3b >= 3 m₀, or a column source
+        Compliance columns (mm/N), or an object whose ``.S`` is that array
+        (:class:`~meso_macro.fem.columns.ColumnStore`: read at every use, it may grow).
     k0 : ndarray, shape (m₀, 3, 3)
         Tangent blocks (N/mm); open candidates have zero blocks.
     precision : numpy dtype
@@ -98,10 +116,12 @@ class BlockLU:
         True: the columns of the open candidates are zeroed (the eliminated system, solved
         exactly by ``condensed-lu`` and small systems); False: ``J₀`` itself, the form the
         row update of :class:`RowUpdatedLU` needs (``S`` is then kept for the coupling of
-        longer vectors, :meth:`apply`).
+        longer vectors, :meth:`apply`, from the source's current array).
     """
 
     def __init__(self, S, k0, precision=np.float64, eliminate=True):
+        src = _source(S)
+        S = src.S
         self.k0 = np.array(k0, dtype=float, copy=True)
         self.m = self.k0.shape[0]
         self.mask = active_components(self.k0)
@@ -119,13 +139,7 @@ class BlockLU:
         M.flat[::n + 1] += 1.0
         # LAPACK wants Fortran order: the LU of Mᵀ (M's own memory, no copy), solved transposed
         self.lu = sla.lu_factor(M.T, overwrite_a=True, check_finite=False)
-        self._S = None if self.eliminate else S
-
-    def rebind(self, S):
-        """Read the coupling to later candidates from ``S`` (the same columns and more, after
-        it grew)."""
-        if self._S is not None:
-            self._S = S
+        self._src = None if self.eliminate else src
 
     def solve(self, v):
         """``P₀⁻¹ v`` for ``v`` of shape (3m₀,) or (3m₀, j), float64 out."""
@@ -143,8 +157,8 @@ class BlockLU:
         out = np.array(v, dtype=float, copy=True)
         n = 3 * self.m
         rhs = out[:n]
-        if self._S is not None and out.size > n and np.any(out[n:]):
-            rhs = rhs - apply_blocks(self.k0, self._S[:n, n:out.size] @ out[n:])
+        if self._src is not None and out.size > n and np.any(out[n:]):
+            rhs = rhs - apply_blocks(self.k0, self._src.S[:n, n:out.size] @ out[n:])
         out[:n] = self.solve(rhs)
         return out
 
@@ -157,8 +171,10 @@ class RowUpdatedLU:
     ----------
     base : BlockLU
         LU of ``J₀ = I + k₀ S_00`` over ``m₀`` candidates (float32, not eliminated).
-    S : ndarray, shape (3c, 3b)
-        The compliance columns the base was factorised from (read, not copied).
+    S : ndarray, shape (3c, 3b), or a column source
+        The compliance columns the base was factorised from, or an object whose ``.S`` is
+        that array, read at every use (it may grow: the rows ``S_Q`` kept in the LU's
+        precision are gathered again whenever its width changed).
     threshold : float
         A candidate ``< m₀`` joins ``Q`` when its block moved from ``k₀`` by more than this
         fraction (Frobenius norm, relative to the larger of the two blocks); a candidate
@@ -177,12 +193,12 @@ class RowUpdatedLU:
         if base.eliminate:
             raise ValueError("the row update needs the LU of J itself (eliminate=False)")
         self.base = base
-        self.S = S
+        self._src = _source(S)
         self.threshold = float(threshold)
         self.Q = np.zeros(0, dtype=np.int64)
         self._group = np.zeros(0, dtype=np.int64)
         self._Y = np.zeros((3 * base.m, 0), dtype=base.dtype)     # Y's first n₀ rows
-        self._SQ = np.zeros((0, S.shape[1]), dtype=base.dtype)
+        self._SQ = np.zeros((0, self._src.S.shape[1]), dtype=base.dtype)
         self._G = np.zeros((0, 0))
         self._far = (np.zeros(0, dtype=np.int64),) * 2
         self._cur = None                   # (Δ_Q, LU of C) of the last update
@@ -219,17 +235,22 @@ class RowUpdatedLU:
 
     @classmethod
     def from_memo(cls, memo, S, threshold):
-        """Rebuild the preconditioner :meth:`memo` described (bit for bit)."""
+        """Rebuild the preconditioner :meth:`memo` described (bit for bit).
+
+        Raises
+        ------
+        ValueError
+            If ``memo`` is not of shape (cover, 11).
+        """
         memo = np.asarray(memo, dtype=float)
-        if memo.ndim == 3:                      # (m₀, 3, 3): no row updated
-            memo = memo.reshape(memo.shape[0], 9)
-        m0 = int(np.count_nonzero(memo[:, 10])) if memo.shape[1] > 10 else memo.shape[0]
+        if memo.ndim != 2 or memo.shape[1] != 11:
+            raise ValueError(f"preconditioner memo of shape {memo.shape}, expected (cover, 11)")
+        m0 = int(np.count_nonzero(memo[:, 10]))
         base = BlockLU(S, memo[:m0, :9].reshape(-1, 3, 3), np.float32, eliminate=False)
         pc = cls(base, S, threshold)
-        if memo.shape[1] > 9:
-            groups = memo[:, 9].astype(np.int64)
-            for g in np.unique(groups[groups > 0]):
-                pc._join(np.flatnonzero(groups == g))
+        groups = memo[:, 9].astype(np.int64)
+        for g in np.unique(groups[groups > 0]):
+            pc._join(np.flatnonzero(groups == g))
         return pc
 
     def _k0(self, nodes):
@@ -282,7 +303,7 @@ class RowUpdatedLU:
         E[rows[inside], inside] = 1.0
         outside = np.flatnonzero(rows >= n0)
         if outside.size:
-            E[:, outside] = -apply_blocks(self.k0, self.S[:n0, rows[outside]])
+            E[:, outside] = -apply_blocks(self.k0, self._src.S[:n0, rows[outside]])
         if rows.size >= _BATCH:
             return self.base.solve_native(E)
         for i in range(rows.size):
@@ -295,7 +316,8 @@ class RowUpdatedLU:
         n0 = 3 * self.m
         dt = self.base.dtype
         Y = self._solve_columns(nodes)
-        SQ = self.S[self._components(nodes)].astype(dt)
+        self._rows_of_s()
+        SQ = self._src.S[self._components(nodes)].astype(dt)
         q0 = self._G.shape[0]
         G = np.empty((q0 + 3 * nodes.size,) * 2)
         G[:q0, :q0] = self._G
@@ -312,12 +334,14 @@ class RowUpdatedLU:
         self._far = (self._components(self.Q[far]), self._components(far))  # (z, c) indices
         self._cur = None
 
-    def rebind(self, S):
-        """Read the compliance from ``S`` (the same columns and more, after it grew): its
-        stored values are unchanged, so ``Y`` and ``G`` stay; ``S_Q`` is gathered again."""
-        self.S = S
-        self.base.rebind(S)
-        self._SQ = S[self._components(self.Q)].astype(self.base.dtype)
+    def _rows_of_s(self):
+        """``S_Q`` (3q × 3b) in the LU's precision, gathered again from the source when its
+        array's width changed (it grew: its stored values are unchanged, so ``Y`` and ``G``
+        stay)."""
+        S = self._src.S
+        if self._SQ.shape[1] != S.shape[1]:
+            self._SQ = S[self._components(self.Q)].astype(self.base.dtype)
+        return self._SQ
 
     def update(self, k):
         """Follow the current tangent ``k`` (m, 3, 3), m >= :attr:`cover`: the candidates that
@@ -350,7 +374,7 @@ class RowUpdatedLU:
         if self._cur is None:
             return z
         dQ, C = self._cur
-        w = (self._SQ[:, :z.size] @ z.astype(self.base.dtype)).astype(float)
+        w = (self._rows_of_s()[:, :z.size] @ z.astype(self.base.dtype)).astype(float)
         c = sla.lu_solve(C, apply_blocks(dQ, w), check_finite=False)
         z[:3 * self.m] -= self._Y @ c.astype(self.base.dtype)
         if self._far[0].size:                   # members beyond the base: Y = e_j below n₀

@@ -1,4 +1,5 @@
-r"""The refactorising solver: Newton on all free DOFs, the tangent factorised every iteration.
+r"""The refactorising solver: Newton on all free DOFs, the tangent factorised every iteration
+(docs/model.md §4).
 
 The reference the condensed solver (:mod:`meso_macro.fem.condensed`) is measured against:
 Newton on eq. (1) of :mod:`meso_macro.fem.solver` over all free DOFs ``u_f``, assembling and
@@ -141,7 +142,7 @@ class RefactorSolver:
             np.add.at(load, self._flat[self._cpos], resp.load.reshape(-1)[self._cpos])
             R = self.K @ x - press * self.lift - load
 
-            def solve(r):
+            def solve(r, atol=0.0):              # direct: atol is not needed
                 act = resp.active()
                 Kc = _contact.tangent_matrix(resp.k, self.dofs, self.nf, act)
                 kk = resp.k[act]

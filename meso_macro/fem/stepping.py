@@ -1,4 +1,4 @@
-r"""Adaptive load stepping of the hemisphere-on-plate scene (spec §4): schedule, stepper,
+r"""Adaptive load stepping of the hemisphere-on-plate scene (docs/model.md §4): schedule, stepper,
 observers.
 
 :class:`Schedule`
@@ -141,12 +141,11 @@ def _predict(solver, law, point, committed):
 
 @dataclass
 class _Cursor:
-    """Where the stepping stands: time, step to try, the step control's last choice, the last
-    two committed states, failed attempts of the current step, stepping wall time so far."""
+    """Where the stepping stands: time, step to try, the last two committed states, failed
+    attempts of the current step, stepping wall time so far."""
 
     t: float
     h: float
-    h_next: float
     committed: Committed
     previous: Committed | None
     cut: int = 0
@@ -229,7 +228,7 @@ class Stepper:
         h = cur.h
         if res.iterations <= max(3, self.max_iter // 4):
             h = min(2.0 * h, phase.h_max)
-        return _Cursor(t=point.t, h=h, h_next=h, committed=committed, previous=cur.committed,
+        return _Cursor(t=point.t, h=h, committed=committed, previous=cur.committed,
                        cut=0, wall_s=cur.wall_s + wall)
 
     def phase(self, hist: History, phase: Phase, cur: _Cursor) -> _Cursor:
@@ -245,7 +244,7 @@ class Stepper:
             now = time.perf_counter()
             t_before = cur.t
             cur = self._commit(phase, cur, hist, point, res, now - wall0)
-            snap = Snapshot(phase.index, cur.t, cur.h_next, cur.committed, cur.previous, hist,
+            snap = Snapshot(phase.index, cur.t, cur.h, cur.committed, cur.previous, hist,
                             len(hist) - 1, cur.wall_s)
             for observe in self.observers:
                 observe(snap)
@@ -261,7 +260,7 @@ def _start(model, law, resume):
     solver.restore(None if resume is None else resume.committed.memo)
     if resume is not None:
         hist = resume.history
-        return hist, _Cursor(t=resume.t, h=resume.h, h_next=resume.h,
+        return hist, _Cursor(t=resume.t, h=resume.h,
                              committed=resume.committed, previous=resume.previous,
                              wall_s=hist.wall_total())
     committed = Committed(x=solver.initial(), state=law.initial_state(cs.n),
@@ -270,7 +269,7 @@ def _start(model, law, resume):
                               committed.state, tangent=False)
     hist = History()
     hist.append(record_step(law, cs, LoadPoint(0.0, 0.0, 0.0), resp0, committed.x))
-    return hist, _Cursor(t=0.0, h=0.0, h_next=0.0, committed=committed, previous=None)
+    return hist, _Cursor(t=0.0, h=0.0, committed=committed, previous=None)
 
 
 def run(model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=None, observers=(),
@@ -349,7 +348,7 @@ def run(model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=None, ob
             if phase.index < first:
                 continue
             if resume is None or phase.index > first:
-                cur = _Cursor(t=phase.t0, h=phase.h_nom, h_next=phase.h_nom,
+                cur = _Cursor(t=phase.t0, h=phase.h_nom,
                               committed=cur.committed, previous=None, wall_s=cur.wall_s)
             cur = stepper.phase(hist, phase, cur)
     return hist
