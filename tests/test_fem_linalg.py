@@ -1,9 +1,11 @@
 """Sparse SPD factorisation backends and the elimination of prescribed DOFs."""
+import re
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from meso_macro.fem import hex8, linalg
+from meso_macro.fem import dirichlet, hex8, linalg
 from meso_macro.fem.mesh import box_mesh
 
 HAVE_CHOLMOD = "cholmod" in linalg.available_backends()
@@ -15,7 +17,7 @@ def system():
     """A clamped distorted block at nu = 0.49: K_ff (SPD) and a random load block."""
     mesh = box_mesh(4, 4, 3, 1.0, 1.0, 0.8, distort=0.25, seed=7)
     K = hex8.stiffness(mesh.nodes, mesh.cells, 1.5, 0.49)
-    red = linalg.reduce_dirichlet(K, linalg.node_dofs(mesh.top), 0.0)
+    red = dirichlet.reduce_dirichlet(K, dirichlet.node_dofs(mesh.top), 0.0)
     b = np.random.default_rng(0).standard_normal((red.K_ff.shape[0], 5))
     return red.K_ff, b
 
@@ -43,9 +45,24 @@ def test_every_backend_solves_one_and_many_right_hand_sides(system, backend):
         assert fac.nnz_factor >= K.shape[0]
 
 
-def test_auto_prefers_cholmod_when_importable(system):
-    expected = "cholmod" if HAVE_CHOLMOD else linalg.available_backends()[0]
-    assert linalg.factorize(system[0]).backend == expected
+@pytest.mark.parametrize("hide", [(), ("cholmod",), ("cholmod", "pardiso")])
+def test_auto_picks_the_first_importable_of_cholmod_pardiso_splu_and_solves_like_superlu(
+        system, monkeypatch, hide):
+    """``"auto"`` is the first importable backend in the order cholmod, pardiso, splu (the
+    backends in ``hide`` made unimportable): CHOLMOD when scikit-sparse is installed, SuperLU
+    when nothing else is; its solution of ``K x = b`` (5 right-hand sides) equals SuperLU's
+    to 1e-12 of the largest entry."""
+    K, b = system
+    ref = linalg.factorize(K, "splu").solve(b)
+    importable = linalg._importable
+    monkeypatch.setattr(linalg, "_importable", lambda name: name not in hide and importable(name))
+    present = [name for name, have in (("cholmod", HAVE_CHOLMOD), ("pardiso", HAVE_PARDISO))
+               if have and name not in hide]
+    expected = (present + ["splu"])[0]
+    fac = linalg.factorize(K)
+    assert linalg.available_backends()[0] == fac.backend == expected
+    assert fac.backend == "cholmod" or not HAVE_CHOLMOD or "cholmod" in hide
+    np.testing.assert_allclose(fac.solve(b), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
 def test_splu_warns_on_large_systems(system, monkeypatch):
@@ -61,55 +78,15 @@ def test_cholmod_refuses_an_indefinite_matrix(system):
         linalg.factorize(-system[0], "cholmod")
 
 
-def test_bad_arguments():
-    with pytest.raises(ValueError):
+def test_bad_arguments_are_refused_naming_the_argument_and_what_is_allowed():
+    """An unknown backend names the backends allowed; a non-square matrix its shape; a
+    right-hand side of the wrong length its shape and the shapes allowed."""
+    allowed = re.escape("backend must be 'auto' or one of ('cholmod', 'pardiso', 'splu'), "
+                        "got 'mumps'")
+    with pytest.raises(ValueError, match=allowed):
         linalg.factorize(sp.identity(3, format="csr"), "mumps")
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match=re.escape("matrix of shape (3, 4) is not square")):
+        linalg.factorize(sp.csr_matrix((3, 4)), "splu")
+    with pytest.raises(ValueError, match=re.escape("right-hand side of shape (4,), expected "
+                                                   "(3,) or (3, k)")):
         linalg.factorize(sp.identity(3, format="csr"), "splu").solve(np.ones(4))
-
-
-def test_node_dofs_are_node_major():
-    assert linalg.node_dofs([2, 5], [0, 2]).tolist() == [6, 8, 15, 17]
-    assert linalg.node_dofs([1]).tolist() == [3, 4, 5]
-
-
-def _small_spd(n=12, seed=1):
-    rng = np.random.default_rng(seed)
-    a = rng.standard_normal((n, n))
-    return sp.csr_matrix(a @ a.T + n * np.eye(n))
-
-
-def test_reduced_solve_matches_the_dense_solution_with_prescribed_values():
-    """u[free] from K_ff u_f = f_f + lift, u[fixed] = g, satisfies K u = f + r with the
-    reaction r nonzero only at the prescribed DOFs."""
-    K = _small_spd()
-    f = np.arange(12.0)
-    fixed, g = np.array([7, 2, 9]), np.array([0.5, -1.0, 2.0])
-    red = linalg.reduce_dirichlet(K, fixed, g)
-    assert red.fixed.tolist() == [2, 7, 9] and red.values.tolist() == [-1.0, 0.5, 2.0]
-    u = red.expand(np.linalg.solve(red.K_ff.toarray(), f[red.free] + red.lift))
-    assert np.allclose(u[fixed], g)
-    residual = K @ u - f
-    assert np.abs(residual[red.free]).max() < 1e-12 * np.abs(f).max()
-    assert np.allclose(red.lift, -red.K_fc @ red.values)
-
-
-def test_repeated_prescribed_dofs_must_agree():
-    """Repeats with equal values are merged; different values are a ValueError."""
-    K = _small_spd()
-    red = linalg.reduce_dirichlet(K, [3, 3, 4], [1.0, 1.0, 0.0])
-    assert red.fixed.tolist() == [3, 4] and red.K_ff.shape == (10, 10)
-    with pytest.raises(ValueError):
-        linalg.reduce_dirichlet(K, [3, 3], [1.0, 2.0])
-    with pytest.raises(ValueError):
-        linalg.reduce_dirichlet(K, [12], [0.0])
-
-
-def test_blocks_of_prescribed_values_give_blocks_of_lifts():
-    """values of shape (nc, k) give a lift (nf, k) and expand to (ndof, k)."""
-    K = _small_spd()
-    g = np.array([[1.0, 0.0], [0.0, 2.0]])
-    red = linalg.reduce_dirichlet(K, [0, 5], g)
-    assert red.lift.shape == (10, 2)
-    u = red.expand(np.zeros((10, 2)))
-    assert u.shape == (12, 2) and np.array_equal(u[[0, 5]], g)
