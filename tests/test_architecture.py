@@ -199,3 +199,41 @@ def test_functions_are_at_most_60_lines_and_8_parameters_or_listed_with_a_reason
     assert unlisted == {}, f"(lines, params) over {MAX_LINES}/{MAX_PARAMS}: {unlisted}"
     stale = sorted(set(ALLOWED_LONG) - set(over))
     assert stale == [], f"no longer over the limits, remove from ALLOWED_LONG: {stale}"
+
+
+# ---------------------------------------------------------------- fem's declared layering
+def fem_layers() -> tuple[tuple[str, ...], ...]:
+    """``LAYERS`` of ``meso_macro/fem/__init__.py`` (read with ast, nothing imported)."""
+    tree = ast.parse((PKG / "fem" / "__init__.py").read_text())
+    for node in tree.body:
+        if (isinstance(node, ast.Assign) and len(node.targets) == 1
+                and getattr(node.targets[0], "id", None) == "LAYERS"):
+            return ast.literal_eval(node.value)
+    raise AssertionError("meso_macro/fem/__init__.py defines no LAYERS")
+
+
+def layer_violations(graph, layers, package="meso_macro.fem") -> list[str]:
+    """``"a -> b"`` for every import of a module ``b`` of ``package`` by a module ``a`` of
+    it whose layer comes before ``b``'s (an upward import)."""
+    level = {f"{package}.{m}": i for i, layer in enumerate(layers) for m in layer}
+    return sorted(f"{a} -> {b}" for a, deps in graph.items() if a in level
+                  for b in deps if b in level and level[b] > level[a])
+
+
+def test_the_layering_check_finds_a_planted_upward_import():
+    """The checker itself: with layers (low), (high), an import of high by low is reported,
+    one of low by high and one within a layer are not."""
+    graph = {"p.low": {"p.high", "p.peer"}, "p.high": {"p.low"}, "p.peer": {"p.low"}}
+    assert layer_violations(graph, (("low", "peer"), ("high",)), "p") == ["p.low -> p.high"]
+
+
+def test_fem_modules_import_only_from_their_own_or_lower_layers():
+    """Every module of meso_macro/fem is in the layer list of fem/__init__.py (``LAYERS``,
+    lowest first) and imports fem modules of its own layer or lower ones only (lazy imports
+    inside functions included); the list names no module that does not exist."""
+    layers = fem_layers()
+    listed = {m for layer in layers for m in layer}
+    present = {p.stem for p in (PKG / "fem").glob("*.py") if p.stem != "__init__"}
+    assert sorted(present - listed) == [], "fem modules missing from LAYERS"
+    assert sorted(listed - present) == [], "LAYERS names modules that do not exist"
+    assert layer_violations(import_graph(), layers) == []

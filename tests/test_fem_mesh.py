@@ -83,13 +83,30 @@ def test_refinement_gives_about_h_contact_near_the_pole_and_coarser_far_away(hal
     assert edge[d > 8.0].mean() > 2.0 * edge[d < 2.0].mean()
 
 
-def test_peer_scene_mesh_has_about_13000_nodes():
-    """Half hemisphere R = 11, hex edge 0.2 mm within 3 mm of the pole growing to 1.5 mm:
-    about 13,000 nodes and 11,000 hexahedra (the peer codes' size), all valid."""
+def test_peer_scene_mesh_has_13127_nodes_and_its_requested_edge_lengths():
+    """Half hemisphere R = 11, hex edge 0.2 mm within 3 mm of the pole growing to 1.5 mm (the
+    peer codes' size): the mesh is deterministic, 13,127 nodes and 10,852 hexahedra with
+    gmsh 4.15 (within 2 % with another gmsh), all valid; the mean hex edge of the cells within
+    2.5 mm of the pole is within [0.5, 1] h_contact (subdivision into hexahedra halves the
+    seed edges), no cell's mean edge exceeds 1.2 h_far, and the cells beyond 8 mm have a mean
+    edge above 0.5 h_far."""
+    import gmsh
+
     mesh = hemisphere_mesh(R, 0.2, 3.0, 1.5)
-    assert 11_000 < mesh.n_nodes < 15_000
-    assert 9_000 < mesh.n_cells < 13_000
+    if gmsh.__version__.startswith("4.15."):
+        assert (mesh.n_nodes, mesh.n_cells) == (13_127, 10_852)
+    assert abs(mesh.n_nodes - 13_127) <= 0.02 * 13_127
+    assert abs(mesh.n_cells - 10_852) <= 0.02 * 10_852
     assert mesh.quality.min_scaled_jacobian > 0.0
+    x, c = mesh.nodes, mesh.cells
+    pairs = np.array([[0, 1], [1, 2], [2, 3], [3, 0], [4, 5], [5, 6], [6, 7], [7, 4],
+                      [0, 4], [1, 5], [2, 6], [3, 7]])
+    edges = np.linalg.norm(x[c[:, pairs[:, 0]]] - x[c[:, pairs[:, 1]]], axis=-1)
+    mean = edges.mean(axis=1)
+    d = np.linalg.norm(x[c].mean(axis=1), axis=1)
+    assert 0.5 * 0.2 <= mean[d < 2.5].mean() <= 0.2
+    assert mean.max() <= 1.2 * 1.5
+    assert mean[d > 8.0].mean() > 0.5 * 1.5
 
 
 def test_gmsh_is_quiet(capfd):

@@ -1,7 +1,7 @@
 r"""The FE of the hemisphere on a rigid plate (docs/model.md §4), in layers (one flat namespace).
 
-Layers, each importing only from its own layer or those above it (tests/test_architecture.py
-checks it against :data:`LAYERS`)::
+Layers, lowest first: a module imports only from its own layer or those listed before it
+(:data:`LAYERS`; tests/test_architecture.py checks it)::
 
     mesh, hex8, contact, threads,        the discretisation (mesh, stiffness, node-to-plane
     dirichlet, cholmod_struct            contact, thread policy, prescribed DOFs, reading

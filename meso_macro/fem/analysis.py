@@ -1,4 +1,6 @@
-r"""Model assembly of the hemisphere-on-plate scene (docs/model.md §4) and its displacement fields.
+r"""Model assembly of the hemisphere-on-plate scene and its displacement fields.
+
+The scene of docs/model.md §4:
 
 :func:`build_model`
     Mesh → B-bar stiffness → Dirichlet conditions (top face ``u = (0, 0, −press)``,

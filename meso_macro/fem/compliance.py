@@ -44,7 +44,7 @@ too: every candidate row is a trailing row, so ``(K⁻¹)[cand, J] = (T Tᵀ)⁻
 triangular solves with the last supernode instead of whole sparse back-solves
 (:func:`_columns_by_trailing_solves`).
 
-Units: ``K`` N/mm, ``S`` mm/N.
+The condensation is that of docs/model.md §4.  Units: ``K`` N/mm, ``S`` mm/N.
 """
 from __future__ import annotations
 

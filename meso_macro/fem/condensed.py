@@ -1,7 +1,7 @@
-r"""The condensed solver: factorise the stiffness once, Newton on the contact loads (docs/model.md §4).
+r"""The condensed solver: factorise the stiffness once, Newton on the contact loads.
 
-``K`` is factorised **once** and eq. (1) of :mod:`meso_macro.fem.solver` is condensed onto the
-candidates' DOFs.  With the compliance ``S = P K⁻¹ Pᵀ`` (3c × 3c) and the unit-press
+The condensed Newton problem of docs/model.md §4: ``K`` is factorised **once** and eq. (1)
+of :mod:`meso_macro.fem.solver` is condensed onto the candidates' DOFs.  With the compliance ``S = P K⁻¹ Pᵀ`` (3c × 3c) and the unit-press
 displacement ``g = P K⁻¹ l`` the unknowns are the contact loads ``f`` felt by the body,
 ``a = press g + S f``, and (1) is
 

@@ -1,4 +1,6 @@
-r"""The inner solve of a condensed Newton correction: ``J δ = r``, ``J = I + k S`` (docs/model.md §4).
+r"""The inner solve of a condensed Newton correction: ``J δ = r``, ``J = I + k S``.
+
+The corrections of docs/model.md §4.
 
 :class:`InnerSolve` answers :meth:`InnerSolve.correction` for the condensed Newton problem
 (:mod:`meso_macro.fem.condensed`) with a dense LU or with preconditioned GMRES, and keeps the

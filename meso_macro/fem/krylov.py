@@ -16,7 +16,7 @@ more for the returned ``x`` (one more product with ``M``): convergence is then c
 ``|b − M x| <= 10 tol |b|`` (looser tolerances, as an inexact Newton's, trust the recurrence:
 its drift is round-off, far below them).  Cost
 per iteration: one product with ``M``, one with ``P⁻¹`` and ``4 n j`` flops of
-orthogonalisation; memory ``(2 maxiter + 1) n``.
+orthogonalisation; memory ``(2 maxiter + 1) n``.  The systems are those of docs/model.md §4.
 """
 from __future__ import annotations
 

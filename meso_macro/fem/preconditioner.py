@@ -23,6 +23,8 @@ columns of the open candidates zeroed).
     switched between stick, slip and open, or closed inside the LU's block or beyond it, are
     exact while the LU stays.
 
+The systems are the condensed Newton corrections of docs/model.md §4.
+
 Notes
 -----
 Row update.  ``J − P`` has non-zero rows only where ``k`` differs from ``k₀``: the rows of a

@@ -19,7 +19,8 @@ with ``F`` the contact load (:func:`meso_macro.fem.contact.evaluate`), ``∂F/�
 Both take the same first iterate and, (1) being the same equations in affinely related
 unknowns, give the same Newton iterates up to round-off; the tests check that they give the
 same history.  :func:`meso_macro.fem.analysis.make_solver` builds one by name.
-Units: forces N, displacements mm, stiffness N/mm, compliance mm/N.
+Eq. (1) and the condensation are those of docs/model.md §4.  Units: forces N, displacements mm,
+stiffness N/mm, compliance mm/N.
 """
 from __future__ import annotations
 
