@@ -50,7 +50,7 @@ def _child(scene, out_json):
     from meso_macro.config import resolve
     from meso_macro.fem.contact import auto_contact_radius, candidate_set
     from meso_macro.fem.hex8 import stiffness
-    from meso_macro.fem.linalg import node_dofs, reduce_dirichlet
+    from meso_macro.fem.dirichlet import node_dofs, reduce_dirichlet
     from meso_macro.fem.threads import limit_threads
 
     t0 = time.perf_counter()

@@ -13,7 +13,7 @@ import pytest
 
 from meso_macro.fem.krylov import gmres
 from meso_macro.fem.newton import Linearization, newton
-from meso_macro.fem.preconditioner import BlockLU, RowUpdatedLU, active_components
+from meso_macro.fem.preconditioner import BlockLU, FixedColumns, RowUpdatedLU, active_components
 
 
 def _compliance(c, seed=0):
@@ -108,6 +108,31 @@ def test_a_preconditioner_rebuilt_from_its_memo_applies_bit_for_bit():
     np.testing.assert_array_equal(again.Q, pc.Q)
     v = np.random.default_rng(1).standard_normal(3 * c)
     np.testing.assert_array_equal(again.apply(v), pc.apply(v))
+
+
+def test_a_kept_preconditioner_reads_the_columns_its_source_grew_to():
+    """A row-updated LU over 8 candidates built on a source holding the columns of the first
+    10 (of 14): after the source's array is replaced by all 14 candidates' columns (what
+    :class:`~meso_macro.fem.columns.ColumnStore` does when it grows; nothing is rebound), an
+    update with two candidates touching beyond the stored columns applies exactly (bit for
+    bit) what a preconditioner built on all the columns from the start applies."""
+    c, m0 = 14, 8
+    S = _compliance(c, 4)
+    k0 = _blocks(m0, 5, open_=(6,))
+    k1 = np.concatenate([k0, np.zeros((2, 3, 3))])
+    k1[[1, 3]] *= 0.3
+    k2 = np.concatenate([k0, _blocks(c - m0, 9)])
+    k2[[1, 3]] *= 0.3
+    source = FixedColumns(np.ascontiguousarray(S[:, :30]))
+    grown = RowUpdatedLU(BlockLU(source, k0, np.float32, eliminate=False), source, 0.1)
+    grown.update(k1)
+    source.S = S
+    grown.update(k2)
+    full = RowUpdatedLU(BlockLU(S, k0, np.float32, eliminate=False), S, 0.1)
+    full.update(k1)
+    full.update(k2)
+    v = np.random.default_rng(2).standard_normal(3 * c)
+    np.testing.assert_array_equal(grown.apply(v), full.apply(v))
 
 
 def test_gmres_gives_up_early_when_the_preconditioner_is_hopeless():

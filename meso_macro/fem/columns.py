@@ -120,8 +120,10 @@ class ColumnStore:
         for start in range(self._b, stop, self.chunk):
             j0, j1 = np.searchsorted(self.cpos, [3 * start,
                                                  3 * min(start + self.chunk, stop)])
-            X = self.from_factor(j0, j1) if self.from_factor is not None else self._solved(j0,
-                                                                                       j1)
+            if self.from_factor is not None:             # from the factor's trailing block
+                X = self.from_factor(j0, j1)
+            else:
+                X = self._solved(j0, j1)
             self._put_columns(X, j0)
             self.stats.grown_columns += int(j1 - j0)
         self._b = self.stats.s_columns = stop
