@@ -66,8 +66,8 @@ __all__ = ["BlockLU", "RowUpdatedLU", "FixedColumns", "apply_blocks", "active_co
 #: Candidates per row block when the LU's matrix is built (its float64 products stay small).
 _ROW_BLOCK = 128
 #: Right-hand sides from which ``Y`` of a group is one multi-right-hand-side solve (LAPACK's
-#: ``getrs`` with 3 right-hand sides is slower than 3 single solves; measured, float32, one
-#: thread: one call wins from 6 right-hand sides at 1300 unknowns, from 9 at 2600).
+#: float32 ``getrs`` with a few right-hand sides is slower than as many single solves; one call
+#: wins from 6 to 9 right-hand sides on systems of one to three thousand unknowns).
 _BATCH = 9
 
 

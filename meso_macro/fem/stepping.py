@@ -327,8 +327,8 @@ def run(model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=None, ob
     Threads: numba runs the job's count (:func:`~meso_macro.fem.threads.thread_count`), the
     dense linear algebra of the steps one BLAS thread: its systems (a few thousand unknowns,
     matrix-vector products, LUs of the contact block) gain little from a second thread and,
-    on a machine shared with other jobs, OpenBLAS threads spin-waiting for each other made
-    them 5-20× slower (measured, bench/fem.py under a load of 5 on 2 cores).  The set-up
+    on a machine shared with other jobs, OpenBLAS threads spin-waiting for each other make
+    them several times slower (bench/fem.py compares thread counts).  The set-up
     (sparse factorisation, ``potri``) and the displacement fields run on the job's count.
 
     The candidates' outer ring that must stay open is the mesh's ``h_contact`` wide (5 % of

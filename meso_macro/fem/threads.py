@@ -20,9 +20,9 @@ The decision, first match wins:
 3. Otherwise the cores in the process's CPU affinity mask (``os.sched_getaffinity``; a
    ``taskset`` or a container's cpuset narrows it), else ``os.cpu_count()``.
 
-Oversubscribed OpenBLAS threads spin-wait for each other at every panel and become 10-30×
-slower (measured: a Cattaneo-Mindlin test 54 s instead of 5 s at a load of 5 on 2 cores), which
-is why the count is held, not left to each library's default (all cores each).
+Oversubscribed OpenBLAS threads spin-wait for each other at every panel, so more threads than
+cores make the dense algebra many times slower, which is why the count is held, not left to
+each library's default (all cores each).
 """
 from __future__ import annotations
 
