@@ -13,7 +13,7 @@ import pytest
 
 from meso_macro.fem.krylov import gmres
 from meso_macro.fem.newton import Linearization, newton
-from meso_macro.fem.preconditioner import BlockLU, RowUpdatedLU, active_components
+from meso_macro.fem.preconditioner import BlockLU, FixedColumns, RowUpdatedLU, active_components
 
 
 def _compliance(c, seed=0):
@@ -110,6 +110,31 @@ def test_a_preconditioner_rebuilt_from_its_memo_applies_bit_for_bit():
     np.testing.assert_array_equal(again.apply(v), pc.apply(v))
 
 
+def test_a_kept_preconditioner_reads_the_columns_its_source_grew_to():
+    """A row-updated LU over 8 candidates built on a source holding the columns of the first
+    10 (of 14): after the source's array is replaced by all 14 candidates' columns (what
+    :class:`~meso_macro.fem.columns.ColumnStore` does when it grows; nothing is rebound), an
+    update with two candidates touching beyond the stored columns applies exactly (bit for
+    bit) what a preconditioner built on all the columns from the start applies."""
+    c, m0 = 14, 8
+    S = _compliance(c, 4)
+    k0 = _blocks(m0, 5, open_=(6,))
+    k1 = np.concatenate([k0, np.zeros((2, 3, 3))])
+    k1[[1, 3]] *= 0.3
+    k2 = np.concatenate([k0, _blocks(c - m0, 9)])
+    k2[[1, 3]] *= 0.3
+    source = FixedColumns(np.ascontiguousarray(S[:, :30]))
+    grown = RowUpdatedLU(BlockLU(source, k0, np.float32, eliminate=False), source, 0.1)
+    grown.update(k1)
+    source.S = S
+    grown.update(k2)
+    full = RowUpdatedLU(BlockLU(S, k0, np.float32, eliminate=False), S, 0.1)
+    full.update(k1)
+    full.update(k2)
+    v = np.random.default_rng(2).standard_normal(3 * c)
+    np.testing.assert_array_equal(grown.apply(v), full.apply(v))
+
+
 def test_gmres_gives_up_early_when_the_preconditioner_is_hopeless():
     """``M = diag(1 ... 1e6)`` with the identity as preconditioner converges too slowly: with
     patience 4 GMRES stops after a few iterations unconverged; with ``M`` itself as
@@ -125,21 +150,21 @@ def test_gmres_gives_up_early_when_the_preconditioner_is_hopeless():
 
 
 def _cubic(A, b, err):
-    """``R(x) = A x + x³ − b``; ``solve_to`` returns the exact correction plus an error of
-    norm ``err(atol)`` (the worst an iterative solver may leave)."""
+    """``R(x) = A x + x³ − b``; ``solve(r, atol)`` returns the exact correction plus an error
+    of norm ``err(atol)`` (the worst an iterative solver may leave; none for ``err`` None)."""
     rng = np.random.default_rng(3)
 
     def evaluate(x):
         J = A + np.diag(3.0 * x ** 2)
 
-        def solve_to(r, atol):
+        def solve(r, atol=0.0):
             dx = np.linalg.solve(J, r)
+            if err is None:
+                return dx
             e = rng.standard_normal(r.size)
             return dx + np.linalg.solve(J, err(atol) * e / np.linalg.norm(e))
 
-        return Linearization(A @ x + x ** 3 - b, float(np.linalg.norm(b)),
-                             lambda r: np.linalg.solve(J, r),
-                             solve_to=None if err is None else solve_to)
+        return Linearization(A @ x + x ** 3 - b, float(np.linalg.norm(b)), solve)
 
     return evaluate
 
