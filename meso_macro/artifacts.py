@@ -16,15 +16,17 @@ import contextlib
 import datetime as _dt
 import hashlib
 import json
-import os
-import signal
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from . import __version__
+from .diskio import atomic_path, deferred_interrupts  # noqa: F401  (re-exported)
 from .errors import ArtifactError
+
+#: HDF5 file-format bounds of every artifact: v110 object headers carry checksums
+#: (:mod:`meso_macro.integrity`); HDF5 >= 1.10 reads them.
+LIBVER = ("v110", "latest")
 
 #: Current schema major version of every stage's artifact.
 SCHEMA_MAJOR = {"nft": 1, "fit": 1, "fem": 1, "localize": 1}
@@ -55,12 +57,15 @@ def sha256_text(text: str) -> str:
 def put(group, name: str, data, units: str, **attrs):
     """Create dataset ``name`` in ``group`` with a ``units`` attribute (``"-"`` for none).
 
-    Large arrays (> 1 MB) are chunked along their first axis; no compression (it rarely pays
-    for float data, see environment.md).
+    Every non-empty array is chunked and checksummed (HDF5's Fletcher32 filter, so a changed
+    byte fails the read: :mod:`meso_macro.integrity`); large arrays (> 1 MB) are chunked
+    along their first axis in chunks of about 1 MB, smaller ones in one chunk.  A scalar or
+    empty dataset cannot be chunked: it is stored contiguous (its header's checksum covers
+    it).  No compression (it rarely pays for float data).
     """
     arr = np.asarray(data)
-    kw = {}
-    if arr.ndim >= 1 and arr.nbytes > (1 << 20) and arr.shape[0] > 1:
+    kw = checksummed(arr.shape, arr.dtype)
+    if "chunks" in kw and arr.nbytes > (1 << 20) and arr.shape[0] > 1:
         row = max(1, arr.nbytes // arr.shape[0])
         kw["chunks"] = (max(1, min(arr.shape[0], (1 << 20) // row)),) + arr.shape[1:]
     if name in group:
@@ -70,6 +75,16 @@ def put(group, name: str, data, units: str, **attrs):
     for k, v in attrs.items():
         ds.attrs[k] = v
     return ds
+
+
+def checksummed(shape, dtype=None) -> dict:
+    """``create_dataset`` keywords of a checksummed dataset of ``shape``: ``chunks`` (one
+    chunk) and ``fletcher32``; ``{}`` for a scalar, an empty array or a variable-length
+    string (not chunkable or not worth it)."""
+    shape = tuple(shape)
+    if not shape or 0 in shape or (dtype is not None and np.dtype(dtype).kind == "O"):
+        return {}
+    return {"chunks": shape, "fletcher32": True}
 
 
 def write(group, stage: str, name: str, data, **attrs):
@@ -101,6 +116,10 @@ def create(group, stage: str, name: str, **kwargs):
     chunked field written step by step), with the ``units`` and ``doc`` of the output table's
     row as in :func:`write`."""
     o = _table_row(group, stage, name)
+    shape = kwargs.get("shape")
+    if shape and 0 not in tuple(np.atleast_1d(shape)):
+        kwargs.setdefault("chunks", True)        # Fletcher32 needs chunks (as in put)
+        kwargs.setdefault("fletcher32", True)
     ds = group.create_dataset(name, **kwargs)
     ds.attrs["units"] = o.units
     ds.attrs["doc"] = o.doc
@@ -111,33 +130,6 @@ def _table_row(group, stage: str, name: str):
     from .outputs import row
 
     return row(stage, f"{group.name.strip('/')}/{name}".lstrip("/"))
-
-
-@contextlib.contextmanager
-def deferred_interrupts():
-    """Hold SIGINT/SIGTERM inside the block (a rename, a commit) and deliver them after it."""
-    received = []
-    handlers = {}
-
-    def _hold(signum, frame):
-        received.append(signum)
-
-    try:
-        for s in (signal.SIGINT, signal.SIGTERM):
-            handlers[s] = signal.signal(s, _hold)
-    except ValueError:  # not in the main thread
-        handlers = {}
-    try:
-        yield
-    finally:
-        for s, h in handlers.items():
-            signal.signal(s, h)
-        for s in received:
-            os.kill(os.getpid(), s)
-
-
-def _term_as_keyboard_interrupt(signum, frame):
-    raise KeyboardInterrupt(f"signal {signum}")
 
 
 @contextlib.contextmanager
@@ -173,7 +165,7 @@ def atomic_artifact(path, stage: str, config_text: str, inputs=()):
             sch = str(f.attrs.get("schema", ""))
         recs.append({"path": str(p), "sha256": sha256_file(p), "schema": sch})
     with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w") as f:
+        with h5py.File(tmp, "w", libver=LIBVER) as f:
             f.attrs["schema"] = schema_string(stage)
             f.attrs["stage"] = stage
             f.attrs["mmc_version"] = __version__
@@ -184,60 +176,28 @@ def atomic_artifact(path, stage: str, config_text: str, inputs=()):
             yield f
 
 
-@contextlib.contextmanager
-def atomic_path(path):
-    """A temporary path beside ``path``, renamed over it only if the block succeeds.
+def open_artifact(path, stage: str | tuple | None = None, verify: bool = True):
+    """Open an artifact read-only after checking it is one of ours and unchanged.
 
-    Yields
-    ------
-    pathlib.Path
-        The temporary file (created empty, with the umask's permissions) in ``path``'s
-        folder (created if missing).
-
-    Notes
-    -----
-    SIGTERM raises ``KeyboardInterrupt`` inside the block (so ``kill`` cleans up like
-    Ctrl-C), from before the temporary file is created; SIGINT/SIGTERM are held while it is
-    created and during the rename.  On any exception the temporary
-    file is removed and whatever was at ``path`` is untouched.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    old_term = None
-    try:                                # before the temporary file exists: a kill in between
-        old_term = signal.signal(signal.SIGTERM, _term_as_keyboard_interrupt)  # would leak it
-    except ValueError:
-        pass
-    tmp, ok = None, False
-    try:
-        with deferred_interrupts():     # the file exists exactly when ``tmp`` names it
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-            os.close(fd)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)   # mkstemp's 0600 would make the artifact private
-        yield Path(tmp)
-        with deferred_interrupts():
-            os.replace(tmp, path)
-            ok = True
-    finally:
-        if old_term is not None:
-            signal.signal(signal.SIGTERM, old_term)
-        if not ok and tmp is not None:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
-
-
-def open_artifact(path, stage: str | tuple | None = None):
-    """Open an artifact read-only after checking it is one of ours.
+    Parameters
+    ----------
+    path : path-like
+    stage : str or tuple of str, optional
+        The stage(s) it must be of.
+    verify : bool
+        Read every chunk once so that a changed byte fails its checksum here, naming the
+        dataset (:func:`meso_macro.integrity.verify_checksums`).
 
     Raises
     ------
     ArtifactError
-        Missing file, not HDF5, no ``schema``, another stage than ``stage`` or a schema major
-        version this version of mmc does not read.
+        Missing file, not HDF5 (or damaged beyond opening), no ``schema``, another stage than
+        ``stage``, a schema major version this version of mmc does not read, or a dataset
+        whose checksum fails.
     """
     import h5py
+
+    from .integrity import READ_ERRORS, verify_checksums
 
     path = Path(path)
     if not path.exists():
@@ -245,9 +205,14 @@ def open_artifact(path, stage: str | tuple | None = None):
     try:
         f = h5py.File(path, "r")
     except OSError:
-        raise ArtifactError("not an HDF5 file (expected an mmc artifact)", path=path) from None
+        raise ArtifactError("not an HDF5 file, or a truncated or damaged one (expected an mmc "
+                            "artifact)", path=path) from None
     try:
-        schema = f.attrs.get("schema")
+        try:
+            schema = f.attrs.get("schema")
+        except READ_ERRORS:
+            raise ArtifactError("unreadable root attributes (damaged file)", path=path,
+                                key="schema") from None
         if schema is None:
             raise ArtifactError("no 'schema' attribute: not an mmc artifact", path=path, key="schema")
         schema = str(schema)
@@ -268,6 +233,8 @@ def open_artifact(path, stage: str | tuple | None = None):
             raise ArtifactError(
                 f"schema {schema!r} is not readable by mmc {__version__} "
                 f"(reads {schema_string(st)!r})", path=path, key="schema")
+        if verify:
+            verify_checksums(f, path)
     except Exception:
         f.close()
         raise
@@ -292,9 +259,12 @@ def check_required(f, stage: str, reader: str, path=None) -> None:
     ------
     ArtifactError
         Naming the file and the first missing dataset or ``/group`` attribute, as listed in
-        :mod:`meso_macro.outputs` (``docs/outputs.md``).
+        :mod:`meso_macro.outputs` (``docs/outputs.md``), or the first dataset ``reader`` reads
+        (required or optional) that is not finite, not numeric or not of its row's shape
+        (:func:`meso_macro.integrity.check_contents`).
     """
-    from .outputs import required, required_attributes
+    from .integrity import check_contents
+    from .outputs import read_by, required, required_attributes
 
     path = path if path is not None else getattr(f, "filename", None)
     for name in required(stage, reader):
@@ -307,6 +277,7 @@ def check_required(f, stage: str, reader: str, path=None) -> None:
             raise ArtifactError(f"missing attribute {name!r} of /{group} that {reader} reads "
                                 f"(not a complete {stage} artifact; see docs/outputs.md)",
                                 path=path, key=f"{group}.{name}")
+    check_contents(f, read_by(stage, reader), required_attributes(stage, reader), path)
 
 
 def artifact_config(f) -> dict:

@@ -20,7 +20,8 @@ from pathlib import Path
 import click
 
 from . import __version__
-from .errors import InputError, NumericalError
+from .diskio import DISK_ERRNOS, disk_errno, ignore_sigxfsz
+from .errors import InputError, NumericalError, WriteError
 from .runner import run_stage  # noqa: F401  (also the library entry point: meso_macro.runner)
 
 _PRESET_HELP = ("accuracy/speed preset fast | default | fine: sets its knobs over the config "
@@ -52,18 +53,25 @@ def _guarded(fn):
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
+        ignore_sigxfsz()
         try:
             return fn(*args, **kwargs)
         except InputError as e:
             _fail(2, str(e))
         except NumericalError as e:
             _fail(1, f"numerical failure: {e}")
+        except WriteError as e:
+            _fail(1, str(e))
         except KeyboardInterrupt as e:
             _fail(130, "interrupted; " + (getattr(e, "note", "") or "no artifact written"))
         except PermissionError as e:
             _fail(2, f"{e.filename}: permission denied")
         except IsADirectoryError as e:
             _fail(2, f"{e.filename}: is a directory (expected a file path)")
+        except OSError as e:
+            if disk_errno(e) is None:
+                raise
+            _fail(1, f"could not write {e.filename or 'a file'}: {DISK_ERRNOS[disk_errno(e)]}")
 
     return wrapper
 

@@ -489,6 +489,8 @@ def load_config(path, overrides=(), preset: str | None = None) -> dict:
     """
     import yaml
 
+    from . import yamlio
+
     p = Path(path)
     if not p.is_file():
         raise ConfigError("no such config file", path=p)
@@ -497,7 +499,7 @@ def load_config(path, overrides=(), preset: str | None = None) -> dict:
     except (OSError, UnicodeDecodeError) as e:
         raise ConfigError(f"cannot read: {e.__class__.__name__}", path=p) from None
     try:
-        raw = yaml.safe_load(text)
+        raw = yamlio.safe_load(text, p)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""

@@ -39,3 +39,12 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, note: str):
         super().__init__(note)
         self.note = note
+
+
+class WriteError(Exception):
+    """A file could not be written (disk full, file-size limit, quota, I/O error): exit 1.
+    ``str(err)`` is ``could not write <path>: <reason>``; nothing partial is left."""
+
+    def __init__(self, path, reason: str):
+        self.path, self.reason = str(path), reason
+        super().__init__(f"could not write {path}: {reason}")

@@ -61,6 +61,9 @@ class Output:
         The config condition under which it is written (module docstring); ``""``: always.
     optional_for : tuple of str
         Downstream stages that read it when present (and do without it).
+    dtype : str
+        ``"int"``: an integer array (indices, node numbers); ``""``: any real number type.
+        A reader refuses another (:func:`meso_macro.integrity.check_array`).
     """
 
     name: str
@@ -70,6 +73,7 @@ class Output:
     required_by: tuple[str, ...] = ()
     when: str = ""
     optional_for: tuple[str, ...] = ()
+    dtype: str = ""
 
 
 @dataclass(frozen=True)
@@ -94,8 +98,8 @@ _HEIGHT_MAP = "surface.source!=gaussian"
 
 
 # The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
-def _o(name, units, shape, doc, required_by=(), when="", optional_for=()):
-    return Output(name, units, shape, doc, tuple(required_by), when, tuple(optional_for))
+def _o(name, units, shape, doc, required_by=(), when="", optional_for=(), dtype=""):
+    return Output(name, units, shape, doc, tuple(required_by), when, tuple(optional_for), dtype)
 
 
 NFT = (
@@ -182,9 +186,9 @@ FIT = (
 FEM = (
     _o("mesh/nodes", "mm", "(n, 3)", "undeformed node coordinates; pole at the origin, centre "
        "(0, 0, R), top face z = R, plate z = 0", ["localize"]),
-    _o("mesh/cells", "-", "(m, 8)", "hexahedra, VTK ordering", ["localize"]),
+    _o("mesh/cells", "-", "(m, 8)", "hexahedra, VTK ordering", ["localize"], dtype="int"),
     _o("mesh/contact_nodes", "-", "(c,)", "node numbers of the contact candidates",
-       ["localize"]),
+       ["localize"], dtype="int"),
     _o("mesh/contact_area", "mm^2", "(c,)",
        "tributary area projected on the plate (half model: symmetry-plane nodes half)"),
     _o("mesh/top", "-", "(n_top,)", "nodes of the pressed top face"),
@@ -350,6 +354,11 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
 def required(stage: str, reader: str) -> tuple[str, ...]:
     """Names of the datasets of ``stage``'s artifact that ``reader`` needs."""
     return tuple(o.name for o in OUTPUTS[stage] if reader in o.required_by)
+
+
+def read_by(stage: str, reader: str) -> tuple[Output, ...]:
+    """Rows of ``stage``'s artifact that ``reader`` reads: required or optional."""
+    return tuple(o for o in OUTPUTS[stage] if reader in o.required_by + o.optional_for)
 
 
 def required_attributes(stage: str, reader: str) -> tuple[tuple[str, str], ...]:

@@ -21,6 +21,7 @@ import numpy as np
 
 from . import __version__
 from .artifacts import open_artifact
+from .diskio import atomic_path
 
 
 def _attr(f, name, default=float("nan")):
@@ -295,9 +296,8 @@ def write_report(folder) -> Path:
     L += ["## 5. Run times", ""]
     _times_section(study, L)
     out = folder / "report.md"
-    tmp = out.with_suffix(".md.tmp")
-    tmp.write_text("\n".join(L) + "\n")
-    os.replace(tmp, out)
+    with atomic_path(out) as tmp:
+        tmp.write_text("\n".join(L) + "\n")
     return out
 
 

@@ -106,7 +106,7 @@ def save(path, snap: Snapshot, ident: dict, config_text: str = "", saves: int = 
     """
     import h5py
 
-    from ..artifacts import atomic_path
+    from ..diskio import atomic_path
 
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         f.attrs["kind"] = KIND

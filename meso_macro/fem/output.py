@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..diskio import writing
+
 __all__ = ["write_xdmf", "OnNodes"]
 
 #: VTK cell type of a linear hexahedron.
@@ -245,16 +247,17 @@ def write_xdmf(path_xdmf, nodes, cells, times, point_data):
     folder = path_xdmf.parent if str(path_xdmf.parent) else Path(".")
     folder.mkdir(parents=True, exist_ok=True)
     finals = [path_xdmf, path_xdmf.with_suffix(".h5"), path_xdmf.with_suffix(".vtu")]
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path_xdmf.stem}.", dir=folder))
-    try:
-        staged = [tmp / p.name for p in finals]
-        _write_h5(staged[1], nodes, cells, point_data, times.size)
-        staged[0].write_text(_xml(finals[1].name, nodes, cells, times, shapes))
-        last = {nm: _step(a, times.size - 1, nodes.shape[0])
-                for nm, a in point_data.items()}
-        staged[2].write_text(_vtu(nodes, cells, last))
-        for src, dst in zip(staged, finals):
-            os.replace(src, dst)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
+    with writing(path_xdmf):        # a full disk: WriteError, nothing of the three left
+        tmp = Path(tempfile.mkdtemp(prefix=f".{path_xdmf.stem}.", dir=folder))
+        try:
+            staged = [tmp / p.name for p in finals]
+            _write_h5(staged[1], nodes, cells, point_data, times.size)
+            staged[0].write_text(_xml(finals[1].name, nodes, cells, times, shapes))
+            last = {nm: _step(a, times.size - 1, nodes.shape[0])
+                    for nm, a in point_data.items()}
+            staged[2].write_text(_vtu(nodes, cells, last))
+            for src, dst in zip(staged, finals):
+                os.replace(src, dst)
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
     return finals

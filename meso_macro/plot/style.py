@@ -44,11 +44,16 @@ def shared_name(ds, suffix: str, shared: str) -> str:
 
 
 def save(fig, path) -> Path:
-    """Write ``fig`` to ``path`` (PNG, :data:`DPI`, tight bounding box), close it, return the
-    path."""
+    """Write ``fig`` to ``path`` (PNG, :data:`DPI`, tight bounding box; atomically,
+    :func:`meso_macro.diskio.atomic_path`), close it, return the path."""
     import matplotlib.pyplot as plt
 
+    from ..diskio import atomic_path
+
     path = Path(path)
-    fig.savefig(path, dpi=DPI, bbox_inches="tight")
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=DPI, bbox_inches="tight", format=path.suffix.lstrip(".") or "png")
+    finally:
+        plt.close(fig)
     return path

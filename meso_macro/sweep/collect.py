@@ -8,9 +8,9 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 from pathlib import Path
 
+from ..diskio import atomic_path
 from .plan import read_plan
 from .spec import STAGES
 
@@ -153,10 +153,8 @@ def write_summary(directory) -> tuple[Path, list[str], list[dict]]:
     """Write ``directory/summary.csv`` (atomically); returns its path, columns and rows."""
     columns, rows = collect(directory)
     out = Path(directory) / SUMMARY
-    tmp = out.with_suffix(".csv.tmp")
-    with open(tmp, "w", newline="") as fh:
+    with atomic_path(out) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=columns, restval="")
         w.writeheader()
         w.writerows({c: _cell(x) for c, x in r.items()} for r in rows)
-    os.replace(tmp, out)
     return out, columns, rows

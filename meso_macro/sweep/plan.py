@@ -11,6 +11,7 @@ import json
 import os
 from pathlib import Path
 
+from ..diskio import atomic_path
 from .spec import STAGE_DIRS, STAGES, Sweep, key_labels, stage_values, subset_name
 
 #: The plan file's name inside the sweep directory.
@@ -71,9 +72,8 @@ def write_plan(plan: dict, directory) -> Path:
     text = json.dumps(plan, indent=1, sort_keys=False) + "\n"
     if out.is_file() and out.read_text() == text:
         return out
-    tmp = out.with_suffix(".json.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, out)
+    with atomic_path(out) as tmp:
+        tmp.write_text(text)
     return out
 
 

@@ -13,6 +13,7 @@ import datetime as _dt
 import os
 from pathlib import Path
 
+from ..diskio import atomic_path
 from .collect import write_summary
 from .plan import read_plan
 from .spec import STAGES, first_stage, key_labels, value_label
@@ -143,7 +144,6 @@ def write_report(directory) -> list[Path]:
     csv_path, columns, rows = write_summary(directory)
     pngs = trend_figures(rows, plan["keys"], columns, directory / "figures")
     md = directory / "report.md"
-    tmp = md.with_suffix(".md.tmp")
-    tmp.write_text("\n".join(_markdown(directory, plan, columns, rows, pngs)) + "\n")
-    os.replace(tmp, md)
+    with atomic_path(md) as tmp:
+        tmp.write_text("\n".join(_markdown(directory, plan, columns, rows, pngs)) + "\n")
     return [csv_path, md, *pngs]

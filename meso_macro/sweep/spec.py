@@ -121,10 +121,12 @@ def _explicit_variants(variants, path, known) -> list[dict]:
 def _read_yaml(path: Path):
     import yaml
 
+    from ..yamlio import safe_load
+
     if not path.is_file():
         raise InputError("no such sweep file", path=path)
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = safe_load(path.read_text(), path)
     except (OSError, UnicodeDecodeError) as e:
         raise InputError(f"cannot read: {e.__class__.__name__}", path=path) from None
     except yaml.YAMLError as e:
