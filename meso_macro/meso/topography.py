@@ -26,8 +26,12 @@ so.  Two sources (``surface.source``):
        maximum, so a filled hole yields no summit; summits whose 3 x 3 stencil touches a
        filled point are dropped as well (:func:`.summits.find_summits`).
 
-    A 1-D profile, an unknown format, a map of fewer than 3 x 3 pixels or with more than
-    half of its points missing: one line, exit 2.
+    Refused with one line naming the file and the reason (exit 2): any failure of the reader
+    (a corrupt or truncated file, an unknown format: its exception's type and first line), a
+    header declaring more points than the file has bytes (uncompressed formats) or than
+    memory allows (:func:`meso_macro.resources.require_memory`, checked before the data are
+    read), a 1-D profile, a map of fewer than 3 x 3 pixels (the summit stencil), all or more
+    than half of its points missing, and a map that is constant (after levelling).
 ``self_affine``
     SurfaceTopography's ``fourier_synthesis`` on ``surface.n x surface.n`` pixels over
     ``surface.side`` squared: Hurst exponent ``surface.hurst``, short and long cutoffs,
@@ -106,19 +110,70 @@ def unit_factor(unit, where, key) -> float:
     return UNITS_MM[u]
 
 
-def _open(path: Path):
-    """The default channel of ``path`` through SurfaceTopography, or an InputError."""
+#: Readers whose data may be compressed inside the file (zip, HDF5, netCDF): a header
+#: declaring more points than the file has bytes is possible there, so only memory is checked.
+COMPRESSED_READERS = frozenset({"X3PReader", "DATXReader", "NCReader", "H5Reader", "ZONReader",
+                                "MatReader", "OIRReader", "PLUXReader", "LEXTReader"})
+#: Bytes the reading and levelling of one height-map point take at their peak (the reader's
+#: array, the masked float64 copy, the levelled map, its trend and masks; measured < 48).
+BYTES_PER_POINT = 64
+
+
+def _reader_reason(e: BaseException) -> str:
+    """The first line of a reader's exception, with its type: ``CorruptFile: the file ...``."""
+    first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+    return f"{type(e).__name__}: {first[:160]}" if first else type(e).__name__
+
+
+def _check_declared(points: int, path: Path, reader: str) -> None:
+    """Refuse a header declaring more points than the file can hold (uncompressed formats:
+    at least one byte a point) or than memory allows, before anything is allocated."""
+    from ..resources import require_memory
+
+    size = path.stat().st_size
+    if reader not in COMPRESSED_READERS and points > size:
+        raise InputError(f"the header declares {points} points but the file holds only {size} "
+                         "bytes (truncated or corrupt)", path=path, key="surface.file")
+    require_memory(points * BYTES_PER_POINT, f"reading the {points}-point height map",
+                   "surface.file (a smaller scan)")
+
+
+def _read_st(path: Path, s: dict):
+    """``(raw (ny, nx) masked mm, Lx, Ly, info)`` through SurfaceTopography.
+
+    Notes
+    -----
+    The one place SurfaceTopography's reader is called: any exception it raises (a corrupt
+    or truncated file, an unknown format, a failed allocation) becomes an InputError naming
+    the file and the reader's reason; mmc's own InputErrors pass unchanged.
+    """
     import SurfaceTopography as st
-    from SurfaceTopography.Exceptions import ReadFileError
 
     try:
-        return st.open_topography(str(path)).default_channel
-    except ReadFileError as e:
-        first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
-        raise InputError(f"unknown or unreadable height-map format ({type(e).__name__}: "
-                         f"{first[:120]}); SurfaceTopography reads x3p, datx, MetroPro, sur, "
-                         "opd, plu, di, al3d, frt, npy, xyz and more", path=path,
-                         key="surface.file") from None
+        ch = st.open_topography(str(path)).default_channel
+        if ch.dim != 2:
+            raise _profile_error(ch.dim, path)
+        reader = type(getattr(ch, "reader", ch)).__name__
+        _check_declared(int(np.prod(ch.nb_grid_pts)), path, reader)
+        sizes, unit, info = _file_geometry(ch, s, path)
+        kw = {}
+        if sizes is not None:
+            kw["physical_sizes"] = tuple(x / unit_factor(unit, path, "surface.file_unit")
+                                         for x in sizes)
+        if ch.unit is None:
+            kw["unit"] = unit
+        t = ch.topography(**kw)
+        f = unit_factor(t.unit, path, "surface.file_unit")
+        raw = np.ma.masked_invalid(np.ma.asarray(t.heights(), dtype=float)).T * f
+        lx, ly = (float(x) * f for x in t.physical_sizes)
+    except InputError:
+        raise
+    except Exception as e:        # noqa: BLE001  (any failure of a third-party reader)
+        raise InputError(f"unknown or unreadable height-map format ({_reader_reason(e)}); "
+                         "SurfaceTopography reads x3p, datx, MetroPro, sur, opd, plu, di, al3d, "
+                         "frt, npy, xyz and more", path=path, key="surface.file") from None
+    info.update(format=reader, unit=str(t.unit))
+    return raw, lx, ly, info
 
 
 def _file_geometry(ch, s, path):
@@ -183,31 +238,40 @@ def _profile_error(dim, path):
                       "map", path=path, key="surface.file")
 
 
-def _read_st(path: Path, s: dict):
-    """``(raw (ny, nx) masked mm, Lx, Ly, info)`` through SurfaceTopography."""
-    ch = _open(path)
-    if ch.dim != 2:
-        raise _profile_error(ch.dim, path)
-    sizes, unit, info = _file_geometry(ch, s, path)
-    kw = {}
-    if sizes is not None:
-        kw["physical_sizes"] = tuple(x / unit_factor(unit, path, "surface.file_unit")
-                                     for x in sizes)
-    if ch.unit is None:
-        kw["unit"] = unit
-    t = ch.topography(**kw)
-    f = unit_factor(t.unit, path, "surface.file_unit")
-    raw = np.ma.masked_invalid(np.ma.asarray(t.heights(), dtype=float)).T * f
-    lx, ly = (float(x) * f for x in t.physical_sizes)
-    info.update(format=type(getattr(ch, "reader", ch)).__name__, unit=str(t.unit))
-    return raw, lx, ly, info
+def _check_npy_header(path: Path) -> None:
+    """Refuse an ``.npy`` whose header declares more data than the file holds, a
+    non-numeric dtype, or more than memory allows, before ``np.load`` allocates it."""
+    with open(path, "rb") as fh:
+        fmt = np.lib.format
+        version = fmt.read_magic(fh)
+        header = {(1, 0): fmt.read_array_header_1_0, (2, 0): fmt.read_array_header_2_0}
+        if version not in header:
+            raise ValueError(f"npy format version {version} is not read")
+        shape, _, dtype = header[version](fh)
+        offset = fh.tell()
+    if dtype.kind not in "biuf":
+        raise InputError(f"holds {dtype} values, not heights (a numeric array)", path=path,
+                         key="surface.file")
+    points = int(np.prod(shape, dtype=np.int64)) if shape else 1
+    size = path.stat().st_size - offset
+    if points * dtype.itemsize > size:
+        raise InputError(f"the header declares {' x '.join(map(str, shape))} = {points} points "
+                         f"of {dtype} but the file holds only {size} bytes of data (truncated "
+                         "or corrupt)", path=path, key="surface.file")
+    from ..resources import require_memory
+
+    require_memory(points * BYTES_PER_POINT, f"reading the {points}-point height map",
+                   "surface.file (a smaller scan)")
 
 
 def _read_npy(path: Path, s: dict):
     """``(raw (ny, nx) masked mm, Lx, Ly, info)`` of an ``.npy`` file (x-major array)."""
     try:
+        _check_npy_header(path)
         arr = np.load(path, allow_pickle=False)
-    except (ValueError, OSError) as e:
+    except InputError:
+        raise
+    except Exception as e:        # noqa: BLE001  (any failure of numpy's reader)
         raise InputError(f"unknown or unreadable height-map format (npy: {e})", path=path,
                          key="surface.file") from None
     if arr.ndim != 2:
@@ -304,6 +368,18 @@ def _spikes(r, valid, k):
     return out
 
 
+def _refuse_flat(h, data, valid, mode, path) -> None:
+    """Refuse a map whose valid levelled heights ``h`` are all equal to rounding (relative to
+    the raw heights ``data``): a constant map, or one that is exactly the ``mode`` trend, has
+    no roughness and no summits."""
+    v = h[valid]
+    scale = float(np.max(np.abs(data[valid]))) if v.size else 0.0
+    if v.size == 0 or float(np.ptp(v)) <= 1e-10 * scale:
+        what = "constant" if mode in ("none", "height") else f"constant after levelling ({mode})"
+        raise InputError(f"the map is {what}: all {v.size} valid heights are equal, no "
+                         "roughness and no summits", path=path, key="surface.file")
+
+
 def level_and_repair(raw, s: dict, path=None):
     """Steps 1-4 of the module docstring on a masked map ``raw`` (ny, nx), mm.
 
@@ -325,6 +401,9 @@ def level_and_repair(raw, s: dict, path=None):
         raise InputError(f"{n_miss} of {missing.size} points are missing (masked); set "
                          "surface.missing: fill to interpolate them", path=path,
                          key="surface.missing")
+    if n_miss == missing.size:
+        raise InputError(f"all {n_miss} points are missing (masked or not finite): no height "
+                         "to read", path=path, key="surface.file")
     if n_miss > missing.size // 2:
         raise InputError(f"{n_miss} of {missing.size} points are missing: more than half of "
                          "the map, nothing trustworthy to fill from", path=path,
@@ -344,6 +423,7 @@ def level_and_repair(raw, s: dict, path=None):
         rms = float(np.std(tr[valid]))
         repairs.append(f"levelled: {mode} trend removed (its rms {rms * 1e3:.4g} um about the "
                        "mean)")
+    _refuse_flat(h, data, valid, mode, path)
     filled = ~valid
     if filled.any():
         h = harmonic_fill(h, filled)

@@ -81,6 +81,32 @@ def _range_honesty(out, hist, cfg, upstream, note):
     return n
 
 
+def fe_bytes(n_dofs: int, n_candidates: int) -> int:
+    """Estimated peak bytes of the condensed FE: the Cholesky factor of ``K`` and the
+    compliance ``S`` with the contact block's LU.
+
+    Notes
+    -----
+    Factor: ``224 n_dofs^(4/3)`` bytes (nested-dissection fill of a 3-D mesh, ~28 nonzeros
+    times ``n^(1/3)`` per row; calibrated on the ``fine`` scene: 164k DOFs, a 2 GB factor).
+    ``S`` all columns ``(3c)^2`` float64 plus the float32 LU of the contact block and its
+    update at full contact: ``20 (3c)^2`` bytes.  The fine scene: 3.4 GB estimated, 3.5 GB
+    peak RSS measured (bench/fem.py).
+    """
+    return int(224.0 * float(n_dofs) ** (4.0 / 3.0) + 20.0 * (3.0 * n_candidates) ** 2)
+
+
+def require_fe_memory(mesh, contact_radius) -> None:
+    """Refuse a mesh whose FE needs more memory than available (:func:`fe_bytes`)."""
+    from ..fem.contact import candidate_set
+    from ..resources import require_memory
+
+    c = candidate_set(mesh, contact_radius).n
+    n = 3 * int(np.asarray(mesh.nodes).shape[0])
+    require_memory(fe_bytes(n, c), f"the FE's factor and compliance S ({n} DOFs, {c} contact "
+                   "candidates)", "fem.contact_radius or the mesh (raise fem.mesh.h_contact)")
+
+
 def build(cfg):
     """Mesh and model of ``cfg`` (see :func:`meso_macro.fem.analysis.build_model`).
 
@@ -103,6 +129,7 @@ def build(cfg):
     rc = fem["contact_radius"]
     if rc is None:
         rc = auto_contact_radius(fem["radius"], fem["press"], m["h_contact"])
+    require_fe_memory(mesh, rc)
     try:
         model = build_model(mesh, cfg["material"]["E"], cfg["material"]["nu"], rc,
                             mode=fem["solver_mode"], backend=fem["solver"])

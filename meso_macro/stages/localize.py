@@ -30,6 +30,7 @@ from ..artifacts import artifact_config, write
 from ..localization.history import (CLOSURE_WINDOW, STEADY_TOL,  # noqa: F401
                                     characteristic_times, closure, drive_node, nearest_node,
                                     node_steps, window_start)
+from ..resources import require_memory
 
 
 def _fem_history(fem):
@@ -164,6 +165,10 @@ def _drive(ctx, pl, map_idx, exact):
     if "tile" not in ctx:
         ctx["tile"] = tile_relation(ctx["surface"], ctx["beta0"], ctx["params"],
                                     hist["fn"].max())
+    q = len(map_idx)
+    require_memory(pl.n * (160 + 9 * q) + pl.n_cells * q * 48, f"localizing {pl.n} asperities "
+                   f"in {pl.n_cells} cells at {q} map times", "surface.n (fewer asperities per "
+                   "tile) or use localize.mode: patch")
     used = np.unique(pl.interp.nodes)
     touching = hist["fn"][:, used] > 0.0
     change = np.flatnonzero(np.any(touching[1:] != touching[:-1], axis=1))
@@ -267,6 +272,8 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
 
     touch = np.flatnonzero(np.any(hist["fn"][idx] > 0.0, axis=0))
     T = time.size
+    require_memory(2 * 8 * 3 * T * touch.size, f"the Sr and ft fields of {touch.size} nodes "
+                   f"over {T} steps", "the steps used (raise localize.subsample)")
     sr = np.zeros((T, touch.size))
     ftm = np.zeros((T, touch.size, 2))
     clo = np.zeros(touch.size)

@@ -34,10 +34,16 @@ import numpy as np
 from ..artifacts import write
 from ..errors import InputError
 from ..meso.nft import campaign, sliding_points
+from ..resources import require_memory
 from ._surface import write_surface
 
 #: Datasets every nft artifact carries (interface.md).
 REQUIRED = ("fn", "u", "ft", "sr", "ft_mean", "ft_std", "mu_ss", "kn", "kt", "d")
+
+
+#: float64 (L, K, M) arrays alive at the NFT's peak: ft and sr, their reductions' temporaries
+#: and the copies h5py makes writing them.
+NFT_ARRAYS = 6
 
 
 def validity(fn, sr, delta_over_beta) -> tuple[dict, list[str]]:
@@ -98,6 +104,10 @@ def campaign_from_config(cfg: dict, progress=None):
     if s["source"] == "file" and K != 1:
         raise InputError(f"{K} realizations of one scan would repeat it: a file source has one "
                          "realization, set nft.realizations: 1", key="nft.realizations")
+
+    L, M = len(c["fn"]), int(c["n_u"])
+    require_memory(NFT_ARRAYS * 8 * L * K * M, f"the NFT's {L} x {K} x {M} (levels x "
+                   "realizations x points) arrays", "nft.realizations or nft.n_u")
 
     def realize(k):
         surf = surface_from_config(cfg, k)
