@@ -21,12 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .diskio import atomic_path, deferred_interrupts  # noqa: F401  (re-exported)
+from .diskio import (atomic_path, deferred_interrupts, h5_writing,  # noqa: F401 (re-exported)
+                     raise_if_failed)
 from .errors import ArtifactError
-
-#: HDF5 file-format bounds of every artifact: v110 object headers carry checksums
-#: (:mod:`meso_macro.integrity`); HDF5 >= 1.10 reads them.
-LIBVER = ("v110", "latest")
 
 #: Current schema major version of every stage's artifact.
 SCHEMA_MAJOR = {"nft": 1, "fit": 1, "fem": 1, "localize": 1}
@@ -74,6 +71,7 @@ def put(group, name: str, data, units: str, **attrs):
     ds.attrs["units"] = units
     for k, v in attrs.items():
         ds.attrs[k] = v
+    raise_if_failed(group)
     return ds
 
 
@@ -123,6 +121,7 @@ def create(group, stage: str, name: str, **kwargs):
     ds = group.create_dataset(name, **kwargs)
     ds.attrs["units"] = o.units
     ds.attrs["doc"] = o.doc
+    raise_if_failed(group)
     return ds
 
 
@@ -165,7 +164,7 @@ def atomic_artifact(path, stage: str, config_text: str, inputs=()):
             sch = str(f.attrs.get("schema", ""))
         recs.append({"path": str(p), "sha256": sha256_file(p), "schema": sch})
     with atomic_path(path) as tmp:
-        with h5py.File(tmp, "w", libver=LIBVER) as f:
+        with h5_writing(tmp) as f:
             f.attrs["schema"] = schema_string(stage)
             f.attrs["stage"] = stage
             f.attrs["mmc_version"] = __version__

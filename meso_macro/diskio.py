@@ -69,6 +69,111 @@ def writing(path):
         raise WriteError(path, DISK_ERRNOS[code]) from None
 
 
+#: HDF5 file-format bounds of every file mmc writes: v110 object headers carry checksums
+#: (:mod:`meso_macro.integrity`); HDF5 >= 1.10 reads them.
+LIBVER = ("v110", "latest")
+
+
+class _GuardedFile:
+    """The file object HDF5 writes through (h5py's ``fileobj`` driver): a disk error is
+    recorded, not returned to HDF5.
+
+    Notes
+    -----
+    HDF5 does not survive a failed write: its later flushes fail again inside destructors
+    (tracebacks printed from ``__dealloc__``) and it can crash (a segfault under ``ulimit
+    -f``).  So the first ``ENOSPC``/``EFBIG``/``EDQUOT``/``EIO`` is kept in ``error`` and
+    every later write is discarded (reported as done): HDF5 stays consistent, the file (a
+    temporary one, about to be removed) closes cleanly and the error is raised afterwards
+    (:func:`h5_writing`) or at the next dataset written (:func:`raise_if_failed`).
+    """
+
+    def __init__(self, path):
+        self.f = open(path, "w+b", buffering=0)
+        self.error: OSError | None = None
+
+    def _guard(self, op, *args, default=None):
+        if self.error is not None:
+            return default
+        try:
+            return op(*args)
+        except OSError as e:
+            if disk_errno(e) is None:
+                raise
+            self.error = e
+            return default
+
+    def write(self, b) -> int:
+        view = memoryview(b).cast("B")
+        done = 0
+        while done < len(view) and self.error is None:
+            n = self._guard(self.f.write, view[done:], default=0)
+            if not n and self.error is None:
+                self.error = OSError(errno.EIO, "write returned 0 bytes")
+            done += n or 0
+        return len(view)
+
+    def read(self, n=-1):
+        return self.f.read(n)
+
+    def readinto(self, b):
+        return self.f.readinto(b)
+
+    def seek(self, pos, whence=0):
+        return self.f.seek(pos, whence)
+
+    def tell(self):
+        return self.f.tell()
+
+    def truncate(self, size=None):
+        self._guard(self.f.truncate, size)
+        return size if size is not None else self.f.tell()
+
+    def flush(self):
+        self._guard(self.f.flush)
+
+    def close(self):
+        self.f.close()
+
+
+#: The guarded files being written, by the ``filename`` h5py reports for them.
+_OPEN: dict[str, _GuardedFile] = {}
+
+
+def raise_if_failed(obj) -> None:
+    """Raise the disk error recorded for the file of the h5py object ``obj`` (if any): the
+    writer stops at the next dataset instead of computing on into a discarded file."""
+    g = _OPEN.get(getattr(getattr(obj, "file", None), "filename", None))
+    if g is not None and g.error is not None:
+        raise g.error
+
+
+@contextlib.contextmanager
+def h5_writing(path):
+    """``h5py.File`` for writing a new file at ``path`` (format :data:`LIBVER`) through
+    :class:`_GuardedFile`: a disk error is raised (as OSError; :func:`writing` reports it)
+    once HDF5 has closed the file cleanly."""
+    import h5py
+
+    raw = _GuardedFile(path)
+    try:
+        f = h5py.File(raw, "w", libver=LIBVER)
+    except BaseException:
+        raw.close()
+        raise
+    _OPEN[f.filename] = raw
+    try:
+        yield f
+    finally:
+        _OPEN.pop(f.filename, None)
+        try:
+            f.close()
+        finally:
+            raw.close()
+    if raw.error is not None:
+        raise raw.error
+
+
 @contextlib.contextmanager
 def deferred_interrupts():
     """Hold SIGINT/SIGTERM inside the block (a rename, a commit) and deliver them after it."""

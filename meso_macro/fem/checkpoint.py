@@ -106,9 +106,9 @@ def save(path, snap: Snapshot, ident: dict, config_text: str = "", saves: int = 
     """
     import h5py
 
-    from ..diskio import atomic_path
+    from ..diskio import atomic_path, h5_writing
 
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    with atomic_path(path) as tmp, h5_writing(tmp) as f:
         f.attrs["kind"] = KIND
         f.attrs["mmc_version"] = __version__
         f.attrs["created"] = _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")

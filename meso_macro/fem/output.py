@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..diskio import writing
+from ..diskio import h5_writing, writing
 
 __all__ = ["write_xdmf", "OnNodes"]
 
@@ -109,7 +109,7 @@ def _write_h5(path_h5, nodes, cells, data, n_steps):
     step at a time."""
     import h5py
 
-    with h5py.File(path_h5, "w") as h5:
+    with h5_writing(path_h5) as h5:
         h5["mesh/points"] = nodes
         h5["mesh/cells"] = cells
         groups = {name: h5.create_group(f"point_data/{name}") for name in data}

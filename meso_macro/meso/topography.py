@@ -372,12 +372,14 @@ def _refuse_flat(h, data, valid, mode, path) -> None:
     """Refuse a map whose valid levelled heights ``h`` are all equal to rounding (relative to
     the raw heights ``data``): a constant map, or one that is exactly the ``mode`` trend, has
     no roughness and no summits."""
-    v = h[valid]
-    scale = float(np.max(np.abs(data[valid]))) if v.size else 0.0
-    if v.size == 0 or float(np.ptp(v)) <= 1e-10 * scale:
-        what = "constant" if mode in ("none", "height") else f"constant after levelling ({mode})"
-        raise InputError(f"the map is {what}: all {v.size} valid heights are equal, no "
-                         "roughness and no summits", path=path, key="surface.file")
+    v, raw = h[valid], data[valid]
+    scale = float(np.max(np.abs(raw))) if raw.size else 0.0
+    if raw.size and float(np.ptp(raw)) > 0.0 and float(np.ptp(v)) > 1e-10 * scale:
+        return
+    what = "constant" if not raw.size or float(np.ptp(raw)) == 0.0 else \
+        f"constant after levelling ({mode})"
+    raise InputError(f"the map is {what}: all {v.size} valid heights are equal, no roughness "
+                     "and no summits", path=path, key="surface.file")
 
 
 def level_and_repair(raw, s: dict, path=None):
