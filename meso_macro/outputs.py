@@ -90,8 +90,9 @@ class Attribute:
     optional_for: tuple[str, ...] = ()
 
 
-#: The forms ``mmc fit`` fits side by side (:data:`meso_macro.fit.identify.FORMS`, a test
-#: keeps them equal), as named in ``fit.h5`` ``forms/``.
+#: The forms ``mmc fit`` fits side by side, as named in ``fit.h5`` ``forms/``
+#: (``<sliding>-<stiffness>``): the one list, :data:`meso_macro.fit.identify.FORMS` is derived
+#: from it.
 FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 
 _HEIGHT_MAP = "surface.source!=gaussian"
@@ -356,6 +357,12 @@ def required(stage: str, reader: str) -> tuple[str, ...]:
     return tuple(o.name for o in OUTPUTS[stage] if reader in o.required_by)
 
 
+def always_written(stage: str) -> tuple[str, ...]:
+    """Names of the datasets every ``stage`` artifact holds (rows without ``when`` or a
+    placeholder)."""
+    return tuple(o.name for o in OUTPUTS[stage] if not o.when and "{" not in o.name)
+
+
 def read_by(stage: str, reader: str) -> tuple[Output, ...]:
     """Rows of ``stage``'s artifact that ``reader`` reads: required or optional."""
     return tuple(o for o in OUTPUTS[stage] if reader in o.required_by + o.optional_for)
@@ -485,7 +492,8 @@ def outputs_markdown() -> str:
         lines += [f"### `{stage}`", "", "| dataset | units | shape | read by | meaning |",
                   "|---|---|---|---|---|"]
         for o in rows:
-            lines.append(f"| `{o.name}` | {o.units} | {o.shape} | {_readers(o)} | "
+            shape = f"{o.shape} {o.dtype}" if o.dtype else o.shape
+            lines.append(f"| `{o.name}` | {o.units} | {shape} | {_readers(o)} | "
                          f"{o.doc}{_when(o)} |")
         attrs = ATTRIBUTES.get(stage, ())
         if attrs:

@@ -23,7 +23,7 @@ import yaml
 from click.testing import CliRunner
 
 from meso_macro.cli import main
-from meso_macro.errors import ConfigError, WriteError
+from meso_macro.errors import ConfigError
 from meso_macro.runner import run_stage
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -249,6 +249,7 @@ def _enospc(*a, **k):
 def test_a_full_disk_while_saving_a_figure_keeps_the_old_png_and_no_temporary(tmp_path,
                                                                               monkeypatch):
     """plot.style.save: WriteError naming the PNG; the previous PNG unchanged."""
+    from meso_macro.errors import WriteError
     from meso_macro.plot import style
 
     plt = style.pyplot()
@@ -265,6 +266,7 @@ def test_a_full_disk_while_saving_a_figure_keeps_the_old_png_and_no_temporary(tm
 def test_a_full_disk_while_writing_the_xdmf_side_files_leaves_none_of_them(tmp_path,
                                                                            monkeypatch):
     """write_xdmf stages .xdmf/.h5/.vtu in a temporary folder: ENOSPC removes it."""
+    from meso_macro.errors import WriteError
     from meso_macro.fem import output
 
     monkeypatch.setattr(output, "_write_h5", _enospc)
@@ -281,6 +283,7 @@ def test_an_atomic_write_failing_on_disk_keeps_the_old_file(tmp_path, code):
     """Artifacts, checkpoints, reports and sweep summaries all go through atomic_path; h5py's
     OSError carries the code in its message ("errno = 28")."""
     from meso_macro.diskio import DISK_ERRNOS, atomic_path
+    from meso_macro.errors import WriteError
 
     out = tmp_path / "summary.csv"
     out.write_text("old")
@@ -295,6 +298,7 @@ def test_an_atomic_write_failing_on_disk_keeps_the_old_file(tmp_path, code):
 def test_a_write_error_from_a_stage_exits_1_with_its_one_line(tmp_path, monkeypatch):
     """The CLI prints WriteError as one line and exits 1 (a full disk is not bad input)."""
     from meso_macro import cli
+    from meso_macro.errors import WriteError
 
     def full(*a, **k):
         raise WriteError(tmp_path / "nft.h5", "no space left on device")

@@ -43,11 +43,12 @@ from ..errors import InputError
 from ..friction.driver import drive
 from ..friction.laws import make_law
 from ..friction.subloading import plastic_slip
+from ..outputs import FORMS as _FORM_NAMES
 
 #: Minimum number of normal-stress levels the identification accepts (b; a table).
 MIN_LEVELS = 3
 #: The fittable forms ``(sliding, stiffness)``; the first is the default of the schema.
-FORMS = (("table", "kt"), ("table", "constant"), ("exp", "kt"), ("exp", "constant"))
+FORMS = tuple(tuple(name.split("-")) for name in _FORM_NAMES)
 #: Floor of the level weights' standard error, relative to the level's steady stress.
 SE_FLOOR = 1e-3
 

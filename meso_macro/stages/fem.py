@@ -1,22 +1,8 @@
 """Stage ``fem``: the rubber hemisphere pressed on and slid over a rigid plate, ``fem.h5``.
 
-Datasets (interface.md; ``T`` steps including the unloaded step 0, ``c`` candidates, ``n``
-nodes, ``m`` hexahedra; units in each dataset's ``units``)::
-
-    mesh/nodes (n,3) mm   mesh/cells (m,8)   mesh/contact_nodes (c)   mesh/contact_area (c) mm²
-    time (T) s   press (T) mm   plate_x (T) mm   force (T,3) N (plate on the whole body)
-    contact/fn (T,c) MPa   contact/ft (T,c,2) MPa   contact/u (T,c,2) mm   contact/R (T,c) -
-    contact/p (T,c) mm     newton/iterations (T)    newton/residual (T) -
-
-Extras: ``contact/velocity`` (T,c,2) mm/s (``du/dt``, backward differences, 0 at step 0),
-``contact/n_stick, n_slip, n_contact`` (T), ``contact/area`` (T) mm² (apparent contact area of
-the whole body), ``newton/history`` + ``newton/history_offsets`` (every step's residual
-sequence, step ``k`` is ``history[offsets[k]:offsets[k+1]]``), ``newton/cutbacks`` (T),
-``newton/wall`` (T) s, ``mesh/top``, ``mesh/symmetry``, ``displacement`` (k,n,3) mm with
-``displacement_steps`` (k) (every ``fem.field_every``-th step, chunked one step per chunk),
-attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters;
-``n_outside_nft_range``: contact node-steps with fn outside ``nft_range``, the fit's levels,
-where the law extrapolates; ``n_contact_node_steps``),
+Datasets and the attributes downstream stages read: ``docs/outputs.md`` (generated from the
+table in :mod:`meso_macro.outputs`, the one list of them).  Besides them, attributes of
+``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters),
 ``solver`` (mode, backend, factorisations, back-solves, dense LUs and GMRES iterations of the
 condensed Newton, times, ``threads``) and ``checkpoint``
 (``resumed_from_step`` −1 or the step a ``--resume`` continued from, ``resumed_from_time``,
@@ -39,11 +25,10 @@ import numpy as np
 
 from ..artifacts import create, write
 from ..errors import InputError, Interrupted
+from ..outputs import always_written
 
-#: Datasets every fem artifact carries (interface.md).
-REQUIRED = ("mesh/nodes", "mesh/cells", "mesh/contact_nodes", "mesh/contact_area", "time",
-            "press", "plate_x", "force", "contact/fn", "contact/ft", "contact/u", "contact/R",
-            "contact/p", "newton/iterations", "newton/residual")
+#: Datasets every fem artifact carries: the table's unconditional rows (docs/outputs.md).
+REQUIRED = always_written("fem")
 
 
 def _bar(total, progress):

@@ -1,29 +1,12 @@
 """Stage ``fit``: identify the subloading-friction law from an NFT artifact, written as ``fit.h5``.
 
-Contents (interface.md; L levels, M sliding points; every dataset has ``units``)::
-
-    /params attrs   alpha_n (MPa/mm) alpha_t (MPa/mm, at fn_ref) r (1/mm) b (1/MPa) tau (MPa)
-                    fn_ref (MPa) evolution (cot|log) sliding (exp|table) stiffness
-                    (constant|table) form (fit's name, e.g. table-kt) + the tables
-                    fn_levels, T_levels, alpha_t_levels (L) when the form uses them,
-                    alpha_t_scale (kt), substeps, steady_window, units (JSON)
-    fn (L)            MPa   the NFT's normal-stress levels
-    ft_ss_meso (L)    MPa   mean steady friction stress of the NFT (steady-window mean)
-    ft_ss_macro (L)   MPa   the macro law's sliding stress T(fn) at the levels
-    u (M)             mm    the NFT's sliding path
-    ft_meso_ref (M)   MPa   mean NFT curve at fn_ref (interpolated in fn if not a level)
-    ft_macro_ref (M)  MPa   the macro law driven at fn_ref along u
-    rms (L)           MPa   RMS of macro - meso along u, the macro law driven at each level
-
-Extras: ``ft_meso``, ``ft_macro``, ``ft_meso_std`` (L, M) MPa; ``R_macro`` (L, M);
-``mu_ss_meso``, ``mu_ss_meso_std``, ``mu_ss_macro``, ``mu_ss_nft`` (L); ``rms_rel``,
-``steady_err``, ``slope_ratio`` (L) -; ``se`` (L) MPa (the level weights' standard errors);
-``alpha_t_levels`` (L) MPa/mm; ``kn``, ``kt`` (L) MPa/mm; group ``residuals`` (attrs:
-``rms_ref``, ``rms_ref_rel``, ``rms_ss``, ``rms_ss_rel``, ``rms_rel_max``, ``steady_err_max``)
-and ``optimizer`` (attrs: starts, costs, status).  ``forms/<sliding>-<stiffness>`` for every
-form fitted on the same data (the chosen one included): datasets ``ft_macro`` (L, M),
-``ft_ss_macro``, ``rms``, ``rms_rel``, ``steady_err``, ``slope_ratio``, ``alpha_t_levels``
-(L) and the form's parameters as attributes, or an attribute ``refused`` with the reason.
+Datasets and the ``/params`` attributes fem reads: ``docs/outputs.md`` (generated from the
+table in :mod:`meso_macro.outputs`, the one list of them).  Besides them, ``/params`` holds
+``form``, ``substeps``, ``steady_window`` and ``units`` (JSON); the group ``residuals``
+(attrs ``rms_ref``, ``rms_ref_rel``, ``rms_ss``, ``rms_ss_rel``, ``rms_rel_max``,
+``steady_err_max``) and ``optimizer`` (starts, costs, status); ``forms/<sliding>-<stiffness>``
+holds every form fitted on the same data, with its parameters as attributes, or an attribute
+``refused`` with the reason.
 """
 
 from __future__ import annotations

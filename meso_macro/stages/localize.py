@@ -8,17 +8,16 @@ every asperity (:func:`meso_macro.meso.kernel.drive`).  The surface and material
 nft artifact's recorded config when ``--nft`` is given (so the two scales cannot drift), else from
 this config.
 
-Outputs per point (``points/<name>/``): ``time fn u ft_meso sr ft_macro d`` (T), the contact-area
-maps ``A_i / (π β²) = δ_i / β`` on the ``n × n`` lattice at the characteristic times, and the
-loop-closure measure (attributes ``closure`` (steady sliding) and ``closure_history``).
+Outputs per point (``points/<name>/``), per placement (``patch/``, ``zone/``) and per node
+(``field/``): ``docs/outputs.md`` (generated from the table in :mod:`meso_macro.outputs`, the
+one list of them).
 
 ``localize.mode`` (:mod:`meso_macro.localization`): ``point`` is the above alone.  ``patch``
 adds ``patch/<name>/``: the surface's L x L asperities placed around the point's node, each
 driven by the FE stress interpolated at its position and the slip of its tributary node
 (:mod:`meso_macro.localization.zone`), one separation per cell.  ``zone`` adds
-``zone/``: the surface tiled over the whole contact zone; ``zone/map_times`` (M) s,
-``zone/force_meso`` and ``zone/force_fem`` (M, 3) N (full-body forces, as fem.h5's ``force``),
-the per-asperity state and the cell maps and profiles at those times.  This module reads and
+``zone/``: the surface tiled over the whole contact zone, with the full-body forces, the
+per-asperity state and the cell maps and profiles at the map times.  This module reads and
 writes; the numerics live in :mod:`meso_macro.localization`.
 """
 

@@ -1,13 +1,7 @@
 """Stage ``nft``: the mesoscale numerical friction test, written as ``nft.h5``.
 
-Datasets (interface.md; L levels, K realizations, M sliding points, units in ``units``)::
-
-    fn (L) MPa   u (M) mm   ft (L,K,M) MPa   sr (L,K,M) -   ft_mean, ft_std (L,M) MPa
-    mu_ss (L,K) -   kn, kt (L,K) MPa/mm   d (L,K) mm
-
-Extras: ``sr_mean, sr_std`` (L,M), ``mu_ss_mean, mu_ss_std`` (L), ``kn_mean, kt_mean, d_mean``
-(L), ``n_contact`` (L,K), ``delta_max`` (L,K) mm the compression of the highest asperity,
-``seeds`` (K,2) the ``(seed, k)`` key of each realization, and the attributes of the group
+Datasets and attributes: ``docs/outputs.md`` (generated from the table in
+:mod:`meso_macro.outputs`, the one list of them), besides the attributes of the groups
 ``params`` (derived moduli, N, Aa, sigma, method) and ``validity`` (below).
 
 Validity.  The model is evaluated as specified at any load, but its independent-asperity
@@ -36,10 +30,6 @@ from ..errors import InputError
 from ..meso.nft import campaign, sliding_points
 from ..resources import require_memory
 from ._surface import write_surface
-
-#: Datasets every nft artifact carries (interface.md).
-REQUIRED = ("fn", "u", "ft", "sr", "ft_mean", "ft_std", "mu_ss", "kn", "kt", "d")
-
 
 #: float64 (L, K, M) arrays alive at the NFT's peak: ft and sr, their reductions' temporaries
 #: and the copies h5py makes writing them.
