@@ -263,7 +263,7 @@ def check_required(f, stage: str, reader: str, path=None) -> None:
         (:func:`meso_macro.integrity.check_contents`).
     """
     from .integrity import check_contents
-    from .outputs import read_by, required, required_attributes
+    from .outputs import read_attributes, read_by, required, required_attributes
 
     path = path if path is not None else getattr(f, "filename", None)
     for name in required(stage, reader):
@@ -276,7 +276,7 @@ def check_required(f, stage: str, reader: str, path=None) -> None:
             raise ArtifactError(f"missing attribute {name!r} of /{group} that {reader} reads "
                                 f"(not a complete {stage} artifact; see docs/outputs.md)",
                                 path=path, key=f"{group}.{name}")
-    check_contents(f, read_by(stage, reader), required_attributes(stage, reader), path)
+    check_contents(f, read_by(stage, reader), read_attributes(stage, reader), path)
 
 
 def artifact_config(f) -> dict:

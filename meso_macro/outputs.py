@@ -368,6 +368,13 @@ def read_by(stage: str, reader: str) -> tuple[Output, ...]:
     return tuple(o for o in OUTPUTS[stage] if reader in o.required_by + o.optional_for)
 
 
+def read_attributes(stage: str, reader: str) -> tuple[tuple[str, str], ...]:
+    """``(group, attribute)`` of ``stage``'s artifact that ``reader`` reads: required or
+    optional."""
+    return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ())
+                 if reader in a.required_by + a.optional_for)
+
+
 def required_attributes(stage: str, reader: str) -> tuple[tuple[str, str], ...]:
     """``(group, attribute)`` of ``stage``'s artifact that ``reader`` needs."""
     return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ()) if reader in a.required_by)

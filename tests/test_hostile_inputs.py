@@ -383,3 +383,20 @@ def test_an_nft_campaign_too_large_for_the_memory_exits_2_before_running(tmp_pat
     assert "the NFT's 4 x 3 x 101 (levels x realizations x points) arrays needs an estimated" \
         in line and "reduce nft.realizations or nft.n_u" in line
     only(tmp_path)
+
+
+def test_a_nan_in_the_fitted_law_makes_fem_exit_2_naming_the_attribute(tmp_path,
+                                                                      small_cfg_file):
+    """/params alpha_t (required) and T_levels (read when the form uses it) must be finite."""
+    cfg, nft, fit = small_cfg_file, tmp_path / "nft.h5", tmp_path / "fit.h5"
+    run_stage("nft", cfg, nft, quiet=True)
+    run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+    for name in ("alpha_t", "T_levels"):
+        bad = tmp_path / f"{name}.h5"
+        bad.write_bytes(fit.read_bytes())
+        with h5py.File(bad, "r+") as f:
+            v = np.array(f["params"].attrs[name], dtype=float)
+            v.flat[0] = np.nan
+            f["params"].attrs[name] = v
+        line = one_line(*mmc("fem", cfg, "--fit", bad, "-o", tmp_path / "fem.h5", "-q"))
+        assert f"params.{name}: attribute '{name}' of /params is not finite" in line
