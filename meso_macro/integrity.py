@@ -30,31 +30,34 @@ _RERUN = "the file changed after it was written (disk error or partial copy); re
 
 
 def verify_checksums(f, path) -> None:
-    """Read every chunk of every dataset of the open file ``f`` (checksums verified by HDF5).
+    """Read every attribute of every object and every chunk of every dataset of the open
+    file ``f`` (HDF5 verifies the checksums as it reads).
 
     Raises
     ------
     ArtifactError
-        Naming the dataset whose checksum (or header) fails.
+        Naming the group or dataset whose checksum (or header) fails.
     """
     import h5py
 
     names = []
 
     def visit(name, obj):
-        if isinstance(obj, h5py.Dataset):
-            names.append(name)
+        names.append((name, isinstance(obj, h5py.Dataset)))
 
     try:
         f.visititems(visit)
     except READ_ERRORS:
         raise ArtifactError(f"unreadable group structure: {_RERUN}", path=path) from None
-    for name in names:
+    for name, is_dataset in [("/", False)] + names:
         try:
-            _read_all(f[name])
+            obj = f[name]
+            dict(obj.attrs.items())
+            if is_dataset:
+                _read_all(obj)
         except READ_ERRORS:
-            raise ArtifactError(f"checksum or read failure: {_RERUN}", path=path,
-                                key=name) from None
+            what = "checksum or read failure" if is_dataset else "unreadable attributes"
+            raise ArtifactError(f"{what}: {_RERUN}", path=path, key=name) from None
 
 
 def _read_all(ds) -> None:
