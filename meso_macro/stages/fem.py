@@ -72,11 +72,11 @@ def fe_bytes(n_dofs: int, n_candidates: int) -> int:
 
     Notes
     -----
-    Factor: ``224 n_dofs^(4/3)`` bytes (nested-dissection fill of a 3-D mesh, ~28 nonzeros
-    times ``n^(1/3)`` per row; calibrated on the ``fine`` scene: 164k DOFs, a 2 GB factor).
-    ``S`` all columns ``(3c)^2`` float64 plus the float32 LU of the contact block and its
-    update at full contact: ``20 (3c)^2`` bytes.  The fine scene: 3.4 GB estimated, 3.5 GB
-    peak RSS measured (bench/fem.py).
+    Factor: ``224 n_dofs^(4/3)`` bytes (the nested-dissection fill of a 3-D mesh, about
+    ``28 n^(1/3)`` float64 nonzeros a row; the constant from the ``fine`` bench scene's
+    factor, 2 GB at 164k DOFs).  ``S`` with all columns, ``(3c)^2`` float64, plus the float32
+    LU of the contact block and its update when every candidate touches: ``20 (3c)^2`` bytes.
+    An estimate of the peak, not a bound.
     """
     return int(224.0 * float(n_dofs) ** (4.0 / 3.0) + 20.0 * (3.0 * n_candidates) ** 2)
 
