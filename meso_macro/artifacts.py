@@ -7,7 +7,13 @@ artifacts).  Datasets carry a ``units`` attribute.
 
 Writing is atomic: :func:`atomic_artifact` writes to a temporary file in the destination folder
 and renames it over the destination only when the writer finished without an exception, so a
-failed or interrupted stage never leaves a partial artifact and never destroys an older one.
+failed or interrupted stage never leaves a partial artifact and never destroys an older one;
+a full disk is reported as :class:`~meso_macro.errors.WriteError` (:mod:`meso_macro.diskio`).
+
+Integrity (:mod:`meso_macro.integrity`): every non-empty array is written with a Fletcher32
+checksum (:func:`put`) and verified when the artifact is opened (:func:`open_artifact`); the
+datasets a downstream stage reads are checked against their rows of :mod:`meso_macro.outputs`
+(:func:`check_required`).
 """
 
 from __future__ import annotations
@@ -263,7 +269,7 @@ def check_required(f, stage: str, reader: str, path=None) -> None:
         (:func:`meso_macro.integrity.check_contents`).
     """
     from .integrity import check_contents
-    from .outputs import read_attributes, read_by, required, required_attributes
+    from .outputs import read_by, required, required_attributes
 
     path = path if path is not None else getattr(f, "filename", None)
     for name in required(stage, reader):
@@ -276,7 +282,7 @@ def check_required(f, stage: str, reader: str, path=None) -> None:
             raise ArtifactError(f"missing attribute {name!r} of /{group} that {reader} reads "
                                 f"(not a complete {stage} artifact; see docs/outputs.md)",
                                 path=path, key=f"{group}.{name}")
-    check_contents(f, read_by(stage, reader), read_attributes(stage, reader), path)
+    check_contents(f, read_by(stage, reader), required_attributes(stage, reader, True), path)
 
 
 def artifact_config(f) -> dict:

@@ -7,9 +7,12 @@ write leaves nothing partial and never destroys the previous file.
 
 A full disk (``ENOSPC``), a file-size limit (``EFBIG``, ``ulimit -f``), a quota (``EDQUOT``)
 or an I/O error (``EIO``) inside the block becomes :class:`~meso_macro.errors.WriteError`
-("could not write X: no space left on device", exit 1).  ``SIGXFSZ`` is ignored while mmc
-writes: its default action kills the process (HDF5 then dies mid-flush); ignored, the write
-fails with ``EFBIG`` instead and is reported like a full disk.
+("could not write X: no space left on device", exit 1).  ``SIGXFSZ`` is ignored
+(:func:`ignore_sigxfsz`; CPython's own default, asserted for embedding programs) so that a
+write over the file-size limit fails with ``EFBIG`` rather than killing the process.  HDF5
+files are written through :class:`_GuardedFile` (:func:`h5_writing`): HDF5 does not survive
+a failed write (under ``ulimit -f`` it printed destructor tracebacks, then crashed with a
+segmentation fault), so it never sees one.
 """
 
 from __future__ import annotations

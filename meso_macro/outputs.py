@@ -62,8 +62,7 @@ class Output:
     optional_for : tuple of str
         Downstream stages that read it when present (and do without it).
     dtype : str
-        ``"int"``: an integer array (indices, node numbers); ``""``: any real number type.
-        A reader refuses another (:func:`meso_macro.integrity.check_array`).
+        ``"int"``: integers (node numbers); ``""``: any real type (checked by readers).
     """
 
     name: str
@@ -352,32 +351,26 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
 }
 
 
+def read_by(stage: str, reader: str, optional: bool = True) -> tuple[Output, ...]:
+    """Rows of ``stage`` that ``reader`` reads: required, and optional ones if ``optional``."""
+    return tuple(o for o in OUTPUTS[stage]
+                 if reader in o.required_by + (o.optional_for if optional else ()))
+
+
 def required(stage: str, reader: str) -> tuple[str, ...]:
     """Names of the datasets of ``stage``'s artifact that ``reader`` needs."""
-    return tuple(o.name for o in OUTPUTS[stage] if reader in o.required_by)
+    return tuple(o.name for o in read_by(stage, reader, optional=False))
+
+
+def required_attributes(stage: str, reader: str, optional: bool = False):
+    """``(group, attribute)`` of ``stage`` that ``reader`` needs (and may read: ``optional``)."""
+    return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ())
+                 if reader in a.required_by + (a.optional_for if optional else ()))
 
 
 def always_written(stage: str) -> tuple[str, ...]:
-    """Names of the datasets every ``stage`` artifact holds (rows without ``when`` or a
-    placeholder)."""
+    """Datasets every ``stage`` artifact holds (rows without ``when`` or placeholder)."""
     return tuple(o.name for o in OUTPUTS[stage] if not o.when and "{" not in o.name)
-
-
-def read_by(stage: str, reader: str) -> tuple[Output, ...]:
-    """Rows of ``stage``'s artifact that ``reader`` reads: required or optional."""
-    return tuple(o for o in OUTPUTS[stage] if reader in o.required_by + o.optional_for)
-
-
-def read_attributes(stage: str, reader: str) -> tuple[tuple[str, str], ...]:
-    """``(group, attribute)`` of ``stage``'s artifact that ``reader`` reads: required or
-    optional."""
-    return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ())
-                 if reader in a.required_by + a.optional_for)
-
-
-def required_attributes(stage: str, reader: str) -> tuple[tuple[str, str], ...]:
-    """``(group, attribute)`` of ``stage``'s artifact that ``reader`` needs."""
-    return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ()) if reader in a.required_by)
 
 
 @functools.lru_cache(maxsize=None)
