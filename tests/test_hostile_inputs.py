@@ -400,3 +400,36 @@ def test_a_nan_in_the_fitted_law_makes_fem_exit_2_naming_the_attribute(tmp_path,
             f["params"].attrs[name] = v
         line = one_line(*mmc("fem", cfg, "--fit", bad, "-o", tmp_path / "fem.h5", "-q"))
         assert f"params.{name}: attribute '{name}' of /params is not finite" in line
+
+
+def test_a_disk_filling_up_mid_artifact_raises_write_error_and_hdf5_closes_quietly(
+        tmp_path, monkeypatch, capfd):
+    """The guarded file object takes ENOSPC after 64 kB: WriteError at the next dataset, the
+    old artifact kept, no temporary file, and no destructor traceback from HDF5 on stderr
+    (checkpoints and XDMF side files are written through the same h5_writing)."""
+    from meso_macro import diskio
+    from meso_macro.artifacts import atomic_artifact, put
+    from meso_macro.errors import WriteError
+
+    real = diskio._GuardedFile.write
+
+    def filling(self, b):
+        if self.f.tell() + len(memoryview(b).cast("B")) > 65536:
+            self.f.write = _enospc
+        return real(self, b)
+
+    monkeypatch.setattr(diskio._GuardedFile, "write", filling)
+    out = tmp_path / "fem.h5"
+    out.write_bytes(b"previous")
+    with pytest.raises(WriteError, match="no space left on device"), \
+            atomic_artifact(out, "fem", "{}") as f:
+        for k in range(8):
+            put(f, f"x{k}", np.zeros(4096), "-")       # 32 kB each
+            f.flush()
+        pytest.fail("the disk error was not raised")
+    import gc
+
+    gc.collect()
+    assert out.read_bytes() == b"previous"
+    only(tmp_path, "fem.h5")
+    assert "Traceback" not in capfd.readouterr().err
