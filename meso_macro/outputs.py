@@ -89,9 +89,8 @@ class Attribute:
     optional_for: tuple[str, ...] = ()
 
 
-#: The forms ``mmc fit`` fits side by side, as named in ``fit.h5`` ``forms/``
-#: (``<sliding>-<stiffness>``): the one list, :data:`meso_macro.fit.identify.FORMS` is derived
-#: from it.
+#: The forms ``mmc fit`` fits side by side, as named in ``fit.h5`` ``forms/``; the one list
+#: (:data:`meso_macro.fit.identify.FORMS` is derived from it).
 FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 
 _HEIGHT_MAP = "surface.source!=gaussian"
@@ -351,10 +350,13 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
 }
 
 
+def _reads(r, reader, optional) -> bool:
+    return reader in r.required_by + (r.optional_for if optional else ())
+
+
 def read_by(stage: str, reader: str, optional: bool = True) -> tuple[Output, ...]:
     """Rows of ``stage`` that ``reader`` reads: required, and optional ones if ``optional``."""
-    return tuple(o for o in OUTPUTS[stage]
-                 if reader in o.required_by + (o.optional_for if optional else ()))
+    return tuple(o for o in OUTPUTS[stage] if _reads(o, reader, optional))
 
 
 def required(stage: str, reader: str) -> tuple[str, ...]:
@@ -365,12 +367,7 @@ def required(stage: str, reader: str) -> tuple[str, ...]:
 def required_attributes(stage: str, reader: str, optional: bool = False):
     """``(group, attribute)`` of ``stage`` that ``reader`` needs (and may read: ``optional``)."""
     return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ())
-                 if reader in a.required_by + (a.optional_for if optional else ()))
-
-
-def always_written(stage: str) -> tuple[str, ...]:
-    """Datasets every ``stage`` artifact holds (rows without ``when`` or placeholder)."""
-    return tuple(o.name for o in OUTPUTS[stage] if not o.when and "{" not in o.name)
+                 if _reads(a, reader, optional))
 
 
 @functools.lru_cache(maxsize=None)
@@ -492,7 +489,7 @@ def outputs_markdown() -> str:
         lines += [f"### `{stage}`", "", "| dataset | units | shape | read by | meaning |",
                   "|---|---|---|---|---|"]
         for o in rows:
-            shape = f"{o.shape} {o.dtype}" if o.dtype else o.shape
+            shape = f"{o.shape} {o.dtype}".rstrip()
             lines.append(f"| `{o.name}` | {o.units} | {shape} | {_readers(o)} | "
                          f"{o.doc}{_when(o)} |")
         attrs = ATTRIBUTES.get(stage, ())

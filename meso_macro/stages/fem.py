@@ -25,10 +25,10 @@ import numpy as np
 
 from ..artifacts import create, write
 from ..errors import InputError, Interrupted
-from ..outputs import always_written
+from ..outputs import OUTPUTS
 
 #: Datasets every fem artifact carries: the table's unconditional rows (docs/outputs.md).
-REQUIRED = always_written("fem")
+REQUIRED = tuple(o.name for o in OUTPUTS["fem"] if not o.when)
 
 
 def _bar(total, progress):
@@ -378,7 +378,7 @@ def finalize(out_path, cfg):
     -----
     The displacement is streamed from the artifact one stored step (one chunk) at a time and
     the contact fields are :class:`~meso_macro.fem.output.OnNodes`, expanded to all nodes one
-    step at a time: no (k, n, ...) array is built (it was 93 MB on the paper scene).
+    step at a time: no (k, n, ...) array of all stored steps is built.
     """
     import h5py
 
