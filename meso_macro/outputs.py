@@ -61,6 +61,8 @@ class Output:
         The config condition under which it is written (module docstring); ``""``: always.
     optional_for : tuple of str
         Downstream stages that read it when present (and do without it).
+    dtype : str
+        ``"int"``: integers (node numbers); ``""``: any real type (checked by readers).
     """
 
     name: str
@@ -70,6 +72,7 @@ class Output:
     required_by: tuple[str, ...] = ()
     when: str = ""
     optional_for: tuple[str, ...] = ()
+    dtype: str = ""
 
 
 @dataclass(frozen=True)
@@ -86,16 +89,16 @@ class Attribute:
     optional_for: tuple[str, ...] = ()
 
 
-#: The forms ``mmc fit`` fits side by side (:data:`meso_macro.fit.identify.FORMS`, a test
-#: keeps them equal), as named in ``fit.h5`` ``forms/``.
+#: The forms ``mmc fit`` fits side by side, as named in ``fit.h5`` ``forms/``; the one list
+#: (:data:`meso_macro.fit.identify.FORMS` is derived from it).
 FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 
 _HEIGHT_MAP = "surface.source!=gaussian"
 
 
 # The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
-def _o(name, units, shape, doc, required_by=(), when="", optional_for=()):
-    return Output(name, units, shape, doc, tuple(required_by), when, tuple(optional_for))
+def _o(name, units, shape, doc, required_by=(), when="", optional_for=(), dtype=""):
+    return Output(name, units, shape, doc, tuple(required_by), when, tuple(optional_for), dtype)
 
 
 NFT = (
@@ -182,9 +185,9 @@ FIT = (
 FEM = (
     _o("mesh/nodes", "mm", "(n, 3)", "undeformed node coordinates; pole at the origin, centre "
        "(0, 0, R), top face z = R, plate z = 0", ["localize"]),
-    _o("mesh/cells", "-", "(m, 8)", "hexahedra, VTK ordering", ["localize"]),
+    _o("mesh/cells", "-", "(m, 8)", "hexahedra, VTK ordering", ["localize"], dtype="int"),
     _o("mesh/contact_nodes", "-", "(c,)", "node numbers of the contact candidates",
-       ["localize"]),
+       ["localize"], dtype="int"),
     _o("mesh/contact_area", "mm^2", "(c,)",
        "tributary area projected on the plate (half model: symmetry-plane nodes half)"),
     _o("mesh/top", "-", "(n_top,)", "nodes of the pressed top face"),
@@ -347,14 +350,24 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
 }
 
 
+def _reads(r, reader, optional) -> bool:
+    return reader in r.required_by + (r.optional_for if optional else ())
+
+
+def read_by(stage: str, reader: str, optional: bool = True) -> tuple[Output, ...]:
+    """Rows of ``stage`` that ``reader`` reads: required, and optional ones if ``optional``."""
+    return tuple(o for o in OUTPUTS[stage] if _reads(o, reader, optional))
+
+
 def required(stage: str, reader: str) -> tuple[str, ...]:
     """Names of the datasets of ``stage``'s artifact that ``reader`` needs."""
-    return tuple(o.name for o in OUTPUTS[stage] if reader in o.required_by)
+    return tuple(o.name for o in read_by(stage, reader, optional=False))
 
 
-def required_attributes(stage: str, reader: str) -> tuple[tuple[str, str], ...]:
-    """``(group, attribute)`` of ``stage``'s artifact that ``reader`` needs."""
-    return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ()) if reader in a.required_by)
+def required_attributes(stage: str, reader: str, optional: bool = False):
+    """``(group, attribute)`` of ``stage`` that ``reader`` needs (and may read: ``optional``)."""
+    return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ())
+                 if _reads(a, reader, optional))
 
 
 @functools.lru_cache(maxsize=None)
@@ -476,7 +489,8 @@ def outputs_markdown() -> str:
         lines += [f"### `{stage}`", "", "| dataset | units | shape | read by | meaning |",
                   "|---|---|---|---|---|"]
         for o in rows:
-            lines.append(f"| `{o.name}` | {o.units} | {o.shape} | {_readers(o)} | "
+            shape = f"{o.shape} {o.dtype}".rstrip()
+            lines.append(f"| `{o.name}` | {o.units} | {shape} | {_readers(o)} | "
                          f"{o.doc}{_when(o)} |")
         attrs = ATTRIBUTES.get(stage, ())
         if attrs:

@@ -214,12 +214,10 @@ MAX_MODULE_LINES = 500
 #: Modules over MAX_MODULE_LINES: "module" -> reason.
 ALLOWED_LONG_MODULES = {
     "meso_macro.friction.subloading": "being split on branch i22",
+    "meso_macro.outputs": "the dataset table: data, one row per dataset of every artifact",
 }
 #: Imports of FORBIDDEN by numerics modules: "module -> import" -> reason.
-ALLOWED_NUMERICS_IMPORTS = {
-    "meso_macro.fem.checkpoint -> meso_macro.artifacts":
-        "atomic_path moves to meso_macro.diskio on branch i21",
-}
+ALLOWED_NUMERICS_IMPORTS: dict[str, str] = {}
 
 
 def _top_imports(path: Path) -> set[str]:

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 def read_yaml(text: str, path=None):
     """The YAML document ``text`` (read from ``path``, the file or ``--set``) as Python
-    objects (``yaml.YAMLError`` when malformed)."""
-    import yaml
+    objects (``yaml.YAMLError`` when malformed; :class:`~meso_macro.errors.ConfigError` naming
+    the key and both lines when a mapping repeats a key, :func:`meso_macro.yamlio.safe_load`)."""
+    from ..yamlio import safe_load
 
-    return yaml.safe_load(text)
+    return safe_load(text, path)
 
 
 def dump_config(cfg: dict) -> str:

@@ -1,22 +1,8 @@
 """Stage ``fem``: the rubber hemisphere pressed on and slid over a rigid plate, ``fem.h5``.
 
-Datasets (interface.md; ``T`` steps including the unloaded step 0, ``c`` candidates, ``n``
-nodes, ``m`` hexahedra; units in each dataset's ``units``)::
-
-    mesh/nodes (n,3) mm   mesh/cells (m,8)   mesh/contact_nodes (c)   mesh/contact_area (c) mm²
-    time (T) s   press (T) mm   plate_x (T) mm   force (T,3) N (plate on the whole body)
-    contact/fn (T,c) MPa   contact/ft (T,c,2) MPa   contact/u (T,c,2) mm   contact/R (T,c) -
-    contact/p (T,c) mm     newton/iterations (T)    newton/residual (T) -
-
-Extras: ``contact/velocity`` (T,c,2) mm/s (``du/dt``, backward differences, 0 at step 0),
-``contact/n_stick, n_slip, n_contact`` (T), ``contact/area`` (T) mm² (apparent contact area of
-the whole body), ``newton/history`` + ``newton/history_offsets`` (every step's residual
-sequence, step ``k`` is ``history[offsets[k]:offsets[k+1]]``), ``newton/cutbacks`` (T),
-``newton/wall`` (T) s, ``mesh/top``, ``mesh/symmetry``, ``displacement`` (k,n,3) mm with
-``displacement_steps`` (k) (every ``fem.field_every``-th step, chunked one step per chunk),
-attributes of ``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters;
-``n_outside_nft_range``: contact node-steps with fn outside ``nft_range``, the fit's levels,
-where the law extrapolates; ``n_contact_node_steps``),
+Datasets and the attributes downstream stages read: ``docs/outputs.md`` (generated from the
+table in :mod:`meso_macro.outputs`, the one list of them).  Besides them, attributes of
+``mesh`` (counts, scaled Jacobians, radii), ``law`` (kind and parameters),
 ``solver`` (mode, backend, factorisations, back-solves, dense LUs and GMRES iterations of the
 condensed Newton, times, ``threads``) and ``checkpoint``
 (``resumed_from_step`` −1 or the step a ``--resume`` continued from, ``resumed_from_time``,
@@ -39,11 +25,10 @@ import numpy as np
 
 from ..artifacts import create, write
 from ..errors import InputError, Interrupted
+from ..outputs import OUTPUTS
 
-#: Datasets every fem artifact carries (interface.md).
-REQUIRED = ("mesh/nodes", "mesh/cells", "mesh/contact_nodes", "mesh/contact_area", "time",
-            "press", "plate_x", "force", "contact/fn", "contact/ft", "contact/u", "contact/R",
-            "contact/p", "newton/iterations", "newton/residual")
+#: Datasets every fem artifact carries: the table's unconditional rows (docs/outputs.md).
+REQUIRED = tuple(o.name for o in OUTPUTS["fem"] if not o.when)
 
 
 def _bar(total, progress):
@@ -81,6 +66,32 @@ def _range_honesty(out, hist, cfg, upstream, note):
     return n
 
 
+def fe_bytes(n_dofs: int, n_candidates: int) -> int:
+    """Estimated peak bytes of the condensed FE: the Cholesky factor of ``K`` and the
+    compliance ``S`` with the contact block's LU.
+
+    Notes
+    -----
+    Factor: ``224 n_dofs^(4/3)`` bytes (the nested-dissection fill of a 3-D mesh, about
+    ``28 n^(1/3)`` float64 nonzeros a row; the constant from the ``fine`` bench scene's
+    factor, 2 GB at 164k DOFs).  ``S`` with all columns, ``(3c)^2`` float64, plus the float32
+    LU of the contact block and its update when every candidate touches: ``20 (3c)^2`` bytes.
+    An estimate of the peak, not a bound.
+    """
+    return int(224.0 * float(n_dofs) ** (4.0 / 3.0) + 20.0 * (3.0 * n_candidates) ** 2)
+
+
+def require_fe_memory(mesh, contact_radius) -> None:
+    """Refuse a mesh whose FE needs more memory than available (:func:`fe_bytes`)."""
+    from ..fem.contact import candidate_set
+    from ..resources import require_memory
+
+    c = candidate_set(mesh, contact_radius).n
+    n = 3 * int(np.asarray(mesh.nodes).shape[0])
+    require_memory(fe_bytes(n, c), f"the FE's factor and compliance S ({n} DOFs, {c} contact "
+                   "candidates)", "fem.contact_radius or the mesh (raise fem.mesh.h_contact)")
+
+
 def build(cfg):
     """Mesh and model of ``cfg`` (see :func:`meso_macro.fem.analysis.build_model`).
 
@@ -103,6 +114,7 @@ def build(cfg):
     rc = fem["contact_radius"]
     if rc is None:
         rc = auto_contact_radius(fem["radius"], fem["press"], m["h_contact"])
+    require_fe_memory(mesh, rc)
     try:
         model = build_model(mesh, cfg["material"]["E"], cfg["material"]["nu"], rc,
                             mode=fem["solver_mode"], backend=fem["solver"])

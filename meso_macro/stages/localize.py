@@ -8,17 +8,16 @@ every asperity (:func:`meso_macro.meso.kernel.drive`).  The surface and material
 nft artifact's recorded config when ``--nft`` is given (so the two scales cannot drift), else from
 this config.
 
-Outputs per point (``points/<name>/``): ``time fn u ft_meso sr ft_macro d`` (T), the contact-area
-maps ``A_i / (π β²) = δ_i / β`` on the ``n × n`` lattice at the characteristic times, and the
-loop-closure measure (attributes ``closure`` (steady sliding) and ``closure_history``).
+Outputs per point (``points/<name>/``), per placement (``patch/``, ``zone/``) and per node
+(``field/``): ``docs/outputs.md`` (generated from the table in :mod:`meso_macro.outputs`, the
+one list of them).
 
 ``localize.mode`` (:mod:`meso_macro.localization`): ``point`` is the above alone.  ``patch``
 adds ``patch/<name>/``: the surface's L x L asperities placed around the point's node, each
 driven by the FE stress interpolated at its position and the slip of its tributary node
 (:mod:`meso_macro.localization.zone`), one separation per cell.  ``zone`` adds
-``zone/``: the surface tiled over the whole contact zone; ``zone/map_times`` (M) s,
-``zone/force_meso`` and ``zone/force_fem`` (M, 3) N (full-body forces, as fem.h5's ``force``),
-the per-asperity state and the cell maps and profiles at those times.  This module reads and
+``zone/``: the surface tiled over the whole contact zone, with the full-body forces, the
+per-asperity state and the cell maps and profiles at the map times.  This module reads and
 writes; the numerics live in :mod:`meso_macro.localization`.
 """
 
@@ -30,6 +29,7 @@ from ..artifacts import artifact_config, write
 from ..localization.history import (CLOSURE_WINDOW, STEADY_TOL,  # noqa: F401
                                     characteristic_times, closure, drive_node, nearest_node,
                                     node_steps, window_start)
+from ..resources import require_memory
 
 
 def _fem_history(fem):
@@ -164,6 +164,10 @@ def _drive(ctx, pl, map_idx, exact):
     if "tile" not in ctx:
         ctx["tile"] = tile_relation(ctx["surface"], ctx["beta0"], ctx["params"],
                                     hist["fn"].max())
+    q = len(map_idx)
+    require_memory(pl.n * (160 + 9 * q) + pl.n_cells * q * 48, f"localizing {pl.n} asperities "
+                   f"in {pl.n_cells} cells at {q} map times", "surface.n (fewer asperities per "
+                   "tile) or use localize.mode: patch")
     used = np.unique(pl.interp.nodes)
     touching = hist["fn"][:, used] > 0.0
     change = np.flatnonzero(np.any(touching[1:] != touching[:-1], axis=1))
@@ -267,6 +271,8 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
 
     touch = np.flatnonzero(np.any(hist["fn"][idx] > 0.0, axis=0))
     T = time.size
+    require_memory(2 * 8 * 3 * T * touch.size, f"the Sr and ft fields of {touch.size} nodes "
+                   f"over {T} steps", "the steps used (raise localize.subsample)")
     sr = np.zeros((T, touch.size))
     ftm = np.zeros((T, touch.size, 2))
     clo = np.zeros(touch.size)
