@@ -127,6 +127,9 @@ SCHEMA: dict[str, dict] = {
         "method": Key("exact", "choice", "-",
                       "exact: sorted slip-onset path (no step error); incremental: the "
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
+        "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
+                         "fn_step_up, fn_step_down, turn_90 on the incremental kernel (fit "
+                         "reports the law's error on each; docs/protocols.md)"),
     },
     "fit": {
         "fn_ref": _f(0.25, "MPa", "reference normal stress: alpha_n = kn(fn_ref), the start of "

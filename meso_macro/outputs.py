@@ -90,6 +90,11 @@ class Attribute:
 #: keeps them equal), as named in ``fit.h5`` ``forms/``.
 FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 
+#: The NFT's history protocols (:data:`meso_macro.meso.protocols.PROTOCOLS`, a test keeps
+#: them equal), as named in ``nft.h5``/``fit.h5`` ``protocols/`` (model.md §7).
+PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90")
+_PROT = "nft.protocols"
+
 _HEIGHT_MAP = "surface.source!=gaussian"
 
 
@@ -129,6 +134,17 @@ NFT = (
        "(attributes dx, dy)", when=_HEIGHT_MAP),
     _o("surface/filled", "-", "(ny, nx)",
        "1: missing point or spike, interpolated (no summit touches it)", when=_HEIGHT_MAP),
+    *(r for n in PROTOCOLS for r in (
+        _o(f"protocols/{n}/fn", "MPa", "(L, T)", f"{n}: normal-stress history at each level",
+           when=_PROT, optional_for=["fit"]),
+        _o(f"protocols/{n}/u", "mm", "(T, 2)", f"{n}: displacement history of the flat",
+           when=_PROT, optional_for=["fit"]),
+        _o(f"protocols/{n}/ft", "MPa", "(L, K, T, 2)", f"{n}: friction stress of every "
+           "realization (incremental kernel)", when=_PROT),
+        _o(f"protocols/{n}/ft_mean", "MPa", "(L, T, 2)", f"{n}: realization mean of ft",
+           when=_PROT, optional_for=["fit"]),
+        _o(f"protocols/{n}/sr_mean", "-", "(L, T)", f"{n}: realization mean of Sr",
+           when=_PROT))),
 )
 
 #: Measures of a fit written both for the selected form (top level) and per form (forms/).
@@ -177,6 +193,13 @@ FIT = (
     *(_fit_row(n, "forms/{form}/") for n in ("rms", "rms_rel", "steady_err", "slope_ratio")),
     _o("forms/{form}/alpha_t_levels", "MPa/mm", "(L,)",
        "tangential stiffness alpha_t(fn) of this form at the levels"),
+    *(r for n in PROTOCOLS for r in (
+        _o(f"protocols/{n}/rms_rel", "-", "(L,)", f"{n}: RMS over the history of |ft_macro - "
+           "ft_meso| / ft_ss_meso per level", when=_PROT),
+        _o(f"protocols/{n}/ft_meso", "MPa", "(L, T, 2)", f"{n}: realization mean of the NFT",
+           when=_PROT),
+        _o(f"protocols/{n}/ft_macro", "MPa", "(L, T, 2)", f"{n}: the fitted law along the "
+           "same history", when=_PROT))),
 )
 
 FEM = (

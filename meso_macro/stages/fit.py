@@ -24,6 +24,8 @@ and ``optimizer`` (attrs: starts, costs, status).  ``forms/<sliding>-<stiffness>
 form fitted on the same data (the chosen one included): datasets ``ft_macro`` (L, M),
 ``ft_ss_macro``, ``rms``, ``rms_rel``, ``steady_err``, ``slope_ratio``, ``alpha_t_levels``
 (L) and the form's parameters as attributes, or an attribute ``refused`` with the reason.
+``protocols/{name}/`` (when the NFT ran its history protocols): ``rms_rel`` (L) -, ``ft_meso``
+and ``ft_macro`` (L, T, 2) MPa (:mod:`meso_macro.fit.protocols`), and one line per protocol.
 """
 
 from __future__ import annotations
@@ -86,6 +88,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     _write_params(out, res, float(c["steady_window"]))
     rr = _write_curves(out, res)
     _write_forms(out, res.info["forms"])
+    plines = _write_protocols(out, nft, res)
     go = out.require_group("optimizer")
     for part in ("b", "alpha_t_r"):
         for k, v in res.info[part].items():
@@ -98,7 +101,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                "residuals": {k: (round(v, 8) if isinstance(v, float) else
                                  [round(x, 8) for x in v]) for k, v in rr.items()},
                "tau_source": "nft artifact config material.tau",
-               "lines": res.lines() + form_lines(res.info["forms"], res.name)}
+               "lines": res.lines() + form_lines(res.info["forms"], res.name) + plines}
     if tau_cfg is not None and float(tau_cfg) != float(tau_nft):
         summary["note"] = (f"material.tau of this config ({tau_cfg}) differs from the NFT's "
                            f"({tau_nft}); the NFT's value is used")
@@ -119,6 +122,24 @@ def form_lines(forms: dict, chosen: str) -> list[str]:
                      f", worst curve rms {100 * np.nanmax(lv['rms_rel']):.2f} %, alpha_t/kt "
                      f"{np.nanmin(lv['slope_ratio']):.3g}-{np.nanmax(lv['slope_ratio']):.3g}")
     return lines
+
+
+def _write_protocols(out, nft, res) -> list[str]:
+    """``protocols/{name}/`` of fit.h5 when the NFT ran them; one line per protocol."""
+    if "protocols" not in nft:
+        return []
+    from ..fit.protocols import protocol_errors, protocol_lines
+
+    errs = protocol_errors(res.params, nft["protocols"], res.ft_ss_meso, res.substeps)
+    top = out.require_group("protocols")
+    top.attrs["doc"] = ("the fitted law along the NFT's history protocols (meso_macro.fit."
+                        "protocols): rms_rel = RMS |ft_macro - ft_meso| / ft_ss_meso per level")
+    for name, e in errs.items():
+        g = top.require_group(name)
+        write(g, "fit", "rms_rel", e.rms_rel)
+        write(g, "fit", "ft_meso", e.ft_meso)
+        write(g, "fit", "ft_macro", e.ft_macro)
+    return protocol_lines(errs, res.fn)
 
 
 def _write_params(out, res, steady_window):

@@ -19,6 +19,11 @@ It also records ``delta_over_beta_max``, the largest asperity compression over t
 for information only: the paper's stand-in parameters already exceed 1 (Hertz wants
 ``delta << beta``), so it is not a warning.
 
+Protocols.  With ``nft.protocols`` (default) the group ``protocols/{name}`` holds the history
+protocols of :mod:`meso_macro.meso.protocols` (``unload_reload``, ``fn_step_up``,
+``fn_step_down``, ``turn_90``; model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,K,T,2),
+``ft_mean`` (L,T,2), ``sr_mean`` (L,T), run on the incremental kernel whatever ``nft.method``.
+
 Surface.  The group ``surface`` describes realization 0 (:mod:`meso_macro.stages._surface`):
 the asperities ``x, y, z, beta`` (N,) mm and, for a height-map source, ``heights`` (ny, nx) mm
 (attributes ``dx, dy``), the repairs, the spectral moments and the summit statistics counted
@@ -103,8 +108,29 @@ def campaign_from_config(cfg: dict, progress=None):
         surf = surface_from_config(cfg, k)
         return surf, AsperityParams.for_surface(cfg, surf)
 
-    return campaign(realize, K, c["fn"], sliding_points(c["u_max"], c["n_u"]), c["method"],
-                    progress)
+    res = campaign(realize, K, c["fn"], sliding_points(c["u_max"], c["n_u"]), c["method"],
+                   progress)
+    if c.get("protocols"):
+        from ..meso.protocols import run_protocols
+
+        res.info["protocols"] = run_protocols(realize, K, res.fn, c["u_max"], c["n_u"],
+                                                progress=progress)
+    return res
+
+
+def write_protocols(out, protocols: dict) -> list[str]:
+    """``protocols/{name}/`` of nft.h5 (model.md §7); returns the protocol names written."""
+    top = out.require_group("protocols")
+    top.attrs["doc"] = ("history protocols on the incremental kernel (meso_macro.meso.protocols):"
+                        " first +x to U1 u_max, then the protocol's leg")
+    for name, r in protocols.items():
+        g = top.require_group(name)
+        write(g, "nft", "fn", r.fn)
+        write(g, "nft", "u", r.u)
+        write(g, "nft", "ft", r.ft)
+        write(g, "nft", "ft_mean", r.ft_mean)
+        write(g, "nft", "sr_mean", r.sr.mean(axis=1))
+    return list(protocols)
 
 def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     """Run the NFT campaign of ``cfg`` and write its datasets into the open artifact ``out``.
@@ -132,7 +158,8 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     """
     s, c = cfg["surface"], cfg["nft"]
     L, K = len(c["fn"]), int(c["realizations"])
-    with _bar(L * K, progress) as bar:
+    n_prot = 4 if c.get("protocols") else 0
+    with _bar(L * K * (1 + n_prot), progress) as bar:
         r = campaign_from_config(cfg, progress=bar.update)
     srm, srs = r.mean_std("sr")
     mum, mus = r.mean_std("mu_ss")
@@ -153,6 +180,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                  "method": r.method}.items():
         g.attrs[k] = v
     g.attrs["units"] = ("E_star, G_star, tau: MPa; beta, rz, sigma: mm; area: mm^2")
+    prot = write_protocols(out, r.info["protocols"]) if "protocols" in r.info else []
     rec, warnings = validity(r.fn, r.sr, r.delta_over_beta)
     sinfo = write_surface(out.require_group("surface"), r.surface, cfg)
     warnings = sinfo.pop("warnings") + warnings
@@ -166,6 +194,8 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                "method": r.method, "rz_mm": float(s["rz"]),
                "mu_ss_mean": [round(float(x), 6) for x in mum],
                "sr_mean": [round(float(x), 6) for x in srm[:, -1]], **sinfo}
+    if prot:
+        summary["protocols"] = prot
     if warnings:
         summary["warnings"] = warnings
     return summary
