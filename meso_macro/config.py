@@ -31,7 +31,7 @@ class Key:
     """One config key.
 
     kind : "float" | "int" | "bool" | "str" | "choice" | "floats" | "points" | "times"
-        | "float_or_null"
+        | "float_or_null" | "int_or_all"
     """
 
     default: Any
@@ -218,8 +218,9 @@ SCHEMA: dict[str, dict] = {
         "times": Key("auto", "times", "s",
                      "characteristic times A (end of pressing), B (stick-slip transient), "
                      "C (steady sliding): auto or [t_A, t_B, t_C]"),
-        "realization": _i(0, "-", "surface realization (of the NFT's seed) to localize on",
-                          0, 10000),
+        "realization": Key(0, "int_or_all", "-", "surface realization (of the NFT's seed) to "
+                           "localize on, or all: every one of nft.realizations, reporting "
+                           "their mean and std and the closure split", 0, 10000),
         "all_nodes": Key(False, "bool", "-", "also localize every contact node and write the "
                          "real-contact-ratio field Sr at the characteristic times"),
         "subsample": _i(1, "-", "use every k-th FE step of the history (1: all steps)", 1,
@@ -280,7 +281,8 @@ def _type_name(k: Key) -> str:
             "str": "a string", "choice": "one of " + ", ".join(map(str, k.choices)),
             "floats": "a list of numbers", "points": "a mapping NAME: [x, y]",
             "times": "auto or a list [t_A, t_B, t_C]",
-            "float_or_null": "a number or null", "path": "a file path or null"}[k.kind]
+            "float_or_null": "a number or null", "path": "a file path or null",
+            "int_or_all": "an integer or all"}[k.kind]
 
 
 def _range_text(k: Key) -> str:
@@ -331,6 +333,15 @@ def check_value(v, k: Key, where=None, key=None):
             return None
         return _check_number(v, Key(None, "float", k.unit, "", k.lo, k.hi, k.lo_open,
                                     k.hi_open), where, key)
+    if kind == "int_or_all":
+        if v == "all":
+            return v
+        if isinstance(v, str) and v.strip().lstrip("+-").isdigit():
+            v = int(v)
+        if isinstance(v, str):
+            raise ConfigError(f"{v!r} is not allowed: an integer >= {k.lo:g} or all",
+                              path=where, key=key)
+        return _check_number(v, Key(None, "int", k.unit, "", k.lo, k.hi), where, key)
     if kind == "path":
         if v is not None and not (isinstance(v, str) and v.strip()):
             raise ConfigError(f"{v!r} is not a file path (a string) or null", path=where, key=key)
@@ -559,6 +570,8 @@ def config_doc_markdown() -> str:
             allowed = "true \\| false"
         elif k.kind == "times":
             allowed = "auto \\| [t_A, t_B, t_C]"
+        elif k.kind == "int_or_all":
+            allowed = _range_text(k) + " \\| all"
         d = k.default
         ds = "null" if d is None else (str(d).lower() if isinstance(d, bool) else str(d))
         rows.append(f"| `{name}` | `{ds}` | {k.unit} | {allowed} | {k.doc} |")

@@ -28,7 +28,7 @@ each fitted form of :data:`FORMS` (``<sliding>-<stiffness>``; a form the data re
 datasets, only its attribute ``refused``).
 
 A row's ``when`` is one condition on the resolved config, or several joined by `` | `` (any of
-them): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or ``"key!=value"`` (the
+them; `` & `` binds tighter: all of them): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or ``"key!=value"`` (the
 value compared as text, e.g. ``"localize.mode=zone"``, ``"surface.source!=gaussian"``).
 Localize takes its surface from the nft artifact's config when ``--nft`` is given (the loop
 checks it equals this config's).
@@ -96,6 +96,8 @@ PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90")
 _PROT = "nft.protocols"
 
 _HEIGHT_MAP = "surface.source!=gaussian"
+_ALL = "localize.realization=all"
+_ALL_FIELD = "localize.all_nodes & localize.realization=all"
 
 
 # The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
@@ -292,15 +294,33 @@ LOCALIZE = (
     _o("field/xy", "mm", "(c', 2)", "their undeformed positions", when="localize.all_nodes"),
     _o("field/sr", "-", "(T, c')", "real contact ratio at every touching node",
        when="localize.all_nodes"),
-    _o("field/ft_meso", "MPa", "(T, c', 2)", "mesoscale friction stress at every touching node",
+    _o("field/ft_meso", "MPa", "(T, c', 2)", "mesoscale friction stress at every touching node "
+       "(localize.realization: all: the realization mean)",
        when="localize.all_nodes"),
     _o("field/closure_history", "-", "(c',)", "loop-closure error over the history per node",
        when="localize.all_nodes"),
     _o("field/closure", "-", "(c',)", "mean |ft_meso - ft_macro| / mean |ft_macro| over the "
-       "closure window of steady sliding; NaN for nodes not in contact over all of it",
+       "closure window of steady sliding (localize.realization: all: of the realization mean, "
+       "the law's part of the closure); NaN for nodes not in contact over all of it",
        when="localize.all_nodes"),
     _o("field/map_steps", "-", "(3,)", "step indices of the characteristic times",
        when="localize.all_nodes"),
+    _o("points/{point}/ft_meso_std", "MPa", "(T, 2)", "realization std of ft_meso (ft_meso "
+       "is their mean)", when=_ALL),
+    _o("points/{point}/sr_std", "-", "(T,)", "realization std of sr (sr is their mean)",
+       when=_ALL),
+    _o("points/{point}/closure_realizations", "-", "(K,)", "closure of every realization "
+       "(the attribute closure is the mean's)", when=_ALL),
+    _o("field/ft_meso_std", "MPa", "(T, c', 2)", "realization std of ft_meso (field/ft_meso "
+       "is their mean)", when=_ALL_FIELD),
+    _o("field/sr_std", "-", "(T, c')", "realization std of sr", when=_ALL_FIELD),
+    _o("field/closure_spread", "-", "(c',)", "the closure's sampling part: std over the "
+       "realizations of their signed closure (field/closure, the mean's, is the law's part)",
+       when=_ALL_FIELD),
+    _o("field/closure_signed", "-", "(c',)", "signed closure of the mean (mean |ft_meso| - "
+       "mean |ft_macro|) / mean |ft_macro| over the window", when=_ALL_FIELD),
+    _o("field/closure_realizations", "-", "(K, c')", "closure of every realization over the "
+       "window", when=_ALL_FIELD),
     *_placement("patch/{point}/", _PATCH),
     _o("patch/{point}/time", "s", "(T,)", "the step times", when=_PATCH),
     _o("patch/{point}/sr", "-", "(T,)", "real contact ratio of the patch sum A_i / L^2",
@@ -359,7 +379,10 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
             Attribute("law", "nft_range", "MPa", "(fn_1, fn_L) of fit.h5 fn (NaN: coulomb)"),
             Attribute("law", "n_contact_node_steps", "-", "contact node-steps with fn > 0")),
     "localize": (Attribute("points/{point}", "closure", "-",
-                           "loop-closure error in steady sliding (meso vs macro)"),
+                           "loop-closure error in steady sliding (meso vs macro; "
+                           "localize.realization: all: of the realization mean)"),
+                 Attribute("points/{point}", "closure_spread", "-", "std over the "
+                           "realizations of their signed closure", when=_ALL),
                  Attribute("points/{point}", "node", "-", "the FE node of the point"),
                  Attribute("points/{point}", "xy", "mm", "the requested position"),
                  Attribute("patch/{point}", "n_asperities", "-", "P of the patch",
@@ -410,7 +433,7 @@ def conditions(when: str) -> list[tuple[str, str, str | None]]:
     ``"a.b=v | c.d"`` -> ``[("a.b", "=", "v"), ("c.d", "on", None)]``; ``""`` -> ``[]``.
     """
     out = []
-    for part in filter(None, (p.strip() for p in when.split("|"))):
+    for part in filter(None, (p.strip() for p in re.split(r"[|&]", when))):
         if "!=" in part:
             k, v = part.split("!=", 1)
             out.append((k.strip(), "!=", v.strip()))
@@ -439,13 +462,14 @@ def enabled(cfg: dict, when: str) -> bool:
     """
     if not when:
         return True
-    for key, op, want in conditions(when):
-        v = _value(cfg, key)
-        if op == "on" and bool(v) and not (isinstance(v, (int, float)) and v <= 0):
-            return True
-        if op != "on" and (str(v) == want) == (op == "="):
-            return True
-    return False
+    return any(all(_holds(cfg, *c) for c in conditions(part)) for part in when.split("|"))
+
+
+def _holds(cfg, key, op, want) -> bool:
+    v = _value(cfg, key)
+    if op == "on":
+        return bool(v) and not (isinstance(v, (int, float)) and v <= 0)
+    return (str(v) == want) == (op == "=")
 
 
 def _expand(name: str, points, forms) -> list[str]:

@@ -30,6 +30,7 @@ from ..artifacts import artifact_config, write
 from ..localization.history import (CLOSURE_WINDOW, STEADY_TOL,  # noqa: F401
                                     characteristic_times, closure, drive_node, nearest_node,
                                     node_steps, window_start)
+from ..localization.realizations import closure_split, drive_all
 
 
 def _fem_history(fem):
@@ -41,6 +42,14 @@ def _fem_history(fem):
         g[k] = fem[f"mesh/{k}"][()]
     g["half"] = bool(artifact_config(fem).get("fem", {}).get("half", True))
     return g
+
+
+def _n_realizations(cfg, upstream) -> int:
+    """K of ``localize.realization: all``: the nft artifact's ``nft.realizations`` (else this
+    config's)."""
+    if "nft" in upstream:
+        return int(artifact_config(upstream["nft"])["nft"]["realizations"])
+    return int(cfg["nft"]["realizations"])
 
 
 def _surface_config(cfg, upstream):
@@ -71,11 +80,17 @@ def run(cfg, out, upstream, progress):
     fn_all, u_all, ftm_all = hist["fn"][idx], hist["u"][idx], hist["ft"][idx]
 
     scfg, source = _surface_config(cfg, upstream)
-    surface = surface_from_config(scfg, loc["realization"])
-    params = AsperityParams.for_surface(scfg, surface)
+    every = loc["realization"] == "all"
+    ks = range(_n_realizations(cfg, upstream)) if every else [int(loc["realization"])]
+    ens = []
+    for k in ks:
+        surf = surface_from_config(scfg, k)
+        ens.append((surf, AsperityParams.for_surface(scfg, surf)))
+    surface, params = ens[0]
     beta = surface.tip_radii(scfg["surface"]["beta"])
     out.attrs["surface_source"] = source
-    out.attrs["realization"] = int(loc["realization"])
+    out.attrs["realization"] = "all" if every else int(loc["realization"])
+    out.attrs["realizations"] = np.asarray(list(ks), dtype=np.int64)
     write(out, "localize", "time", time)
     if not surface.is_lattice:
         write(out, "localize", "asperity_xy", np.column_stack(surface.xy()))
@@ -84,7 +99,8 @@ def run(cfg, out, upstream, progress):
     ctx = {"hist": hist, "idx": idx, "time": time, "plate_x": plate_x, "surface": surface,
            "params": params, "beta": beta, "beta0": float(scfg["surface"]["beta"]),
            "cell": loc["cell"], "extra": extra,
-           "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all}
+           "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all,
+           "ensemble": ens if every else None}
     summary, point_steps = {}, {}
     points = out.create_group("points")
     bar = tqdm(loc["points"].items(), desc="localize", unit="point", disable=not progress)
@@ -92,7 +108,7 @@ def run(cfg, out, upstream, progress):
         summary[name], point_steps[name] = _point(points, ctx, name, xy)
     common_idx = next(iter(point_steps.values()))
     if loc["all_nodes"]:
-        _all_nodes(out, surface, params, time, idx, ftm_all, hist, common_idx, progress)
+        _all_nodes(out, ens, time, idx, ftm_all, hist, common_idx, progress, every)
     result = {"points": summary}
     if loc["mode"] == "patch":
         grp = out.create_group("patch")
@@ -109,8 +125,13 @@ def _point(points, ctx, name, xy):
     and the map steps (iA, iB, iC)."""
     hist, time, surface, beta = ctx["hist"], ctx["time"], ctx["surface"], ctx["beta"]
     j, dist = nearest_node(hist, xy, name)
-    ft, sr, d = drive_node(surface, ctx["params"], hist["fn"][:, j], hist["u"][:, j],
-                           ctx["idx"])
+    ens = None
+    if ctx["ensemble"] is not None:
+        ens = drive_all(ctx["ensemble"], hist["fn"][:, j], hist["u"][:, j], ctx["idx"])
+        ft, sr, d = ens.ft_mean, ens.sr_mean, ens.d[0]
+    else:
+        ft, sr, d = drive_node(surface, ctx["params"], hist["fn"][:, j], hist["u"][:, j],
+                               ctx["idx"])
     if ctx["times"] == "auto":
         (iA, iB, iC), steady = characteristic_times(time, ctx["plate_x"],
                                                     np.linalg.norm(ft, axis=1))
@@ -133,6 +154,12 @@ def _point(points, ctx, name, xy):
     write(g, "localize", "ft_macro", ftm)
     write(g, "localize", "sr", sr)
     write(g, "localize", "d", d)
+    if ens is not None:
+        sp = closure_split(ens, ftm, iC)
+        g.attrs.update(closure_spread=sp.spread, closure_signed=sp.signed)
+        write(g, "localize", "ft_meso_std", ens.ft_std)
+        write(g, "localize", "sr_std", ens.sr_std)
+        write(g, "localize", "closure_realizations", sp.per_realization)
     mi = np.array([iA, iB, iC])
     write(g, "localize", "map_times", time[mi])
     write(g, "localize", "map_steps", mi)
@@ -261,24 +288,32 @@ def _zone(out, ctx):
             "friction_force_error": float(err[:, 0].max() / scale[0])}
 
 
-def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress):
-    """Every contact node that ever touches: Sr(t), ft_meso(t) and closure per node."""
+def _all_nodes(out, ens, time, idx, ftm_all, hist, map_idx, progress, every=False):
+    """Every contact node that ever touches: Sr(t), ft_meso(t) and closure per node.
+
+    ``ens`` holds the realizations ``(surface, params)`` to drive (one, or all of them with
+    ``localize.realization: all``: the fields are then their means, with the std and the
+    closure split beside them).
+    """
     from tqdm.auto import tqdm
 
     touch = np.flatnonzero(np.any(hist["fn"][idx] > 0.0, axis=0))
-    T = time.size
-    sr = np.zeros((T, touch.size))
-    ftm = np.zeros((T, touch.size, 2))
-    clo = np.zeros(touch.size)
+    T, K, C = time.size, len(ens), touch.size
+    sr, sr_s = np.zeros((T, C)), np.zeros((T, C))
+    ftm, ftm_s = np.zeros((T, C, 2)), np.zeros((T, C, 2))
+    clo = np.zeros(C)
     i_w = window_start(hist["plate_x"][idx])
     held = np.all(hist["fn"][idx][i_w:] > 0.0, axis=0)
-    clo_w = np.full(touch.size, np.nan)
+    clo_w, spread, signed = np.full(C, np.nan), np.full(C, np.nan), np.full(C, np.nan)
+    per = np.full((K, C), np.nan)
     for k, j in enumerate(tqdm(touch, desc="all nodes", unit="node", disable=not progress)):
-        ft, s, _ = drive_node(surface, params, hist["fn"][:, j], hist["u"][:, j], idx)
-        sr[:, k], ftm[:, k] = s, ft
-        clo[k] = closure(ft, ftm_all[:, j], map_idx[2])[1]
+        e = drive_all(ens, hist["fn"][:, j], hist["u"][:, j], idx)
+        sr[:, k], ftm[:, k], sr_s[:, k], ftm_s[:, k] = e.sr_mean, e.ft_mean, e.sr_std, e.ft_std
+        clo[k] = closure(e.ft_mean, ftm_all[:, j], map_idx[2])[1]
         if held[j]:
-            clo_w[k] = closure(ft, ftm_all[:, j], i_w)[0]
+            sp = closure_split(e, ftm_all[:, j], i_w)
+            clo_w[k], spread[k], signed[k], per[:, k] = (sp.law, sp.spread, sp.signed,
+                                                         sp.per_realization)
     g = out.create_group("field")
     write(g, "localize", "candidates", touch)
     write(g, "localize", "nodes", hist["contact_nodes"][touch])
@@ -288,6 +323,12 @@ def _all_nodes(out, surface, params, time, idx, ftm_all, hist, map_idx, progress
     write(g, "localize", "closure_history", clo)
     write(g, "localize", "closure", clo_w)
     write(g, "localize", "map_steps", np.asarray(map_idx))
+    if every:
+        write(g, "localize", "sr_std", sr_s)
+        write(g, "localize", "ft_meso_std", ftm_s)
+        write(g, "localize", "closure_spread", spread)
+        write(g, "localize", "closure_signed", signed)
+        write(g, "localize", "closure_realizations", per)
 
 
 def finalize(out_path, cfg):
