@@ -323,6 +323,18 @@ def _check_number(v, k: Key, where, key):
     return v
 
 
+def _check_int_or_all(v, k: Key, where, key):
+    """``all``, or an integer in the key's range (a digit string as YAML gives ``--set``)."""
+    if v == "all":
+        return v
+    if isinstance(v, str) and v.strip().lstrip("+-").isdigit():
+        v = int(v)
+    if isinstance(v, str):
+        raise ConfigError(f"{v!r} is not allowed: an integer >= {k.lo:g} or all",
+                          path=where, key=key)
+    return _check_number(v, Key(None, "int", k.unit, "", k.lo, k.hi), where, key)
+
+
 def check_value(v, k: Key, where=None, key=None):
     """Validate and normalise one value against its Key; raise ConfigError naming the key."""
     kind = k.kind
@@ -334,14 +346,7 @@ def check_value(v, k: Key, where=None, key=None):
         return _check_number(v, Key(None, "float", k.unit, "", k.lo, k.hi, k.lo_open,
                                     k.hi_open), where, key)
     if kind == "int_or_all":
-        if v == "all":
-            return v
-        if isinstance(v, str) and v.strip().lstrip("+-").isdigit():
-            v = int(v)
-        if isinstance(v, str):
-            raise ConfigError(f"{v!r} is not allowed: an integer >= {k.lo:g} or all",
-                              path=where, key=key)
-        return _check_number(v, Key(None, "int", k.unit, "", k.lo, k.hi), where, key)
+        return _check_int_or_all(v, k, where, key)
     if kind == "path":
         if v is not None and not (isinstance(v, str) and v.strip()):
             raise ConfigError(f"{v!r} is not a file path (a string) or null", path=where, key=key)

@@ -94,170 +94,18 @@ with ``T = T(fn)``, ``a = αt(fn)``): ``u(R) = T R/a − (2/(π r)) ln cos(πR/2
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
 
 from . import state as _st
 from . import tables as _tab
-
-#: Evolution-law codes used by the kernels.
-EVOLUTION = {"cot": 0, "log": 1}
-#: Forms of the sliding stress T(fn) and their kernel codes.
-SLIDING = {"exp": 0, "table": 1}
-#: Forms of the tangential stiffness αt(fn) and their kernel codes.
-STIFFNESS = {"constant": 0, "table": 1}
-#: Columns of the kernel table: knots, T and its slopes, αt and its slopes.
-TAB_T, TAB_AT = 1, 3
+from .closed_forms import closed_form_R_rigid, closed_form_u, plastic_slip
+from .params import (EVOLUTION, SLIDING, STIFFNESS, TAB_AT, TAB_T,  # noqa: F401
+                     SubloadingParams, _as_params)
 
 _HALF_PI = 0.5 * math.pi
 _MAX_ITER = 200
-
-
-def _levels(name, v):
-    if v is None:
-        return None
-    a = np.asarray(v, dtype=np.float64).reshape(-1)
-    if a.size < 1 or not np.all(np.isfinite(a)):
-        raise ValueError(f"subloading table {name} must hold >= 1 finite values")
-    return tuple(float(x) for x in a)
-
-
-@dataclass(frozen=True)
-class SubloadingParams:
-    """Parameters of the subloading-friction law (spec §2) and its pressure-dependence forms.
-
-    Parameters
-    ----------
-    alpha_n : float
-        Normal elastic contact stiffness modulus αn (MPa/mm), > 0.
-    alpha_t : float
-        Tangential elastic contact stiffness modulus αt (MPa/mm), > 0, of the constant form
-        (with ``stiffness="table"`` the kernel uses the table; the fit records αt(fn_ref)).
-    tau : float
-        Shear strength τ (MPa), >= 0: the exp form's ``T = τ (1 − exp(−b fn))``.
-    b : float
-        Pressure-dependence parameter b (1/MPa), >= 0, of the exp form.
-    r : float
-        Microscopic-sliding parameter r (1/mm), > 0.
-    evolution : {"cot", "log"}
-        ``U(R) = r cot(π R/2)`` or ``U(R) = −r ln R``.
-    sliding : {"exp", "table"}
-        Form of ``T(fn)``; ``"table"`` needs ``fn_levels`` and ``T_levels``.
-    stiffness : {"constant", "table"}
-        Form of ``αt(fn)``; ``"table"`` needs ``fn_levels`` and ``alpha_t_levels``.
-    fn_levels : (L,) sequence of float, optional
-        Knots of the tables (MPa), > 0, strictly increasing (the NFT's levels).
-    T_levels, alpha_t_levels : (L,) sequence of float, optional
-        ``T`` (MPa, > 0) and ``αt`` (MPa/mm, > 0) at the knots.
-    """
-
-    alpha_n: float
-    alpha_t: float
-    tau: float
-    b: float
-    r: float
-    evolution: str = "cot"
-    sliding: str = "exp"
-    stiffness: str = "constant"
-    fn_levels: tuple | None = None
-    T_levels: tuple | None = None
-    alpha_t_levels: tuple | None = None
-    _tab: np.ndarray = field(default=None, init=False, repr=False, compare=False)
-
-    def __post_init__(self):
-        for name in ("alpha_n", "alpha_t", "tau", "b", "r"):
-            v = float(getattr(self, name))
-            if not math.isfinite(v):
-                raise ValueError(f"subloading parameter {name}={v!r} is not finite")
-            object.__setattr__(self, name, v)
-        for name in ("alpha_n", "alpha_t", "r"):
-            if getattr(self, name) <= 0.0:
-                raise ValueError(f"subloading parameter {name} must be > 0, got "
-                                 f"{getattr(self, name)!r}")
-        for name in ("tau", "b"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"subloading parameter {name} must be >= 0, got "
-                                 f"{getattr(self, name)!r}")
-        for name, allowed in (("evolution", EVOLUTION), ("sliding", SLIDING),
-                              ("stiffness", STIFFNESS)):
-            if getattr(self, name) not in allowed:
-                raise ValueError(f"{name} must be one of {', '.join(allowed)}, got "
-                                 f"{getattr(self, name)!r}")
-        for name in ("fn_levels", "T_levels", "alpha_t_levels"):
-            object.__setattr__(self, name, _levels(name, getattr(self, name)))
-        object.__setattr__(self, "_tab", self._build_table())
-
-    def _build_table(self) -> np.ndarray:
-        need = [n for n, f in (("T_levels", self.sliding), ("alpha_t_levels", self.stiffness))
-                if f == "table"]
-        if not need:
-            return np.zeros((1, 5))
-        x = self.fn_levels
-        if x is None or not (x[0] > 0.0 and all(b > a for a, b in zip(x, x[1:]))):
-            raise ValueError("subloading tables need fn_levels > 0, strictly increasing")
-        cols = []
-        for name in ("T_levels", "alpha_t_levels"):
-            v = getattr(self, name)
-            if name not in need:
-                cols.append(np.ones(len(x)))
-                continue
-            if v is None or len(v) != len(x) or min(v) <= 0.0:
-                raise ValueError(f"subloading table {name} must hold {len(x)} values > 0 "
-                                 "(one per fn_levels)")
-            cols.append(np.asarray(v))
-        return _tab.build_table(x, *cols)
-
-    def array(self) -> np.ndarray:
-        """``[αn, αt, τ, b, r]`` as float64, the kernels' ``prm`` argument."""
-        return np.array([self.alpha_n, self.alpha_t, self.tau, self.b, self.r], np.float64)
-
-    def codes(self) -> np.ndarray:
-        """``[evolution, sliding, stiffness]`` codes (int64), the kernels' ``codes``."""
-        return np.array([EVOLUTION[self.evolution], SLIDING[self.sliding],
-                         STIFFNESS[self.stiffness]], np.int64)
-
-    def table(self) -> np.ndarray:
-        """The kernels' ``tab``: ``(L, 5)`` = knots, ``T`` and slopes, ``αt`` and slopes."""
-        return self._tab
-
-    def kernel_args(self) -> tuple:
-        """``(prm, codes, tab)``: the arguments after ``(p, du, state)`` of :func:`kernel`."""
-        return self.array(), self.codes(), self._tab
-
-    @property
-    def code(self) -> int:
-        """Integer code of the evolution law (0: cot, 1: log)."""
-        return EVOLUTION[self.evolution]
-
-    @property
-    def fn_range(self) -> tuple | None:
-        """``(fn_1, fn_L)`` of the tables (MPa), or None without tables."""
-        return None if self.fn_levels is None else (self.fn_levels[0], self.fn_levels[-1])
-
-    def strength(self, fn):
-        """Sliding-yield stress ``T(fn)`` (MPa), vectorised; 0 for ``fn ≤ 0``."""
-        fn = np.maximum(np.asarray(fn, dtype=np.float64), 0.0)
-        if self.sliding == "exp":
-            return -self.tau * np.expm1(-self.b * fn)
-        return np.where(fn > 0.0, _tab.evaluate(self._tab, TAB_T, fn)[0], 0.0)
-
-    def stiffness_at(self, fn):
-        """Tangential stiffness ``αt(fn)`` (MPa/mm), vectorised."""
-        fn = np.maximum(np.asarray(fn, dtype=np.float64), 0.0)
-        if self.stiffness == "constant":
-            return np.full(fn.shape, self.alpha_t)
-        return _tab.evaluate(self._tab, TAB_AT, fn)[0]
-
-    def as_dict(self) -> dict:
-        """The parameters as a plain dict (tables as lists; unused tables left out)."""
-        d = {k: getattr(self, k) for k in ("alpha_n", "alpha_t", "tau", "b", "r", "evolution",
-                                            "sliding", "stiffness")}
-        for k in ("fn_levels", "T_levels", "alpha_t_levels"):
-            if getattr(self, k) is not None:
-                d[k] = list(getattr(self, k))
-        return d
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -488,14 +336,6 @@ def _prepare(p, du, state):
     return p, du, state
 
 
-def _as_params(params) -> SubloadingParams:
-    if isinstance(params, SubloadingParams):
-        return params
-    if isinstance(params, dict):
-        return SubloadingParams(**params)
-    raise TypeError("params must be a SubloadingParams or a dict of its fields")
-
-
 def update(p, du, state, params, tangent=True):
     """Subloading-friction return mapping over ``n`` contact points (pure).
 
@@ -529,84 +369,6 @@ def update(p, du, state, params, tangent=True):
     p, du, state = _prepare(p, du, state)
     fn, ft, C, ns = kernel(tangent)(p, du, state, *prm.kernel_args())
     return fn, ft, (C if tangent else None), ns
-
-
-def closed_form_u(R, fn, params):
-    """Sliding displacement ``u`` at which the continuous-time law reaches ``R`` (closed form).
-
-    Constant ``fn > 0``, monotone sliding in one direction from the virgin state.  From
-    ``T dR = d|ft| = αt (du − dλ)`` and ``dλ = dR/U(R)``:
-
-    * cot: ``u(R) = T R/αt − (2/(π r)) ln cos(π R/2)``; for ``αt → ∞``,
-      ``cos(π R/2) = exp(−π r u/2)``.
-    * log: ``u(R) = T R/αt − Ei(ln R)/r`` (``Ei`` the exponential integral;
-      ``−Ei(ln R) = ∫₀ᴿ dx/(−ln x)``).
-
-    Parameters
-    ----------
-    R : array_like
-        Normal-sliding ratio(s) in [0, 1).
-    fn : float
-        Normal stress (MPa).
-    params : SubloadingParams or dict
-
-    Returns
-    -------
-    numpy.ndarray
-        ``u`` (mm), same shape as ``R``.  Holds for every form with ``T = T(fn)`` and
-        ``αt = αt(fn)`` at the constant ``fn``.
-    """
-    prm = _as_params(params)
-    R = np.asarray(R, dtype=np.float64)
-    T = float(prm.strength(fn))
-    return T * R / float(prm.stiffness_at(fn)) + plastic_slip(R, prm.evolution) / prm.r
-
-
-def plastic_slip(R, evolution="cot"):
-    """``r λ(R)``: the plastic sliding needed to reach ``R`` from 0, times ``r``.
-
-    ``λ(R) = ∫₀ᴿ dR'/U(R')``; ``r λ = −(2/π) ln cos(π R/2)`` (cot) or ``−Ei(ln R)`` (log).
-
-    Parameters
-    ----------
-    R : array_like
-        In [0, 1).
-    evolution : {"cot", "log"}
-
-    Returns
-    -------
-    numpy.ndarray
-        Dimensionless, same shape as ``R``.
-    """
-    from scipy.special import expi
-
-    R = np.asarray(R, dtype=np.float64)
-    if evolution == "cot":
-        return -(2.0 / math.pi) * np.log(np.cos(_HALF_PI * R))
-    if evolution == "log":
-        pos = R > 0.0
-        return np.where(pos, -expi(np.log(np.where(pos, R, 0.5))), 0.0)
-    raise ValueError(f"evolution must be one of {', '.join(EVOLUTION)}, got {evolution!r}")
-
-
-def closed_form_R_rigid(u, r):
-    """``R(u)`` of the cot law for ``αt → ∞``, constant fn, monotone u: spec §2's closed form.
-
-    ``cos(π R/2) = exp(−π r u/2)``, i.e. ``R = (2/π) arccos(exp(−π r u/2))``.
-
-    Parameters
-    ----------
-    u : array_like
-        Sliding displacement from the virgin state (mm), ≥ 0.
-    r : float
-        Microscopic-sliding parameter (1/mm).
-
-    Returns
-    -------
-    numpy.ndarray
-    """
-    u = np.asarray(u, dtype=np.float64)
-    return (2.0 / math.pi) * np.arccos(np.exp(-_HALF_PI * r * u))
 
 
 __all__ = ["SubloadingParams", "EVOLUTION", "SLIDING", "STIFFNESS", "update", "kernel",

@@ -1,0 +1,178 @@
+"""Parameters of the subloading-friction law and its pressure-dependence forms (model.md §2).
+
+:class:`SubloadingParams` validates the law's constants and builds the kernels' table of
+``T(fn)`` and ``αt(fn)`` (:mod:`meso_macro.friction.tables`); the return mapping that uses
+them is :mod:`meso_macro.friction.subloading`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import tables as _tab
+
+#: Evolution-law codes used by the kernels.
+EVOLUTION = {"cot": 0, "log": 1}
+#: Forms of the sliding stress T(fn) and their kernel codes.
+SLIDING = {"exp": 0, "table": 1}
+#: Forms of the tangential stiffness αt(fn) and their kernel codes.
+STIFFNESS = {"constant": 0, "table": 1}
+#: Columns of the kernel table: knots, T and its slopes, αt and its slopes.
+TAB_T, TAB_AT = 1, 3
+
+
+def _levels(name, v):
+    if v is None:
+        return None
+    a = np.asarray(v, dtype=np.float64).reshape(-1)
+    if a.size < 1 or not np.all(np.isfinite(a)):
+        raise ValueError(f"subloading table {name} must hold >= 1 finite values")
+    return tuple(float(x) for x in a)
+
+
+@dataclass(frozen=True)
+class SubloadingParams:
+    """Parameters of the subloading-friction law (spec §2) and its pressure-dependence forms.
+
+    Parameters
+    ----------
+    alpha_n : float
+        Normal elastic contact stiffness modulus αn (MPa/mm), > 0.
+    alpha_t : float
+        Tangential elastic contact stiffness modulus αt (MPa/mm), > 0, of the constant form
+        (with ``stiffness="table"`` the kernel uses the table; the fit records αt(fn_ref)).
+    tau : float
+        Shear strength τ (MPa), >= 0: the exp form's ``T = τ (1 − exp(−b fn))``.
+    b : float
+        Pressure-dependence parameter b (1/MPa), >= 0, of the exp form.
+    r : float
+        Microscopic-sliding parameter r (1/mm), > 0.
+    evolution : {"cot", "log"}
+        ``U(R) = r cot(π R/2)`` or ``U(R) = −r ln R``.
+    sliding : {"exp", "table"}
+        Form of ``T(fn)``; ``"table"`` needs ``fn_levels`` and ``T_levels``.
+    stiffness : {"constant", "table"}
+        Form of ``αt(fn)``; ``"table"`` needs ``fn_levels`` and ``alpha_t_levels``.
+    fn_levels : (L,) sequence of float, optional
+        Knots of the tables (MPa), > 0, strictly increasing (the NFT's levels).
+    T_levels, alpha_t_levels : (L,) sequence of float, optional
+        ``T`` (MPa, > 0) and ``αt`` (MPa/mm, > 0) at the knots.
+    """
+
+    alpha_n: float
+    alpha_t: float
+    tau: float
+    b: float
+    r: float
+    evolution: str = "cot"
+    sliding: str = "exp"
+    stiffness: str = "constant"
+    fn_levels: tuple | None = None
+    T_levels: tuple | None = None
+    alpha_t_levels: tuple | None = None
+    _tab: np.ndarray = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        for name in ("alpha_n", "alpha_t", "tau", "b", "r"):
+            v = float(getattr(self, name))
+            if not math.isfinite(v):
+                raise ValueError(f"subloading parameter {name}={v!r} is not finite")
+            object.__setattr__(self, name, v)
+        for name in ("alpha_n", "alpha_t", "r"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"subloading parameter {name} must be > 0, got "
+                                 f"{getattr(self, name)!r}")
+        for name in ("tau", "b"):
+            if getattr(self, name) < 0.0:
+                raise ValueError(f"subloading parameter {name} must be >= 0, got "
+                                 f"{getattr(self, name)!r}")
+        for name, allowed in (("evolution", EVOLUTION), ("sliding", SLIDING),
+                              ("stiffness", STIFFNESS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(allowed)}, got "
+                                 f"{getattr(self, name)!r}")
+        for name in ("fn_levels", "T_levels", "alpha_t_levels"):
+            object.__setattr__(self, name, _levels(name, getattr(self, name)))
+        object.__setattr__(self, "_tab", self._build_table())
+
+    def _build_table(self) -> np.ndarray:
+        need = [n for n, f in (("T_levels", self.sliding), ("alpha_t_levels", self.stiffness))
+                if f == "table"]
+        if not need:
+            return np.zeros((1, 5))
+        x = self.fn_levels
+        if x is None or not (x[0] > 0.0 and all(b > a for a, b in zip(x, x[1:]))):
+            raise ValueError("subloading tables need fn_levels > 0, strictly increasing")
+        cols = []
+        for name in ("T_levels", "alpha_t_levels"):
+            v = getattr(self, name)
+            if name not in need:
+                cols.append(np.ones(len(x)))
+                continue
+            if v is None or len(v) != len(x) or min(v) <= 0.0:
+                raise ValueError(f"subloading table {name} must hold {len(x)} values > 0 "
+                                 "(one per fn_levels)")
+            cols.append(np.asarray(v))
+        return _tab.build_table(x, *cols)
+
+    def array(self) -> np.ndarray:
+        """``[αn, αt, τ, b, r]`` as float64, the kernels' ``prm`` argument."""
+        return np.array([self.alpha_n, self.alpha_t, self.tau, self.b, self.r], np.float64)
+
+    def codes(self) -> np.ndarray:
+        """``[evolution, sliding, stiffness]`` codes (int64), the kernels' ``codes``."""
+        return np.array([EVOLUTION[self.evolution], SLIDING[self.sliding],
+                         STIFFNESS[self.stiffness]], np.int64)
+
+    def table(self) -> np.ndarray:
+        """The kernels' ``tab``: ``(L, 5)`` = knots, ``T`` and slopes, ``αt`` and slopes."""
+        return self._tab
+
+    def kernel_args(self) -> tuple:
+        """``(prm, codes, tab)``: the arguments after ``(p, du, state)`` of :func:`kernel`."""
+        return self.array(), self.codes(), self._tab
+
+    @property
+    def code(self) -> int:
+        """Integer code of the evolution law (0: cot, 1: log)."""
+        return EVOLUTION[self.evolution]
+
+    @property
+    def fn_range(self) -> tuple | None:
+        """``(fn_1, fn_L)`` of the tables (MPa), or None without tables."""
+        return None if self.fn_levels is None else (self.fn_levels[0], self.fn_levels[-1])
+
+    def strength(self, fn):
+        """Sliding-yield stress ``T(fn)`` (MPa), vectorised; 0 for ``fn ≤ 0``."""
+        fn = np.maximum(np.asarray(fn, dtype=np.float64), 0.0)
+        if self.sliding == "exp":
+            return -self.tau * np.expm1(-self.b * fn)
+        return np.where(fn > 0.0, _tab.evaluate(self._tab, TAB_T, fn)[0], 0.0)
+
+    def stiffness_at(self, fn):
+        """Tangential stiffness ``αt(fn)`` (MPa/mm), vectorised."""
+        fn = np.maximum(np.asarray(fn, dtype=np.float64), 0.0)
+        if self.stiffness == "constant":
+            return np.full(fn.shape, self.alpha_t)
+        return _tab.evaluate(self._tab, TAB_AT, fn)[0]
+
+    def as_dict(self) -> dict:
+        """The parameters as a plain dict (tables as lists; unused tables left out)."""
+        d = {k: getattr(self, k) for k in ("alpha_n", "alpha_t", "tau", "b", "r", "evolution",
+                                            "sliding", "stiffness")}
+        for k in ("fn_levels", "T_levels", "alpha_t_levels"):
+            if getattr(self, k) is not None:
+                d[k] = list(getattr(self, k))
+        return d
+
+
+
+def _as_params(params) -> SubloadingParams:
+    if isinstance(params, SubloadingParams):
+        return params
+    if isinstance(params, dict):
+        return SubloadingParams(**params)
+    raise TypeError("params must be a SubloadingParams or a dict of its fields")
