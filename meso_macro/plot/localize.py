@@ -122,6 +122,10 @@ def plot(paths, outdir) -> list[Path]:
                 written.append(_map_figure(plt, f, stem, outdir, name))
             if "field" in f:
                 written.append(_field_figure(plt, f, stem, outdir))
+            if "field/closure_spread" in f:
+                from .closure import closure_figure
+
+                written.append(closure_figure(plt, f, stem, outdir))
             written += plot_placements(plt, f, stem, outdir)
     return written
 
