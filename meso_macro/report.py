@@ -245,6 +245,55 @@ def _loc_section(study, lines):
     lines.append("")
 
 
+def _closure_section(study, lines, worst_n=5):
+    """The per-node loop closure of every loc artifact with a field: p50, p95, worst, and the
+    worst nodes with the NFT protocol their FE history over the closure window resembles
+    (:func:`meso_macro.localization.resemble.resemble`)."""
+    import json
+
+    import h5py
+    import numpy as np
+
+    from .localization.history import window_start
+    from .localization.resemble import resemble
+
+    rows = []
+    for n in study.names("loc"):
+        with study.open(n, "localize") as f:
+            if "field/closure" not in f:
+                continue
+            c = f["field/closure"][()]
+            cand, xy = f["field/candidates"][()], f["field/xy"][()]
+            spread = f["field/closure_spread"][()] if "field/closure_spread" in f else None
+            fem_path = json.loads(f.attrs["inputs"])[0]["path"]
+            rows.append((n, str(f.attrs.get("realization", 0)), c, cand, xy, spread,
+                         fem_path))
+    if not rows:
+        return
+    lines.append("| localization | realization | nodes | p50 | p95 | worst | sampling p95 |")
+    lines.append("|---|---|---|---|---|---|---|")
+    for n, real, c, _, _, spread, _ in rows:
+        ok = c[np.isfinite(c)]
+        sp = "" if spread is None else f"{np.nanpercentile(spread, 95):.2%}"
+        lines.append(f"| {n} | {real} | {ok.size} | {np.percentile(ok, 50):.2%} | "
+                     f"{np.percentile(ok, 95):.2%} | {ok.max():.2%} | {sp} |")
+    lines.append("")
+    for n, _, c, cand, xy, _, fem_path in rows:
+        with h5py.File(fem_path, "r") as fem:
+            fn, u = fem["contact/fn"][()], fem["contact/u"][()]
+            R = fem["contact/R"][()] if "contact/R" in fem else None
+            i_w = window_start(fem["plate_x"][()])
+        order = [int(i) for i in np.argsort(np.where(np.isfinite(c), -c, np.inf))[:worst_n]]
+        names = [resemble(fn[i_w:, cand[k]], u[i_w:, cand[k]],
+                          None if R is None else R[i_w:, cand[k]]) for k in order]
+        lines.append(f"Worst nodes of {n} (closure, position mm, mean FE R over the window, "
+                     "the protocol the history resembles): " + "; ".join(
+                         f"{c[k]:.2%} at ({xy[k, 0]:.2f}, {xy[k, 1]:.2f}), R "
+                         f"{np.nan if R is None else R[i_w:, cand[k]].mean():.2f}, {p}"
+                         for k, p in zip(order, names)) + ".")
+        lines.append("")
+
+
 def _times_section(study, lines):
     lines.append("| artifact | stage | wall time (s) |")
     lines.append("|---|---|---|")
@@ -292,6 +341,8 @@ def write_report(folder) -> Path:
     _loc_section(study, L)
     for n in study.names("loc"):
         add(n, n)
+    L += ["### Closure per contact node", ""]
+    _closure_section(study, L)
     L += ["## 5. Run times", ""]
     _times_section(study, L)
     out = folder / "report.md"
