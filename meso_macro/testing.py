@@ -151,7 +151,7 @@ def fd_tangent(law, p, du, state, scale_u, rel=1e-6):
     law : meso_macro.friction.laws.Law
     p : float
         Penetration (mm).
-    du : (2,) increment of u (mm).   state : (3,) ``[ft_x, ft_y, R]``.
+    du : (2,) increment of u (mm).   state : (n_state,) ``[ft_x, ft_y, R, …]``.
     scale_u : float
         Smallest step scale of the Δu columns (mm); the step is ``rel`` times
         ``max(|Δu_x|, |Δu_y|, scale_u)`` for Δu and ``rel |p|`` for p.
@@ -165,7 +165,7 @@ def fd_tangent(law, p, du, state, scale_u, rel=1e-6):
 
     x0 = np.array([du[0], du[1], p], float)
     scale = np.array([max(abs(du[0]), abs(du[1]), scale_u)] * 2 + [abs(p)])
-    st = np.asarray(state, float).reshape(1, 3)
+    st = np.asarray(state, float).reshape(1, -1)
 
     def f(x):
         fn, ft, _, _ = law.update(np.array([x[2]]), x[:2].reshape(1, 2), st, tangent=False)

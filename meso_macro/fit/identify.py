@@ -122,7 +122,7 @@ class FitResult:
         d = {"alpha_n": self.alpha_n, "alpha_t": self.alpha_t, "tau": self.tau,
              "b": self.b, "r": self.r, "evolution": self.evolution}
         return d | law_forms(self.sliding, self.stiffness, self.fn, self.T_levels,
-                             self.alpha_t_levels)
+                             self.alpha_t_levels) | self.info.get("memory_params", {})
 
     @property
     def rms_ref(self) -> float:

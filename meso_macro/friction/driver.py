@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from . import coulomb as _coul
+from . import iwan as _iw
 from . import state as _st
 from . import subloading as _sub
 from .laws import Law
@@ -37,9 +38,9 @@ class DriveResult(NamedTuple):
 
 
 @njit(cache=True)
-def _drive(kind, p, u, u0, state0, prm, codes, tab, substeps):
+def _drive(kind, p, u, u0, state0, prm, codes, tab, el, substeps):
     """The jitted loop over instants, points and sub-increments; ``kind`` is the registry
-    code (0 subloading: ``prm, codes, tab`` its kernel arguments; 1 Coulomb: ``prm``)."""
+    code (0 subloading: ``prm, codes, tab, el`` its kernel arguments; 1 Coulomb: ``prm``)."""
     M, n = p.shape
     fn = np.empty((M, n))
     ft = np.empty((M, n, 2))
@@ -51,6 +52,7 @@ def _drive(kind, p, u, u0, state0, prm, codes, tab, substeps):
         pp[i] = p[0, i]
     inv = 1.0 / substeps
     f = 0.0
+    Cd = np.zeros((3, 3))
     for k in range(M):
         for i in range(n):
             dux = (u[k, i, 0] - up[i, 0]) * inv
@@ -59,6 +61,13 @@ def _drive(kind, p, u, u0, state0, prm, codes, tab, substeps):
             p1 = p[k, i]
             for j in range(1, substeps + 1):
                 pj = p0 + (p1 - p0) * (j * inv) if j < substeps else p1
+                if kind == 0 and codes[3] == 1:
+                    T = Tp = at = atp = 0.0
+                    if pj > 0.0:
+                        T, Tp, at, atp = _sub._forms(prm[0] * pj, prm, codes, tab)
+                    f = _iw.point(pj, dux, duy, st[i], prm[0], T, Tp, at, atp, el, Cd,
+                                  False)
+                    continue
                 if kind == 0:
                     out = _sub._point(pj, dux, duy, st[i, 0], st[i, 1], st[i, 2], prm, codes,
                                       tab)
@@ -145,14 +154,15 @@ def drive(law: Law, u, p=None, fn=None, state0=None, u0=None, substeps: int = 1)
         p = _history(fn, M, n, "fn") / law.parameters.alpha_n
     else:
         p = _history(p, M, n, "p")
-    st = _st.initial_state(n) if state0 is None else _st.as_state(state0, n).copy()
+    ns = law.initial_state(1).shape[1]
+    st = law.initial_state(n) if state0 is None else _st.as_state(state0, n, ns).copy()
     if u0 is None:
         u0a = np.zeros((n, 2))
     else:
         u0a = np.ascontiguousarray(np.broadcast_to(np.asarray(u0, np.float64), (n, 2)))
     args = law.parameters.kernel_args()
-    if len(args) == 1:                       # Coulomb: no codes, no table
-        args = (args[0], np.zeros(1, np.int64), np.zeros((1, 5)))
+    if len(args) == 1:                       # Coulomb: no codes, no tables
+        args = (args[0], np.zeros(4, np.int64), np.zeros((1, 5)), np.zeros((1, 1)))
     fn_, ft_, R_, stf = _drive(law.type.code, p, u, u0a, st, *args, substeps)
     if single:
         return DriveResult(fn_[:, 0], ft_[:, 0, :], R_[:, 0], stf)

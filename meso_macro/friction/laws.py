@@ -116,8 +116,9 @@ class Law:
         return self.parameters.fn_range
 
     def initial_state(self, n: int) -> np.ndarray:
-        """Virgin state of ``n`` points, ``(n, 3)`` zeros."""
-        return _st.initial_state(n)
+        """Virgin state of ``n`` points, ``(n, n_state)`` zeros (3 columns, more for a law
+        with memory)."""
+        return _st.initial_state(n, getattr(self.parameters, "n_state", _st.N_STATE))
 
     def strength(self, fn):
         """Steady-sliding friction stress at normal stress ``fn``: ``T(fn)`` or ``μ fn``."""
@@ -212,7 +213,8 @@ def stick_slip(state, fn=None, tol: float = SLIP_TOL) -> np.ndarray:
     numpy.ndarray
         (n,) int8: 0 open, 1 stick, 2 slip.
     """
-    s = _st.as_state(state)
+    s = _st.as_state(state, None, max(np.shape(state)[-1], _st.N_STATE)
+                     if np.ndim(state) == 2 else _st.N_STATE)
     out = np.where(s[:, _st.R] >= 1.0 - tol, 2, 1).astype(np.int8)
     if fn is not None:
         fn = np.asarray(fn, dtype=np.float64).reshape(-1)

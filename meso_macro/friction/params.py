@@ -20,6 +20,9 @@ EVOLUTION = {"cot": 0, "log": 1}
 SLIDING = {"exp": 0, "table": 1}
 #: Forms of the tangential stiffness αt(fn) and their kernel codes.
 STIFFNESS = {"constant": 0, "table": 1}
+#: Memory of the law and its kernel codes: ``none`` (the paper's single surface) or ``iwan``
+#: (the skeleton carried by parallel slip elements, :mod:`meso_macro.friction.iwan`).
+MEMORY = {"none": 0, "iwan": 1}
 #: Columns of the kernel table: knots, T and its slopes, αt and its slopes.
 TAB_T, TAB_AT = 1, 3
 
@@ -60,6 +63,12 @@ class SubloadingParams:
         Knots of the tables (MPa), > 0, strictly increasing (the NFT's levels).
     T_levels, alpha_t_levels : (L,) sequence of float, optional
         ``T`` (MPa, > 0) and ``αt`` (MPa/mm, > 0) at the knots.
+    memory : {"none", "iwan"}
+        ``none``: the paper's single subloading surface; ``iwan``: its skeleton carried by
+        parallel slip elements (Masing memory, :mod:`meso_macro.friction.iwan`), which needs
+        ``fn_levels``, ``w_levels`` and ``f_levels``.
+    w_levels, f_levels : (L, M) nested sequences of float, optional
+        Stiffness and capacity fractions of the M elements at each knot (each row sums to 1).
     """
 
     alpha_n: float
@@ -73,7 +82,11 @@ class SubloadingParams:
     fn_levels: tuple | None = None
     T_levels: tuple | None = None
     alpha_t_levels: tuple | None = None
+    memory: str = "none"
+    w_levels: tuple | None = None
+    f_levels: tuple | None = None
     _tab: np.ndarray = field(default=None, init=False, repr=False, compare=False)
+    _el: np.ndarray = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         for name in ("alpha_n", "alpha_t", "tau", "b", "r"):
@@ -90,13 +103,37 @@ class SubloadingParams:
                 raise ValueError(f"subloading parameter {name} must be >= 0, got "
                                  f"{getattr(self, name)!r}")
         for name, allowed in (("evolution", EVOLUTION), ("sliding", SLIDING),
-                              ("stiffness", STIFFNESS)):
+                              ("stiffness", STIFFNESS), ("memory", MEMORY)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(allowed)}, got "
                                  f"{getattr(self, name)!r}")
         for name in ("fn_levels", "T_levels", "alpha_t_levels"):
             object.__setattr__(self, name, _levels(name, getattr(self, name)))
         object.__setattr__(self, "_tab", self._build_table())
+        object.__setattr__(self, "_el", self._build_elements())
+
+    def _build_elements(self) -> np.ndarray:
+        if self.memory == "none":
+            return np.zeros((1, 1))
+        from .iwan import element_table
+
+        x = self.fn_levels
+        w = np.asarray(self.w_levels if self.w_levels is not None else [], np.float64)
+        f = np.asarray(self.f_levels if self.f_levels is not None else [], np.float64)
+        if x is None or w.ndim != 2 or w.shape != f.shape or w.shape[0] != len(x) \
+                or w.shape[1] < 1 or not (np.all(w >= 0) and np.all(f >= 0)):
+            raise ValueError("memory iwan needs fn_levels and w_levels, f_levels of shape "
+                             "(L, M) >= 0, one row per fn_levels")
+        if not (np.allclose(w.sum(axis=1), 1.0) and np.allclose(f.sum(axis=1), 1.0)):
+            raise ValueError("memory iwan: every row of w_levels and f_levels must sum to 1")
+        object.__setattr__(self, "w_levels", tuple(map(tuple, w.tolist())))
+        object.__setattr__(self, "f_levels", tuple(map(tuple, f.tolist())))
+        return element_table(x, w, f)
+
+    @property
+    def n_state(self) -> int:
+        """State variables per point: 3, plus 2 per element with ``memory="iwan"``."""
+        return 3 if self.memory == "none" else 3 + 2 * len(self.w_levels[0])
 
     def _build_table(self) -> np.ndarray:
         need = [n for n, f in (("T_levels", self.sliding), ("alpha_t_levels", self.stiffness))
@@ -123,17 +160,18 @@ class SubloadingParams:
         return np.array([self.alpha_n, self.alpha_t, self.tau, self.b, self.r], np.float64)
 
     def codes(self) -> np.ndarray:
-        """``[evolution, sliding, stiffness]`` codes (int64), the kernels' ``codes``."""
+        """``[evolution, sliding, stiffness, memory]`` codes (int64), the kernels' ``codes``."""
         return np.array([EVOLUTION[self.evolution], SLIDING[self.sliding],
-                         STIFFNESS[self.stiffness]], np.int64)
+                         STIFFNESS[self.stiffness], MEMORY[self.memory]], np.int64)
 
     def table(self) -> np.ndarray:
         """The kernels' ``tab``: ``(L, 5)`` = knots, ``T`` and slopes, ``αt`` and slopes."""
         return self._tab
 
     def kernel_args(self) -> tuple:
-        """``(prm, codes, tab)``: the arguments after ``(p, du, state)`` of :func:`kernel`."""
-        return self.array(), self.codes(), self._tab
+        """``(prm, codes, tab, el)``: the arguments after ``(p, du, state)`` of the kernel
+        (``el`` the element table of ``memory="iwan"``, (1, 1) zeros otherwise)."""
+        return self.array(), self.codes(), self._tab, self._el
 
     @property
     def code(self) -> int:
@@ -166,6 +204,10 @@ class SubloadingParams:
         for k in ("fn_levels", "T_levels", "alpha_t_levels"):
             if getattr(self, k) is not None:
                 d[k] = list(getattr(self, k))
+        if self.memory != "none":
+            d["memory"] = self.memory
+            d["w_levels"] = [list(r) for r in self.w_levels]
+            d["f_levels"] = [list(r) for r in self.f_levels]
         return d
 
 

@@ -34,7 +34,7 @@ NAMES = ("ft_x", "ft_y", "R")
 UNITS = ("MPa", "MPa", "-")
 
 
-def initial_state(n: int) -> np.ndarray:
+def initial_state(n: int, n_state: int = N_STATE) -> np.ndarray:
     """The virgin state of ``n`` contact points: zeros of shape ``(n, N_STATE)``.
 
     Parameters
@@ -47,10 +47,10 @@ def initial_state(n: int) -> np.ndarray:
     numpy.ndarray
         ``(n, 3)`` float64 zeros (``ft = 0``, ``R = 0``).
     """
-    return np.zeros((int(n), N_STATE), dtype=np.float64)
+    return np.zeros((int(n), int(n_state)), dtype=np.float64)
 
 
-def as_state(state, n: int | None = None) -> np.ndarray:
+def as_state(state, n: int | None = None, n_state: int = N_STATE) -> np.ndarray:
     """Check and return ``state`` as a C-contiguous ``(n, N_STATE)`` float64 array.
 
     Parameters
@@ -59,6 +59,8 @@ def as_state(state, n: int | None = None) -> np.ndarray:
         ``(n, 3)`` state array (or ``(3,)`` for a single point).
     n : int, optional
         Expected number of points.
+    n_state : int
+        Columns (3; more for a law with memory: ``[ft_x, ft_y, R, …]``).
 
     Returns
     -------
@@ -71,10 +73,10 @@ def as_state(state, n: int | None = None) -> np.ndarray:
         Wrong shape.
     """
     s = np.ascontiguousarray(state, dtype=np.float64)
-    if s.ndim == 1 and s.shape[0] == N_STATE:
-        s = s.reshape(1, N_STATE)
-    if s.ndim != 2 or s.shape[1] != N_STATE:
-        raise ValueError(f"state must have shape (n, {N_STATE}), got {np.shape(state)}")
+    if s.ndim == 1 and s.shape[0] == n_state:
+        s = s.reshape(1, n_state)
+    if s.ndim != 2 or s.shape[1] != n_state:
+        raise ValueError(f"state must have shape (n, {n_state}), got {np.shape(state)}")
     if n is not None and s.shape[0] != n:
         raise ValueError(f"state has {s.shape[0]} points, expected {n}")
     return s

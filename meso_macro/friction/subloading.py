@@ -99,6 +99,7 @@ import numpy as np
 from numba import njit
 
 from . import state as _st
+from . import iwan as _iw
 from . import tables as _tab
 from .closed_forms import closed_form_R_rigid, closed_form_u, plastic_slip
 from .params import (EVOLUTION, SLIDING, STIFFNESS, TAB_AT, TAB_T,  # noqa: F401
@@ -269,14 +270,34 @@ def store_point(i, f, fx, fy, R, fn, ft, ns):
     ns[i, 2] = R
 
 
+@njit(cache=True)
+def _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent):
+    """``memory="iwan"``: every point through :func:`meso_macro.friction.iwan.point`."""
+    Cd = np.zeros((3, 3))
+    for i in range(p.shape[0]):
+        for c in range(state.shape[1]):
+            ns[i, c] = state[i, c]
+        T = Tp = at = atp = 0.0
+        if p[i] > 0.0:
+            T, Tp, at, atp = _forms(prm[0] * p[i], prm, codes, tab)
+        fn[i] = _iw.point(p[i], du[i, 0], du[i, 1], ns[i], prm[0], T, Tp, at, atp, el,
+                          C[i] if tangent else Cd, tangent)
+        ft[i, 0] = ns[i, 0]
+        ft[i, 1] = ns[i, 1]
+
+
 def _make_kernel(tangent: bool):
     """The vectorised return mapping, with (``tangent``) or without the tangent compiled in."""
 
     @njit(cache=True)
-    def update_kernel(p, du, state, prm, codes, tab):
+    def update_kernel(p, du, state, prm, codes, tab, el):
         """Jitted return mapping over ``n`` points (see :func:`kernel`)."""
         n = p.shape[0]
         fn, ft, C, ns = kernel_outputs(n, tangent)
+        if codes[3] == 1:
+            ns = np.empty((n, state.shape[1]))
+            _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent)
+            return fn, ft, C, ns
         for i in range(n):
             f, fx, fy, R, kind, nx, ny, q, T, Tp, at, atp, s = _point(
                 p[i], du[i, 0], du[i, 1], state[i, 0], state[i, 1], state[i, 2],
@@ -320,7 +341,7 @@ update_kernel = _KERNELS[True]
 
 
 # ----------------------------------------------------------------------------- Python API
-def _prepare(p, du, state):
+def _prepare(p, du, state, n_state=3):
     p = np.ascontiguousarray(p, dtype=np.float64)
     if p.ndim == 0:
         p = p.reshape(1)
@@ -332,7 +353,7 @@ def _prepare(p, du, state):
         du = du.reshape(1, 2)
     if du.shape != (n, 2):
         raise ValueError(f"du must have shape ({n}, 2), got {du.shape}")
-    state = _st.as_state(state, n)
+    state = _st.as_state(state, n, n_state)
     return p, du, state
 
 
@@ -366,7 +387,7 @@ def update(p, du, state, params, tangent=True):
     See the module docstring for the return mapping and the tangent derivation.
     """
     prm = _as_params(params)
-    p, du, state = _prepare(p, du, state)
+    p, du, state = _prepare(p, du, state, prm.n_state)
     fn, ft, C, ns = kernel(tangent)(p, du, state, *prm.kernel_args())
     return fn, ft, (C if tangent else None), ns
 

@@ -37,13 +37,14 @@ import numpy as np
 from ..artifacts import artifact_config, write
 from ..errors import ArtifactError
 from ..fit.identify import FitOptions, identify_nft, macro_curves
+from ..fit.memory import apply_memory
 
 #: Units of the /params attributes.
 PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MPa",
                "tau": "MPa", "fn_ref": "MPa", "evolution": "-", "substeps": "-",
                "steady_window": "-", "sliding": "-", "stiffness": "-", "form": "-",
                "fn_levels": "MPa", "T_levels": "MPa", "alpha_t_levels": "MPa/mm",
-               "alpha_t_scale": "-"}
+               "alpha_t_scale": "-", "memory": "-", "w_levels": "-", "f_levels": "-"}
 
 
 def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
@@ -85,6 +86,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         fn_ref=float(c["fn_ref"]), evolution=c["evolution"], substeps=int(c["substeps"]),
         steady_window=float(c["steady_window"]), sliding=c["sliding"],
         stiffness=c["stiffness"]))
+    apply_memory(res, c["memory"])
     _write_params(out, res, float(c["steady_window"]))
     rr = _write_curves(out, res)
     _write_forms(out, res.info["forms"])

@@ -17,7 +17,8 @@ from ..friction.laws import Law, make_law
 #: The scalar parameters every fit artifact's /params carries.
 FIT_KEYS = ("alpha_n", "alpha_t", "tau", "b", "r")
 #: The optional form keys and tables (absent in artifacts of the exp/constant form).
-FORM_KEYS = ("sliding", "stiffness", "fn_levels", "T_levels", "alpha_t_levels")
+FORM_KEYS = ("sliding", "stiffness", "fn_levels", "T_levels", "alpha_t_levels", "memory",
+             "w_levels", "f_levels")
 
 
 def _attr(v):

@@ -1,0 +1,58 @@
+"""The law's memory form (``fit.memory``): the fitted skeleton carried by slip elements.
+
+``none`` keeps the paper's single subloading surface.  ``iwan``
+(:mod:`meso_macro.friction.iwan`, model.md §7) takes the fitted law's monotone curve at each
+level, ``T(fn_l) R(u)`` with ``αt(fn_l)`` and ``r``, as the skeleton and discretises it into
+``M`` parallel elastic–perfectly-plastic elements (fractions ``w_l, f_l``), which gives the
+law the Masing memory and the turning of the mesoscale's asperities.  The curves and
+residuals of the fit are recomputed with the element law.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..friction.iwan import N_ELEMENTS, fractions
+from ..friction.laws import make_law
+from .identify import macro_curves
+
+#: The memory forms ``fit.memory`` accepts.
+MEMORIES = ("iwan", "none")
+
+
+def memory_params(params: dict, fn, m: int = N_ELEMENTS) -> dict:
+    """The ``make_law`` keywords adding the element form to the fitted ``params``.
+
+    Parameters
+    ----------
+    params : dict
+        The fitted law (no memory).
+    fn : (L,) levels, MPa.
+    m : int
+        Elements.
+
+    Returns
+    -------
+    dict
+        ``memory="iwan"``, ``fn_levels`` (L), ``w_levels``, ``f_levels`` (L, m) as lists.
+    """
+    law = make_law("subloading", **params)
+    fn = np.asarray(fn, dtype=np.float64)
+    T, at = law.parameters.strength(fn), law.parameters.stiffness_at(fn)
+    wf = [fractions(float(t), float(a), float(params["r"]), params.get("evolution", "cot"), m)
+          for t, a in zip(T, at)]
+    return {"memory": "iwan", "fn_levels": [float(x) for x in fn],
+            "w_levels": [w.tolist() for w, _ in wf], "f_levels": [f.tolist() for _, f in wf]}
+
+
+def apply_memory(res, memory: str, m: int = N_ELEMENTS):
+    """Give the :class:`~meso_macro.fit.identify.FitResult` ``res`` the memory ``memory``
+    (in place) and recompute its macro curves and residuals; returns ``res``."""
+    if memory == "none":
+        return res
+    res.info["memory_params"] = memory_params(res.params, res.fn, m)
+    res.ft_macro, R = macro_curves(res.params, res.fn, res.u, res.substeps)
+    res.ft_macro_ref = macro_curves(res.params, [res.fn_ref], res.u, res.substeps)[0][0]
+    res.rms = np.sqrt(np.mean((res.ft_macro - res.ft_meso) ** 2, axis=1))
+    res.info["R_end"] = R[:, -1].tolist()
+    return res

@@ -1,0 +1,159 @@
+r"""Masing memory for the subloading law: its skeleton as parallel slip elements (model.md §7).
+
+The mesoscale is an Iwan system: asperities ``i`` with springs ``k_i`` and sliders
+``c_i = τ A_i`` in parallel, each with its own 2-D radial return.  Such a system unloads along
+Masing's doubled virgin curve with memory of its reversal points and turns its force with the
+distribution of rates ``k_i/c_i``; the subloading law (one surface, one ``R``) does neither.
+``memory: iwan`` keeps the subloading law's monotone curve as the *skeleton* and carries it
+by ``M`` parallel elastic–perfectly-plastic elements, so that every history follows the
+Iwan/Masing rules of the mesoscale:
+
+    ft = Σ_j q_j,    q_j* = q_j + w_j(fn) αt(fn) Δu,    |q_j| ≤ f_j(fn) T(fn)  (radial return)
+
+with ``Σ_j w_j = Σ_j f_j = 1`` (initial stiffness ``αt``, full sliding ``T``).  The fractions
+come from the skeleton ``F(u) = T R(u)`` (the closed form ``u(R)`` of
+:mod:`meso_macro.friction.closed_forms`) at each level: nodes ``(y_j, F_j)`` at
+``R_j`` (:data:`R_NODES`), the piecewise-linear interpolant through them has slopes
+``s_j`` on ``(y_{j−1}, y_j)``, ``s_{M+1} = 0``, and element ``j`` yields at ``y_j`` with
+stiffness ``k_j = s_j − s_{j+1}``: ``w_j = k_j/αt``... normalised by ``Σ k_j`` so that
+``Σ w_j = 1``, and ``f_j = k_j y_j / T``.  Between levels ``w_j, f_j`` are linear in ``fn``
+(constant beyond the ends), which keeps both sums 1.
+
+State: ``[ft_x, ft_y, R, q_1x, q_1y, …, q_Mx, q_My]`` (3 + 2M), ``R = |ft|/T``.
+
+Tangent (``C = ∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p)``), summed over the elements with
+``k_j = w_j αt``, ``c_j = f_j T``, ``k_j' = w_j' αt + w_j αt'``, ``c_j' = f_j' T + f_j T'``:
+stick ``∂q/∂Δu = k_j I``, ``∂q/∂fn = k_j' Δu``; slide (``s = |q*| > c_j``, ``n = q*/s``)
+``∂q/∂Δu = (c_j/s) k_j (I − n nᵀ)``, ``∂q/∂fn = c_j' n + (c_j/s)(I − n nᵀ) k_j' Δu``;
+``∂/∂p = αn ∂/∂fn``; ``∂fn/∂p = αn``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .closed_forms import plastic_slip
+
+#: Elements of the default discretisation.
+N_ELEMENTS = 16
+#: Skeleton values ``R_j`` at the element yields: denser toward both ends (j = 1..M−1),
+#: the last element closing full sliding at ``R = R_LAST``.
+R_LAST = 0.999
+
+
+def r_nodes(m: int) -> np.ndarray:
+    """``R_j``, j = 1..m: ``(1 − cos(π j/m))/2`` for ``j < m`` (Chebyshev-like), then
+    ``R_LAST``."""
+    j = np.arange(1, m)
+    return np.r_[0.5 * (1.0 - np.cos(np.pi * j / m)), R_LAST]
+
+
+def fractions(T: float, alpha_t: float, r: float, evolution: str = "cot",
+              m: int = N_ELEMENTS) -> tuple[np.ndarray, np.ndarray]:
+    """``(w, f)`` (m,) of the subloading skeleton at one level (module Notes).
+
+    Parameters
+    ----------
+    T, alpha_t, r : float
+        ``T(fn)`` (MPa), ``αt(fn)`` (MPa/mm), ``r`` (1/mm) at the level.
+    evolution : {"cot", "log"}
+    m : int
+
+    Returns
+    -------
+    w, f : ndarray, shape (m,)
+        Stiffness and capacity fractions, each summing to 1; ``f_j`` increasing with the
+        yield displacement ``y_j``.
+    """
+    R = r_nodes(int(m))
+    y = T * R / alpha_t + plastic_slip(R, evolution) / r
+    F = T * np.r_[R[:-1], 1.0]
+    s = np.diff(np.r_[0.0, F]) / np.diff(np.r_[0.0, y])
+    k = s - np.r_[s[1:], 0.0]
+    k = np.maximum(k, 0.0)
+    return k / k.sum(), k * y / np.sum(k * y)
+
+
+def element_table(fn_levels, w, f) -> np.ndarray:
+    """The kernels' ``el`` (L, 1 + 2M): knots, then ``w`` (L, M), then ``f`` (L, M)."""
+    fn = np.asarray(fn_levels, np.float64).reshape(-1, 1)
+    return np.ascontiguousarray(np.hstack([fn, np.asarray(w, np.float64),
+                                           np.asarray(f, np.float64)]))
+
+
+@njit(cache=True, inline="always")
+def _lerp(el, col, fn):
+    """``(value, slope)`` of column ``col`` of ``el`` at ``fn``, linear between knots, constant
+    beyond the ends."""
+    L = el.shape[0]
+    if L == 1 or fn <= el[0, 0]:
+        return el[0, col], 0.0
+    if fn >= el[L - 1, 0]:
+        return el[L - 1, col], 0.0
+    i = 0
+    while el[i + 1, 0] < fn:
+        i += 1
+    h = el[i + 1, 0] - el[i, 0]
+    d = (el[i + 1, col] - el[i, col]) / h
+    return el[i, col] + d * (fn - el[i, 0]), d
+
+
+@njit(cache=True)
+def point(p, dux, duy, st, an, T, Tp, at, atp, el, Ci, tangent):
+    """One point of the element law; ``st`` (3 + 2M,) read and overwritten with the new state.
+
+    ``Ci`` (3, 3) receives the tangent when ``tangent`` (zeros on entry).  Returns ``fn``.
+    ``p <= 0`` (open) or ``T = 0``/``αt = 0`` (no strength): every force released.
+    """
+    m = (el.shape[1] - 1) // 2
+    if not (p > 0.0) or not (T > 0.0 and at > 0.0):
+        for c in range(st.shape[0]):
+            st[c] = 0.0
+        if p > 0.0 and tangent:
+            Ci[2, 2] = an
+        return an * p if p > 0.0 else 0.0
+    fx = 0.0
+    fy = 0.0
+    for j in range(m):
+        w, wp = _lerp(el, 1 + j, an * p)
+        f, fp = _lerp(el, 1 + m + j, an * p)
+        k = w * at
+        kp = wp * at + w * atp
+        c = f * T
+        cp = fp * T + f * Tp
+        qx = st[3 + 2 * j] + k * dux
+        qy = st[4 + 2 * j] + k * duy
+        s = math.hypot(qx, qy)
+        if s <= c:
+            if tangent:
+                Ci[0, 0] += k
+                Ci[1, 1] += k
+                Ci[0, 2] += an * kp * dux
+                Ci[1, 2] += an * kp * duy
+        else:
+            nx = qx / s
+            ny = qy / s
+            g = c / s
+            if tangent:
+                Ci[0, 0] += g * k * (1.0 - nx * nx)
+                Ci[1, 1] += g * k * (1.0 - ny * ny)
+                Ci[0, 1] -= g * k * nx * ny
+                Ci[1, 0] -= g * k * nx * ny
+                nv = nx * kp * dux + ny * kp * duy
+                Ci[0, 2] += an * (cp * nx + g * (kp * dux - nv * nx))
+                Ci[1, 2] += an * (cp * ny + g * (kp * duy - nv * ny))
+            qx *= g
+            qy *= g
+        st[3 + 2 * j] = qx
+        st[4 + 2 * j] = qy
+        fx += qx
+        fy += qy
+    st[0] = fx
+    st[1] = fy
+    st[2] = min(math.hypot(fx, fy) / T, 1.0)
+    if tangent:
+        Ci[2, 2] = an
+    return an * p
