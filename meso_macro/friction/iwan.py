@@ -15,8 +15,8 @@ come from the skeleton ``F(u) = T R(u)`` (the closed form ``u(R)`` of
 :mod:`meso_macro.friction.closed_forms`) at each level: nodes ``(y_j, F_j)`` at
 ``R_j`` (:data:`R_NODES`), the piecewise-linear interpolant through them has slopes
 ``s_j`` on ``(y_{j−1}, y_j)``, ``s_{M+1} = 0``, and element ``j`` yields at ``y_j`` with
-stiffness ``k_j = s_j − s_{j+1}``: ``w_j = k_j/αt``... normalised by ``Σ k_j`` so that
-``Σ w_j = 1``, and ``f_j = k_j y_j / T``.  Between levels ``w_j, f_j`` are linear in ``fn``
+stiffness ``k_j = s_j − s_{j+1}``: ``w_j = k_j / Σ k`` (so the initial stiffness is ``αt``;
+the yields scale by ``s_1/αt``, the first secant over ``αt``) and ``f_j = k_j y_j / T``.  Between levels ``w_j, f_j`` are linear in ``fn``
 (constant beyond the ends), which keeps both sums 1.
 
 State: ``[ft_x, ft_y, R, q_1x, q_1y, …, q_Mx, q_My]`` (3 + 2M), ``R = |ft|/T``.
@@ -36,6 +36,7 @@ import numpy as np
 from numba import njit
 
 from .closed_forms import plastic_slip
+from .params import element_table  # noqa: F401  (the table layout lives with the parameters)
 
 #: Elements of the default discretisation.
 N_ELEMENTS = 16
@@ -75,13 +76,6 @@ def fractions(T: float, alpha_t: float, r: float, evolution: str = "cot",
     k = s - np.r_[s[1:], 0.0]
     k = np.maximum(k, 0.0)
     return k / k.sum(), k * y / np.sum(k * y)
-
-
-def element_table(fn_levels, w, f) -> np.ndarray:
-    """The kernels' ``el`` (L, 1 + 2M): knots, then ``w`` (L, M), then ``f`` (L, M)."""
-    fn = np.asarray(fn_levels, np.float64).reshape(-1, 1)
-    return np.ascontiguousarray(np.hstack([fn, np.asarray(w, np.float64),
-                                           np.asarray(f, np.float64)]))
 
 
 @njit(cache=True, inline="always")

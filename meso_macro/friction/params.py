@@ -115,8 +115,6 @@ class SubloadingParams:
     def _build_elements(self) -> np.ndarray:
         if self.memory == "none":
             return np.zeros((1, 1))
-        from .iwan import element_table
-
         x = self.fn_levels
         w = np.asarray(self.w_levels if self.w_levels is not None else [], np.float64)
         f = np.asarray(self.f_levels if self.f_levels is not None else [], np.float64)
@@ -210,6 +208,14 @@ class SubloadingParams:
             d["f_levels"] = [list(r) for r in self.f_levels]
         return d
 
+
+
+def element_table(fn_levels, w, f) -> np.ndarray:
+    """The kernels' ``el`` (L, 1 + 2M) of ``memory="iwan"``: knots, then ``w`` (L, M), then
+    ``f`` (L, M) (:mod:`meso_macro.friction.iwan`)."""
+    fn = np.asarray(fn_levels, np.float64).reshape(-1, 1)
+    return np.ascontiguousarray(np.hstack([fn, np.asarray(w, np.float64),
+                                           np.asarray(f, np.float64)]))
 
 
 def _as_params(params) -> SubloadingParams:
