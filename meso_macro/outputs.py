@@ -27,8 +27,8 @@ height map, ``P`` asperities a patch or the zone places, ``Q`` map times (A, B, 
 each fitted form of :data:`FORMS` (``<sliding>-<stiffness>``; a form the data refuse holds no
 datasets, only its attribute ``refused``).
 
-A row's ``when`` is one condition on the resolved config, or several joined by `` | `` (any of
-them; `` & `` binds tighter: all of them): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or ``"key!=value"`` (the
+A row's ``when`` is one condition on the resolved config, or several joined by `` | `` (any;
+`` & `` binds tighter: all): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or ``"key!=value"`` (the
 value compared as text, e.g. ``"localize.mode=zone"``, ``"surface.source!=gaussian"``).
 Localize takes its surface from the nft artifact's config when ``--nft`` is given (the loop
 checks it equals this config's).
@@ -39,6 +39,8 @@ from __future__ import annotations
 import functools
 import re
 from dataclasses import dataclass
+
+from . import _history_rows as history_rows
 
 
 @dataclass(frozen=True)
@@ -90,14 +92,8 @@ class Attribute:
 #: keeps them equal), as named in ``fit.h5`` ``forms/``.
 FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 
-#: The NFT's history protocols (:data:`meso_macro.meso.protocols.PROTOCOLS`, a test keeps
-#: them equal), as named in ``nft.h5``/``fit.h5`` ``protocols/`` (model.md §7).
-PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90")
-_PROT = "nft.protocols"
-
+PROTOCOLS = history_rows.PROTOCOLS  #: the history protocols, nft.h5/fit.h5 protocols/{name}
 _HEIGHT_MAP = "surface.source!=gaussian"
-_ALL = "localize.realization=all"
-_ALL_FIELD = "localize.all_nodes & localize.realization=all"
 
 
 # The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
@@ -136,18 +132,7 @@ NFT = (
        "(attributes dx, dy)", when=_HEIGHT_MAP),
     _o("surface/filled", "-", "(ny, nx)",
        "1: missing point or spike, interpolated (no summit touches it)", when=_HEIGHT_MAP),
-    *(r for n in PROTOCOLS for r in (
-        _o(f"protocols/{n}/fn", "MPa", "(L, T)", f"{n}: normal-stress history at each level",
-           when=_PROT, optional_for=["fit"]),
-        _o(f"protocols/{n}/u", "mm", "(T, 2)", f"{n}: displacement history of the flat",
-           when=_PROT, optional_for=["fit"]),
-        _o(f"protocols/{n}/ft", "MPa", "(L, K, T, 2)", f"{n}: friction stress of every "
-           "realization (incremental kernel)", when=_PROT),
-        _o(f"protocols/{n}/ft_mean", "MPa", "(L, T, 2)", f"{n}: realization mean of ft",
-           when=_PROT, optional_for=["fit"]),
-        _o(f"protocols/{n}/sr_mean", "-", "(L, T)", f"{n}: realization mean of Sr",
-           when=_PROT))),
-)
+    *(_o(*r) for r in history_rows.NFT),)
 
 #: Measures of a fit written both for the selected form (top level) and per form (forms/).
 _FIT_MEASURES = {
@@ -195,13 +180,7 @@ FIT = (
     *(_fit_row(n, "forms/{form}/") for n in ("rms", "rms_rel", "steady_err", "slope_ratio")),
     _o("forms/{form}/alpha_t_levels", "MPa/mm", "(L,)",
        "tangential stiffness alpha_t(fn) of this form at the levels"),
-    *(r for n in PROTOCOLS for r in (
-        _o(f"protocols/{n}/rms_rel", "-", "(L,)", f"{n}: RMS over the history of |ft_macro - "
-           "ft_meso| / ft_ss_meso per level", when=_PROT),
-        _o(f"protocols/{n}/ft_meso", "MPa", "(L, T, 2)", f"{n}: realization mean of the NFT",
-           when=_PROT),
-        _o(f"protocols/{n}/ft_macro", "MPa", "(L, T, 2)", f"{n}: the fitted law along the "
-           "same history", when=_PROT))),
+    *(_o(*r) for r in history_rows.FIT),
 )
 
 FEM = (
@@ -294,33 +273,17 @@ LOCALIZE = (
     _o("field/xy", "mm", "(c', 2)", "their undeformed positions", when="localize.all_nodes"),
     _o("field/sr", "-", "(T, c')", "real contact ratio at every touching node",
        when="localize.all_nodes"),
-    _o("field/ft_meso", "MPa", "(T, c', 2)", "mesoscale friction stress at every touching node "
-       "(localize.realization: all: the realization mean)",
+    _o("field/ft_meso", "MPa", "(T, c', 2)", "mesoscale friction stress at every touching node",
        when="localize.all_nodes"),
     _o("field/closure_history", "-", "(c',)", "loop-closure error over the history per node",
        when="localize.all_nodes"),
     _o("field/closure", "-", "(c',)", "mean |ft_meso - ft_macro| / mean |ft_macro| over the "
-       "closure window of steady sliding (localize.realization: all: of the realization mean, "
-       "the law's part of the closure); NaN for nodes not in contact over all of it",
+       "closure window of steady sliding (realization: all: the mean's, the law's part); NaN "
+       "for nodes not in contact over all of it",
        when="localize.all_nodes"),
     _o("field/map_steps", "-", "(3,)", "step indices of the characteristic times",
        when="localize.all_nodes"),
-    _o("points/{point}/ft_meso_std", "MPa", "(T, 2)", "realization std of ft_meso (ft_meso "
-       "is their mean)", when=_ALL),
-    _o("points/{point}/sr_std", "-", "(T,)", "realization std of sr (sr is their mean)",
-       when=_ALL),
-    _o("points/{point}/closure_realizations", "-", "(K,)", "closure of every realization "
-       "(the attribute closure is the mean's)", when=_ALL),
-    _o("field/ft_meso_std", "MPa", "(T, c', 2)", "realization std of ft_meso (field/ft_meso "
-       "is their mean)", when=_ALL_FIELD),
-    _o("field/sr_std", "-", "(T, c')", "realization std of sr", when=_ALL_FIELD),
-    _o("field/closure_spread", "-", "(c',)", "the closure's sampling part: std over the "
-       "realizations of their signed closure (field/closure, the mean's, is the law's part)",
-       when=_ALL_FIELD),
-    _o("field/closure_signed", "-", "(c',)", "signed closure of the mean (mean |ft_meso| - "
-       "mean |ft_macro|) / mean |ft_macro| over the window", when=_ALL_FIELD),
-    _o("field/closure_realizations", "-", "(K, c')", "closure of every realization over the "
-       "window", when=_ALL_FIELD),
+    *(_o(*r) for r in history_rows.LOCALIZE),
     *_placement("patch/{point}/", _PATCH),
     _o("patch/{point}/time", "s", "(T,)", "the step times", when=_PATCH),
     _o("patch/{point}/sr", "-", "(T,)", "real contact ratio of the patch sum A_i / L^2",
@@ -382,7 +345,7 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
                            "loop-closure error in steady sliding (meso vs macro; "
                            "localize.realization: all: of the realization mean)"),
                  Attribute("points/{point}", "closure_spread", "-", "std over the "
-                           "realizations of their signed closure", when=_ALL),
+                           "realizations of their signed closure", when=history_rows.ALL),
                  Attribute("points/{point}", "node", "-", "the FE node of the point"),
                  Attribute("points/{point}", "xy", "mm", "the requested position"),
                  Attribute("patch/{point}", "n_asperities", "-", "P of the patch",
@@ -460,8 +423,6 @@ def enabled(cfg: dict, when: str) -> bool:
     Any of the ``|``-joined conditions holds: ``key`` -- the value is true and, if a number,
     > 0; ``key=v`` / ``key!=v`` -- ``str(value) == v`` / ``!=``.  ``""`` always holds.
     """
-    if not when:
-        return True
     return any(all(_holds(cfg, *c) for c in conditions(part)) for part in when.split("|"))
 
 
