@@ -31,6 +31,16 @@ SCENE = {"fem": {"press": 0.25, "slide": 0.4, "dt": 0.05, "dt_max": 0.1, "n_pres
 LAWS = {"coulomb": dict(mu=0.5, alpha_n=300.0, alpha_t=300.0),
         "subloading": dict(alpha_n=60.0, alpha_t=40.0, tau=0.4, b=6.0, r=400.0)}
 
+
+def _iwan_law():
+    """The subloading law with memory: iwan (16 elements; fractions at two levels)."""
+    from meso_macro.friction.iwan import fractions
+
+    base = make_law("subloading", **LAWS["subloading"])
+    wf = [fractions(float(base.strength(f)), 40.0, 400.0) for f in (0.05, 0.3)]
+    return make_law("subloading", **LAWS["subloading"], memory="iwan", fn_levels=[0.05, 0.3],
+                    w_levels=[w for w, _ in wf], f_levels=[f for _, f in wf])
+
 #: History fields that depend on the machine's timing, not on the mechanics.
 TIMING = ("wall",)
 
@@ -68,14 +78,14 @@ def _every_step(path):
 
 
 @pytest.mark.parametrize("kind, krylov", [("coulomb", False), ("subloading", False),
-                                          ("subloading", True)])
+                                          ("subloading", True), ("iwan", False)])
 def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_history(
         tmp_path, scene, kind, krylov, monkeypatch):
     """Stepping is deterministic and the checkpoint holds the committed state (x, law state,
     u, the kept GMRES preconditioner: its tangent blocks and the groups of candidates whose
     rows were updated), the one before it (extrapolation predictor), the next step size and
     every recorded step: the resumed history equals the uninterrupted one exactly, field by
-    field (krylov: GMRES forced on this small scene, row updates from a 1 % change on, the
+    field (iwan: the law's element forces are state too; krylov: GMRES forced on this small scene, row updates from a 1 % change on, the
     LU kept up to 40 iterations)."""
     from meso_macro.fem import condensed
 
@@ -84,7 +94,7 @@ def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_hi
         monkeypatch.setattr(condensed, "ROWS_THRESHOLD", 0.01)
         monkeypatch.setattr(condensed, "KRYLOV_REFRESH", 40)
     cfg, model, schedule = scene
-    law = make_law(kind, **LAWS[kind])
+    law = _iwan_law() if kind == "iwan" else make_law(kind, **LAWS[kind])
     ref = run_analysis(model, law, schedule).arrays()
     path = tmp_path / "run.ckpt.h5"
     t_stop = schedule.t_press + 0.45 * (schedule.t_end - schedule.t_press)
