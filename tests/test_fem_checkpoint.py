@@ -85,8 +85,8 @@ def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_hi
     u, the kept GMRES preconditioner: its tangent blocks and the groups of candidates whose
     rows were updated), the one before it (extrapolation predictor), the next step size and
     every recorded step: the resumed history equals the uninterrupted one exactly, field by
-    field (iwan: the law's element forces are state too; krylov: GMRES forced on this small scene, row updates from a 1 % change on, the
-    LU kept up to 40 iterations)."""
+    field (iwan: the law's element forces are state too; krylov: GMRES forced on this small
+    scene, row updates from a 1 % change on, the LU kept up to 40 iterations)."""
     from meso_macro.fem import condensed
 
     if krylov:
