@@ -169,3 +169,24 @@ def test_localize_realization_all_reports_the_mean_its_std_and_the_closure_split
                                rtol=1e-10)
     for o in outs:
         o.close()
+
+
+def test_a_node_history_is_named_by_the_protocol_it_resembles():
+    """Over the window: an increment against the mean direction is an unload-reload, R < 0.95
+    partial sliding (also unload_reload), fn changing by > 5 % an fn step (up or down by the
+    sign of end − start), a turn of the increments by > 30° a turn, else monotone."""
+    from meso_macro.localization.resemble import resemble
+
+    t = np.linspace(0.0, 1.0, 21)
+    x = np.c_[t, 0 * t]
+    fn = np.full(21, 0.1)
+    assert resemble(fn, x) == "monotone"
+    assert resemble(fn, x, R=np.full(21, 0.6)) == "unload_reload"
+    back = x.copy()
+    back[10:, 0] = 2 * t[10] - t[10:]
+    assert resemble(fn, back) == "unload_reload"
+    assert resemble(np.linspace(0.1, 0.12, 21), x) == "fn_step_up"
+    assert resemble(np.linspace(0.12, 0.1, 21), x) == "fn_step_down"
+    turn = x.copy()
+    turn[10:] = np.c_[np.full(11, t[10]), t[10:] - t[10]]
+    assert resemble(fn, turn) == "turn_90"

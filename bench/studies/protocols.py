@@ -1,7 +1,8 @@
 """Study: the fitted law under the NFT's history protocols (model.md §7), per scene and level.
 
-For each scene config: ``mmc nft`` (with ``nft.protocols``) and ``mmc fit`` in a temporary
-folder, then fit.h5 ``protocols/{name}/rms_rel`` (L,): the RMS over the history of
+For each scene config: ``mmc nft`` (with ``nft.protocols``) and ``mmc fit`` with each
+``fit.memory`` of :data:`MEMORIES` in a temporary folder, then fit.h5
+``protocols/{name}/rms_rel`` (L,): the RMS over the history of
 ``|ft_macro − ft_meso|`` as a fraction of the level's steady stress.  ``quick`` runs 3
 realizations on a 40 x 40 lattice (a smoke run; the committed JSON is the full run).
 
@@ -21,29 +22,40 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ("paper-rz20", "wide", "scene-smooth-soft", "scene-strong", "scene-wide-fn")
 TARGET = 0.02
+#: fit.memory values compared: the default and the paper's single surface.
+MEMORIES = ("iwan", "none")
 
 
-def _scene(name: str, tmp: Path, quick: bool) -> dict:
+def _fit(cfg, tmp, name, sets, memory):
     import h5py
 
     from meso_macro.cli import run_stage
     from meso_macro.meso.protocols import PROTOCOLS
 
+    out = tmp / f"fit-{name}-{memory}.h5"
+    run_stage("fit", cfg, out, sets + [f"fit.memory={memory}"], quiet=True,
+              upstream={"nft": tmp / f"nft-{name}.h5"})
+    with h5py.File(out) as f:
+        return {"curve_rms_rel": [float(x) for x in f["rms_rel"][()]],
+                "steady_err": [float(x) for x in f["steady_err"][()]],
+                "protocols": {p: [float(x) for x in f[f"protocols/{p}/rms_rel"][()]]
+                              for p in PROTOCOLS}}, [float(x) for x in f["fn"][()]]
+
+
+def _scene(name: str, tmp: Path, quick: bool) -> dict:
+    from meso_macro.cli import run_stage
+
     cfg = ROOT / "configs" / f"{name}.yaml"
     sets = ["nft.protocols=true"] + (["nft.realizations=3", "surface.n=40"] if quick else [])
     run_stage("nft", cfg, tmp / f"nft-{name}.h5", sets, quiet=True)
-    run_stage("fit", cfg, tmp / f"fit-{name}.h5", sets, quiet=True,
-              upstream={"nft": tmp / f"nft-{name}.h5"})
-    with h5py.File(tmp / f"fit-{name}.h5") as f:
-        out = {"fn": [float(x) for x in f["fn"][()]],
-               "curve_rms_rel": [float(x) for x in f["rms_rel"][()]],
-               "protocols": {p: [float(x) for x in f[f"protocols/{p}/rms_rel"][()]]
-                             for p in PROTOCOLS}}
-    return out
+    out = {}
+    for memory in MEMORIES:
+        out[memory], fn = _fit(cfg, tmp, name, sets, memory)
+    return {"fn": fn, **out}
 
 
 def run(quick: bool = False) -> dict:
-    """Protocol errors of the default law on every scene of :data:`SCENES`."""
+    """Protocol errors of the law on every scene of :data:`SCENES`, per ``fit.memory``."""
     with tempfile.TemporaryDirectory(prefix="mmc-protocols-") as d:
         scenes = {s: _scene(s, Path(d), quick) for s in SCENES}
     return {"quick": bool(quick), "target": TARGET, "scenes": scenes,
@@ -53,26 +65,31 @@ def run(quick: bool = False) -> dict:
 
 
 def render(data: dict) -> str:
-    """``## History protocols``: worst level per scene and protocol, and the levels over."""
+    """``## History protocols``: the worst level per scene, protocol and ``fit.memory``."""
     from meso_macro.meso.protocols import PROTOCOLS
 
     t = data["target"]
     L = ["## History protocols", "",
-         f"The default law (fitted on monotone sliding) along the NFT's history protocols "
-         f"(model.md §7): the worst level's RMS of |ft_macro − ft_meso| over the steady "
-         f"stress, per scene; target ≤ {t:.0%} at every level. `{data['command']}`"
-         + (" (quick run)" if data["quick"] else "") + ".", "",
+         "The fitted law along the NFT's history protocols (model.md §7): the worst level's "
+         "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: iwan` "
+         f"(the default) / `none` (the paper's single surface); target ≤ {t:.0%} at every "
+         f"level. `{data['command']}`" + (" (quick run)" if data["quick"] else "") + ".", "",
          "| scene | monotone curve | " + " | ".join(PROTOCOLS) + " |",
          "|---|---|" + "---|" * len(PROTOCOLS)]
+    over = {m: 0 for m in MEMORIES}
     for s, r in data["scenes"].items():
-        cells = [f"{max(r['curve_rms_rel']):.2%}"]
+        cells = [" / ".join(f"{max(r[m]['curve_rms_rel']):.2%}" for m in MEMORIES)]
         for p in PROTOCOLS:
-            v = r["protocols"][p]
-            cells.append(f"{max(v):.2%}" + ("" if max(v) <= t else " ✗"))
+            parts = []
+            for m in MEMORIES:
+                v = max(r[m]["protocols"][p])
+                over[m] += v > t
+                parts.append(f"{v:.2%}" + ("" if v <= t else " ✗"))
+            cells.append(" / ".join(parts))
         L.append(f"| {s} | " + " | ".join(cells) + " |")
-    over = sum(max(r["protocols"][p]) > t for r in data["scenes"].values() for p in PROTOCOLS)
-    L += ["", f"{over} of {len(data['scenes']) * len(PROTOCOLS)} scene × protocol pairs miss "
-          f"the {t:.0%} target (✗).", ""]
+    n = len(data["scenes"]) * len(PROTOCOLS)
+    L += ["", "Scene × protocol pairs over the target (✗): "
+          + ", ".join(f"{over[m]} of {n} with `{m}`" for m in MEMORIES) + ".", ""]
     return "\n".join(L)
 
 

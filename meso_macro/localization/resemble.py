@@ -32,25 +32,22 @@ def resemble(fn, u, R=None) -> str:
 
     Notes
     -----
-    With ``du_t = u_{t+1} − u_t`` and ``e = Σ du / |Σ du|``: reversal iff
-    ``min_t du_t · e < −1e-12 max |du|``; turn iff the angle between the first and the last
+    With ``du_t = u_{t+1} − u_t`` and ``e`` the direction of the first non-zero increment:
+    reversal iff ``min_t du_t · e < −1e-12 max |du|``; turn iff the angle between the first and the last
     non-zero increment exceeds ``TURN_DEG``.  The first test that holds names the node, in
     the order reversal, partial sliding, fn change, turn.
     """
     fn = np.asarray(fn, float)
     du = np.diff(np.asarray(u, float), axis=0)
-    tot = du.sum(axis=0)
     scale = np.abs(du).max() if du.size else 0.0
-    if scale > 0 and np.linalg.norm(tot) > 0:
-        e = tot / np.linalg.norm(tot)
-        if np.min(du @ e) < -1e-12 * scale:
-            return "unload_reload"
+    nz = du[np.linalg.norm(du, axis=1) > 1e-12 * max(scale, 1e-300)]
+    if len(nz) and np.min(nz @ (nz[0] / np.linalg.norm(nz[0]))) < -1e-12 * scale:
+        return "unload_reload"
     if R is not None and np.mean(R) < R_FULL:
         return "unload_reload"
     m = float(np.mean(fn))
     if m > 0 and (fn.max() - fn.min()) > FN_CHANGE * m:
         return "fn_step_up" if fn[-1] > fn[0] else "fn_step_down"
-    nz = du[np.linalg.norm(du, axis=1) > 1e-12 * max(scale, 1e-300)]
     if len(nz) >= 2:
         a, b = nz[0] / np.linalg.norm(nz[0]), nz[-1] / np.linalg.norm(nz[-1])
         if np.degrees(np.arccos(np.clip(a @ b, -1.0, 1.0))) > TURN_DEG:
