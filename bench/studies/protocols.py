@@ -22,8 +22,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ("paper-rz20", "wide", "scene-smooth-soft", "scene-strong", "scene-wide-fn")
 TARGET = 0.02
-#: fit.memory values compared: the default and the paper's single surface.
-MEMORIES = ("iwan", "none")
+#: fit.memory values compared: the paper's single surface (the default) and the elements.
+MEMORIES = ("none", "iwan")
 
 
 def _fit(cfg, tmp, name, sets, memory):
@@ -71,8 +71,8 @@ def render(data: dict) -> str:
     t = data["target"]
     L = ["## History protocols", "",
          "The fitted law along the NFT's history protocols (model.md §7): the worst level's "
-         "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: iwan` "
-         f"(the default) / `none` (the paper's single surface); target ≤ {t:.0%} at every "
+         "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: none` "
+         f"(the paper's single surface, the default) / `iwan`; target ≤ {t:.0%} at every "
          f"level. `{data['command']}`" + (" (quick run)" if data["quick"] else "") + ".", "",
          "| scene | monotone curve | " + " | ".join(PROTOCOLS) + " |",
          "|---|---|" + "---|" * len(PROTOCOLS)]
