@@ -110,7 +110,9 @@ def test_the_macro_protocol_driver_is_the_point_driver_level_by_level():
 
 def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tmp_path):
     """nft.h5 protocols/{name}/ft_mean (L, T, 2); fit.h5 protocols/{name}/rms_rel (L,) ≥ 0,
-    and mmc fit prints one 'protocol' line per protocol."""
+    and mmc fit prints one 'protocol' line per protocol; with fit.memory=iwan the law carries
+    the element state (3 + 2·16) and misses the unload-reload and the turn by less than the
+    paper's single surface at every level."""
     cfgp = tmp_path / "s.yaml"
     cfgp.write_text(yaml.safe_dump({**SCENE, "nft": {"fn": [0.05, 0.1, 0.25],
                                                      "realizations": 2, "n_u": 41}}))
@@ -129,6 +131,16 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
             assert rr.shape == (3,) and np.all(np.isfinite(rr)) and np.all(rr >= 0)
             np.testing.assert_allclose(f[f"protocols/{name}/ft_meso"][()],
                                        n[f"protocols/{name}/ft_mean"][()])
+    res = r.invoke(main, ["fit", str(cfgp), "--nft", str(tmp_path / "nft.h5"), "-o",
+                          str(tmp_path / "fit-iwan.h5"), "-q", "--set", "fit.memory=iwan"])
+    assert res.exit_code == 0, res.output
+    from meso_macro.stages.law import law_from_fit
+
+    assert law_from_fit(tmp_path / "fit-iwan.h5").initial_state(1).shape == (1, 3 + 2 * 16)
+    with h5py.File(tmp_path / "fit.h5") as a, h5py.File(tmp_path / "fit-iwan.h5") as b:
+        assert b["params"].attrs["memory"] == "iwan"
+        for name in ("unload_reload", "turn_90"):   # Masing memory and the turning rates
+            assert np.all(b[f"protocols/{name}/rms_rel"][()] < a[f"protocols/{name}/rms_rel"][()])
 
 
 def test_localize_realization_all_reports_the_mean_its_std_and_the_closure_split(tmp_path):
