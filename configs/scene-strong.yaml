@@ -45,7 +45,7 @@ fem:
     alpha_n: null        # MPa/mm normal contact stiffness; null = fitted value
     alpha_t: null        # MPa/mm tangential contact stiffness; null = fitted value
   newton:
-    tol: 1.0e-8          # -      force residual tolerance relative to the reaction
+    tol: 1.0e-7          # -      force residual tolerance (the residual stalls near 2e-8 at tau 1.2 MPa)
     max_iter: 25         # -      Newton iterations per step before cut-back
 
 localize:
