@@ -202,3 +202,36 @@ def test_a_node_history_is_named_by_the_protocol_it_resembles():
     turn = x.copy()
     turn[10:] = np.c_[np.full(11, t[10]), t[10:] - t[10]]
     assert resemble(fn, turn) == "turn_90"
+
+
+def test_the_paper_report_tabulates_the_node_closure_and_names_the_worst_nodes(tmp_path):
+    """report._closure_section: one row per loc artifact with a field (p50, p95, worst of
+    field/closure; the sampling part's p95) and a line naming the worst nodes with the
+    protocol their FE history over the window resembles (here a uniform slide: monotone)."""
+    from meso_macro.report import Study, _closure_section
+
+    T = 30
+    data = {**SCENE, "nft": {"realizations": 2},
+            "localize": {"points": {"c": [0.0, 0.0]}, "all_nodes": True, "realization": "all"}}
+    cfgp = tmp_path / "l.yaml"
+    cfgp.write_text(yaml.safe_dump(data))
+    u = np.zeros((T, 3, 2))
+    u[:, :, 0] = np.linspace(0.0, 0.03, T)[:, None]
+    ft_fe = np.zeros((T, 3, 2))
+    ft_fe[:, :, 0] = [0.02, 0.03, 0.04]
+    fem = synthetic_fem(tmp_path / "fem.h5", np.full((T, 3), 0.1), u, ft=ft_fe,
+                        plate_x=np.linspace(0.0, 1.0, T), cfg=resolve(data))
+    with h5py.File(fem, "r+") as f:
+        f["contact/R"][...] = 1.0                       # full sliding in the FE
+    run_stage("localize", cfgp, tmp_path / "loc-x.h5", upstream={"fem": fem}, quiet=True)
+    lines = []
+    _closure_section(Study(tmp_path), lines)
+    with h5py.File(tmp_path / "loc-x.h5") as f:
+        c, s = f["field/closure"][()], f["field/closure_spread"][()]
+    row = next(ln for ln in lines if ln.startswith("| loc-x |")).split("|")
+    assert row[2].strip() == "all" and int(row[3]) == 3
+    assert [x.strip() for x in row[4:8]] == [f"{np.percentile(c, 50):.2%}",
+                                             f"{np.percentile(c, 95):.2%}", f"{c.max():.2%}",
+                                             f"{np.percentile(s, 95):.2%}"]
+    worst = next(ln for ln in lines if ln.startswith("Worst nodes of loc-x"))
+    assert f"{c.max():.2%}" in worst and worst.count("monotone") == 3
