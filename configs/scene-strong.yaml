@@ -31,7 +31,7 @@ fem:
   radius: 11.0           # mm     rubber hemisphere radius (paper)
   press: 0.25            # mm     pressing displacement of the top face (paper: 0.25, 0.35, 0.45)
   velocity: 0.1          # mm/s   plate sliding velocity along +x (paper)
-  slide: 1.0             # mm     plate sliding distance
+  slide: 0.45            # mm     plate sliding distance (the FE Newton iteration cycles near x = 0.50 mm with either law)
   dt: 0.1                # s      initial sliding time step (adaptive cut-back / growth)
   n_press: 10            # -      pressing increments with the plate at rest
   half: true             # -      half model y >= 0 with u_y = 0 on y = 0 (false: full model)
@@ -45,7 +45,7 @@ fem:
     alpha_n: null        # MPa/mm normal contact stiffness; null = fitted value
     alpha_t: null        # MPa/mm tangential contact stiffness; null = fitted value
   newton:
-    tol: 1.0e-7          # -      force residual tolerance (the residual stalls near 2e-8 at tau 1.2 MPa)
+    tol: 1.0e-8          # -      force residual tolerance relative to the reaction
     max_iter: 25         # -      Newton iterations per step before cut-back
 
 localize:
