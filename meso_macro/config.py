@@ -143,7 +143,7 @@ SCHEMA: dict[str, dict] = {
         "memory": Key("none", "choice", "-", "the law's memory: none = the paper's single "
                       "subloading surface; iwan = the fitted skeleton carried by 16 parallel "
                       "slip elements (Masing unloading and reloading, the asperities' turning; "
-                      "non-smooth: docs/protocols.md)", choices=("none", "iwan")),
+                      "docs/protocols.md)", choices=("none", "iwan")),
         "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
                             "the last steady_window*u_max of sliding (0: the value at u_max)",
                             0.0, 1.0, hi_open=True),
