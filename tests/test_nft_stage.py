@@ -114,9 +114,13 @@ def test_campaign_rejects_an_unsorted_level_list_even_without_the_config_loader(
 
 
 def test_progress_callback_counts_levels_times_realizations():
-    """progress receives L per realization: L*K in total."""
+    """progress receives L per realization for the test and L per realization and protocol
+    for the four history protocols (nft.protocols): L*K*(1 + 4) in total, L*K without them."""
     seen = []
     campaign(small(), progress=seen.append)
+    assert sum(seen) == 3 * 3 * (1 + 4)
+    seen = []
+    campaign(small(nft__protocols=False), progress=seen.append)
     assert sum(seen) == 3 * 3
 
 
