@@ -1,5 +1,5 @@
 """Rows of the output table (:mod:`meso_macro.outputs`) for the history protocols and the
-realization ensembles of ``localize.realization: all`` (model.md §7).
+realization ensembles of ``localize.realization: all`` (docs/model.md §7).
 
 Each row is ``(name, units, shape, doc, required_by, when, optional_for)``, the arguments of
 ``outputs._o``; ``outputs`` turns them into :class:`~meso_macro.outputs.Output` rows.

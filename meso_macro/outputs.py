@@ -28,10 +28,10 @@ each fitted form of :data:`FORMS` (``<sliding>-<stiffness>``; a form the data re
 datasets, only its attribute ``refused``).
 
 A row's ``when`` is one condition on the resolved config, or several joined by `` | `` (any;
-`` & `` binds tighter: all): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or ``"key!=value"`` (the
-value compared as text, e.g. ``"localize.mode=zone"``, ``"surface.source!=gaussian"``).
-Localize takes its surface from the nft artifact's config when ``--nft`` is given (the loop
-checks it equals this config's).
+`` & `` binds tighter: all): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or
+``"key!=value"`` (the value compared as text, e.g. ``"localize.mode=zone"``,
+``"surface.source!=gaussian"``).  Localize takes its surface from the nft artifact's config
+when ``--nft`` is given (the loop checks it equals this config's).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The subloading law with Masing memory (memory: iwan; model.md §7): closed forms, limits,
+"""The subloading law with Masing memory (memory: iwan; docs/model.md §7): closed forms, limits,
 FD-checked consistent tangent."""
 
 import numpy as np

@@ -1,4 +1,4 @@
-"""History protocols of the NFT (model.md §7): closed forms of the mesoscale, the fit's table,
+"""History protocols of the NFT (docs/model.md §7): closed forms of the mesoscale, the fit's table,
 ``localize.realization: all`` and the closure split."""
 
 import h5py

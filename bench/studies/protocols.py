@@ -1,4 +1,4 @@
-"""Study: the fitted law under the NFT's history protocols (model.md §7), per scene and level.
+"""Study: the fitted law under the NFT's history protocols (docs/model.md §7), per scene and level.
 
 For each scene config: ``mmc nft`` (with ``nft.protocols``) and ``mmc fit`` with each
 ``fit.memory`` of :data:`MEMORIES` in a temporary folder, then fit.h5
@@ -70,7 +70,7 @@ def render(data: dict) -> str:
 
     t = data["target"]
     L = ["## History protocols", "",
-         "The fitted law along the NFT's history protocols (model.md §7): the worst level's "
+         "The fitted law along the NFT's history protocols (docs/model.md §7): the worst level's "
          "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: none` "
          f"(the paper's single surface, the default) / `iwan`; target ≤ {t:.0%} at every "
          f"level. `{data['command']}`" + (" (quick run)" if data["quick"] else "") + ".", "",

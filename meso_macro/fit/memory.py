@@ -1,7 +1,7 @@
 """The law's memory form (``fit.memory``): the fitted skeleton carried by slip elements.
 
 ``none`` keeps the paper's single subloading surface.  ``iwan``
-(:mod:`meso_macro.friction.iwan`, model.md §7) takes the fitted law's monotone curve at each
+(:mod:`meso_macro.friction.iwan`, docs/model.md §7) takes the fitted law's monotone curve at each
 level, ``T(fn_l) R(u)`` with ``αt(fn_l)`` and ``r``, as the skeleton and discretises it into
 ``M`` parallel elastic–perfectly-plastic elements (fractions ``w_l, f_l``), which gives the
 law the Masing memory and the turning of the mesoscale's asperities.  The curves and

@@ -1,4 +1,4 @@
-"""The fitted law under the NFT's history protocols: macro vs meso errors (model.md §7).
+"""The fitted law under the NFT's history protocols: macro vs meso errors (docs/model.md §7).
 
 The mesoscale runs each protocol of :mod:`meso_macro.meso.protocols` on every realization
 (``nft.h5`` ``protocols/{name}/``); here the fitted macro law is driven by the same

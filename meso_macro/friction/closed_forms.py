@@ -1,4 +1,4 @@
-"""Closed forms of the subloading-friction law under monotone sliding (model.md §2).
+"""Closed forms of the subloading-friction law under monotone sliding (docs/model.md §2).
 
 Constant ``fn``, monotone ``u`` from the virgin state, continuous time: the displacement
 ``u(R)`` at which the law reaches ``R``, the plastic slip ``r λ(R)`` and the rigid-limit
@@ -75,7 +75,7 @@ def plastic_slip(R, evolution="cot"):
 
 
 def closed_form_R_rigid(u, r):
-    """``R(u)`` of the cot law for ``αt → ∞``, constant fn, monotone u: spec §2's closed form.
+    """``R(u)`` of the cot law for ``αt → ∞``, constant fn, monotone u (docs/model.md §2).
 
     ``cos(π R/2) = exp(−π r u/2)``, i.e. ``R = (2/π) arccos(exp(−π r u/2))``.
 

@@ -1,4 +1,6 @@
-r"""Masing memory for the subloading law: its skeleton as parallel slip elements (model.md §7).
+r"""Masing memory for the subloading law: its skeleton as parallel slip elements.
+
+docs/model.md §7.
 
 The mesoscale is an Iwan system: asperities ``i`` with springs ``k_i`` and sliders
 ``c_i = τ A_i`` in parallel, each with its own 2-D radial return.  Such a system unloads along
@@ -16,7 +18,8 @@ come from the skeleton ``F(u) = T R(u)`` (the closed form ``u(R)`` of
 ``R_j`` (:data:`R_NODES`), the piecewise-linear interpolant through them has slopes
 ``s_j`` on ``(y_{j−1}, y_j)``, ``s_{M+1} = 0``, and element ``j`` yields at ``y_j`` with
 stiffness ``k_j = s_j − s_{j+1}``: ``w_j = k_j / Σ k`` (so the initial stiffness is ``αt``;
-the yields scale by ``s_1/αt``, the first secant over ``αt``) and ``f_j = k_j y_j / T``.  Between levels ``w_j, f_j`` are linear in ``fn``
+the yields scale by ``s_1/αt``, the first secant over ``αt``) and ``f_j = k_j y_j / T``.
+Between levels ``w_j, f_j`` are linear in ``fn``
 (constant beyond the ends), which keeps both sums 1.
 
 State: ``[ft_x, ft_y, R, q_1x, q_1y, …, q_Mx, q_My]`` (3 + 2M), ``R = |ft|/T``.

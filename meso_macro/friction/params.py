@@ -1,4 +1,4 @@
-"""Parameters of the subloading-friction law and its pressure-dependence forms (model.md §2).
+"""Parameters of the subloading-friction law and its pressure-dependence forms (docs/model.md §2).
 
 :class:`SubloadingParams` validates the law's constants and builds the kernels' table of
 ``T(fn)`` and ``αt(fn)`` (:mod:`meso_macro.friction.tables`); the return mapping that uses
@@ -38,7 +38,7 @@ def _levels(name, v):
 
 @dataclass(frozen=True)
 class SubloadingParams:
-    """Parameters of the subloading-friction law (spec §2) and its pressure-dependence forms.
+    """Parameters of the subloading-friction law and its pressure-dependence forms (§2).
 
     Parameters
     ----------

@@ -2,7 +2,7 @@
 
 The law is fitted to the realization mean of the NFT; one realization's response carries
 its own sampling offset.  Driving every realization ``k = 0..K-1`` by the same node history
-and comparing their mean with the FE separates the loop's two error sources (model.md §5,
+and comparing their mean with the FE separates the loop's two error sources (docs/model.md §5,
 §7):
 
 * the law's error: the closure of the realization mean ``ft̄ = mean_k ft_k`` against the FE;

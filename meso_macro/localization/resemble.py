@@ -1,7 +1,7 @@
 """Which NFT protocol a contact node's FE history resembles over the closure window.
 
 The law is identified on monotone sliding at constant ``fn`` and checked on the protocols of
-:mod:`meso_macro.meso.protocols` (model.md §7).  A node where the closure is poor is named by
+:mod:`meso_macro.meso.protocols` (docs/model.md §7).  A node where the closure is poor is named by
 the protocol its own history over the window looks like, from its ``fn(t)``, ``u(t)`` and the
 FE's normal-sliding ratio ``R(t)``.  Pure functions of arrays.
 """
@@ -33,9 +33,9 @@ def resemble(fn, u, R=None) -> str:
     Notes
     -----
     With ``du_t = u_{t+1} − u_t`` and ``e`` the direction of the first non-zero increment:
-    reversal iff ``min_t du_t · e < −1e-12 max |du|``; turn iff the angle between the first and the last
-    non-zero increment exceeds ``TURN_DEG``.  The first test that holds names the node, in
-    the order reversal, partial sliding, fn change, turn.
+    reversal iff ``min_t du_t · e < −1e-12 max |du|``; turn iff the angle between the first
+    and the last non-zero increment exceeds ``TURN_DEG``.  The first test that holds names
+    the node, in the order reversal, partial sliding, fn change, turn.
     """
     fn = np.asarray(fn, float)
     du = np.diff(np.asarray(u, float), axis=0)

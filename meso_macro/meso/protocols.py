@@ -1,4 +1,4 @@
-"""History protocols of the numerical friction test beyond monotone sliding (model.md §7).
+"""History protocols of the numerical friction test beyond monotone sliding (docs/model.md §7).
 
 The standard NFT slides along +x at constant ``fn``.  The FE applies other histories to its
 contact nodes: partial reversals, normal-stress changes during sliding, turns of the sliding
@@ -146,7 +146,7 @@ def run_protocols(realize, K: int, fn, u_max: float, n_u: int, names=PROTOCOLS,
     Per realization ``k``, level ``l`` and protocol: from rest ``q = 0``,
     :func:`meso_macro.meso.kernel.drive` with ``fn(t) = s(t) fn_l`` and ``u(t)``: ``d_t``
     solves ``fn(d_t) = fn(t)``, then trial ``q* = q + k_i(δ) Δu``, check ``|q*| ≤ τ A_i``,
-    radial return (model.md §1).
+    radial return (docs/model.md §1).
     """
     fn = np.asarray(fn, dtype=float).reshape(-1)
     hist = {n: history(n, u_max, n_u) for n in names}

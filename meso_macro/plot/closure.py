@@ -1,4 +1,6 @@
-"""The closure split over the contact zone: the law's part and the sampling part (model.md §7).
+"""The closure split over the contact zone: the law's part and the sampling part.
+
+docs/model.md §7.
 
 ``loc.h5`` written with ``localize.all_nodes`` and ``localize.realization: all`` holds per
 contact node ``field/closure`` (the realization mean against the FE: the law's error) and

@@ -21,7 +21,7 @@ for information only: the paper's stand-in parameters already exceed 1 (Hertz wa
 
 Protocols.  With ``nft.protocols`` (default) the group ``protocols/{name}`` holds the history
 protocols of :mod:`meso_macro.meso.protocols` (``unload_reload``, ``fn_step_up``,
-``fn_step_down``, ``turn_90``; model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,K,T,2),
+``fn_step_down``, ``turn_90``; docs/model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,K,T,2),
 ``ft_mean`` (L,T,2), ``sr_mean`` (L,T), run on the incremental kernel whatever ``nft.method``.
 
 Surface.  The group ``surface`` describes realization 0 (:mod:`meso_macro.stages._surface`):
@@ -119,7 +119,7 @@ def campaign_from_config(cfg: dict, progress=None):
 
 
 def write_protocols(out, protocols: dict) -> list[str]:
-    """``protocols/{name}/`` of nft.h5 (model.md §7); returns the protocol names written."""
+    """``protocols/{name}/`` of nft.h5 (docs/model.md §7); returns the protocol names written."""
     top = out.require_group("protocols")
     top.attrs["doc"] = ("history protocols on the incremental kernel (meso_macro.meso.protocols):"
                         " first +x to U1 u_max, then the protocol's leg")
