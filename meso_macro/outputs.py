@@ -27,11 +27,11 @@ height map, ``P`` asperities a patch or the zone places, ``Q`` map times (A, B, 
 each fitted form of :data:`FORMS` (``<sliding>-<stiffness>``; a form the data refuse holds no
 datasets, only its attribute ``refused``).
 
-A row's ``when`` is one condition on the resolved config, or several joined by `` | `` (any of
-them): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or ``"key!=value"`` (the
-value compared as text, e.g. ``"localize.mode=zone"``, ``"surface.source!=gaussian"``).
-Localize takes its surface from the nft artifact's config when ``--nft`` is given (the loop
-checks it equals this config's).
+A row's ``when`` is one condition on the resolved config, or several joined by `` | `` (any;
+`` & `` binds tighter: all): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or
+``"key!=value"`` (the value compared as text, e.g. ``"localize.mode=zone"``,
+``"surface.source!=gaussian"``).  Localize takes its surface from the nft artifact's config
+when ``--nft`` is given (the loop checks it equals this config's).
 """
 
 from __future__ import annotations
@@ -39,6 +39,8 @@ from __future__ import annotations
 import functools
 import re
 from dataclasses import dataclass
+
+from . import _history_rows as history_rows
 
 
 @dataclass(frozen=True)
@@ -93,6 +95,7 @@ class Attribute:
 #: (:data:`meso_macro.fit.identify.FORMS` is derived from it).
 FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 
+PROTOCOLS = history_rows.PROTOCOLS  #: the history protocols, nft.h5/fit.h5 protocols/{name}
 _HEIGHT_MAP = "surface.source!=gaussian"
 
 
@@ -132,7 +135,7 @@ NFT = (
        "(attributes dx, dy)", when=_HEIGHT_MAP),
     _o("surface/filled", "-", "(ny, nx)",
        "1: missing point or spike, interpolated (no summit touches it)", when=_HEIGHT_MAP),
-)
+    *(_o(*r) for r in history_rows.NFT),)
 
 #: Measures of a fit written both for the selected form (top level) and per form (forms/).
 _FIT_MEASURES = {
@@ -180,6 +183,7 @@ FIT = (
     *(_fit_row(n, "forms/{form}/") for n in ("rms", "rms_rel", "steady_err", "slope_ratio")),
     _o("forms/{form}/alpha_t_levels", "MPa/mm", "(L,)",
        "tangential stiffness alpha_t(fn) of this form at the levels"),
+    *(_o(*r) for r in history_rows.FIT),
 )
 
 FEM = (
@@ -277,10 +281,12 @@ LOCALIZE = (
     _o("field/closure_history", "-", "(c',)", "loop-closure error over the history per node",
        when="localize.all_nodes"),
     _o("field/closure", "-", "(c',)", "mean |ft_meso - ft_macro| / mean |ft_macro| over the "
-       "closure window of steady sliding; NaN for nodes not in contact over all of it",
+       "closure window of steady sliding (realization: all: the mean's, the law's part); NaN "
+       "for nodes not in contact over all of it",
        when="localize.all_nodes"),
     _o("field/map_steps", "-", "(3,)", "step indices of the characteristic times",
        when="localize.all_nodes"),
+    *(_o(*r) for r in history_rows.LOCALIZE),
     *_placement("patch/{point}/", _PATCH),
     _o("patch/{point}/time", "s", "(T,)", "the step times", when=_PATCH),
     _o("patch/{point}/sr", "-", "(T,)", "real contact ratio of the patch sum A_i / L^2",
@@ -339,7 +345,10 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
             Attribute("law", "nft_range", "MPa", "(fn_1, fn_L) of fit.h5 fn (NaN: coulomb)"),
             Attribute("law", "n_contact_node_steps", "-", "contact node-steps with fn > 0")),
     "localize": (Attribute("points/{point}", "closure", "-",
-                           "loop-closure error in steady sliding (meso vs macro)"),
+                           "loop-closure error in steady sliding (meso vs macro; "
+                           "localize.realization: all: of the realization mean)"),
+                 Attribute("points/{point}", "closure_spread", "-", "std over the "
+                           "realizations of their signed closure", when=history_rows.ALL),
                  Attribute("points/{point}", "node", "-", "the FE node of the point"),
                  Attribute("points/{point}", "xy", "mm", "the requested position"),
                  Attribute("patch/{point}", "n_asperities", "-", "P of the patch",
@@ -400,7 +409,7 @@ def conditions(when: str) -> list[tuple[str, str, str | None]]:
     ``"a.b=v | c.d"`` -> ``[("a.b", "=", "v"), ("c.d", "on", None)]``; ``""`` -> ``[]``.
     """
     out = []
-    for part in filter(None, (p.strip() for p in when.split("|"))):
+    for part in filter(None, (p.strip() for p in re.split(r"[|&]", when))):
         if "!=" in part:
             k, v = part.split("!=", 1)
             out.append((k.strip(), "!=", v.strip()))
@@ -427,15 +436,14 @@ def enabled(cfg: dict, when: str) -> bool:
     Any of the ``|``-joined conditions holds: ``key`` -- the value is true and, if a number,
     > 0; ``key=v`` / ``key!=v`` -- ``str(value) == v`` / ``!=``.  ``""`` always holds.
     """
-    if not when:
-        return True
-    for key, op, want in conditions(when):
-        v = _value(cfg, key)
-        if op == "on" and bool(v) and not (isinstance(v, (int, float)) and v <= 0):
-            return True
-        if op != "on" and (str(v) == want) == (op == "="):
-            return True
-    return False
+    return any(all(_holds(cfg, *c) for c in conditions(part)) for part in when.split("|"))
+
+
+def _holds(cfg, key, op, want) -> bool:
+    v = _value(cfg, key)
+    if op == "on":
+        return bool(v) and not (isinstance(v, (int, float)) and v <= 0)
+    return (str(v) == want) == (op == "=")
 
 
 def _expand(name: str, points, forms) -> list[str]:

@@ -14,6 +14,8 @@ def _allowed_markdown(k) -> str:
         return " \\| ".join(map(str, k.choices))
     if k.kind in ("float", "int", "floats", "float_or_null"):
         return range_text(k)
+    if k.kind == "int_or_all":
+        return range_text(k) + " \\| all"
     return _ALLOWED.get(k.kind, "")
 
 

@@ -18,7 +18,7 @@ class Key:
     """One config key.
 
     kind : "float" | "int" | "bool" | "str" | "choice" | "floats" | "points" | "times"
-        | "float_or_null" | "path"  (each has its checker in
+        | "float_or_null" | "path" | "int_or_all"  (each has its checker in
         :data:`meso_macro.config.check.CHECKERS`)
     """
 
@@ -115,6 +115,9 @@ SCHEMA: dict[str, dict] = {
         "method": Key("exact", "choice", "-",
                       "exact: sorted slip-onset path (no step error); incremental: the "
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
+        "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
+                         "fn_step_up, fn_step_down, turn_90 on the incremental kernel (fit "
+                         "reports the law's error on each; docs/protocols.md)"),
     },
     "fit": {
         "fn_ref": _f(0.25, "MPa", "reference normal stress: alpha_n = kn(fn_ref), the start of "
@@ -125,6 +128,10 @@ SCHEMA: dict[str, dict] = {
         "substeps": _i(20, "-", "backward-Euler sub-increments per NFT interval when the macro "
                        "law is driven along the NFT's u path (step error < 0.1 % at 20)",
                        1, 10000),
+        "memory": Key("none", "choice", "-", "the law's memory: none = the paper's single "
+                      "subloading surface; iwan = the fitted skeleton carried by 16 parallel "
+                      "slip elements (Masing unloading and reloading, the asperities' turning; "
+                      "docs/protocols.md)", choices=("none", "iwan")),
         "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
                             "the last steady_window*u_max of sliding (0: the value at u_max)",
                             0.0, 1.0, hi_open=True),
@@ -203,8 +210,9 @@ SCHEMA: dict[str, dict] = {
         "times": Key("auto", "times", "s",
                      "characteristic times A (end of pressing), B (stick-slip transient), "
                      "C (steady sliding): auto or [t_A, t_B, t_C]"),
-        "realization": _i(0, "-", "surface realization (of the NFT's seed) to localize on",
-                          0, 10000),
+        "realization": Key(0, "int_or_all", "-", "surface realization (of the NFT's seed) to "
+                           "localize on, or all: every one of nft.realizations, reporting "
+                           "their mean and std and the closure split", 0, 10000),
         "all_nodes": Key(False, "bool", "-", "also localize every contact node and write the "
                          "real-contact-ratio field Sr at the characteristic times"),
         "subsample": _i(1, "-", "use every k-th FE step of the history (1: all steps)", 1,

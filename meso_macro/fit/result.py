@@ -8,7 +8,7 @@ its methods give the per-level residuals, the JSON-able summary and ``mmc fit``'
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -106,6 +106,9 @@ class FitResult:
     steady_mask : (M,) bool, the steady window.
     b_solve : BSolve
     alpha_t_r_solve : StiffnessSolve
+    memory_params : dict
+        The ``make_law`` keywords of the law's memory form (``fit.memory``,
+        :func:`meso_macro.fit.memory.apply_memory`); empty for the single surface.
     """
 
     alpha_n: float
@@ -135,6 +138,7 @@ class FitResult:
     steady_mask: np.ndarray
     b_solve: BSolve
     alpha_t_r_solve: StiffnessSolve
+    memory_params: dict = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -147,7 +151,7 @@ class FitResult:
         d = {"alpha_n": self.alpha_n, "alpha_t": self.alpha_t, "tau": self.tau,
              "b": self.b, "r": self.r, "evolution": self.evolution}
         return d | law_forms(self.sliding, self.stiffness, self.fn, self.T_levels,
-                             self.alpha_t_levels)
+                             self.alpha_t_levels) | self.memory_params
 
     @property
     def rms_ref(self) -> float:

@@ -7,6 +7,8 @@ table in :mod:`meso_macro.outputs`, the one list of them).  Besides them, ``/par
 ``steady_err_max``) and ``optimizer`` (starts, costs, status); ``forms/<sliding>-<stiffness>``
 holds every form fitted on the same data, with its parameters as attributes, or an attribute
 ``refused`` with the reason.
+``protocols/{name}/`` (when the NFT ran its history protocols): ``rms_rel`` (L), ``ft_meso``
+and ``ft_macro`` (L, T, 2) MPa (:mod:`meso_macro.fit.protocols`), and one line per protocol.
 """
 
 from __future__ import annotations
@@ -20,13 +22,14 @@ from ..artifacts import artifact_config, write
 from ..errors import ArtifactError
 from ..fit import FitOptions, form_lines, identify_forms, macro_curves
 from ._nft_levels import read_nft
+from ..fit.memory import apply_memory
 
 #: Units of the /params attributes.
 PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MPa",
                "tau": "MPa", "fn_ref": "MPa", "evolution": "-", "substeps": "-",
                "steady_window": "-", "sliding": "-", "stiffness": "-", "form": "-",
                "fn_levels": "MPa", "T_levels": "MPa", "alpha_t_levels": "MPa/mm",
-               "alpha_t_scale": "-"}
+               "alpha_t_scale": "-", "memory": "-", "w_levels": "-", "f_levels": "-"}
 
 
 def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
@@ -66,9 +69,11 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     opts = FitOptions.from_section(cfg["fit"])
     src = read_nft(nft, opts)
     res, forms = identify_forms(src.levels, opts, src.path)
+    apply_memory(res, cfg["fit"]["memory"])
     _write_params(out, res, opts.steady_window)
     rr = _write_curves(out, res, src)
     _write_forms(out, forms)
+    plines = _write_protocols(out, nft, res)
     go = out.require_group("optimizer")
     for part, solve in (("b", res.b_solve), ("alpha_t_r", res.alpha_t_r_solve)):
         for k, v in asdict(solve).items():
@@ -81,11 +86,29 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                "residuals": {k: (round(v, 8) if isinstance(v, float) else
                                  [round(x, 8) for x in v]) for k, v in rr.items()},
                "tau_source": "nft artifact config material.tau",
-               "lines": res.lines() + form_lines(forms, res.name)}
+               "lines": res.lines() + form_lines(forms, res.name) + plines}
     if tau_cfg is not None and float(tau_cfg) != float(tau_nft):
         summary["note"] = (f"material.tau of this config ({tau_cfg}) differs from the NFT's "
                            f"({tau_nft}); the NFT's value is used")
     return summary
+
+
+def _write_protocols(out, nft, res) -> list[str]:
+    """``protocols/{name}/`` of fit.h5 when the NFT ran them; one line per protocol."""
+    if "protocols" not in nft:
+        return []
+    from ..fit.protocols import protocol_errors, protocol_lines
+
+    errs = protocol_errors(res.params, nft["protocols"], res.ft_ss_meso, res.substeps)
+    top = out.require_group("protocols")
+    top.attrs["doc"] = ("the fitted law along the NFT's history protocols (meso_macro.fit."
+                        "protocols): rms_rel = RMS |ft_macro - ft_meso| / ft_ss_meso per level")
+    for name, e in errs.items():
+        g = top.require_group(name)
+        write(g, "fit", "rms_rel", e.rms_rel)
+        write(g, "fit", "ft_meso", e.ft_meso)
+        write(g, "fit", "ft_macro", e.ft_macro)
+    return protocol_lines(errs, res.fn)
 
 
 def _write_params(out, res, steady_window):
