@@ -19,17 +19,18 @@ def _o(name, units, shape, doc, required_by=(), when="", optional_for=()):
     return (name, units, shape, doc, tuple(required_by), when, tuple(optional_for))
 
 
+#: Each protocol has its own history length: the shape symbol ``T_<name>``.
 NFT = (
     *(r for n in PROTOCOLS for r in (
-        _o(f"protocols/{n}/fn", "MPa", "(L, T)", f"{n}: normal-stress history at each level",
+        _o(f"protocols/{n}/fn", "MPa", f"(L, T_{n})", f"{n}: normal-stress history at each level",
            when=_PROT, optional_for=["fit"]),
-        _o(f"protocols/{n}/u", "mm", "(T, 2)", f"{n}: displacement history of the flat",
+        _o(f"protocols/{n}/u", "mm", f"(T_{n}, 2)", f"{n}: displacement history of the flat",
            when=_PROT, optional_for=["fit"]),
-        _o(f"protocols/{n}/ft", "MPa", "(L, K, T, 2)", f"{n}: friction stress of every "
+        _o(f"protocols/{n}/ft", "MPa", f"(L, K, T_{n}, 2)", f"{n}: friction stress of every "
            "realization (incremental kernel)", when=_PROT),
-        _o(f"protocols/{n}/ft_mean", "MPa", "(L, T, 2)", f"{n}: realization mean of ft",
+        _o(f"protocols/{n}/ft_mean", "MPa", f"(L, T_{n}, 2)", f"{n}: realization mean of ft",
            when=_PROT, optional_for=["fit"]),
-        _o(f"protocols/{n}/sr_mean", "-", "(L, T)", f"{n}: realization mean of Sr",
+        _o(f"protocols/{n}/sr_mean", "-", f"(L, T_{n})", f"{n}: realization mean of Sr",
            when=_PROT))),
 )
 
@@ -37,9 +38,9 @@ FIT = (
     *(r for n in PROTOCOLS for r in (
         _o(f"protocols/{n}/rms_rel", "-", "(L,)", f"{n}: RMS over the history of |ft_macro - "
            "ft_meso| / ft_ss_meso per level", when=_PROT),
-        _o(f"protocols/{n}/ft_meso", "MPa", "(L, T, 2)", f"{n}: realization mean of the NFT",
+        _o(f"protocols/{n}/ft_meso", "MPa", f"(L, T_{n}, 2)", f"{n}: realization mean of the NFT",
            when=_PROT),
-        _o(f"protocols/{n}/ft_macro", "MPa", "(L, T, 2)", f"{n}: the fitted law along the "
+        _o(f"protocols/{n}/ft_macro", "MPa", f"(L, T_{n}, 2)", f"{n}: the fitted law along the "
            "same history", when=_PROT))),
 )
 
