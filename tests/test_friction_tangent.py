@@ -116,3 +116,20 @@ def test_the_tangent_is_frame_invariant():
     assert np.allclose(ft2[0], Q @ ft[0], rtol=1e-12, atol=1e-15)
     assert np.allclose(C2[0, :2, :2], Q @ C[0, :2, :2] @ Q.T, rtol=1e-10, atol=1e-12)
     assert np.allclose(C2[0, :2, 2], Q @ C[0, :2, 2], rtol=1e-10, atol=1e-14)
+
+
+@pytest.mark.parametrize("module", ["subloading", "coulomb"])
+def test_the_kernels_with_and_without_tangent_keep_separate_numba_cache_indexes(module):
+    """numba keeps one on-disk cache index per Python function (qualified name and line):
+    the two kernel variants are distinct module-level functions, so two processes compiling
+    them on a cold cache cannot write one index that points at the other's machine code
+    (closures of one function share an index and numbered data files)."""
+    import importlib
+
+    mod = importlib.import_module(f"meso_macro.friction.{module}")
+    k1, k0 = mod.kernel(True), mod.kernel(False)
+    f1, f0 = k1.py_func, k0.py_func
+    assert f1.__closure__ is None and f0.__closure__ is None
+    assert (f1.__qualname__, f1.__code__.co_firstlineno) != \
+        (f0.__qualname__, f0.__code__.co_firstlineno)
+    assert k1._cache._cache_file._index_path != k0._cache._cache_file._index_path

@@ -107,24 +107,19 @@ def _point(p, dux, duy, ftx, fty, mu, an, at):
     return fn, T * nx, T * ny, 1.0, 2, nx, ny, T, s
 
 
-def _make_kernel(tangent: bool):
-    """The vectorised Coulomb return mapping, with (``tangent``) or without the tangent."""
-
-    @njit(cache=True)
-    def update_kernel(p, du, state, prm):
-        """Jitted Coulomb return mapping (see :func:`kernel`)."""
-        n = p.shape[0]
-        mu, an, at = prm[0], prm[1], prm[2]
-        fn, ft, C, ns = kernel_outputs(n, tangent)
-        for i in range(n):
-            f, fx, fy, R, kind, nx, ny, T, s = _point(p[i], du[i, 0], du[i, 1], state[i, 0],
-                                                      state[i, 1], mu, an, at)
-            store_point(i, f, fx, fy, R, fn, ft, ns)
-            if tangent and kind != 0:
-                _tangent(C[i], kind, mu, an, at, nx, ny, T, s)
-        return fn, ft, C, ns
-
-    return update_kernel
+@njit(cache=True, inline="always")
+def _update(p, du, state, prm, tangent):
+    """The vectorised Coulomb return mapping (see :func:`kernel`)."""
+    n = p.shape[0]
+    mu, an, at = prm[0], prm[1], prm[2]
+    fn, ft, C, ns = kernel_outputs(n, tangent)
+    for i in range(n):
+        f, fx, fy, R, kind, nx, ny, T, s = _point(p[i], du[i, 0], du[i, 1], state[i, 0],
+                                                  state[i, 1], mu, an, at)
+        store_point(i, f, fx, fy, R, fn, ft, ns)
+        if tangent and kind != 0:
+            _tangent(C[i], kind, mu, an, at, nx, ny, T, s)
+    return fn, ft, C, ns
 
 
 @njit(cache=True, inline="always")
@@ -144,7 +139,20 @@ def _tangent(Ci, kind, mu, an, at, nx, ny, T, s):
         Ci[1, 2] = mu * an * ny
 
 
-_KERNELS = {True: _make_kernel(True), False: _make_kernel(False)}
+# Module-level kernels with their own numba cache index each (see friction.subloading).
+@njit(cache=True)
+def _update_with_tangent(p, du, state, prm):
+    """The Coulomb return mapping with the tangent ``C`` (n, 3, 3)."""
+    return _update(p, du, state, prm, True)
+
+
+@njit(cache=True)
+def _update_without_tangent(p, du, state, prm):
+    """The Coulomb return mapping without the tangent (``C`` is (0, 3, 3))."""
+    return _update(p, du, state, prm, False)
+
+
+_KERNELS = {True: _update_with_tangent, False: _update_without_tangent}
 
 
 def kernel(tangent: bool = True):

@@ -286,32 +286,43 @@ def _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent):
         ft[i, 1] = ns[i, 1]
 
 
-def _make_kernel(tangent: bool):
-    """The vectorised return mapping, with (``tangent``) or without the tangent compiled in."""
-
-    @njit(cache=True)
-    def update_kernel(p, du, state, prm, codes, tab, el):
-        """Jitted return mapping over ``n`` points (see :func:`kernel`)."""
-        n = p.shape[0]
-        fn, ft, C, ns = kernel_outputs(n, tangent)
-        if codes[3] == 1:
-            ns = np.empty((n, state.shape[1]))
-            _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent)
-            return fn, ft, C, ns
-        for i in range(n):
-            f, fx, fy, R, kind, nx, ny, q, T, Tp, at, atp, s = _point(
-                p[i], du[i, 0], du[i, 1], state[i, 0], state[i, 1], state[i, 2],
-                prm, codes, tab)
-            store_point(i, f, fx, fy, R, fn, ft, ns)
-            if tangent and kind != 0:
-                _tangent(C[i], kind, prm[0], du[i, 0], du[i, 1], R, nx, ny, q, T, Tp, at,
-                         atp, s)
+@njit(cache=True, inline="always")
+def _update(p, du, state, prm, codes, tab, el, tangent):
+    """The vectorised return mapping over ``n`` points (see :func:`kernel`)."""
+    n = p.shape[0]
+    fn, ft, C, ns = kernel_outputs(n, tangent)
+    if codes[3] == 1:
+        ns = np.empty((n, state.shape[1]))
+        _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent)
         return fn, ft, C, ns
+    for i in range(n):
+        f, fx, fy, R, kind, nx, ny, q, T, Tp, at, atp, s = _point(
+            p[i], du[i, 0], du[i, 1], state[i, 0], state[i, 1], state[i, 2],
+            prm, codes, tab)
+        store_point(i, f, fx, fy, R, fn, ft, ns)
+        if tangent and kind != 0:
+            _tangent(C[i], kind, prm[0], du[i, 0], du[i, 1], R, nx, ny, q, T, Tp, at,
+                     atp, s)
+    return fn, ft, C, ns
 
-    return update_kernel
+
+# Two module-level kernels, not two closures of one function: numba keeps one cache index
+# per function, so closures would share one index, and two processes compiling them at the
+# same time (``make paper -j2`` on a cold cache) could leave the index pointing at the
+# other variant's machine code.
+@njit(cache=True)
+def _update_with_tangent(p, du, state, prm, codes, tab, el):
+    """The return mapping with the consistent tangent ``C`` (n, 3, 3)."""
+    return _update(p, du, state, prm, codes, tab, el, True)
 
 
-_KERNELS = {True: _make_kernel(True), False: _make_kernel(False)}
+@njit(cache=True)
+def _update_without_tangent(p, du, state, prm, codes, tab, el):
+    """The return mapping without the tangent (``C`` is (0, 3, 3))."""
+    return _update(p, du, state, prm, codes, tab, el, False)
+
+
+_KERNELS = {True: _update_with_tangent, False: _update_without_tangent}
 
 
 def kernel(tangent: bool = True):
