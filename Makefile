@@ -6,14 +6,15 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.mmc-installed
 OUT    := results
 
-.PHONY: install sysdeps test demo bench bench-localize accuracy paper sweep clean help
+.PHONY: install sysdeps test demo bench bench-localize accuracy accuracy-doc paper sweep clean help
 
 help:
 	@echo "make demo      install, then run the whole loop on configs/quick.yaml into $(OUT)/demo"
 	@echo "make test      install, then run the test suite"
-	@echo "make bench     run the benchmarks in bench/ (tables + JSON in bench/out)"
+	@echo "make bench     run the speed benchmarks in bench/ (tables + JSON in bench/out)"
 	@echo "make paper     the paper's study end to end into $(OUT)/paper"
-	@echo "make accuracy  error against cost of every knob into docs/accuracy.md"
+	@echo "make accuracy  run the accuracy studies (bench/results/*.json), then make accuracy-doc"
+	@echo "make accuracy-doc  docs/accuracy.md + figures + meso_macro/presets.json from bench/results"
 	@echo "make sweep     SWEEP=configs/sweeps/quick.yaml CORES=2: a sweep with Snakemake + mmc report"
 	@echo "make clean     remove results and caches (keeps .venv)"
 
@@ -46,20 +47,26 @@ demo: $(STAMP)
 	$(BIN)/mmc plot $(DEMO)/nft.h5 $(DEMO)/fit.h5 $(DEMO)/fem.h5 $(DEMO)/loc.h5 -d $(DEMO)/figures
 	@echo "demo outputs: $(DEMO)/{nft,fit,fem,loc}.h5, $(DEMO)/fem_fields.xdmf (ParaView), $(DEMO)/figures/*.png"
 
+# bench/README.md: every script runs as a module from the repository root (python -m bench.X)
 bench: $(STAMP)
-	$(BIN)/python bench/nft.py
-	$(BIN)/python bench/law.py
-	$(BIN)/python bench/fem.py
-	$(BIN)/python bench/checkpoint.py
-	$(BIN)/python bench/sweep.py
-	$(BIN)/python bench/surface.py
-	$(BIN)/python bench/gw_vs_bem.py
+	$(BIN)/python -m bench.nft
+	$(BIN)/python -m bench.law
+	$(BIN)/python -m bench.fem
+	$(BIN)/python -m bench.checkpoint
+	$(BIN)/python -m bench.sweep
+	$(BIN)/python -m bench.surface
 
-# error against cost of every knob -> docs/accuracy.md (ACCURACY_FLAGS=--quick: a short version)
+# the accuracy studies (bench/studies) -> bench/results/*.json, then the document from them.
+# STUDIES="meso fit": only those; ACCURACY_FLAGS=--quick: their shorter sweeps.
+STUDIES ?=
 accuracy: $(STAMP)
-	$(BIN)/python bench/accuracy.py $(ACCURACY_FLAGS)
-	$(BIN)/python bench/representative_area.py   # patch vs point, cell size (issue 13)
-	cp bench/out/presets.json meso_macro/presets.json   # the rows `mmc <stage> --help` quotes
+	MMC_BENCH_PAPER_DIR=$(P) $(BIN)/python -m bench.studies $(STUDIES) $(ACCURACY_FLAGS)
+	$(BIN)/python -m bench.accuracy_doc
+
+# docs/accuracy.md, docs/accuracy/*.png and meso_macro/presets.json (quoted by `mmc <stage>
+# --help`) from the committed bench/results/*.json; no study is rerun
+accuracy-doc: $(STAMP)
+	$(BIN)/python -m bench.accuracy_doc
 
 clean:
 	rm -rf $(OUT) bench/out .pytest_cache
@@ -110,11 +117,11 @@ $(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/f
 	$(BIN)/python -m meso_macro.report $(P)
 	@echo "report: $@"
 
-# localize.mode patch | zone (issue 13): the representative-area study of `make accuracy` and
-# the speed bench of the modes run on the paper scene at press 0.45 mm
-accuracy: $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5
+# the representative-area and law-forms studies of `make accuracy` and the speed bench of the
+# localize modes read the paper run at press 0.45 mm
+accuracy: $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5 $(P)/loc-rz20-p0.45-points.h5
 bench-localize: $(STAMP) $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5
-	$(BIN)/python bench/localize.py
+	$(BIN)/python -m bench.localize --dir $(P)
 
 # ---------------------------------------------------------------------------------------------
 # A sweep (README "Sweeps"): `make sweep SWEEP=configs/sweeps/paper.yaml CORES=2` runs the sweep

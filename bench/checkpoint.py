@@ -1,8 +1,8 @@
 """Benchmark of `mmc fem` checkpointing and `--resume` (issue 6).  Not a test.
 
-    .venv/bin/python bench/checkpoint.py [--scenes quick,paper] [--json bench/out/checkpoint.json]
+    python -m bench.checkpoint [--scenes quick,paper] [--json bench/out/checkpoint.json]
 
-For each scene (those of ``bench/fem.py``), in one run on the same machine, one child process
+For each scene (those of ``bench.fem``), in one run on the same machine, one child process
 per variant (its own peak resident memory, ``ru_maxrss``):
 
 ``off``        ``fem.checkpoint_every = 0``: no periodic checkpoint (the reference);
@@ -22,8 +22,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import resource
 import subprocess
 import sys
 import tempfile
@@ -32,10 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
-from _load import bench_module  # noqa: E402  (bench/ is sys.path[0])
+from bench import fem as _bench_fem
+from bench import harness
 
-ROOT = Path(__file__).resolve().parents[1]
-_bench_fem = bench_module("fem")
 SCENES = _bench_fem.SCENES
 
 VARIANTS = {"off": 0.0, "10 s": 10.0, "every step": 1e-9, "resume": 0.0}
@@ -105,8 +102,8 @@ def _child(scene, variant, out_json, ref_path):
     m["ckpt_mb"] = sizes[-1] / 1e6 if sizes else 0.0
     m["save_ms"] = 1e3 * float(np.mean(save_s)) if save_s else 0.0
     m["save_total_s"] = float(np.sum(save_s))
-    m["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    Path(out_json).write_text(json.dumps(m))
+    m["peak_rss_mb"] = harness.peak_rss_mb()
+    harness.write_json(out_json, m)
 
 
 def _max_diff(ref_path, f):
@@ -130,8 +127,9 @@ def _max_diff(ref_path, f):
 def _run(scene, variant, ref_path):
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
         out_json = tf.name
-    subprocess.run([sys.executable, __file__, "--child", scene, variant, out_json,
-                    str(ref_path)], check=True, cwd=ROOT)
+    subprocess.run(harness.child_argv("bench.checkpoint", "--child", scene, variant, out_json,
+                                      ref_path), check=True, cwd=harness.child_cwd(),
+                   env=harness.child_env())
     m = json.loads(Path(out_json).read_text())
     os.unlink(out_json)
     return m
@@ -157,7 +155,7 @@ def _table(rows):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenes", default="quick,paper")
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "checkpoint.json"))
+    ap.add_argument("--json", default=str(harness.OUT / "checkpoint.json"))
     a = ap.parse_args(argv)
     rows = []
     with tempfile.TemporaryDirectory() as keep:
@@ -167,12 +165,7 @@ def main(argv=None):
                 rows.append(_run(scene, variant, ref))
                 print(f"  {scene} {variant}: {rows[-1]['wall_s']:.1f} s", file=sys.stderr)
     print(_table(rows))
-    out = Path(a.json)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"machine": {"cpus": os.cpu_count(), "python": sys.version,
-                                           "platform": platform.platform(),
-                                           "load_avg": os.getloadavg()},
-                               "rows": rows}, indent=1))
+    out = harness.write_json(a.json, {"machine": harness.machine(), "rows": rows})
     print(f"wrote {out}")
 
 

@@ -1,6 +1,6 @@
 """Loop closure at every contact node (issue 10 target).  Not a test.
 
-    .venv/bin/python bench/closure.py FEM.h5 LOC.h5 [--window 0.2] [--json OUT.json]
+    python -m bench.closure FEM.h5 LOC.h5 [--window 0.2] [--json OUT.json]
 
 ``LOC.h5`` from ``mmc localize --all-nodes`` on ``FEM.h5``.  For every contact node in contact
 (fn > 0) at every step of the last ``window`` of the sliding distance, the closure is
@@ -16,10 +16,11 @@ compared).  Targets: 95th percentile ≤ 2 %, worst ≤ 5 %.
 from __future__ import annotations
 
 import argparse
-import json
 
 import h5py
 import numpy as np
+
+from bench import harness
 
 
 def node_closure(fem_path, loc_path, window=0.2) -> dict:
@@ -78,8 +79,7 @@ def main(argv=None):
     if "stored_matches" in r:
         print(f"loc.h5 field/closure matches: {r['stored_matches']}")
     if a.json:
-        with open(a.json, "w") as f:
-            json.dump(r, f, indent=1)
+        harness.write_json(a.json, r)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Benchmark of the FE stage (issues 4, 15): solver variants side by side.  Not a test.
 
-    .venv/bin/python bench/fem.py [--scenes quick,paper,peer,deep] [--variants condensed,refactor]
+    python -m bench.fem [--scenes quick,paper,peer,deep] [--variants condensed,refactor]
                                   [--baseline REV] [--threads N] [--refactor-steps 20] [--full]
                                   [--keep DIR] [--json bench/out/fem.json]
 
@@ -50,10 +50,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import resource
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -61,7 +58,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench import harness
+
+ROOT = harness.ROOT
 #: FElupe 11.3 + pypardiso on the peer scene, measured once on this machine kind (issue 15);
 #: recorded, not rerun by this benchmark.
 FELUPE_RECORDED_S = 596.0
@@ -132,8 +131,8 @@ def _child(scene, mode, slide, out_json, keep=None):
 
             Path(keep).mkdir(parents=True, exist_ok=True)
             shutil.copy(out, Path(keep) / f"{scene}-{mode}.h5")
-    m["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    Path(out_json).write_text(json.dumps(m))
+    m["peak_rss_mb"] = harness.peak_rss_mb()
+    harness.write_json(out_json, m)
 
 
 def _time_output():
@@ -219,15 +218,13 @@ def _run_case(scene, variant, slide=None, keep=None, src=None, threads=None):
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
         out_json = tf.name
     mode = "condensed" if variant == "base" else variant
-    cmd = [sys.executable, __file__, "--child", scene, mode, str(slide), out_json, str(keep)]
-    env = dict(os.environ)
+    cmd = harness.child_argv("bench.fem", "--child", scene, mode, slide, out_json, keep)
     if variant == "base":
-        env["PYTHONPATH"] = src
         cmd[-1] = str(keep) + "/base" if keep else "None"
-    if threads:
-        env["MMC_THREADS"] = str(threads)
+    env = harness.child_env(src if variant == "base" else None,
+                            **({"MMC_THREADS": threads} if threads else {}))
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, cwd=ROOT, env=env)
+    subprocess.run(cmd, check=True, cwd=harness.child_cwd(), env=env)
     m = json.loads(Path(out_json).read_text())
     os.unlink(out_json)
     m["process_s"] = time.perf_counter() - t0
@@ -348,7 +345,7 @@ def main(argv=None):
                    help="sliding steps of the refactorising runs of paper and peer")
     p.add_argument("--full", action="store_true", help="refactorising runs over the whole history")
     p.add_argument("--keep", default=None, help="copy every run's fem.h5 into this folder")
-    p.add_argument("--json", default=str(ROOT / "bench" / "out" / "fem.json"))
+    p.add_argument("--json", default=str(harness.OUT / "fem.json"))
     p.add_argument("--child", nargs=5, metavar=("SCENE", "MODE", "SLIDE", "OUT", "KEEP"),
                    help=argparse.SUPPRESS)
     a = p.parse_args(argv)
@@ -359,7 +356,7 @@ def main(argv=None):
         return
     variants = (["base"] if a.baseline else []) + a.variants.split(",")
     results = {}
-    load0 = os.getloadavg()
+    machine0 = harness.machine()
     with tempfile.TemporaryDirectory() as tmp:
         src = baseline_source(a.baseline, tmp) if a.baseline else None
         for scene in a.scenes.split(","):
@@ -374,9 +371,8 @@ def main(argv=None):
             if "condensed" in r and "refactor" in r:
                 r["comparison"] = _compare(r["condensed"], r["refactor"])
     main_variant = next(v for v in variants if v != "base")
-    report = {"machine": {"platform": platform.platform(), "python": platform.python_version(),
-                          "cpus": os.cpu_count(), "loadavg_start": load0,
-                          "loadavg_end": os.getloadavg(), "mmc_threads": a.threads},
+    report = {"machine": dict(machine0, loadavg_start=machine0["loadavg"],
+                              loadavg_end=harness.loadavg(), mmc_threads=a.threads),
               "baseline": a.baseline, "variants": variants,
               "scenes": {k: v["fem"] for k, v in SCENES.items() if k in results},
               "subloading_parameters": SUBLOADING, "results": results,
@@ -391,8 +387,7 @@ def main(argv=None):
               f"needed {FELUPE_RECORDED_S:.0f} s (recorded on this machine kind, not rerun "
               f"here): {t['ratio_vs_felupe_recorded']:.0f}x")
     print(json.dumps(report["targets"], indent=1))
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps(report, indent=1))
+    harness.write_json(a.json, report)
     print(f"wrote {a.json}")
 
 

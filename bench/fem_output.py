@@ -1,10 +1,10 @@
 """Benchmark of the fem stage's output (issue 15, item 2): this tree against a baseline
 revision, interleaved in one process.  Not a test.
 
-    .venv/bin/python bench/fem_output.py [--scenes peer,paper] [--baseline d80f217]
-                                         [--repeat 7] [--json bench/out/fem_output.json]
+    python -m bench.fem_output [--scenes peer,paper] [--baseline d80f217]
+                               [--repeat 7] [--json bench/out/fem_output.json]
 
-For each scene (:data:`bench/fem.py` ``SCENES``) the history is stepped once with this tree's
+For each scene (:data:`bench.fem.SCENES`) the history is stepped once with this tree's
 code; then the baseline's package (``git archive REV``, imported as ``meso_macro_base``) and
 this tree's each build their own model, and their output code runs alternately ``--repeat``
 times on the same history: ``_write_fields`` (the displacement fields' back-solves and the
@@ -27,14 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from _load import bench_module  # noqa: E402  (bench/ is sys.path[0])
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _bench_fem():
-    """bench/fem.py as a module (its scenes, scene writer and baseline extraction)."""
-    return bench_module("fem")
+from bench import fem as bench_fem
+from bench import harness
 
 
 def _baseline_package(rev, tmp, bench):
@@ -119,13 +113,14 @@ def main(argv=None):
     p.add_argument("--scenes", default="peer,paper")
     p.add_argument("--baseline", default="d80f217", metavar="REV")
     p.add_argument("--repeat", type=int, default=7)
-    p.add_argument("--json", default=str(ROOT / "bench" / "out" / "fem_output.json"))
+    p.add_argument("--json", default=str(harness.OUT / "fem_output.json"))
     a = p.parse_args(argv)
     from meso_macro.fem.threads import limit_threads, thread_count
     from meso_macro.stages import fem as head
 
-    bench = _bench_fem()
-    report = {"baseline": a.baseline, "threads": thread_count(), "scenes": {}}
+    bench = bench_fem
+    report = {"machine": harness.machine(), "baseline": a.baseline, "threads": thread_count(),
+              "scenes": {}}
     with tempfile.TemporaryDirectory() as tmp, limit_threads(thread_count()):
         stages = {"base": _baseline_package(a.baseline, tmp, bench), "head": head}
         for name in a.scenes.split(","):
@@ -136,8 +131,7 @@ def main(argv=None):
                   f"{f['base'] + x['base']:.3f} -> {f['head'] + x['head']:.3f} s "
                   f"(medians of {a.repeat}, {report['threads']} threads); displacement "
                   f"max relative difference {r['displacement_max_rel_diff']:.1e}", flush=True)
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps(report, indent=1))
+    harness.write_json(a.json, report)
     print(f"wrote {a.json}")
 
 

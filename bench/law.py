@@ -12,22 +12,19 @@ between 1e-3 and 2 elastic slip lengths ``T/αt`` in uniformly random directions
 
 Usage::
 
-    .venv/bin/python bench/law.py [--n 1000000] [--repeat 5] [--evolution cot|log]
+    python -m bench.law [--n 1000000] [--repeat 5] [--evolution cot|log]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import time
-from pathlib import Path
 
 import numpy as np
 
+from bench import harness
+from bench.harness import reset_peak, status_kb
 from meso_macro.friction.laws import make_law
-from procmem import reset_peak, status_kb  # bench/ is sys.path[0] when run as a script
 
 PRM = dict(alpha_n=60.0, alpha_t=35.0, tau=0.4, b=4.0, r=400.0)
 
@@ -189,7 +186,7 @@ def measure(name, n, evolution, repeat):
             hwm = _vm("VmHWM")
             peak = None if hwm is None or base is None else max(hwm - base, 0)
         del out
-    return min(times), float(np.median(times)), peak
+    return min(times), harness.median(times), peak
 
 
 def _child(args):
@@ -201,7 +198,7 @@ def main(argv=None):
     ap.add_argument("--n", type=int, default=1_000_000)
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--evolution", choices=("cot", "log"), default="cot")
-    ap.add_argument("--out", default=str(Path(__file__).parent / "out" / "law.json"))
+    ap.add_argument("--out", default=str(harness.OUT / "law.json"))
     a = ap.parse_args(argv)
     law = make_law("subloading", **PRM, evolution=a.evolution)
     p, du, state = inputs(a.n)
@@ -252,10 +249,8 @@ def main(argv=None):
           f"{warm:.2f} s; inputs {(p.nbytes + du.nbytes + state.nbytes) / 2**20:.0f} MB")
     out = {"n": a.n, "evolution": a.evolution, "repeat": a.repeat, "mix": kinds,
            "results": rows, "agreement": agree, "warmup_s": warm,
-           "machine": {"cpus": os.cpu_count(), "python": platform.python_version(),
-                       "numpy": np.__version__}}
-    Path(a.out).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.out).write_text(json.dumps(out, indent=1))
+           "machine": harness.machine()}
+    harness.write_json(a.out, out)
     print(f"wrote {a.out}")
     return out
 

@@ -1,20 +1,20 @@
 """Side-by-side FE cost of two friction-law forms (issue 10).  Not a test.
 
-    .venv/bin/python bench/law_forms.py [--config configs/paper-rz20.yaml] [--press 0.45]
+    python -m bench.law_forms [--config configs/paper-rz20.yaml] [--press 0.45]
         [--baseline-root /work/main] [--repeat 1] [--json bench/out/law_forms.json]
 
 One NFT artifact of the config is made, then, alternating in child processes on the same
 machine in one run, ``mmc fit`` + ``mmc fem`` (library entry point ``run_stage``) for:
 
-* ``baseline``: the package under ``--baseline-root`` (today's code: exp sliding stress,
-  constant αt fitted at fn_ref) — skipped if that root is this worktree;
+* ``baseline``: the package under ``--baseline-root`` — skipped if that root is this
+  worktree;
 * ``exp-constant``: this package with ``fit.sliding=exp fit.stiffness=constant``;
 * ``table-kt``: this package's default (PCHIP T(fn), αt = c kt(fn)).
 
 Each fem run reports its wall and CPU time (``time.process_time``, less sensitive to a loaded
 machine), Newton iterations and steps; the table gives the best of the repeats and the ratios to
 the baseline.  Then the law alone: one ``law.update`` with tangent over 826 random contact
-states (the paper mesh's candidate count) for each fitted law, interleaved.  Target (issue 10): table-kt ≤ 1.1× today.
+states (the paper mesh's candidate count) for each fitted law, interleaved.  Target (issue 10): table-kt ≤ 1.1× the baseline.
 """
 
 from __future__ import annotations
@@ -27,7 +27,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench import harness
+
+ROOT = harness.ROOT
 
 CHILD = r"""
 import json, sys, time
@@ -89,7 +91,7 @@ def main(argv=None):
     ap.add_argument("--press", type=float, default=0.45)
     ap.add_argument("--baseline-root", default="/work/main")
     ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "law_forms.json"))
+    ap.add_argument("--json", default=str(harness.OUT / "law_forms.json"))
     a = ap.parse_args(argv)
     variants = [("exp-constant", ROOT, ["fit.sliding=exp", "fit.stiffness=constant"]),
                 ("table-kt", ROOT, [])]
@@ -123,12 +125,11 @@ def main(argv=None):
     for n, v in rows.items():
         print(f"| {n} | {best[n]:.1f} | {best[n] / best[ref]:.3f} | {cpu[n]:.1f} | "
               f"{cpu[n] / cpu[ref]:.3f} | {v[0]['newton_iterations']} |")
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps({"config": a.config, "press": a.press, "rows": rows,
-                                        "ratio": {n: best[n] / best[ref] for n in best},
-                                        "cpu_ratio": {n: cpu[n] / cpu[ref] for n in cpu},
-                                        "law_update_us": kt,
-                                        "reference": ref}, indent=1))
+    harness.write_json(a.json, {"machine": harness.machine(), "config": a.config,
+                                "press": a.press, "rows": rows,
+                                "ratio": {n: best[n] / best[ref] for n in best},
+                                "cpu_ratio": {n: cpu[n] / cpu[ref] for n in cpu},
+                                "law_update_us": kt, "reference": ref})
 
 
 if __name__ == "__main__":

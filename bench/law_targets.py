@@ -1,6 +1,6 @@
 """Per-level targets of the fitted macro law (issue 10) from fit artifacts.  Not a test.
 
-    .venv/bin/python bench/law_targets.py NAME=FIT.h5 [NAME=FIT.h5 ...] [--forms]
+    python -m bench.law_targets NAME=FIT.h5 [NAME=FIT.h5 ...] [--forms]
 
 For each fit artifact (today's or this version's: only ``fn, u, ft_meso, ft_macro,
 ft_ss_meso`` and ``/params`` are read) and each level: the steady error (mean of the macro

@@ -1,7 +1,7 @@
 """Benchmark of `mmc localize` modes on the paper scene at press 0.45 mm (issue 13).  Not a test.
 
-    .venv/bin/python bench/localize.py [--dir results/paper] [--repeat 3]
-                                       [--json bench/out/localize.json]
+    python -m bench.localize [--dir results/paper] [--repeat 3]
+                             [--json bench/out/localize.json]
 
 Needs ``nft-rz20.h5`` and ``fem-rz20-p0.45.h5`` in ``--dir`` (``make results/paper/fem-rz20-
 p0.45.h5``).  In one run on the same machine, each variant a whole ``mmc localize`` process
@@ -20,18 +20,16 @@ Target (issue 13): zone <= 3 x points.
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from bench import harness
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = harness.ROOT
 CONFIG = ROOT / "configs" / "paper-rz20.yaml"
 POINTS = ["--point", "i=0,0", "--point", "ii=1.0,0", "--point", "iii=1.8,0"]
 VARIANTS = {"points": POINTS, "points+all": POINTS + ["--all-nodes"],
@@ -40,7 +38,7 @@ VARIANTS = {"points": POINTS, "points+all": POINTS + ["--all-nodes"],
 
 
 def _run(d, name, args, out):
-    cmd = [str(ROOT / ".venv" / "bin" / "mmc"), "localize", str(CONFIG), "--fem",
+    cmd = [str(Path(sys.executable).with_name("mmc")), "localize", str(CONFIG), "--fem",
            str(d / "fem-rz20-p0.45.h5"), "--nft", str(d / "nft-rz20.h5"), *args, "-o",
            str(out / f"{name}.h5"), "-q"]
     t0 = time.perf_counter()
@@ -55,7 +53,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dir", default=str(ROOT / "results" / "paper"))
     ap.add_argument("--repeat", type=int, default=3)
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "localize.json"))
+    ap.add_argument("--json", default=str(harness.OUT / "localize.json"))
     a = ap.parse_args(argv)
     d = Path(a.dir)
     times = {k: [] for k in VARIANTS}
@@ -76,18 +74,17 @@ def main(argv=None):
                     "n_cells": int(g.attrs["n_cells"]), "steps": int(f["time"].shape[0]),
                     "force_meso": g["force_meso"][()].tolist(),
                     "force_fem": g["force_fem"][()].tolist()}
-    med = {k: float(np.median(v)) for k, v in times.items()}
+    med = {k: harness.median(v) for k, v in times.items()}
     rows = [f"| {k} | {med[k]:.2f} | {med[k] / med['points']:.2f} |" for k in VARIANTS]
-    print(f"machine: {platform.node()}, {os.cpu_count()} cores, Python "
-          f"{platform.python_version()}; median of {a.repeat}")
+    machine = harness.machine()
+    print(f"machine: {machine['host']}, {machine['nproc']} cores, Python "
+          f"{machine['python']}, load {machine['loadavg']}; median of {a.repeat}")
     print(f"zone: {zone['n_asperities']} asperities in {zone['n_cells']} cells x "
           f"{zone['steps']} FE steps")
     print("| variant | wall (s) | / points |\n|---|---|---|")
     print("\n".join(rows))
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps({"median_s": med, "all_s": times, "zone": zone,
-                                        "host": platform.node(), "cores": os.cpu_count()},
-                                       indent=2))
+    harness.write_json(a.json, {"median_s": med, "all_s": times, "zone": zone,
+                                "machine": machine})
     return 0
 
 

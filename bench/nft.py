@@ -1,6 +1,6 @@
 """Benchmark of the mesoscale model and the ``nft`` stage (issue 2).  Not a test.
 
-    .venv/bin/python bench/nft.py [--quick] [--no-cli] [--json bench/out/nft.json]
+    python -m bench.nft [--quick] [--no-cli] [--json bench/out/nft.json]
 
 Measures, in one run on the same machine:
 
@@ -27,14 +27,12 @@ slow a run down); campaign and process timings are single runs (median of 3 for 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
-import platform
 import resource
 import shutil
-import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -43,6 +41,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
+from bench import harness
 from meso_macro.config import resolve
 from meso_macro.meso import kernel
 from meso_macro.meso.asperities import AsperityParams
@@ -52,7 +51,7 @@ from meso_macro.stages.nft import campaign_from_config as campaign
 from meso_macro.meso.normal import solve_d
 from meso_macro.meso.surface import heights
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = harness.ROOT
 
 BYTES_UPDATE = 40      # z read 8 B + q read 16 B + q write 16 B (every asperity: branch-free)
 BYTES_TRIAD = 24       # b, c read + a write, 8 B each (STREAM convention)
@@ -161,7 +160,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes (smoke run)")
     ap.add_argument("--no-cli", action="store_true", help="skip the whole-process mmc nft run")
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "nft.json"))
+    ap.add_argument("--json", default=str(harness.OUT / "nft.json"))
     ap.add_argument("--rounds", type=int, default=7,
                     help="interleaved measurement rounds (best of)")
     ap.add_argument("--numpy-campaign", choices=("run", "estimate"), default="run",
@@ -180,10 +179,9 @@ def main(argv=None):
     N = z.size
     d = solve_d(z, 0.25, p)
     d_all = z.min() - 1e-3
-    res = {"machine": {"cpus": os.cpu_count(), "numba_threads": threads,
-                       "numba_threading_layer": None, "python": platform.python_version(),
-                       "numpy": np.__version__, "numba": numba.__version__,
-                       "loadavg_start": os.getloadavg()},
+    machine = harness.machine()
+    res = {"machine": dict(machine, numba_threads=threads, numba_threading_layer=None,
+                           loadavg_start=machine["loadavg"]),
            "N": N, "bytes_per_update": BYTES_UPDATE, "bytes_per_triad_element": BYTES_TRIAD}
     frac_on = float(np.mean(z > d))
     res["contact_fraction_at_0.25MPa"] = frac_on
@@ -283,7 +281,8 @@ def main(argv=None):
     else:
         camp["numpy_incremental_estimated_s"] = (
             L * K * 201 * N / res["numpy_updates_per_s"]["nft_path_fn0.25"])
-    mmc = shutil.which("mmc", path=str(ROOT / ".venv" / "bin")) or shutil.which("mmc")
+    mmc = str(Path(sys.executable).with_name("mmc"))
+    mmc = mmc if Path(mmc).exists() else shutil.which("mmc")
     if mmc and (ROOT / "meso_macro" / "cli.py").exists() and not args.no_cli:
         with tempfile.TemporaryDirectory() as tmp:
             out = Path(tmp) / "nft.h5"
@@ -294,7 +293,7 @@ def main(argv=None):
                 t = time.perf_counter()
                 pr = subprocess.run(cmd, capture_output=True, text=True)
                 times.append(time.perf_counter() - t)
-            camp["mmc_nft_process_s"] = statistics.median(times)
+            camp["mmc_nft_process_s"] = harness.median(times)
             camp["mmc_nft_returncode"] = pr.returncode
             if pr.returncode:
                 camp["mmc_nft_stderr"] = pr.stderr[-2000:]
@@ -302,12 +301,12 @@ def main(argv=None):
         camp["children_peak_rss_MiB"] = resource.getrusage(
             resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     res["campaign"] = camp
-    res["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    res["machine"]["loadavg_end"] = os.getloadavg()
+    res["peak_rss_MiB"] = harness.peak_rss_mb()
+    res["machine"]["loadavg_end"] = harness.loadavg()
 
     # --- report
     print(f"mmc nft benchmark: N = {N} asperities, {threads} numba threads "
-          f"({res['machine']['numba_threading_layer']}), load {os.getloadavg()[0]:.2f}")
+          f"({res['machine']['numba_threading_layer']}), load {harness.loadavg()[0]:.2f}")
     print(f"bytes per asperity update: {BYTES_UPDATE} B (z 8 B read, q 16 B read + 16 B "
           f"written); triad element 24 B; at 0.25 MPa {frac_on:.1%} of the asperities touch")
     print()
@@ -336,8 +335,7 @@ def main(argv=None):
     print(f"peak RSS {res['peak_rss_MiB']:.0f} MiB"
           + (f", mmc children {camp['children_peak_rss_MiB']:.0f} MiB"
              if "children_peak_rss_MiB" in camp else ""))
-    Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(args.json).write_text(json.dumps(res, indent=2))
+    harness.write_json(args.json, res)
     print(f"written {args.json}")
     return res
 

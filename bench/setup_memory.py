@@ -1,9 +1,9 @@
 """Where the FE set-up's peak memory comes from (issue 15): stages in a fresh process.  Not a test.
 
-    .venv/bin/python bench/setup_memory.py [--scenes paper,deep,fine] [--baseline REV]
-                                           [--json bench/out/setup_memory.json]
+    python -m bench.setup_memory [--scenes paper,deep,fine] [--baseline REV]
+                                 [--json bench/out/setup_memory.json]
 
-For each scene of ``bench/fem.py`` and each variant (``head``: this tree's ``meso_macro``;
+For each scene of ``bench.fem`` and each variant (``head``: this tree's ``meso_macro``;
 ``base``: the package of git revision ``REV``), one child process builds the model as the
 ``fem`` stage does (mesh, B-bar stiffness, Dirichlet reduction, candidates, condensed solver)
 and reads ``VmHWM`` (peak resident set) and ``VmRSS`` from ``/proc/self/status`` after each
@@ -21,19 +21,14 @@ import json
 import os
 import re
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-from _load import bench_module  # noqa: E402  (bench/ is sys.path[0])
+from bench import fem as bench_fem
+from bench import harness
 
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _bench_fem():
-    """bench/fem.py as a module (its scenes, scene writer and baseline extraction)."""
-    return bench_module("fem")
+ROOT = harness.ROOT
 
 
 def _status():
@@ -70,7 +65,7 @@ def _child(scene, out_json):
     from meso_macro.fem.analysis import make_solver
     from meso_macro.fem.mesh import hemisphere_mesh
 
-    cfg = resolve(_bench_fem().SCENES[scene])
+    cfg = resolve(bench_fem.SCENES[scene])
     fem, m = cfg["fem"], cfg["fem"]["mesh"]
     sample("imports")
     with limit_threads():
@@ -90,21 +85,20 @@ def _child(scene, out_json):
         solver = make_solver("condensed", red.K_ff, red.lift, red.free, cs, fem["solver"])
         sample("solver")
     st = solver.stats
-    Path(out_json).write_text(json.dumps({
+    harness.write_json(out_json, {
         "stages": stages, "dofs": int(red.K_ff.shape[0]), "candidates": int(cs.n),
         "s_shape": list(solver.S.shape), "s_mb": solver.S.nbytes / 2**20,
         "nnz_factor": int(st.nnz_factor), "time_factor_s": float(st.time_factor),
-        "time_setup_s": float(st.time_setup)}))
+        "time_setup_s": float(st.time_setup)})
 
 
 def _run(scene, variant, src):
     with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
         out = tf.name
-    env = dict(os.environ)
+    env = harness.child_env(None if src == str(ROOT) else src)
     env.setdefault("MMC_THREADS", "1")
-    env["PYTHONPATH"] = src
-    subprocess.run([sys.executable, __file__, "--child", scene, out], check=True, env=env,
-                   cwd=ROOT)
+    subprocess.run(harness.child_argv("bench.setup_memory", "--child", scene, out), check=True,
+                   env=env, cwd=harness.child_cwd())
     r = json.loads(Path(out).read_text())
     os.unlink(out)
     return r
@@ -128,7 +122,7 @@ def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenes", default="paper,deep,fine")
     p.add_argument("--baseline", default=None, metavar="REV")
-    p.add_argument("--json", default=str(ROOT / "bench" / "out" / "setup_memory.json"))
+    p.add_argument("--json", default=str(harness.OUT / "setup_memory.json"))
     p.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.child:
@@ -138,13 +132,13 @@ def main(argv=None):
     with tempfile.TemporaryDirectory() as tmp:
         srcs = {"head": str(ROOT)}
         if a.baseline:
-            srcs = {"base": _bench_fem().baseline_source(a.baseline, tmp), **srcs}
+            srcs = {"base": bench_fem.baseline_source(a.baseline, tmp), **srcs}
         for scene in a.scenes.split(","):
             for variant, src in srcs.items():
                 r = results.setdefault(scene, {})[variant] = _run(scene, variant, src)
                 print(_report(scene, variant, r), flush=True)
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps({"baseline": a.baseline, "results": results}, indent=1))
+    harness.write_json(a.json, {"machine": harness.machine(), "baseline": a.baseline,
+                                "results": results})
     print(f"wrote {a.json}")
 
 

@@ -1,6 +1,6 @@
 """Benchmark of the measured-surface path (issue 12).  Not a test.
 
-    .venv/bin/python bench/surface.py [--json bench/out/surface.json]
+    python -m bench.surface [--json bench/out/surface.json]
 
 Measures, in one run on the same machine (best of 5; the machine is shared):
 
@@ -21,14 +21,15 @@ Measures, in one run on the same machine (best of 5; the machine is shared):
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench import harness
+
+ROOT = harness.ROOT
 
 
 def best(fn, repeat=5):
@@ -124,12 +125,11 @@ def bench_nft() -> dict:
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "surface.json"))
+    ap.add_argument("--json", default=str(harness.OUT / "surface.json"))
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        res = {"read": bench_read(Path(tmp)), "nft": bench_nft()}
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps(res, indent=1))
+        res = {"read": bench_read(Path(tmp)), "nft": bench_nft(), "machine": harness.machine()}
+    harness.write_json(a.json, res)
     r, n = res["read"], res["nft"]
     print(f"SurfaceTopography import: {r['import_s']:.2f} s (once per process)")
     for k in ("clean", "missing_1pct"):

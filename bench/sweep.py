@@ -1,6 +1,6 @@
 """Benchmark of ``mmc sweep`` (issue 14): 4 FE variants with --cores 2 vs one after another.
 
-    .venv/bin/python bench/sweep.py [--repeat 1] [--slide 0.5] [--json bench/out/sweep.json]
+    python -m bench.sweep [--repeat 1] [--slide 0.5] [--json bench/out/sweep.json]
 
 Scene: configs/quick.yaml's surface and law with the paper's FE mesh (h_contact 0.2 mm within
 3 mm of the pole, h_far 1.5 mm: 13k nodes), dt 0.1 s, ``--slide`` mm of sliding, no field
@@ -21,9 +21,7 @@ ratio sweep / sequential.  Target: ratio <= 0.6.  The machine is shared: compare
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
 import resource
 import shutil
 import subprocess
@@ -34,7 +32,9 @@ from pathlib import Path
 
 import yaml
 
-ROOT = Path(__file__).resolve().parents[1]
+from bench import harness
+
+ROOT = harness.ROOT
 PRESSES = [0.25, 0.3, 0.35, 0.4]
 ONE_THREAD = {k: "1" for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                                "NUMBA_NUM_THREADS", "MMC_THREADS")}
@@ -122,10 +122,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--slide", type=float, default=0.5)
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "sweep.json"))
+    ap.add_argument("--json", default=str(harness.OUT / "sweep.json"))
     a = ap.parse_args(argv)
     rows = run(a.repeat, a.slide)
-    med = {k: sorted(r["wall_s"] for r in v)[len(v) // 2] for k, v in rows.items()}
+    med = {k: harness.median(r["wall_s"] for r in v) for k, v in rows.items()}
     print(f"{'arm':<15} {'wall (s)':>9} {'CPU (s)':>8} {'cores used':>11}")
     for k, v in rows.items():
         for r in v:
@@ -134,17 +134,15 @@ def main(argv=None):
     ratio1 = med["sweep"] / med["sequential-1t"]
     print(f"sweep / sequential = {ratio:.2f} (target <= 0.6: {'met' if ratio <= 0.6 else 'NOT met'})"
           f"; sweep / sequential-1t = {ratio1:.2f}")
-    load = os.getloadavg()
+    load = harness.loadavg()
     try:
         autogroup = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip()
     except OSError:
         autogroup = "unknown"
     res = {"rows": rows, "median_wall_s": med, "ratio": ratio, "ratio_1thread": ratio1,
-           "presses": PRESSES, "slide_mm": a.slide, "cores": os.cpu_count(),
-           "loadavg_after": load, "sched_autogroup_enabled": autogroup,
-           "host": platform.node()}
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps(res, indent=1))
+           "presses": PRESSES, "slide_mm": a.slide, "machine": harness.machine(),
+           "loadavg_after": load, "sched_autogroup_enabled": autogroup}
+    harness.write_json(a.json, res)
     print(f"load average after the run: {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} "
           f"({os.cpu_count()} cores); sched_autogroup_enabled = {autogroup} (1: the kernel "
           f"shares CPU between sessions, so on a loaded machine two jobs of one session get "

@@ -34,7 +34,8 @@ def _preset_epilog(stage: str) -> str:
         rows = json.loads((Path(__file__).with_name("presets.json")).read_text())[stage]
     except (OSError, ValueError, KeyError):
         return ""
-    lines = ["\b", "Presets (measured by bench/accuracy.py on the paper scene; docs/accuracy.md):"]
+    lines = ["\b", "Presets (measured by bench/studies/presets.py on the paper scene; "
+             "docs/accuracy.md):"]
     for name in ("fast", "default", "fine"):
         r = rows.get(name)
         if r:

@@ -1,10 +1,10 @@
 """Representative-area study: how large may the mesoscale patch be? (issue 13).  Not a test.
 
-    .venv/bin/python bench/representative_area.py [--dir results/paper]
-                     [--json bench/out/representative_area.json] [--docs docs] [--redraw]
+    python -m bench.studies.representative_area   # writes bench/results/representative_area.json
 
 Scene: the paper scene (Rz 20 um) at press 0.45 mm, ``fem-rz20-p0.45.h5`` and ``nft-rz20.h5``
-in ``--dir`` (``make results/paper/fem-rz20-p0.45.h5``), points (i)-(iii) at x = 0, 1.0,
+in ``$MMC_BENCH_PAPER_DIR`` (default ``results/paper``; ``make results/paper/fem-rz20-p0.45.h5``
+makes them), points (i)-(iii) at x = 0, 1.0,
 1.8 mm as the Makefile's ``loc-...-points`` rule.  For each patch side L = 0.25, 0.5, 1, 2 mm
 a surface of side L at the paper's density (spacing 0.01 mm: n = L / 0.01, same seed,
 realization 0) is localized
@@ -22,30 +22,25 @@ both stay within 1 % at A, B and C.  Then the cell size: the patch at (ii), L = 
 h = 0.5 .. 0.025 mm against one asperity per cell (h = 0.01 mm, ``d_i = D(fn_i)``), with the
 observed order; and the zone's force against the FE force for h = 0.3, 0.1, 0.05 mm.
 
-Writes the JSON, ``docs/accuracy/representative_area.png`` and the section "Representative
-area" at the end of ``docs/accuracy.md`` (replacing an older one).
+``quick``: the same (the study takes about as long as one FE stage of the paper scene).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
+import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from meso_macro.artifacts import artifact_config  # noqa: E402
-from meso_macro.localization.cells import place_patch, place_zone  # noqa: E402
-from meso_macro.localization.history import (characteristic_times, drive_node,  # noqa: E402
-                                             nearest_node)
-from meso_macro.localization.zone import drive_cells, tile_relation  # noqa: E402
-from meso_macro.meso.asperities import AsperityParams  # noqa: E402
-from meso_macro.meso.surface import Surface, heights  # noqa: E402
+from bench import harness
+from meso_macro.artifacts import artifact_config
+from meso_macro.localization.cells import place_patch, place_zone
+from meso_macro.localization.history import characteristic_times, drive_node, nearest_node
+from meso_macro.localization.zone import drive_cells, tile_relation
+from meso_macro.meso.asperities import AsperityParams
+from meso_macro.meso.surface import Surface, heights
 
 POINTS = {"i": (0.0, 0.0), "ii": (1.0, 0.0), "iii": (1.8, 0.0)}
 SIDES = (0.25, 0.5, 1.0, 2.0)
@@ -53,14 +48,20 @@ CELLS = (0.5, 0.25, 0.1, 0.05, 0.025)
 ZONE_CELLS = (0.3, 0.1, 0.05)
 TOL = 0.01
 LABELS = ("A", "B", "C")
-HEADING = "## Representative area (`localize.mode: patch`) and the cell size"
+TITLE = HEADING = "## Representative area (`localize.mode: patch`) and the cell size"
+#: Press of the paper run the study reads (mm), its file name's ``p0.45``.
+PRESS = 0.45
+#: The one-asperity-per-cell reference of the cell study (mm).
+CELL_REF = 0.01
+#: The cell side ``localize.cell: null`` means at the paper's density (mm).
+DEFAULT_CELL = 0.1
 
 
 def load(d):
     """FE arrays of fem-rz20-p0.45.h5 and the surface/material config of nft-rz20.h5."""
     import h5py
 
-    with h5py.File(d / "fem-rz20-p0.45.h5") as f:
+    with h5py.File(d / f"fem-rz20-p{PRESS:g}.h5") as f:
         h = {k: f[k][()] for k in ("time", "plate_x", "force")}
         h.update(fn=f["contact/fn"][()], u=f["contact/u"][()])
         for k in ("nodes", "cells", "contact_nodes"):
@@ -145,7 +146,7 @@ def cell_study(h, cfg):
     centre = h["nodes"][h["contact_nodes"][j], :2]
     _, ft1 = point_run(h, cfg, 1.0, j)
     abc, _ = characteristic_times(h["time"], h["plate_x"], np.linalg.norm(ft1, axis=1))
-    sr_ref, ft_ref, _ = patch_run(h, cfg, 1.0, centre, 0.01, list(abc))
+    sr_ref, ft_ref, _ = patch_run(h, cfg, 1.0, centre, CELL_REF, list(abc))
     scale = abs(ft_ref[abc[2], 0])
     rows = []
     for c in CELLS:
@@ -182,53 +183,75 @@ def zone_study(h, cfg):
     return rows
 
 
+
+def paper_dir() -> Path:
+    return Path(os.environ.get("MMC_BENCH_PAPER_DIR", harness.ROOT / "results" / "paper"))
+
+
+def run(quick: bool = False) -> dict:
+    """The patch sides, the cell sizes and the zone's force on the paper artifacts."""
+    d = paper_dir()
+    h, cfg = load(d)
+    area, times = area_study(h, cfg)
+    cells, order = cell_study(h, cfg)
+    s = cfg["surface"]
+    return {"points": {k: list(v) for k, v in POINTS.items()}, "tol": TOL,
+            "spacing_mm": s["side"] / s["n"], "rz_mm": s["rz"], "press_mm": PRESS,
+            "area": area, "map_times": times, "recommend": recommend(area), "cells": cells,
+            "cell_ref_mm": CELL_REF, "cell_order": order, "zone": zone_study(h, cfg)}
+
+
 def _pct(v):
     return f"{100 * v:+.2f} %"
 
 
-def markdown(res, fig):
+def render(data: dict) -> str:
+    """The section: patch against point per side, the cell size, the zone's force."""
+    pts = ", ".join(f"({k}) x = {v[0]:g}" for k, v in data["points"].items())
+    tol = f"{100 * data['tol']:g} %"
     L = [HEADING, "",
          "The paper localizes one node's stress on the whole 1 x 1 mm surface and warns that "
          "the representative area must be small enough for the macroscale stress to be "
-         "uniform across it.  `patch` resolves the gradient (each asperity at its own "
+         "uniform across it. `patch` resolves the gradient (each asperity at its own "
          "position, the FE stress interpolated with the contact faces' shape functions, the "
-         "slip increment of its tributary node, one separation per cell of ~100 "
-         "asperities); `point` assumes uniformity.  Scene: paper "
-         "Rz 20 µm, press 0.45 mm, nodes (i)-(iii) at x = 0, 1.0, 1.8 mm; surface of side L "
-         "at the paper's density (bench/representative_area.py).  ΔSr = (Sr_patch − Sr_point)"
-         " / Sr_point; Δft = (ft_patch − ft_point) / |ft_point(C)| (x components).", ""]
-    L.append("| point | x node (mm) | L (mm) | asperities | cells | ΔSr A | ΔSr B | ΔSr C | "
-             "Δft A | Δft B | Δft C | within 1 % |")
+         "slip increment of its tributary node, one separation per cell); `point` assumes "
+         f"uniformity. Scene: paper Rz {data['rz_mm'] * 1e3:g} µm, press "
+         f"{data['press_mm']:g} mm, nodes {pts} mm; surface of side L at the paper's density "
+         f"(spacing {data['spacing_mm']:g} mm). ΔSr = (Sr_patch − Sr_point) / Sr_point; "
+         "Δft = (ft_patch − ft_point) / |ft_point(C)| (x components).", ""]
+    L.append(f"| point | x node (mm) | L (mm) | asperities | cells | ΔSr A | ΔSr B | ΔSr C | "
+             f"Δft A | Δft B | Δft C | within {tol} |")
     L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for r in res["area"]:
-        ok = max(map(abs, r["dsr"] + r["dft"])) <= TOL
+    for r in data["area"]:
+        ok = max(map(abs, r["dsr"] + r["dft"])) <= data["tol"]
         L.append(f"| {r['point']} | {r['x_node']:.2f} | {r['L']:g} | {r['n']} | {r['cells']} | "
                  + " | ".join(_pct(v) for v in r["dsr"] + r["dft"])
                  + f" | {'yes' if ok else 'no'} |")
     L.append("")
     rec = ", ".join(f"({k}) {('L = %g mm' % v) if v else 'none of the sides'}"
-                    for k, v in res["recommend"].items())
-    L.append(f"**Recommendation** (largest L for which the uniform assumption holds to 1 % "
+                    for k, v in data["recommend"].items())
+    L.append(f"**Recommendation** (largest L for which the uniform assumption holds to {tol} "
              f"at A, B and C, and at every smaller L): {rec}.")
     L.append("")
-    L.append("**Cell size.** Patch at (ii), L = 1 mm, against one asperity per cell "
-             "(h = 0.01 mm, each asperity at d_i = D(fn_i)); error = |ΔSr| / Sr and "
-             "|Δft| / |ft(C)| at A, B, C.  Observed order (log fit of the largest error): "
-             f"**{res['cell_order']:.2f}**.")
+    mid = next(k for k in data["points"] if k == "ii")
+    L.append(f"**Cell size.** Patch at ({mid}), L = 1 mm, against one asperity per cell "
+             f"(h = {data['cell_ref_mm']:g} mm, each asperity at d_i = D(fn_i)); error = "
+             "|ΔSr| / Sr and |Δft| / |ft(C)| at A, B, C. Observed order (log fit of the "
+             f"largest error): **{data['cell_order']:.2f}**.")
     L.append("")
     L.append("| h (mm) | asperities per cell | Sr A | Sr B | Sr C | ft A | ft B | ft C |")
     L.append("|---|---|---|---|---|---|---|---|")
-    for r in res["cells"]:
+    for r in data["cells"]:
         L.append(f"| {r['cell']:g} | {r['per_cell']:.0f} | "
                  + " | ".join(f"{100 * v:.3f} %" for v in r["esr"] + r["eft"]) + " |")
     L.append("")
     L.append("**Zone force against the FE force** (whole contact zone, mirrored half model, "
-             "paper scene press 0.45 mm): (F_meso − F_FE) / F_FE for the normal force, "
+             f"press {data['press_mm']:g} mm): (F_meso − F_FE) / F_FE for the normal force, "
              "/ max |F_x,FE| for the friction force.")
     L.append("")
     L.append("| h (mm) | asperities | cells | Fz A | Fz B | Fz C | Fx A | Fx B | Fx C | time |")
     L.append("|---|---|---|---|---|---|---|---|---|---|")
-    for r in res["zone"]:
+    for r in data["zone"]:
         L.append(f"| {r['cell']:g} | {r['n']} | {r['cells']} | "
                  + " | ".join(_pct(v) for v in r["ez"] + r["ex"]) + f" | {r['time_s']:.1f} s |")
     L.append("")
@@ -236,50 +259,39 @@ def markdown(res, fig):
              "face corner whose quadrant holds it (the FE's nodal contact quadrature: the law "
              "is evaluated at the nodes, each over its tributary area), or, when that node is "
              "open but the interpolated stress is not, the shape-function mean of the face's "
-             "touching nodes; the stress stays bilinear (its integral is the FE force).  A "
+             "touching nodes; the stress stays bilinear (its integral is the FE force). A "
              "bilinear slip increment across a face whose nodes straddle the stick/slip "
-             "boundary (the law's pre-slip of microns against the plate's travel) slides "
-             "almost the whole face, moving the stick boundary by up to a face toward the "
-             "stick node.  Measured before -> after the change, on the same FE runs: quick "
-             "scene (0.5 mm faces, `configs/quick.yaml`, h = 0.1 mm) Fx − Fx,FE at A, B, C = "
-             "−1.8 %, +7.7 %, +2.2 % -> −0.3 %, +3.0 %, +2.2 % of max Fx,FE, and the zone "
-             "against the per-node sum 2 Σ_a A_a ft_a(t) of the point localizations of every "
-             "contact node, max over the whole history, 7.0 % -> 2.0 % (what is left is the "
-             "resolved fn gradient within the tributary areas; the per-node sum itself is "
-             "within 1.4 % of the FE); paper scene (table above, h = 0.1 mm) Fx at A, B, C "
-             "−0.19 %, +1.11 %, +0.57 % -> −0.09 %, +0.25 %, +0.56 %.  In the patch study "
-             "above Sr and ft(C) do not move (steady sliding: every node slips); Δft at A and "
-             "B moves by at most 0.9 % of ft(C) at (i), 1.3 % at (ii) and 6 % at (iii), "
-             "where faces straddle the stick/slip boundary (Δft B at L = 0.25 mm: +15.2 % -> "
-             "+9.2 %); the recommendation is the same with either drive, and the cell order "
-             "of the patch at (ii) moves from 2.09 to 1.98.  (The previous version of this "
-             "section, (i) and (ii) L = 0.25 mm, came from an FE run of the law before "
-             "`fit.sliding: table`; the recommendation moved with the law, not the drive.)")
+             "boundary would slide almost the whole face and move the stick boundary by up to "
+             "a face toward the stick node.")
     L.append("")
-    L.append("Cell-size choice: cells of ~100 asperities (h = 0.1 mm at the paper's density, "
-             "half the FE contact element) keep the cell error of the patch means below "
-             "0.15 % here and the zone forces within 0.1 % of the finest cells, at no cost: the "
-             "separation is a table lookup per cell (`D(fn_c)`), the work is per asperity.  "
-             "Verification in tests/test_localization.py: a uniform FE field gives patch = "
-             "point to 1e-11; a Hertz field p0 sqrt(1 - r²/a²) gives the Hertz force "
-             "(2/3) π a² p0 within 0.5 % for every cell size (the normal force carries no cell "
-             "bias: a cell of the tile's population carries its stress on average) and the "
-             "zone's real contact area converges to the one-asperity-per-cell limit at order "
-             "0.93 (0.48 %, 0.26 %, 0.13 % at h = 0.3, 0.15, 0.075 mm: the cells cut by the "
-             "contact edge dominate); on the quick FE run the zone's normal force is within "
-             "0.06 % and its friction force within 3.1 % of max Fx,FE (asserted 4 %: the "
-             "law's own closure plus the resolved gradient) at A, B, C, the zone follows the "
-             "per-node sum to 2.0 % over the whole history (asserted 3 %) and |Fx(A)| = 0.02 % "
-             "(asserted 0.5 %); a step slip field slides exactly the slipping nodes' "
-             "tributary asperities; the whole tile placed at each contact node reproduces "
-             "that node's point localization to 1e-12; and near the contact edge the patch "
-             "friction's cell error is at most 0.13 % for every h from 0.3 to 0.02 mm "
-             "(scattering at the level of the asperities' contact thresholds, 0.12 % -> "
-             "0.012 % from 0.3 to 0.02 mm).")
+    L.append(_cell_choice(data))
     L.append("")
-    L.append(f"![representative area](accuracy/{fig.name})")
+    L.append("![representative area](accuracy/representative_area.png)")
     L.append("")
     return "\n".join(L)
+
+
+def _cell_choice(data):
+    """The cell-size paragraph: the default cell's errors, read from the tables above."""
+    c = next((r for r in data["cells"] if abs(r["cell"] - DEFAULT_CELL) < 1e-12), None)
+    z = {r["cell"]: r for r in data["zone"]}
+    finest = z[min(z)]
+    zd = z.get(DEFAULT_CELL)
+    parts = [f"Cell-size choice: `localize.cell` null is h = {DEFAULT_CELL:g} mm "
+             f"(about {c['per_cell']:.0f} asperities per cell at the paper's density)" if c
+             else f"Cell-size choice: `localize.cell` null is h = {DEFAULT_CELL:g} mm"]
+    if c:
+        parts.append(f"the patch means' cell error is at most "
+                     f"{100 * max(c['esr'] + c['eft']):.3f} % there")
+    if zd and zd is not finest:
+        dz = max(abs(a - b) for a, b in zip(zd["ez"] + zd["ex"], finest["ez"] + finest["ex"]))
+        parts.append(f"the zone forces are within {100 * dz:.2f} % of those of "
+                     f"h = {finest['cell']:g} mm")
+    return ("; ".join(parts) + ". The separation is a table lookup per cell (`D(fn_c)`), the "
+            "work is per asperity. tests/test_localization.py verifies the patch and the zone "
+            "against closed forms: a uniform FE field gives patch = point, a Hertz field "
+            "gives the Hertz force (2/3) π a² p0 for every cell size, and the whole tile "
+            "placed at each contact node reproduces that node's point localization.")
 
 
 def figure(res, path):
@@ -312,46 +324,13 @@ def figure(res, path):
     return save(fig, path)
 
 
-def write_docs(res, docs):
-    figs = docs / "accuracy"
-    figs.mkdir(parents=True, exist_ok=True)
-    fig = figure(res, figs / "representative_area.png")
-    md_path = docs / "accuracy.md"
-    text = md_path.read_text() if md_path.exists() else ""
-    section = markdown(res, fig)
-    if HEADING in text:                       # replace our section only, keep what follows
-        a = text.index(HEADING)
-        b = text.find("\n## ", a + len(HEADING))
-        rest = text[b + 1:] if b >= 0 else ""
-        text = text[:a].rstrip() + "\n\n" + section + ("\n" + rest if rest else "")
-    else:
-        text = text.rstrip() + "\n\n" + section
-    md_path.write_text(text)
-    return md_path, fig
-
-
-def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--dir", default=str(ROOT / "results" / "paper"))
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "representative_area.json"))
-    ap.add_argument("--docs", default=str(ROOT / "docs"))
-    ap.add_argument("--redraw", action="store_true", help="only redraw the docs from the JSON")
-    a = ap.parse_args(argv)
-    if a.redraw:
-        md, fig = write_docs(json.loads(Path(a.json).read_text()), Path(a.docs))
-        print(f"wrote {md}, {fig}")
-        return 0
-    h, cfg = load(Path(a.dir))
-    area, times = area_study(h, cfg)
-    cells, order = cell_study(h, cfg)
-    res = {"area": area, "map_times": times, "recommend": recommend(area), "cells": cells,
-           "cell_order": order, "zone": zone_study(h, cfg)}
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps(res, indent=1))
-    md, fig = write_docs(res, Path(a.docs))
-    print(f"recommend: {res['recommend']}; cell order {order:.2f}; wrote {md}, {fig}")
-    return 0
+def figures(data: dict, figs) -> list:
+    """docs/accuracy/representative_area.png: |patch − point| against L, the cell error
+    against h."""
+    return [figure(data, figs / "representative_area.png")]
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from bench.studies import main
+
+    main(["representative_area", *sys.argv[1:]])

@@ -1,6 +1,6 @@
 """The BEM as the judge of Greenwood-Williamson: GW summit model vs Tamaas on the same map.
 
-    .venv/bin/python bench/gw_vs_bem.py [--quick] [--json bench/out/gw_vs_bem.json]
+    python -m bench.studies.gw_vs_bem [--quick]     # writes bench/results/gw_vs_bem.json
 
 For each surface (two synthetic self-affine maps of 256^2 pixels and the measured scan
 plu-1.plu, 768 x 576, whole or a 256^2 crop with --quick) and each normal stress fn, on the
@@ -14,15 +14,12 @@ SAME levelled height map:
   influence, tolerance 1e-10) pressed to the mean pressure fn on the map itself; the contact
   fraction is the share of pixels carrying pressure, the mean gap mean(u - h) over the map.
 
-Tamaas is an oracle here, not a dependency of mmc.  Prints a Markdown table (the rows of
-docs/accuracy.md) and the Sr up to which GW's contact fraction stays within 25 % of the BEM's.
-Timings are single runs on a shared 2-core machine: compare the GW and BEM columns of one run.
+Tamaas is an oracle here, not a dependency of mmc.  Timings are single runs: compare the GW
+and BEM columns of one run.
 """
 
 from __future__ import annotations
 
-import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -35,21 +32,26 @@ from meso_macro.meso.asperities import AsperityParams, totals
 from meso_macro.meso.normal import solve_d
 from meso_macro.meso.surface import surface_from_map
 
-ROOT = Path(__file__).resolve().parents[1]
-PLU = Path(__file__).resolve().parents[1] / "data" / "topography" / "plu-1.plu"
+ROOT = Path(__file__).resolve().parents[2]
+PLU = ROOT / "data" / "topography" / "plu-1.plu"
 E, NU = 1.5, 0.49
 #: Polonsky-Keer iterations per load (a quantised scan near full contact may stall: the
 #: final error is recorded with each row, and a row above tolerance is marked).
 MAX_ITER = 3000
 #: GW is called trustworthy while its contact fraction is within AGREE of the BEM's and its
 #: mean gap within AGREE_GAP.
+TITLE = "## Mesoscale model: Greenwood–Williamson against the BEM"
+#: The GW contact fractions the load levels aim at.
+SR_TARGETS = (0.002, 0.01, 0.03, 0.1, 0.2, 0.35, 0.5)
+#: Side of the synthetic maps and of the scan's crop with ``quick`` (pixels).
+N_PX = 256
 AGREE = 0.25
 AGREE_GAP = 0.10
 
 
 def maps(quick: bool):
     """(name, HeightMap) of the three surfaces."""
-    n = 256
+    n = N_PX
     out = []
     for name, hurst, cut in (("self-affine H=0.8, cutoff 8 px", 0.8, 8),
                              ("self-affine H=0.5, cutoff 16 px", 0.5, 16)):
@@ -60,8 +62,8 @@ def maps(quick: bool):
         s = resolve({"surface": {"source": "file", "file": str(PLU)}})["surface"]
         hm = topography.read_scan(s)
         if quick:
-            hm = topography.HeightMap(hm.h[:256, :256], hm.dx, hm.dy, False,
-                                      hm.filled[:256, :256], hm.repairs, hm.info)
+            hm = topography.HeightMap(hm.h[:n, :n], hm.dx, hm.dy, False,
+                                      hm.filled[:n, :n], hm.repairs, hm.info)
         out.append((f"plu-1.plu (measured), {hm.h.shape[1]}x{hm.h.shape[0]}", hm))
     return out
 
@@ -111,7 +113,7 @@ def levels(hm):
     p = AsperityParams.for_surface(resolve({"material": {"E": E, "nu": NU}}), surf)
     lo, hi = 1e-7, 10.0
     out = []
-    for target in (0.002, 0.01, 0.03, 0.1, 0.2, 0.35, 0.5):
+    for target in SR_TARGETS:
         a, b = lo, hi
         for _ in range(60):
             mid = np.sqrt(a * b)
@@ -120,7 +122,10 @@ def levels(hm):
     return out
 
 
-def run(quick: bool) -> dict:
+def run(quick: bool = False) -> dict:
+    """GW and the BEM on every surface at every level (``quick``: a crop of the scan)."""
+    import tamaas as tm
+
     results = []
     for name, hm in maps(quick):
         fns = levels(hm)
@@ -130,7 +135,9 @@ def run(quick: bool) -> dict:
         results.append({"surface": name, "summits": n, "fn": fns, "gw": g, "bem": b,
                         "t_gw_s": tg, "t_bem_s": tb,
                         "nayak_alpha": summits.nayak(m0, m2, m4)["alpha"]})
-    return {"results": results}
+    return {"results": results, "tamaas": tm.__version__, "E": E, "nu": NU, "tol": 1e-10,
+            "max_iter": MAX_ITER, "agree": AGREE, "agree_gap": AGREE_GAP,
+            "sr_targets": list(SR_TARGETS), "quick": quick}
 
 
 def trust_limit(r, which: int, tol: float) -> float:
@@ -145,38 +152,93 @@ def trust_limit(r, which: int, tol: float) -> float:
     return ok
 
 
-def table(res) -> str:
+def _rng(vals, fmt="{:.2f}"):
+    vals = [v for v in vals if np.isfinite(v)]
+    if not vals:
+        return "–"
+    lo, hi = min(vals), max(vals)
+    return fmt.format(lo) if fmt.format(lo) == fmt.format(hi) else \
+        f"{fmt.format(lo)}–{fmt.format(hi)}"
+
+
+def _table(results, tol):
     lines = ["| surface | fn (MPa) | Sr GW | Sr BEM | Sr GW/BEM | mean gap GW (µm) | "
              "mean gap BEM (µm) | time GW / BEM (s) |", "|---|---|---|---|---|---|---|---|"]
-    for r in res["results"]:
+    for r in results:
         for i, f in enumerate(r["fn"]):
             (sg, dg), (sb, db) = r["gw"][i], r["bem"][i][:2]
             t = f"{r['t_gw_s']:.2f} / {r['t_bem_s']:.1f}" if i == 0 else ""
-            if len(r["bem"][i]) > 2 and r["bem"][i][2] > 1e-8:
+            if len(r["bem"][i]) > 2 and r["bem"][i][2] > 100 * tol:
                 t += f" BEM not converged (error {r['bem'][i][2]:.1g})"
             lines.append(f"| {r['surface'] if i == 0 else ''} | {f:.3g} | {sg:.4f} | {sb:.4f} | "
                          f"{sg / sb if sb else float('inf'):.2f} | {dg * 1e3:.4g} | "
                          f"{db * 1e3:.4g} | {t} |")
-    lines.append("")
-    for r in res["results"]:
-        lines.append(f"- {r['surface']} ({r['summits']} summits, Nayak alpha "
-                     f"{r['nayak_alpha']:.3g}): GW's contact fraction within "
-                     f"{100 * AGREE:.0f} % of the BEM's up to Sr = {trust_limit(r, 0, AGREE):.3g},"
-                     f" its mean gap within {100 * AGREE_GAP:.0f} % up to Sr = "
-                     f"{trust_limit(r, 1, AGREE_GAP):.3g} (Sr of the BEM)")
-    return "\n".join(lines)
+    return "\n".join(lines) + "\n"
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="a 256^2 crop of the scan")
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "gw_vs_bem.json"))
-    a = ap.parse_args()
-    res = run(a.quick)
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps(res, indent=1))
-    print(table(res))
+def _ratios(r, lo=0.0, hi=np.inf):
+    """Sr GW/BEM at the levels whose GW Sr is in [lo, hi]."""
+    return [g[0] / b[0] for g, b in zip(r["gw"], r["bem"]) if lo <= g[0] <= hi and b[0] > 0]
+
+
+def render(data: dict) -> str:
+    """The section: per surface and level GW against the BEM, GW's trust limits and the
+    ranges of the ratios, all from the data."""
+    res = data["results"]
+    E_star = data["E"] / (1 - data["nu"] ** 2)
+    synth = [r for r in res if "measured" not in r["surface"]]
+    meas = [r for r in res if "measured" in r["surface"]]
+    srt = data["sr_targets"]
+    L = [TITLE, "",
+         "GW treats every summit as an independent Hertz asperity; the real surface is one "
+         "elastic body whose contacts interact. The boundary-element solution (Tamaas "
+         f"{data['tamaas']} `PolonskyKeerRey`, periodic elastic half-space, E* = E/(1−ν²) = "
+         f"{E_star:.3g} MPa, tolerance {data['tol']:g}) on the **same levelled map** is the "
+         "reference: this is the error of the mesoscale model itself, which no numerical knob "
+         "removes. GW: the strict 8-neighbour summits with their own βᵢ, d solved for fn, "
+         "Sr = π Σ βᵢ δᵢ / Aa, mean gap = d (the flat's distance from the mean plane; GW has "
+         "no bulk deformation). BEM: contact fraction = the share of pixels carrying pressure, "
+         "mean gap = mean(u − h). The levels put GW's Sr at "
+         + ", ".join(f"{v:g}" for v in srt) + ". Times are for all levels of a surface"
+         + (" (`--quick`: a crop of the scan)" if data.get("quick") else "") + ".", "",
+         _table(res, data["tol"])]
+    for r in res:
+        L.append(f"- {r['surface']} ({r['summits']} summits, Nayak α {r['nayak_alpha']:.3g}): "
+                 f"GW's contact fraction within {100 * data['agree']:.0f} % of the BEM's up to "
+                 f"Sr = {trust_limit(r, 0, data['agree']):.3g}, its mean gap within "
+                 f"{100 * data['agree_gap']:.0f} % up to Sr = "
+                 f"{trust_limit(r, 1, data['agree_gap']):.3g} (Sr of the BEM)")
+    L.append("")
+    light = [x for r in synth for x in _ratios(r, hi=0.01)]
+    heavy = [x for r in synth for x in _ratios(r, lo=0.1)]
+    neg = [next((g[0] for g in r["gw"] if g[1] < 0), None) for r in synth]
+    L.append("Reading the rows:")
+    L.append("")
+    if synth:
+        L.append(f"- Synthetic maps, GW Sr ≤ 0.01: GW's contact fraction is {_rng(light)} × the "
+                 f"BEM's; GW Sr ≥ 0.1: {_rng(heavy)} × (neighbouring asperities merge into "
+                 "patches that GW cannot represent).")
+        if any(v is not None for v in neg):
+            L.append("- GW's mean gap d turns negative (the flat below the mean plane) from GW "
+                     "Sr = " + ", ".join(f"{v:g}" for v in neg if v is not None)
+                     + " on the synthetic maps, where the BEM's gap stays positive: GW's "
+                     "load–separation law means nothing there.")
+    for r in meas:
+        L.append(f"- {r['surface']}: GW's contact fraction is {_rng(_ratios(r))} × the BEM's "
+                 "over all levels.")
+    if synth:
+        lim = min(min(trust_limit(r, 0, data["agree"]), trust_limit(r, 1, data["agree_gap"]))
+                  for r in synth)
+        L += ["", f"Verdict: on the synthetic maps GW's contact fraction and mean gap are both "
+              f"within {100 * data['agree']:.0f} % and {100 * data['agree_gap']:.0f} % of the "
+              f"BEM's up to a BEM contact fraction of {lim:.3g} on every map; above it GW "
+              "under-predicts the real contact area, and its `Sr > 1` regime (which `nft` warns "
+              "about) has no physical meaning."]
+    L.append("")
+    return "\n".join(L)
 
 
 if __name__ == "__main__":
-    main()
+    from bench.studies import main
+
+    main(["gw_vs_bem", *sys.argv[1:]])
