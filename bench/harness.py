@@ -79,6 +79,9 @@ def write_json(path, data) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    umask = os.umask(0)
+    os.umask(umask)
+    os.fchmod(fd, 0o666 & ~umask)            # mkstemp's 0600 would outlive the rename
     with os.fdopen(fd, "w") as f:
         json.dump(data, f, indent=1, default=_jsonable, ensure_ascii=False)
         f.write("\n")

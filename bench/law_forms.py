@@ -1,7 +1,7 @@
 """Side-by-side FE cost of two friction-law forms (issue 10).  Not a test.
 
     python -m bench.law_forms [--config configs/paper-rz20.yaml] [--press 0.45]
-        [--baseline-root /work/main] [--repeat 1] [--json bench/out/law_forms.json]
+        [--baseline-root DIR] [--repeat 1] [--json bench/out/law_forms.json]
 
 One NFT artifact of the config is made, then, alternating in child processes on the same
 machine in one run, ``mmc fit`` + ``mmc fem`` (library entry point ``run_stage``) for:
@@ -89,13 +89,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--config", default=str(ROOT / "configs" / "paper-rz20.yaml"))
     ap.add_argument("--press", type=float, default=0.45)
-    ap.add_argument("--baseline-root", default="/work/main")
+    ap.add_argument("--baseline-root", default=None,
+                    help="a folder holding another meso_macro to compare against")
     ap.add_argument("--repeat", type=int, default=1)
     ap.add_argument("--json", default=str(harness.OUT / "law_forms.json"))
     a = ap.parse_args(argv)
     variants = [("exp-constant", ROOT, ["fit.sliding=exp", "fit.stiffness=constant"]),
                 ("table-kt", ROOT, [])]
-    base = Path(a.baseline_root).resolve()
+    base = Path(a.baseline_root).resolve() if a.baseline_root else ROOT
     if base != ROOT and (base / "meso_macro").is_dir():
         variants.insert(0, ("baseline", base, []))
     rows = {name: [] for name, _, _ in variants}

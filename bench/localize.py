@@ -8,7 +8,7 @@ p0.45.h5``).  In one run on the same machine, each variant a whole ``mmc localiz
 (start-up, reading, numerics, writing), repeated ``--repeat`` times in alternation; the median
 wall time is reported with its ratio to ``points``:
 
-``points``     today's three-point localization, points (i)-(iii) at x = 0, 1.0, 1.8 mm;
+``points``     the three-point localization, points (i)-(iii) at x = 0, 1.0, 1.8 mm;
 ``points+all`` the same with ``--all-nodes`` (the Makefile's loc-...-points rule);
 ``zone``       ``localize.mode = zone`` (one point (i) besides): the surface tiled over the
                whole contact zone, every asperity driven at every FE step;
@@ -56,17 +56,12 @@ def main(argv=None):
     ap.add_argument("--json", default=str(harness.OUT / "localize.json"))
     a = ap.parse_args(argv)
     d = Path(a.dir)
-    times = {k: [] for k in VARIANTS}
-    info = {}
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
         for name, args in VARIANTS.items():          # warm the numba caches once
             _run(d, name, args, out)
-        for _ in range(a.repeat):
-            for name, args in VARIANTS.items():
-                wall, text = _run(d, name, args, out)
-                times[name].append(wall)
-                info[name] = text
+        ab = harness.ab({name: (lambda n=name, v=args: _run(d, n, v, out))
+                         for name, args in VARIANTS.items()}, repeat=a.repeat)
         import h5py
         with h5py.File(out / "zone.h5") as f:
             g = f["zone"]
@@ -74,7 +69,8 @@ def main(argv=None):
                     "n_cells": int(g.attrs["n_cells"]), "steps": int(f["time"].shape[0]),
                     "force_meso": g["force_meso"][()].tolist(),
                     "force_fem": g["force_fem"][()].tolist()}
-    med = {k: harness.median(v) for k, v in times.items()}
+    med = {k: v["median_s"] for k, v in ab.items()}
+    times = {k: v["times_s"] for k, v in ab.items()}
     rows = [f"| {k} | {med[k]:.2f} | {med[k] / med['points']:.2f} |" for k in VARIANTS]
     machine = harness.machine()
     print(f"machine: {machine['host']}, {machine['nproc']} cores, Python "

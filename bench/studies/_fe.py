@@ -14,6 +14,8 @@ from bench import harness
 
 PEER_P = {0.10: 0.297, 0.25: 1.231}        # N, full sphere, frictionless (FElupe, CalculiX)
 E_MAT, NU_MAT, R_SPHERE = 1.5, 0.49, 11.0
+#: The pressure profile is compared for r < PROFILE_INNER a, ring means over PROFILE_RING a.
+PROFILE_INNER, PROFILE_RING = 0.8, 0.1
 FAST_MESH = {"h_contact": 0.4, "r_refine": 2.5, "h_far": 2.5}
 MODELS = {}
 
@@ -115,15 +117,15 @@ def hertz_at(hist, model, press):
     a_h = (3 * P * R_SPHERE / (4 * Es)) ** (1 / 3)
     a_area = math.sqrt(hist["contact_area"][i] / math.pi)
     p0 = 3 * P / (2 * math.pi * a_h ** 2)
-    inner = r < 0.8 * a_h
+    inner = r < PROFILE_INNER * a_h
     prof = np.sqrt(np.clip(1 - (r[inner] / a_h) ** 2, 0, None)) * p0
     prof_err = float(np.max(np.abs(hist["fn"][i][inner] - prof)) / p0) if inner.any() else \
         float("nan")
     # ring means (width 0.1 a): the smooth part of the profile error, without the node-to-node
     # scatter of fn = force / tributary area
     ring = []
-    for lo in np.arange(0.0, 0.8, 0.1):
-        m = (r >= lo * a_h) & (r < (lo + 0.1) * a_h)
+    for lo in np.arange(0.0, PROFILE_INNER, PROFILE_RING):
+        m = (r >= lo * a_h) & (r < (lo + PROFILE_RING) * a_h)
         if m.any():
             ring.append(abs(float(np.mean(hist["fn"][i][m] - np.sqrt(np.clip(
                 1 - (r[m] / a_h) ** 2, 0, None)) * p0))) / p0)

@@ -16,14 +16,16 @@ import time
 import numpy as np
 
 from bench import harness
-from bench.studies._fe import (E_MAT, FAST_MESH, MODELS, NU_MAT, SLIDE_REF, coulomb, fe_ready,
-                               fe_run, hertz_at)
+from bench.studies._fe import (E_MAT, FAST_MESH, MODELS, NU_MAT, PROFILE_INNER, PROFILE_RING,
+                               SLIDE_REF, coulomb, fe_ready, fe_run, hertz_at)
 from bench.studies._format import (fig_link, g, guide, loglog, mb, orders_table, pct,
                                    safe_rows, sec, sgn, table, tsum)
 from bench.studies._scene import config, fitted_law
 
 TITLE = "## FE (`fem`)"
 PRESET_NAMES = ("fast", "default", "fine")
+#: The mesh of the h_contact study, h_contact varied.
+H_STUDY_MESH = {"r_refine": 3.0, "h_far": 1.5}
 
 
 def fem_mesh(quick):
@@ -33,7 +35,7 @@ def fem_mesh(quick):
     hs = [0.8, 0.57, 0.4, 0.28] + ([] if quick else [0.2])
     rows = []
     for h in hs:
-        hist, model, c = fe_run({"h_contact": h, "r_refine": 3.0, "h_far": 1.5}, law0(h))
+        hist, model, c = fe_run(dict(H_STUDY_MESH, h_contact=h), law0(h))
         row = {"h_contact": h, **c}
         for d in (0.10, 0.25):
             for k, v in hertz_at(hist, model, d).items():
@@ -47,7 +49,8 @@ def fem_mesh(quick):
         for d in (0.10, 0.25):
             row[f"P_err_finest@{d:g}"] = row[f"P@{d:g}"] / ref[f"P@{d:g}"] - 1
     coarse = rows[:-1]
-    out["h_contact"] = {"rows": rows, "orders": [
+    out["h_contact"] = {"rows": rows, "fixed": H_STUDY_MESH,
+                        "profile": {"inner": PROFILE_INNER, "ring": PROFILE_RING}, "orders": [
         harness.order(f"P(Δ = {d:g} mm) against the finest mesh", [r["h_contact"] for r in coarse],
               [abs(r[f"P_err_finest@{d:g}"]) for r in coarse], 2.0,
               "trilinear hexahedra: energy-norm O(h), force O(h^2) at best", "h_contact")
@@ -388,7 +391,9 @@ def render(data: dict) -> str:
     ms = fe.get("mesh", {})
     if "h_contact" in ms:
         st = ms["h_contact"]
-        L += ["### Mesh: h_contact (r_refine = 3, h_far = 1.5 mm)", "",
+        fx = st["fixed"]
+        L += [f"### Mesh: h_contact (r_refine = {fx['r_refine']:g}, h_far = {fx['h_far']:g} mm)",
+              "",
               f"Frictionless pressing of the half model. Reference: {st['reference']}.", ""]
         rows = [[r["h_contact"], g(r["nodes"]), g(r["candidates"]), g(r["P@0.1"], 4),
                  pct(r["P_err_peer@0.1"]), g(r["P@0.25"], 4), pct(r["P_err_peer@0.25"]),
@@ -401,11 +406,12 @@ def render(data: dict) -> str:
                         "P(0.25) N", "vs peer", "vs finest", "a err @0.10", "a err @0.25",
                         "a (area) err @0.25", "p(r) max nodal err", "p(r) ring-mean err",
                         "set-up", "pressing", "peak mem"], rows))
+        pr = st["profile"]
         L.append("a: contact radius from the pressure moment a² = (5/2) Σ r² F / Σ F, against "
                  "Hertz's a³ = 3PR/(4E*) with the FE's own P; 'a (area)' from the touching "
-                 "nodes' tributary area; p(r): max over nodes with r < 0.8a of "
+                 f"nodes' tributary area; p(r): max over nodes with r < {pr['inner']:g}a of "
                  "|fn − p0 √(1 − r²/a²)| / p0 (nodal fn = force / tributary area scatters from "
-                 "node to node), and the same for the mean over rings 0.1a wide.\n")
+                 f"node to node), and the same for the mean over rings {pr['ring']:g}a wide.\n")
         L.append(fig_link("fem_h.png", "h"))
     if "uniform" in ms:
         st = ms["uniform"]

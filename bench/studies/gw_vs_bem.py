@@ -209,15 +209,16 @@ def render(data: dict) -> str:
                  f"{100 * data['agree_gap']:.0f} % up to Sr = "
                  f"{trust_limit(r, 1, data['agree_gap']):.3g} (Sr of the BEM)")
     L.append("")
-    light = [x for r in synth for x in _ratios(r, hi=0.01)]
-    heavy = [x for r in synth for x in _ratios(r, lo=0.1)]
+    lo_sr, hi_sr = srt[1], srt[3]
+    light = [x for r in synth for x in _ratios(r, hi=lo_sr)]
+    heavy = [x for r in synth for x in _ratios(r, lo=hi_sr)]
     neg = [next((g[0] for g in r["gw"] if g[1] < 0), None) for r in synth]
     L.append("Reading the rows:")
     L.append("")
     if synth:
-        L.append(f"- Synthetic maps, GW Sr ≤ 0.01: GW's contact fraction is {_rng(light)} × the "
-                 f"BEM's; GW Sr ≥ 0.1: {_rng(heavy)} × (neighbouring asperities merge into "
-                 "patches that GW cannot represent).")
+        L.append(f"- Synthetic maps, GW Sr ≤ {lo_sr:g}: GW's contact fraction is {_rng(light)} × "
+                 f"the BEM's; GW Sr ≥ {hi_sr:g}: {_rng(heavy)} × (neighbouring asperities merge "
+                 "into patches that GW cannot represent).")
         if any(v is not None for v in neg):
             L.append("- GW's mean gap d turns negative (the flat below the mean plane) from GW "
                      "Sr = " + ", ".join(f"{v:g}" for v in neg if v is not None)

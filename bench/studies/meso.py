@@ -20,6 +20,8 @@ from bench.studies._scene import (BASE_N, GW, LEVELS_SHOW, campaign, config,
 TITLE = "## Mesoscale (`nft`)"
 #: Realizations of each lattice of the fixed-side comparison.
 FIXED_K = 4
+#: Side of the fixed-side comparison (mm).
+FIXED_SIDE = 1.0
 
 
 def meso_N(quick):
@@ -69,12 +71,12 @@ def meso_N(quick):
     # n at a fixed side L = 1 mm changes the asperity density: a change of physics
     fixed = []
     for n in (50, 100, 316):
-        cfg, r = campaign(n, FIXED_K, side=1.0)
-        fixed.append({"n": n, "N": n * n, "density_per_mm2": n * n,
+        cfg, r = campaign(n, FIXED_K, side=FIXED_SIDE)
+        fixed.append({"n": n, "N": n * n, "density_per_mm2": n * n / FIXED_SIDE ** 2,
                       "mu_ss@0.25": float(r.mu_ss[list(r.fn).index(0.25)].mean()),
                       "mu_ss@0.01": float(r.mu_ss[0].mean())})
     return {"rows": rows, "series": series, "orders": orders, "fixed_side": fixed,
-            "fixed_side_K": FIXED_K,
+            "fixed_side_K": FIXED_K, "fixed_side_mm": FIXED_SIDE,
             "reference": "Greenwood–Williamson continuum integrals (scipy quad over the "
                          "Gaussian) at the same asperity density 1e4/mm², same fn"}
 
@@ -204,9 +206,12 @@ def render(data: dict) -> str:
     """The section: one table per sub-study, its figure and its fitted orders."""
     L = [TITLE, ""]
     N = data["N"]
+    base = next(r for r in N["rows"] if r["n"] == BASE_N)
+    n_def = f"N = {g(base['N'])}"
     L += ["### Asperities N", "",
           f"Reference: {N['reference']}. The lattice side n is varied at the default density "
-          "(side L = n/100 mm, so N = 10⁴ is the default 1 × 1 mm surface): changing n at "
+          f"(side L = n/{base['n'] / base['side_mm']:g} mm, so {n_def} is the default "
+          f"{base['side_mm']:g} × {base['side_mm']:g} mm surface): changing n at "
           "fixed L changes the asperity density, i.e. the physics, not the accuracy. "
           "'one real.' is the RMS over realizations of one realization's relative error "
           "(what a single test shows), 'bias' the error of the K-realization mean with its "
@@ -227,7 +232,8 @@ def render(data: dict) -> str:
     fx = N.get("fixed_side")
     if fx:
         base = next((r for r in fx if r["n"] == BASE_N), fx[0])
-        L.append("Changing n at a fixed side L = 1 mm is not an accuracy knob: it changes the "
+        L.append(f"Changing n at a fixed side L = {N['fixed_side_mm']:g} mm is not an accuracy "
+                 "knob: it changes the "
                  f"asperity density and with it the friction ({g(N['fixed_side_K'])} "
                  "realizations each):\n")
         L.append(table(["n", "density (1/mm²)", "μ_ss @0.01", "μ_ss @0.25",
@@ -244,10 +250,10 @@ def render(data: dict) -> str:
     rows = [[r["K"], pct(r["err@0.01"]), pct(r["se@0.01"]), pct(r["err@0.05"]),
              pct(r["err@0.25"]), pct(r["se@0.25"]), sec(r["time_s"])] for r in K["rows"]]
     L.append(table(["K", "μ_ss error @0.01", "σ/√K @0.01", "μ_ss error @0.05",
-                    "μ_ss error @0.25", "σ/√K @0.25", "campaign time (N = 10⁴, all levels)"],
+                    "μ_ss error @0.25", "σ/√K @0.25", f"campaign time ({n_def}, all levels)"],
                    rows))
     b, se = K["bias_vs_gw"], K["se_pool"]
-    L.append(f"Finite-N bias of the pool (N = 10⁴, {K['pool']} realizations) against the GW "
+    L.append(f"Finite-N bias of the pool ({n_def}, {K['pool']} realizations) against the GW "
              "continuum, per level (± its standard error): " + ", ".join(
                  f"{f} MPa {pct(b[f])} ± {pct(se[f])}" for f in b) + ".\n")
     L.append(fig_link("meso_K.png", "K"))
@@ -257,7 +263,7 @@ def render(data: dict) -> str:
     rows = [[r["n_u"], pct(r["err_max"]), pct(r["err_rms"]), g(r["err_mu_ss"]),
              sec(r["time_s"])] for r in U["rows"]]
     L.append(table(["n_u", "max error of ft(u)", "RMS error", "μ_ss error",
-                    "time of the path (N = 10⁴)"], rows))
+                    f"time of the path ({n_def})"], rows))
     L.append(fig_link("meso_nu.png", "n_u"))
     X = data["exact_vs_incremental"]
     L += ["### Exact path against the incremental kernel", "", f"Reference: {X['reference']}. "
