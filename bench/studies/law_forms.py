@@ -130,7 +130,7 @@ def fe_cost(config="paper-rz20", press=0.45):
 
     cfg = harness.ROOT / "configs" / f"{config}.yaml"
     variants = {"exp-constant": ["fit.sliding=exp", "fit.stiffness=constant"],
-                "table-kt": ["fit.sliding=table", "fit.stiffness=table"]}
+                "table-kt": ["fit.sliding=table", "fit.stiffness=kt"]}
     with tempfile.TemporaryDirectory() as tmp:
         nft = WORK / f"nft-{config}.h5"
         rows = {k: lf._run(harness.ROOT, cfg, nft, tmp, k, press, v) for k, v in variants.items()}
