@@ -1,6 +1,6 @@
 """Per-level targets of the fitted macro law (issue 10) from fit artifacts.  Not a test.
 
-    python -m bench.law_targets NAME=FIT.h5 [NAME=FIT.h5 ...] [--forms]
+    python -m bench.law_targets NAME=FIT.h5 [NAME=FIT.h5 ...] [--forms] [--json OUT.json]
 
 For each fit artifact (today's or this version's: only ``fn, u, ft_meso, ft_macro,
 ft_ss_meso`` and ``/params`` are read) and each level: the steady error (mean of the macro
@@ -16,6 +16,8 @@ import argparse
 
 import h5py
 import numpy as np
+
+from bench import harness
 
 
 def level_errors(g, u, ft_meso, ft_ss, window):
@@ -55,14 +57,19 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("fits", nargs="+", help="NAME=FIT.h5")
     ap.add_argument("--forms", action="store_true")
+    ap.add_argument("--json", default=None, help="also write the rows as JSON")
     a = ap.parse_args(argv)
+    out = {}
     print("| config | form | worst steady error | worst curve RMS | targets | per level "
           "fn: steady % / RMS % |")
     print("|---|---|---|---|---|---|")
     for item in a.fits:
         name, path = item.split("=", 1)
-        for r in rows(name, path, a.forms):
+        out[name] = rows(name, path, a.forms)
+        for r in out[name]:
             print(r)
+    if a.json:
+        harness.write_json(a.json, out)
 
 
 if __name__ == "__main__":
