@@ -14,7 +14,8 @@ machine in one run, ``mmc fit`` + ``mmc fem`` (library entry point ``run_stage``
 Each fem run reports its wall and CPU time (``time.process_time``, less sensitive to a loaded
 machine), Newton iterations and steps; the table gives the best of the repeats and the ratios to
 the baseline.  Then the law alone: one ``law.update`` with tangent over 826 random contact
-states (the paper mesh's candidate count) for each fitted law, interleaved.  Target (issue 10): table-kt ≤ 1.1× the baseline.
+states (the paper mesh's candidate count) for each fitted law, interleaved.  Target (issue
+10): table-kt ≤ 1.1× the baseline.
 """
 
 from __future__ import annotations

@@ -32,6 +32,14 @@ def fit_knob(name, plan, quick):
     return rows
 
 
+def _move_at(rows, knob, value):
+    return next(r["move_max"] for r in rows if r[knob + "_knob"] == value)
+
+
+def _move_at(rows, knob, value):
+    return next(r["move_max"] for r in rows if r[knob + "_knob"] == value)
+
+
 def run(quick: bool = False) -> dict:
     """Every fit sub-study: N, K, n_u and the backward-Euler substeps."""
     out = {}
@@ -84,7 +92,7 @@ def run(quick: bool = False) -> dict:
                      "parameter moves relative to 80 substeps; 'vs limit': against the "
                      "Richardson limit of 40 and 80"}
     print("  fit: max parameter move at the default settings: "
-          + ", ".join(f"{k} {next(r_['move_max'] for r_ in out[k]['rows'] if r_[k + '_knob'] == v):.2e}"
+          + ", ".join(f"{k} {_move_at(out[k]['rows'], k, v):.2e}"
                       for k, v in (("N", 10000), ("K", 10), ("n_u", 201))), flush=True)
     return out
 

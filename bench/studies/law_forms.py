@@ -26,7 +26,8 @@ import numpy as np
 from bench import harness
 from bench.studies._format import fig_link, pct, sec, table
 
-TITLE = "## Law forms (`fit.sliding`, `fit.stiffness`): the macro law against the NFT at every level"
+TITLE = ("## Law forms (`fit.sliding`, `fit.stiffness`): the macro law against the NFT at "
+         "every level")
 CONFIGS = ("paper-rz20", "paper-rz56", "wide")
 #: |steady error| and curve RMS targets at every level.
 TARGETS = {"steady": 0.01, "rms": 0.02}
@@ -161,6 +162,7 @@ def render(data: dict) -> str:
     """The section: the targets table, the extrapolation, the closure and the FE cost."""
     t = data["targets"]
     sc = data["scenes"]
+    nan = float("nan")
     n0 = sc[0]["nft"]
     L = [TITLE, "",
          f"Each NFT (`mmc nft`, N = {n0['N']:,}, K = {n0['realizations']}, {n0['n_u']} sliding "
@@ -192,9 +194,8 @@ def render(data: dict) -> str:
                     if all(_meets(s2["forms"][n], t) for s2 in sc)})
     L.append("Forms meeting both targets at every level of every scene: "
              + (", ".join(f"`{m}`" for m in meets) if meets else "none") + ". Fitted "
-             + "; ".join(f"{s['config']}: αt/kt = {s['fitted'].get('alpha_t_scale', float('nan')):.3f}, "
-                         f"r = {s['fitted'].get('r', float('nan')):.0f} /mm"
-                         for s in sc) + f" ({data['default_form']}).\n")
+             + "; ".join(f"{s['config']}: αt/kt = {s['fitted'].get('alpha_t_scale', nan):.3f}, "
+                         f"r = {s['fitted'].get('r', nan):.0f} /mm" for s in sc) + f" ({data['default_form']}).\n")
     L.append(fig_link(f"law_forms_{FIGURE_CONFIG}.png", f"forms on configs/{FIGURE_CONFIG}.yaml"))
     L += _extrapolation_text(data["extrapolation"])
     L += _closure_text(data.get("closure"), data["closure_targets"])

@@ -62,8 +62,9 @@ def meso_N(quick):
     orders = []
     for key in ("sr@0.25", "kn@0.25", "mu_ss@0.25", "sr@0.01", "mu_ss@0.01"):
         s = series[key]
-        orders.append(harness.order(f"one realization's |error| vs GW, {key} MPa", s["N"], s["rms1"],
-                            -0.5, "sampling of N i.i.d. heights (central limit)", "N"))
+        orders.append(harness.order(f"one realization's |error| vs GW, {key} MPa", s["N"],
+                                    s["rms1"], -0.5,
+                                    "sampling of N i.i.d. heights (central limit)", "N"))
     big = [r_ for r_ in rows if r_["N"] >= 10_000]
     orders.append(harness.order("time per realization (N >= 1e4)", [r_["N"] for r_ in big],
                         [r_["time_per_realization_s"] for r_ in big], 1.0,

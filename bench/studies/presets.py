@@ -297,7 +297,8 @@ def rows(data: dict) -> dict:
     for st in STAGES:
         d = data.get(st) or {}
         if d:
-            out[st] = {pr: {"error": error_text(st, e), "time_s": round(e.get("time_s", math.nan), 2),
+            out[st] = {pr: {"error": error_text(st, e),
+                            "time_s": round(e.get("time_s", math.nan), 2),
                             "mem_mb": round(e.get("mem_mb", math.nan), 1)}
                        for pr, e in d.items()}
     return out
