@@ -51,6 +51,8 @@ LABELS = ("A", "B", "C")
 TITLE = HEADING = "## Representative area (`localize.mode: patch`) and the cell size"
 #: Press of the paper run the study reads (mm), its file name's ``p0.45``.
 PRESS = 0.45
+#: Patch side of the cell study, and the side whose point run gives A, B, C (mm).
+CELL_L = TIMES_L = 1.0
 #: The one-asperity-per-cell reference of the cell study (mm).
 CELL_REF = 0.01
 #: The cell side ``localize.cell: null`` means at the paper's density (mm).
@@ -106,7 +108,7 @@ def area_study(h, cfg):
     for name, xy in POINTS.items():
         j, _ = nearest_node(h, xy, name)
         centre = h["nodes"][h["contact_nodes"][j], :2]
-        sr1, ft1 = point_run(h, cfg, 1.0, j)
+        sr1, ft1 = point_run(h, cfg, TIMES_L, j)
         abc, _ = characteristic_times(h["time"], h["plate_x"], np.linalg.norm(ft1, axis=1))
         times[name] = [float(h["time"][i]) for i in abc]
         for L in SIDES:
@@ -144,13 +146,13 @@ def recommend(rows):
 def cell_study(h, cfg):
     j, _ = nearest_node(h, POINTS["ii"], "ii")
     centre = h["nodes"][h["contact_nodes"][j], :2]
-    _, ft1 = point_run(h, cfg, 1.0, j)
+    _, ft1 = point_run(h, cfg, CELL_L, j)
     abc, _ = characteristic_times(h["time"], h["plate_x"], np.linalg.norm(ft1, axis=1))
-    sr_ref, ft_ref, _ = patch_run(h, cfg, 1.0, centre, CELL_REF, list(abc))
+    sr_ref, ft_ref, _ = patch_run(h, cfg, CELL_L, centre, CELL_REF, list(abc))
     scale = abs(ft_ref[abc[2], 0])
     rows = []
     for c in CELLS:
-        sr, ft, pl = patch_run(h, cfg, 1.0, centre, c, list(abc))
+        sr, ft, pl = patch_run(h, cfg, CELL_L, centre, c, list(abc))
         rows.append({"cell": c, "per_cell": pl.n / pl.n_cells,
                      "esr": [float(abs(sr[i] / sr_ref[i] - 1)) for i in abc],
                      "eft": [float(abs(ft[i, 0] - ft_ref[i, 0]) / scale) for i in abc]})
@@ -198,7 +200,8 @@ def run(quick: bool = False) -> dict:
     return {"points": {k: list(v) for k, v in POINTS.items()}, "tol": TOL,
             "spacing_mm": s["side"] / s["n"], "rz_mm": s["rz"], "press_mm": PRESS,
             "area": area, "map_times": times, "recommend": recommend(area), "cells": cells,
-            "cell_ref_mm": CELL_REF, "cell_order": order, "zone": zone_study(h, cfg)}
+            "cell_ref_mm": CELL_REF, "cell_side_mm": CELL_L, "times_side_mm": TIMES_L,
+            "cell_order": order, "zone": zone_study(h, cfg)}
 
 
 def _pct(v):
@@ -234,7 +237,8 @@ def render(data: dict) -> str:
              f"at A, B and C, and at every smaller L): {rec}.")
     L.append("")
     mid = next(k for k in data["points"] if k == "ii")
-    L.append(f"**Cell size.** Patch at ({mid}), L = 1 mm, against one asperity per cell "
+    L.append(f"**Cell size.** Patch at ({mid}), L = {data['cell_side_mm']:g} mm, against one "
+             "asperity per cell "
              f"(h = {data['cell_ref_mm']:g} mm, each asperity at d_i = D(fn_i)); error = "
              "|ΔSr| / Sr and |Δft| / |ft(C)| at A, B, C. Observed order (log fit of the "
              f"largest error): **{data['cell_order']:.2f}**.")
