@@ -220,21 +220,24 @@ def render(data: dict) -> str:
                  f"the BEM's; GW Sr ≥ {hi_sr:g}: {_rng(heavy)} × (neighbouring asperities merge "
                  "into patches that GW cannot represent).")
         if any(v is not None for v in neg):
+            bem_pos = all(b[1] > 0 for r in synth for g, b in zip(r["gw"], r["bem"]) if g[1] < 0)
             L.append("- GW's mean gap d turns negative (the flat below the mean plane) from GW "
                      "Sr = " + ", ".join(f"{v:g}" for v in neg if v is not None)
-                     + " on the synthetic maps, where the BEM's gap stays positive: GW's "
-                     "load–separation law means nothing there.")
+                     + " on the synthetic maps"
+                     + (", where the BEM's gap stays positive: GW's load–separation law "
+                        "means nothing there." if bem_pos else "."))
     for r in meas:
         L.append(f"- {r['surface']}: GW's contact fraction is {_rng(_ratios(r))} × the BEM's "
                  "over all levels.")
     if synth:
         lim = min(min(trust_limit(r, 0, data["agree"]), trust_limit(r, 1, data["agree_gap"]))
                   for r in synth)
-        L += ["", f"Verdict: on the synthetic maps GW's contact fraction and mean gap are both "
+        above = [g[0] / b[0] for r in synth for g, b in zip(r["gw"], r["bem"]) if b[0] > lim]
+        L += ["", f"Verdict: on the synthetic maps GW's contact fraction and mean gap are "
               f"within {100 * data['agree']:.0f} % and {100 * data['agree_gap']:.0f} % of the "
-              f"BEM's up to a BEM contact fraction of {lim:.3g} on every map; above it GW "
-              "under-predicts the real contact area, and its `Sr > 1` regime (which `nft` warns "
-              "about) has no physical meaning."]
+              f"BEM's up to a BEM contact fraction of {lim:.3g} on every map"
+              + (f"; above it GW's contact fraction is {_rng(above)} × the BEM's"
+                 if above else "") + "."]
     L.append("")
     return "\n".join(L)
 
