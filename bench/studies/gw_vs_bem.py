@@ -161,15 +161,16 @@ def _rng(vals, fmt="{:.2f}"):
         f"{fmt.format(lo)}–{fmt.format(hi)}"
 
 
-def _table(results, tol):
+def _table(results, tol, max_iter):
     lines = ["| surface | fn (MPa) | Sr GW | Sr BEM | Sr GW/BEM | mean gap GW (µm) | "
              "mean gap BEM (µm) | time GW / BEM (s) |", "|---|---|---|---|---|---|---|---|"]
     for r in results:
         for i, f in enumerate(r["fn"]):
             (sg, dg), (sb, db) = r["gw"][i], r["bem"][i][:2]
             t = f"{r['t_gw_s']:.2f} / {r['t_bem_s']:.1f}" if i == 0 else ""
-            if len(r["bem"][i]) > 2 and r["bem"][i][2] > 100 * tol:
-                t += f" BEM not converged (error {r['bem'][i][2]:.1g})"
+            if len(r["bem"][i]) > 2 and r["bem"][i][2] > tol:
+                t += (f" BEM stopped at the {max_iter}-iteration cap (error "
+                      f"{r['bem'][i][2]:.2g})")
             lines.append(f"| {r['surface'] if i == 0 else ''} | {f:.3g} | {sg:.4f} | {sb:.4f} | "
                          f"{sg / sb if sb else float('inf'):.2f} | {dg * 1e3:.4g} | "
                          f"{db * 1e3:.4g} | {t} |")
@@ -178,7 +179,9 @@ def _table(results, tol):
 
 def _ratios(r, lo=0.0, hi=np.inf):
     """Sr GW/BEM at the levels whose GW Sr is in [lo, hi]."""
-    return [g[0] / b[0] for g, b in zip(r["gw"], r["bem"]) if lo <= g[0] <= hi and b[0] > 0]
+    eps = 1e-6                                # the levels hit their Sr targets to ~1e-9
+    return [g[0] / b[0] for g, b in zip(r["gw"], r["bem"])
+            if lo * (1 - eps) <= g[0] <= hi * (1 + eps) and b[0] > 0]
 
 
 def render(data: dict) -> str:
@@ -201,7 +204,7 @@ def render(data: dict) -> str:
          "mean gap = mean(u − h). The levels put GW's Sr at "
          + ", ".join(f"{v:g}" for v in srt) + ". Times are for all levels of a surface"
          + (" (`--quick`: a crop of the scan)" if data.get("quick") else "") + ".", "",
-         _table(res, data["tol"])]
+         _table(res, data["tol"], data["max_iter"])]
     for r in res:
         L.append(f"- {r['surface']} ({r['summits']} summits, Nayak α {r['nayak_alpha']:.3g}): "
                  f"GW's contact fraction within {100 * data['agree']:.0f} % of the BEM's up to "
