@@ -92,7 +92,7 @@ def fitted_law():
 
 
 class GW:
-    """Greenwood–Williamson continuum over the Gaussian heights (model.md §1, density eta).
+    """Greenwood–Williamson continuum over the Gaussian heights (docs/model.md §1, density eta).
 
     With ``phi`` the Normal(0, sigma^2) density and ``I_p(d) = int_d^inf (z - d)^p phi dz``::
 

@@ -193,7 +193,8 @@ def meso_exact_vs_incremental(quick):
                          "mem_incremental_mb": mi})
     print(f"  meso exact vs incremental: max rel diff "
           f"{max(r['max_rel_diff'] for r in rows):.1e}", flush=True)
-    return {"rows": rows, "reference": "the exact path (model.md §1), M = 201 points"}
+    return {"rows": rows,
+            "reference": f"the exact path (docs/model.md §1), M = {u.size} points"}
 
 
 def run(quick: bool = False) -> dict:
