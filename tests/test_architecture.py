@@ -213,7 +213,6 @@ FORBIDDEN = ("meso_macro.artifacts", "meso_macro.config", "click")
 MAX_MODULE_LINES = 500
 #: Modules over MAX_MODULE_LINES: "module" -> reason.
 ALLOWED_LONG_MODULES = {
-    "meso_macro.friction.subloading": "being split on branch i22",
     "meso_macro.outputs": "the dataset table: data, one row per dataset of every artifact",
 }
 #: Imports of FORBIDDEN by numerics modules: "module -> import" -> reason.

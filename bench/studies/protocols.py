@@ -6,16 +6,11 @@ For each scene config: ``mmc nft`` (with ``nft.protocols``) and ``mmc fit`` with
 ``|ft_macro − ft_meso|`` as a fraction of the level's steady stress.  ``quick`` runs 3
 realizations on a 40 x 40 lattice (a smoke run; the committed JSON is the full run).
 
-Run: ``PYTHONPATH=. python bench/studies/protocols.py [--quick]`` writes
-``bench/results/protocols.json``.
+Run: ``python -m bench.studies protocols [--quick]`` writes ``bench/results/protocols.json``.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import platform
-import sys
 import tempfile
 from pathlib import Path
 
@@ -58,10 +53,7 @@ def run(quick: bool = False) -> dict:
     """Protocol errors of the law on every scene of :data:`SCENES`, per ``fit.memory``."""
     with tempfile.TemporaryDirectory(prefix="mmc-protocols-") as d:
         scenes = {s: _scene(s, Path(d), quick) for s in SCENES}
-    return {"quick": bool(quick), "target": TARGET, "scenes": scenes,
-            "command": "PYTHONPATH=. python bench/studies/protocols.py"
-                       + (" --quick" if quick else ""),
-            "machine": f"{platform.node()} ({os.cpu_count()} cores)"}
+    return {"quick": bool(quick), "target": TARGET, "scenes": scenes}
 
 
 def render(data: dict) -> str:
@@ -73,7 +65,8 @@ def render(data: dict) -> str:
          "The fitted law along the NFT's history protocols (docs/model.md §7): the worst level's "
          "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: none` "
          f"(the paper's single surface, the default) / `iwan`; target ≤ {t:.0%} at every "
-         f"level. `{data['command']}`" + (" (quick run)" if data["quick"] else "") + ".", "",
+         f"level. `{data['_run']['command']}`" + (" (quick run)" if data["quick"] else "")
+         + ".", "",
          "| scene | monotone curve | " + " | ".join(PROTOCOLS) + " |",
          "|---|---|" + "---|" * len(PROTOCOLS)]
     over = {m: 0 for m in MEMORIES}
@@ -91,11 +84,3 @@ def render(data: dict) -> str:
     L += ["", "Scene × protocol pairs over the target (✗): "
           + ", ".join(f"{over[m]} of {n} with `{m}`" for m in MEMORIES) + ".", ""]
     return "\n".join(L)
-
-
-if __name__ == "__main__":
-    quick = "--quick" in sys.argv[1:]
-    data = run(quick)
-    out = ROOT / "bench" / "results" / "protocols.json"
-    out.write_text(json.dumps(data, indent=1) + "\n")
-    print(render(data))
