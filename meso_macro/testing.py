@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
 import time
 from pathlib import Path
@@ -131,6 +132,10 @@ def main(argv=None) -> None:
     ap.add_argument("--timeout", type=float, default=TIMEOUT)
     ap.add_argument("mmc", nargs=argparse.REMAINDER)
     a = ap.parse_args(argv)
+    # Ctrl-C raises KeyboardInterrupt even when this child was started with SIGINT ignored
+    # (a shell without job control ignores it in background jobs, and children inherit that),
+    # so the tests' signal reaches the stage however the suite itself was launched.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     args = a.mmc[1:] if a.mmc[:1] == ["--"] else a.mmc
     stage = importlib.import_module(f"meso_macro.stages.{args[0]}")
     stage._bar = lambda total, progress: PauseAfter(a.after, a.ready, a.timeout)
