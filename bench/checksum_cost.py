@@ -11,17 +11,14 @@ Every dataset of an existing artifact (the paper scene's fem.h5: ``make paper``,
   file object that turns a full disk into a clean error) -- what ``mmc`` writes.
 
 Prints a table (size, median write and read time over ``--repeat`` alternating runs, ratios to
-``plain``) and writes ``bench/out/checksum_cost.json``.  ``python bench/checksum_cost.py
+``plain``) and writes ``bench/out/checksum_cost.json``.  ``python -m bench.checksum_cost
 --artifact results/paper/fem-rz20-p0.25.h5``.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import platform
-import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -29,11 +26,12 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from bench import harness
 from meso_macro.artifacts import put
 from meso_macro.diskio import LIBVER, h5_writing
 from meso_macro.integrity import verify_checksums
 
-OUT = Path(__file__).resolve().parent / "out" / "checksum_cost.json"
+OUT = harness.OUT / "checksum_cost.json"
 
 
 def load(path) -> list[tuple[str, np.ndarray, dict]]:
@@ -101,10 +99,9 @@ def main(argv=None):
                 w[v].append(write(v, data, p))
                 r[v].append(read(p))
                 size[v] = p.stat().st_size
-    med = {v: (statistics.median(w[v]), statistics.median(r[v])) for v in variants}
+    med = {v: (harness.median(w[v]), harness.median(r[v])) for v in variants}
     res = {"artifact": str(a.artifact), "datasets": len(data), "repeat": a.repeat,
-           "machine": {"node": platform.node(), "cpus": os.cpu_count(),
-                       "load": os.getloadavg()},
+           "machine": harness.machine(),
            "variants": {v: {"size_bytes": size[v], "write_s": med[v][0], "read_s": med[v][1],
                             "size_ratio": size[v] / size["plain"],
                             "write_ratio": med[v][0] / med["plain"][0],
@@ -117,8 +114,7 @@ def main(argv=None):
         x = res["variants"][v]
         print(f"{v:<11} {x['size_bytes'] / 1e6:>9.3f} {x['size_ratio']:>8.4f} {x['write_s']:>8.3f} "
               f"{x['write_ratio']:>8.2f} {x['read_s']:>8.3f} {x['read_ratio']:>8.2f}")
-    OUT.parent.mkdir(exist_ok=True)
-    OUT.write_text(json.dumps(res, indent=1))
+    harness.write_json(OUT, res)
 
 
 if __name__ == "__main__":
