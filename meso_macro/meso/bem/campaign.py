@@ -1,0 +1,94 @@
+"""A BEM friction test: press and slide at each level, arrays in, arrays out (model.md §6)."""
+
+from __future__ import annotations
+
+import time
+from typing import Callable
+
+import numpy as np
+
+from ...errors import InputError
+from .normal import solve_normal
+from .surface import BemSurface
+from .tangential import initial_state, step, stick_stiffness
+
+#: Relative pressure perturbation of the kn estimate.
+KN_EPS = 0.02
+
+
+def normal_stiffness(surface: BemSurface, fn: float, pressure, tol: float) -> float:
+    """``kn = -d fn / d gap_mean`` at ``fn``, MPa/mm, by the central difference of two
+    warm-started normal solves at ``fn (1 +- KN_EPS)``."""
+    lo = solve_normal(surface, fn * (1 - KN_EPS), tol, pressure)
+    hi = solve_normal(surface, fn * (1 + KN_EPS), tol, lo.pressure)
+    return 2.0 * KN_EPS * fn / (lo.gap_mean - hi.gap_mean)
+
+
+def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
+                 progress: Callable[[int, int], None] | None = None,
+                 coupled: bool = False) -> dict:
+    """Press to each level and slide monotonically along +x.
+
+    Parameters
+    ----------
+    surface : BemSurface
+    fn_levels : array_like (L,)
+        Mean pressures, MPa (> 0).
+    u : array_like (n_u,)
+        The sliding path ``s_x``, mm, non-decreasing from ``u[0] >= 0``.
+    tol : float
+        Solver tolerance.
+    progress : callable(level, step), optional
+        Called after every increment.
+    coupled : bool
+        Normal-tangential coupling (see :func:`~.tangential.step`).
+
+    Returns
+    -------
+    dict of arrays
+        ``fn`` (L,), ``u`` (n_u,), ``ft`` (L, n_u) mean tangential traction MPa, ``sr``
+        (L, n_u), ``kn`` (L,) MPa/mm, ``kt`` (L,) MPa/mm, ``d`` (L,) mean gap mm,
+        ``mu_ss`` (L,) ``ft[:, -1] / fn``, ``pressure`` (L, ny, nx) MPa and ``stick``
+        (L, ny, nx) bool at the end of each path, ``iterations`` (L, n_u) tangential
+        iterations, ``normal_iterations`` (L,), ``time`` (L,) s.
+
+    Notes
+    -----
+    Per level: the pressing increment at ``s = 0`` (normal solve warm-started from the
+    previous level's pressure), ``kn`` and ``kt`` (:func:`normal_stiffness`,
+    :func:`~.tangential.stick_stiffness`), then one :func:`~.tangential.step` per point of
+    ``u``, each warm-started from the last.
+    """
+    fns = np.asarray(fn_levels, dtype=np.float64).reshape(-1)
+    u = np.asarray(u, dtype=np.float64).reshape(-1)
+    if u.size == 0 or np.any(np.diff(u) < 0) or u[0] < 0:
+        raise InputError("the sliding path must be non-decreasing from u[0] >= 0", key="nft.u")
+    L, M = fns.size, u.size
+    ny, nx = surface.shape
+    out = {"fn": fns, "u": u, "ft": np.zeros((L, M)), "sr": np.zeros((L, M)),
+           "kn": np.zeros(L), "kt": np.zeros(L), "d": np.zeros(L), "mu_ss": np.zeros(L),
+           "pressure": np.zeros((L, ny, nx)), "stick": np.zeros((L, ny, nx), bool),
+           "iterations": np.zeros((L, M), int), "normal_iterations": np.zeros(L, int),
+           "time": np.zeros(L)}
+    warm = None
+    for i, fn in enumerate(fns):
+        t0 = time.perf_counter()
+        res, st = step(surface, initial_state(surface, warm), fn, 0.0, 0.0, tol,
+                       coupled=coupled)
+        p = res.pressure
+        warm = p
+        out["normal_iterations"][i] = res.normal_iterations
+        out["d"][i] = res.gap_mean
+        out["kn"][i] = normal_stiffness(surface, fn, p, tol)
+        out["kt"][i] = stick_stiffness(surface, p, tol)
+        for j, uj in enumerate(u):
+            res, st = step(surface, st, fn, uj, 0.0, tol, coupled=coupled)
+            out["ft"][i, j], out["sr"][i, j] = res.ftx, res.sr
+            out["iterations"][i, j] = res.iterations
+            if progress is not None:
+                progress(i, j)
+        out["pressure"][i] = res.pressure
+        out["stick"][i] = res.stick
+        out["mu_ss"][i] = out["ft"][i, -1] / fn
+        out["time"][i] = time.perf_counter() - t0
+    return out

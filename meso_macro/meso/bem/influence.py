@@ -1,0 +1,129 @@
+"""Fourier-space influence coefficients of the periodic elastic half-space (docs/model.md §6).
+
+The rubber fills ``z < 0`` below its rough surface; a rigid flat presses it from above.
+Tractions on the rubber's surface: the pressure ``p`` (compressive, positive, pushing into the
+solid) and the tangential traction ``q = (q_x, q_y)`` (the flat dragging the rubber).  Surface
+displacements: ``w`` (into the solid, positive) and ``u = (u_x, u_y)``.  On a periodic
+``ny x nx`` grid of pixel ``dx x dy`` the fields are pixel values; with ``k = (k_x, k_y)`` the
+discrete wave vector and ``|k| = sqrt(k_x^2 + k_y^2)``::
+
+    w^(k)   =  2 / (E* |k|) p^(k)                               E* = E / (1 - nu^2)
+    u_i^(k) =  1 / (G |k|) (delta_ij - nu k_i k_j / |k|^2) q_j^(k)   G = E / (2 (1 + nu))
+    w^(k)  += -i (1 - 2 nu) / (2 G) k_j / |k|^2 q_j^(k)          (coupling, optional)
+    u_i^(k) += +i (1 - 2 nu) / (2 G) k_i / |k|^2 p^(k)
+
+(the transforms of Boussinesq's ``w = P / (pi E* r)``, Cerruti's
+``u_x = Q / (2 pi G) ((1 - nu) / r + nu x^2 / r^3)`` and the cross terms
+``u_r = -(1 - 2 nu) P / (4 pi G r)``, ``w = (1 - 2 nu) Q x / (4 pi G r^2)``: pressure pulls the
+surface towards the load, a shear traction lowers the surface ahead of it).  The ratio of the
+coupling to the normal compliance is ``(1 - 2 nu) / (2 (1 - nu))`` (0.0098 at nu = 0.49).
+
+Convention: the continuous half-space kernel sampled at the grid's wave vectors (spectral, the
+Stanley-Kato / Tamaas convention: the pixel values are samples of a band-limited field), the
+``k = 0`` term zero.  The mean of every displacement is therefore zero: displacements, the
+flat's position ``d`` and its tangential displacement ``s`` are measured from the mean plane
+of the deformed surface (a periodic half-space has no finite rigid-body reference).  A single
+load ``P`` in a cell ``L x L`` then has the displacement of the isolated half-space plus
+``P C / (pi E* L)`` near the load (normal) and ``Q (2 - nu) C / (4 pi G L)`` (tangential),
+``C = 4 zeta(1/2) beta(1/2) = -3.900265`` the square-lattice constant of ``1/r``
+(:data:`LATTICE_C`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+import scipy.fft as sfft
+
+#: ``lim_{r->0} L (phi(r) - 1/r)`` of the mean-free periodic ``1/r`` on a square ``L x L``
+#: lattice: ``4 zeta(1/2) beta(1/2)``.
+LATTICE_C = -3.9002649200019
+#: FFT threads (``scipy.fft`` workers); ``MMC_BEM_WORKERS`` overrides.
+WORKERS = int(os.environ.get("MMC_BEM_WORKERS", "2"))
+
+
+def wavevectors(ny: int, nx: int, dx: float, dy: float):
+    """``(kx, ky)`` (1, nx//2+1) and (ny, 1), rad/mm, of the real FFT layout (``rfft2``)."""
+    kx = 2.0 * math.pi * sfft.rfftfreq(nx, dx)[None, :]
+    ky = 2.0 * math.pi * sfft.fftfreq(ny, dy)[:, None]
+    return kx, ky
+
+
+class Influence:
+    """The half-space compliance of one grid, applied by FFT.
+
+    Parameters
+    ----------
+    shape : (ny, nx)
+    dx, dy : float
+        Pixel sizes, mm.
+    E, nu : float
+        Young's modulus (MPa) and Poisson's ratio.
+
+    Notes
+    -----
+    Stores the real-FFT layout coefficients (ny, nx//2+1): ``cn = 2/(E*|k|)``,
+    ``cxx, cyy, cxy`` of the tangential compliance and ``cpx, cpy = (1-2nu)/(2G) k_i/|k|^2``
+    of the coupling (applied times ``i``; zero on the Nyquist lines, where an odd term
+    has no real counterpart).  Each ``apply`` is one forward and one inverse real FFT per
+    component.
+    """
+
+    def __init__(self, shape, dx: float, dy: float, E: float, nu: float):
+        ny, nx = (int(shape[0]), int(shape[1]))
+        self.shape = (ny, nx)
+        self.E_star = E / (1.0 - nu * nu)
+        self.G = E / (2.0 * (1.0 + nu))
+        self.nu = nu
+        kx, ky = wavevectors(ny, nx, dx, dy)
+        k2 = kx * kx + ky * ky
+        k2[0, 0] = 1.0
+        k = np.sqrt(k2)
+        self.cn = 2.0 / (self.E_star * k)
+        self.cn[0, 0] = 0.0
+        g = 1.0 / (self.G * k)
+        g[0, 0] = 0.0
+        self.cxx = g * (1.0 - nu * kx * kx / k2)
+        self.cyy = g * (1.0 - nu * ky * ky / k2)
+        self.cxy = -g * nu * kx * ky / k2
+        c = (1.0 - 2.0 * nu) / (2.0 * self.G)
+        self.cpx = np.broadcast_to(c * kx / k2, k2.shape).copy()
+        self.cpy = np.broadcast_to(c * ky / k2, k2.shape).copy()
+        self.cpx[0, 0] = self.cpy[0, 0] = 0.0
+        if nx % 2 == 0:
+            self.cpx[:, -1] = 0.0
+            self.cpy[:, -1] = 0.0
+        if ny % 2 == 0:
+            self.cpx[ny // 2, :] = 0.0
+            self.cpy[ny // 2, :] = 0.0
+
+    def _f(self, a):
+        return sfft.rfft2(a, workers=WORKERS)
+
+    def _b(self, a):
+        return sfft.irfft2(a, s=self.shape, workers=WORKERS)
+
+    def normal(self, p):
+        """``w = K_n p`` (ny, nx), mm, of a pressure field ``p`` (ny, nx), MPa."""
+        return self._b(self.cn * self._f(p))
+
+    def tangential(self, qx, qy):
+        """``(u_x, u_y) = K_t q``, each (ny, nx) mm, of the traction ``q`` (MPa)."""
+        fx, fy = self._f(qx), self._f(qy)
+        return (self._b(self.cxx * fx + self.cxy * fy), self._b(self.cxy * fx + self.cyy * fy))
+
+    def normal_from_shear(self, qx, qy):
+        """Coupling: ``w`` (ny, nx) mm caused by the shear traction ``q``."""
+        return self._b(-1j * (self.cpx * self._f(qx) + self.cpy * self._f(qy)))
+
+    def shear_from_pressure(self, p):
+        """Coupling: ``(u_x, u_y)`` (ny, nx) mm caused by the pressure ``p``."""
+        fp = 1j * self._f(p)
+        return self._b(self.cpx * fp), self._b(self.cpy * fp)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the coefficient arrays."""
+        return sum(a.nbytes for a in (self.cn, self.cxx, self.cyy, self.cxy, self.cpx, self.cpy))

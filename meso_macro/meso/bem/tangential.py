@@ -1,0 +1,195 @@
+"""The incremental tangential contact with memory: one sliding increment (docs/model.md §6).
+
+Pure-function style: ``step(surface, state, fn, sx, sy, tol) -> (StepResult, new_state)``;
+the old state is never modified, so a caller may retry an increment.  The state stores, per
+contact point, the relative displacement of the flat and the surface ``rel = s - u`` (the
+slip memory: it changes only where the point slips), the traction ``q`` and ``u = K_t q``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from ...errors import NumericalError
+from .normal import NormalSolution, solve_normal
+from .surface import BemSurface
+from .tresca import solve_tresca
+
+#: Fixed-point rounds of the coupled (normal <-> tangential) solve.
+COUPLED_MAX_ROUNDS = 30
+
+
+@dataclass(frozen=True, eq=False)
+class TangentialState:
+    """The contact's memory after an increment; all arrays (ny, nx) or (2, ny, nx).
+
+    Attributes
+    ----------
+    s : ndarray (2,)
+        Flat's tangential displacement ``(s_x, s_y)``, mm (from the mean plane of the
+        surface's tangential displacement).
+    q : ndarray (2, ny, nx)
+        Tangential traction on the rubber, MPa.
+    u : ndarray (2, ny, nx)
+        Surface tangential displacement ``K_t q`` (plus the pressure's coupling term), mm.
+    rel : ndarray (2, ny, nx)
+        ``s - u`` on the contact set (the accumulated slip plus the stick offset at entry),
+        zero elsewhere, mm.
+    contact : ndarray (ny, nx) of bool
+    normal : NormalSolution or None
+        The normal solution of the last increment (None: never pressed).
+    fn : float
+        Its mean pressure (NaN: never pressed), MPa.
+    """
+
+    s: np.ndarray
+    q: np.ndarray
+    u: np.ndarray
+    rel: np.ndarray
+    contact: np.ndarray
+    normal: NormalSolution | None
+    fn: float
+
+
+class StepResult(NamedTuple):
+    """One increment.  ftx, fty : mean tangential traction, MPa; sr : contact fraction;
+    gap_mean : mm; pressure (ny, nx) MPa; q (2, ny, nx) MPa; stick (ny, nx) bool (contact
+    points with ``|q| < tau``); iterations (tangential), error, applies (tangential
+    applications of the influence, 4 real FFTs each), normal_iterations (0: reused)."""
+
+    ftx: float
+    fty: float
+    sr: float
+    gap_mean: float
+    pressure: np.ndarray
+    q: np.ndarray
+    stick: np.ndarray
+    iterations: int
+    error: float
+    applies: int
+    normal_iterations: int
+
+
+def initial_state(surface: BemSurface, pressure=None) -> TangentialState:
+    """No contact, no traction, no slip; ``pressure`` (ny, nx): a warm start for the first
+    normal solve only (e.g. the previous level's field)."""
+    ny, nx = surface.shape
+    z2 = np.zeros((2, ny, nx))
+    warm = None
+    if pressure is not None:
+        p = np.asarray(pressure, dtype=np.float64)
+        warm = NormalSolution(p, np.nan, np.nan, 0, np.zeros((ny, nx)), np.nan, np.nan)
+    return TangentialState(np.zeros(2), z2, z2.copy(), z2.copy(), np.zeros((ny, nx), bool),
+                           warm, np.nan)
+
+
+def _memory(state: TangentialState, on):
+    """``rel_0`` on the new contact set ``on``: kept where the point was in contact, the
+    point's relative position ``s - u`` at entry (it enters sticking) elsewhere."""
+    keep = on & state.contact
+    enter = on & ~state.contact
+    rel0 = np.where(keep, state.rel, 0.0)
+    rel0 += np.where(enter, state.s[:, None, None] - state.u, 0.0)
+    return rel0
+
+
+def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: float,
+         tol: float = 1e-8, coupled: bool = False, normal_tol: float | None = None):
+    """Move the flat to ``s = (sx, sy)`` at mean pressure ``fn``: one increment with memory.
+
+    Parameters
+    ----------
+    surface : BemSurface
+    state : TangentialState
+        The previous increment's state (not modified).
+    fn : float
+        Mean pressure of this increment, MPa.
+    sx, sy : float
+        The flat's total tangential displacement, mm.
+    tol : float
+        Tolerance of the tangential solve (and of the normal one unless ``normal_tol``).
+    coupled : bool
+        False (default): the normal and tangential problems are solved independently
+        (the coupling ``(1 - 2 nu) / (2 (1 - nu))`` is 0.0098 at nu = 0.49).  True: the
+        pressure's tangential displacement and the traction's normal displacement are
+        included and the two solves alternate to a fixed point.
+    normal_tol : float, optional
+
+    Returns
+    -------
+    (StepResult, TangentialState)
+
+    Notes
+    -----
+    1. Normal: ``solve_normal`` at ``fn`` warm-started from the last pressure (reused as is
+       when ``fn`` is unchanged and the solve is uncoupled).  Contact set ``I = {p > 0}``.
+    2. Memory: points of ``I`` that were in contact keep ``rel_0``; points entering contact
+       stick where they are (``rel_0 = s_old - u_old``); points leaving release ``q``.
+    3. Tangential: :func:`~.tresca.solve_tresca` with ``b = s - rel_0 [- u_p]`` warm-started
+       from the old ``q``; ``rel = s - u`` on ``I`` afterwards.
+    Coupled: ``u_p = K_tp p`` (pressure's tangential displacement), the normal solve sees
+    ``w_extra = K_nt q``; rounds until the relative change of ``p`` and ``q`` is below
+    ``tol`` (at most :data:`COUPLED_MAX_ROUNDS`).
+    """
+    ntol = tol if normal_tol is None else normal_tol
+    s = np.array([float(sx), float(sy)])
+    ops = surface.ops
+    prev = state.normal
+    q_w = state.q
+    if (not coupled and prev is not None and np.isfinite(state.fn)
+            and float(fn) == state.fn):
+        ns, n_it = prev, 0
+    else:
+        ns = solve_normal(surface, fn, ntol, None if prev is None else prev.pressure,
+                          w_extra=ops.normal_from_shear(q_w[0], q_w[1]) if coupled else None)
+        n_it = ns.iterations
+    for _ in range(COUPLED_MAX_ROUNDS if coupled else 1):
+        on = ns.pressure > 0.0
+        up = np.stack(ops.shear_from_pressure(ns.pressure)) if coupled else 0.0
+        b = s[:, None, None] - _memory(state, on) - up
+        q0 = np.where(on, q_w, 0.0)
+        u0 = None if coupled else (state.u if np.array_equal(on, state.contact) else None)
+        ts = solve_tresca(ops, b, on, surface.tau, q0, u0, tol)
+        if not coupled:
+            break
+        dq = float(np.abs(ts.q - q_w).max()) / surface.tau
+        q_w = ts.q
+        ns_new = solve_normal(surface, fn, ntol, ns.pressure,
+                              w_extra=ops.normal_from_shear(q_w[0], q_w[1]))
+        n_it += ns_new.iterations
+        dp = float(np.abs(ns_new.pressure - ns.pressure).max()) / max(
+            float(ns.pressure.max()), 1e-300)
+        ns = ns_new
+        if max(dq, dp) < tol ** 0.5:
+            break
+    else:
+        raise NumericalError(f"coupled BEM step: no fixed point after {COUPLED_MAX_ROUNDS} "
+                             f"rounds (fn = {fn:g} MPa)")
+    u = ts.u + up
+    rel = np.where(on, s[:, None, None] - u, 0.0)
+    q = ts.q
+    stick = on & (np.hypot(q[0], q[1]) < surface.tau * (1.0 - 1e-9))
+    new = TangentialState(s, q, u, rel, on, ns, float(fn))
+    res = StepResult(float(q[0].mean()), float(q[1].mean()), float(on.mean()), ns.gap_mean,
+                     ns.pressure, q, stick, ts.iterations, ts.error, ts.applies, n_it)
+    return res, new
+
+
+def stick_stiffness(surface: BemSurface, pressure, tol: float = 1e-8) -> float:
+    """Initial tangential stiffness ``kt = d ft / d s_x`` at ``s = 0``, MPa/mm.
+
+    Notes
+    -----
+    As ``s -> 0`` the slip zone vanishes: ``kt`` is the full-stick stiffness, ``mean(q_x)``
+    of the solution of ``K_t q = (1, 0)`` on ``I = {p > 0}`` (no Tresca bound), the BEM's
+    counterpart of GW's ``sum 8 G* a_i / Aa``.
+    """
+    on = np.asarray(pressure) > 0.0
+    ny, nx = surface.shape
+    b = np.zeros((2, ny, nx))
+    b[0] = 1.0
+    ts = solve_tresca(surface.ops, b, on, np.inf, None, None, tol)
+    return float(ts.q[0].mean())
