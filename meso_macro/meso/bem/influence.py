@@ -124,6 +124,18 @@ class Influence:
         return self._b(self.cpx * fp), self._b(self.cpy * fp)
 
     @property
+    def tangential_diag(self) -> float:
+        """The real-space self-compliance of a pixel, ``mean_k (K_xx + K_yy) / 2``, mm/MPa
+        (the mean over the full spectrum of the half-spectrum coefficients, the Hermitian
+        twins counted twice)."""
+        w = np.full(self.cxx.shape[1], 2.0)
+        w[0] = 1.0
+        if self.shape[1] % 2 == 0:
+            w[-1] = 1.0
+        s = float(np.sum((self.cxx + self.cyy) * w[None, :])) / 2.0
+        return s / (self.shape[0] * self.shape[1])
+
+    @property
     def nbytes(self) -> int:
         """Bytes held by the coefficient arrays."""
         return sum(a.nbytes for a in (self.cn, self.cxx, self.cyy, self.cxy, self.cpx, self.cpy))

@@ -43,6 +43,11 @@ class TangentialState:
         The normal solution of the last increment (None: never pressed).
     fn : float
         Its mean pressure (NaN: never pressed), MPa.
+    dq, du : ndarray (2, ny, nx) or None
+        The last increment's change of ``q`` and ``u`` (the predictor of the next one's warm
+        start; not memory).
+    ds : ndarray (2,) or None
+        The last increment of ``s``, mm.
     """
 
     s: np.ndarray
@@ -52,6 +57,9 @@ class TangentialState:
     contact: np.ndarray
     normal: NormalSolution | None
     fn: float
+    dq: np.ndarray | None = None
+    du: np.ndarray | None = None
+    ds: np.ndarray | None = None
 
 
 class StepResult(NamedTuple):
@@ -94,6 +102,23 @@ def _memory(state: TangentialState, on):
     rel0 = np.where(keep, state.rel, 0.0)
     rel0 += np.where(enter, state.s[:, None, None] - state.u, 0.0)
     return rel0
+
+
+def _warm(state: TangentialState, on, s, q_w, coupled: bool):
+    """Warm start ``(q0, u0)`` of the tangential solve: the last traction plus the last
+    increment scaled by the projection of this one on it (a secant predictor), when the
+    contact set is unchanged; ``u0 = None`` when it must be recomputed."""
+    q0 = np.where(on, q_w, 0.0)
+    if coupled or not np.array_equal(on, state.contact):
+        return q0, None
+    u0 = state.u
+    ds_new = s - state.s
+    if state.dq is not None and state.ds is not None:
+        n2 = float(state.ds @ state.ds)
+        if n2 > 0.0:
+            c = float(ds_new @ state.ds) / n2
+            return q0 + c * state.dq, u0 + c * state.du
+    return q0, u0
 
 
 def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: float,
@@ -150,8 +175,7 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
         on = ns.pressure > 0.0
         up = np.stack(ops.shear_from_pressure(ns.pressure)) if coupled else 0.0
         b = s[:, None, None] - _memory(state, on) - up
-        q0 = np.where(on, q_w, 0.0)
-        u0 = None if coupled else (state.u if np.array_equal(on, state.contact) else None)
+        q0, u0 = _warm(state, on, s, q_w, coupled)
         ts = solve_tresca(ops, b, on, surface.tau, q0, u0, tol)
         if not coupled:
             break
@@ -172,7 +196,9 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
     rel = np.where(on, s[:, None, None] - u, 0.0)
     q = ts.q
     stick = on & (np.hypot(q[0], q[1]) < surface.tau * (1.0 - 1e-9))
-    new = TangentialState(s, q, u, rel, on, ns, float(fn))
+    same = np.array_equal(on, state.contact)
+    new = TangentialState(s, q, u, rel, on, ns, float(fn), q - state.q if same else None,
+                          u - state.u if same else None, s - state.s)
     res = StepResult(float(q[0].mean()), float(q[1].mean()), float(on.mean()), ns.gap_mean,
                      ns.pressure, q, stick, ts.iterations, ts.error, ts.applies, n_it)
     return res, new

@@ -19,6 +19,7 @@ from ...errors import NumericalError
 
 #: Iteration limit of one tangential solve.
 MAX_ITER = 5000
+DEBUG = False
 
 
 class TrescaSolution(NamedTuple):
@@ -34,6 +35,13 @@ class TrescaSolution(NamedTuple):
 
 def _apply(ops, q):
     return np.stack(ops.tangential(q[0], q[1]))
+
+
+def _proj(y, on, tau):
+    """``y`` projected onto the discs ``|y| <= tau`` on ``on``, zero off it (a new array)."""
+    n = np.sqrt(y[0] ** 2 + y[1] ** 2)
+    f = np.where(on, np.minimum(1.0, tau / np.maximum(n, 1e-300)), 0.0)
+    return y * f
 
 
 def _project(q, on, tau):
@@ -67,6 +75,7 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     tol : float
         On ``eps`` (Notes).
     max_iter : int
+        Limit on the inner CG iterations summed over the outer ones.
 
     Returns
     -------
@@ -79,67 +88,99 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
 
     Notes
     -----
-    Polonsky-Keer's constrained CG transposed to the disc constraint: conjugate directions
-    ``t = r + delta (R / R_old) t`` on the interior set ``F = I & {|q| < tau}``,
-    ``R = sum_F |r|^2``, step ``a = sum_F r.t / sum_F t.K_t t``; boundary points whose slip
-    increment points inwards (``r.q < 0``) re-enter with ``q += a r`` and reset the conjugacy
-    (``delta = 0``); boundary points slipping outwards turn along ``r``
-    (``q <- tau (q + a r) / |q + a r|``); then ``q`` is projected onto the discs.  Error:
-    ``eps = sqrt(sum_F |r|^2 + sum_S |r_perp|^2) / sqrt(sum_I |b|^2)`` with ``S`` the slipping
-    points and ``r_perp`` the part of ``r`` normal to ``q`` (both zero at the solution).
-    ``K_t q`` is kept up to date with one application per iteration plus one when points
-    were projected.
+    A primal-dual active-set (semismooth Newton) iteration on the complementarity
+    ``q = P(q + c r)``, ``r = b - K_t q`` (the slip increment), ``P`` the projection onto the
+    discs ``|q_i| <= tau`` on ``I``, ``c = 1 / K_t,ii`` (the inverse self-compliance of a
+    pixel):
+
+    1. slip set ``S = {|q + c r| > tau}``, there ``q = tau e``, ``e = (q + c r) / |q + c r|``;
+    2. stick set ``T = I \\ S``: conjugate gradients on ``(K_t q)_T = b_T`` with ``q_S`` fixed,
+       warm-started from the current ``q`` (inexact: to ``max(tol/2, err/10)``).
+
+    Error ``eps = |q - P(q + c r)| / (c |b_I|)`` (zero exactly at the solution, in units of
+    displacement relative to ``b``).  Cost: one application of ``K_t`` per CG iteration plus
+    one per outer iteration whose slip set moved ``q``.
     """
     q = np.zeros_like(b) if q0 is None else np.where(on, q0, 0.0)
-    _project(q, on, tau)
-    u = _apply(ops, q) if (u0 is None or q0 is None) else u0.copy()
-    applies = 0 if (u0 is not None and q0 is not None) else 1
+    q_in = q.copy()
+    moved = _project(q, on, tau)
+    if u0 is None or q0 is None:
+        u, applies = _apply(ops, q), 1
+    elif moved.any():
+        u, applies = u0 + _apply(ops, q - q_in), 1
+    else:
+        u, applies = u0.copy(), 0
     bn = float(np.sqrt(np.sum(b[:, on] ** 2)))
-    if bn == 0.0:
-        bn = 1.0
-    t = np.zeros_like(b)
-    R_old, delta, err = 1.0, 0.0, np.inf
-    for it in range(1, max_iter + 1):
+    bn = bn if bn > 0.0 else 1.0
+    c = 1.0 / ops.tangential_diag
+    inner, err = 0, np.inf
+    while True:
         r = np.where(on, b - u, 0.0)
-        nq2 = q[0] ** 2 + q[1] ** 2
-        bnd = on & (nq2 >= (tau * (1.0 - 1e-12)) ** 2)
-        rq = r[0] * q[0] + r[1] * q[1]
-        slip = bnd & (rq > 0.0)
-        back = bnd & ~slip
-        free = on & ~bnd
-        perp2 = np.where(slip, (r[0] ** 2 + r[1] ** 2) - rq * rq / np.where(slip, nq2, 1.0),
-                         0.0)
-        err = float(np.sqrt(np.sum(r[:, free | back] ** 2) + np.sum(perp2))) / bn
+        err = float(np.sqrt(np.sum((q - _proj(q + c * r, on, tau)) ** 2))) / (c * bn)
         if not np.isfinite(err):
-            raise NumericalError(f"tangential BEM solve: non-finite values at iteration {it}")
+            raise NumericalError(f"tangential BEM solve: non-finite values at iteration {inner}")
         if err < tol:
             break
-        R = float(np.sum(r[:, free] ** 2))
-        beta = delta * R / R_old if R_old > 0 else 0.0
-        t = np.where(free, r + beta * t, 0.0)
-        R_old = R
+        if inner >= max_iter:
+            raise NumericalError(f"tangential BEM solve: error {err:.3g} > tol {tol:g} after "
+                                 f"{inner} iterations")
+        nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
+        bound = on & (nq >= tau * (1.0 - 1e-12))
+        y = q + c * r
+        slide = bound & (y[0] ** 2 + y[1] ** 2 >= tau * tau)   # the fixed point stays out
+        free = on & ~slide                          # interior, or slip increment against q
+        k, u, q = _cg(ops, b, free, slide, q, u, on, tau, max(0.5 * tol, 0.1 * err) * bn,
+                      max_iter - inner)
+        inner += max(k, 1)
+        if DEBUG: print(f'err={err:.2e} slide={int(slide.sum())} free={int(free.sum())} back={int((bound&~slide).sum())} k={k}')
+        applies += k
+    return TrescaSolution(q, u, inner, err, applies)
+
+
+def _reduce(v, free, slide, e):
+    """``v`` restricted to the admissible directions: both components on ``free``, the
+    circle's tangent ``(-e_y, e_x)`` on ``slide``, zero elsewhere."""
+    tg = v[1] * e[0] - v[0] * e[1]
+    return np.where(free, v, 0.0) + np.where(slide, np.stack((-e[1] * tg, e[0] * tg)), 0.0)
+
+
+def _cg(ops, b, free, slide, q, u, on, tau, atol: float, max_iter: int):
+    """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
+    the sliding points ``slide`` (``|q| = tau``, turning only).  After each step the sliding
+    points are put back on their circle; it stops at ``|r| <= atol`` (reduced residual), when
+    an interior point leaves its disc (projected back) or after ``max_iter`` applications.
+    Returns ``(applications, u, q)`` with ``u = K_t q`` (new arrays)."""
+    q = q.copy()
+    u = u.copy()
+    nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
+    e = q / np.maximum(nq, 1e-300)
+    r = _reduce(np.where(on, b - u, 0.0), free, slide, e)
+    rr = float(np.sum(r * r))
+    t = r.copy()
+    k = 0
+    while rr > atol * atol and k < max_iter:
         ct = _apply(ops, t)
-        applies += 1
+        k += 1
         tct = float(np.sum(t * ct))
-        a = float(np.sum(r[:, free] * t[:, free])) / tct if tct > 0 else 0.0
-        q_old = q.copy()
+        if not tct > 0.0:
+            break
+        a = rr / tct
         q += a * t
         u += a * ct
-        moved = back | slip
-        if back.any():
-            q[:, back] += a * r[:, back]
-            delta = 0.0
-        else:
-            delta = 1.0
-        if slip.any():
-            q[:, slip] += a * r[:, slip]
-        moved |= _project(q, on, tau)
-        if moved.any():
-            dq = np.where(moved, q - q_old - a * t, 0.0)
-            if float(np.abs(dq).max()) > 1e-14 * min(tau, float(np.abs(q).max()) + 1e-300):
-                u += _apply(ops, dq)
-                applies += 1
-    else:
-        raise NumericalError(f"tangential BEM solve: error {err:.3g} > tol {tol:g} after "
-                             f"{max_iter} iterations")
-    return TrescaSolution(q, u, it, err, applies)
+        n = np.sqrt(q[0] ** 2 + q[1] ** 2)
+        hit = free & (n > tau)
+        fix = hit | slide
+        qs = np.where(fix, q * (tau / np.maximum(n, 1e-300)), q)
+        dq = qs - q
+        if float(np.abs(dq).max()) > 0.0:
+            u += _apply(ops, dq)
+            k += 1
+            q = qs
+        if hit.any():
+            break
+        e = q / np.maximum(np.sqrt(q[0] ** 2 + q[1] ** 2), 1e-300)
+        r = _reduce(np.where(on, b - u, 0.0), free, slide, e)
+        rr_new = float(np.sum(r * r))
+        t = _reduce(r + (rr_new / rr) * t, free, slide, e)
+        rr = rr_new
+    return k, u, q
