@@ -88,18 +88,25 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
 
     Notes
     -----
-    A primal-dual active-set (semismooth Newton) iteration on the complementarity
-    ``q = P(q + c r)``, ``r = b - K_t q`` (the slip increment), ``P`` the projection onto the
-    discs ``|q_i| <= tau`` on ``I``, ``c = 1 / K_t,ii`` (the inverse self-compliance of a
-    pixel):
+    An active-set method on the faces of the constraint set (Polyak's CG with release at
+    the face's minimum), the Tresca discs turning the face of a sliding point into its
+    circle:
 
-    1. slip set ``S = {|q + c r| > tau}``, there ``q = tau e``, ``e = (q + c r) / |q + c r|``;
-    2. stick set ``T = I \\ S``: conjugate gradients on ``(K_t q)_T = b_T`` with ``q_S`` fixed,
-       warm-started from the current ``q`` (inexact: to ``max(tol/2, err/10)``).
+    1. the sliding set ``S`` (``|q| = tau``) starts from the warm start's points on their
+       circle; ``F = I \\ S`` are free (both components);
+    2. conjugate gradients on the face (:func:`_cg`): ``r = b - K_t q`` restricted to ``F``
+       and to the circle's tangent on ``S``, the Hessian ``K_t`` plus the curvature term
+       ``lambda_i / tau`` on ``S`` (``lambda_i = r_i . e_i``), the sliding points put back on
+       their circle after each step; a step that would take a free point out of its disc is
+       cut to the largest feasible one and the point joins ``S`` (restart);
+    3. at the face's minimum, points of ``S`` with ``lambda_i <= 0`` (slip increment against
+       the traction) are released to ``F``.
 
-    Error ``eps = |q - P(q + c r)| / (c |b_I|)`` (zero exactly at the solution, in units of
-    displacement relative to ``b``).  Cost: one application of ``K_t`` per CG iteration plus
-    one per outer iteration whose slip set moved ``q``.
+    Error ``eps = |q - P(q + c r)| / (c |b_I|)`` (``P`` the projection onto the discs,
+    ``c = 1 / K_t,ii`` the inverse self-compliance of a pixel): zero exactly at the
+    solution, in units of displacement relative to ``b``.  The inner CG runs to
+    ``max(tol/2, eps/10) |b_I|``.  Cost: one application of ``K_t`` per CG iteration plus
+    one per step that moved sliding points.
     """
     q = np.zeros_like(b) if q0 is None else np.where(on, q0, 0.0)
     q_in = q.copy()
@@ -113,7 +120,9 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     bn = float(np.sqrt(np.sum(b[:, on] ** 2)))
     bn = bn if bn > 0.0 else 1.0
     c = 1.0 / ops.tangential_diag
-    inner, err = 0, np.inf
+    nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
+    slide = on & (nq >= tau * (1.0 - 1e-12))        # the sliding points of this solve
+    inner, err, face_done = 0, np.inf, False
     while True:
         r = np.where(on, b - u, 0.0)
         err = float(np.sqrt(np.sum((q - _proj(q + c * r, on, tau)) ** 2))) / (c * bn)
@@ -124,16 +133,18 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
         if inner >= max_iter:
             raise NumericalError(f"tangential BEM solve: error {err:.3g} > tol {tol:g} after "
                                  f"{inner} iterations")
-        nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
-        bound = on & (nq >= tau * (1.0 - 1e-12))
-        y = q + c * r
-        slide = bound & (y[0] ** 2 + y[1] ** 2 >= tau * tau)   # the fixed point stays out
-        free = on & ~slide                          # interior, or slip increment against q
-        k, u, q = _cg(ops, b, free, slide, q, u, on, tau, max(0.5 * tol, 0.1 * err) * bn,
-                      max_iter - inner)
+        if face_done:                               # at the face's minimum: release the
+            lam = r[0] * q[0] + r[1] * q[1]         # sliding points whose slip increment
+            slide = slide & (lam > 0.0)             # opposes their traction (they stick)
+        free = on & ~slide
+        k, u, q, hit, face_done = _cg(ops, b, free, slide, q, u, on, tau,
+                                      max(0.5 * tol, 0.1 * err) * bn, max_iter - inner)
+        slide = slide | hit
         inner += max(k, 1)
-        if DEBUG: print(f'err={err:.2e} slide={int(slide.sum())} free={int(free.sum())} back={int((bound&~slide).sum())} k={k}')
         applies += k
+        if DEBUG:
+            print(f"err={err:.2e} slide={int(slide.sum())} k={k} hit={int(hit.sum())} "
+                  f"done={face_done}")
     return TrescaSolution(q, u, inner, err, applies)
 
 
@@ -144,31 +155,54 @@ def _reduce(v, free, slide, e):
     return np.where(free, v, 0.0) + np.where(slide, np.stack((-e[1] * tg, e[0] * tg)), 0.0)
 
 
+def _feasible(q, t, free, tau, a):
+    """The largest step ``a_f <= a`` along ``t`` keeping the free points in their discs and
+    the points that reach their circle at ``a_f`` (the classical active-set step)."""
+    qt = q[0] * t[0] + q[1] * t[1]
+    tt = t[0] * t[0] + t[1] * t[1]
+    qq = q[0] * q[0] + q[1] * q[1]
+    out = free & ((q[0] + a * t[0]) ** 2 + (q[1] + a * t[1]) ** 2 > tau * tau) & (tt > 0)
+    if not out.any():
+        return a, np.zeros(free.shape, bool)
+    qt, tt, qq = qt[out], tt[out], qq[out]
+    ai = (-qt + np.sqrt(np.maximum(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
+    a_f = max(float(ai.min()), 0.0)
+    hit = np.zeros(free.shape, bool)
+    hit[out] = ai <= a_f * (1.0 + 1e-9) + 1e-300
+    return a_f, hit
+
+
 def _cg(ops, b, free, slide, q, u, on, tau, atol: float, max_iter: int):
     """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
-    the sliding points ``slide`` (``|q| = tau``, turning only).  After each step the sliding
+    the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
+    circle's curvature term ``lambda_i / tau``, ``lambda_i = r_i . e_i`` the slip increment
+    along the traction, so the step lengths account for the retraction onto the circle).  After each step the sliding
     points are put back on their circle; it stops at ``|r| <= atol`` (reduced residual), when
     an interior point leaves its disc (projected back) or after ``max_iter`` applications.
-    Returns ``(applications, u, q)`` with ``u = K_t q`` (new arrays)."""
+    Returns ``(applications, u, q, hit, solved)`` with ``u = K_t q`` (new arrays), ``hit``
+    the interior points put on their circle and ``solved`` whether the face's residual
+    reached ``atol``."""
     q = q.copy()
     u = u.copy()
     nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
     e = q / np.maximum(nq, 1e-300)
-    r = _reduce(np.where(on, b - u, 0.0), free, slide, e)
+    r_full = np.where(on, b - u, 0.0)
+    curv = np.where(slide, np.maximum(r_full[0] * e[0] + r_full[1] * e[1], 0.0) / tau, 0.0)
+    r = _reduce(r_full, free, slide, e)
     rr = float(np.sum(r * r))
     t = r.copy()
     k = 0
     while rr > atol * atol and k < max_iter:
         ct = _apply(ops, t)
         k += 1
-        tct = float(np.sum(t * ct))
+        tct = float(np.sum(t * ct)) + float(np.sum(curv * (t[0] ** 2 + t[1] ** 2)))
         if not tct > 0.0:
             break
         a = rr / tct
-        q += a * t
-        u += a * ct
+        a_f, hit = _feasible(q, t, free, tau, a)
+        q += a_f * t
+        u += a_f * ct
         n = np.sqrt(q[0] ** 2 + q[1] ** 2)
-        hit = free & (n > tau)
         fix = hit | slide
         qs = np.where(fix, q * (tau / np.maximum(n, 1e-300)), q)
         dq = qs - q
@@ -177,10 +211,10 @@ def _cg(ops, b, free, slide, q, u, on, tau, atol: float, max_iter: int):
             k += 1
             q = qs
         if hit.any():
-            break
+            return k, u, q, hit, False
         e = q / np.maximum(np.sqrt(q[0] ** 2 + q[1] ** 2), 1e-300)
         r = _reduce(np.where(on, b - u, 0.0), free, slide, e)
         rr_new = float(np.sum(r * r))
         t = _reduce(r + (rr_new / rr) * t, free, slide, e)
         rr = rr_new
-    return k, u, q
+    return k, u, q, np.zeros(q.shape[1:], bool), rr <= atol * atol
