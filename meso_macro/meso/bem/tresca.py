@@ -19,6 +19,11 @@ from ...errors import NumericalError
 
 #: Iteration limit of one tangential solve.
 MAX_ITER = 5000
+#: CG iterations per face before the sliding points' curvature terms are refreshed.
+FACE_ITER = 40
+#: A sliding point is released when its slip increment along the traction is below
+#: ``-RELEASE |r|`` (a clear reversal; a slip turning sideways keeps sliding).
+RELEASE = 0.05
 DEBUG = False
 
 
@@ -134,11 +139,13 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
             raise NumericalError(f"tangential BEM solve: error {err:.3g} > tol {tol:g} after "
                                  f"{inner} iterations")
         if face_done:                               # at the face's minimum: release the
-            lam = r[0] * q[0] + r[1] * q[1]         # sliding points whose slip increment
-            slide = slide & (lam > 0.0)             # opposes their traction (they stick)
+            lam = (r[0] * q[0] + r[1] * q[1]) / tau  # sliding points whose slip increment
+            nr = np.sqrt(r[0] ** 2 + r[1] ** 2)     # clearly opposes their traction stick
+            slide = slide & (lam > -RELEASE * nr)
         free = on & ~slide
         k, u, q, hit, face_done = _cg(ops, b, free, slide, q, u, on, tau,
-                                      max(0.5 * tol, 0.1 * err) * bn, max_iter - inner)
+                                      max(0.5 * tol, 0.1 * err) * bn,
+                                      min(FACE_ITER, max_iter - inner))
         slide = slide | hit
         inner += max(k, 1)
         applies += k

@@ -1,0 +1,123 @@
+"""The incremental Tresca tangential solve of the boundary-element mesoscale: full sliding,
+path independence, Masing's rule, pure-function state, and GW's sparse limit
+(docs/model.md §6)."""
+
+import numpy as np
+import pytest
+
+from meso_macro.meso.asperities import AsperityParams, totals
+from meso_macro.meso.bem import BemSurface, initial_state, lattice_map, solve_normal, step, \
+    stick_stiffness
+from meso_macro.meso.bem.influence import LATTICE_C
+
+E, NU, TAU, R, TOL = 1.5, 0.49, 0.4, 5.0, 1e-9
+G = E / (2 * (1 + NU))
+G_STAR = G / (2 - NU)
+
+
+@pytest.fixture(scope="module")
+def cap():
+    """One paraboloid cap, Hertz radius 8 px on a 64^2 cell; its slip onset
+    u* = pi tau a / (8 G*) (GW's, for the scale of the path)."""
+    n, L = 64, 1.0
+    dx = L / n
+    a = 8 * dx
+    P = 4 * E / (1 - NU ** 2) * a ** 3 / (3 * R)
+    x = (np.arange(n) - n // 2) * dx
+    X, Y = np.meshgrid(x, x)
+    s = BemSurface(-(X ** 2 + Y ** 2) / (2 * R), dx, dx, E, NU, TAU)
+    fn = P / s.area
+    _, st0 = step(s, initial_state(s), fn, 0.0, 0.0, TOL)
+    return s, fn, st0, np.pi * TAU * a / (8 * G_STAR)
+
+
+def _path(s, st, fn, us):
+    out = []
+    for u in us:
+        r, st = step(s, st, fn, u, 0.0, TOL)
+        out.append(r.ftx)
+    return np.array(out), st, r
+
+
+def test_full_sliding_carries_tau_times_the_contact_fraction(cap):
+    """Past the slip onset every contact point slides: ft = tau Sr to the tolerance."""
+    s, fn, st0, us = cap
+    _, _, r = _path(s, st0, fn, np.linspace(0, 3 * us, 13)[1:])
+    assert not r.stick.any()
+    assert r.ftx == pytest.approx(TAU * r.sr, rel=1e-6)
+
+
+def test_monotone_incremental_sliding_equals_the_one_shot_step(cap):
+    """At constant fn the slip zone only grows: eight increments to 0.8 u* and one step
+    give the same ft (to 1e-3: the Cerruti cross term nu turns slip directions slightly
+    along the path) and the same stick set but for a few pixels."""
+    s, fn, st0, us = cap
+    A = 0.8 * us
+    ft, st, r = _path(s, st0, fn, np.linspace(0, A, 9)[1:])
+    one, _ = step(s, st0, fn, A, 0.0, TOL)
+    assert one.ftx == pytest.approx(ft[-1], rel=1e-3)
+    assert np.sum(one.stick != r.stick) <= 0.02 * r.stick.sum()
+
+
+def test_unloading_and_reloading_a_cap_follows_masings_rule(cap):
+    """Masing: from the turning point (A, ft_A) the unloading curve is
+    ft(s) = ft_A - 2 ft_virgin((A - s) / 2), here within 0.2 % of ft_A; reloading from -A
+    mirrors it: ft(s) = -ft_A + 2 ft_virgin((s + A) / 2)."""
+    s, fn, st0, us = cap
+    A = 0.8 * us
+    v = np.linspace(0, A, 9)[1:]
+    vir, stA, _ = _path(s, st0, fn, v)
+    ftA = vir[-1]
+    un, stB, _ = _path(s, stA, fn, A - 2 * v)
+    assert np.allclose(un, ftA - 2 * vir, rtol=0, atol=2e-3 * ftA)
+    re, _, _ = _path(s, stB, fn, -A + 2 * v)
+    assert np.allclose(re, -ftA + 2 * vir, rtol=0, atol=2e-3 * ftA)
+
+
+def test_a_step_never_modifies_the_state_it_starts_from(cap):
+    """Pure function: the old state's arrays are unchanged, so a step can be retried and
+    gives the same result."""
+    s, fn, st0, us = cap
+    q, rel = st0.q.copy(), st0.rel.copy()
+    r1, _ = step(s, st0, fn, 0.5 * us, 0.0, TOL)
+    r2, _ = step(s, st0, fn, 0.5 * us, 0.0, TOL)
+    assert np.array_equal(st0.q, q) and np.array_equal(st0.rel, rel)
+    assert r1.ftx == r2.ftx
+
+
+def test_two_dimensional_sliding_turns_the_traction_with_the_path(cap):
+    """Slide along +x past full sliding, then along +y: the traction ends up along +y with
+    |ft| = tau Sr (the discs' slip direction follows the slip increment)."""
+    s, fn, st0, us = cap
+    _, st, _ = _path(s, st0, fn, np.linspace(0, 3 * us, 7)[1:])
+    for k in range(1, 13):
+        r, st = step(s, st, fn, 3 * us, k * us / 2, TOL)
+    assert abs(r.ftx) < 0.02 * TAU * r.sr
+    assert r.fty == pytest.approx(TAU * r.sr, rel=0.02)
+
+
+def test_in_the_sparse_limit_bem_and_gw_agree_on_sr_kt_and_ft():
+    """Four equal caps on a 2 x 2 lattice of spacing l, Hertz radius 16 px: Sr within 2 %
+    of GW's pi a^2 N / Aa; kt within 2 % of GW's 8 G* a N / Aa once the lattice's mean-field
+    compliance (2 - nu) C / (4 pi G l) per cap is added (the BEM measures s from the mean
+    surface, GW from each asperity's far field); full sliding ft = tau Sr as GW."""
+    n, L, beta = 128, 0.5, 0.01
+    xy = (np.array([0.125, 0.375, 0.125, 0.375]), np.array([0.125, 0.125, 0.375, 0.375]))
+    z = np.zeros(4)
+    h, dx = lattice_map(z, xy, beta, L, n)
+    s = BemSurface(h, dx, dx, E, NU, TAU)
+    p = AsperityParams.from_material(E, NU, beta, TAU, L)
+    a = 8 * dx                                  # 8 px radius: 16 px per diameter
+    delta = a * a / beta
+    gw = totals(z, -delta, p)
+    ns = solve_normal(s, gw.fn, TOL)
+    assert ns.sr == pytest.approx(gw.sr, rel=0.02)
+    kt = stick_stiffness(s, ns.pressure, TOL)
+    ell = L / 2
+    k_cap = 1.0 / (1.0 / (8 * G_STAR * a) + (2 - NU) * LATTICE_C / (4 * np.pi * G * ell))
+    assert kt == pytest.approx(4 * k_cap / s.area, rel=0.02)
+    st = initial_state(s)
+    us = np.pi * TAU * a / (8 * G_STAR)
+    for u in np.linspace(0, 3 * us, 7):
+        r, st = step(s, st, gw.fn, u, 0.0, TOL)
+    assert r.ftx == pytest.approx(TAU * gw.sr, rel=0.02)
