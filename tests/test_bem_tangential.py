@@ -96,18 +96,19 @@ def test_two_dimensional_sliding_turns_the_traction_with_the_path(cap):
     assert r.fty == pytest.approx(TAU * r.sr, rel=0.02)
 
 
+@pytest.mark.slow
 def test_in_the_sparse_limit_bem_and_gw_agree_on_sr_kt_and_ft():
     """Four equal caps on a 2 x 2 lattice of spacing l, Hertz radius 16 px: Sr within 2 %
     of GW's pi a^2 N / Aa; kt within 2 % of GW's 8 G* a N / Aa once the lattice's mean-field
     compliance (2 - nu) C / (4 pi G l) per cap is added (the BEM measures s from the mean
     surface, GW from each asperity's far field); full sliding ft = tau Sr as GW."""
-    n, L, beta = 128, 0.5, 0.01
+    n, L, beta = 256, 0.5, 0.01
     xy = (np.array([0.125, 0.375, 0.125, 0.375]), np.array([0.125, 0.125, 0.375, 0.375]))
     z = np.zeros(4)
     h, dx = lattice_map(z, xy, beta, L, n)
     s = BemSurface(h, dx, dx, E, NU, TAU)
     p = AsperityParams.from_material(E, NU, beta, TAU, L)
-    a = 8 * dx                                  # 8 px radius: 16 px per diameter
+    a = 16 * dx
     delta = a * a / beta
     gw = totals(z, -delta, p)
     ns = solve_normal(s, gw.fn, TOL)
