@@ -20,6 +20,7 @@ from .tresca import solve_tresca
 
 #: Fixed-point rounds of the coupled (normal <-> tangential) solve.
 COUPLED_MAX_ROUNDS = 30
+DEBUG = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -179,15 +180,18 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
         ts = solve_tresca(ops, b, on, surface.tau, q0, u0, tol)
         if not coupled:
             break
-        dq = float(np.abs(ts.q - q_w).max()) / surface.tau
-        q_w = ts.q
+        dq = float(np.linalg.norm(ts.q - q_w)) / max(float(np.linalg.norm(ts.q)),
+                                                      surface.tau * 1e-12)
+        q_w = ts.q if dq < 0.1 else 0.5 * (q_w + ts.q)   # under-relaxed while far off
         ns_new = solve_normal(surface, fn, ntol, ns.pressure,
                               w_extra=ops.normal_from_shear(q_w[0], q_w[1]))
         n_it += ns_new.iterations
-        dp = float(np.abs(ns_new.pressure - ns.pressure).max()) / max(
-            float(ns.pressure.max()), 1e-300)
+        dp = float(np.linalg.norm(ns_new.pressure - ns.pressure)) / float(
+            np.linalg.norm(ns.pressure))
         ns = ns_new
-        if max(dq, dp) < tol ** 0.5:
+        if DEBUG:
+            print(f"coupled round dq={dq:.2e} dp={dp:.2e} flips={int(np.sum((ns.pressure > 0.0) != on))}")
+        if max(dq, dp) < tol ** 0.5 and np.array_equal(ns.pressure > 0.0, on):
             break
     else:
         raise NumericalError(f"coupled BEM step: no fixed point after {COUPLED_MAX_ROUNDS} "

@@ -211,7 +211,10 @@ def _cg(ops, b, free, slide, q, u, on, tau, atol: float, max_iter: int):
         u += a_f * ct
         n = np.sqrt(q[0] ** 2 + q[1] ** 2)
         fix = hit | slide
-        qs = np.where(fix, q * (tau / np.maximum(n, 1e-300)), q)
+        if not fix.any():
+            qs = q
+        else:
+            qs = np.where(fix, q * (tau / np.maximum(n, 1e-300)), q)
         dq = qs - q
         if float(np.abs(dq).max()) > 0.0:
             u += _apply(ops, dq)
