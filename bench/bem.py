@@ -145,6 +145,40 @@ def scan(levels, n_u, tol):
             "cpu_s": c, "tol": tol, "load": os.getloadavg()}
 
 
+def coupling(cfg, pixels, fn, tol, rounds=12):
+    """Effect of the normal-tangential coupling at full sliding on one level.
+
+    At full sliding ``q = tau e_x`` on the contact set ``I``; its normal displacement
+    ``K_nt q`` enters the normal solve, which moves ``I``; the contact-set fixed point
+    ``I -> q = tau e_x on I -> p(K_nt q) -> I'`` is iterated (``rounds``; on a grid it may end
+    in a cycle of a few edge pixels, whose spread is recorded).  Returns Sr and steady
+    ``ft = tau Sr`` uncoupled and coupled.
+    """
+    _, surf = lattice_surface(cfg, 0, pixels)
+    ops, tau = surf.ops, surf.tau
+    ns0 = solve_normal(surf, fn, tol)
+    on = ns0.pressure > 0
+    srs = []
+    ns = ns0
+    for _ in range(rounds):
+        q = tau * on.astype(float)
+        ns = solve_normal(surf, fn, tol, ns.pressure,
+                          w_extra=ops.normal_from_shear(q, np.zeros_like(q)))
+        new = ns.pressure > 0
+        srs.append(float(new.mean()))
+        if np.array_equal(new, on):
+            break
+        on = new
+    tail = srs[-4:]
+    return {"pixels": pixels, "fn": fn, "sr_uncoupled": ns0.sr, "sr_coupled": srs[-1],
+            "sr_coupled_spread": [min(tail), max(tail)],
+            "ft_uncoupled": tau * ns0.sr, "ft_coupled": tau * srs[-1],
+            "rel_change_sr": srs[-1] / ns0.sr - 1, "rounds": len(srs),
+            "max_w_extra_over_max_w": float(np.abs(ops.normal_from_shear(
+                tau * (ns0.pressure > 0), np.zeros(surf.shape))).max()
+                / np.abs(ns0.displacement).max())}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pixels", type=int, default=1000)
@@ -177,6 +211,9 @@ def main():
     if "realizations" not in skip:
         res["realizations"] = realizations(cfg, a.pixels // 2, a.realizations, a.tol)
         print(json.dumps(res["realizations"]), flush=True)
+    if "coupling" not in skip:
+        res["coupling"] = coupling(cfg, a.pixels, 0.1, a.tol)
+        print(json.dumps(res["coupling"]), flush=True)
     if "scan" not in skip:
         res["scan"] = scan(a.scan_levels, max(a.n_u // 10, 5), a.tol)
         print(json.dumps(res["scan"]), flush=True)

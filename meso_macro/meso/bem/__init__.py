@@ -9,11 +9,11 @@ Public API::
 """
 
 from .surface import BemSurface
-from .grid import grid_bytes, lattice_map, map_surface
+from .grid import contact_radius_pixels, grid_bytes, lattice_map, map_surface
 from .normal import NormalSolution, solve_normal
 from .tangential import StepResult, TangentialState, initial_state, step, stick_stiffness
 from .campaign import run_campaign
 
-__all__ = ["BemSurface", "NormalSolution", "TangentialState", "StepResult", "lattice_map",
+__all__ = ["BemSurface", "contact_radius_pixels", "NormalSolution", "TangentialState", "StepResult", "lattice_map",
            "grid_bytes", "map_surface", "solve_normal", "initial_state", "step",
            "stick_stiffness", "run_campaign"]

@@ -123,3 +123,22 @@ def map_surface(h, dx: float, dy: float, E: float, nu: float, tau: float) -> Bem
         raise InputError("a BEM surface needs a finite height map of at least 8 x 8 points",
                          key="surface")
     return BemSurface(h - h.mean(), dx, dy, E, nu, tau)
+
+
+def contact_radius_pixels(pressure) -> float:
+    """Median equivalent radius of the contact islands of ``pressure`` (ny, nx), in pixels.
+
+    Notes
+    -----
+    Islands: the 4-connected components of ``p > 0`` (periodic wrap ignored); each island's
+    equivalent radius ``sqrt(n_pixels / pi)``; the median over islands (0 if no contact).
+    The resolution check of a BEM level: Hertz needs >= 16 pixels per radius for 1 %
+    (tests/test_bem_normal.py).
+    """
+    from scipy import ndimage
+
+    lab, n = ndimage.label(np.asarray(pressure) > 0.0)
+    if n == 0:
+        return 0.0
+    sizes = np.bincount(lab.ravel())[1:]
+    return float(np.median(np.sqrt(sizes / math.pi)))
