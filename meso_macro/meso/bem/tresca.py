@@ -21,6 +21,8 @@ from ...errors import NumericalError
 MAX_ITER = 5000
 #: CG iterations per face before the sliding points' curvature terms are refreshed.
 FACE_ITER = 40
+#: Try the whole CG step, projected, before the feasible (cut) step when it lowers f.
+EXPAND = True
 #: A sliding point is released when its slip increment along the traction is below
 #: ``-RELEASE |r|`` (a clear reversal; a slip turning sideways keeps sliding).
 RELEASE = 0.05
@@ -179,6 +181,26 @@ def _feasible(q, t, free, tau, a):
     return a_f, hit
 
 
+def _energy(q, u, b) -> float:
+    """``f(q) = 1/2 q . K_t q - b . q`` (``u = K_t q``; ``q`` is zero off the contact)."""
+    return float(np.sum(q * (0.5 * u - b)))
+
+
+def _retract(ops, q, u, free, slide, tau):
+    """Put the sliding points back on their circle and the free points that left their disc
+    onto it; ``u`` follows.  Returns ``(q, u, applications, moved free points)``."""
+    n = np.sqrt(q[0] ** 2 + q[1] ** 2)
+    hit = free & (n > tau)
+    fix = hit | slide
+    if not fix.any():
+        return q, u, 0, hit
+    qs = np.where(fix, q * (tau / np.maximum(n, 1e-300)), q)
+    dq = qs - q
+    if float(np.abs(dq).max()) == 0.0:
+        return q, u, 0, hit
+    return qs, u + _apply(ops, dq), 1, hit
+
+
 def _cg(ops, b, free, slide, q, u, on, tau, atol: float, max_iter: int):
     """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
     the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
@@ -207,19 +229,13 @@ def _cg(ops, b, free, slide, q, u, on, tau, atol: float, max_iter: int):
             break
         a = rr / tct
         a_f, hit = _feasible(q, t, free, tau, a)
-        q += a_f * t
-        u += a_f * ct
-        n = np.sqrt(q[0] ** 2 + q[1] ** 2)
-        fix = hit | slide
-        if not fix.any():
-            qs = q
-        else:
-            qs = np.where(fix, q * (tau / np.maximum(n, 1e-300)), q)
-        dq = qs - q
-        if float(np.abs(dq).max()) > 0.0:
-            u += _apply(ops, dq)
-            k += 1
-            q = qs
+        if hit.any() and EXPAND:                    # try the whole step, projected
+            qa, ua, ka, hita = _retract(ops, q + a * t, u + a * ct, free, slide, tau)
+            k += ka
+            if _energy(qa, ua, b) <= _energy(q, u, b):
+                return k, ua, qa, hita, False
+        q, u, ka, _ = _retract(ops, q + a_f * t, u + a_f * ct, hit, slide | hit, tau)
+        k += ka
         if hit.any():
             return k, u, q, hit, False
         e = q / np.maximum(np.sqrt(q[0] ** 2 + q[1] ** 2), 1e-300)
