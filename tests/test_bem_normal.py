@@ -78,3 +78,41 @@ def test_the_lattice_map_is_the_maximum_of_the_caps_with_minimum_image_distance(
     ddy = (Y[None] - y[:, None, None] + 0.5) % 1.0 - 0.5
     ref = np.max(z[:, None, None] - (ddx ** 2 + ddy ** 2) / 0.02, axis=0)
     assert float(np.abs(h - ref).max()) < 1e-12
+
+
+def _pair_stiffness(n, apx, D_over_a, lx_cells=1, two=True):
+    """Full-stick kt (N/mm) of one cap, or of two caps a distance ``D_over_a * a`` apart
+    along x, in an ``lx_cells L x L`` periodic cell (L = 1 mm, n pixels per L)."""
+    dx = 1.0 / n
+    a = apx * dx
+    x = (np.arange(n * lx_cells) - n * lx_cells // 2) * dx
+    y = (np.arange(n) - n // 2) * dx
+    X, Y = np.meshgrid(x, y)
+    if two:
+        D = D_over_a * a
+        h = np.maximum(-((X - D / 2) ** 2 + Y ** 2), -((X + D / 2) ** 2 + Y ** 2)) / (2 * R)
+    else:
+        h = -(X ** 2 + Y ** 2) / (2 * R)
+    s = BemSurface(h, dx, dx, E, NU, TAU)
+    P = 4 * E / (1 - NU ** 2) * a ** 3 / (3 * R) * (2 if two else 1)
+    ns = solve_normal(s, P / s.area, 1e-10)
+    return stick_stiffness(s, ns.pressure, 1e-10) * s.area
+
+
+def test_two_far_apart_caps_are_stiff_as_the_sum_of_one():
+    """Two caps a cell length L apart in a 2L x L cell are the same periodic lattice as one
+    cap in L x L: kt(pair) = 2 kt(one) to the solver's tolerance (the rectangular cell's
+    kernel, 8 px per radius)."""
+    k1 = _pair_stiffness(128, 8, 0.0, 1, two=False)
+    k2 = _pair_stiffness(128, 8, 128.0 / 8, 2, two=True)
+    assert k2 == pytest.approx(2 * k1, rel=1e-6)
+
+
+def test_two_close_caps_are_twelve_percent_softer_than_the_sum():
+    """Two equal caps 3 a apart (each at its Hertz radius a, 16 px per radius): each one's
+    traction displaces the other's contact, kt(pair) / (2 kt(one)) = 0.877 (converged
+    reference of this solver at 32 px per radius, 0.8772; 0.8813 at 16 and 0.8686 at 8):
+    asserted in [0.86, 0.89]; at 6 a apart the ratio is 0.99-0.995."""
+    k1 = _pair_stiffness(256, 16, 0.0, 1, two=False)
+    k2 = _pair_stiffness(256, 16, 3.0, 1, two=True)
+    assert 0.86 <= k2 / (2 * k1) <= 0.89
