@@ -141,7 +141,10 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
         False (default): the normal and tangential problems are solved independently
         (the coupling ``(1 - 2 nu) / (2 (1 - nu))`` is 0.0098 at nu = 0.49).  True: the
         pressure's tangential displacement and the traction's normal displacement are
-        included and the two solves alternate to a fixed point.
+        included and the two solves alternate to a fixed point (under-relaxed while far
+        off).  On a grid that fixed point can cycle between contact sets a few edge pixels
+        apart; the step then raises NumericalError.  Measured effect of the coupling at
+        full sliding on the paper lattice: docs/model.md §6.4 (-0.03 % in Sr and ft).
     normal_tol : float, optional
 
     Returns
