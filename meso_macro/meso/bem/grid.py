@@ -17,8 +17,9 @@ from .surface import BemSurface
 
 #: Bytes per grid point the solver holds at its peak (float64 fields of the normal and the
 #: tangential solve, their FFT half-spectra and the influence coefficients); measured with
-#: tracemalloc by bench/bem.py (the ``memory`` rows) and rounded up.
-BYTES_PER_POINT = 8 * 48
+#: tracemalloc by bench/bem.py (section ``scaling``: 525-535 bytes per point on 128^2-362^2) and
+#: rounded up.
+BYTES_PER_POINT = 8 * 72
 
 
 def grid_bytes(ny: int, nx: int) -> int:
