@@ -122,3 +122,16 @@ def test_in_the_sparse_limit_bem_and_gw_agree_on_sr_kt_and_ft():
     for u in np.linspace(0, 3 * us, 7):
         r, st = step(s, st, gw.fn, u, 0.0, TOL)
     assert r.ftx == pytest.approx(TAU * gw.sr, rel=0.02)
+
+
+def test_raising_fn_at_rest_keeps_the_tractions_and_new_contact_enters_unloaded(cap):
+    """Points entering contact stick where they are: raising fn at fixed s leaves every old
+    point's stick condition met by the old tractions, so q is unchanged on the old contact
+    and zero on the new points (to the tolerance), and the contact grows."""
+    s, fn, st0, us = cap
+    r1, st1 = step(s, st0, fn, 0.5 * us, 0.0, TOL)
+    r2, st2 = step(s, st1, 1.5 * fn, 0.5 * us, 0.0, TOL)
+    new = st2.contact & ~st1.contact
+    assert new.any() and not (st1.contact & ~st2.contact).any()
+    assert np.abs(r2.q[:, new]).max() < 1e-6 * TAU
+    assert np.abs(r2.q - r1.q)[:, st1.contact].max() < 1e-6 * TAU
