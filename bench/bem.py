@@ -86,7 +86,10 @@ def lattice(cfg, pixels, n_u, levels, tol):
             "t_gw_s": t_gw, "cpu_gw_s": c_gw, "t_bem_s": t_b, "cpu_bem_s": c_b,
             "t_normal_cold_s": t_n, "normal_iterations_cold": ns.iterations,
             "t_per_increment_s": per_step,
-            "increment_over_normal": per_step / t_n, "rows": rows,
+            "increment_over_normal": per_step / t_n,
+            "increment_over_normal_ffts": float(bem["applies"].mean()) / ns.iterations,
+            "increment_over_normal_ffts_max": float(bem["applies"].max()) / ns.iterations,
+            "rows": rows,
             "load": os.getloadavg()}
 
 

@@ -50,7 +50,9 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         (L, n_u), ``kn`` (L,) MPa/mm, ``kt`` (L,) MPa/mm, ``d`` (L,) mean gap mm,
         ``mu_ss`` (L,) ``ft[:, -1] / fn``, ``pressure`` (L, ny, nx) MPa and ``stick``
         (L, ny, nx) bool at the end of each path, ``iterations`` (L, n_u) tangential
-        iterations, ``normal_iterations`` (L,), ``time`` (L,) s.
+        iterations, ``applies`` (L, n_u) tangential applications of the influence (4 real
+        FFTs each, as one normal iteration), ``normal_iterations`` (L,) of the pressing
+        solve, ``time`` (L,) s.
 
     Notes
     -----
@@ -68,7 +70,8 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
     out = {"fn": fns, "u": u, "ft": np.zeros((L, M)), "sr": np.zeros((L, M)),
            "kn": np.zeros(L), "kt": np.zeros(L), "d": np.zeros(L), "mu_ss": np.zeros(L),
            "pressure": np.zeros((L, ny, nx)), "stick": np.zeros((L, ny, nx), bool),
-           "iterations": np.zeros((L, M), int), "normal_iterations": np.zeros(L, int),
+           "iterations": np.zeros((L, M), int), "applies": np.zeros((L, M), int),
+           "normal_iterations": np.zeros(L, int),
            "time": np.zeros(L)}
     warm = None
     for i, fn in enumerate(fns):
@@ -85,6 +88,7 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
             res, st = step(surface, st, fn, uj, 0.0, tol, coupled=coupled)
             out["ft"][i, j], out["sr"][i, j] = res.ftx, res.sr
             out["iterations"][i, j] = res.iterations
+            out["applies"][i, j] = res.applies
             if progress is not None:
                 progress(i, j)
         out["pressure"][i] = res.pressure
