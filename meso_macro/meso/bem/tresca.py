@@ -145,7 +145,7 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
             nr = np.sqrt(r[0] ** 2 + r[1] ** 2)     # clearly opposes their traction stick
             slide = slide & (lam > -RELEASE * nr)
         free = on & ~slide
-        k, u, q, hit, face_done = _cg(ops, b, free, slide, q, u, on, tau,
+        k, u, q, hit, face_done = _cg(ops, b, (free, slide, on), q, u, tau,
                                       max(0.5 * tol, 0.1 * err) * bn,
                                       min(FACE_ITER, max_iter - inner))
         slide = slide | hit
@@ -201,7 +201,7 @@ def _retract(ops, q, u, free, slide, tau):
     return qs, u + _apply(ops, dq), 1, hit
 
 
-def _cg(ops, b, free, slide, q, u, on, tau, atol: float, max_iter: int):
+def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
     """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
     the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
     circle's curvature term ``lambda_i / tau``, ``lambda_i = r_i . e_i`` the slip increment
@@ -210,7 +210,8 @@ def _cg(ops, b, free, slide, q, u, on, tau, atol: float, max_iter: int):
     an interior point leaves its disc (projected back) or after ``max_iter`` applications.
     Returns ``(applications, u, q, hit, solved)`` with ``u = K_t q`` (new arrays), ``hit``
     the interior points put on their circle and ``solved`` whether the face's residual
-    reached ``atol``."""
+    reached ``atol``.  ``sets = (free, slide, on)`` (ny, nx) bool."""
+    free, slide, on = sets
     q = q.copy()
     u = u.copy()
     nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
