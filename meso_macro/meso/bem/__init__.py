@@ -14,6 +14,7 @@ from .normal import NormalSolution, solve_normal
 from .tangential import StepResult, TangentialState, initial_state, step, stick_stiffness
 from .campaign import run_campaign
 
-__all__ = ["BemSurface", "contact_radius_pixels", "NormalSolution", "TangentialState", "StepResult", "lattice_map",
+__all__ = ["BemSurface", "contact_radius_pixels", "NormalSolution", "TangentialState",
+           "StepResult", "lattice_map",
            "grid_bytes", "map_surface", "solve_normal", "initial_state", "step",
            "stick_stiffness", "run_campaign"]

@@ -20,7 +20,6 @@ from .tresca import solve_tresca
 
 #: Fixed-point rounds of the coupled (normal <-> tangential) solve.
 COUPLED_MAX_ROUNDS = 30
-DEBUG = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,8 +191,6 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
         dp = float(np.linalg.norm(ns_new.pressure - ns.pressure)) / float(
             np.linalg.norm(ns.pressure))
         ns = ns_new
-        if DEBUG:
-            print(f"coupled round dq={dq:.2e} dp={dp:.2e} flips={int(np.sum((ns.pressure > 0.0) != on))}")
         if max(dq, dp) < tol ** 0.5 and np.array_equal(ns.pressure > 0.0, on):
             break
     else:

@@ -26,7 +26,6 @@ EXPAND = True
 #: A sliding point is released when its slip increment along the traction is below
 #: ``-RELEASE |r|`` (a clear reversal; a slip turning sideways keeps sliding).
 RELEASE = 0.05
-DEBUG = False
 
 
 class TrescaSolution(NamedTuple):
@@ -151,9 +150,6 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
         slide = slide | hit
         inner += max(k, 1)
         applies += k
-        if DEBUG:
-            print(f"err={err:.2e} slide={int(slide.sum())} k={k} hit={int(hit.sum())} "
-                  f"done={face_done}")
     return TrescaSolution(q, u, inner, err, applies)
 
 
@@ -205,9 +201,11 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
     """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
     the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
     circle's curvature term ``lambda_i / tau``, ``lambda_i = r_i . e_i`` the slip increment
-    along the traction, so the step lengths account for the retraction onto the circle).  After each step the sliding
-    points are put back on their circle; it stops at ``|r| <= atol`` (reduced residual), when
-    an interior point leaves its disc (projected back) or after ``max_iter`` applications.
+    along the traction, so the step lengths account for the retraction onto the circle).
+    After each step the sliding points are put back on their circle; it stops at
+    ``|r| <= atol`` (reduced residual), when an interior point leaves its disc (the whole
+    step projected when that lowers ``f``, else the step cut at the first disc) or after
+    ``max_iter`` applications.
     Returns ``(applications, u, q, hit, solved)`` with ``u = K_t q`` (new arrays), ``hit``
     the interior points put on their circle and ``solved`` whether the face's residual
     reached ``atol``.  ``sets = (free, slide, on)`` (ny, nx) bool."""
