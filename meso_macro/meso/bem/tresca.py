@@ -103,8 +103,10 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     2. conjugate gradients on the face (:func:`_cg`): ``r = b - K_t q`` restricted to ``F``
        and to the circle's tangent on ``S``, the Hessian ``K_t`` plus the curvature term
        ``lambda_i / tau`` on ``S`` (``lambda_i = r_i . e_i``), the sliding points put back on
-       their circle after each step; a step that would take a free point out of its disc is
-       cut to the largest feasible one and the point joins ``S`` (restart);
+       their circle after each step; a step that would take free points out of their discs
+       is taken whole and projected onto the discs when that lowers
+       ``f = 1/2 q.K_t q - b.q``, else cut to the largest feasible one; the points put on
+       their circle join ``S`` (restart);
     3. at the face's minimum, points of ``S`` with ``lambda_i <= 0`` (slip increment against
        the traction) are released to ``F``.
 
