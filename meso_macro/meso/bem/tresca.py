@@ -1,0 +1,247 @@
+"""The Tresca tangential contact problem on a fixed contact set: a projected CG (model.md §6).
+
+One solve finds the traction ``q`` (2, ny, nx) of one sliding increment: on the contact set
+``I`` the relative displacement of the flat and the surface, ``rel = s - u(q)``, is ``rel_0``
+(its value at the last step) wherever ``|q| < tau`` (stick), and where ``|q| = tau`` (slip)
+``q`` is parallel to the slip increment ``rel - rel_0``; ``q = 0`` off ``I``.  With
+``b = s - rel_0`` (2, ny, nx) this is the convex problem ``min 1/2 q.K_t q - b.q`` over
+``|q_i| <= tau`` on ``I`` (maximum dissipation), whose residual ``r = b - K_t q`` is the slip
+increment.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from ...errors import NumericalError
+
+#: Iteration limit of one tangential solve.
+MAX_ITER = 5000
+#: CG iterations per face before the sliding points' curvature terms are refreshed.
+FACE_ITER = 40
+#: Try the whole CG step, projected, before the feasible (cut) step when it lowers f.
+EXPAND = True
+#: A sliding point is released when its slip increment along the traction is below
+#: ``-RELEASE |r|`` (a clear reversal; a slip turning sideways keeps sliding).
+RELEASE = 0.05
+
+
+class TrescaSolution(NamedTuple):
+    """``q`` (2, ny, nx) MPa, ``u = K_t q`` (2, ny, nx) mm, iterations, error, the number of
+    tangential applications of the influence (each 2 forward + 2 inverse real FFTs)."""
+
+    q: np.ndarray
+    u: np.ndarray
+    iterations: int
+    error: float
+    applies: int
+
+
+def _apply(ops, q):
+    return np.stack(ops.tangential(q[0], q[1]))
+
+
+def _proj(y, on, tau):
+    """``y`` projected onto the discs ``|y| <= tau`` on ``on``, zero off it (a new array)."""
+    n = np.sqrt(y[0] ** 2 + y[1] ** 2)
+    f = np.where(on, np.minimum(1.0, tau / np.maximum(n, 1e-300)), 0.0)
+    return y * f
+
+
+def _project(q, on, tau):
+    """``q`` onto the discs ``|q| <= tau`` on ``on`` and zero off it (in place); returns the
+    mask of the points moved."""
+    n = np.sqrt(q[0] ** 2 + q[1] ** 2)
+    over = on & (n > tau)
+    if over.any():
+        f = tau / n[over]
+        q[0][over] *= f
+        q[1][over] *= f
+    return over
+
+
+def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
+                 max_iter: int = MAX_ITER) -> TrescaSolution:
+    """Tractions of one increment of the Tresca problem on the contact set ``on``.
+
+    Parameters
+    ----------
+    ops : Influence
+    b : ndarray (2, ny, nx)
+        ``s - rel_0``: the flat's displacement minus the stored relative displacement, mm
+        (only its values on ``on`` are used).
+    on : ndarray (ny, nx) of bool
+        Contact set ``I``.
+    tau : float
+        Shear strength, MPa (``np.inf``: full stick).
+    q0, u0 : ndarray (2, ny, nx), optional
+        Warm start and its displacement ``K_t q0`` (saves one application).
+    tol : float
+        On ``eps`` (Notes).
+    max_iter : int
+        Limit on the inner CG iterations summed over the outer ones.
+
+    Returns
+    -------
+    TrescaSolution
+
+    Raises
+    ------
+    NumericalError
+        Non-finite values or ``eps > tol`` after ``max_iter`` iterations.
+
+    Notes
+    -----
+    An active-set method on the faces of the constraint set (Polyak's CG with release at
+    the face's minimum), the Tresca discs turning the face of a sliding point into its
+    circle:
+
+    1. the sliding set ``S`` (``|q| = tau``) starts from the warm start's points on their
+       circle; ``F = I \\ S`` are free (both components);
+    2. conjugate gradients on the face (:func:`_cg`): ``r = b - K_t q`` restricted to ``F``
+       and to the circle's tangent on ``S``, the Hessian ``K_t`` plus the curvature term
+       ``lambda_i / tau`` on ``S`` (``lambda_i = r_i . e_i``), the sliding points put back on
+       their circle after each step; a step that would take free points out of their discs
+       is taken whole and projected onto the discs when that lowers
+       ``f = 1/2 q.K_t q - b.q``, else cut to the largest feasible one; the points put on
+       their circle join ``S`` (restart);
+    3. at the face's minimum, points of ``S`` with ``lambda_i <= 0`` (slip increment against
+       the traction) are released to ``F``.
+
+    Error ``eps = |q - P(q + c r)| / (c |b_I|)`` (``P`` the projection onto the discs,
+    ``c = 1 / K_t,ii`` the inverse self-compliance of a pixel): zero exactly at the
+    solution, in units of displacement relative to ``b``.  The inner CG runs to
+    ``max(tol/2, eps/10) |b_I|``.  Cost: one application of ``K_t`` per CG iteration plus
+    one per step that moved sliding points.
+    """
+    q = np.zeros_like(b) if q0 is None else np.where(on, q0, 0.0)
+    q_in = q.copy()
+    moved = _project(q, on, tau)
+    if u0 is None or q0 is None:
+        u, applies = _apply(ops, q), 1
+    elif moved.any():
+        u, applies = u0 + _apply(ops, q - q_in), 1
+    else:
+        u, applies = u0.copy(), 0
+    bn = float(np.sqrt(np.sum(b[:, on] ** 2)))
+    bn = bn if bn > 0.0 else 1.0
+    c = 1.0 / ops.tangential_diag
+    nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
+    slide = on & (nq >= tau * (1.0 - 1e-12))        # the sliding points of this solve
+    inner, err, face_done = 0, np.inf, False
+    while True:
+        r = np.where(on, b - u, 0.0)
+        err = float(np.sqrt(np.sum((q - _proj(q + c * r, on, tau)) ** 2))) / (c * bn)
+        if not np.isfinite(err):
+            raise NumericalError(f"tangential BEM solve: non-finite values at iteration {inner}")
+        if err < tol:
+            break
+        if inner >= max_iter:
+            raise NumericalError(f"tangential BEM solve: error {err:.3g} > tol {tol:g} after "
+                                 f"{inner} iterations")
+        if face_done:                               # at the face's minimum: release the
+            lam = (r[0] * q[0] + r[1] * q[1]) / tau  # sliding points whose slip increment
+            nr = np.sqrt(r[0] ** 2 + r[1] ** 2)     # clearly opposes their traction stick
+            slide = slide & (lam > -RELEASE * nr)
+        free = on & ~slide
+        k, u, q, hit, face_done = _cg(ops, b, (free, slide, on), q, u, tau,
+                                      max(0.5 * tol, 0.1 * err) * bn,
+                                      min(FACE_ITER, max_iter - inner))
+        slide = slide | hit
+        inner += max(k, 1)
+        applies += k
+    return TrescaSolution(q, u, inner, err, applies)
+
+
+def _reduce(v, free, slide, e):
+    """``v`` restricted to the admissible directions: both components on ``free``, the
+    circle's tangent ``(-e_y, e_x)`` on ``slide``, zero elsewhere."""
+    tg = v[1] * e[0] - v[0] * e[1]
+    return np.where(free, v, 0.0) + np.where(slide, np.stack((-e[1] * tg, e[0] * tg)), 0.0)
+
+
+def _feasible(q, t, free, tau, a):
+    """The largest step ``a_f <= a`` along ``t`` keeping the free points in their discs and
+    the points that reach their circle at ``a_f`` (the classical active-set step)."""
+    qt = q[0] * t[0] + q[1] * t[1]
+    tt = t[0] * t[0] + t[1] * t[1]
+    qq = q[0] * q[0] + q[1] * q[1]
+    out = free & ((q[0] + a * t[0]) ** 2 + (q[1] + a * t[1]) ** 2 > tau * tau) & (tt > 0)
+    if not out.any():
+        return a, np.zeros(free.shape, bool)
+    qt, tt, qq = qt[out], tt[out], qq[out]
+    ai = (-qt + np.sqrt(np.maximum(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
+    a_f = max(float(ai.min()), 0.0)
+    hit = np.zeros(free.shape, bool)
+    hit[out] = ai <= a_f * (1.0 + 1e-9) + 1e-300
+    return a_f, hit
+
+
+def _energy(q, u, b) -> float:
+    """``f(q) = 1/2 q . K_t q - b . q`` (``u = K_t q``; ``q`` is zero off the contact)."""
+    return float(np.sum(q * (0.5 * u - b)))
+
+
+def _retract(ops, q, u, free, slide, tau):
+    """Put the sliding points back on their circle and the free points that left their disc
+    onto it; ``u`` follows.  Returns ``(q, u, applications, moved free points)``."""
+    n = np.sqrt(q[0] ** 2 + q[1] ** 2)
+    hit = free & (n > tau)
+    fix = hit | slide
+    if not fix.any():
+        return q, u, 0, hit
+    qs = np.where(fix, q * (tau / np.maximum(n, 1e-300)), q)
+    dq = qs - q
+    if float(np.abs(dq).max()) == 0.0:
+        return q, u, 0, hit
+    return qs, u + _apply(ops, dq), 1, hit
+
+
+def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
+    """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
+    the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
+    circle's curvature term ``lambda_i / tau``, ``lambda_i = r_i . e_i`` the slip increment
+    along the traction, so the step lengths account for the retraction onto the circle).
+    After each step the sliding points are put back on their circle; it stops at
+    ``|r| <= atol`` (reduced residual), when an interior point leaves its disc (the whole
+    step projected when that lowers ``f``, else the step cut at the first disc) or after
+    ``max_iter`` applications.
+    Returns ``(applications, u, q, hit, solved)`` with ``u = K_t q`` (new arrays), ``hit``
+    the interior points put on their circle and ``solved`` whether the face's residual
+    reached ``atol``.  ``sets = (free, slide, on)`` (ny, nx) bool."""
+    free, slide, on = sets
+    q = q.copy()
+    u = u.copy()
+    nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
+    e = q / np.maximum(nq, 1e-300)
+    r_full = np.where(on, b - u, 0.0)
+    curv = np.where(slide, np.maximum(r_full[0] * e[0] + r_full[1] * e[1], 0.0) / tau, 0.0)
+    r = _reduce(r_full, free, slide, e)
+    rr = float(np.sum(r * r))
+    t = r.copy()
+    k = 0
+    while rr > atol * atol and k < max_iter:
+        ct = _apply(ops, t)
+        k += 1
+        tct = float(np.sum(t * ct)) + float(np.sum(curv * (t[0] ** 2 + t[1] ** 2)))
+        if not tct > 0.0:
+            break
+        a = rr / tct
+        a_f, hit = _feasible(q, t, free, tau, a)
+        if hit.any() and EXPAND:                    # try the whole step, projected
+            qa, ua, ka, hita = _retract(ops, q + a * t, u + a * ct, free, slide, tau)
+            k += ka
+            if _energy(qa, ua, b) <= _energy(q, u, b):
+                return k, ua, qa, hita, False
+        q, u, ka, _ = _retract(ops, q + a_f * t, u + a_f * ct, hit, slide | hit, tau)
+        k += ka
+        if hit.any():
+            return k, u, q, hit, False
+        e = q / np.maximum(np.sqrt(q[0] ** 2 + q[1] ** 2), 1e-300)
+        r = _reduce(np.where(on, b - u, 0.0), free, slide, e)
+        rr_new = float(np.sum(r * r))
+        t = _reduce(r + (rr_new / rr) * t, free, slide, e)
+        rr = rr_new
+    return k, u, q, np.zeros(q.shape[1:], bool), rr <= atol * atol
