@@ -121,15 +121,31 @@ def main():
 @_stage_options
 @click.option("-o", "--output", "out", default="nft.h5", show_default=True,
               type=click.Path(dir_okay=False), help="artifact to write")
+@click.option("--part", default=None, metavar="LEVEL,REALIZATION",
+              help="nft.model bem: run only this (level index, realization) of the campaign "
+                   "(a sweep job; docs/bem.md)")
+@click.option("--merge", multiple=True, type=click.Path(dir_okay=False), metavar="PART.h5",
+              help="nft.model bem: assemble the campaign from its --part artifacts "
+                   "(repeatable; every part once)")
 @_guarded
-def nft(config, sets, preset, quiet, out):
-    """Numerical friction test: GW surfaces pressed to each nft.fn level and slid.
+def nft(config, sets, preset, quiet, out, part, merge):
+    """Numerical friction test: rough surfaces pressed to each nft.fn level and slid.
 
-    For every normal-stress level and surface realization: solve the mean-plane separation d
-    for the target fn, slide u from 0 to nft.u_max and record the friction stress ft(u) and the
-    real contact ratio Sr(u).  Writes fn, u, ft, sr, ft_mean, ft_std, mu_ss, kn, kt, d.
+    For every normal-stress level and surface realization: solve for the target fn, slide u
+    from 0 to nft.u_max and record the friction stress ft(u) and the real contact ratio Sr(u).
+    nft.model chooses the mesoscale: gw (independent asperities), bem (boundary elements on
+    the height map) or auto (GW where it agrees with a BEM within nft.model_tol).  Writes fn,
+    u, ft, sr, ft_mean, ft_std, mu_ss, kn, kt, d and the root attribute model.
     """
-    _report("nft", out, run_stage("nft", config, out, sets, preset, quiet))
+    opts = {}
+    if part is not None and merge:
+        raise InputError("--part and --merge exclude each other", key="--part")
+    if part is not None:
+        from .stages._parts import parse_part
+        opts["part"] = parse_part(part)
+    if merge:
+        opts["merge"] = list(merge)
+    _report("nft", out, run_stage("nft", config, out, sets, preset, quiet, options=opts))
 
 
 @main.command(epilog=_preset_epilog("fit"))

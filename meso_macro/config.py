@@ -127,6 +127,23 @@ SCHEMA: dict[str, dict] = {
         "method": Key("exact", "choice", "-",
                       "exact: sorted slip-onset path (no step error); incremental: the "
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
+        # ---- the mesoscale model (issue 19; docs/bem.md) ----
+        "model": Key("gw", "choice", "-", "mesoscale model of the NFT: gw = Greenwood-Williamson "
+                     "(independent Hertz-Mindlin asperities, fast); bem = boundary elements on "
+                     "the height map (elastic interaction, Tresca tau on the pressure support); "
+                     "auto = GW if it is within nft.model_tol of a BEM on realization 0 at the "
+                     "lowest and highest level, else BEM", choices=("gw", "bem", "auto")),
+        "model_tol": _f(0.05, "-", "auto: largest relative difference |GW/BEM - 1| of Sr and of "
+                        "the steady ft at the lowest and highest level for which GW is kept",
+                        0.0, 10.0, lo_open=True),
+        "bem": {
+            "pixels": _i(500, "-", "BEM of the gaussian lattice: pixels per side of the "
+                         "rendered paraboloid caps over surface.side (pixel surface.side/pixels; "
+                         "1000 on a 1 mm side = 1 um); height-map sources solve their own map",
+                         16, 16384),
+            "tol": _f(1e-4, "-", "BEM solver tolerance (relative residual of the normal and "
+                      "tangential solves)", 0.0, 0.1, lo_open=True),
+        },
     },
     "fit": {
         "fn_ref": _f(0.25, "MPa", "reference normal stress: alpha_n = kn(fn_ref), the start of "

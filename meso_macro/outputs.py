@@ -74,7 +74,7 @@ class Output:
 
 @dataclass(frozen=True)
 class Attribute:
-    """An attribute of a group or dataset (``group`` ``""``: the root) that a downstream
+    """An attribute of a group or dataset (``group`` ``"/"``: the root) that a downstream
     stage reads or the artifact documents; ``when``, ``optional_for`` as in :class:`Output`."""
 
     group: str
@@ -91,6 +91,11 @@ class Attribute:
 FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 
 _HEIGHT_MAP = "surface.source!=gaussian"
+#: The BEM solved a map (nft.model bem, or auto, which judges with a BEM on realization 0).
+_BEM_MAP = "surface.source!=gaussian | nft.model!=gw"
+#: A BEM campaign (auto: only when it chose bem, the nft.h5 root attribute ``model``): the
+#: nft.h5 ``bem/`` group and the BEM maps of a point localization on it.
+_BEM_LOC = "nft.model!=gw"
 
 
 # The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
@@ -126,9 +131,23 @@ NFT = (
     _o("surface/z", "mm", "(N,)", "asperity height about the mean plane"),
     _o("surface/beta", "mm", "(N,)", "asperity tip radius"),
     _o("surface/heights", "mm", "(ny, nx)", "levelled height map the summits were found on "
-       "(attributes dx, dy)", when=_HEIGHT_MAP),
+       "(attributes dx, dy); with nft.model bem or auto the very map the BEM solved "
+       "(realization 0; the lattice: its paraboloid caps on nft.bem.pixels per side)",
+       when=_BEM_MAP),
     _o("surface/filled", "-", "(ny, nx)",
        "1: missing point or spike, interpolated (no summit touches it)", when=_HEIGHT_MAP),
+    _o("bem/radius_px", "-", "(L, K)", "BEM: mean contact-spot radius in pixels at the end of "
+       "sliding, sqrt(contact pixels / (pi spots)); below 3 at the lowest level nft warns "
+       "(nft.bem.pixels)", when=_BEM_LOC),
+    _o("bem/iterations", "-", "(L, K)", "BEM: iterations of the normal solve",
+       when=_BEM_LOC),
+    _o("auto/gw_vs_bem", "-", "(2, 2)", "nft.model auto on realization 0: rows the lowest and "
+       "highest level, columns Sr GW/BEM and steady ft GW/BEM (ft at u_max)",
+       when="nft.model=auto"),
+    _o("auto/sr", "-", "(2, 2)", "auto: Sr at u_max, rows lowest/highest level, columns GW, BEM",
+       when="nft.model=auto"),
+    _o("auto/ft", "MPa", "(2, 2)", "auto: ft at u_max, rows lowest/highest level, columns GW, "
+       "BEM", when="nft.model=auto"),
 )
 
 #: Measures of a fit written both for the selected form (top level) and per form (forms/).
@@ -262,7 +281,12 @@ LOCALIZE = (
     _o("points/{point}/map_steps", "-", "(3,)", "their step indices"),
     _o("points/{point}/maps", "-", "(3, s, s)",
        "A_i / (pi beta^2) = delta_i / beta on the s x s lattice at A, B, C (height maps: "
-       "(3, N), delta_i / beta_i per summit of asperity_xy)"),
+       "(3, N), delta_i / beta_i per summit of asperity_xy; a BEM NFT: (3, ny, nx), 1 where "
+       "the BEM pressure is positive, 0 elsewhere, attributes dx, dy)"),
+    _o("points/{point}/pressure", "MPa", "(3, ny, nx)", "BEM NFT: contact pressure on the grid "
+       "at A, B, C (attributes dx, dy)", when=_BEM_LOC),
+    _o("points/{point}/state", "-", "(3, ny, nx)", "BEM NFT: 0 open, 1 stick, 2 slip per pixel "
+       "at A, B, C", when=_BEM_LOC),
     _o("field/candidates", "-", "(c',)", "candidate indices of the nodes that touch",
        when="localize.all_nodes"),
     _o("field/nodes", "-", "(c',)", "their node numbers", when="localize.all_nodes"),
@@ -307,10 +331,14 @@ OUTPUTS: dict[str, tuple[Output, ...]] = {"nft": NFT, "fit": FIT, "fem": FEM,
 #: Attributes of groups/datasets: those downstream stages read (the fitted law: spec 2's
 #: parameters) and a few the artifacts document (the range honesty of fem, the surface).
 ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
-    "nft": (Attribute("surface", "source", "-", "surface.source of the NFT"),
+    "nft": (Attribute("/", "model", "-", "the mesoscale model the campaign ran on: gw | bem",
+                      optional_for=("localize",)),
+            Attribute("surface", "source", "-", "surface.source of the NFT"),
             Attribute("surface", "count", "-", "asperities N of realization 0"),
-            Attribute("surface/heights", "dx", "mm", "pixel size along x", when=_HEIGHT_MAP),
-            Attribute("surface/heights", "dy", "mm", "pixel size along y", when=_HEIGHT_MAP)),
+            Attribute("surface/heights", "dx", "mm", "pixel size along x", when=_BEM_MAP),
+            Attribute("surface/heights", "dy", "mm", "pixel size along y", when=_BEM_MAP),
+            Attribute("auto", "choice", "-", "nft.model auto: the model chosen, gw | bem",
+                      when="nft.model=auto")),
     "fit": tuple(Attribute("params", k, u, d, ("fem",)) for k, u, d in (
         ("alpha_n", "MPa/mm", "normal contact stiffness alpha_n = kn(fn_ref)"),
         ("alpha_t", "MPa/mm", "tangential elastic stiffness"),
@@ -335,7 +363,9 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
                       "the NFT's levels (the law extrapolated there)"),
             Attribute("law", "nft_range", "MPa", "(fn_1, fn_L) of fit.h5 fn (NaN: coulomb)"),
             Attribute("law", "n_contact_node_steps", "-", "contact node-steps with fn > 0")),
-    "localize": (Attribute("points/{point}", "closure", "-",
+    "localize": (Attribute("/", "model", "-", "the NFT model localized on (the nft.h5 root "
+                           "attribute): gw | bem"),
+                 Attribute("points/{point}", "closure", "-",
                            "loop-closure error in steady sliding (meso vs macro)"),
                  Attribute("points/{point}", "node", "-", "the FE node of the point"),
                  Attribute("points/{point}", "xy", "mm", "the requested position"),
@@ -482,7 +512,7 @@ def outputs_markdown() -> str:
         if attrs:
             lines += ["", "| attribute | units | read by | meaning |", "|---|---|---|---|"]
             for a in attrs:
-                lines.append(f"| `/{a.group}` `{a.name}` | {a.units} | {_readers(a)} | "
+                lines.append(f"| `/{a.group.strip('/')}` `{a.name}` | {a.units} | {_readers(a)} | "
                              f"{a.doc}{_when(a)} |")
         lines.append("")
     return "\n".join(lines)

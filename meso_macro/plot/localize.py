@@ -47,8 +47,38 @@ def _friction_figure(plt, f, stem, outdir):
     return save(fig, out)
 
 
+def _bem_map_figure(plt, g, stem, outdir, name):
+    """The BEM's real-contact image at A, B, C: pressure (grey, bright = high) and the
+    stick (blue) / slip (red) state of every pixel of the grid."""
+    p, st = g["pressure"][()], g["state"][()]
+    dx, dy = float(g["pressure"].attrs["dx"]), float(g["pressure"].attrs["dy"])
+    ext = (0.0, p.shape[2] * dx, 0.0, p.shape[1] * dy)
+    colours = np.array([[1.0, 1.0, 1.0], [0.12, 0.47, 0.71], [0.84, 0.15, 0.16]])
+    fig, axes = plt.subplots(2, 3, figsize=(11, 7.0), constrained_layout=True, squeeze=False)
+    vmax = max(float(np.percentile(p[p > 0], 99)) if np.any(p > 0) else 1.0, 1e-12)
+    times, sr, t_all = g["map_times"][()], g["sr"][()], g["time"][()]
+    for m, lab in enumerate(LABELS):
+        im = axes[0, m].imshow(p[m], origin="lower", extent=ext, cmap="gray", vmin=0.0,
+                               vmax=vmax, interpolation="nearest")
+        i = int(np.argmin(np.abs(t_all - times[m])))
+        axes[0, m].set_title(f"{lab}: t = {times[m]:.3g} s, $S_r$ = {sr[i]:.4f}", fontsize=9)
+        axes[1, m].imshow(colours[st[m]], origin="lower", extent=ext, interpolation="nearest")
+        axes[1, m].set_title(f"stick (blue) {int(np.sum(st[m] == 1))} px, slip (red) "
+                             f"{int(np.sum(st[m] == 2))} px", fontsize=9)
+        for ax in axes[:, m]:
+            ax.set_xlabel("x (mm)")
+            ax.set_ylabel("y (mm)")
+            ax.grid(False)
+    fig.colorbar(im, ax=axes[0], label="BEM contact pressure (MPa)", shrink=0.9)
+    fig.suptitle(f"real contact at {name} (BEM, {p.shape[2]} x {p.shape[1]} pixels)",
+                 fontsize=10)
+    return save(fig, outdir / f"{stem}_{name}_contact_maps.png")
+
+
 def _map_figure(plt, f, stem, outdir, name):
     g = f["points"][name]
+    if "pressure" in g:
+        return _bem_map_figure(plt, g, stem, outdir, name)
     maps = g["maps"][()]
     vmax = max(float(maps.max()), 1e-12)
     fig, axes = plt.subplots(1, 3, figsize=(11, 3.6), constrained_layout=True)

@@ -24,7 +24,9 @@ def load(f) -> dict | None:
     if "surface" not in f or "heights" not in f["surface"]:
         return None
     g = f["surface"]
-    d = {k: g[k][()] for k in ("x", "y", "z", "beta", "heights", "filled")}
+    d = {k: g[k][()] for k in ("x", "y", "z", "beta", "heights")}
+    # the lattice's BEM caps (nft.model bem) have no filled points
+    d["filled"] = g["filled"][()] if "filled" in g else np.zeros(d["heights"].shape, bool)
     d["dx"], d["dy"] = float(g["heights"].attrs["dx"]), float(g["heights"].attrs["dy"])
     d["attrs"] = dict(g.attrs)
     return d
@@ -117,5 +119,7 @@ def plot_surface(plt, f, stem: str, outdir: Path) -> list[Path]:
     d = load(f)
     if d is None:
         return []
+    if "m0" not in d["attrs"]:          # the lattice's BEM caps: a map, no spectrum
+        return [_fig_map(plt, d, stem, outdir)]
     return [_fig_map(plt, d, stem, outdir), _fig_psd(plt, d, stem, outdir),
             _fig_hist(plt, d, stem, outdir)]

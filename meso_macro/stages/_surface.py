@@ -57,8 +57,11 @@ UNITS = ("density: 1/mm^2; mean_radius, height_std: mm; mean_curvature: 1/mm; m0
          "m2: -; m4: 1/mm^2; nayak_alpha: -")
 
 
-def write_surface(g, surface, cfg) -> dict:
+def write_surface(g, surface, cfg, heights=None) -> dict:
     """Write the ``surface/`` group of realization 0 into the open group ``g``.
+
+    ``heights``: ``(h (ny, nx) mm, dx, dy)``, the map the BEM solved, written as
+    ``surface/heights`` instead of the summits' map (the lattice has none of its own).
 
     Returns
     -------
@@ -74,8 +77,11 @@ def write_surface(g, surface, cfg) -> dict:
         write(g, "nft", name, data)
     hm = surface.heightmap
     repairs, warnings = [], []
+    if heights is not None:
+        write(g, "nft", "heights", heights[0], dx=float(heights[1]), dy=float(heights[2]))
     if hm is not None:
-        write(g, "nft", "heights", hm.h, dx=hm.dx, dy=hm.dy)
+        if heights is None:
+            write(g, "nft", "heights", hm.h, dx=hm.dx, dy=hm.dy)
         write(g, "nft", "filled", hm.filled.astype(np.uint8))
         repairs = list(hm.repairs)
         warnings = list(hm.info.get("warnings", []))

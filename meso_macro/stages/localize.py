@@ -27,6 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..artifacts import artifact_config, write
+from ..errors import InputError
 from ..localization.history import (CLOSURE_WINDOW, STEADY_TOL,  # noqa: F401
                                     characteristic_times, closure, drive_node, nearest_node,
                                     node_steps, window_start)
@@ -71,6 +72,9 @@ def run(cfg, out, upstream, progress):
     fn_all, u_all, ftm_all = hist["fn"][idx], hist["u"][idx], hist["ft"][idx]
 
     scfg, source = _surface_config(cfg, upstream)
+    model = nft_model(cfg, upstream)
+    if model == "bem":
+        refuse_bem(loc, upstream)
     surface = surface_from_config(scfg, loc["realization"])
     params = AsperityParams.for_surface(scfg, surface)
     beta = surface.tip_radii(scfg["surface"]["beta"])
@@ -85,6 +89,9 @@ def run(cfg, out, upstream, progress):
            "params": params, "beta": beta, "beta0": float(scfg["surface"]["beta"]),
            "cell": loc["cell"], "extra": extra,
            "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all}
+    if model == "bem":
+        ctx["bem"] = _bem_surface(scfg, cfg, upstream, loc["realization"])
+    out.attrs["model"] = model
     summary, point_steps = {}, {}
     points = out.create_group("points")
     bar = tqdm(loc["points"].items(), desc="localize", unit="point", disable=not progress)
@@ -104,20 +111,78 @@ def run(cfg, out, upstream, progress):
     return result
 
 
+def nft_model(cfg, upstream) -> str:
+    """The mesoscale model to localize on: the nft artifact's root attribute ``model`` (an
+    artifact without it is GW's), else this config's ``nft.model``.
+
+    Raises
+    ------
+    InputError
+        ``nft.model: auto`` without ``--nft``: only the NFT knows what auto chose.
+    """
+    if "nft" in upstream:
+        return str(upstream["nft"].attrs.get("model", "gw"))
+    model = cfg["nft"]["model"]
+    if model == "auto":
+        raise InputError("auto decides in mmc nft: give localize that NFT with --nft so it "
+                         "localizes on the model the NFT ran", key="nft.model")
+    return model
+
+
+def refuse_bem(loc, upstream):
+    """Refuse what the BEM localization does not do (one line, exit 2).
+
+    ``patch`` and ``zone`` place GW asperities at their own positions, each with its own
+    separation cell; the BEM surface is one elastic body with no asperities to place.
+    ``all_nodes`` would run one BEM drive per contact node.
+    """
+    where = upstream["nft"].filename if "nft" in upstream else None
+    if loc["mode"] != "point":
+        raise InputError(f"localize.mode {loc['mode']} places independent GW asperities at "
+                         "their own positions; this NFT ran on the BEM (nft.model bem), one "
+                         "elastic surface with none to place: use localize.mode point",
+                         path=where, key="localize.mode")
+    if loc["all_nodes"]:
+        raise InputError("localize.all_nodes would drive one BEM surface per contact node; "
+                         "with a BEM NFT localize the points (localize.points) only",
+                         path=where, key="localize.all_nodes")
+
+
+def _bem_surface(scfg, cfg, upstream, k):
+    """The BEM surface of realization ``k`` of the NFT's surface (its nft.bem pixels/tol)."""
+    from ..artifacts import artifact_config
+    from ._bem import bem_surface
+
+    full = dict(cfg)
+    full.update(scfg)
+    if "nft" in upstream:
+        full["nft"] = artifact_config(upstream["nft"])["nft"]
+    bs, _ = bem_surface(full, k)
+    return {"surface": bs, "tol": float(full["nft"]["bem"]["tol"])}
+
+
+def _times(ctx, ft):
+    """Map steps (iA, iB, iC), steady flag and how they were chosen."""
+    time = ctx["time"]
+    if ctx["times"] == "auto":
+        abc, steady = characteristic_times(time, ctx["plate_x"], np.linalg.norm(ft, axis=1))
+        return abc, steady, "auto"
+    return tuple(int(np.argmin(np.abs(time - t))) for t in ctx["times"]), True, "config"
+
+
 def _point(points, ctx, name, xy):
     """The paper's point localization at ``xy``: writes ``points/<name>/``; returns its summary
     and the map steps (iA, iB, iC)."""
     hist, time, surface, beta = ctx["hist"], ctx["time"], ctx["surface"], ctx["beta"]
     j, dist = nearest_node(hist, xy, name)
-    ft, sr, d = drive_node(surface, ctx["params"], hist["fn"][:, j], hist["u"][:, j],
-                           ctx["idx"])
-    if ctx["times"] == "auto":
-        (iA, iB, iC), steady = characteristic_times(time, ctx["plate_x"],
-                                                    np.linalg.norm(ft, axis=1))
-        how = "auto"
+    bem_run = None
+    if "bem" in ctx:
+        bem_run, (iA, iB, iC), steady, how = _drive_bem(ctx, j)
+        ft, sr, d = bem_run.ft, bem_run.sr, bem_run.gap
     else:
-        iA, iB, iC = (int(np.argmin(np.abs(time - t))) for t in ctx["times"])
-        steady, how = True, "config"
+        ft, sr, d = drive_node(surface, ctx["params"], hist["fn"][:, j], hist["u"][:, j],
+                               ctx["idx"])
+        (iA, iB, iC), steady, how = _times(ctx, ft)
     ftm = ctx["ftm"][:, j]
     c_ss, c_hist = closure(ft, ftm, iC)
     g = points.create_group(name)
@@ -136,12 +201,43 @@ def _point(points, ctx, name, xy):
     mi = np.array([iA, iB, iC])
     write(g, "localize", "map_times", time[mi])
     write(g, "localize", "map_steps", mi)
+    if bem_run is not None:
+        _write_bem_maps(g, ctx["bem"]["surface"], bem_run)
+        return {"closure": c_ss, "node": node, "distance_mm": dist}, (iA, iB, iC)
     delta = np.maximum(surface.z[None, :] - d[mi, None], 0.0)
     if surface.is_lattice:
         write(g, "localize", "maps", (delta / beta).reshape(3, surface.n, surface.n))
     else:
         write(g, "localize", "maps", delta / beta)
     return {"closure": c_ss, "node": node, "distance_mm": dist}, (iA, iB, iC)
+
+
+def _drive_bem(ctx, j):
+    """Drive the BEM surface by candidate ``j``'s history; (drive, abc, steady, how)."""
+    from ..localization.bem_point import drive_bem
+
+    b, hist = ctx["bem"], ctx["hist"]
+    info = {}
+
+    def pick(ft):
+        abc, info["steady"], info["how"] = _times(ctx, ft)
+        return abc
+
+    fixed = None if ctx["times"] == "auto" else _times(ctx, None)[0]
+    run, abc = drive_bem(b["surface"], hist["fn"][:, j], hist["u"][:, j], ctx["idx"],
+                         b["tol"], map_at=fixed, pick=pick)
+    if fixed is not None:
+        info.update(steady=True, how="config")
+    return run, abc, info["steady"], info["how"]
+
+
+def _write_bem_maps(g, bs, run):
+    """``maps`` (3, ny, nx): 1 on the BEM pressure support, 0 elsewhere; ``pressure``,
+    ``state`` at A, B, C."""
+    px = dict(dx=float(bs.dx), dy=float(bs.dy))
+    write(g, "localize", "maps", (run.pressure > 0).astype(np.float64), **px)
+    write(g, "localize", "pressure", run.pressure, **px)
+    write(g, "localize", "state", run.state)
 
 
 def _map_steps(ctx, abc):

@@ -106,7 +106,7 @@ def campaign_from_config(cfg: dict, progress=None):
     return campaign(realize, K, c["fn"], sliding_points(c["u_max"], c["n_u"]), c["method"],
                     progress)
 
-def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
+def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -> dict:
     """Run the NFT campaign of ``cfg`` and write its datasets into the open artifact ``out``.
 
     Parameters
@@ -119,21 +119,73 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         Unused (``nft`` has no upstream artifact).
     progress : bool
         tqdm bar on stderr over levels x realizations.
+    part : (int, int), optional
+        BEM only: run the one (level, realization) ``(l, k)`` (a sweep job; ``mmc nft
+        --part``), an artifact with L = K = 1 and the root attributes ``part_level``,
+        ``part_realization``.
+    merge : list of path, optional
+        BEM only: assemble the campaign from the part artifacts of every (level,
+        realization) instead of running it (:mod:`meso_macro.stages._parts`).
 
     Returns
     -------
     dict
-        Short JSON-able summary: N, L, K, M, method, the mean ``mu_ss`` and ``Sr`` per level.
+        Short JSON-able summary: N, L, K, M, method, model, the mean ``mu_ss`` and ``Sr`` per
+        level (and the ``auto`` line).
 
     Notes
     -----
-    :func:`campaign_from_config` (:func:`meso_macro.meso.nft.campaign`) does the work; this writes
-    ``ft_mean = mean_k ft[:, k]``, ``ft_std = std_k ft[:, k]`` (ddof 1) and the extras.
+    ``nft.model`` chooses the mesoscale: ``gw`` :func:`campaign_from_config`
+    (:func:`meso_macro.meso.nft.campaign`), ``bem`` :func:`meso_macro.stages._bem.campaign`,
+    ``auto`` first :func:`meso_macro.stages._auto.choose`.  Either way this writes the same
+    datasets: ``ft_mean = mean_k ft[:, k]``, ``ft_std = std_k ft[:, k]`` (ddof 1) and the
+    extras; the root attribute ``model`` is the model the campaign ran on.
     """
-    s, c = cfg["surface"], cfg["nft"]
-    L, K = len(c["fn"]), int(c["realizations"])
-    with _bar(L * K, progress) as bar:
-        r = campaign_from_config(cfg, progress=bar.update)
+    from . import _bem
+
+    c = cfg["nft"]
+    model, extra, auto = c["model"], {}, None
+    if merge:
+        from ._parts import merge_parts
+        r, extra = merge_parts(cfg, merge)
+        model = "bem"
+    elif part is not None:
+        _bem_only(cfg, "--part")
+        r, extra = _bem.campaign(cfg, levels=[part[0]], realizations=[part[1]])
+        out.attrs["part_level"], out.attrs["part_realization"] = int(part[0]), int(part[1])
+        model = "bem"
+    else:
+        if model == "auto":
+            from ._auto import choose
+            auto = choose(cfg)
+            model = auto["choice"]
+        with _bar(len(c["fn"]) * int(c["realizations"]), progress) as bar:
+            if model == "bem":
+                r, extra = _bem.campaign(cfg, progress=bar.update)
+            else:
+                r = campaign_from_config(cfg, progress=bar.update)
+    if auto is not None and model == "gw":
+        extra = {"heights": auto["heights"], "dx": auto["dx"], "dy": auto["dy"], "warnings": []}
+    out.attrs["model"] = model
+    summary = _write(out, cfg, r, extra)
+    summary["model"] = model
+    if auto is not None:
+        from ._auto import write_auto
+        summary.setdefault("lines", []).append(write_auto(out, auto))
+    return summary
+
+
+def _bem_only(cfg, option):
+    if cfg["nft"]["model"] != "bem":
+        raise InputError(f"{option} runs one (level, realization) of a BEM campaign: it needs "
+                         f"nft.model: bem (this config has {cfg['nft']['model']})",
+                         key="nft.model")
+
+
+def _write(out, cfg, r, extra: dict) -> dict:
+    """Write the campaign ``r`` (and the BEM's ``extra``) into ``out``; the stage summary."""
+    s = cfg["surface"]
+    L, K = r.fn.size, r.seeds.shape[0]
     srm, srs = r.mean_std("sr")
     mum, mus = r.mean_std("mu_ss")
     for name, data in (("fn", r.fn), ("u", r.u), ("ft", r.ft), ("sr", r.sr),
@@ -144,6 +196,12 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                        ("d_mean", r.d.mean(axis=1)), ("n_contact", r.n_contact),
                        ("delta_max", r.delta_max), ("seeds", r.seeds)):
         write(out, "nft", name, data)
+    if "radius_px" in extra:
+        gb = out.require_group("bem")
+        write(gb, "nft", "radius_px", extra["radius_px"])
+        write(gb, "nft", "iterations", extra["iterations"])
+        gb.attrs.update(pixels=np.asarray(extra["heights"]).shape[::-1], dx=extra["dx"],
+                        dy=extra["dy"], tol=float(cfg["nft"]["bem"]["tol"]))
     g = out.require_group("params")
     p = r.params
     n_asp = int(r.n_asperities[0])
@@ -154,8 +212,9 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         g.attrs[k] = v
     g.attrs["units"] = ("E_star, G_star, tau: MPa; beta, rz, sigma: mm; area: mm^2")
     rec, warnings = validity(r.fn, r.sr, r.delta_over_beta)
-    sinfo = write_surface(out.require_group("surface"), r.surface, cfg)
-    warnings = sinfo.pop("warnings") + warnings
+    hmap = (extra["heights"], extra["dx"], extra["dy"]) if "heights" in extra else None
+    sinfo = write_surface(out.require_group("surface"), r.surface, cfg, heights=hmap)
+    warnings = sinfo.pop("warnings") + list(extra.get("warnings", [])) + warnings
     gv = out.require_group("validity")
     for k, v in rec.items():
         gv.attrs[k] = v

@@ -1,0 +1,260 @@
+"""The boundary-element NFT of a resolved config: its surfaces and its campaign (docs/bem.md).
+
+``nft.model: bem`` (docs/model.md §6) replaces the independent asperities by the elastic
+half-space on the height map (:mod:`meso_macro.meso.bem`):
+
+* the surface of realization ``k`` is a height map: a ``file`` source's levelled, repaired
+  scan, the ``self_affine`` map itself, or the Gaussian lattice rendered as paraboloid caps
+  ``h(x) = max_i (z_i - |x - x_i|^2 / (2 beta))`` on ``nft.bem.pixels`` per side
+  (:func:`meso_macro.meso.bem.lattice_map`);
+* per level the normal solve is pressure controlled at ``fn`` and the flat slides along +x
+  through the incremental Tresca solver (:func:`meso_macro.meso.bem.run_campaign`);
+* the results fill the arrays of GW's :class:`meso_macro.meso.nft.NFTResult`, so the stage
+  writes the same datasets (``fn u ft sr ft_mean ft_std mu_ss kn kt d ...``).
+
+This module knows the config; the numerics (``meso.bem``) do not.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..errors import ConfigError, InputError
+
+#: A map with fewer pixels than this along a side is not a usable BEM surface (exit 2).
+MIN_SIDE_PX = 16
+#: Below this mean contact-spot radius in pixels at the lowest level nft warns: a Hertz
+#: contact of that radius on the grid misses its area by more than about 10 % (docs/bem.md).
+MIN_RADIUS_PX = 3.0
+_PIXELS_KEY = "nft.bem.pixels"
+
+
+def require_memory(nbytes: int, what: str, key: str) -> None:
+    """Refuse a computation whose memory estimate exceeds what the machine has available.
+
+    Uses :func:`meso_macro.resources.require_memory` when the package has it; this stand-in
+    has the same signature and message (``MemAvailable`` of ``/proc/meminfo``, else no check).
+
+    Raises
+    ------
+    ConfigError
+        "<what> needs an estimated X GB, more than the Y GB available; reduce <key>".
+    """
+    try:
+        from ..resources import require_memory as _req
+    except ImportError:
+        _req = None
+    if _req is not None:
+        return _req(nbytes, what, key)
+    avail = _available_bytes()
+    if avail is not None and nbytes > avail:
+        raise ConfigError(f"{what} needs an estimated {nbytes / 1e9:.3g} GB, more than the "
+                          f"{avail / 1e9:.3g} GB available; reduce {key}", key=key)
+    return None
+
+
+def _available_bytes():
+    """``MemAvailable`` in bytes (``MMC_MEMORY_BYTES`` overrides it; None: unknown)."""
+    env = os.environ.get("MMC_MEMORY_BYTES")
+    if env:
+        return int(float(env))
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        return None
+    return None
+
+
+def map_of(cfg: dict, surf):
+    """The height map the BEM solves for the surface realization ``surf`` (of ``cfg``).
+
+    Returns
+    -------
+    heights : ndarray, shape (ny, nx), mm
+    dx, dy : float, mm
+
+    Raises
+    ------
+    InputError
+        A map with fewer than :data:`MIN_SIDE_PX` pixels along a side (naming the file or key).
+    ConfigError
+        The grid would not fit in memory (:func:`require_memory`, naming ``nft.bem.pixels``).
+    """
+    from ..meso import bem
+
+    s = cfg["surface"]
+    hm = surf.heightmap
+    if hm is None:
+        px = int(cfg["nft"]["bem"]["pixels"])
+        require_memory(bem.grid_bytes(px, px), f"the BEM grid of {px} x {px} pixels",
+                       _PIXELS_KEY)
+        x, y = surf.xy()
+        h, dx = bem.lattice_map(surf.z, np.column_stack([x, y]), float(s["beta"]),
+                                float(s["side"]), px)
+        return np.asarray(h, dtype=float), float(dx), float(dx)
+    ny, nx = hm.h.shape
+    if min(ny, nx) < MIN_SIDE_PX:
+        where = s.get("file") if s.get("source") == "file" else None
+        key = "surface.file" if where else "surface.n"
+        raise InputError(f"a {ny} x {nx} map is not usable as a BEM surface: it needs at "
+                         f"least {MIN_SIDE_PX} pixels along each side", path=where, key=key)
+    what = f"the BEM grid of the {ny} x {nx} height map"
+    require_memory(bem.grid_bytes(ny, nx), what, "surface.file" if s.get("file") else "surface.n")
+    return np.asarray(hm.h, dtype=float), float(hm.dx), float(hm.dy)
+
+
+def bem_surface(cfg: dict, k: int):
+    """Realization ``k`` as a :class:`meso_macro.meso.bem.BemSurface` and as GW asperities.
+
+    Returns
+    -------
+    bs : BemSurface
+        The map of :func:`map_of` with ``material.E, nu, tau``.
+    surf : meso_macro.meso.surface.Surface
+        The same realization's asperities (what ``surface/`` records).
+    """
+    from ..meso import bem
+    from ..meso.surface import surface_from_config
+
+    surf = surface_from_config(cfg, k)
+    h, dx, dy = map_of(cfg, surf)
+    m = cfg["material"]
+    return bem.BemSurface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"])), surf
+
+
+def radius_px(pressure) -> float:
+    """Mean contact-spot radius in pixels, ``sqrt(n_contact / (pi n_spots))``.
+
+    Parameters
+    ----------
+    pressure : ndarray, shape (ny, nx)
+
+    Notes
+    -----
+    Spots are the 4-connected components of ``p > 0`` (:func:`scipy.ndimage.label`; the map's
+    periodic wrap is not joined, so a spot across an edge counts twice: a small bias to fewer
+    pixels).  ``inf`` without contact.
+    """
+    from scipy import ndimage
+
+    c = np.asarray(pressure) > 0.0
+    n = int(c.sum())
+    if n == 0:
+        return float("inf")
+    _, spots = ndimage.label(c)
+    return float(np.sqrt(n / (np.pi * max(spots, 1))))
+
+
+def run_levels(cfg: dict, bs, fn, u):
+    """The BEM NFT of one surface at the levels ``fn`` (L,) along ``u`` (M,).
+
+    Returns
+    -------
+    dict
+        ``ft, sr`` (L, M); ``kn, kt, d, n_contact, radius_px, iterations`` (L,); ``pressure``
+        (ny, nx) at the first level at the end of sliding.
+
+    Notes
+    -----
+    :func:`meso_macro.meso.bem.run_campaign` (levels warm started from each other);
+    ``n_contact`` counts the pixels carrying pressure at ``u_max``.
+    """
+    from ..meso import bem
+
+    r = bem.run_campaign(bs, np.asarray(fn, float), np.asarray(u, float),
+                         float(cfg["nft"]["bem"]["tol"]))
+    L = len(fn)
+    press = _level_pressures(r, L)
+    out = {"ft": np.asarray(r["ft"], float).reshape(L, -1),
+           "sr": np.asarray(r["sr"], float).reshape(L, -1),
+           "kn": np.asarray(r["kn"], float).reshape(L), "kt": np.asarray(r["kt"], float).reshape(L),
+           "d": np.asarray(r["d"], float).reshape(L),
+           "n_contact": np.array([int(np.count_nonzero(p > 0)) for p in press], dtype=np.int64),
+           "radius_px": np.array([radius_px(p) for p in press]),
+           "iterations": np.asarray(r.get("iterations", np.zeros(L)), dtype=np.int64).reshape(L),
+           "pressure": press[0]}
+    return out
+
+
+def _level_pressures(r: dict, L: int):
+    """The pressure map (ny, nx) of each level at the end of sliding from ``run_campaign``'s
+    ``maps`` (a dict with ``pressure`` (L, ny, nx), or (L, ny, nx) itself)."""
+    maps = r.get("maps")
+    if isinstance(maps, dict):
+        maps = maps.get("pressure")
+    arr = np.asarray(maps, dtype=float)
+    if arr.ndim == 2:
+        arr = arr[None]
+    return [arr[min(l, arr.shape[0] - 1)] for l in range(L)]
+
+
+def pixel_warning(radius_lowest: float, fn0: float):
+    """The one-line warning when the lowest level's contacts span too few pixels, or None."""
+    if radius_lowest >= MIN_RADIUS_PX:
+        return None
+    return (f"the BEM's contact spots at fn = {fn0:g} MPa are {radius_lowest:.2g} pixels in "
+            f"radius (< {MIN_RADIUS_PX:g}): Sr and kt there are grid-limited; raise "
+            f"{_PIXELS_KEY} (lattice) or measure finer")
+
+
+def campaign(cfg: dict, levels=None, realizations=None, progress=None):
+    """The BEM campaign of ``cfg``: levels x realizations, as GW's arrays.
+
+    Parameters
+    ----------
+    cfg : dict
+        Resolved config.
+    levels : sequence of int, optional
+        Indices into ``nft.fn`` (default: all).  ``realizations``: indices ``k`` (default
+        ``range(nft.realizations)``).
+    progress : callable, optional
+        Called with the number of (level, realization) pairs just finished.
+
+    Returns
+    -------
+    result : meso_macro.meso.nft.NFTResult
+        ``method = "bem"``; ``delta_max`` the highest point of the map above ``d``.
+    extra : dict
+        ``radius_px, iterations`` (L, K); ``heights`` (ny, nx), ``dx, dy`` of the first
+        realization's map; ``warnings`` (list of str).
+    """
+    from ..meso.asperities import AsperityParams
+    from ..meso.nft import NFTResult, check_levels, sliding_points
+
+    c = cfg["nft"]
+    fn_all = check_levels(c["fn"])
+    li = list(range(fn_all.size)) if levels is None else [int(i) for i in levels]
+    ks = list(range(int(c["realizations"]))) if realizations is None else list(realizations)
+    fn, u = fn_all[li], sliding_points(c["u_max"], c["n_u"])
+    L, K, M = len(li), len(ks), u.size
+    res = {n: np.empty((L, K, M)) for n in ("ft", "sr")}
+    res.update({n: np.empty((L, K)) for n in ("kn", "kt", "d", "delta_max", "radius_px")})
+    res["n_contact"] = np.empty((L, K), dtype=np.int64)
+    res["iterations"] = np.empty((L, K), dtype=np.int64)
+    seeds, counts, first = np.empty((K, 2), dtype=np.int64), np.empty(K, dtype=np.int64), None
+    for j, k in enumerate(ks):
+        bs, surf = bem_surface(cfg, k)
+        first = first or (bs, surf)
+        r = run_levels(cfg, bs, fn, u)
+        for n in ("ft", "sr", "kn", "kt", "d", "n_contact", "radius_px", "iterations"):
+            res[n][:, j] = r[n]
+        res["delta_max"][:, j] = float(np.max(bs.heights)) - r["d"]
+        seeds[j], counts[j] = (surf.seed, surf.realization), surf.z.size
+        if progress is not None:
+            progress(L)
+    bs, surf = first
+    warn = pixel_warning(float(np.min(res["radius_px"][0])), float(fn[0])) if li[0] == 0 \
+        else None
+    extra = {"radius_px": res.pop("radius_px"), "iterations": res.pop("iterations"),
+             "heights": bs.heights, "dx": bs.dx, "dy": bs.dy,
+             "warnings": [warn] if warn else []}
+    r = NFTResult(fn=fn, u=u, mu_ss=res["ft"][:, :, -1] / fn[:, None], seeds=seeds,
+                  method="bem", params=AsperityParams.for_surface(cfg, surf), n=int(surf.n),
+                  n_asperities=counts, surface=surf, delta_over_beta=np.full((L, K), np.nan),
+                  **res)
+    return r, extra
