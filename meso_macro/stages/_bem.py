@@ -93,9 +93,7 @@ def map_of(cfg: dict, surf):
         px = int(cfg["nft"]["bem"]["pixels"])
         require_memory(bem.grid_bytes(px, px), f"the BEM grid of {px} x {px} pixels",
                        _PIXELS_KEY)
-        x, y = surf.xy()
-        h, dx = bem.lattice_map(surf.z, np.column_stack([x, y]), float(s["beta"]),
-                                float(s["side"]), px)
+        h, dx = bem.lattice_map(surf.z, surf.xy(), float(s["beta"]), float(s["side"]), px)
         return np.asarray(h, dtype=float), float(dx), float(dx)
     ny, nx = hm.h.shape
     if min(ny, nx) < MIN_SIDE_PX:
@@ -114,7 +112,8 @@ def bem_surface(cfg: dict, k: int):
     Returns
     -------
     bs : BemSurface
-        The map of :func:`map_of` with ``material.E, nu, tau``.
+        The map of :func:`map_of` with ``material.E, nu, tau``, shifted to zero mean
+        (:func:`meso_macro.meso.bem.map_surface`): ``d`` is the flat's height above it.
     surf : meso_macro.meso.surface.Surface
         The same realization's asperities (what ``surface/`` records).
     """
@@ -124,7 +123,7 @@ def bem_surface(cfg: dict, k: int):
     surf = surface_from_config(cfg, k)
     h, dx, dy = map_of(cfg, surf)
     m = cfg["material"]
-    return bem.BemSurface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"])), surf
+    return bem.map_surface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"])), surf
 
 
 def radius_px(pressure) -> float:
@@ -156,8 +155,9 @@ def run_levels(cfg: dict, bs, fn, u):
     Returns
     -------
     dict
-        ``ft, sr`` (L, M); ``kn, kt, d, n_contact, radius_px, iterations`` (L,); ``pressure``
-        (ny, nx) at the first level at the end of sliding.
+        ``ft, sr`` (L, M); ``kn, kt, d, n_contact, radius_px, iterations`` (L,) (``d``: the
+        mean gap, the flat's height above the map's mean plane; ``iterations``: of the
+        normal solve); ``pressure`` (ny, nx) at the first level at the end of sliding.
 
     Notes
     -----
@@ -169,28 +169,16 @@ def run_levels(cfg: dict, bs, fn, u):
     r = bem.run_campaign(bs, np.asarray(fn, float), np.asarray(u, float),
                          float(cfg["nft"]["bem"]["tol"]))
     L = len(fn)
-    press = _level_pressures(r, L)
+    press = np.asarray(r["pressure"], float).reshape((L,) + bs.shape)
     out = {"ft": np.asarray(r["ft"], float).reshape(L, -1),
            "sr": np.asarray(r["sr"], float).reshape(L, -1),
            "kn": np.asarray(r["kn"], float).reshape(L), "kt": np.asarray(r["kt"], float).reshape(L),
            "d": np.asarray(r["d"], float).reshape(L),
            "n_contact": np.array([int(np.count_nonzero(p > 0)) for p in press], dtype=np.int64),
            "radius_px": np.array([radius_px(p) for p in press]),
-           "iterations": np.asarray(r.get("iterations", np.zeros(L)), dtype=np.int64).reshape(L),
+           "iterations": np.asarray(r["normal_iterations"], dtype=np.int64).reshape(L),
            "pressure": press[0]}
     return out
-
-
-def _level_pressures(r: dict, L: int):
-    """The pressure map (ny, nx) of each level at the end of sliding from ``run_campaign``'s
-    ``maps`` (a dict with ``pressure`` (L, ny, nx), or (L, ny, nx) itself)."""
-    maps = r.get("maps")
-    if isinstance(maps, dict):
-        maps = maps.get("pressure")
-    arr = np.asarray(maps, dtype=float)
-    if arr.ndim == 2:
-        arr = arr[None]
-    return [arr[min(l, arr.shape[0] - 1)] for l in range(L)]
 
 
 def pixel_warning(radius_lowest: float, fn0: float):

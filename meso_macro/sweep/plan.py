@@ -53,14 +53,66 @@ def build_plan(sweep: Sweep, mmc: str, directory) -> dict:
         names = {s: subset_name(stage_values(v.values, s), labels) for s in STAGES}
         for s in STAGES:
             vals = stage_values(v.values, s)
+            if names[s] in jobs[s]:
+                continue
             jobs[s][names[s]] = {
                 "sets": [set_line(k, vals[k]) for k in sweep.keys if k in vals],
                 "upstream": {u: artifact(u, names[u]) for u in UPSTREAM[s]}}
+            if s == "nft":
+                jobs[s][names[s]].update(nft_parts(sweep.scene, jobs[s][names[s]]["sets"],
+                                                   names[s]))
         variants.append({"name": v.name, "values": v.values,
                          "artifacts": {s: artifact(s, names[s]) for s in STAGES}})
     scene = os.path.relpath(sweep.scene, Path(directory).resolve())
     return {"sweep": str(sweep.path), "scene": scene, "mmc": mmc,
             "keys": list(sweep.keys), "variants": variants, "jobs": jobs}
+
+
+#: Threads of one BEM part job (its FFT workers, ``MMC_BEM_WORKERS``) and the memory of the
+#: process besides the grid (Python, NumPy, numba, h5py), MB.
+PART_THREADS = 2
+PART_BASE_MB = 500
+
+
+def nft_parts(scene, sets, name) -> dict:
+    """A BEM campaign's jobs, one per (level, realization) (docs/bem.md); ``{}`` otherwise.
+
+    Returns
+    -------
+    dict
+        ``parts`` (list of ``{"path", "level", "realization"}``, paths relative to the sweep
+        directory), ``part_threads``, ``part_mem_mb`` (:data:`PART_BASE_MB` plus
+        :func:`meso_macro.meso.bem.grid_bytes` of the grid) and ``part_runtime`` (minutes)
+        when the job's resolved config has ``nft.model: bem``; ``auto`` decides while it runs,
+        so it stays one job.
+    """
+    from ..config import load_config
+    from ..stages._parts import part_names
+
+    cfg = load_config(scene, [s for s in sets])
+    if cfg["nft"]["model"] != "bem":
+        return {}
+    from ..meso.bem import grid_bytes
+
+    ny, nx = grid_shape(cfg)
+    mem = PART_BASE_MB + -(-grid_bytes(ny, nx) // 2 ** 20)
+    parts = [{"path": f"nft/{name}.parts/l{l}-k{k}.h5", "level": l, "realization": k}
+             for l, k in part_names(cfg)]
+    return {"parts": parts, "part_threads": PART_THREADS, "part_mem_mb": int(mem),
+            "part_runtime": 60, "grid": [ny, nx]}
+
+
+def grid_shape(cfg) -> tuple[int, int]:
+    """``(ny, nx)`` of the map the BEM of ``cfg`` solves (a scan: read to know it)."""
+    s = cfg["surface"]
+    if s["source"] == "gaussian":
+        px = int(cfg["nft"]["bem"]["pixels"])
+        return px, px
+    if s["source"] == "self_affine":
+        return int(s["n"]), int(s["n"])
+    from ..meso.topography import read_scan
+
+    return tuple(int(v) for v in read_scan(s).h.shape)
 
 
 def write_plan(plan: dict, directory) -> Path:

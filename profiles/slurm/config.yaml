@@ -5,6 +5,8 @@
 # Per-job threads and memory come from the rules (workflow: meso_macro/sweep/Snakefile):
 #   nft 1 thread 600 MB, fit 1 / 400 MB, fem 1 / 1200 MB, localize 1 / 800 MB;
 # runtime (minutes) nft 30, fit 15, fem 120, localize 30.  Change them here, not in the rules.
+# A BEM campaign (nft.model: bem) runs each (level, realization) as a job of rule nft_part:
+# 2 threads (FFT workers), memory from the grid (plan.json part_mem_mb), runtime 60; docs/bem.md.
 executor: slurm
 jobs: 100                   # sbatch jobs in the queue at once
 cores: 256                  # cores requested from the cluster at once (also the cap on a job's threads)
