@@ -106,7 +106,28 @@ $(P)/loc-%-zone.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.
 	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 \
 	  --set localize.mode=zone -o $@ -q
 
-$(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS)
+# The BEM mesoscale of Rz 20 um beside GW (issue 19, docs/bem.md): NFT, fit, FE at press
+# 0.45 mm on the BEM-fitted law, centre localization on the BEM surface; in $(P)/bem/
+PB := $(P)/bem
+BEM_RUNS := $(PB)/nft-rz20.h5 $(PB)/fit-rz20.h5 $(PB)/fem-rz20-p0.45.h5 \
+            $(PB)/loc-rz20-p0.45-center.h5
+BEM_CFG := configs/paper-rz20-bem.yaml
+
+$(PB)/nft-rz20.h5: $(BEM_CFG) $(STAMP)
+	@mkdir -p $(PB)
+	$(MMC) nft $< -o $@ -q
+
+$(PB)/fit-rz20.h5: $(BEM_CFG) $(PB)/nft-rz20.h5
+	$(MMC) fit $< --nft $(PB)/nft-rz20.h5 -o $@ -q
+
+$(PB)/fem-rz20-p0.45.h5: $(BEM_CFG) $(PB)/fit-rz20.h5
+	$(MMC) fem $< --fit $(PB)/fit-rz20.h5 --set fem.press=0.45 -o $@ -q --resume
+
+$(PB)/loc-rz20-p0.45-center.h5: $(BEM_CFG) $(PB)/fem-rz20-p0.45.h5 $(PB)/nft-rz20.h5
+	$(MMC) localize $< --fem $(PB)/fem-rz20-p0.45.h5 --nft $(PB)/nft-rz20.h5 \
+	  --point center=0,0 -o $@ -q
+
+$(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS) $(BEM_RUNS)
 	$(BIN)/python -m meso_macro.report $(P)
 	@echo "report: $@"
 

@@ -8,9 +8,10 @@
 # Such a smooth scan against soft PDMS comes into full contact at low pressure: Greenwood-
 # Williamson holds only while Sr stays well below 1 (README, "Measured surfaces"; here up to
 # fn ~ 0.01 MPa).  The levels still span the FE's contact pressures (up to ~0.3 MPa) so that
-# the fit is not extrapolated: nft warns "Sr > 1" from 0.02 MPa on, and that warning is the
-# honest verdict on this scan; the BEM comparison in docs/accuracy.md measures how wrong GW is
-# there.  Units: mm, N, s, MPa.
+# the fit is not extrapolated.  GW would warn "Sr > 1" from 0.02 MPa on, and the BEM comparison
+# in docs/accuracy.md finds GW's contact area half the BEM's: so this scene runs on the
+# boundary-element mesoscale (nft.model: bem, docs/bem.md), which holds up to full contact.
+# Units: mm, N, s, MPa.
 preset: default
 
 surface:
@@ -32,7 +33,10 @@ nft:
   realizations: 1        # -      a scan is one realization
   u_max: 0.01            # mm     sliding distance of the test
   n_u: 101               # -      sliding points recorded from 0 to u_max
-  method: exact          # -      exact | incremental
+  method: exact          # -      exact | incremental (GW)
+  model: bem             # -      gw | bem | auto: GW misses half of the BEM's contact area on this scan
+  bem:
+    tol: 1.0e-4          # -      BEM solver tolerance (the scan's own 768 x 576 pixels are solved)
 
 fit:
   fn_ref: 0.1            # MPa    reference normal stress for alpha_n, alpha_t, r

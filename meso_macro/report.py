@@ -258,6 +258,99 @@ def _times_section(study, lines):
     lines.append("")
 
 
+# ---------------------------------------------------------------- the BEM mesoscale (issue 19)
+def _bem_mu_sr(path):
+    with open_artifact(path, "nft") as f:
+        return (f["fn"][()], f["mu_ss"][()].mean(axis=1), f["sr"][()][:, :, -1].mean(axis=1),
+                str(f.attrs.get("model", "gw")), float(_attr(f, "wall_time_s")))
+
+
+def _bem_centre(path):
+    """(Sr at C, steady closure, fn at C) of the centre point of a localization."""
+    with open_artifact(path, "localize") as f:
+        g = f["points"]["center"]
+        iC = int(g["map_steps"][2])
+        return float(g["sr"][iC]), float(g.attrs["closure"]), float(g["fn"][iC])
+
+
+def _bem_figures(folder: Path, bem: Study, gw: Study) -> list[Path]:
+    import importlib
+
+    out = folder / "figures" / "bem"
+    pngs = []
+    if gw.has("nft-rz20") and bem.has("nft-rz20"):
+        from .plot.bem import plot_models
+        pngs += plot_models({"GW": gw.paths["nft-rz20"], "BEM": bem.paths["nft-rz20"]}, out)
+    for name, stage in (("fit-rz20", "fit"), ("fem-rz20-p0.45", "fem"),
+                        ("loc-rz20-p0.45-center", "localize")):
+        if bem.has(name):
+            mod = importlib.import_module(f"meso_macro.plot.{stage}")
+            pngs += list(mod.plot([bem.paths[name]], out / stage))
+    return pngs
+
+
+def _bem_section(folder: Path, lines) -> None:
+    """``## 6``: the Rz 20 µm NFT on the BEM beside GW, the law fitted on it, its FE at press
+    0.45 mm and the centre localization on the BEM surface; one sentence per tendency of the
+    paper on whether it holds under the BEM (or what it would need)."""
+    bem, gw = Study(folder / "bem"), Study(folder)
+    if not bem.has("nft-rz20"):
+        lines += ["No BEM run in this folder (make paper writes them into bem/).", ""]
+        return
+    fn, mu_b, sr_b, model, t_b = _bem_mu_sr(bem.paths["nft-rz20"])
+    lines.append("| fn (MPa) | μ_ss GW | μ_ss BEM | Sr GW | Sr BEM | Sr GW/BEM |")
+    lines.append("|---|---|---|---|---|---|")
+    have_gw = gw.has("nft-rz20")
+    fn_g, mu_g, sr_g = _bem_mu_sr(gw.paths["nft-rz20"])[:3] if have_gw else (fn, mu_b * np.nan,
+                                                                               sr_b * np.nan)
+    for i, f in enumerate(fn):
+        j = int(np.argmin(np.abs(fn_g - f)))
+        lines.append(f"| {f:g} | {mu_g[j]:.3f} | {mu_b[i]:.3f} | {sr_g[j]:.4f} | {sr_b[i]:.4f} "
+                     f"| {sr_g[j] / sr_b[i]:.3f} |")
+    lines.append("")
+    lines.append(f"The BEM NFT (model `{model}`, `configs/paper-rz20-bem.yaml`) took {t_b:.1f} s.")
+    falls = bool(np.all(np.diff(mu_b) < 0))
+    lines.append(f"*μ falls with fn* (Fig. 4) under the BEM: {_holds(falls)} — μ_ss "
+                 f"{mu_b[0]:.3f} at {fn[0]:g} MPa to {mu_b[-1]:.3f} at {fn[-1]:g} MPa"
+                 + ("" if falls else " (not monotone over the levels)") + ".")
+    _bem_fem_loc(bem, gw, lines)
+    lines.append("*The smoother surface has the larger μ, friction force and real contact "
+                 "area* (Figs. 4, 6, 11): not evaluated under the BEM — make paper runs no BEM "
+                 "NFT of Rz 56.5 µm. *Gross sliding delayed by deeper pressing* (Fig. 8) and "
+                 "*normal stress and real contact falling toward the edge* (Figs. 13, 14): not "
+                 "evaluated — they need the BEM localizations at press 0.25 mm and at points "
+                 "(ii), (iii).")
+    lines.append("")
+    for p in _bem_figures(folder, bem, gw):
+        lines.append(_img(p, folder))
+    lines.append("")
+
+
+def _bem_fem_loc(bem: Study, gw: Study, lines) -> None:
+    """The FE force and the centre's Sr and closure on the BEM-fitted law against GW's."""
+    name = "fem-rz20-p0.45"
+    if bem.has(name):
+        with bem.open(name, "fem") as f:
+            fx_b, fz_b = abs(f["force"][-1, 0]), abs(f["force"][-1, 2])
+        text = f"FE at press 0.45 mm on the BEM-fitted law: Fx = {fx_b:.4g} N, Fx/Fz = " \
+               f"{fx_b / max(fz_b, 1e-300):.3f}"
+        if gw.has(name):
+            with gw.open(name, "fem") as f:
+                fx_g, fz_g = abs(f["force"][-1, 0]), abs(f["force"][-1, 2])
+            text += f" (GW law: {fx_g:.4g} N, {fx_g / max(fz_g, 1e-300):.3f})"
+        lines.append(text + ".")
+    name = "loc-rz20-p0.45-center"
+    if bem.has(name):
+        sr_c, clo, fn_c = _bem_centre(bem.paths[name])
+        text = (f"Centre localization on the BEM surface at press 0.45 mm: fn at C = "
+                f"{fn_c:.4f} MPa, Sr at C = {sr_c:.4f}, steady loop closure {clo:.2%}")
+        if gw.has("loc-rz20-p0.45-center"):
+            s_g, c_g, _ = _bem_centre(gw.paths["loc-rz20-p0.45-center"])
+            text += f" (GW: Sr {s_g:.4f}, closure {c_g:.2%})"
+        lines.append(text + f". *The loop closes under the BEM* (closure below 5 %): "
+                     f"{_holds(clo < 0.05)}.")
+
+
 def write_report(folder) -> Path:
     """Draw the figures and write ``folder/report.md``; returns its path."""
     folder = Path(folder)
@@ -294,6 +387,8 @@ def write_report(folder) -> Path:
         add(n, n)
     L += ["## 5. Run times", ""]
     _times_section(study, L)
+    L += ["## 6. The boundary-element mesoscale (issue 19, docs/bem.md)", ""]
+    _bem_section(folder, L)
     out = folder / "report.md"
     tmp = out.with_suffix(".md.tmp")
     tmp.write_text("\n".join(L) + "\n")
