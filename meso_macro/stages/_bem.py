@@ -96,14 +96,36 @@ def map_of(cfg: dict, surf):
         h, dx = bem.lattice_map(surf.z, surf.xy(), float(s["beta"]), float(s["side"]), px)
         return np.asarray(h, dtype=float), float(dx), float(dx)
     ny, nx = hm.h.shape
-    if min(ny, nx) < MIN_SIDE_PX:
-        where = s.get("file") if s.get("source") == "file" else None
-        key = "surface.file" if where else "surface.n"
-        raise InputError(f"a {ny} x {nx} map is not usable as a BEM surface: it needs at "
-                         f"least {MIN_SIDE_PX} pixels along each side", path=where, key=key)
+    check_map((ny, nx), s)
     what = f"the BEM grid of the {ny} x {nx} height map"
     require_memory(bem.grid_bytes(ny, nx), what, "surface.file" if s.get("file") else "surface.n")
     return np.asarray(hm.h, dtype=float), float(hm.dx), float(hm.dy)
+
+
+def _map_surface(cfg: dict, k: int):
+    """A height-map source's realization ``k``, its map checked (:func:`check_map`) before
+    the summit search, as :func:`meso_macro.meso.surface.surface_from_config` builds it."""
+    from ..meso import topography
+    from ..meso.surface import surface_from_config, surface_from_map
+
+    s = cfg["surface"]
+    if s["source"] != "file" or int(k) != 0:
+        return surface_from_config(cfg, k)
+    hm = topography.read_scan(s)
+    check_map(hm.h.shape, s)
+    return surface_from_map(hm, s, int(s["seed"]), 0)
+
+
+def check_map(shape, s: dict) -> None:
+    """Refuse a map with fewer than :data:`MIN_SIDE_PX` pixels along a side (InputError
+    naming the file and ``surface.file``, or ``surface.n``)."""
+    ny, nx = shape
+    if min(ny, nx) >= MIN_SIDE_PX:
+        return
+    where = s.get("file") if s.get("source") == "file" else None
+    raise InputError(f"a {ny} x {nx} map is not usable as a BEM surface: it needs at least "
+                     f"{MIN_SIDE_PX} pixels along each side", path=where,
+                     key="surface.file" if where else "surface.n")
 
 
 def bem_surface(cfg: dict, k: int):
@@ -120,7 +142,10 @@ def bem_surface(cfg: dict, k: int):
     from ..meso import bem
     from ..meso.surface import surface_from_config
 
-    surf = surface_from_config(cfg, k)
+    if cfg["surface"]["source"] == "gaussian":
+        surf = surface_from_config(cfg, k)
+    else:
+        surf = _map_surface(cfg, k)
     h, dx, dy = map_of(cfg, surf)
     m = cfg["material"]
     return bem.map_surface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"])), surf
