@@ -113,9 +113,12 @@ NFT = (
     _o("ft_std", "MPa", "(L, M)", "realization standard deviation of ft (ddof 1)",
        optional_for=["fit"]),
     _o("mu_ss", "-", "(L, K)", "steady friction coefficient ft(u_max) / fn", ["fit"]),
-    _o("kn", "MPa/mm", "(L, K)", "normal contact stiffness sum 2 E* a_i / Aa", ["fit"]),
-    _o("kt", "MPa/mm", "(L, K)", "tangential contact stiffness sum 8 G* a_i / Aa", ["fit"]),
-    _o("d", "mm", "(L, K)", "flat position above the mean plane of the heights"),
+    _o("kn", "MPa/mm", "(L, K)", "normal contact stiffness: GW sum 2 E* a_i / Aa; BEM "
+       "-dfn/d(mean gap)", ["fit"]),
+    _o("kt", "MPa/mm", "(L, K)", "tangential contact stiffness: GW sum 8 G* a_i / Aa; "
+       "BEM the stick stiffness of the pressed contact (initial slope of ft(u))", ["fit"]),
+    _o("d", "mm", "(L, K)", "flat position above the mean plane of the heights (BEM: the "
+       "mean gap, the same)"),
     _o("sr_mean", "-", "(L, M)", "realization mean of sr"),
     _o("sr_std", "-", "(L, M)", "realization standard deviation of sr (ddof 1)"),
     _o("mu_ss_mean", "-", "(L,)", "realization mean of mu_ss"),
@@ -123,8 +126,9 @@ NFT = (
     _o("kn_mean", "MPa/mm", "(L,)", "realization mean of kn"),
     _o("kt_mean", "MPa/mm", "(L,)", "realization mean of kt"),
     _o("d_mean", "mm", "(L,)", "realization mean of d"),
-    _o("n_contact", "-", "(L, K)", "asperities in contact"),
-    _o("delta_max", "mm", "(L, K)", "compression of the highest asperity"),
+    _o("n_contact", "-", "(L, K)", "asperities in contact (BEM: pixels carrying pressure)"),
+    _o("delta_max", "mm", "(L, K)", "compression of the highest asperity (BEM: highest "
+       "point of the map above d)"),
     _o("seeds", "-", "(K, 2)", "(seed, realization) key of each realization"),
     _o("surface/x", "mm", "(N,)", "asperity position x (realization 0)"),
     _o("surface/y", "mm", "(N,)", "asperity position y"),

@@ -313,6 +313,7 @@ def _bem_section(folder: Path, lines) -> None:
     lines.append(f"*μ falls with fn* (Fig. 4) under the BEM: {_holds(falls)} — μ_ss "
                  f"{mu_b[0]:.3f} at {fn[0]:g} MPa to {mu_b[-1]:.3f} at {fn[-1]:g} MPa"
                  + ("" if falls else " (not monotone over the levels)") + ".")
+    _bem_fits(bem, gw, lines)
     _bem_fem_loc(bem, gw, lines)
     lines.append("*The smoother surface has the larger μ, friction force and real contact "
                  "area* (Figs. 4, 6, 11): not evaluated under the BEM — make paper runs no BEM "
@@ -323,6 +324,23 @@ def _bem_section(folder: Path, lines) -> None:
     lines.append("")
     for p in _bem_figures(folder, bem, gw):
         lines.append(_img(p, folder))
+    lines.append("")
+
+
+def _bem_fits(bem: Study, gw: Study, lines) -> None:
+    """The law fitted on each NFT of Rz 20 µm: one row per model."""
+    rows = [(label, st) for label, st in (("GW", gw), ("BEM", bem)) if st.has("fit-rz20")]
+    if not rows:
+        return
+    lines += ["", "| law fitted on | form | αn (MPa/mm) | αt (MPa/mm) | r (1/mm) | "
+              "T(fn_ref)/fn_ref |", "|---|---|---|---|---|---|"]
+    for label, st in rows:
+        with st.open("fit-rz20", "fit") as f:
+            p = dict(f["params"].attrs)
+            fn, ss = f["fn"][()], f["ft_ss_macro"][()]
+        j = int(np.argmin(np.abs(fn - float(p["fn_ref"]))))
+        lines.append(f"| {label} | {p.get('form', '')} | {p['alpha_n']:.4g} | "
+                     f"{p['alpha_t']:.4g} | {p['r']:.4g} | {ss[j] / fn[j]:.3f} |")
     lines.append("")
 
 
