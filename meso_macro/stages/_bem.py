@@ -25,8 +25,9 @@ from ..errors import ConfigError, InputError
 
 #: A map with fewer pixels than this along a side is not a usable BEM surface (exit 2).
 MIN_SIDE_PX = 16
-#: Below this mean contact-spot radius in pixels at the lowest level nft warns: a Hertz
-#: contact of that radius on the grid misses its area by more than about 10 % (docs/bem.md).
+#: Below this mean contact-spot radius in pixels at the lowest level nft warns: a Hertz cap's
+#: contact area on the grid is off by up to 27 % at 1-3 pixels per radius and by 3-6 % at 4-8
+#: (bench/bem_radius_px.py, docs/bem.md).
 MIN_RADIUS_PX = 3.0
 _PIXELS_KEY = "nft.bem.pixels"
 
