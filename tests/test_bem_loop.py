@@ -193,9 +193,10 @@ def test_a_bem_localization_follows_varying_fn_2d_slip_and_contact_loss(tmp_path
 
 
 def test_auto_keeps_gw_on_a_sparse_light_scene_and_takes_the_bem_on_a_dense_one(tmp_path):
-    """nft.model auto: caps 40 um apart pressed lightly (contacts a few um, far apart:
-    Hertz's independent contacts) keep GW, model = "gw"; the paper-density lattice at
-    0.3 MPa (Sr of tens of %, interacting) takes the BEM.  Both write auto/ with choice and
+    """nft.model auto: 16 equal caps 40 um apart pressed lightly (Hertz radius 4-5 um, about
+    10 pixels: independent contacts, and by symmetry each carries fn Aa / N whatever the
+    neighbours do) keep GW, model = "gw"; the paper-density lattice at up to 0.3 MPa (Sr of
+    tens of %, interacting) takes the BEM.  Both write auto/ with choice and
     gw_vs_bem (2, 2) = auto/sr[:, 0] / auto/sr[:, 1] and auto/ft likewise, and print one line
     with both ratios and the decision."""
     sparse = tmp_path / "sparse"
@@ -203,8 +204,8 @@ def test_auto_keeps_gw_on_a_sparse_light_scene_and_takes_the_bem_on_a_dense_one(
     sparse.mkdir()
     dense.mkdir()
     cs = scene(sparse, surface={"n": 4, "side": 0.16, "rz": 0.0},
-               nft={"model": "auto", "fn": [0.0005, 0.001], "model_tol": 0.05,
-                    "bem": {"pixels": 128, "tol": 1e-6}})
+               nft={"model": "auto", "fn": [0.01, 0.02], "model_tol": 0.05,
+                    "bem": {"pixels": 384, "tol": 1e-4}})
     cd = scene(dense, nft={"model": "auto"})
     for folder, cfg, want in ((sparse, cs, "gw"), (dense, cd, "bem")):
         res = ok("nft", cfg, "-o", folder / "nft.h5", "-q")

@@ -175,7 +175,7 @@ def radius_px(pressure) -> float:
     return float(np.sqrt(n / (np.pi * max(spots, 1))))
 
 
-def run_levels(cfg: dict, bs, fn, u):
+def run_levels(cfg: dict, bs, fn, u, progress=None):
     """The BEM NFT of one surface at the levels ``fn`` (L,) along ``u`` (M,).
 
     Returns
@@ -192,8 +192,14 @@ def run_levels(cfg: dict, bs, fn, u):
     """
     from ..meso import bem
 
+    last = len(u) - 1
+
+    def done(level, j):
+        if progress is not None and j == last:
+            progress(1)
+
     r = bem.run_campaign(bs, np.asarray(fn, float), np.asarray(u, float),
-                         float(cfg["nft"]["bem"]["tol"]))
+                         float(cfg["nft"]["bem"]["tol"]), progress=done)
     L = len(fn)
     press = np.asarray(r["pressure"], float).reshape((L,) + bs.shape)
     out = {"ft": np.asarray(r["ft"], float).reshape(L, -1),
@@ -227,7 +233,7 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None):
         Indices into ``nft.fn`` (default: all).  ``realizations``: indices ``k`` (default
         ``range(nft.realizations)``).
     progress : callable, optional
-        Called with the number of (level, realization) pairs just finished.
+        Called with 1 after every (level, realization) pair.
 
     Returns
     -------
@@ -244,6 +250,10 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None):
     fn_all = check_levels(c["fn"])
     li = list(range(fn_all.size)) if levels is None else [int(i) for i in levels]
     ks = list(range(int(c["realizations"]))) if realizations is None else list(realizations)
+    K_all = int(c["realizations"])
+    if not all(0 <= i < fn_all.size for i in li) or not all(0 <= k < K_all for k in ks):
+        raise InputError(f"levels {li} and realizations {ks} must index nft.fn "
+                         f"({fn_all.size} levels) and nft.realizations ({K_all})", key="--part")
     fn, u = fn_all[li], sliding_points(c["u_max"], c["n_u"])
     L, K, M = len(li), len(ks), u.size
     res = {n: np.empty((L, K, M)) for n in ("ft", "sr")}
@@ -254,13 +264,11 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None):
     for j, k in enumerate(ks):
         bs, surf = bem_surface(cfg, k)
         first = first or (bs, surf)
-        r = run_levels(cfg, bs, fn, u)
+        r = run_levels(cfg, bs, fn, u, progress)
         for n in ("ft", "sr", "kn", "kt", "d", "n_contact", "radius_px", "iterations"):
             res[n][:, j] = r[n]
         res["delta_max"][:, j] = float(np.max(bs.heights)) - r["d"]
         seeds[j], counts[j] = (surf.seed, surf.realization), surf.z.size
-        if progress is not None:
-            progress(L)
     bs, surf = first
     warn = pixel_warning(float(np.min(res["radius_px"][0])), float(fn[0])) if li[0] == 0 \
         else None
