@@ -142,9 +142,9 @@ NFT = (
        "1: missing point or spike, interpolated (no summit touches it)", when=_HEIGHT_MAP),
     _o("bem/radius_px", "-", "(L, K)", "BEM: mean contact-spot radius in pixels at the end of "
        "sliding, sqrt(contact pixels / (pi spots)); below 3 at the lowest level nft warns "
-       "(nft.bem.pixels)", when=_BEM_LOC),
-    _o("bem/iterations", "-", "(L, K)", "BEM: iterations of the normal solve",
-       when=_BEM_LOC),
+       "(nft.bem.pixels); auto: only when it chose bem", when=_BEM_LOC),
+    _o("bem/iterations", "-", "(L, K)", "BEM: iterations of the normal solve; auto: only "
+       "when it chose bem", when=_BEM_LOC),
     _o("auto/gw_vs_bem", "-", "(2, 2)", "nft.model auto on realization 0: rows the lowest and "
        "highest level, columns Sr GW/BEM and steady ft GW/BEM (ft at u_max)",
        when="nft.model=auto"),
@@ -288,7 +288,7 @@ LOCALIZE = (
        "(3, N), delta_i / beta_i per summit of asperity_xy; a BEM NFT: (3, ny, nx), 1 where "
        "the BEM pressure is positive, 0 elsewhere, attributes dx, dy)"),
     _o("points/{point}/pressure", "MPa", "(3, ny, nx)", "BEM NFT: contact pressure on the grid "
-       "at A, B, C (attributes dx, dy)", when=_BEM_LOC),
+       "at A, B, C (attributes dx, dy); written when the nft.h5 model is bem", when=_BEM_LOC),
     _o("points/{point}/state", "-", "(3, ny, nx)", "BEM NFT: 0 open, 1 stick, 2 slip per pixel "
        "at A, B, C", when=_BEM_LOC),
     _o("field/candidates", "-", "(c',)", "candidate indices of the nodes that touch",
