@@ -147,6 +147,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
     model, extra, auto = c["model"], {}, None
     if merge:
         from ._parts import merge_parts
+        _bem_only(cfg, "--merge")
         r, extra = merge_parts(cfg, merge)
         model = "bem"
     elif part is not None:
@@ -177,8 +178,8 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
 
 def _bem_only(cfg, option):
     if cfg["nft"]["model"] != "bem":
-        raise InputError(f"{option} runs one (level, realization) of a BEM campaign: it needs "
-                         f"nft.model: bem (this config has {cfg['nft']['model']})",
+        raise InputError(f"{option} splits a BEM campaign into (level, realization) jobs: it "
+                         f"needs nft.model: bem (this config has {cfg['nft']['model']})",
                          key="nft.model")
 
 
