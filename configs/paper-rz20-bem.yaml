@@ -19,8 +19,8 @@ material:
 nft:
   fn: [0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3]   # MPa  8 levels (stand-in values)
   realizations: 1        # -      one 1 mm^2 map already averages 10^4 asperities (docs/bem.md)
-  u_max: 0.02            # mm     sliding distance of the test (stand-in)
-  n_u: 81                # -      sliding points recorded from 0 to u_max (one BEM increment each)
+  u_max: 0.01            # mm     sliding distance: the BEM slides fully within ~2 um at every level
+  n_u: 41                # -      0.25 um steps (one BEM increment each), as GW's 0.02 mm in 81
   method: exact          # -      GW's path (used by nft.model auto's GW only)
   model: bem             # -      gw | bem | auto: boundary elements on the height map
   bem:
