@@ -107,11 +107,15 @@ $(P)/loc-%-zone.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.
 	  --set localize.mode=zone -o $@ -q
 
 # The BEM mesoscale of Rz 20 um beside GW (issue 19, docs/bem.md): NFT, fit, FE at press
-# 0.45 mm on the BEM-fitted law, centre localization on the BEM surface; in $(P)/bem/
+# 0.45 mm on the BEM-fitted law in $(P)/bem/.  The centre localization on the BEM surface is
+# its own target, `make paper-bem-loc` (docs/bem.md: meso.bem's tangential solve does not
+# converge along that history yet); the report includes it when it is there.
 PB := $(P)/bem
-BEM_RUNS := $(PB)/nft-rz20.h5 $(PB)/fit-rz20.h5 $(PB)/fem-rz20-p0.45.h5 \
-            $(PB)/loc-rz20-p0.45-center.h5
+BEM_RUNS := $(PB)/nft-rz20.h5 $(PB)/fit-rz20.h5 $(PB)/fem-rz20-p0.45.h5
 BEM_CFG := configs/paper-rz20-bem.yaml
+
+.PHONY: paper-bem-loc
+paper-bem-loc: $(PB)/loc-rz20-p0.45-center.h5
 
 $(PB)/nft-rz20.h5: $(BEM_CFG) $(STAMP)
 	@mkdir -p $(PB)

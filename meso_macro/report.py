@@ -358,7 +358,10 @@ def _bem_fem_loc(bem: Study, gw: Study, lines) -> None:
             text += f" (GW law: {fx_g:.4g} N, {fx_g / max(fz_g, 1e-300):.3f})"
         lines.append(text + ".")
     name = "loc-rz20-p0.45-center"
-    if bem.has(name):
+    if not bem.has(name):
+        lines.append("Centre localization on the BEM surface: not in this folder "
+                     "(`make paper-bem-loc` writes bem/loc-rz20-p0.45-center.h5).")
+    else:
         sr_c, clo, fn_c = _bem_centre(bem.paths[name])
         text = (f"Centre localization on the BEM surface at press 0.45 mm: fn at C = "
                 f"{fn_c:.4f} MPa, Sr at C = {sr_c:.4f}, steady loop closure {clo:.2%}")
