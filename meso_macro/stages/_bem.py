@@ -1,0 +1,244 @@
+"""The boundary-element NFT of a resolved config: its surfaces and its campaign (docs/bem.md).
+
+``nft.model: bem`` (docs/model.md §6) replaces the independent asperities by the elastic
+half-space on the height map (:mod:`meso_macro.meso.bem`):
+
+* the surface of realization ``k`` is a height map: a ``file`` source's levelled, repaired
+  scan, the ``self_affine`` map itself, or the Gaussian lattice rendered as paraboloid caps
+  ``h(x) = max_i (z_i - |x - x_i|^2 / (2 beta))`` on ``nft.bem.pixels`` per side
+  (:func:`meso_macro.meso.bem.lattice_map`);
+* per level the normal solve is pressure controlled at ``fn`` and the flat slides along +x
+  through the incremental Tresca solver (:func:`meso_macro.meso.bem.run_campaign`);
+* the results fill the arrays of GW's :class:`meso_macro.meso.nft.NFTResult`, so the stage
+  writes the same datasets (``fn u ft sr ft_mean ft_std mu_ss kn kt d ...``).
+
+This module knows the config; the numerics (``meso.bem``) do not.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+from ..errors import ConfigError, InputError
+from ..resources import require_memory
+
+#: A map with fewer pixels than this along a side is not a usable BEM surface (exit 2).
+MIN_SIDE_PX = 16
+#: Below this mean contact-spot radius in pixels at the lowest level nft warns: a Hertz cap's
+#: contact area on the grid is off by up to 27 % at 1-3 pixels per radius and by 3-6 % at 4-8
+#: (bench/bem_radius_px.py, docs/bem.md).
+MIN_RADIUS_PX = 3.0
+_PIXELS_KEY = "nft.bem.pixels"
+
+
+def map_of(cfg: dict, surf):
+    """The height map the BEM solves for the surface realization ``surf`` (of ``cfg``).
+
+    Returns
+    -------
+    heights : ndarray, shape (ny, nx), mm
+    dx, dy : float, mm
+
+    Raises
+    ------
+    InputError
+        A map with fewer than :data:`MIN_SIDE_PX` pixels along a side (naming the file or key).
+    ConfigError
+        The grid would not fit in memory (:func:`require_memory`, naming ``nft.bem.pixels``).
+    """
+    from ..meso import bem
+
+    s = cfg["surface"]
+    hm = surf.heightmap
+    if hm is None:
+        px = int(cfg["nft"]["bem"]["pixels"])
+        require_memory(bem.grid_bytes(px, px), f"the BEM grid of {px} x {px} pixels",
+                       _PIXELS_KEY)
+        h, dx = bem.lattice_map(surf.z, surf.xy(), float(s["beta"]), float(s["side"]), px)
+        return np.asarray(h, dtype=float), float(dx), float(dx)
+    ny, nx = hm.h.shape
+    check_map((ny, nx), s)
+    what = f"the BEM grid of the {ny} x {nx} height map"
+    require_memory(bem.grid_bytes(ny, nx), what, "surface.file" if s.get("file") else "surface.n")
+    return np.asarray(hm.h, dtype=float), float(hm.dx), float(hm.dy)
+
+
+def _map_surface(cfg: dict, k: int):
+    """A height-map source's realization ``k``, its map checked (:func:`check_map`) before
+    the summit search, as :func:`meso_macro.meso.surface.surface_from_config` builds it."""
+    from ..meso import topography
+    from ..meso.surface import surface_from_config, surface_from_map
+
+    s = cfg["surface"]
+    if s["source"] != "file" or int(k) != 0:
+        return surface_from_config(cfg, k)
+    hm = topography.read_scan(s)
+    check_map(hm.h.shape, s)
+    return surface_from_map(hm, s, int(s["seed"]), 0)
+
+
+def check_map(shape, s: dict) -> None:
+    """Refuse a map with fewer than :data:`MIN_SIDE_PX` pixels along a side (InputError
+    naming the file and ``surface.file``, or ``surface.n``)."""
+    ny, nx = shape
+    if min(ny, nx) >= MIN_SIDE_PX:
+        return
+    where = s.get("file") if s.get("source") == "file" else None
+    raise InputError(f"a {ny} x {nx} map is not usable as a BEM surface: it needs at least "
+                     f"{MIN_SIDE_PX} pixels along each side", path=where,
+                     key="surface.file" if where else "surface.n")
+
+
+def bem_surface(cfg: dict, k: int):
+    """Realization ``k`` as a :class:`meso_macro.meso.bem.BemSurface` and as GW asperities.
+
+    Returns
+    -------
+    bs : BemSurface
+        The map of :func:`map_of` with ``material.E, nu, tau``, shifted to zero mean
+        (:func:`meso_macro.meso.bem.map_surface`): ``d`` is the flat's height above it.
+    surf : meso_macro.meso.surface.Surface
+        The same realization's asperities (what ``surface/`` records).
+    """
+    from ..meso import bem
+    from ..meso.surface import surface_from_config
+
+    if cfg["surface"]["source"] == "gaussian":
+        surf = surface_from_config(cfg, k)
+    else:
+        surf = _map_surface(cfg, k)
+    h, dx, dy = map_of(cfg, surf)
+    m = cfg["material"]
+    return bem.map_surface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"])), surf
+
+
+def radius_px(pressure) -> float:
+    """Mean contact-spot radius in pixels, ``sqrt(n_contact / (pi n_spots))``.
+
+    Parameters
+    ----------
+    pressure : ndarray, shape (ny, nx)
+
+    Notes
+    -----
+    Spots are the 4-connected components of ``p > 0`` (:func:`scipy.ndimage.label`; the map's
+    periodic wrap is not joined, so a spot across an edge counts twice: a small bias to fewer
+    pixels).  ``inf`` without contact.
+    """
+    from scipy import ndimage
+
+    c = np.asarray(pressure) > 0.0
+    n = int(c.sum())
+    if n == 0:
+        return float("inf")
+    _, spots = ndimage.label(c)
+    return float(np.sqrt(n / (np.pi * max(spots, 1))))
+
+
+def run_levels(cfg: dict, bs, fn, u, progress=None):
+    """The BEM NFT of one surface at the levels ``fn`` (L,) along ``u`` (M,).
+
+    Returns
+    -------
+    dict
+        ``ft, sr`` (L, M); ``kn, kt, d, n_contact, radius_px, iterations`` (L,) (``d``: the
+        mean gap, the flat's height above the map's mean plane; ``iterations``: of the
+        normal solve); ``pressure`` (ny, nx) at the first level at the end of sliding.
+
+    Notes
+    -----
+    :func:`meso_macro.meso.bem.run_campaign` (levels warm started from each other);
+    ``n_contact`` counts the pixels carrying pressure at ``u_max``.
+    """
+    from ..meso import bem
+
+    last = len(u) - 1
+
+    def done(level, j):
+        if progress is not None and j == last:
+            progress(1)
+
+    r = bem.run_campaign(bs, np.asarray(fn, float), np.asarray(u, float),
+                         float(cfg["nft"]["bem"]["tol"]), progress=done)
+    L = len(fn)
+    press = np.asarray(r["pressure"], float).reshape((L,) + bs.shape)
+    out = {"ft": np.asarray(r["ft"], float).reshape(L, -1),
+           "sr": np.asarray(r["sr"], float).reshape(L, -1),
+           "kn": np.asarray(r["kn"], float).reshape(L), "kt": np.asarray(r["kt"], float).reshape(L),
+           "d": np.asarray(r["d"], float).reshape(L),
+           "n_contact": np.array([int(np.count_nonzero(p > 0)) for p in press], dtype=np.int64),
+           "radius_px": np.array([radius_px(p) for p in press]),
+           "iterations": np.asarray(r["normal_iterations"], dtype=np.int64).reshape(L),
+           "pressure": press[0]}
+    return out
+
+
+def pixel_warning(radius_lowest: float, fn0: float):
+    """The one-line warning when the lowest level's contacts span too few pixels, or None."""
+    if radius_lowest >= MIN_RADIUS_PX:
+        return None
+    return (f"the BEM's contact spots at fn = {fn0:g} MPa are {radius_lowest:.2g} pixels in "
+            f"radius (< {MIN_RADIUS_PX:g}): Sr and kt there are grid-limited; raise "
+            f"{_PIXELS_KEY} (lattice) or measure finer")
+
+
+def campaign(cfg: dict, levels=None, realizations=None, progress=None):
+    """The BEM campaign of ``cfg``: levels x realizations, as GW's arrays.
+
+    Parameters
+    ----------
+    cfg : dict
+        Resolved config.
+    levels : sequence of int, optional
+        Indices into ``nft.fn`` (default: all).  ``realizations``: indices ``k`` (default
+        ``range(nft.realizations)``).
+    progress : callable, optional
+        Called with 1 after every (level, realization) pair.
+
+    Returns
+    -------
+    result : meso_macro.meso.nft.NFTResult
+        ``method = "bem"``; ``delta_max`` the highest point of the map above ``d``.
+    extra : dict
+        ``radius_px, iterations`` (L, K); ``heights`` (ny, nx), ``dx, dy`` of the first
+        realization's map; ``warnings`` (list of str).
+    """
+    from ..meso.asperities import AsperityParams
+    from ..meso.nft import NFTResult, check_levels, sliding_points
+
+    c = cfg["nft"]
+    fn_all = check_levels(c["fn"])
+    li = list(range(fn_all.size)) if levels is None else [int(i) for i in levels]
+    ks = list(range(int(c["realizations"]))) if realizations is None else list(realizations)
+    K_all = int(c["realizations"])
+    if not all(0 <= i < fn_all.size for i in li) or not all(0 <= k < K_all for k in ks):
+        raise InputError(f"levels {li} and realizations {ks} must index nft.fn "
+                         f"({fn_all.size} levels) and nft.realizations ({K_all})", key="--part")
+    fn, u = fn_all[li], sliding_points(c["u_max"], c["n_u"])
+    L, K, M = len(li), len(ks), u.size
+    res = {n: np.empty((L, K, M)) for n in ("ft", "sr")}
+    res.update({n: np.empty((L, K)) for n in ("kn", "kt", "d", "delta_max", "radius_px")})
+    res["n_contact"] = np.empty((L, K), dtype=np.int64)
+    res["iterations"] = np.empty((L, K), dtype=np.int64)
+    seeds, counts, first = np.empty((K, 2), dtype=np.int64), np.empty(K, dtype=np.int64), None
+    for j, k in enumerate(ks):
+        bs, surf = bem_surface(cfg, k)
+        first = first or (bs, surf)
+        r = run_levels(cfg, bs, fn, u, progress)
+        for n in ("ft", "sr", "kn", "kt", "d", "n_contact", "radius_px", "iterations"):
+            res[n][:, j] = r[n]
+        res["delta_max"][:, j] = float(np.max(bs.heights)) - r["d"]
+        seeds[j], counts[j] = (surf.seed, surf.realization), surf.z.size
+    bs, surf = first
+    warn = pixel_warning(float(np.min(res["radius_px"][0])), float(fn[0])) if li[0] == 0 \
+        else None
+    extra = {"radius_px": res.pop("radius_px"), "iterations": res.pop("iterations"),
+             "heights": bs.heights, "dx": bs.dx, "dy": bs.dy,
+             "warnings": [warn] if warn else []}
+    r = NFTResult(fn=fn, u=u, mu_ss=res["ft"][:, :, -1] / fn[:, None], seeds=seeds,
+                  method="bem", params=AsperityParams.for_surface(cfg, surf), n=int(surf.n),
+                  n_asperities=counts, surface=surf, delta_over_beta=np.full((L, K), np.nan),
+                  **res)
+    return r, extra
