@@ -149,7 +149,7 @@ bench-localize: $(STAMP) $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5
 	$(BIN)/python -m bench.localize --dir $(P)
 
 # ---------------------------------------------------------------------------------------------
-# A sweep (README "Sweeps"): `make sweep SWEEP=configs/sweeps/paper.yaml CORES=2` runs the sweep
+# A sweep (docs/sweeps.md): `make sweep SWEEP=configs/sweeps/paper.yaml CORES=2` runs the sweep
 # file with Snakemake's local executor into results/sweeps/<name>, then `mmc report` (tables +
 # trend figures) even when some variants failed; the exit code is the sweep's.
 SWEEP     ?= configs/sweeps/quick.yaml

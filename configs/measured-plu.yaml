@@ -6,7 +6,7 @@
 # nft.h5 surface/repairs), and its ~21,000 strict 8-neighbour summits are the asperities,
 # each with its own tip radius beta_i = 1/kappa_i.
 # Such a smooth scan against soft PDMS comes into full contact at low pressure: Greenwood-
-# Williamson holds only while Sr stays well below 1 (README, "Measured surfaces"; here up to
+# Williamson holds only while Sr stays well below 1 (docs/surfaces.md; here up to
 # fn ~ 0.01 MPa).  The levels still span the FE's contact pressures (up to ~0.3 MPa) so that
 # the fit is not extrapolated.  GW would warn "Sr > 1" from 0.02 MPa on, and the BEM comparison
 # in docs/accuracy.md finds GW's contact area half the BEM's: so this scene runs on the

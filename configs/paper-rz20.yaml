@@ -1,6 +1,6 @@
 # The paper's smoother surface: Rz = 20.0 um (Ozaki et al. 2020, Frontiers Mech. Eng. 6:24).
 # Units: mm, N, s, MPa.  Values marked "stand-in" replace the paper's lost Table 1
-# (model.md §1); everything else is from the paper's text.
+# (docs/model.md §1.7); everything else is from the paper's text.
 preset: default          # -      accuracy/speed preset applied before this file: fast | default | fine
 
 surface:

@@ -1,4 +1,4 @@
-"""HDF5 artifacts: the contract between stages (see ``interface.md``).
+"""HDF5 artifacts: the contract between stages (see ``docs/outputs.md``).
 
 Every artifact carries the root attributes ``schema`` (``"mmc.<stage>/<major>"``), ``stage``,
 ``mmc_version``, ``created`` (ISO 8601 UTC), ``config`` (the resolved config as YAML),

@@ -138,7 +138,7 @@ def test_missing_and_malformed_files_are_clear_one_line_errors(tmp_path):
 
 
 def test_schema_sections_include_the_interface_keys():
-    """interface.md fixes these section and key names."""
+    """docs/config.md (Fixed names) lists these section and key names."""
     fixed = {"surface": ["rz", "beta", "n", "side", "seed"], "material": ["E", "nu", "tau"],
              "nft": ["fn", "realizations", "u_max", "n_u"], "fit": ["fn_ref", "evolution"],
              "fem": ["radius", "press", "velocity", "slide", "dt", "half", "mesh", "law",

@@ -37,7 +37,7 @@ def artifact(tmp_path_factory):
 
 
 def test_the_artifact_holds_the_interface_datasets_with_units_and_consistent_shapes(artifact):
-    """interface.md's fem.h5 datasets, each with a units attribute; T steps, c candidates."""
+    """docs/outputs.md's fem.h5 datasets, each with a units attribute; T steps, c candidates."""
     with h5py.File(artifact) as f:
         assert f.attrs["schema"] == "mmc.fem/1"
         for name in REQUIRED:

@@ -1,4 +1,4 @@
-"""Identification of the subloading-friction law (spec §3) and the ``fit`` stage.
+"""Identification of the subloading-friction law (docs/model.md §3) and the ``fit`` stage.
 
 The macro law at constant fn from rest has the closed form ``u(R) = T R/αt + λ(R)`` with
 ``λ = −(2/(π r)) ln cos(π R/2)`` (cot) or ``−Ei(ln R)/r`` (log) and ``T = τ (1 − exp(−b fn))``;
@@ -82,7 +82,7 @@ def test_levels_are_checked_and_fn_ref_interpolated():
 
 # ----------------------------------------------------------------------------- small NFT
 def gw_nft(path, fn_levels, n=30, K=3, M=101, rz=0.02, seed=0):
-    """A small NFT artifact from spec §1's formulas (Greenwood–Williamson, exact path)."""
+    """A small NFT artifact from the formulas of docs/model.md §1.3 and §1.6."""
     from scipy.optimize import brentq
 
     cfg = resolve({"surface": {"n": n, "rz": rz, "seed": seed},

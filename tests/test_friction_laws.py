@@ -2,7 +2,7 @@
 
 Closed forms used here (constant fn, monotone u from the virgin state, continuous time):
 
-* cot law, ``αt → ∞``:  ``cos(π R/2) = exp(−π r u/2)``  (spec §2);
+* cot law, ``αt → ∞``:  ``cos(π R/2) = exp(−π r u/2)``  (docs/model.md §2.6);
 * cot law, finite αt:   ``u(R) = T R/αt − (2/(π r)) ln cos(π R/2)``;
 * log law, finite αt:   ``u(R) = T R/αt − Ei(ln R)/r``;
 * Coulomb limit: ``r → ∞``, ``b → 0``, ``τ b = μ`` gives ``T → μ fn`` and ``R = min(1, R*)``.

@@ -1,4 +1,4 @@
-"""One Hertz/Mindlin asperity against a rigid flat: the closed forms of model.md §1."""
+"""One Hertz/Mindlin asperity against a rigid flat: the closed forms of docs/model.md §1.2."""
 
 import math
 

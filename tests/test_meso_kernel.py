@@ -1,4 +1,4 @@
-"""The incremental 2-D stick/slip kernel (model.md §1, "Tangential law").
+"""The incremental 2-D stick/slip kernel (docs/model.md §1.5).
 
 Per asperity: q* = q + k du; stick if |q*| <= c = tau A, else q = c q*/|q*|; q = 0 out of
 contact; ft = sum q / Aa.

@@ -19,7 +19,7 @@ from meso_macro.errors import ArtifactError
 from meso_macro.outputs import OUTPUTS, expected, outputs_markdown, required
 from meso_macro.runner import run_stage
 
-#: The datasets interface.md says every stage must write (the contract with other people's
+#: The datasets docs/outputs.md says every stage must write (the contract with other people's
 #: scripts); the table must list each with the interface's shape.
 INTERFACE = {
     "nft": {"fn": "(L,)", "u": "(M,)", "ft": "(L, K, M)", "sr": "(L, K, M)",

@@ -32,6 +32,7 @@ STUDIES = (
     "representative_area",
     "law_forms",
     "gw_vs_bem",
+    "bem",
     "protocols",
 )
 

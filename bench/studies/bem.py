@@ -5,21 +5,16 @@
 contact fraction ``Sr`` and the steady friction stress ``ft`` (after a sliding path to
 U_MAX), their relative errors against a converged reference (the finest pixels, the
 tightest tolerance, the same window; for the window rows the largest window) and the wall
-time.  ``render(data)`` writes the Markdown section.  Run as a script to write
-bench/results/bem.json.
+time.  ``render(data)`` writes the Markdown section.  ``python -m bench.studies bem
+[--quick]`` writes bench/results/bem.json.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[2]
 FN = 0.1
 U_MAX = 0.004
 STEPS = 5
@@ -65,7 +60,7 @@ def run(quick: bool = False) -> dict:
     win = [_run(w, int(w * 1e3 / 2.0), 1e-6) for w in sides]
     win = _errors(win[:-1], win[-1]) + [dict(win[-1], err_sr=0.0, err_ft=0.0)]
     return {"quick": quick, "fn": FN, "u_max": U_MAX, "steps": STEPS, "reference": ref,
-            "pixels": pixels, "tolerance": tols, "window": win, "load": os.getloadavg()}
+            "pixels": pixels, "tolerance": tols, "window": win}
 
 
 def render(data: dict) -> str:
@@ -87,11 +82,3 @@ def render(data: dict) -> str:
                          f"{100 * r['err_ft']:+.2f} % | {r['time_s']:.1f} |")
         lines.append("")
     return "\n".join(lines)
-
-
-if __name__ == "__main__":
-    d = run(quick="--quick" in sys.argv)
-    out = ROOT / "bench" / "results" / "bem.json"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(d, indent=1))
-    print(render(d))

@@ -3,7 +3,7 @@
 :data:`SCHEMA` is a nested dict: one section per stage plus the shared ``surface`` and
 ``material`` sections, each mapping a key to a :class:`Key` or to a nested dict (a
 sub-section).  It is the single place where a key is documented; ``mmc keys`` prints it and the
-generated key table (``tools/readme_keys.py``, :func:`meso_macro.config.config_doc_markdown`)
+generated key table (``tools/docs_config.py``, :func:`meso_macro.config.config_doc_markdown`)
 is made from it.
 """
 

@@ -1,4 +1,4 @@
-r"""Node-to-rigid-plane contact of the hemisphere's curved surface (spec §4).
+r"""Node-to-rigid-plane contact of the hemisphere's curved surface (docs/model.md §4.4).
 
 The rigid plate is the plane ``z = 0`` below the body (pole at the origin, centre
 ``(0, 0, R)``; the top face is pressed down by ``press``).  A *candidate* node ``i`` of the

@@ -1,4 +1,4 @@
-"""Macroscale friction laws (spec §2): subloading friction and Coulomb, vectorised and jitted.
+"""Macroscale friction laws (docs/model.md §2): subloading and Coulomb, vectorised and jitted.
 
 * :mod:`.state` — the state layout ``(n, 3) = [ft_x, ft_y, R]``, declared once.
 * :mod:`.tables` — monotone C¹ (PCHIP) tables of a function of fn: ``T(fn)``, ``αt(fn)``.

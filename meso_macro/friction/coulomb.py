@@ -1,4 +1,4 @@
-r"""Coulomb friction with elastic (penalty) stick: the verification baseline (spec §2).
+r"""Coulomb friction with elastic (penalty) stick, the verification baseline (docs/model.md §2.7).
 
 Same signature and state layout (:mod:`meso_macro.friction.state`) as the subloading law::
 

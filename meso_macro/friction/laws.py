@@ -9,8 +9,8 @@ Example
 >>> du = [[1e-3, 0.0], [1e-3, 0.0]]                # increment of u (mm)
 >>> fn, ft, C, state1 = law.update(p, du, state)   # fn (2,), ft (2, 2), C (2, 3, 3)
 
-Conventions (spec §2, shared by both scales)
---------------------------------------------
+Conventions (docs/model.md §2.1, shared by both scales)
+-------------------------------------------------------
 * ``p`` (n,) mm: normal penetration of the rubber into the flat at the end of the step
   (``p > 0`` in contact, ``p ≤ 0`` open).  ``fn = αn max(p, 0) ≥ 0`` is compressive.
 * ``du`` (n, 2) mm: increment over the step of ``u``, the tangential displacement of the

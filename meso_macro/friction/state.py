@@ -6,7 +6,7 @@ points is a C-contiguous ``(n, N_STATE)`` float64 array:
 =====  ==========  =====  ====================================================================
 col    name        unit   meaning
 =====  ==========  =====  ====================================================================
-0      ``ft_x``    MPa    friction stress on the rubber, x component (spec §2, ``ft``)
+0      ``ft_x``    MPa    friction stress on the rubber, x component (docs/model.md §2.1)
 1      ``ft_y``    MPa    friction stress on the rubber, y component
 2      ``R``       -      normal-sliding ratio ``R = |ft| / T(fn)`` in [0, 1] (subloading);
                           mobilisation ratio ``|ft| / (mu fn)`` in [0, 1] (Coulomb)

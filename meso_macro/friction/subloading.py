@@ -1,4 +1,4 @@
-r"""Subloading-friction law (spec §2, rate dependence off): return mapping and consistent tangent.
+r"""Subloading-friction law, rate dependence off: return mapping and tangent (docs/model.md §2.2).
 
 The law, for one contact point with normal penetration ``p`` of the rubber into the flat and
 tangential displacement ``u`` of the flat relative to the rubber (2-vector)::

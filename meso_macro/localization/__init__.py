@@ -1,4 +1,4 @@
-"""Localization numerics (model.md §5): node histories, FE interpolation, patch/zone drive.
+"""Localization numerics (docs/model.md §5): node histories, FE interpolation, patch/zone drive.
 
 ``history``     characteristic times, loop closure, the steps that drive one node (point mode);
 ``faces``       the FE contact faces and the bilinear interpolation of nodal fields at

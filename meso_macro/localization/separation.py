@@ -5,7 +5,7 @@ apparent area ``Aa``) the normal stress carried at the flat position ``d`` is
 
     fn(d) = (4/3) E* / Aa * sum_i sqrt(beta_i) (z_i - d)_+^(3/2)
 
-(model.md §1; :func:`meso_macro.meso.normal.solve_d` for a shared ``beta``).  The local
+(docs/model.md §1.4; :func:`meso_macro.meso.normal.solve_d` for a shared ``beta``).  The local
 separation of a cell under the local stress ``fn_c`` is ``d_c = D(fn_c)``, the inverse of the
 tile's relation: the cell's asperities sit where the whole tile's population would sit under
 that stress, so a uniform field gives every cell the point localization's ``d``.

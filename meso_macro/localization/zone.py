@@ -1,8 +1,8 @@
 """Drive asperities at their own positions with the interpolated FE fields, one ``d`` per cell.
 
-Symbols (model.md §1, §5): asperity ``i`` of a :class:`~meso_macro.localization.cells.Placement`
-has height ``z_i``, tip radius ``beta_i`` and FE weights ``N_ia`` on the nodes ``a`` of its
-contact face.  At FE step ``t`` it reads
+Symbols (docs/model.md §1.5, §5.4-§5.6): asperity ``i`` of a
+:class:`~meso_macro.localization.cells.Placement` has height ``z_i``, tip radius ``beta_i`` and
+FE weights ``N_ia`` on the nodes ``a`` of its contact face.  At FE step ``t`` it reads
 
     fn_i(t) = sum_a N_ia fn_a(t)
     Δu_i(t) = Δu_{b_i}(t)                          if fn_{b_i}(t) > 0

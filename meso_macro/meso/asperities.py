@@ -1,6 +1,6 @@
 """Hertz/Mindlin asperities on a rigid flat: closed forms and totals over the apparent area.
 
-Symbols (model.md §1): ``E, nu`` rubber modulus and Poisson's ratio, ``beta`` the tip radius
+Symbols (docs/model.md §1.2): ``E, nu`` modulus and Poisson's ratio, ``beta`` the tip radius
 (shared by every asperity, or ``beta_i`` per asperity for a measured surface), ``tau`` the interfacial shear strength, ``Aa = L*L`` the apparent area, ``z`` (N,)
 asperity heights about their mean plane, ``d`` the distance from that plane to the flat and
 ``delta = z - d`` the compressions.  Units: mm, N, MPa (= N/mm^2).

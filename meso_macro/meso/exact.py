@@ -67,7 +67,7 @@ def exact_path(z, d: float, u, p: AsperityParams, cs: Contacts | None = None) ->
         K_j = sum_{b_i >  j} k_i          (sticking asperities, reverse cumulative sum)
         F(u_j) = C_j + u_j K_j
 
-    This is the sorted slip-onset construction of model.md §1 evaluated on the grid: it costs
+    This is the sorted slip-onset construction (docs/model.md §1.6) on the grid: it costs
     O(N_c log M + M) and is exact up to summation round-off (no step-size error).  The
     reverse sum for ``K_j`` avoids the cancellation of ``sum k - cumsum k``.
     """

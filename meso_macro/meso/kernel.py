@@ -1,4 +1,4 @@
-"""The incremental 2-D stick/slip kernel of the multi-asperity model (model.md §1).
+"""The incremental 2-D stick/slip kernel of the multi-asperity model (docs/model.md §1.5).
 
 State: the tangential force ``q`` (N, 2) of every asperity, N.  One increment takes the new
 flat position ``d`` (hence new compressions ``delta_i = z_i - d``) and a displacement increment
@@ -8,7 +8,7 @@ time-varying ``fn(t)`` (a normal solve per step) and a 2-D ``u(t)``; the NFT's i
 method drives it at constant ``fn``.
 
 Two numba variants of the driver exist, defined as *separate* Python functions so that their
-``cache=True`` entries do not collide (environment.md): ``_path_serial`` and
+``cache=True`` entries do not collide (docs/performance.md): ``_path_serial`` and
 ``_path_parallel`` (``prange`` over asperity blocks).  :func:`use_parallel` picks one from N
 and the thread count.  Both give bit-identical results.
 
@@ -280,7 +280,7 @@ def update(q, z, d: float, du, p: AsperityParams, parallel: bool | None = None):
 
     Notes
     -----
-    For each asperity ``i`` (model.md §1), with ``delta_i = z_i - d``:
+    For each asperity ``i`` (docs/model.md §1.5), with ``delta_i = z_i - d``:
 
     1. out of contact, ``delta_i <= 0``: ``q_i = 0`` (the force is released; no memory);
     2. trial: ``k_i = 8 G* sqrt(beta_i delta_i)`` at the *new* ``delta_i``,

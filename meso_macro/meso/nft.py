@@ -1,4 +1,4 @@
-"""The numerical friction test (NFT) campaign: levels x realizations (model.md §1).
+"""The numerical friction test (NFT) campaign: levels x realizations (docs/model.md §1.7).
 
 For each surface realization ``k`` (:func:`meso_macro.meso.surface.surface_from_config`:
 the lattice heights from ``(seed, k)`` or the summits of a height map, shared by all levels so

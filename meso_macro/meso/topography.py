@@ -59,7 +59,7 @@ from .fill import harmonic_fill
 UNITS_MM = {"m": 1e3, "mm": 1.0, "um": 1e-3, "µm": 1e-3, "μm": 1e-3, "nm": 1e-6, "Å": 1e-7,
             "A": 1e-7, "pm": 1e-9}
 #: Short cutoffs spanning fewer pixels than this are under-resolved: the summit count and the
-#: curvatures are dominated by the grid (environment.md: at 2 px the count is half Nayak's).
+#: curvatures are dominated by the grid (docs/surfaces.md: at 2 px the count is half Nayak's).
 MIN_CUTOFF_PX = 16
 #: Detrend modes and the monomials ``x^a y^b`` they fit.
 DETREND = {"none": (), "height": ((0, 0),), "plane": ((0, 0), (1, 0), (0, 1)),

@@ -1,4 +1,4 @@
-"""``mmc localize``: drive the mesoscale surface with FE contact-node histories (model.md §5).
+"""``mmc localize``: the mesoscale surface driven by FE contact-node histories (docs/model.md §5).
 
 For every evaluation point (``localize.points``, mapped to the nearest contact-candidate node of
 the undeformed surface by its ``(x, y)``), the node's normal stress ``fn(t)`` and tangential

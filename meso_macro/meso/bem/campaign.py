@@ -1,4 +1,4 @@
-"""A BEM friction test: press and slide at each level, arrays in, arrays out (model.md §6)."""
+"""A BEM friction test: press and slide at each level, arrays in, arrays out (docs/model.md §6)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The BEM surface: a periodic height map and the rubber's elastic constants (model.md §6)."""
+"""The BEM surface: a periodic height map and the rubber's elastic constants (docs/model.md §6)."""
 
 from __future__ import annotations
 

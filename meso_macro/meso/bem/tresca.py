@@ -1,4 +1,4 @@
-"""The Tresca tangential contact problem on a fixed contact set: a projected CG (model.md §6).
+"""The Tresca tangential contact problem on a fixed contact set: a projected CG (docs/model.md §6).
 
 One solve finds the traction ``q`` (2, ny, nx) of one sliding increment: on the contact set
 ``I`` the relative displacement of the flat and the surface, ``rel = s - u(q)``, is ``rel_0``
