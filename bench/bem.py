@@ -1,6 +1,6 @@
 """Speed, memory and agreement of the BEM mesoscale against GW, side by side in one run.
 
-    PYTHONPATH=$PWD .venv/bin/python bench/bem.py [--pixels 1000] [--n-u 201] [--levels 8]
+    python -m bench.bem [--pixels 1000] [--n-u 201] [--levels 8]
         [--grids 250,354,500,707] [--realizations 2] [--scan-levels 3] [--tol 1e-6]
         [--json bench/out/bem.json]
 
@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench import harness
 from meso_macro.config import resolve
 from meso_macro.meso import topography
 from meso_macro.meso.asperities import AsperityParams
@@ -192,7 +193,7 @@ def main():
     ap.add_argument("--scan-levels", type=int, default=3)
     ap.add_argument("--tol", type=float, default=1e-6)
     ap.add_argument("--skip", default="", help="comma list of sections to skip")
-    ap.add_argument("--json", default=str(ROOT / "bench" / "out" / "bem.json"))
+    ap.add_argument("--json", default=str(harness.OUT / "bem.json"))
     a = ap.parse_args()
     cfg = paper_cfg()
     skip = set(a.skip.split(","))
@@ -220,8 +221,8 @@ def main():
     if "scan" not in skip:
         res["scan"] = scan(a.scan_levels, max(a.n_u // 10, 5), a.tol)
         print(json.dumps(res["scan"]), flush=True)
-    Path(a.json).parent.mkdir(parents=True, exist_ok=True)
-    Path(a.json).write_text(json.dumps(res, indent=1, default=float))
+    res["machine"] = harness.machine()
+    harness.write_json(a.json, res)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Why nft warns below 3 pixels per contact radius: a Hertz cap's contact area on the BEM grid.
 
-    .venv/bin/python bench/bem_radius_px.py [--json bench/out/bem_radius_px.json]
+    python -m bench.bem_radius_px [--json bench/out/bem_radius_px.json]
 
 One paraboloid cap (beta = 10 um, E 1.5 MPa, nu 0.49) on a periodic 40 um window, pressed to the
 Hertz load of a 1 um contact radius, solved by meso_macro.meso.bem.solve_normal (tol 1e-8) at
@@ -11,12 +11,11 @@ below about 15 %; docs/bem.md quotes the table.
 from __future__ import annotations
 
 import argparse
-import json
 import time
-from pathlib import Path
 
 import numpy as np
 
+from bench import harness
 from meso_macro.meso import bem
 
 E, NU, BETA, L, A = 1.5, 0.49, 0.01, 0.04, 0.001
@@ -41,15 +40,13 @@ def run(radii=(1, 2, 3, 4, 6, 8)) -> list[dict]:
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--json", default="bench/out/bem_radius_px.json")
+    ap.add_argument("--json", default=str(harness.OUT / "bem_radius_px.json"))
     rows = run()
     print("| pixels per radius | grid | area / Hertz | time (s) |\n|---|---|---|---|")
     for r in rows:
         print(f"| {r['px_per_radius']} | {r['pixels']}^2 | {r['area_over_hertz']:.3f} | "
               f"{r['time_s']:.2f} |")
-    out = Path(ap.parse_args().json)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(rows, indent=1) + "\n")
+    harness.write_json(ap.parse_args().json, {"rows": rows, "machine": harness.machine()})
 
 
 if __name__ == "__main__":

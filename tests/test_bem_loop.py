@@ -202,7 +202,7 @@ def test_a_bem_localization_follows_varying_fn_and_contact_loss(tmp_path):
     assert sr[5] == pytest.approx(sr[3], rel=1e-2) and np.all(np.abs(ft[5]) < 1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="meso.bem.step (i19core) does not converge on an "
+@pytest.mark.xfail(strict=True, reason="meso.bem.step does not converge on an "
                    "increment that turns a fully sliding contact (+x, then +y): NumericalError "
                    "'tangential BEM solve: error ... > tol'")
 def test_a_bem_localization_turns_its_friction_with_a_2d_slide(tmp_path):

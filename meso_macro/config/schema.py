@@ -117,7 +117,8 @@ SCHEMA: dict[str, dict] = {
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
         "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
                          "fn_step_up, fn_step_down, turn_90 on the incremental kernel (fit "
-                         "reports the law's error on each; docs/protocols.md)"),
+                         "reports the law's error on each; docs/protocols.md); GW only: a BEM campaign "
+                         "runs the monotone test"),
         # ---- the mesoscale model (docs/bem.md) ----
         "model": Key("gw", "choice", "-", "mesoscale model of the NFT: gw = Greenwood-Williamson "
                      "(independent Hertz-Mindlin asperities, fast); bem = boundary elements on "
