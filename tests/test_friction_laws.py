@@ -280,3 +280,12 @@ def test_driver_accepts_1d_2d_and_many_point_histories():
         drive(law, u1, p=0.1, fn=0.1)
     with pytest.raises(ValueError):
         drive(law, u1, fn=FN, substeps=0)
+
+
+def test_plastic_slip_refuses_an_unknown_evolution_naming_the_allowed_ones():
+    """``plastic_slip(R, evolution)`` has closed forms for ``cot`` and ``log`` only; any other
+    name is a ValueError that lists both (not a NameError from the message itself)."""
+    from meso_macro.friction.closed_forms import plastic_slip
+
+    with pytest.raises(ValueError, match=r"evolution must be one of cot, log, got 'bogus'"):
+        plastic_slip([0.5], "bogus")

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .params import _as_params
+from .params import EVOLUTION, _as_params
 
 _HALF_PI = 0.5 * math.pi
 
