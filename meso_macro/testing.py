@@ -183,3 +183,15 @@ def fd_tangent(law, p, du, state, scale_u, rel=1e-6):
         e[j] = h
         C[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * h)
     return C
+
+
+def dataset_units(path) -> dict[str, str]:
+    """``{name: units}`` of every dataset of the HDF5 file ``path`` (its ``units`` attribute,
+    ``""`` where it has none): what the tests compare with :func:`meso_macro.outputs.expected`."""
+    import h5py
+
+    out = {}
+    with h5py.File(path) as f:
+        f.visititems(lambda n, o: out.__setitem__(n, str(o.attrs.get("units", "")))
+                     if isinstance(o, h5py.Dataset) else None)
+    return out

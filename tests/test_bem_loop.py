@@ -18,6 +18,7 @@ from click.testing import CliRunner
 
 from meso_macro.cli import main
 from meso_macro.config import load_config
+from meso_macro.testing import dataset_units
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,14 +66,6 @@ def loop(tmp_path_factory):
     return d
 
 
-def _datasets(path):
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda n, o: out.__setitem__(n, str(o.attrs.get("units", "")))
-                     if isinstance(o, h5py.Dataset) else None)
-    return out
-
-
 def test_a_bem_nft_holds_exactly_the_tables_datasets_and_the_root_attribute_model(loop):
     """nft.h5 of nft.model bem: the output table's datasets for its config, each with its
     units, every listed attribute, root attribute model = "bem"; and the localization on it
@@ -81,7 +74,7 @@ def test_a_bem_nft_holds_exactly_the_tables_datasets_and_the_root_attribute_mode
 
     c = load_config(loop / "scene.yaml")
     for stage, name in (("nft", "nft.h5"), ("localize", "loc.h5")):
-        assert _datasets(loop / name) == expected(stage, c), name
+        assert dataset_units(loop / name) == expected(stage, c), name
         with h5py.File(loop / name) as f:
             missing = [(g, a) for g, a in expected_attributes(stage, c)
                        if g not in f or a not in f[g].attrs]

@@ -15,6 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from meso_macro.cli import main
+from meso_macro.testing import dataset_units
 
 QUICK = Path(__file__).resolve().parents[1] / "configs" / "quick.yaml"
 
@@ -93,15 +94,6 @@ def test_the_fem_force_of_the_quick_loop_slides_at_the_macro_law_limit(loop):
     assert ratio[np.argmax(fn[touch])] == pytest.approx(ratio.min())   # T(fn)/fn falls with fn
 
 
-def _datasets(path):
-    """``{name: units}`` of every dataset of an HDF5 file."""
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda n, o: out.__setitem__(n, str(o.attrs.get("units", "")))
-                     if isinstance(o, h5py.Dataset) else None)
-    return out
-
-
 def test_the_quick_loop_artifacts_hold_exactly_the_datasets_of_the_output_table(loop):
     """meso_macro/outputs.py lists every dataset each stage writes (docs/outputs.md): the
     four artifacts of the quick scene, and localize runs with --all-nodes (the field/*
@@ -124,7 +116,7 @@ def test_the_quick_loop_artifacts_hold_exactly_the_datasets_of_the_output_table(
         runs.append(("localize", name, sets))
     for stage, path, sets in runs:
         c = load_config(QUICK, sets)
-        assert _datasets(loop / path) == expected(stage, c), path
+        assert dataset_units(loop / path) == expected(stage, c), path
         with h5py.File(loop / path) as f:
             missing = [(g, a) for g, a in expected_attributes(stage, c)
                        if g not in f or a not in f[g].attrs]
