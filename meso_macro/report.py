@@ -250,8 +250,6 @@ def _closure_section(study, lines, worst_n=5):
     """The per-node loop closure of every loc artifact with a field: p50, p95, worst, and the
     worst nodes with the NFT protocol their FE history over the closure window resembles
     (:func:`meso_macro.localization.resemble.resemble`)."""
-    import json
-
     import h5py
     import numpy as np
 

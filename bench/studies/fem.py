@@ -154,7 +154,6 @@ def fem_newton(quick):
                                    scale) if np.allclose(h["time"][:n], ref["time"][:n]) else \
                 float(np.max(np.abs(h["force"][:, 0] - np.interp(h["time"], ref["time"],
                                                                   ref["force"][:, 0]))) / scale)
-            res = [r_ for rs in h["residuals"] for r_ in rs]
             row["final_residual_max"] = float(np.max(h["residual"]))
         rows.append(row)
     print("  fem newton: iterations " + ", ".join(f"{r['tol']:.0e}:{r.get('iterations')}"

@@ -36,14 +36,9 @@ def _move_at(rows, knob, value):
     return next(r["move_max"] for r in rows if r[knob + "_knob"] == value)
 
 
-def _move_at(rows, knob, value):
-    return next(r["move_max"] for r in rows if r[knob + "_knob"] == value)
-
-
 def run(quick: bool = False) -> dict:
     """Every fit sub-study: N, K, n_u and the backward-Euler substeps."""
     out = {}
-    Kmax = 32 if quick else 64
     # N at the default density, K chosen so N*K ~ const-ish (the finest is the reference)
     planN = ([(n * n, (n, K, 201)) for n, K in ((32, 16), (100, 8), (316, 4))] if quick else
              [(n * n, (n, K, 201)) for n, K in ((10, 64), (32, 32), (100, 16), (316, 8),

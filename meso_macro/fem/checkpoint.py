@@ -104,8 +104,6 @@ def save(path, snap: Snapshot, ident: dict, config_text: str = "", saves: int = 
     saves : int
         Checkpoints written by this run so far (recorded).
     """
-    import h5py
-
     from ..diskio import atomic_path, h5_writing
 
     with atomic_path(path) as tmp, h5_writing(tmp) as f:

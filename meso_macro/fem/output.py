@@ -107,8 +107,6 @@ def _step(arr, k, n):
 def _write_h5(path_h5, nodes, cells, data, n_steps):
     """The ``.h5``: ``/mesh/points``, ``/mesh/cells`` and ``/point_data/<name>/<k>``, one
     step at a time."""
-    import h5py
-
     with h5_writing(path_h5) as h5:
         h5["mesh/points"] = nodes
         h5["mesh/cells"] = cells

@@ -17,11 +17,9 @@ This module knows the config; the numerics (``meso.bem``) do not.
 
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-from ..errors import ConfigError, InputError
+from ..errors import InputError
 from ..resources import require_memory
 
 #: A map with fewer pixels than this along a side is not a usable BEM surface (exit 2).
