@@ -113,30 +113,37 @@ $(P)/loc-%-zone.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.
 	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 \
 	  --set localize.mode=zone -o $@ -q
 
-# The BEM mesoscale of Rz 20 um beside GW (issue 19, docs/bem.md): NFT, fit, FE at press
-# 0.45 mm on the BEM-fitted law in $(P)/bem/.  The centre localization on the BEM surface is
-# its own target, `make paper-bem-loc` (docs/bem.md: meso.bem's tangential solve does not
-# converge along that history yet); the report includes it when it is there.
+# The paper's study again on the BEM mesoscale (issue 19, docs/bem.md): both surfaces' NFTs on
+# configs/paper-<rz>-bem.yaml, their fits, the same FE runs on the BEM-fitted laws and the
+# localizations on the BEM surface (point mode: the zone and the all-nodes field stay GW's), in
+# $(P)/bem/; the report's section 6 decides every tendency again on them.
 PB := $(P)/bem
-BEM_RUNS := $(PB)/nft-rz20.h5 $(PB)/fit-rz20.h5 $(PB)/fem-rz20-p0.45.h5
-BEM_CFG := configs/paper-rz20-bem.yaml
+BEM_RUNS := $(addprefix $(PB)/nft-,$(addsuffix .h5,$(RZ))) \
+            $(addprefix $(PB)/fit-,$(addsuffix .h5,$(RZ))) \
+            $(subst $(P)/,$(PB)/,$(FEM_RUNS)) \
+            $(PB)/loc-rz20-p0.25-center.h5 $(PB)/loc-rz20-p0.45-center.h5 \
+            $(PB)/loc-rz20-p0.35-center.h5 $(PB)/loc-rz56-p0.35-center.h5 \
+            $(PB)/loc-rz20-p0.45-points.h5
 
-.PHONY: paper-bem-loc
-paper-bem-loc: $(PB)/loc-rz20-p0.45-center.h5
+.PHONY: paper-bem
+paper-bem: $(BEM_RUNS)
 
-$(PB)/nft-rz20.h5: $(BEM_CFG) $(STAMP)
+$(PB)/nft-%.h5: configs/paper-%-bem.yaml $(STAMP)
 	@mkdir -p $(PB)
 	$(MMC) nft $< -o $@ -q
 
-$(PB)/fit-rz20.h5: $(BEM_CFG) $(PB)/nft-rz20.h5
-	$(MMC) fit $< --nft $(PB)/nft-rz20.h5 -o $@ -q
+$(PB)/fit-%.h5: configs/paper-%-bem.yaml $(PB)/nft-%.h5
+	$(MMC) fit $< --nft $(PB)/nft-$*.h5 -o $@ -q
 
-$(PB)/fem-rz20-p0.45.h5: $(BEM_CFG) $(PB)/fit-rz20.h5
-	$(MMC) fem $< --fit $(PB)/fit-rz20.h5 --set fem.press=0.45 -o $@ -q --resume
+$(PB)/fem-%.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*))-bem.yaml $(PB)/fit-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) fem $< --fit $(word 2,$^) --set fem.press=$(word 2,$(subst -p, ,$*)) -o $@ -q --resume
 
-$(PB)/loc-rz20-p0.45-center.h5: $(BEM_CFG) $(PB)/fem-rz20-p0.45.h5 $(PB)/nft-rz20.h5
-	$(MMC) localize $< --fem $(PB)/fem-rz20-p0.45.h5 --nft $(PB)/nft-rz20.h5 \
-	  --point center=0,0 -o $@ -q
+$(PB)/loc-%-center.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*))-bem.yaml $(PB)/fem-%.h5 $(PB)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 -o $@ -q
+
+$(PB)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*))-bem.yaml $(PB)/fem-%.h5 $(PB)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point i=0,0 --point ii=1.0,0 \
+	  --point iii=1.8,0 -o $@ -q
 
 $(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS) $(BEM_RUNS)
 	$(BIN)/python -m meso_macro.report $(P)

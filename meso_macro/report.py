@@ -22,6 +22,7 @@ import numpy as np
 from . import __version__
 from .artifacts import open_artifact
 from .diskio import atomic_path
+from .tendencies import COUNT, evaluate, loc_points, nft_mu
 
 
 def _attr(f, name, default=float("nan")):
@@ -91,12 +92,15 @@ def _img(p: Path, base: Path) -> str:
     return f"![{p.stem}]({os.path.relpath(p, base)})"
 
 
+def _say(lines, tends, section) -> None:
+    """One sentence per tendency of ``section``: claim, verdict, numbers."""
+    for t in tends:
+        if t.section == section:
+            lines.append(f"*{t.claim}*: {_holds(t.holds)} — {t.detail}.")
+
+
 def _nft_section(study, lines):
-    mus = {}
-    for n in study.names("nft"):
-        with study.open(n, "nft") as f:
-            mus[n] = (f["fn"][()], f["mu_ss"][()].mean(axis=1), float(f["params"].attrs["rz"])
-                      if "params" in f else float("nan"))
+    mus = nft_mu(study)
     if not mus:
         return
     lines.append("| surface | Rz (µm) | μ_ss at the lowest fn | μ_ss at the highest fn |")
@@ -104,16 +108,8 @@ def _nft_section(study, lines):
     for n, (fn, mu, rz) in mus.items():
         lines.append(f"| {n} | {rz * 1e3:.1f} | {mu[0]:.3f} (fn = {fn[0]:g} MPa) | "
                      f"{mu[-1]:.3f} (fn = {fn[-1]:g} MPa) |")
-    falls = all(np.all(np.diff(mu) < 0) for _, mu, _ in mus.values())
     lines.append("")
-    lines.append(f"*μ falls with fn* (paper, Fig. 4): {_holds(falls)} — μ_ss decreases "
-                 f"monotonically over the levels for {'every surface' if falls else 'not every surface'}.")
-    if "nft-rz20" in mus and "nft-rz56" in mus:
-        a, b = mus["nft-rz20"][1], mus["nft-rz56"][1]
-        ok = a.shape == b.shape and bool(np.all(a > b))
-        lines.append(f"*The smoother surface has the larger μ* (Fig. 4): {_holds(ok)} — "
-                     f"Rz 20 µm over Rz 56.5 µm by a factor {np.min(a / b):.2f}–{np.max(a / b):.2f}"
-                     " across the levels.")
+    _say(lines, evaluate(study), "nft")
     lines.append("")
 
 
@@ -174,28 +170,9 @@ def _fem_section(study, lines):
                          f"{fx / max(abs(force[-1, 2]), 1e-300):.3f} | "
                          f"{float(_attr(f, 'wall_time_s')):.1f} |")
     lines.append("")
-    if "fem-rz20-p0.25" in steady and "fem-rz56-p0.25" in steady:
-        ok = steady["fem-rz20-p0.25"] > steady["fem-rz56-p0.25"]
-        lines.append(f"*The steady friction force decreases as the roughness increases* (Fig. 6): "
-                     f"{_holds(ok)} — {steady['fem-rz20-p0.25']:.4g} N (Rz 20 µm) vs "
-                     f"{steady['fem-rz56-p0.25']:.4g} N (Rz 56.5 µm) at press 0.25 mm.")
-        lines.append("")
+    _say(lines, evaluate(study), "fem")
+    lines.append("")
     return steady
-
-
-def _gross_sliding_time(g):
-    """Time after the end of pressing at which the node slides at half its final velocity.
-
-    The node's sliding velocity ``|du/dt|`` (the FE history that drives the asperities) rises
-    from ~0 while it sticks to the plate velocity in gross sliding (the paper's Fig. 8A).
-    """
-    t = g["time"][()]
-    u = g["u"][()]
-    iA = int(g["map_steps"][0])
-    v = np.linalg.norm(np.diff(u, axis=0), axis=1) / np.maximum(np.diff(t), 1e-300)
-    v_end = v[-1]
-    k = np.flatnonzero((np.arange(v.size) >= iA) & (v >= 0.5 * v_end))
-    return float(t[k[0] + 1] - t[iA]) if k.size and v_end > 0 else float("nan")
 
 
 def _loc_section(study, lines):
@@ -204,45 +181,19 @@ def _loc_section(study, lines):
                                           "steady closure", "history closure"))
     if not names:
         return
-    info = {}
+    info = loc_points(study)
     for n in names:
         with study.open(n, "localize") as f:
             for pt in f["points"]:
                 g = f["points"][pt]
-                iC = int(g["map_steps"][2])
                 xy = g.attrs["xy_node"]
-                rec = {"fn_C": float(g["fn"][iC]), "sr_C": float(g["sr"][iC]),
-                       "closure": float(g.attrs["closure"]),
-                       "gross": _gross_sliding_time(g)}
-                info[(n, pt)] = rec
+                rec = info[(n, pt)]
                 lines.append(f"| {n} | {pt} | ({xy[0]:.2f}, {xy[1]:.2f}) | "
                              f"{float(g.attrs['distance']):.3f} | {rec['fn_C']:.4f} | "
                              f"{rec['sr_C']:.4f} | {rec['closure']:.2%} | "
                              f"{float(g.attrs['closure_history']):.2%} |")
     lines.append("")
-    a, b = info.get(("loc-rz20-p0.25-center", "center")), info.get(("loc-rz20-p0.45-center",
-                                                                     "center"))
-    if a and b:
-        lines.append(f"*Gross sliding at the centre is delayed by deeper pressing* (Fig. 8): "
-                     f"{_holds(b['gross'] > a['gross'])} — the centre node reaches half the "
-                     f"sliding velocity of gross sliding {a['gross']:.2f} s after the end of "
-                     f"pressing at press 0.25 mm vs {b['gross']:.2f} s at 0.45 mm.")
-    pts = [info.get(("loc-rz20-p0.45-points", k)) for k in ("i", "ii", "iii")]
-    if all(pts):
-        fns = [p["fn_C"] for p in pts]
-        srs = [p["sr_C"] for p in pts]
-        lines.append(f"*Normal stress falls toward the edge* (Fig. 13): "
-                     f"{_holds(fns[0] > fns[1] > fns[2])} — fn at C = "
-                     + ", ".join(f"{v:.4f}" for v in fns) + " MPa at nodes (i), (ii), (iii).")
-        lines.append(f"*The real contact area is larger at the centre* (Fig. 14): "
-                     f"{_holds(srs[0] > srs[1] > srs[2])} — Sr at C = "
-                     + ", ".join(f"{v:.4f}" for v in srs) + ".")
-    c, d = info.get(("loc-rz20-p0.35-center", "center")), info.get(("loc-rz56-p0.35-center",
-                                                                     "center"))
-    if c and d:
-        lines.append(f"*The real contact area is larger for the smoother surface* (Fig. 11): "
-                     f"{_holds(c['sr_C'] > d['sr_C'])} — Sr at C = {c['sr_C']:.4f} (Rz 20 µm) "
-                     f"vs {d['sr_C']:.4f} (Rz 56.5 µm) at press 0.35 mm.")
+    _say(lines, evaluate(study), "loc")
     lines.append("")
 
 
@@ -337,53 +288,69 @@ def _bem_figures(folder: Path, bem: Study, gw: Study) -> list[Path]:
     return pngs
 
 
+def _bem_mu_table(bem: Study, gw: Study, lines) -> None:
+    """μ_ss and Sr of each surface's NFT on both mesoscales, level by level."""
+    lines.append("| surface | fn (MPa) | μ_ss GW | μ_ss BEM | Sr GW | Sr BEM | Sr GW/BEM |")
+    lines.append("|---|---|---|---|---|---|---|")
+    times = []
+    for rz in ("rz20", "rz56"):
+        name = f"nft-{rz}"
+        if not bem.has(name):
+            continue
+        fn, mu_b, sr_b, model, t_b = _bem_mu_sr(bem.paths[name])
+        times.append(f"{name} (model `{model}`) {t_b:.1f} s")
+        fn_g, mu_g, sr_g = (_bem_mu_sr(gw.paths[name])[:3] if gw.has(name)
+                            else (fn, mu_b * np.nan, sr_b * np.nan))
+        for i, f in enumerate(fn):
+            j = int(np.argmin(np.abs(fn_g - f)))
+            lines.append(f"| {rz} | {f:g} | {mu_g[j]:.3f} | {mu_b[i]:.3f} | {sr_g[j]:.4f} | "
+                         f"{sr_b[i]:.4f} | {sr_g[j] / sr_b[i]:.3f} |")
+    lines.append("")
+    lines.append("The BEM NFTs (`configs/paper-<rz>-bem.yaml`) took " + ", ".join(times) + ".")
+
+
+def _bem_tendencies(bem: Study, gw: Study, lines) -> None:
+    """Every tendency of the paper decided on both folders: one row each."""
+    t_b = {t.claim: t for t in evaluate(bem)}
+    t_g = {t.claim: t for t in evaluate(gw)}
+    claims = list(t_g) + [c for c in t_b if c not in t_g]
+    lines += ["", "| tendency | GW | BEM | the BEM's numbers |", "|---|---|---|---|"]
+    for c in claims:
+        g, b = t_g.get(c), t_b.get(c)
+        lines.append(f"| {c} | {_holds(g.holds) if g else 'not run'} | "
+                     f"{_holds(b.holds) if b else 'not run'} | {b.detail if b else '–'} |")
+    held = sum(t.holds for t in t_b.values())
+    lines += ["", f"Under the BEM {len(t_b)} of the paper's {COUNT} tendencies were evaluated "
+              f"(the runs `make paper` writes into bem/); {held} of them hold.", ""]
+
+
 def _bem_section(folder: Path, lines) -> None:
-    """``## 6``: the Rz 20 µm NFT on the BEM beside GW, the law fitted on it, its FE at press
-    0.45 mm and the centre localization on the BEM surface; one sentence per tendency of the
-    paper on whether it holds under the BEM (or what it would need)."""
+    """``## 6``: the paper's study on the BEM mesoscale beside GW: μ_ss and Sr of both NFTs,
+    the laws fitted on them, the FE and the centre localization at press 0.45 mm, and the
+    table of every tendency of the paper decided on both mesoscales."""
     bem, gw = Study(folder / "bem"), Study(folder)
     if not bem.has("nft-rz20"):
         lines += ["No BEM run in this folder (make paper writes them into bem/).", ""]
         return
-    fn, mu_b, sr_b, model, t_b = _bem_mu_sr(bem.paths["nft-rz20"])
-    lines.append("| fn (MPa) | μ_ss GW | μ_ss BEM | Sr GW | Sr BEM | Sr GW/BEM |")
-    lines.append("|---|---|---|---|---|---|")
-    have_gw = gw.has("nft-rz20")
-    fn_g, mu_g, sr_g = _bem_mu_sr(gw.paths["nft-rz20"])[:3] if have_gw else (fn, mu_b * np.nan,
-                                                                               sr_b * np.nan)
-    for i, f in enumerate(fn):
-        j = int(np.argmin(np.abs(fn_g - f)))
-        lines.append(f"| {f:g} | {mu_g[j]:.3f} | {mu_b[i]:.3f} | {sr_g[j]:.4f} | {sr_b[i]:.4f} "
-                     f"| {sr_g[j] / sr_b[i]:.3f} |")
-    lines.append("")
-    lines.append(f"The BEM NFT (model `{model}`, `configs/paper-rz20-bem.yaml`) took {t_b:.1f} s.")
-    falls = bool(np.all(np.diff(mu_b) < 0))
-    lines.append(f"*μ falls with fn* (Fig. 4) under the BEM: {_holds(falls)} — μ_ss "
-                 f"{mu_b[0]:.3f} at {fn[0]:g} MPa to {mu_b[-1]:.3f} at {fn[-1]:g} MPa"
-                 + ("" if falls else " (not monotone over the levels)") + ".")
+    _bem_mu_table(bem, gw, lines)
     _bem_fits(bem, gw, lines)
     _bem_fem_loc(bem, gw, lines)
-    lines.append("*The smoother surface has the larger μ, friction force and real contact "
-                 "area* (Figs. 4, 6, 11): not evaluated under the BEM — make paper runs no BEM "
-                 "NFT of Rz 56.5 µm. *Gross sliding delayed by deeper pressing* (Fig. 8) and "
-                 "*normal stress and real contact falling toward the edge* (Figs. 13, 14): not "
-                 "evaluated — they need the BEM localizations at press 0.25 mm and at points "
-                 "(ii), (iii).")
-    lines.append("")
+    _bem_tendencies(bem, gw, lines)
     for p in _bem_figures(folder, bem, gw):
         lines.append(_img(p, folder))
     lines.append("")
 
 
 def _bem_fits(bem: Study, gw: Study, lines) -> None:
-    """The law fitted on each NFT of Rz 20 µm: one row per model."""
-    rows = [(label, st) for label, st in (("GW", gw), ("BEM", bem)) if st.has("fit-rz20")]
+    """The law fitted on each NFT: one row per surface and model."""
+    rows = [(f"{label} {rz}", st, f"fit-{rz}") for rz in ("rz20", "rz56")
+            for label, st in (("GW", gw), ("BEM", bem)) if st.has(f"fit-{rz}")]
     if not rows:
         return
     lines += ["", "| law fitted on | form | αn (MPa/mm) | αt (MPa/mm) | r (1/mm) | "
               "T(fn_ref)/fn_ref |", "|---|---|---|---|---|---|"]
-    for label, st in rows:
-        with st.open("fit-rz20", "fit") as f:
+    for label, st, name in rows:
+        with st.open(name, "fit") as f:
             p = dict(f["params"].attrs)
             fn, ss = f["fn"][()], f["ft_ss_macro"][()]
         j = int(np.argmin(np.abs(fn - float(p["fn_ref"]))))
@@ -408,7 +375,7 @@ def _bem_fem_loc(bem: Study, gw: Study, lines) -> None:
     name = "loc-rz20-p0.45-center"
     if not bem.has(name):
         lines.append("Centre localization on the BEM surface: not in this folder "
-                     "(`make paper-bem-loc` writes bem/loc-rz20-p0.45-center.h5).")
+                     "(`make paper-bem` writes bem/loc-rz20-p0.45-center.h5).")
     else:
         sr_c, clo, fn_c = _bem_centre(bem.paths[name])
         text = (f"Centre localization on the BEM surface at press 0.45 mm: fn at C = "
@@ -425,7 +392,7 @@ def write_report(folder) -> Path:
     folder = Path(folder)
     study = Study(folder)
     figs = _figures(study, folder / "figures")
-    L = [f"# The paper's study: meso–macro coupled analysis (Ozaki et al. 2020)", "",
+    L = ["# The paper's study: meso–macro coupled analysis (Ozaki et al. 2020)", "",
          f"Generated {_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')} by "
          f"mmc {__version__} (`make paper`) on {platform.node()} ({os.cpu_count()} cores, "
          f"Python {platform.python_version()}). Stand-in values replace the paper's lost "

@@ -195,17 +195,24 @@ def test_a_bem_localization_follows_varying_fn_and_contact_loss(tmp_path):
     assert sr[5] == pytest.approx(sr[3], rel=1e-2) and np.all(np.abs(ft[5]) < 1e-9)
 
 
-@pytest.mark.xfail(strict=True, reason="meso.bem.step does not converge on an "
-                   "increment that turns a fully sliding contact (+x, then +y): NumericalError "
-                   "'tangential BEM solve: error ... > tol'")
 def test_a_bem_localization_turns_its_friction_with_a_2d_slide(tmp_path):
-    """Slid along +x to 10 um (full sliding), then along +y in 1-4 um steps to 12 um: the
-    friction stress turns toward +y and stays on the Tresca limit |ft| = tau Sr."""
+    """Slid along +x to 10 um (full sliding, |ft| = tau Sr along x), then along +y in 1-4 um
+    steps to 12 um.  The mean traction never exceeds the Tresca bound |ft| <= tau Sr; it
+    turns monotonically toward +y and, 8 um past the turn (far beyond the stick limit, about
+    1 um), is back on the bound along +y.  Right after the turn it dips below the bound: a
+    uniform rotation of q = tau e on a contact island would displace the island's centre
+    more than the flat (u = K_t dq is largest there), so the centres stick for a moment
+    (|q| < tau) -- the elastic interaction within a contact that an independent asperity
+    kernel does not have."""
     ux = np.r_[0.0, 0.0, 0.005, 0.01, 0.01, 0.01, 0.01, 0.01]
     uy = np.r_[0.0, 0.0, 0.0, 0.0, 0.001, 0.004, 0.008, 0.012]
     ft, sr = _drive_history(tmp_path, ux, uy, np.full(ux.size, 0.1))
-    np.testing.assert_allclose(np.linalg.norm(ft[3:], axis=1), 0.4 * sr[3:], rtol=2e-3)
-    assert ft[-1, 1] > 10 * abs(ft[-1, 0])
+    mag, bound = np.linalg.norm(ft[3:], axis=1), 0.4 * sr[3:]
+    assert np.all(mag <= bound * (1 + 1e-3))
+    np.testing.assert_allclose(mag[[0, -1]], bound[[0, -1]], rtol=2e-3)
+    assert mag[1] < bound[1] * (1 - 5e-3)
+    angle = np.arctan2(ft[3:, 1], ft[3:, 0])
+    assert np.all(np.diff(angle) > 0) and ft[-1, 1] > 10 * abs(ft[-1, 0])
 
 
 def test_auto_keeps_gw_on_a_sparse_light_scene_and_takes_the_bem_on_a_dense_one(tmp_path):

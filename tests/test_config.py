@@ -162,3 +162,26 @@ def test_every_kind_in_the_schema_has_a_checker_and_a_name():
         assert k.kind in CHECKERS, name
         assert type_name(k), name
         assert check_value(k.default, k, key=name) == k.default, name
+
+
+CONFIGS = sorted((__import__("pathlib").Path(__file__).resolve().parents[1] / "configs")
+                 .glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=lambda p: p.name)
+def test_every_shipped_config_resolves(path):
+    """Each example in configs/ loads: its keys known, its values in range."""
+    assert load_config(path)["nft"]["fn"]
+
+
+@pytest.mark.parametrize("rz", ["rz20", "rz56"])
+def test_the_paper_bem_configs_are_the_gw_ones_with_only_the_nft_model_changed(rz):
+    """configs/paper-<rz>-bem.yaml is configs/paper-<rz>.yaml on the BEM: every section but
+    nft identical (the same surface, rubber, law and FE), nft.model = bem."""
+    root = CONFIGS[0].parent
+    gw, bem = load_config(root / f"paper-{rz}.yaml"), load_config(root / f"paper-{rz}-bem.yaml")
+    assert bem["nft"]["model"] == "bem" and gw["nft"]["model"] == "gw"
+    for sec in gw:
+        if sec not in ("nft", "localize"):
+            assert bem[sec] == gw[sec], sec
+    assert bem["nft"]["fn"] == gw["nft"]["fn"]
