@@ -11,6 +11,11 @@ from .surface import BemSurface
 
 #: Iteration limit of one normal solve.
 MAX_ITER = 5000
+#: Iterations without a new lowest error after which the conjugate directions restart.
+RESTART_AFTER = 20
+#: Polonsky & Keer's original rule, a restart whenever a point enters the contact (kept for
+#: the side-by-side comparison of ``bench/bem_solvers.py``).
+RESET_ON_ENTRY = False
 
 
 class NormalSolution(NamedTuple):
@@ -64,8 +69,12 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
     centred, ``g <- (w - h) - mean_I (w - h)``; conjugate directions
     ``t = g + delta (G / G_old) t`` on ``I`` (``G = sum_I g^2``), ``r = K_n t`` centred on
     ``I``, step ``a = sum_I g t / sum_I r t``, ``p <- max(p - a t, 0)``; points out of contact
-    with ``g < 0`` enter with ``p = -a g`` and reset the conjugacy (``delta = 0``); ``p`` is
-    rescaled to mean ``fn``.  Error ``eps = sum p |g| / (sum p * (max h - min h))
+    with ``g < 0`` enter with ``p = -a g``; ``p`` is rescaled to mean ``fn``.  Unlike
+    Polonsky & Keer, points entering do not reset the conjugacy: on fragmented contact some
+    point enters at almost every iteration, and the reset makes the method steepest descent
+    (11x more iterations on the measured scan plu-1 near full contact, 2.5-3.8x on the paper
+    lattice; ``python -m bench.bem_solvers``).  The directions restart (``delta = 0``) only
+    after :data:`RESTART_AFTER` iterations without a new lowest ``eps``.  Error ``eps = sum p |g| / (sum p * (max h - min h))
     + max(0, -min g) / (max h - min h)``.  Two FFT pairs per iteration.
     """
     fn = float(fn)
@@ -82,6 +91,7 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
         p = p * (fn / m) if m > 0 else np.full(surface.shape, fn)
     t = np.zeros_like(p)
     g_old, delta, err = 1.0, 0.0, np.inf
+    best, since = np.inf, 0
     for it in range(1, max_iter + 1):
         raw = ops.normal(p) - h
         on = p > 0.0
@@ -93,19 +103,20 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
                                  f"(fn = {fn:g} MPa)")
         if err < tol:
             break
+        best, since = (err, 0) if err < best else (best, since + 1)
+        if since >= RESTART_AFTER:
+            delta, best, since = 0.0, err, 0
         G = float(np.sum(g[on] ** 2))
         t = np.where(on, g + (delta * G / g_old) * t, 0.0)
-        g_old = G
+        g_old, delta = G, 1.0
         r = ops.normal(t)
         r -= r[on].mean()
         a = float(np.sum(g[on] * t[on])) / float(np.sum(r[on] * t[on]))
         p = np.maximum(p - a * t, 0.0)
         ol = (p == 0.0) & (g < 0.0)
         if ol.any():
-            delta = 0.0
             p[ol] -= a * g[ol]
-        else:
-            delta = 1.0
+            delta = 0.0 if RESET_ON_ENTRY else delta
         p *= fn / p.mean()
     else:
         raise NumericalError(f"normal BEM solve: error {err:.3g} > tol {tol:g} after "

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ...errors import NumericalError
+from . import face
 
 #: Iteration limit of one tangential solve.
 MAX_ITER = 5000
@@ -23,6 +24,13 @@ MAX_ITER = 5000
 FACE_ITER = 40
 #: Try the whole CG step, projected, before the feasible (cut) step when it lowers f.
 EXPAND = True
+#: Restart the conjugate directions whenever a point reaches its circle (the classical
+#: active-set CG; kept for the side-by-side comparison of ``bench/bem_solvers.py``).  False:
+#: the point joins the sliding set and the directions carry on, reduced to the new face.
+RESTART_ON_HIT = False
+#: After a face change the carried direction ``t`` must keep ``r . t > DESCENT |r|^2``
+#: (downhill), else it restarts from ``r``.
+DESCENT = 0.1
 #: A sliding point is released when its slip increment along the traction is below
 #: ``-RELEASE |r|`` (a clear reversal; a slip turning sideways keeps sliding).
 RELEASE = 0.05
@@ -146,57 +154,14 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
             nr = np.sqrt(r[0] ** 2 + r[1] ** 2)     # clearly opposes their traction stick
             slide = slide & (lam > -RELEASE * nr)
         free = on & ~slide
+        cap = FACE_ITER if (slide.any() and RESTART_ON_HIT) else max_iter - inner
         k, u, q, hit, face_done = _cg(ops, b, (free, slide, on), q, u, tau,
                                       max(0.5 * tol, 0.1 * err) * bn,
-                                      min(FACE_ITER, max_iter - inner))
+                                      min(cap, max_iter - inner))
         slide = slide | hit
         inner += max(k, 1)
         applies += k
     return TrescaSolution(q, u, inner, err, applies)
-
-
-def _reduce(v, free, slide, e):
-    """``v`` restricted to the admissible directions: both components on ``free``, the
-    circle's tangent ``(-e_y, e_x)`` on ``slide``, zero elsewhere."""
-    tg = v[1] * e[0] - v[0] * e[1]
-    return np.where(free, v, 0.0) + np.where(slide, np.stack((-e[1] * tg, e[0] * tg)), 0.0)
-
-
-def _feasible(q, t, free, tau, a):
-    """The largest step ``a_f <= a`` along ``t`` keeping the free points in their discs and
-    the points that reach their circle at ``a_f`` (the classical active-set step)."""
-    qt = q[0] * t[0] + q[1] * t[1]
-    tt = t[0] * t[0] + t[1] * t[1]
-    qq = q[0] * q[0] + q[1] * q[1]
-    out = free & ((q[0] + a * t[0]) ** 2 + (q[1] + a * t[1]) ** 2 > tau * tau) & (tt > 0)
-    if not out.any():
-        return a, np.zeros(free.shape, bool)
-    qt, tt, qq = qt[out], tt[out], qq[out]
-    ai = (-qt + np.sqrt(np.maximum(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
-    a_f = max(float(ai.min()), 0.0)
-    hit = np.zeros(free.shape, bool)
-    hit[out] = ai <= a_f * (1.0 + 1e-9) + 1e-300
-    return a_f, hit
-
-
-def _energy(q, u, b) -> float:
-    """``f(q) = 1/2 q . K_t q - b . q`` (``u = K_t q``; ``q`` is zero off the contact)."""
-    return float(np.sum(q * (0.5 * u - b)))
-
-
-def _retract(ops, q, u, free, slide, tau):
-    """Put the sliding points back on their circle and the free points that left their disc
-    onto it; ``u`` follows.  Returns ``(q, u, applications, moved free points)``."""
-    n = np.sqrt(q[0] ** 2 + q[1] ** 2)
-    hit = free & (n > tau)
-    fix = hit | slide
-    if not fix.any():
-        return q, u, 0, hit
-    qs = np.where(fix, q * (tau / np.maximum(n, 1e-300)), q)
-    dq = qs - q
-    if float(np.abs(dq).max()) == 0.0:
-        return q, u, 0, hit
-    return qs, u + _apply(ops, dq), 1, hit
 
 
 def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
@@ -204,44 +169,56 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
     the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
     circle's curvature term ``lambda_i / tau``, ``lambda_i = r_i . e_i`` the slip increment
     along the traction, so the step lengths account for the retraction onto the circle).
-    After each step the sliding points are put back on their circle; it stops at
-    ``|r| <= atol`` (reduced residual), when an interior point leaves its disc (the whole
-    step projected when that lowers ``f``, else the step cut at the first disc) or after
-    ``max_iter`` applications.
-    Returns ``(applications, u, q, hit, solved)`` with ``u = K_t q`` (new arrays), ``hit``
-    the interior points put on their circle and ``solved`` whether the face's residual
-    reached ``atol``.  ``sets = (free, slide, on)`` (ny, nx) bool."""
+    After each step the sliding points are put back on their circle.  A step that would take
+    free points out of their discs is taken whole and projected when that lowers ``f``, else
+    cut at the first disc; the points put on their circle join the sliding set and the
+    directions carry on, reduced to the new face (:data:`RESTART_ON_HIT`: return instead).
+    Stops at ``|r| <= atol`` (reduced residual) or after ``max_iter`` applications.
+    Returns ``(applications, u, q, joined, solved)`` with ``u = K_t q`` (new arrays),
+    ``joined`` the free points put on their circle and ``solved`` whether the face's
+    residual reached ``atol``.  ``sets = (free, slide, on)`` (ny, nx) bool."""
     free, slide, on = sets
+    free, slide = free.copy(), slide.copy()
     q = q.copy()
     u = u.copy()
-    nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
-    e = q / np.maximum(nq, 1e-300)
-    r_full = np.where(on, b - u, 0.0)
-    curv = np.where(slide, np.maximum(r_full[0] * e[0] + r_full[1] * e[1], 0.0) / tau, 0.0)
-    r = _reduce(r_full, free, slide, e)
-    rr = float(np.sum(r * r))
+    joined = np.zeros(free.shape, bool)
+    r, rr, curv = face.face_terms(q, u, b, free, slide, on, tau)
     t = r.copy()
     k = 0
     while rr > atol * atol and k < max_iter:
         ct = _apply(ops, t)
         k += 1
-        tct = float(np.sum(t * ct)) + float(np.sum(curv * (t[0] ** 2 + t[1] ** 2)))
+        tct, rt = face.step_terms(t, ct, curv, r)
         if not tct > 0.0:
             break
-        a = rr / tct
-        a_f, hit = _feasible(q, t, free, tau, a)
+        a = rt / tct                                # = rr / tct for conjugate t
+        a_f, hit = face.feasible_step(q, t, free, tau, a)
+        whole = False
         if hit.any() and EXPAND:                    # try the whole step, projected
-            qa, ua, ka, hita = _retract(ops, q + a * t, u + a * ct, free, slide, tau)
-            k += ka
-            if _energy(qa, ua, b) <= _energy(q, u, b):
-                return k, ua, qa, hita, False
-        q, u, ka, _ = _retract(ops, q + a_f * t, u + a_f * ct, hit, slide | hit, tau)
-        k += ka
+            qa, ua = face.axpy(q, a, t), face.axpy(u, a, ct)
+            dq, hita, moved = face.retract(qa, free, slide, tau)
+            if moved:
+                ua += _apply(ops, dq)
+                k += 1
+            if face.energy(qa, ua, b) <= face.energy(q, u, b):
+                q, u, hit, whole = qa, ua, hita, True
+        if not whole:
+            q, u = face.axpy(q, a_f, t), face.axpy(u, a_f, ct)
+            dq, _, moved = face.retract(q, hit, slide | hit, tau)
+            if moved:
+                u += _apply(ops, dq)
+                k += 1
         if hit.any():
-            return k, u, q, hit, False
-        e = q / np.maximum(np.sqrt(q[0] ** 2 + q[1] ** 2), 1e-300)
-        r = _reduce(np.where(on, b - u, 0.0), free, slide, e)
-        rr_new = float(np.sum(r * r))
-        t = _reduce(r + (rr_new / rr) * t, free, slide, e)
-        rr = rr_new
-    return k, u, q, np.zeros(q.shape[1:], bool), rr <= atol * atol
+            if RESTART_ON_HIT:
+                return k, u, q, hit, False
+            free &= ~hit
+            slide |= hit
+            joined |= hit
+            r_new, rr_new, curv = face.face_terms(q, u, b, free, slide, on, tau)
+        else:
+            r_new, rr_new, _ = face.face_terms(q, u, b, free, slide, on, tau)
+        t, _ = face.reduce_to_face(face.axpy(r_new, rr_new / rr, t), q, free, slide)
+        if hit.any() and not float(np.sum(r_new * t)) > DESCENT * rr_new:
+            t = r_new                               # carried direction not downhill: restart
+        r, rr = r_new, rr_new
+    return k, u, q, joined, rr <= atol * atol

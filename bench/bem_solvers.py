@@ -1,0 +1,211 @@
+"""The BEM solvers' restart rules side by side: the same problems, both rules, one run.
+
+    python -m bench.bem_solvers [--grids 250,500] [--scan] [--json bench/out/bem_solvers.json]
+
+* ``normal``: the Polonsky-Keer normal solve with its original rule (conjugate directions
+  reset whenever a point enters the contact, ``normal.RESET_ON_ENTRY = True``) and with the
+  rule mmc uses (no reset on entry; a restart only after ``normal.RESTART_AFTER`` iterations
+  without a new lowest error): iterations, time and the contact fraction of each, on the
+  paper lattice (configs/paper-rz20.yaml) at fn = 0.01, 0.1, 0.3 MPa on each grid and, with
+  ``--scan``, on data/topography/plu-1.plu at fn = 0.005 and 0.01 MPa.
+* ``sliding``: the incremental Tresca solve along 16 sliding increments to 4 um and three
+  increments turning toward +y at fn = 0.1 MPa, the classical active-set restart whenever a
+  point reaches its circle (``tresca.RESTART_ON_HIT = True``) against carrying the directions
+  over to the new face (mmc's): applications of the influence (4 real FFTs each), time, and
+  the largest difference of the mean tractions of the two.
+* ``baseline`` (``--baseline DIR``, a folder holding another ``meso_macro``, e.g. ``git
+  archive`` of an older commit): the 16 sliding increments in child processes on that
+  package and on this one, alternating: CPU time (best of the warm runs) and applications.
+* ``full_stick``: the stick stiffness ``kt`` (the full-stick solve) on each grid (and on the
+  scan at 0.005 MPa) with both rules.
+
+Same-run ratios hold on a loaded machine; the load average is recorded beside each row.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+
+import numpy as np
+
+from bench import harness
+from bench.bem import PLU, lattice_surface, paper_cfg
+
+
+def _scan_surface():
+    from meso_macro.config import resolve
+    from meso_macro.meso import topography
+    from meso_macro.meso.bem import map_surface
+    s = resolve({"surface": {"source": "file", "file": str(PLU)}})["surface"]
+    hm = topography.read_scan(s)
+    m = resolve({})["material"]
+    return map_surface(hm.h, hm.dx, hm.dy, m["E"], m["nu"], m["tau"])
+
+
+def _normal(label, surf, fn, tol):
+    from meso_macro.meso.bem import normal
+    row = {"surface": label, "fn": fn}
+    for rule, reset in (("reset_on_entry", True), ("mmc", False)):
+        normal.RESET_ON_ENTRY = reset
+        t0 = time.perf_counter()
+        ns = normal.solve_normal(surf, fn, tol)
+        row[rule] = {"iterations": ns.iterations, "time_s": time.perf_counter() - t0,
+                     "sr": ns.sr}
+    normal.RESET_ON_ENTRY = False
+    row["iterations_ratio"] = row["reset_on_entry"]["iterations"] / row["mmc"]["iterations"]
+    row["sr_rel_diff"] = row["mmc"]["sr"] / row["reset_on_entry"]["sr"] - 1.0
+    row["load"] = os.getloadavg()[0]
+    return row
+
+
+def _path(surf, fn, tol):
+    from meso_macro.meso.bem import initial_state, solve_normal, step
+    ns = solve_normal(surf, fn, tol)
+    st = initial_state(surf, ns.pressure)
+    _, st = step(surf, st, fn, 0.0, 0.0, tol)
+    moves = [(u, 0.0) for u in np.linspace(0, 0.004, 17)[1:]]
+    moves += [(0.004, uy) for uy in (0.0005, 0.001, 0.002)]
+    applies, ft = 0, []
+    t0 = time.perf_counter()
+    for sx, sy in moves:
+        r, st = step(surf, st, fn, sx, sy, tol)
+        applies += r.applies
+        ft.append((r.ftx, r.fty))
+    return {"applies": applies, "time_s": time.perf_counter() - t0}, np.array(ft), ns
+
+
+def _sliding(label, surf, fn, tol):
+    from meso_macro.meso.bem import tresca
+    from meso_macro.meso.bem.tangential import stick_stiffness
+    row, kt = {"surface": label, "fn": fn}, {"surface": label, "fn": fn}
+    fts = {}
+    for rule, restart in (("restart_on_hit", True), ("mmc", False)):
+        tresca.RESTART_ON_HIT = restart
+        row[rule], fts[rule], ns = _path(surf, fn, tol)
+        t0 = time.perf_counter()
+        kt[rule] = {"kt": stick_stiffness(surf, ns.pressure, tol),
+                    "time_s": time.perf_counter() - t0}
+    tresca.RESTART_ON_HIT = False
+    row["applies_ratio"] = row["restart_on_hit"]["applies"] / row["mmc"]["applies"]
+    row["time_ratio"] = row["restart_on_hit"]["time_s"] / row["mmc"]["time_s"]
+    row["max_ft_diff_over_tau"] = float(np.abs(fts["mmc"] - fts["restart_on_hit"]).max()
+                                        / surf.tau)
+    kt["time_ratio"] = kt["restart_on_hit"]["time_s"] / kt["mmc"]["time_s"]
+    kt["kt_rel_diff"] = kt["mmc"]["kt"] / kt["restart_on_hit"]["kt"] - 1.0
+    row["load"] = kt["load"] = os.getloadavg()[0]
+    return row, kt
+
+
+def _path_cpu(px, fn, tol) -> dict:
+    """CPU time and applications of 16 sliding increments on the lattice (``--child``: with
+    whatever ``meso_macro`` is first on the path)."""
+    from meso_macro.meso.bem import initial_state, solve_normal, step
+    _, surf = lattice_surface(paper_cfg(), 0, px)
+    ns = solve_normal(surf, fn, tol)
+    best = None
+    for _ in range(3):                               # the first run compiles and warms
+        st = initial_state(surf, ns.pressure)
+        _, st = step(surf, st, fn, 0.0, 0.0, tol)
+        t0, applies = time.process_time(), 0
+        for u in np.linspace(0, 0.004, 17)[1:]:
+            r, st = step(surf, st, fn, u, 0.0, tol)
+            applies += r.applies
+        t = time.process_time() - t0
+        best = t if best is None else min(best, t)
+    return {"cpu_s": best, "applies": applies}
+
+
+def _baseline(px, fn, tol, tree) -> dict:
+    """The sliding path in two child processes, the baseline tree's meso_macro and this one,
+    alternating (twice each); best CPU time of each."""
+    import json
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    out = {"baseline": [], "this": []}
+    for _ in range(2):
+        for key, src in (("baseline", tree), ("this", None)):
+            with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
+                path = Path(tf.name)
+            subprocess.run(harness.child_argv("bench.bem_solvers", "--child", px, fn, tol,
+                                              path), check=True, cwd=harness.child_cwd(),
+                           env=harness.child_env(src))
+            out[key].append(json.loads(path.read_text()))
+            path.unlink()
+    row = {"surface": f"lattice {px}²", "fn": fn, "tree": str(tree)}
+    for key, runs in out.items():
+        row[key] = {"cpu_s": min(r["cpu_s"] for r in runs), "applies": runs[0]["applies"]}
+    row["cpu_ratio"] = row["baseline"]["cpu_s"] / row["this"]["cpu_s"]
+    row["load"] = os.getloadavg()[0]
+    return row
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grids", default="250,500")
+    ap.add_argument("--scan", action="store_true", help="add the measured scan plu-1")
+    ap.add_argument("--tol", type=float, default=1e-4)
+    ap.add_argument("--baseline", help="a source tree to compare the Tresca solve with")
+    ap.add_argument("--json", default=str(harness.OUT / "bem_solvers.json"))
+    ap.add_argument("--child", nargs=4, metavar=("PX", "FN", "TOL", "JSON"),
+                    help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.child:
+        px, fn, tol, path = a.child
+        harness.write_json(path, _path_cpu(int(px), float(fn), float(tol)))
+        return
+    cfg = paper_cfg()
+    res = {"tol": a.tol, "normal": [], "sliding": [], "full_stick": [], "baseline": [],
+           "machine": harness.machine()}
+    surfaces = [(f"lattice {px}²", lattice_surface(cfg, 0, int(px))[1])
+                for px in a.grids.split(",")]
+    for label, surf in surfaces:
+        for fn in (0.01, 0.1, 0.3):
+            res["normal"].append(_normal(label, surf, fn, a.tol))
+        row, kt = _sliding(label, surf, 0.1, a.tol)
+        res["sliding"].append(row)
+        res["full_stick"].append(kt)
+    if a.baseline:
+        res["baseline"] = [_baseline(int(px), 0.1, a.tol, a.baseline)
+                           for px in a.grids.split(",")]
+    if a.scan:
+        scan = _scan_surface()
+        label = f"plu-1 {scan.shape[0]}x{scan.shape[1]}"
+        for fn in (0.005, 0.01):
+            res["normal"].append(_normal(label, scan, fn, a.tol))
+        row, kt = _sliding(label, scan, 0.005, a.tol)
+        res["sliding"].append(row)
+        res["full_stick"].append(kt)
+    print("| normal solve | fn | iterations reset / mmc | ratio | time reset / mmc (s) | "
+          "Sr mmc/reset - 1 |\n|---|---|---|---|---|---|")
+    for r in res["normal"]:
+        print(f"| {r['surface']} | {r['fn']:g} | {r['reset_on_entry']['iterations']} / "
+              f"{r['mmc']['iterations']} | {r['iterations_ratio']:.2f} | "
+              f"{r['reset_on_entry']['time_s']:.2f} / {r['mmc']['time_s']:.2f} | "
+              f"{r['sr_rel_diff']:.1e} |")
+    print("\n| sliding path | fn | applies restart / mmc | ratio | time ratio | "
+          "max |Δft|/τ |\n|---|---|---|---|---|---|")
+    for r in res["sliding"]:
+        print(f"| {r['surface']} | {r['fn']:g} | {r['restart_on_hit']['applies']} / "
+              f"{r['mmc']['applies']} | {r['applies_ratio']:.2f} | {r['time_ratio']:.2f} | "
+              f"{r['max_ft_diff_over_tau']:.1e} |")
+    print("\n| full stick (kt) | fn | time restart / mmc (s) | ratio | kt mmc/restart - 1 |"
+          "\n|---|---|---|---|---|")
+    for r in res["full_stick"]:
+        print(f"| {r['surface']} | {r['fn']:g} | {r['restart_on_hit']['time_s']:.2f} / "
+              f"{r['mmc']['time_s']:.2f} | {r['time_ratio']:.2f} | {r['kt_rel_diff']:.1e} |")
+    if res["baseline"]:
+        print("\n| sliding path vs --baseline | fn | CPU baseline / this (s) | ratio | "
+              "applies baseline / this |\n|---|---|---|---|---|")
+        for r in res["baseline"]:
+            print(f"| {r['surface']} | {r['fn']:g} | {r['baseline']['cpu_s']:.2f} / "
+                  f"{r['this']['cpu_s']:.2f} | {r['cpu_ratio']:.2f} | "
+                  f"{r['baseline']['applies']} / {r['this']['applies']} |")
+    print(f"\nload average {os.getloadavg()}; JSON: {harness.write_json(a.json, res)}")
+
+
+if __name__ == "__main__":
+    main()
