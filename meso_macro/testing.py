@@ -195,3 +195,35 @@ def dataset_units(path) -> dict[str, str]:
         f.visititems(lambda n, o: out.__setitem__(n, str(o.attrs.get("units", "")))
                      if isinstance(o, h5py.Dataset) else None)
     return out
+
+
+def gw_asperity_law(z, p, fn_levels, **base):
+    """The ``memory="asperity"`` law whose height groups are the asperities ``z`` themselves.
+
+    Parameters
+    ----------
+    z : (N,) heights, mm.   p : meso_macro.meso.asperities.AsperityParams (uniform ``β``).
+    fn_levels : (L,) MPa.   base : the subloading scalars (``alpha_n``, ``alpha_t``, ...).
+
+    Returns
+    -------
+    (law, d) : the law (``C_j = τπβ/Aa``, ``γ = πτ sqrt(β)/(8G*)``, ``T_l = τ Sr(d_l)``,
+        ``e_l = max z − d_l``) and the flat positions ``d`` (L,) of the levels (mm).
+    """
+    import math
+
+    import numpy as np
+
+    from .friction.laws import make_law
+    from .meso.normal import solve_d
+
+    z = np.asarray(z, dtype=np.float64)
+    fn = np.asarray(fn_levels, dtype=np.float64)
+    d = np.array([solve_d(z, float(f), p) for f in fn])
+    C = np.full(z.size, p.tau * math.pi * p.beta / p.area)
+    T = [float(np.sum(C * np.maximum(z - x, 0.0))) for x in d]
+    law = make_law("subloading", **base, sliding="table", fn_levels=fn.tolist(), T_levels=T,
+                   memory="asperity", e_levels=(z.max() - d).tolist(),
+                   h_elements=(z.max() - z).tolist(), c_elements=C.tolist(),
+                   gamma=math.pi * p.tau * math.sqrt(p.beta) / (8.0 * p.G_star))
+    return law, d

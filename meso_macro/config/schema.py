@@ -148,8 +148,10 @@ SCHEMA: dict[str, dict] = {
                        1, 10000),
         "memory": Key("none", "choice", "-", "the law's memory: none = the paper's single "
                       "subloading surface; iwan = the fitted skeleton carried by 16 parallel "
-                      "slip elements (Masing unloading and reloading, the asperities' turning; "
-                      "docs/protocols.md)", choices=("none", "iwan")),
+                      "slip elements (Masing unloading and reloading, the asperities' turning); "
+                      "asperity = height groups of the GW surface whose capacity and stiffness "
+                      "follow the asperities' laws as fn changes (docs/protocols.md)",
+                      choices=("none", "iwan", "asperity")),
         "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
                             "the last steady_window*u_max of sliding (0: the value at u_max)",
                             0.0, 1.0, hi_open=True),

@@ -1,6 +1,9 @@
 """The law's memory form (``fit.memory``): the fitted skeleton carried by slip elements.
 
-``none`` keeps the paper's single subloading surface.  ``iwan``
+``none`` keeps the paper's single subloading surface.  ``asperity``
+(:mod:`meso_macro.friction.asperity`, docs/model.md §7) carries the law by height groups of the
+GW surface identified from the NFT's curves (:mod:`meso_macro.fit.asperity_fit`): their
+capacities and stiffnesses follow the asperities' laws as ``fn`` changes.  ``iwan``
 (:mod:`meso_macro.friction.iwan`, docs/model.md §7) takes the fitted law's monotone curve at each
 level, ``T(fn_l) R(u)`` with ``αt(fn_l)`` and ``r``, as the skeleton and discretises it into
 ``M`` parallel elastic–perfectly-plastic elements (fractions ``w_l, f_l``), which gives the
@@ -14,10 +17,11 @@ import numpy as np
 
 from ..friction.iwan import N_ELEMENTS, fractions
 from ..friction.laws import make_law
+from .asperity_fit import identify_heights
 from .identify import macro_curves
 
 #: The memory forms ``fit.memory`` accepts.
-MEMORIES = ("iwan", "none")
+MEMORIES = ("asperity", "iwan", "none")
 
 
 def memory_params(params: dict, fn, m: int = N_ELEMENTS) -> dict:
@@ -45,12 +49,44 @@ def memory_params(params: dict, fn, m: int = N_ELEMENTS) -> dict:
             "w_levels": [w.tolist() for w, _ in wf], "f_levels": [f.tolist() for _, f in wf]}
 
 
-def apply_memory(res, memory: str, m: int = N_ELEMENTS):
+def asperity_params(res, meso: dict) -> dict:
+    """The ``make_law`` keywords of ``memory="asperity"`` for the fit ``res``.
+
+    Parameters
+    ----------
+    res : FitResult
+        Its ``fn`` (L,), ``u`` (M_u,) and ``ft_meso`` (L, M_u) (the NFT's mean curves).
+    meso : dict
+        ``d`` (L,) mm the flat's mean position per level, ``z_top`` mm the highest asperity,
+        ``gamma`` mm^½ (``πτ sqrt(β)/(8G*)``).
+
+    Returns
+    -------
+    dict
+        ``memory``, ``fn_levels``, ``e_levels`` (L), ``h_elements``, ``c_elements`` (M),
+        ``gamma`` (:func:`meso_macro.fit.asperity_fit.identify_heights`).
+    """
+    e, h, C, _ = identify_heights(res.fn, res.u, res.ft_meso, meso["d"], meso["z_top"],
+                                  meso["gamma"])
+    return {"memory": "asperity", "fn_levels": [float(x) for x in res.fn],
+            "e_levels": e.tolist(), "h_elements": h.tolist(), "c_elements": C.tolist(),
+            "gamma": float(meso["gamma"])}
+
+
+def apply_memory(res, memory: str, m: int = N_ELEMENTS, meso: dict | None = None):
     """Give the :class:`~meso_macro.fit.identify.FitResult` ``res`` the memory ``memory``
-    (in place) and recompute its macro curves and residuals; returns ``res``."""
+    (in place) and recompute its macro curves and residuals; returns ``res``.
+
+    ``meso`` (:func:`asperity_params`) is needed by ``memory="asperity"``.
+    """
     if memory == "none":
         return res
-    res.memory_params = memory_params(res.params, res.fn, m)
+    if memory == "asperity":
+        if meso is None:
+            raise ValueError("memory asperity needs the NFT's d, z_top and gamma (meso)")
+        res.memory_params = asperity_params(res, meso)
+    else:
+        res.memory_params = memory_params(res.params, res.fn, m)
     res.ft_macro, _ = macro_curves(res.params, res.fn, res.u, res.substeps)
     res.ft_macro_ref = macro_curves(res.params, [res.fn_ref], res.u, res.substeps)[0][0]
     res.rms = np.sqrt(np.mean((res.ft_macro - res.ft_meso) ** 2, axis=1))

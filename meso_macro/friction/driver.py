@@ -22,6 +22,7 @@ import numpy as np
 from numba import njit
 
 from . import coulomb as _coul
+from . import asperity as _asp
 from . import iwan as _iw
 from . import state as _st
 from . import subloading as _sub
@@ -61,12 +62,15 @@ def _drive(kind, p, u, u0, state0, prm, codes, tab, el, substeps):
             p1 = p[k, i]
             for j in range(1, substeps + 1):
                 pj = p0 + (p1 - p0) * (j * inv) if j < substeps else p1
-                if kind == 0 and codes[3] == 1:
+                if kind == 0 and codes[3] != 0:
                     T = Tp = at = atp = 0.0
                     if pj > 0.0:
                         T, Tp, at, atp = _sub._forms(prm[0] * pj, prm, codes, tab)
-                    f = _iw.point(pj, dux, duy, st[i], prm[0], T, Tp, at, atp, el, Cd,
-                                  False)
+                    if codes[3] == 2:
+                        f = _asp.point(pj, dux, duy, st[i], prm[0], T, Tp, el, Cd, False)
+                    else:
+                        f = _iw.point(pj, dux, duy, st[i], prm[0], T, Tp, at, atp, el, Cd,
+                                      False)
                     continue
                 if kind == 0:
                     out = _sub._point(pj, dux, duy, st[i, 0], st[i, 1], st[i, 2], prm, codes,

@@ -98,6 +98,42 @@ def _lerp(el, col, fn):
     return el[i, col] + d * (fn - el[i, 0]), d
 
 
+@njit(cache=True, inline="always")
+def element(st, j, k, kp, c, cp, dux, duy, an, Ci, tangent):
+    """Element ``j`` of a parallel slip system: trial, check, radial return, in place.
+
+    ``st[3 + 2j : 5 + 2j]`` holds its force ``q_j`` (read, overwritten); ``k, c`` its
+    stiffness and capacity at the new ``fn``, ``kp, cp`` their ``fn``-derivatives; ``Ci``
+    (3, 3) accumulates its tangent (module Notes) when ``tangent``.  Returns ``q_j``.
+    """
+    qx = st[3 + 2 * j] + k * dux
+    qy = st[4 + 2 * j] + k * duy
+    s = math.hypot(qx, qy)
+    if s <= c:
+        if tangent:
+            Ci[0, 0] += k
+            Ci[1, 1] += k
+            Ci[0, 2] += an * kp * dux
+            Ci[1, 2] += an * kp * duy
+    else:
+        nx = qx / s
+        ny = qy / s
+        g = c / s
+        if tangent:
+            Ci[0, 0] += g * k * (1.0 - nx * nx)
+            Ci[1, 1] += g * k * (1.0 - ny * ny)
+            Ci[0, 1] -= g * k * nx * ny
+            Ci[1, 0] -= g * k * nx * ny
+            nv = nx * kp * dux + ny * kp * duy
+            Ci[0, 2] += an * (cp * nx + g * (kp * dux - nv * nx))
+            Ci[1, 2] += an * (cp * ny + g * (kp * duy - nv * ny))
+        qx *= g
+        qy *= g
+    st[3 + 2 * j] = qx
+    st[4 + 2 * j] = qy
+    return qx, qy
+
+
 @njit(cache=True)
 def point(p, dux, duy, st, an, T, Tp, at, atp, el, Ci, tangent):
     """One point of the element law; ``st`` (3 + 2M,) read and overwritten with the new state.
@@ -117,35 +153,8 @@ def point(p, dux, duy, st, an, T, Tp, at, atp, el, Ci, tangent):
     for j in range(m):
         w, wp = _lerp(el, 1 + j, an * p)
         f, fp = _lerp(el, 1 + m + j, an * p)
-        k = w * at
-        kp = wp * at + w * atp
-        c = f * T
-        cp = fp * T + f * Tp
-        qx = st[3 + 2 * j] + k * dux
-        qy = st[4 + 2 * j] + k * duy
-        s = math.hypot(qx, qy)
-        if s <= c:
-            if tangent:
-                Ci[0, 0] += k
-                Ci[1, 1] += k
-                Ci[0, 2] += an * kp * dux
-                Ci[1, 2] += an * kp * duy
-        else:
-            nx = qx / s
-            ny = qy / s
-            g = c / s
-            if tangent:
-                Ci[0, 0] += g * k * (1.0 - nx * nx)
-                Ci[1, 1] += g * k * (1.0 - ny * ny)
-                Ci[0, 1] -= g * k * nx * ny
-                Ci[1, 0] -= g * k * nx * ny
-                nv = nx * kp * dux + ny * kp * duy
-                Ci[0, 2] += an * (cp * nx + g * (kp * dux - nv * nx))
-                Ci[1, 2] += an * (cp * ny + g * (kp * duy - nv * ny))
-            qx *= g
-            qy *= g
-        st[3 + 2 * j] = qx
-        st[4 + 2 * j] = qy
+        qx, qy = element(st, j, w * at, wp * at + w * atp, f * T, fp * T + f * Tp, dux, duy,
+                         an, Ci, tangent)
         fx += qx
         fy += qy
     st[0] = fx

@@ -20,9 +20,11 @@ EVOLUTION = {"cot": 0, "log": 1}
 SLIDING = {"exp": 0, "table": 1}
 #: Forms of the tangential stiffness αt(fn) and their kernel codes.
 STIFFNESS = {"constant": 0, "table": 1}
-#: Memory of the law and its kernel codes: ``none`` (the paper's single surface) or ``iwan``
-#: (the skeleton carried by parallel slip elements, :mod:`meso_macro.friction.iwan`).
-MEMORY = {"none": 0, "iwan": 1}
+#: Memory of the law and its kernel codes: ``none`` (the paper's single surface), ``iwan``
+#: (the skeleton carried by parallel slip elements, :mod:`meso_macro.friction.iwan`) or
+#: ``asperity`` (height groups following the asperities' laws,
+#: :mod:`meso_macro.friction.asperity`).
+MEMORY = {"none": 0, "iwan": 1, "asperity": 2}
 #: Columns of the kernel table: knots, T and its slopes, αt and its slopes.
 TAB_T, TAB_AT = 1, 3
 
@@ -69,6 +71,15 @@ class SubloadingParams:
         ``fn_levels``, ``w_levels`` and ``f_levels``.
     w_levels, f_levels : (L, M) nested sequences of float, optional
         Stiffness and capacity fractions of the M elements at each knot (each row sums to 1).
+        ``memory="asperity"`` (:mod:`meso_macro.friction.asperity`) needs ``fn_levels``,
+        ``e_levels``, ``h_elements``, ``c_elements`` and ``gamma``.
+    e_levels : (L,) sequence of float, optional
+        Compression of the highest height group at the knots, mm, > 0.
+    h_elements, c_elements : (M,) sequences of float, optional
+        Depth of each group below the highest (mm, ≥ 0, one of them 0) and its capacity per
+        unit compression (MPa/mm, ≥ 0).
+    gamma : float, optional
+        Slip onset per square root of compression, mm^½ (``πτ sqrt(β)/(8G*)``).
     """
 
     alpha_n: float
@@ -85,6 +96,10 @@ class SubloadingParams:
     memory: str = "none"
     w_levels: tuple | None = None
     f_levels: tuple | None = None
+    e_levels: tuple | None = None
+    h_elements: tuple | None = None
+    c_elements: tuple | None = None
+    gamma: float | None = None
     _tab: np.ndarray = field(default=None, init=False, repr=False, compare=False)
     _el: np.ndarray = field(default=None, init=False, repr=False, compare=False)
 
@@ -115,6 +130,8 @@ class SubloadingParams:
     def _build_elements(self) -> np.ndarray:
         if self.memory == "none":
             return np.zeros((1, 1))
+        if self.memory == "asperity":
+            return self._build_asperity()
         x = self.fn_levels
         w = np.asarray(self.w_levels if self.w_levels is not None else [], np.float64)
         f = np.asarray(self.f_levels if self.f_levels is not None else [], np.float64)
@@ -128,10 +145,31 @@ class SubloadingParams:
         object.__setattr__(self, "f_levels", tuple(map(tuple, f.tolist())))
         return element_table(x, w, f)
 
+    def _build_asperity(self) -> np.ndarray:
+        from .asperity import asperity_table
+
+        x = self.fn_levels
+        e = np.asarray(self.e_levels if self.e_levels is not None else [], np.float64)
+        h = np.asarray(self.h_elements if self.h_elements is not None else [], np.float64)
+        c = np.asarray(self.c_elements if self.c_elements is not None else [], np.float64)
+        g = float(self.gamma) if self.gamma is not None else math.nan
+        if x is None or e.shape != (len(x),) or not np.all(e > 0) or h.ndim != 1 \
+                or h.size < 1 or c.shape != h.shape or not (np.all(h >= 0) and np.all(c >= 0)) \
+                or h.min() != 0.0 or not (g > 0 and math.isfinite(g)):
+            raise ValueError("memory asperity needs fn_levels, e_levels (L,) > 0, h_elements "
+                             ">= 0 (min 0) and c_elements >= 0 of one length, gamma > 0")
+        for k, v in (("e_levels", e), ("h_elements", h), ("c_elements", c)):
+            object.__setattr__(self, k, tuple(v.tolist()))
+        object.__setattr__(self, "gamma", g)
+        return asperity_table(x, e, h, c, g)
+
     @property
     def n_state(self) -> int:
-        """State variables per point: 3, plus 2 per element with ``memory="iwan"``."""
-        return 3 if self.memory == "none" else 3 + 2 * len(self.w_levels[0])
+        """State variables per point: 3, plus 2 per element with a memory."""
+        if self.memory == "none":
+            return 3
+        m = len(self.h_elements) if self.memory == "asperity" else len(self.w_levels[0])
+        return 3 + 2 * m
 
     def _build_table(self) -> np.ndarray:
         need = [n for n, f in (("T_levels", self.sliding), ("alpha_t_levels", self.stiffness))
@@ -202,10 +240,15 @@ class SubloadingParams:
         for k in ("fn_levels", "T_levels", "alpha_t_levels"):
             if getattr(self, k) is not None:
                 d[k] = list(getattr(self, k))
-        if self.memory != "none":
+        if self.memory == "iwan":
             d["memory"] = self.memory
             d["w_levels"] = [list(r) for r in self.w_levels]
             d["f_levels"] = [list(r) for r in self.f_levels]
+        elif self.memory == "asperity":
+            d["memory"] = self.memory
+            for k in ("e_levels", "h_elements", "c_elements"):
+                d[k] = list(getattr(self, k))
+            d["gamma"] = self.gamma
         return d
 
 

@@ -99,6 +99,7 @@ import numpy as np
 from numba import njit
 
 from . import state as _st
+from . import asperity as _asp
 from . import iwan as _iw
 from . import tables as _tab
 from .closed_forms import closed_form_R_rigid, closed_form_u, plastic_slip
@@ -272,7 +273,8 @@ def store_point(i, f, fx, fy, R, fn, ft, ns):
 
 @njit(cache=True)
 def _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent):
-    """``memory="iwan"``: every point through :func:`meso_macro.friction.iwan.point`."""
+    """``memory="iwan"`` / ``"asperity"``: every point through
+    :func:`meso_macro.friction.iwan.point` / :func:`meso_macro.friction.asperity.point`."""
     Cd = np.zeros((3, 3))
     for i in range(p.shape[0]):
         for c in range(state.shape[1]):
@@ -280,8 +282,12 @@ def _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent):
         T = Tp = at = atp = 0.0
         if p[i] > 0.0:
             T, Tp, at, atp = _forms(prm[0] * p[i], prm, codes, tab)
-        fn[i] = _iw.point(p[i], du[i, 0], du[i, 1], ns[i], prm[0], T, Tp, at, atp, el,
-                          C[i] if tangent else Cd, tangent)
+        if codes[3] == 2:
+            fn[i] = _asp.point(p[i], du[i, 0], du[i, 1], ns[i], prm[0], T, Tp, el,
+                               C[i] if tangent else Cd, tangent)
+        else:
+            fn[i] = _iw.point(p[i], du[i, 0], du[i, 1], ns[i], prm[0], T, Tp, at, atp, el,
+                              C[i] if tangent else Cd, tangent)
         ft[i, 0] = ns[i, 0]
         ft[i, 1] = ns[i, 1]
 
@@ -291,7 +297,7 @@ def _update(p, du, state, prm, codes, tab, el, tangent):
     """The vectorised return mapping over ``n`` points (see :func:`kernel`)."""
     n = p.shape[0]
     fn, ft, C, ns = kernel_outputs(n, tangent)
-    if codes[3] == 1:
+    if codes[3] != 0:
         ns = np.empty((n, state.shape[1]))
         _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent)
         return fn, ft, C, ns

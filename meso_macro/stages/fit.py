@@ -29,7 +29,9 @@ PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MP
                "tau": "MPa", "fn_ref": "MPa", "evolution": "-", "substeps": "-",
                "steady_window": "-", "sliding": "-", "stiffness": "-", "form": "-",
                "fn_levels": "MPa", "T_levels": "MPa", "alpha_t_levels": "MPa/mm",
-               "alpha_t_scale": "-", "memory": "-", "w_levels": "-", "f_levels": "-"}
+               "alpha_t_scale": "-", "memory": "-", "w_levels": "-", "f_levels": "-",
+               "e_levels": "mm", "h_elements": "mm", "c_elements": "MPa/mm",
+               "gamma": "mm^0.5"}
 
 
 def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
@@ -69,7 +71,9 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     opts = FitOptions.from_section(cfg["fit"])
     src = read_nft(nft, opts)
     res, forms = identify_forms(src.levels, opts, src.path)
-    apply_memory(res, cfg["fit"]["memory"])
+    apply_memory(res, cfg["fit"]["memory"],
+                 meso=_meso_heights(nft, src.path) if cfg["fit"]["memory"] == "asperity"
+                 else None)
     _write_params(out, res, opts.steady_window)
     rr = _write_curves(out, res, src)
     _write_forms(out, forms)
@@ -91,6 +95,31 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         summary["note"] = (f"material.tau of this config ({tau_cfg}) differs from the NFT's "
                            f"({tau_nft}); the NFT's value is used")
     return summary
+
+
+def _meso_heights(nft, path) -> dict:
+    """What ``fit.memory: asperity`` reads from a GW NFT: ``d`` (L,) the realization-mean flat
+    position, ``z_top`` the highest asperity over the realizations (``max d + delta_max``) and
+    ``gamma = πτ sqrt(β)/(8G*)`` (β the median tip radius of ``surface/beta``, the material of
+    the recorded config)."""
+    import math
+
+    from ..errors import InputError
+    from ..meso.asperities import effective_moduli
+
+    model = nft.attrs.get("model", "gw")
+    model = model.decode() if isinstance(model, bytes) else str(model)
+    need = [k for k in ("d", "delta_max", "surface/beta") if k not in nft]
+    if model != "gw" or need:
+        raise InputError(f"fit.memory asperity needs a GW NFT with d, delta_max and "
+                         f"surface/beta (this one: model {model}, missing {need or 'none'})",
+                         path=path, key="fit.memory")
+    m = artifact_config(nft)["material"]
+    _, _, g_star = effective_moduli(float(m["E"]), float(m["nu"]))
+    beta = float(np.median(nft["surface/beta"][()]))
+    d = np.asarray(nft["d"][()], dtype=np.float64)
+    return {"d": d.mean(axis=1), "z_top": float(np.max(d + nft["delta_max"][()])),
+            "gamma": math.pi * float(m["tau"]) * math.sqrt(beta) / (8.0 * g_star)}
 
 
 def _write_protocols(out, nft, res) -> list[str]:

@@ -1,0 +1,128 @@
+r"""Asperity memory of the macro law: height groups that follow the asperities' laws.
+
+docs/model.md §7.
+
+The mesoscale's asperity ``i`` at the flat's position ``d`` has the capacity
+``c_i = τπβ (z_i − d)₊`` and the stiffness ``k_i = 8G* sqrt(β (z_i − d)₊)`` (§1.2): when
+``fn`` and with it ``d`` change, every capacity moves by the same ``τπβ Δd``, an asperity
+leaving contact drops its force and one entering starts unloaded.  ``memory: asperity``
+carries the law by ``M`` *height groups* ``j`` (a quadrature of the height distribution,
+identified from the NFT's monotone curves by :mod:`meso_macro.fit.asperity_fit`) that obey
+those very laws:
+
+    e(fn) = z_top − d(fn)            compression of the highest group (PCHIP of e_l at fn_l)
+    δ_j = e(fn) − h_j                h_j = z_top − z_j ≥ 0
+    c_j = s(fn) C_j δ_j₊,   k_j = s(fn) C_j sqrt(δ_j₊)/γ,   γ = πτ sqrt(β)/(8G*)
+    s(fn) = T(fn) / Σ_j C_j δ_j₊     (full sliding carries the fitted T(fn) exactly)
+    q_j* = q_j + k_j Δu,  |q_j| ≤ c_j (radial return),  q_j = 0 for δ_j ≤ 0,   ft = Σ_j q_j
+
+With ``s = 1`` and the groups the asperities themselves (``C_j = τπβ/Aa``) this is the
+incremental kernel of §1.5 at the flat position ``d(fn)``.  ``e`` is extrapolated beyond the
+levels by the power law tangent in log–log coordinates (:mod:`meso_macro.friction.tables`),
+so that ``e → 0`` as ``fn → 0``.
+
+Kernel table ``el`` (1 + L + M, 3): row 0 ``[L, M, γ]``; rows ``1..L`` ``[fn_l, e_l, e_l']``
+(the PCHIP slopes); rows ``L+1..L+M`` ``[h_j, C_j, 0]``.  State
+``[ft_x, ft_y, R, q_1x, q_1y, …, q_Mx, q_My]`` (3 + 2M), ``R = |ft|/T``.
+
+Tangent: with ``e'``, ``S = Σ_on C_j δ_j``, ``S' = e' Σ_on C_j``, ``s' = (T' − s S')/S``,
+``c_j' = s' C_j δ_j + s C_j e'``, ``k_j' = s' C_j sqrt(δ_j)/γ + s C_j e'/(2γ sqrt(δ_j))``,
+each element adds the terms of :func:`meso_macro.friction.iwan.element`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import tables as _tab
+from .iwan import element
+
+
+def asperity_table(fn_levels, e_levels, h, C, gamma) -> np.ndarray:
+    """The kernels' ``el`` of ``memory="asperity"`` (module Notes).
+
+    Parameters
+    ----------
+    fn_levels : (L,) MPa, strictly increasing.
+    e_levels : (L,) mm, > 0: compression of the highest group at the levels.
+    h : (M,) mm, ≥ 0: depth of each group below the highest (``min h = 0``).
+    C : (M,) MPa/mm, ≥ 0: capacity per unit compression of each group.
+    gamma : float, mm^½: slip onset per square root of compression.
+
+    Returns
+    -------
+    ndarray, shape (1 + L + M, 3)
+    """
+    fn = np.asarray(fn_levels, np.float64)
+    e = np.asarray(e_levels, np.float64)
+    h = np.asarray(h, np.float64)
+    C = np.asarray(C, np.float64)
+    L, M = fn.size, h.size
+    el = np.zeros((1 + L + M, 3))
+    el[0] = (L, M, float(gamma))
+    el[1:1 + L] = _tab.build_table(fn, e)
+    el[1 + L:, 0] = h
+    el[1 + L:, 1] = C
+    return np.ascontiguousarray(el)
+
+
+@njit(cache=True, inline="always")
+def _release(st, p, an, Ci, tangent):
+    for c in range(st.shape[0]):
+        st[c] = 0.0
+    if p > 0.0 and tangent:
+        Ci[2, 2] = an
+    return an * p if p > 0.0 else 0.0
+
+
+@njit(cache=True)
+def point(p, dux, duy, st, an, T, Tp, el, Ci, tangent):
+    """One point of the asperity-memory law; ``st`` (3 + 2M,) read and overwritten.
+
+    ``T, Tp`` the fitted ``T(fn)`` and its slope at ``fn = αn p``; ``Ci`` (3, 3) receives the
+    tangent when ``tangent`` (zeros on entry).  Returns ``fn``.  ``p <= 0`` (open) or
+    ``T = 0``: every force released.
+    """
+    L = int(el[0, 0])
+    M = int(el[0, 1])
+    g = el[0, 2]
+    if not (p > 0.0) or not (T > 0.0):
+        return _release(st, p, an, Ci, tangent)
+    e, ep = _tab.hermite(el[1:1 + L], 1, an * p)
+    S = 0.0
+    Sc = 0.0
+    for j in range(M):
+        dl = e - el[1 + L + j, 0]
+        if dl > 0.0:
+            S += el[1 + L + j, 1] * dl
+            Sc += el[1 + L + j, 1]
+    if not (S > 0.0):
+        return _release(st, p, an, Ci, tangent)
+    s = T / S
+    sp = (Tp - s * ep * Sc) / S
+    fx = 0.0
+    fy = 0.0
+    for j in range(M):
+        dl = e - el[1 + L + j, 0]
+        if not (dl > 0.0):
+            st[3 + 2 * j] = 0.0
+            st[4 + 2 * j] = 0.0
+            continue
+        Cj = el[1 + L + j, 1]
+        rd = math.sqrt(dl)
+        k = s * Cj * rd / g
+        kp = (sp * Cj * rd + 0.5 * s * Cj * ep / rd) / g
+        c = s * Cj * dl
+        cp = sp * Cj * dl + s * Cj * ep
+        qx, qy = element(st, j, k, kp, c, cp, dux, duy, an, Ci, tangent)
+        fx += qx
+        fy += qy
+    st[0] = fx
+    st[1] = fy
+    st[2] = min(math.hypot(fx, fy) / T, 1.0)
+    if tangent:
+        Ci[2, 2] = an
+    return an * p
