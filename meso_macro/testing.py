@@ -208,6 +208,7 @@ def gw_asperity_law(z, p, fn_levels, **base):
     Returns
     -------
     (law, d) : the law (``C_j = τπβ/Aa``, ``γ = πτ sqrt(β)/(8G*)``, ``T_l = τ Sr(d_l)``,
+        ``kt_l = Σ 8G* a_i/Aa``,
         ``e_l = max z − d_l``) and the flat positions ``d`` (L,) of the levels (mm).
     """
     import math
@@ -222,8 +223,10 @@ def gw_asperity_law(z, p, fn_levels, **base):
     d = np.array([solve_d(z, float(f), p) for f in fn])
     C = np.full(z.size, p.tau * math.pi * p.beta / p.area)
     T = [float(np.sum(C * np.maximum(z - x, 0.0))) for x in d]
+    kt = [float(np.sum(8.0 * p.G_star * np.sqrt(p.beta * np.maximum(z - x, 0.0))) / p.area)
+          for x in d]
     law = make_law("subloading", **base, sliding="table", fn_levels=fn.tolist(), T_levels=T,
-                   memory="asperity", e_levels=(z.max() - d).tolist(),
+                   memory="asperity", e_levels=(z.max() - d).tolist(), kt_levels=kt,
                    h_elements=(z.max() - z).tolist(), c_elements=C.tolist(),
                    gamma=math.pi * p.tau * math.sqrt(p.beta) / (8.0 * p.G_star))
     return law, d

@@ -63,13 +63,15 @@ def asperity_params(res, meso: dict) -> dict:
     Returns
     -------
     dict
-        ``memory``, ``fn_levels``, ``e_levels`` (L), ``h_elements``, ``c_elements`` (M),
+        ``memory``, ``fn_levels``, ``e_levels``, ``kt_levels`` (L, the NFT's ``kt``),
+        ``h_elements``, ``c_elements`` (M),
         ``gamma`` (:func:`meso_macro.fit.asperity_fit.identify_heights`).
     """
     e, h, C, _ = identify_heights(res.fn, res.u, res.ft_meso, meso["d"], meso["z_top"],
                                   meso["gamma"])
     return {"memory": "asperity", "fn_levels": [float(x) for x in res.fn],
-            "e_levels": e.tolist(), "h_elements": h.tolist(), "c_elements": C.tolist(),
+            "e_levels": e.tolist(), "kt_levels": [float(x) for x in res.kt],
+            "h_elements": h.tolist(), "c_elements": C.tolist(),
             "gamma": float(meso["gamma"])}
 
 

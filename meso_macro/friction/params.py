@@ -72,9 +72,11 @@ class SubloadingParams:
     w_levels, f_levels : (L, M) nested sequences of float, optional
         Stiffness and capacity fractions of the M elements at each knot (each row sums to 1).
         ``memory="asperity"`` (:mod:`meso_macro.friction.asperity`) needs ``fn_levels``,
-        ``e_levels``, ``h_elements``, ``c_elements`` and ``gamma``.
+        ``e_levels``, ``kt_levels``, ``h_elements``, ``c_elements`` and ``gamma``.
     e_levels : (L,) sequence of float, optional
         Compression of the highest height group at the knots, mm, > 0.
+    kt_levels : (L,) sequence of float, optional
+        The NFT's tangential stiffness at the knots, MPa/mm, > 0 (``memory="asperity"``).
     h_elements, c_elements : (M,) sequences of float, optional
         Depth of each group below the highest (mm, ≥ 0, one of them 0) and its capacity per
         unit compression (MPa/mm, ≥ 0).
@@ -97,6 +99,7 @@ class SubloadingParams:
     w_levels: tuple | None = None
     f_levels: tuple | None = None
     e_levels: tuple | None = None
+    kt_levels: tuple | None = None
     h_elements: tuple | None = None
     c_elements: tuple | None = None
     gamma: float | None = None
@@ -150,18 +153,21 @@ class SubloadingParams:
 
         x = self.fn_levels
         e = np.asarray(self.e_levels if self.e_levels is not None else [], np.float64)
+        kt = np.asarray(self.kt_levels if self.kt_levels is not None else [], np.float64)
         h = np.asarray(self.h_elements if self.h_elements is not None else [], np.float64)
         c = np.asarray(self.c_elements if self.c_elements is not None else [], np.float64)
         g = float(self.gamma) if self.gamma is not None else math.nan
-        if x is None or e.shape != (len(x),) or not np.all(e > 0) or h.ndim != 1 \
+        if x is None or e.shape != (len(x),) or not np.all(e > 0) or kt.shape != e.shape \
+                or not np.all(kt > 0) or h.ndim != 1 \
                 or h.size < 1 or c.shape != h.shape or not (np.all(h >= 0) and np.all(c >= 0)) \
                 or h.min() != 0.0 or not (g > 0 and math.isfinite(g)):
-            raise ValueError("memory asperity needs fn_levels, e_levels (L,) > 0, h_elements "
-                             ">= 0 (min 0) and c_elements >= 0 of one length, gamma > 0")
-        for k, v in (("e_levels", e), ("h_elements", h), ("c_elements", c)):
+            raise ValueError("memory asperity needs fn_levels, e_levels and kt_levels (L,) > 0, "
+                             "h_elements >= 0 (min 0) and c_elements >= 0 of one length, "
+                             "gamma > 0")
+        for k, v in (("e_levels", e), ("kt_levels", kt), ("h_elements", h), ("c_elements", c)):
             object.__setattr__(self, k, tuple(v.tolist()))
         object.__setattr__(self, "gamma", g)
-        return asperity_table(x, e, h, c, g)
+        return asperity_table(x, e, kt, h, c, g)
 
     @property
     def n_state(self) -> int:
@@ -246,7 +252,7 @@ class SubloadingParams:
             d["f_levels"] = [list(r) for r in self.f_levels]
         elif self.memory == "asperity":
             d["memory"] = self.memory
-            for k in ("e_levels", "h_elements", "c_elements"):
+            for k in ("e_levels", "kt_levels", "h_elements", "c_elements"):
                 d[k] = list(getattr(self, k))
             d["gamma"] = self.gamma
         return d

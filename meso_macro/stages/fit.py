@@ -30,7 +30,7 @@ PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MP
                "steady_window": "-", "sliding": "-", "stiffness": "-", "form": "-",
                "fn_levels": "MPa", "T_levels": "MPa", "alpha_t_levels": "MPa/mm",
                "alpha_t_scale": "-", "memory": "-", "w_levels": "-", "f_levels": "-",
-               "e_levels": "mm", "h_elements": "mm", "c_elements": "MPa/mm",
+               "e_levels": "mm", "kt_levels": "MPa/mm", "h_elements": "mm", "c_elements": "MPa/mm",
                "gamma": "mm^0.5"}
 
 

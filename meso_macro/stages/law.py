@@ -18,7 +18,7 @@ from ..friction.laws import Law, make_law
 FIT_KEYS = ("alpha_n", "alpha_t", "tau", "b", "r")
 #: The optional form keys and tables (absent in artifacts of the exp/constant form).
 FORM_KEYS = ("sliding", "stiffness", "fn_levels", "T_levels", "alpha_t_levels", "memory",
-             "w_levels", "f_levels", "e_levels", "h_elements", "c_elements", "gamma")
+             "w_levels", "f_levels", "e_levels", "kt_levels", "h_elements", "c_elements", "gamma")
 
 
 def _attr(v):
