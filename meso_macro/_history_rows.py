@@ -9,7 +9,7 @@ from __future__ import annotations
 
 #: The NFT's history protocols (:data:`meso_macro.meso.protocols.PROTOCOLS`, a test keeps
 #: them equal), as named in ``nft.h5``/``fit.h5`` ``protocols/``.
-PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90")
+PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90", "fn_ramp_down_partial")
 #: The protocols run on GW's incremental kernel: not written by a BEM campaign (under
 #: ``auto`` only when it chose gw).
 _PROT = "nft.protocols & nft.model!=bem"

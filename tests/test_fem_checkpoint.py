@@ -42,6 +42,17 @@ def _iwan_law():
     return make_law("subloading", **LAWS["subloading"], memory="iwan", fn_levels=[0.05, 0.3],
                     w_levels=[w for w, _ in wf], f_levels=[f for _, f in wf])
 
+
+def _asperity_law():
+    """The subloading law with memory: asperity (40 GW asperities as the height groups)."""
+    from meso_macro.meso.asperities import AsperityParams
+    from meso_macro.testing import gw_asperity_law
+
+    z = np.random.default_rng(3).normal(0.0, 0.003, 40)
+    p = AsperityParams.from_material(1.0, 0.48, 0.01, 0.4, 1.0)
+    return gw_asperity_law(z, p, [0.02, 0.1, 0.4], **LAWS["subloading"])[0]
+
+
 #: History fields that depend on the machine's timing, not on the mechanics.
 TIMING = ("wall",)
 
@@ -79,21 +90,23 @@ def _every_step(path):
 
 
 @pytest.mark.parametrize("kind, krylov", [("coulomb", False), ("subloading", False),
-                                          ("subloading", True), ("iwan", False)])
+                                          ("subloading", True), ("iwan", False),
+                                          ("asperity", False)])
 def test_a_run_interrupted_mid_slide_and_resumed_reproduces_the_uninterrupted_history(
         tmp_path, scene, kind, krylov):
     """Stepping is deterministic and the checkpoint holds the committed state (x, law state,
     u, the kept GMRES preconditioner: its tangent blocks and the groups of candidates whose
     rows were updated), the one before it (extrapolation predictor), the next step size and
     every recorded step: the resumed history equals the uninterrupted one exactly, field by
-    field (iwan: the law's element forces are state too; krylov: GMRES forced on this small
+    field (iwan, asperity: the law's element forces are state too; krylov: GMRES forced on this small
     scene, row updates from a 1 % change on, the LU kept up to 40 iterations)."""
     cfg, model, schedule = scene
     if krylov:
         model = build_model(model.mesh, model.E, model.nu, model.contact.radius,
                             options=CondensedOptions(krylov_min_size=0, rows_threshold=0.01,
                                                      krylov_refresh=40))
-    law = _iwan_law() if kind == "iwan" else make_law(kind, **LAWS[kind])
+    law = {"iwan": _iwan_law, "asperity": _asperity_law}.get(
+        kind, lambda: make_law(kind, **LAWS[kind]))()
     ref = run_analysis(model, law, schedule).arrays()
     path = tmp_path / "run.ckpt.h5"
     t_stop = schedule.t_press + 0.45 * (schedule.t_end - schedule.t_press)

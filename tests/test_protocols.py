@@ -15,7 +15,7 @@ from meso_macro.friction.laws import make_law
 from meso_macro.meso.asperities import AsperityParams
 from meso_macro.meso.exact import exact_path
 from meso_macro.meso.kernel import drive, new_state
-from meso_macro.meso.protocols import DU, FN_STEP, PROTOCOLS, U1, history
+from meso_macro.meso.protocols import DU, FN_RAMP, FN_STEP, PROTOCOLS, U1, UP, history
 from meso_macro.meso.surface import surface_from_config
 from meso_macro.outputs import PROTOCOLS as OUT_PROTOCOLS
 
@@ -41,6 +41,17 @@ def _run(name):
 def test_the_protocol_names_are_the_output_tables():
     """outputs.PROTOCOLS (the artifact contract) equals meso.protocols.PROTOCOLS."""
     assert OUT_PROTOCOLS == PROTOCOLS
+
+
+def test_the_ramp_protocol_slides_on_while_fn_falls_linearly_from_partial_slip():
+    """fn_ramp_down_partial: u along +x, monotone, increments ≤ h; s = 1 up to UP u_max,
+    linear in u down to 1 − FN_RAMP at U1 u_max, then constant to u_max."""
+    s, u = history("fn_ramp_down_partial", U_MAX, N_U)
+    ux = u[:, 0]
+    assert np.all(u[:, 1] == 0) and np.all(np.diff(ux) > 0)
+    assert np.diff(ux).max() <= U_MAX / (N_U - 1) * (1 + 1e-12) and ux[-1] == U_MAX
+    ramp = np.clip((ux - UP * U_MAX) / ((U1 - UP) * U_MAX), 0.0, 1.0)
+    np.testing.assert_allclose(s, 1.0 - FN_RAMP * ramp, rtol=0, atol=1e-12)
 
 
 def test_unload_reload_follows_masing_with_memory_on_the_gw_surface():
@@ -112,7 +123,8 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
     """nft.h5 protocols/{name}/ft_mean (L, T, 2); fit.h5 protocols/{name}/rms_rel (L,) ≥ 0,
     and mmc fit prints one 'protocol' line per protocol; with fit.memory=iwan the law carries
     the element state (3 + 2·16) and misses the unload-reload and the turn by less than the
-    paper's single surface at every level."""
+    paper's single surface at every level; with fit.memory=asperity (height groups) every
+    protocol error is below 2 % at every level whose history stays within the NFT's levels."""
     cfgp = tmp_path / "s.yaml"
     cfgp.write_text(yaml.safe_dump({**SCENE, "nft": {"fn": [0.05, 0.1, 0.25],
                                                      "realizations": 2, "n_u": 41}}))
@@ -141,6 +153,17 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
         assert b["params"].attrs["memory"] == "iwan"
         for name in ("unload_reload", "turn_90"):   # Masing memory and the turning rates
             assert np.all(b[f"protocols/{name}/rms_rel"][()] < a[f"protocols/{name}/rms_rel"][()])
+    res = r.invoke(main, ["fit", str(cfgp), "--nft", str(tmp_path / "nft.h5"), "-o",
+                          str(tmp_path / "fit-asp.h5"), "-q", "--set", "fit.memory=asperity"])
+    assert res.exit_code == 0, res.output
+    with h5py.File(tmp_path / "fit-asp.h5") as c:
+        m = c["params"].attrs["h_elements"].size
+        assert c["params"].attrs["memory"] == "asperity" and m >= 3
+        for name in PROTOCOLS:                      # the asperities' own laws: every history
+            rr = c[f"protocols/{name}/rms_rel"][()]
+            inside = slice(1, None) if name == "fn_ramp_down_partial" else slice(None)
+            assert np.all(rr[inside] < 0.02)        # (the ramp from fn_1 leaves the levels)
+    assert law_from_fit(tmp_path / "fit-asp.h5").initial_state(1).shape == (1, 3 + 2 * m)
 
 
 def test_localize_realization_all_reports_the_mean_its_std_and_the_closure_split(tmp_path):

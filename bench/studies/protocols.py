@@ -17,8 +17,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ("paper-rz20", "wide", "scene-smooth-soft", "scene-strong", "scene-wide-fn")
 TARGET = 0.02
-#: fit.memory values compared: the paper's single surface (the default) and the elements.
-MEMORIES = ("none", "iwan")
+#: fit.memory values compared: the paper's single surface (the default), the skeleton
+#: elements and the height groups.
+MEMORIES = ("none", "iwan", "asperity")
 
 
 def _fit(cfg, tmp, name, sets, memory):
@@ -64,8 +65,8 @@ def render(data: dict) -> str:
     L = ["## History protocols", "",
          "The fitted law along the NFT's history protocols (docs/model.md §7): the worst level's "
          "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: none` "
-         f"(the paper's single surface, the default) / `iwan`; target ≤ {t:.0%} at every "
-         f"level. `{data['_run']['command']}`" + (" (quick run)" if data["quick"] else "")
+         "(the paper's single surface, the default) / `iwan` / `asperity`; target "
+         f"≤ {t:.0%} at every level. `{data['_run']['command']}`" + (" (quick run)" if data["quick"] else "")
          + ".", "",
          "| scene | monotone curve | " + " | ".join(PROTOCOLS) + " |",
          "|---|---|" + "---|" * len(PROTOCOLS)]

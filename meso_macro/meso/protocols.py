@@ -16,6 +16,10 @@ Every protocol first slides along +x to ``u_1 = U1 u_max`` at ``fn_l``, then:
 ``turn_90``        slide along +y by ``u_max − u_1`` (a 90° turn of the sliding direction)
 =================  =====================================================================
 
+except ``fn_ramp_down_partial``, partial sliding under a falling normal stress: along +x to
+``UP u_max`` at ``fn_l`` (partial slip), then on along +x to ``u_1`` while ``fn`` falls linearly
+to ``(1 − FN_RAMP) fn_l``, then to ``u_max`` at that ``fn``.
+
 The increments are ``h = u_max/(n_u − 1)`` (the NFT's own spacing) along every leg.
 """
 
@@ -29,13 +33,16 @@ from ..errors import InputError
 from .kernel import drive, new_state
 
 #: The protocols, in the order of every table (fixed names: fit.h5 ``protocols/{name}``).
-PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90")
+PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90", "fn_ramp_down_partial")
 #: First leg: slide to ``U1 u_max`` (fraction of the NFT's sliding distance).
 U1 = 0.5
 #: Reversal of ``unload_reload``: ``DU u_max`` back.
 DU = 0.25
 #: Relative size of the normal-stress steps.
 FN_STEP = 0.2
+#: ``fn_ramp_down_partial``: first leg to ``UP u_max``, then ``fn`` falls by ``FN_RAMP``.
+UP = 0.1
+FN_RAMP = 0.4
 
 
 def _leg(a, b, h):
@@ -44,6 +51,18 @@ def _leg(a, b, h):
     n = max(int(np.ceil(np.linalg.norm(b - a) / h - 1e-9)), 1)
     s = np.arange(1, n + 1) / n
     return a[None, :] + s[:, None] * (b - a)[None, :]
+
+
+def _ramp(u_max, h):
+    """``(s, u)`` of ``fn_ramp_down_partial`` (module table)."""
+    up, u1 = np.array([UP * u_max, 0.0]), np.array([U1 * u_max, 0.0])
+    legs = [np.zeros((1, 2)), _leg((0.0, 0.0), up, h), _leg(up, u1, h),
+            _leg(u1, (u_max, 0.0), h)]
+    n0, n1 = 1 + legs[1].shape[0], legs[2].shape[0]
+    s = np.ones(sum(x.shape[0] for x in legs))
+    s[n0:n0 + n1] = 1.0 - FN_RAMP * np.arange(1, n1 + 1) / n1
+    s[n0 + n1:] = 1.0 - FN_RAMP
+    return s, np.vstack(legs)
 
 
 def history(name: str, u_max: float, n_u: int):
@@ -74,6 +93,8 @@ def history(name: str, u_max: float, n_u: int):
         raise InputError(f"{name!r} is not allowed: choose one of {', '.join(PROTOCOLS)}",
                          key="protocol")
     h = float(u_max) / (int(n_u) - 1)
+    if name == "fn_ramp_down_partial":
+        return _ramp(u_max, h)
     u1 = np.array([U1 * u_max, 0.0])
     legs = [np.zeros((1, 2)), _leg((0.0, 0.0), u1, h)]
     s_after = 1.0
