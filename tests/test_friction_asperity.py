@@ -3,6 +3,8 @@ for a known height set, skeleton, Masing, contact loss, identification, FD-check
 
 import math
 
+from scipy.optimize import brentq
+
 import numpy as np
 import pytest
 
@@ -72,10 +74,8 @@ def test_a_group_leaving_contact_drops_its_force_and_reenters_unloaded():
     (the others carry nothing until they slide: Mindlin–Deresiewicz)."""
     prm = LAW.parameters
     h = np.sort(prm.h_elements)
-    el = prm.kernel_args()[3][1:1 + len(LEVELS)]
-    g = el[0, 0] * el[0, 2] / el[0, 1]           # e = e_1 (fn/fn_1)^g below fn_1
-    fn_low = LEVELS[0] * (0.5 * h[1] / el[0, 1]) ** (1.0 / g)
-    assert evaluate(el, 1, fn_low)[0] == pytest.approx(0.5 * h[1], rel=1e-12)
+    tab = prm.kernel_args()[3][1:1 + len(LEVELS)]
+    fn_low = brentq(lambda f: evaluate(tab, 1, f)[0] - 0.5 * h[1], 1e-12, LEVELS[0])
     u = np.r_[np.linspace(0.0, 0.02, 41), 0.02, 0.02]
     fn = np.r_[np.full(41, LEVELS[2]), fn_low, LEVELS[2]]
     r = drive(LAW, u, fn=fn)
@@ -97,15 +97,17 @@ def test_the_identification_recovers_the_curves_of_a_known_height_set():
     np.testing.assert_allclose(np.maximum(e[:, None] - h[None, :], 0) @ C, T, rtol=5e-3)
 
 
+@pytest.mark.parametrize("fn", [0.0075, 0.0012])
 @pytest.mark.parametrize("case", ["stick", "mixed", "slide", "turn"])
-def test_the_consistent_tangent_matches_central_differences(case):
+def test_the_consistent_tangent_matches_central_differences(case, fn):
     """C = ∂(ft_x, ft_y, fn)/∂(Δu_x, Δu_y, p) against central differences (relative 1e-6)
-    with fn between two levels (e', s' ≠ 0: every capacity and stiffness moves with fn)."""
+    with fn between two levels (e', s' ≠ 0: every capacity and stiffness moves with fn) and
+    below the first (e, T and kt on their power-law extrapolations)."""
     u_prev = {"stick": 1e-5, "mixed": 3e-3, "slide": 0.04, "turn": 0.04}[case]
-    st = np.asarray(drive(LAW, np.array([0.0, u_prev]), fn=0.007).state).reshape(-1)
+    st = np.asarray(drive(LAW, np.array([0.0, u_prev]), fn=fn * 0.93).state).reshape(-1)
     du = {"stick": [1e-6, 2e-7], "mixed": [4e-4, 1e-4], "slide": [2e-3, 0.0],
           "turn": [0.0, 3e-3]}[case]
-    p = 0.0075 / BASE["alpha_n"]
+    p = fn / BASE["alpha_n"]
     C = LAW.update(np.array([p]), np.array([du]), st[None, :]).C[0]
     ref = fd_tangent(LAW, p, np.array(du), st, 1e-6)
     np.testing.assert_allclose(C, ref, rtol=2e-5, atol=2e-5 * np.abs(ref).max())

@@ -12,7 +12,11 @@ unit compression ``C_j`` therefore adds to the level's monotone curve
 compressions ``δ = e_l (i/n)²`` (slip onsets evenly spaced up to the highest asperity's); the
 ``C_j`` solve the non-negative least squares of ``F_l(u_m)`` against the NFT's mean curves over
 every level and sliding point, each level relative to its steady stress.  Groups with
-``C_j = 0`` are dropped.
+``C_j = 0`` are dropped (at most ``L n`` groups remain).  The law rescales the groups'
+capacities to the fitted ``T(fn)`` and their stiffnesses to the NFT's ``kt(fn)``
+(:mod:`meso_macro.friction.asperity`).
+
+Shapes: ``fn``, ``d``, ``e`` (L,); ``u`` (M_u,); ``ft`` (L, M_u); ``h``, ``C`` (M,).
 """
 
 from __future__ import annotations
@@ -21,9 +25,6 @@ import numpy as np
 
 #: Candidate compressions per level.
 N_PER_LEVEL = 8
-#: Weight of a level's stiffness row ``Σ C_j sqrt(δ_jl)/γ = kt_l`` (in units of one curve
-#: point's residual at the first sliding point).
-KT_WEIGHT = 5.0
 
 
 def basis(h, e, u, gamma) -> np.ndarray:
@@ -33,22 +34,18 @@ def basis(h, e, u, gamma) -> np.ndarray:
                       dl[:, None, :])
 
 
-def candidates(e, n: int = N_PER_LEVEL, geometric: float = 0.0) -> np.ndarray:
+def candidates(e, n: int = N_PER_LEVEL) -> np.ndarray:
     """Candidate depths (J,), mm, increasing from 0: ``e_l − e_l (i/n)²``, i = 1..n, every
     level (module Notes); duplicates within 1e-12 relative removed."""
     e = np.asarray(e, dtype=np.float64)
     t = (np.arange(1, n + 1) / n) ** 2
-    if geometric > 0:
-        t = np.geomspace(geometric, 1.0, n) ** 2
     h = np.sort(np.concatenate([el * (1.0 - t) for el in e]))
     h = np.maximum(h, 0.0)
     keep = np.r_[True, np.diff(h) > 1e-12 * e.max()]
     return h[keep]
 
 
-def identify_heights(fn, u, ft, d, z_top: float, gamma: float, n: int = N_PER_LEVEL,
-                     geometric: float = 0.0, floor: float = 1.0, kt=None,
-                     kt_weight: float = KT_WEIGHT):
+def identify_heights(fn, u, ft, d, z_top: float, gamma: float, n: int = N_PER_LEVEL):
     """The height groups ``(e_levels, h, C)`` of the NFT's curves.
 
     Parameters
@@ -77,17 +74,11 @@ def identify_heights(fn, u, ft, d, z_top: float, gamma: float, n: int = N_PER_LE
     e = float(z_top) - np.asarray(d, dtype=np.float64)
     if not np.all(e > 0):
         raise ValueError("the highest asperity must lie above the flat at every level")
-    h = candidates(e, n, geometric)
+    h = candidates(e, n)
     B = basis(h, e, u, gamma)                                   # (L, M_u, J)
     scale = np.where(ft[:, -1] > 0, ft[:, -1], 1.0)[:, None]
-    w = np.maximum(np.abs(ft), floor * scale)
-    A = (B / w[:, :, None]).reshape(-1, h.size)
-    b = (ft / w).reshape(-1)
-    if kt is not None:
-        dl = np.maximum(e[:, None] - h[None, :], 0.0)
-        r = kt_weight * float(u[1]) / scale                         # (L, 1)
-        A = np.vstack([A, r * np.sqrt(dl) / gamma])
-        b = np.r_[b, r[:, 0] * np.asarray(kt, dtype=np.float64)]
+    A = (B / scale[:, :, None]).reshape(-1, h.size)
+    b = (ft / scale).reshape(-1)
     C, _ = nnls(A, b, maxiter=50 * h.size)
     keep = C > 1e-12 * C.max()
     h, C = h[keep], C[keep]
