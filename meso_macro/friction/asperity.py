@@ -24,8 +24,9 @@ levels by the power law tangent in log–log coordinates (:mod:`meso_macro.frict
 so that ``e → 0`` as ``fn → 0``.
 
 Kernel table ``el`` (1 + L + M, 5): row 0 ``[L, M, γ, 0, 0]``; rows ``1..L``
-``[fn_l, e_l, e_l', kt_l, kt_l']`` (the PCHIP slopes); rows ``L+1..L+M`` ``[h_j, C_j, 0, 0, 0]``.  State
-``[ft_x, ft_y, R, q_1x, q_1y, …, q_Mx, q_My]`` (3 + 2M), ``R = |ft|/T``.
+``[fn_l, e_l, e_l', kt_l, kt_l']`` (the PCHIP slopes); rows ``L+1..L+M``
+``[h_j, C_j, 0, 0, 0]``.  State ``[ft_x, ft_y, R, q_1x, q_1y, …, q_Mx, q_My]`` (3 + 2M),
+``R = |ft|/T``.
 
 Tangent: with ``e'``, ``S = Σ_on C_j δ_j``, ``S' = e' Σ_on C_j``, ``s' = (T' − s S')/S``,
 ``S_k = Σ_on C_j sqrt(δ_j)/γ``, ``S_k' = e' Σ_on C_j/(2γ sqrt(δ_j))``,
@@ -60,6 +61,11 @@ def asperity_table(fn_levels, e_levels, kt_levels, h, C, gamma) -> np.ndarray:
     Returns
     -------
     ndarray, shape (1 + L + M, 5)
+
+    Notes
+    -----
+    The ``e`` and ``kt`` rows are one :func:`meso_macro.friction.tables.build_table` (shared
+    knots ``fn_l``, Fritsch–Butland slopes), read by :func:`meso_macro.friction.tables.hermite`.
     """
     fn = np.asarray(fn_levels, np.float64)
     e = np.asarray(e_levels, np.float64)
@@ -90,6 +96,13 @@ def point(p, dux, duy, st, an, T, Tp, el, Ci, tangent):
     ``T, Tp`` the fitted ``T(fn)`` and its slope at ``fn = αn p``; ``Ci`` (3, 3) receives the
     tangent when ``tangent`` (zeros on entry).  Returns ``fn``.  ``p <= 0`` (open) or
     ``T = 0``: every force released.
+
+    Notes
+    -----
+    ``e, e'`` and ``kt, kt'`` from the table at ``fn``; the sums ``S, S_k`` over the groups in
+    contact give ``s, s_k`` and their slopes; each group in contact then takes the trial /
+    check / radial return of :func:`meso_macro.friction.iwan.element` with its ``k_j, c_j`` and
+    their ``fn``-slopes (module Notes), a group out of contact is released.
     """
     L = int(el[0, 0])
     M = int(el[0, 1])
