@@ -32,7 +32,7 @@ Tangent: with ``e'``, ``S = Σ_on C_j δ_j``, ``S' = e' Σ_on C_j``, ``s' = (T' 
 ``S_k = Σ_on C_j sqrt(δ_j)/γ``, ``S_k' = e' Σ_on C_j/(2γ sqrt(δ_j))``,
 ``s_k' = (kt' − s_k S_k')/S_k``, ``c_j' = s' C_j δ_j + s C_j e'``,
 ``k_j' = s_k' C_j sqrt(δ_j)/γ + s_k C_j e'/(2γ sqrt(δ_j))``,
-each element adds the terms of :func:`meso_macro.friction.iwan.element`.
+each element adds the terms of :func:`meso_macro.friction.elements.element`.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from . import tables as _tab
-from .iwan import element
+from .elements import element
 
 
 def asperity_table(fn_levels, e_levels, kt_levels, h, C, gamma) -> np.ndarray:
@@ -101,7 +101,7 @@ def point(p, dux, duy, st, an, T, Tp, el, Ci, tangent):
     -----
     ``e, e'`` and ``kt, kt'`` from the table at ``fn``; the sums ``S, S_k`` over the groups in
     contact give ``s, s_k`` and their slopes; each group in contact then takes the trial /
-    check / radial return of :func:`meso_macro.friction.iwan.element` with its ``k_j, c_j`` and
+    check / radial return of :func:`meso_macro.friction.elements.element` with its ``k_j, c_j`` and
     their ``fn``-slopes (module Notes), a group out of contact is released.
     """
     L = int(el[0, 0])

@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 
 from .closed_forms import plastic_slip
+from .elements import element
 from .params import element_table  # noqa: F401  (the table layout lives with the parameters)
 
 #: Elements of the default discretisation.
@@ -96,42 +97,6 @@ def _lerp(el, col, fn):
     h = el[i + 1, 0] - el[i, 0]
     d = (el[i + 1, col] - el[i, col]) / h
     return el[i, col] + d * (fn - el[i, 0]), d
-
-
-@njit(cache=True, inline="always")
-def element(st, j, k, kp, c, cp, dux, duy, an, Ci, tangent):
-    """Element ``j`` of a parallel slip system: trial, check, radial return, in place.
-
-    ``st[3 + 2j : 5 + 2j]`` holds its force ``q_j`` (read, overwritten); ``k, c`` its
-    stiffness and capacity at the new ``fn``, ``kp, cp`` their ``fn``-derivatives; ``Ci``
-    (3, 3) accumulates its tangent (module Notes) when ``tangent``.  Returns ``q_j``.
-    """
-    qx = st[3 + 2 * j] + k * dux
-    qy = st[4 + 2 * j] + k * duy
-    s = math.hypot(qx, qy)
-    if s <= c:
-        if tangent:
-            Ci[0, 0] += k
-            Ci[1, 1] += k
-            Ci[0, 2] += an * kp * dux
-            Ci[1, 2] += an * kp * duy
-    else:
-        nx = qx / s
-        ny = qy / s
-        g = c / s
-        if tangent:
-            Ci[0, 0] += g * k * (1.0 - nx * nx)
-            Ci[1, 1] += g * k * (1.0 - ny * ny)
-            Ci[0, 1] -= g * k * nx * ny
-            Ci[1, 0] -= g * k * nx * ny
-            nv = nx * kp * dux + ny * kp * duy
-            Ci[0, 2] += an * (cp * nx + g * (kp * dux - nv * nx))
-            Ci[1, 2] += an * (cp * ny + g * (kp * duy - nv * ny))
-        qx *= g
-        qy *= g
-    st[3 + 2 * j] = qx
-    st[4 + 2 * j] = qy
-    return qx, qy
 
 
 @njit(cache=True)
