@@ -115,10 +115,12 @@ def test_campaign_rejects_an_unsorted_level_list_even_without_the_config_loader(
 
 def test_progress_callback_counts_levels_times_realizations():
     """progress receives L per realization for the test and L per realization and protocol
-    for the four history protocols (nft.protocols): L*K*(1 + 4) in total, L*K without them."""
+    for each of the history protocols (nft.protocols): L*K*(1 + P) in total, L*K without them."""
+    from meso_macro.meso.protocols import PROTOCOLS
+
     seen = []
     campaign(small(), progress=seen.append)
-    assert sum(seen) == 3 * 3 * (1 + 4)
+    assert sum(seen) == 3 * 3 * (1 + len(PROTOCOLS))
     seen = []
     campaign(small(nft__protocols=False), progress=seen.append)
     assert sum(seen) == 3 * 3

@@ -66,7 +66,8 @@ def render(data: dict) -> str:
          "The fitted law along the NFT's history protocols (docs/model.md §7): the worst level's "
          "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: none` "
          "(the paper's single surface, the default) / `iwan` / `asperity`; target "
-         f"≤ {t:.0%} at every level. `{data['_run']['command']}`" + (" (quick run)" if data["quick"] else "")
+         f"≤ {t:.0%} at every level. `{data['_run']['command']}`"
+         + (" (quick run)" if data["quick"] else "")
          + ".", "",
          "| scene | monotone curve | " + " | ".join(PROTOCOLS) + " |",
          "|---|---|" + "---|" * len(PROTOCOLS)]

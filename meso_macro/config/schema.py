@@ -116,7 +116,8 @@ SCHEMA: dict[str, dict] = {
                       "exact: sorted slip-onset path (no step error); incremental: the "
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
         "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
-                         "fn_step_up, fn_step_down, turn_90 on the incremental kernel (fit "
+                         "fn_step_up, fn_step_down, turn_90, fn_ramp_down_partial on the "
+                         "incremental kernel (fit "
                          "reports the law's error on each; docs/protocols.md); GW only: a BEM campaign "
                          "runs the monotone test"),
         # ---- the mesoscale model (docs/bem.md) ----

@@ -15,7 +15,7 @@ for information only: the paper's stand-in parameters already exceed 1 (Hertz wa
 
 Protocols.  With ``nft.protocols`` (default) the group ``protocols/{name}`` holds the history
 protocols of :mod:`meso_macro.meso.protocols` (``unload_reload``, ``fn_step_up``,
-``fn_step_down``, ``turn_90``; docs/model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,K,T,2),
+``fn_step_down``, ``turn_90``, ``fn_ramp_down_partial``; docs/model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,K,T,2),
 ``ft_mean`` (L,T,2), ``sr_mean`` (L,T), run on the incremental kernel whatever ``nft.method``.
 
 Surface.  The group ``surface`` describes realization 0 (:mod:`meso_macro.stages._surface`):
