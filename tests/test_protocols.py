@@ -124,7 +124,8 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
     and mmc fit prints one 'protocol' line per protocol; with fit.memory=iwan the law carries
     the element state (3 + 2·16) and misses the unload-reload and the turn by less than the
     paper's single surface at every level; with fit.memory=asperity (height groups) every
-    protocol error is below 2 % at every level whose history stays within the NFT's levels."""
+    protocol error is below 2 % at every level whose history stays within the NFT's levels,
+    and an NFT without the GW datasets it reads is refused (exit 2, naming fit.memory)."""
     cfgp = tmp_path / "s.yaml"
     cfgp.write_text(yaml.safe_dump({**SCENE, "nft": {"fn": [0.05, 0.1, 0.25],
                                                      "realizations": 2, "n_u": 41}}))
@@ -164,6 +165,15 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
             inside = slice(1, None) if name == "fn_ramp_down_partial" else slice(None)
             assert np.all(rr[inside] < 0.02)        # (the ramp from fn_1 leaves the levels)
     assert law_from_fit(tmp_path / "fit-asp.h5").initial_state(1).shape == (1, 3 + 2 * m)
+    import shutil
+
+    shutil.copy(tmp_path / "nft.h5", tmp_path / "nft-nod.h5")
+    with h5py.File(tmp_path / "nft-nod.h5", "a") as n:   # not a GW NFT's datasets
+        del n["delta_max"]
+    res = r.invoke(main, ["fit", str(cfgp), "--nft", str(tmp_path / "nft-nod.h5"), "-o",
+                          str(tmp_path / "fit-bad.h5"), "-q", "--set", "fit.memory=asperity"])
+    assert res.exit_code == 2 and "fit.memory" in res.output and "delta_max" in res.output
+    assert not (tmp_path / "fit-bad.h5").exists()
 
 
 def test_localize_realization_all_reports_the_mean_its_std_and_the_closure_split(tmp_path):
