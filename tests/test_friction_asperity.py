@@ -92,9 +92,21 @@ def test_the_identification_recovers_the_curves_of_a_known_height_set():
     prm = LAW.parameters
     u = np.linspace(0.0, 0.03, 121)
     ft = np.stack([drive(LAW, u, fn=f).ft[:, 0] for f in LEVELS])
-    e, h, C, rms = identify_heights(LEVELS, u, ft, D, Z.max(), prm.gamma)
+    e, h, C, rms, g = identify_heights(LEVELS, u, ft, D, Z.max(), prm.gamma)
+    assert g == prm.gamma
     assert np.all(rms < 5e-3)
     np.testing.assert_allclose(np.maximum(e[:, None] - h[None, :], 0) @ C, T, rtol=5e-3)
+
+
+def test_fit_gamma_finds_the_slip_onset_constant_of_the_curves():
+    """With fit_gamma the scan (factors 2^(k/12) of the given γ) picks the γ of the curves'
+    asperities when given one 2^(1/4) too large: the true γ to round-off, curves within 0.5 %."""
+    prm = LAW.parameters
+    u = np.linspace(0.0, 0.03, 121)
+    ft = np.stack([drive(LAW, u, fn=f).ft[:, 0] for f in LEVELS])
+    *_, rms, g = identify_heights(LEVELS, u, ft, D, Z.max(), prm.gamma * 2 ** 0.25,
+                                  fit_gamma=True)
+    assert g == pytest.approx(prm.gamma, rel=1e-12) and np.all(rms < 5e-3)
 
 
 @pytest.mark.parametrize("fn", [0.0075, 0.0012])

@@ -25,6 +25,8 @@ import numpy as np
 
 #: Candidate compressions per level.
 N_PER_LEVEL = 8
+#: Factors of the physical ``γ`` scanned when the tip radii differ (``fit_gamma``).
+GAMMA_SCAN = np.geomspace(0.5, 2.0, 25)
 
 
 def basis(h, e, u, gamma) -> np.ndarray:
@@ -45,35 +47,10 @@ def candidates(e, n: int = N_PER_LEVEL) -> np.ndarray:
     return h[keep]
 
 
-def identify_heights(fn, u, ft, d, z_top: float, gamma: float, n: int = N_PER_LEVEL):
-    """The height groups ``(e_levels, h, C)`` of the NFT's curves.
-
-    Parameters
-    ----------
-    fn : (L,) MPa.   u : (M_u,) mm.   ft : (L, M_u) MPa, the realization-mean curves.
-    d : (L,) mm, the flat's mean position at each level.
-    z_top : float, mm: the highest asperity (over the realizations).
-    gamma : float, mm^½: ``πτ sqrt(β)/(8G*)``.
-    n : int, candidate compressions per level.
-
-    Returns
-    -------
-    e_levels : (L,) mm, > 0: the highest kept group's compression at the levels.
-    h : (M,) mm: depths below the highest kept group (``h[0] = 0``).
-    C : (M,) MPa/mm, > 0.
-    rms_rel : (L,) the NNLS curve RMS over each level's steady stress.
-
-    Raises
-    ------
-    ValueError
-        ``z_top`` not above every ``d_l``, or no group left in contact at the lightest level.
-    """
+def _nnls(e, u, ft, gamma, n):
+    """``(h, C, rms_rel)`` of the NNLS at one ``γ`` (module Notes)."""
     from scipy.optimize import nnls
 
-    ft = np.asarray(ft, dtype=np.float64)
-    e = float(z_top) - np.asarray(d, dtype=np.float64)
-    if not np.all(e > 0):
-        raise ValueError("the highest asperity must lie above the flat at every level")
     h = candidates(e, n)
     B = basis(h, e, u, gamma)                                   # (L, M_u, J)
     scale = np.where(ft[:, -1] > 0, ft[:, -1], 1.0)[:, None]
@@ -82,9 +59,49 @@ def identify_heights(fn, u, ft, d, z_top: float, gamma: float, n: int = N_PER_LE
     C, _ = nnls(A, b, maxiter=50 * h.size)
     keep = C > 1e-12 * C.max()
     h, C = h[keep], C[keep]
+    fit = np.einsum("lmj,j->lm", basis(h, e, u, gamma), C)
+    return h, C, np.sqrt(np.mean((fit - ft) ** 2, axis=1)) / scale[:, 0]
+
+
+def identify_heights(fn, u, ft, d, z_top: float, gamma: float, n: int = N_PER_LEVEL,
+                     fit_gamma: bool = False):
+    """The height groups ``(e_levels, h, C, rms_rel, gamma)`` of the NFT's curves.
+
+    Parameters
+    ----------
+    fn : (L,) MPa.   u : (M_u,) mm.   ft : (L, M_u) MPa, the realization-mean curves.
+    d : (L,) mm, the flat's mean position at each level.
+    z_top : float, mm: the highest asperity (over the realizations).
+    gamma : float, mm^½: ``πτ sqrt(β)/(8G*)``.
+    n : int, candidate compressions per level.
+    fit_gamma : bool
+        Tip radii that differ (summits of a map): ``γ`` is the factor of :data:`GAMMA_SCAN`
+        times ``gamma`` with the smallest mean curve RMS (one ``γ`` stands for the spread of
+        ``sqrt(β_i)``); otherwise ``gamma`` as given.
+
+    Returns
+    -------
+    e_levels : (L,) mm, > 0: the highest kept group's compression at the levels.
+    h : (M,) mm: depths below the highest kept group (``h[0] = 0``).
+    C : (M,) MPa/mm, > 0.
+    rms_rel : (L,) the NNLS curve RMS over each level's steady stress.
+    gamma : float, the ``γ`` used, mm^½.
+
+    Raises
+    ------
+    ValueError
+        ``z_top`` not above every ``d_l``, or no group left in contact at the lightest level.
+    """
+    ft = np.asarray(ft, dtype=np.float64)
+    e = float(z_top) - np.asarray(d, dtype=np.float64)
+    if not np.all(e > 0):
+        raise ValueError("the highest asperity must lie above the flat at every level")
+    if fit_gamma:
+        gamma = float(gamma) * min(GAMMA_SCAN,
+                                   key=lambda f: float(np.mean(_nnls(e, u, ft, gamma * f,
+                                                                     n)[2])))
+    h, C, rms = _nnls(e, u, ft, gamma, n)
     top = h.min()
     if not np.all(e - top > 0):
         raise ValueError("no height group is in contact at the lightest level")
-    fit = np.einsum("lmj,j->lm", basis(h, e, u, gamma), C)
-    rms = np.sqrt(np.mean((fit - ft) ** 2, axis=1)) / scale[:, 0]
-    return e - top, h - top, C, rms
+    return e - top, h - top, C, rms, float(gamma)

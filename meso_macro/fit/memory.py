@@ -58,7 +58,8 @@ def asperity_params(res, meso: dict) -> dict:
         Its ``fn`` (L,), ``u`` (M_u,) and ``ft_meso`` (L, M_u) (the NFT's mean curves).
     meso : dict
         ``d`` (L,) mm the flat's mean position per level, ``z_top`` mm the highest asperity,
-        ``gamma`` mm^½ (``πτ sqrt(β)/(8G*)``).
+        ``gamma`` mm^½ (``πτ sqrt(β)/(8G*)``), ``fit_gamma`` (tip radii that differ: ``γ``
+        from the curves).
 
     Returns
     -------
@@ -67,12 +68,13 @@ def asperity_params(res, meso: dict) -> dict:
         ``h_elements``, ``c_elements`` (M),
         ``gamma`` (:func:`meso_macro.fit.asperity_fit.identify_heights`).
     """
-    e, h, C, _ = identify_heights(res.fn, res.u, res.ft_meso, meso["d"], meso["z_top"],
-                                  meso["gamma"])
+    e, h, C, _, gamma = identify_heights(res.fn, res.u, res.ft_meso, meso["d"],
+                                         meso["z_top"], meso["gamma"],
+                                         fit_gamma=meso.get("fit_gamma", False))
     return {"memory": "asperity", "fn_levels": [float(x) for x in res.fn],
             "e_levels": e.tolist(), "kt_levels": [float(x) for x in res.kt],
             "h_elements": h.tolist(), "c_elements": C.tolist(),
-            "gamma": float(meso["gamma"])}
+            "gamma": gamma}
 
 
 def apply_memory(res, memory: str, m: int = N_ELEMENTS, meso: dict | None = None):

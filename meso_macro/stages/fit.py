@@ -101,7 +101,7 @@ def _meso_heights(nft, path) -> dict:
     """What ``fit.memory: asperity`` reads from a GW NFT: ``d`` (L,) the realization-mean flat
     position, ``z_top`` the highest asperity over the realizations (``max d + delta_max``) and
     ``gamma = πτ sqrt(β)/(8G*)`` (β the median tip radius of ``surface/beta``, the material of
-    the recorded config)."""
+    the recorded config); ``fit_gamma`` when the tip radii differ."""
     import math
 
     from ..errors import InputError
@@ -116,10 +116,12 @@ def _meso_heights(nft, path) -> dict:
                          path=path, key="fit.memory")
     m = artifact_config(nft)["material"]
     _, _, g_star = effective_moduli(float(m["E"]), float(m["nu"]))
-    beta = float(np.median(nft["surface/beta"][()]))
+    betas = np.asarray(nft["surface/beta"][()], dtype=np.float64)
+    beta = float(np.median(betas))
     d = np.asarray(nft["d"][()], dtype=np.float64)
     return {"d": d.mean(axis=1), "z_top": float(np.max(d + nft["delta_max"][()])),
-            "gamma": math.pi * float(m["tau"]) * math.sqrt(beta) / (8.0 * g_star)}
+            "gamma": math.pi * float(m["tau"]) * math.sqrt(beta) / (8.0 * g_star),
+            "fit_gamma": bool(np.ptp(betas) > 0.0)}
 
 
 def _write_protocols(out, nft, res) -> list[str]:
