@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit
 
 from .closed_forms import plastic_slip
+from .elements import element
 from .params import element_table  # noqa: F401  (the table layout lives with the parameters)
 
 #: Elements of the default discretisation.
@@ -117,35 +118,8 @@ def point(p, dux, duy, st, an, T, Tp, at, atp, el, Ci, tangent):
     for j in range(m):
         w, wp = _lerp(el, 1 + j, an * p)
         f, fp = _lerp(el, 1 + m + j, an * p)
-        k = w * at
-        kp = wp * at + w * atp
-        c = f * T
-        cp = fp * T + f * Tp
-        qx = st[3 + 2 * j] + k * dux
-        qy = st[4 + 2 * j] + k * duy
-        s = math.hypot(qx, qy)
-        if s <= c:
-            if tangent:
-                Ci[0, 0] += k
-                Ci[1, 1] += k
-                Ci[0, 2] += an * kp * dux
-                Ci[1, 2] += an * kp * duy
-        else:
-            nx = qx / s
-            ny = qy / s
-            g = c / s
-            if tangent:
-                Ci[0, 0] += g * k * (1.0 - nx * nx)
-                Ci[1, 1] += g * k * (1.0 - ny * ny)
-                Ci[0, 1] -= g * k * nx * ny
-                Ci[1, 0] -= g * k * nx * ny
-                nv = nx * kp * dux + ny * kp * duy
-                Ci[0, 2] += an * (cp * nx + g * (kp * dux - nv * nx))
-                Ci[1, 2] += an * (cp * ny + g * (kp * duy - nv * ny))
-            qx *= g
-            qy *= g
-        st[3 + 2 * j] = qx
-        st[4 + 2 * j] = qy
+        qx, qy = element(st, j, w * at, wp * at + w * atp, f * T, fp * T + f * Tp, dux, duy,
+                         an, Ci, tangent)
         fx += qx
         fy += qy
     st[0] = fx
