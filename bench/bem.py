@@ -18,6 +18,9 @@ Sections (each prints a Markdown table; everything goes to the JSON):
   (coarser grid ``--pixels``/2): the relative std across realizations.
 * ``scan``: data/topography/plu-1.plu levelled and repaired by ``topography.read_scan``, 3
   levels with the sliding path.
+* ``coupling``: one level (fn = 0.1 MPa, ``--pixels``) uncoupled and with the coupled
+  normal-tangential solve along the same sliding path: the largest relative differences of
+  ft(u) and Sr(u).
 
 The machine is shared: the load average is recorded beside every timing; compare the
 columns of one run.
@@ -149,38 +152,29 @@ def scan(levels, n_u, tol):
             "cpu_s": c, "tol": tol, "load": os.getloadavg()}
 
 
-def coupling(cfg, pixels, fn, tol, rounds=12):
-    """Effect of the normal-tangential coupling at full sliding on one level.
+def coupling(cfg, pixels, fn, tol, n_u=21):
+    """Effect of the normal-tangential coupling on one level's friction test.
 
-    At full sliding ``q = tau e_x`` on the contact set ``I``; its normal displacement
-    ``K_nt q`` enters the normal solve, which moves ``I``; the contact-set fixed point
-    ``I -> q = tau e_x on I -> p(K_nt q) -> I'`` is iterated (``rounds``; on a grid it may end
-    in a cycle of a few edge pixels, whose spread is recorded).  Returns Sr and steady
-    ``ft = tau Sr`` uncoupled and coupled.
+    The campaign of one level (press, kn, kt, the sliding path to 4 um) uncoupled and coupled
+    (:func:`meso_macro.meso.bem.step` with ``coupled=True``: the pressure's tangential
+    displacement and the traction's normal displacement, alternated to a fixed point each
+    increment); returns both ``ft(u)``, ``Sr(u)``, their largest relative differences along
+    the path and at its end, and the times.
     """
     _, surf = lattice_surface(cfg, 0, pixels)
-    ops, tau = surf.ops, surf.tau
-    ns0 = solve_normal(surf, fn, tol)
-    on = ns0.pressure > 0
-    srs = []
-    ns = ns0
-    for _ in range(rounds):
-        q = tau * on.astype(float)
-        ns = solve_normal(surf, fn, tol, ns.pressure,
-                          w_extra=ops.normal_from_shear(q, np.zeros_like(q)))
-        new = ns.pressure > 0
-        srs.append(float(new.mean()))
-        if np.array_equal(new, on):
-            break
-        on = new
-    tail = srs[-4:]
-    return {"pixels": pixels, "fn": fn, "sr_uncoupled": ns0.sr, "sr_coupled": srs[-1],
-            "sr_coupled_spread": [min(tail), max(tail)],
-            "ft_uncoupled": tau * ns0.sr, "ft_coupled": tau * srs[-1],
-            "rel_change_sr": srs[-1] / ns0.sr - 1, "rounds": len(srs),
-            "max_w_extra_over_max_w": float(np.abs(ops.normal_from_shear(
-                tau * (ns0.pressure > 0), np.zeros(surf.shape))).max()
-                / np.abs(ns0.displacement).max())}
+    u = np.linspace(0, 0.004, n_u)[1:]
+    out = {"pixels": pixels, "fn": fn, "tol": tol, "u": u.tolist()}
+    for key, c in (("uncoupled", False), ("coupled", True)):
+        b, t, _ = timed(run_campaign, surf, [fn], u, tol, coupled=c)
+        out[key] = {"ft": b["ft"][0].tolist(), "sr": b["sr"][0].tolist(), "time_s": t}
+    ft_u, ft_c = (np.array(out[k]["ft"]) for k in ("uncoupled", "coupled"))
+    sr_u, sr_c = (np.array(out[k]["sr"]) for k in ("uncoupled", "coupled"))
+    out["max_rel_diff_ft"] = float(np.max(np.abs(ft_c / ft_u - 1)))
+    out["max_rel_diff_sr"] = float(np.max(np.abs(sr_c / sr_u - 1)))
+    out["end_rel_diff_ft"] = float(ft_c[-1] / ft_u[-1] - 1)
+    out["end_rel_diff_sr"] = float(sr_c[-1] / sr_u[-1] - 1)
+    out["load"] = os.getloadavg()[0]
+    return out
 
 
 def main():
@@ -216,8 +210,11 @@ def main():
         res["realizations"] = realizations(cfg, a.pixels // 2, a.realizations, a.tol)
         print(json.dumps(res["realizations"]), flush=True)
     if "coupling" not in skip:
-        res["coupling"] = coupling(cfg, a.pixels, 0.1, a.tol)
-        print(json.dumps(res["coupling"]), flush=True)
+        res["coupling"] = c = coupling(cfg, a.pixels, 0.1, a.tol)
+        print(f"coupling at fn 0.1 MPa, {a.pixels}^2: max |rel diff| ft {c['max_rel_diff_ft']:.2e}"
+              f", Sr {c['max_rel_diff_sr']:.2e}; at u_max ft {c['end_rel_diff_ft']:+.2e}, Sr "
+              f"{c['end_rel_diff_sr']:+.2e}; time coupled/uncoupled "
+              f"{c['coupled']['time_s'] / c['uncoupled']['time_s']:.2f}", flush=True)
     if "scan" not in skip:
         res["scan"] = scan(a.scan_levels, max(a.n_u // 10, 5), a.tol)
         print(json.dumps(res["scan"]), flush=True)

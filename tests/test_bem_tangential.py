@@ -135,3 +135,41 @@ def test_raising_fn_at_rest_keeps_the_tractions_and_new_contact_enters_unloaded(
     assert new.any() and not (st1.contact & ~st2.contact).any()
     assert np.abs(r2.q[:, new]).max() < 1e-6 * TAU
     assert np.abs(r2.q - r1.q)[:, st1.contact].max() < 1e-6 * TAU
+
+
+def _coupled_and_not(tau, nu=0.49, n=64, L=1.0):
+    """One cap (Hertz radius 8 px) slid to three slip onsets, uncoupled and coupled: the
+    last StepResult of each."""
+    dx = L / n
+    x = (np.arange(n) - n // 2) * dx
+    X, Y = np.meshgrid(x, x)
+    s = BemSurface(-(X ** 2 + Y ** 2) / (2 * R), dx, dx, E, nu, tau)
+    a = 8 * dx
+    fn = 4 * E / (1 - nu ** 2) * a ** 3 / (3 * R) / s.area
+    us = np.pi * tau * a / (8 * E / (2 * (1 + nu)) / (2 - nu))
+    res = []
+    for coupled in (False, True):
+        st = step(s, initial_state(s), fn, 0.0, 0.0, 1e-8, coupled=coupled)[1]
+        for u in np.linspace(0, 3 * us, 7)[1:]:
+            r, st = step(s, st, fn, u, 0.0, 1e-8, coupled=coupled)
+        res.append(r)
+    return fn, res
+
+
+def test_the_coupled_step_converges_and_its_effect_scales_with_beta_tau_over_p():
+    """Coupled normal-tangential solve (docs/model.md §6.4) on one cap slid past its slip
+    onset at nu = 0.49: every increment reaches the fixed point (the contact set may settle
+    with a few edge pixels exchanged), full sliding still carries ft = tau Sr (to 1e-3:
+    pixels entering on the last exchange enter sticking, unloaded).  The shear traction's
+    normal displacement is beta tau / p of the pressure's (beta = (1 - 2 nu) / (2 (1 - nu))
+    = 0.0098, p = fn / Sr the mean contact pressure), so the change of Sr is below
+    beta tau / p, and grows with tau."""
+    beta = (1 - 2 * 0.49) / (2 * (1 - 0.49))
+    effect = []
+    for tau in (0.02, 0.1):
+        fn, (n, c) = _coupled_and_not(tau)
+        assert c.ftx == pytest.approx(tau * c.sr, rel=1e-3)
+        d = abs(c.sr / n.sr - 1)
+        assert d < beta * tau * n.sr / fn
+        effect.append(d)
+    assert effect[1] > effect[0]

@@ -98,6 +98,14 @@ class Influence:
         if ny % 2 == 0:
             self.cpx[ny // 2, :] = 0.0
             self.cpy[ny // 2, :] = 0.0
+        self._c32 = None
+
+    def _single(self):
+        """float32 copies of ``cn, cxx, cyy, cxy`` (made on first use)."""
+        if self._c32 is None:
+            self._c32 = tuple(a.astype(np.float32) for a in (self.cn, self.cxx, self.cyy,
+                                                              self.cxy))
+        return self._c32
 
     def _f(self, a):
         return sfft.rfft2(a, workers=WORKERS)
@@ -105,12 +113,23 @@ class Influence:
     def _b(self, a):
         return sfft.irfft2(a, s=self.shape, workers=WORKERS)
 
-    def normal(self, p):
-        """``w = K_n p`` (ny, nx), mm, of a pressure field ``p`` (ny, nx), MPa."""
+    def normal(self, p, single: bool = False):
+        """``w = K_n p`` (ny, nx), mm, of a pressure field ``p`` (ny, nx), MPa.  ``single``:
+        the transforms in single precision (relative rounding ~1e-7, half the time of
+        double on a large grid); the result is float64 either way."""
+        if single:
+            cn = self._single()[0]
+            return self._b(cn * self._f(p.astype(np.float32))).astype(np.float64)
         return self._b(self.cn * self._f(p))
 
-    def tangential(self, qx, qy):
-        """``(u_x, u_y) = K_t q``, each (ny, nx) mm, of the traction ``q`` (MPa)."""
+    def tangential(self, qx, qy, single: bool = False):
+        """``(u_x, u_y) = K_t q``, each (ny, nx) mm, of the traction ``q`` (MPa);
+        ``single`` as in :meth:`normal`."""
+        if single:
+            _, cxx, cyy, cxy = self._single()
+            fx, fy = self._f(qx.astype(np.float32)), self._f(qy.astype(np.float32))
+            return (self._b(cxx * fx + cxy * fy).astype(np.float64),
+                    self._b(cxy * fx + cyy * fy).astype(np.float64))
         fx, fy = self._f(qx), self._f(qy)
         return (self._b(self.cxx * fx + self.cxy * fy), self._b(self.cxy * fx + self.cyy * fy))
 
@@ -138,4 +157,5 @@ class Influence:
     @property
     def nbytes(self) -> int:
         """Bytes held by the coefficient arrays."""
-        return sum(a.nbytes for a in (self.cn, self.cxx, self.cyy, self.cxy, self.cpx, self.cpy))
+        return sum(a.nbytes for a in (self.cn, self.cxx, self.cyy, self.cxy, self.cpx, self.cpy)
+                   + (self._c32 or ()))

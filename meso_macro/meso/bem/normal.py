@@ -13,6 +13,9 @@ from .surface import BemSurface
 MAX_ITER = 5000
 #: Iterations without a new lowest error after which the conjugate directions restart.
 RESTART_AFTER = 20
+#: Tolerances at or above this are reached with single-precision transforms (relative
+#: rounding ~1e-7), verified by one double-precision evaluation (docs/model.md §6.2).
+SINGLE_TOL = 1e-6
 #: Polonsky & Keer's original rule, a restart whenever a point enters the contact (kept for
 #: the side-by-side comparison of ``bench/bem_solvers.py``).
 RESET_ON_ENTRY = False
@@ -92,8 +95,9 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
     t = np.zeros_like(p)
     g_old, delta, err = 1.0, 0.0, np.inf
     best, since = np.inf, 0
+    single = tol >= SINGLE_TOL
     for it in range(1, max_iter + 1):
-        raw = ops.normal(p) - h
+        raw = ops.normal(p, single) - h
         on = p > 0.0
         g = raw - raw[on].mean()
         err = (float(np.sum(p * np.abs(g))) / (float(p.sum()) * scale)
@@ -102,14 +106,17 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
             raise NumericalError(f"normal BEM solve: non-finite values at iteration {it} "
                                  f"(fn = {fn:g} MPa)")
         if err < tol:
-            break
+            if not single:
+                break
+            single = False                          # verify in double precision
+            continue
         best, since = (err, 0) if err < best else (best, since + 1)
         if since >= RESTART_AFTER:
             delta, best, since = 0.0, err, 0
         G = float(np.sum(g[on] ** 2))
         t = np.where(on, g + (delta * G / g_old) * t, 0.0)
         g_old, delta = G, 1.0
-        r = ops.normal(t)
+        r = ops.normal(t, single)
         r -= r[on].mean()
         a = float(np.sum(g[on] * t[on])) / float(np.sum(r[on] * t[on]))
         p = np.maximum(p - a * t, 0.0)

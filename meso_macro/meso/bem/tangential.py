@@ -20,6 +20,11 @@ from .tresca import solve_tresca
 
 #: Fixed-point rounds of the coupled (normal <-> tangential) solve.
 COUPLED_MAX_ROUNDS = 30
+#: The coupled fixed point is accepted when the contact set changes by at most this share of
+#: its pixels (at least 2) between rounds, or when it returns to a set of an earlier round (on
+#: a grid the alternation can cycle between sets a few edge pixels apart); the tangential
+#: solve is then redone on the final set.
+COUPLED_EDGE_SHARE = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -174,6 +179,7 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
         ns = solve_normal(surface, fn, ntol, None if prev is None else prev.pressure,
                           w_extra=ops.normal_from_shear(q_w[0], q_w[1]) if coupled else None)
         n_it = ns.iterations
+    on_w, seen = state.contact, set()
     for _ in range(COUPLED_MAX_ROUNDS if coupled else 1):
         on = ns.pressure > 0.0
         up = np.stack(ops.shear_from_pressure(ns.pressure)) if coupled else 0.0
@@ -182,16 +188,26 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
         ts = solve_tresca(ops, b, on, surface.tau, q0, u0, tol)
         if not coupled:
             break
-        dq = float(np.linalg.norm(ts.q - q_w)) / max(float(np.linalg.norm(ts.q)),
-                                                      surface.tau * 1e-12)
-        q_w = ts.q if dq < 0.1 else 0.5 * (q_w + ts.q)   # under-relaxed while far off
+        common = on & on_w                          # the points of both rounds' sets
+        dq = float(np.linalg.norm((ts.q - q_w)[:, common])) / max(
+            float(np.linalg.norm(ts.q[:, common])), surface.tau * 1e-12)
+        q_w, on_w = ts.q, on
         ns_new = solve_normal(surface, fn, ntol, ns.pressure,
                               w_extra=ops.normal_from_shear(q_w[0], q_w[1]))
         n_it += ns_new.iterations
         dp = float(np.linalg.norm(ns_new.pressure - ns.pressure)) / float(
             np.linalg.norm(ns.pressure))
         ns = ns_new
-        if max(dq, dp) < tol ** 0.5 and np.array_equal(ns.pressure > 0.0, on):
+        changed = int(np.count_nonzero((ns.pressure > 0.0) != on))
+        key = np.packbits(ns.pressure > 0.0).tobytes()
+        cycle, seen = key in seen, seen | {key}
+        if cycle or (max(dq, dp) < tol ** 0.5
+                     and changed <= max(2, COUPLED_EDGE_SHARE * on.sum())):
+            if changed:                             # the last pixels: q on the final set
+                on = ns.pressure > 0.0
+                up = np.stack(ops.shear_from_pressure(ns.pressure))
+                b = s[:, None, None] - _memory(state, on) - up
+                ts = solve_tresca(ops, b, on, surface.tau, np.where(on, ts.q, 0.0), None, tol)
             break
     else:
         raise NumericalError(f"coupled BEM step: no fixed point after {COUPLED_MAX_ROUNDS} "

@@ -24,6 +24,9 @@ MAX_ITER = 5000
 FACE_ITER = 40
 #: Try the whole CG step, projected, before the feasible (cut) step when it lowers f.
 EXPAND = True
+#: Tolerances at or above this are reached with single-precision transforms, then ``u`` is
+#: recomputed in double precision and the error checked again (docs/model.md §6.3).
+SINGLE_TOL = 1e-6
 #: Restart the conjugate directions whenever a point reaches its circle (the classical
 #: active-set CG; kept for the side-by-side comparison of ``bench/bem_solvers.py``).  False:
 #: the point joins the sliding set and the directions carry on, reduced to the new face.
@@ -47,8 +50,8 @@ class TrescaSolution(NamedTuple):
     applies: int
 
 
-def _apply(ops, q):
-    return np.stack(ops.tangential(q[0], q[1]))
+def _apply(ops, q, single: bool = False):
+    return np.stack(ops.tangential(q[0], q[1], single))
 
 
 def _proj(y, on, tau):
@@ -139,13 +142,19 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
     slide = on & (nq >= tau * (1.0 - 1e-12))        # the sliding points of this solve
     inner, err, face_done = 0, np.inf, False
+    single = tol >= SINGLE_TOL
     while True:
         r = np.where(on, b - u, 0.0)
         err = float(np.sqrt(np.sum((q - _proj(q + c * r, on, tau)) ** 2))) / (c * bn)
         if not np.isfinite(err):
             raise NumericalError(f"tangential BEM solve: non-finite values at iteration {inner}")
         if err < tol:
-            break
+            if not single:
+                break
+            single = False                          # verify: u exactly, in double precision
+            u = _apply(ops, q)
+            applies += 1
+            continue
         if inner >= max_iter:
             raise NumericalError(f"tangential BEM solve: error {err:.3g} > tol {tol:g} after "
                                  f"{inner} iterations")
@@ -157,14 +166,14 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
         cap = FACE_ITER if (slide.any() and RESTART_ON_HIT) else max_iter - inner
         k, u, q, hit, face_done = _cg(ops, b, (free, slide, on), q, u, tau,
                                       max(0.5 * tol, 0.1 * err) * bn,
-                                      min(cap, max_iter - inner))
+                                      min(cap, max_iter - inner), single)
         slide = slide | hit
         inner += max(k, 1)
         applies += k
     return TrescaSolution(q, u, inner, err, applies)
 
 
-def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
+def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int, single: bool = False):
     """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
     the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
     circle's curvature term ``lambda_i / tau``, ``lambda_i = r_i . e_i`` the slip increment
@@ -186,7 +195,7 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
     t = r.copy()
     k = 0
     while rr > atol * atol and k < max_iter:
-        ct = _apply(ops, t)
+        ct = _apply(ops, t, single)
         k += 1
         tct, rt = face.step_terms(t, ct, curv, r)
         if not tct > 0.0:
@@ -198,7 +207,7 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
             qa, ua = face.axpy(q, a, t), face.axpy(u, a, ct)
             dq, hita, moved = face.retract(qa, free, slide, tau)
             if moved:
-                ua += _apply(ops, dq)
+                ua += _apply(ops, dq, single)
                 k += 1
             if face.energy(qa, ua, b) <= face.energy(q, u, b):
                 q, u, hit, whole = qa, ua, hita, True
@@ -206,7 +215,7 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int):
             q, u = face.axpy(q, a_f, t), face.axpy(u, a_f, ct)
             dq, _, moved = face.retract(q, hit, slide | hit, tau)
             if moved:
-                u += _apply(ops, dq)
+                u += _apply(ops, dq, single)
                 k += 1
         if hit.any():
             if RESTART_ON_HIT:
