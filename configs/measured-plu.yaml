@@ -8,12 +8,14 @@
 # Such a smooth scan against soft PDMS comes into full contact at low pressure: Greenwood-
 # Williamson holds only while Sr stays well below 1 (docs/surfaces.md; here up to
 # fn ~ 0.01 MPa).  The levels still span the FE's contact pressures (up to ~0.3 MPa) so that
-# the fit is not extrapolated.  GW warns "Sr > 1" from 0.02 MPa on, and the BEM comparison
-# in docs/accuracy.md finds GW's contact area half the BEM's.  The scene should run on the
-# boundary-element mesoscale (nft.model: bem, docs/bem.md), but the BEM's tangential solve is
-# not yet practical on this scan's dense, fragmented contact (two levels of 11 sliding points
-# did not finish in 5 min on 2 cores; docs/bem.md "Known limits"), so it stays on GW; try
-# `--set nft.model=bem` on a crop.  Units: mm, N, s, MPa.
+# the fit is not extrapolated.  GW warns "Sr > 1" from 0.02 MPa on, and the BEM finds GW's
+# contact area about half its own.  On the boundary-element mesoscale (docs/bem.md) the scan
+# is in contact at 81 % of its pixels at 0.005 MPa, 98 % at 0.01 and 99.94 % at 0.02; from
+# 0.05 MPa every pixel touches, the interface has nothing left to close or slip, and a BEM
+# campaign of these levels (nft.model bem or auto) exits 2 naming nft.fn.  The BEM NFT of the
+# scan's light levels runs in about 4 min:
+#   mmc nft configs/measured-plu.yaml --set nft.model=bem --set "nft.fn=[0.005,0.01,0.02]"
+# Units: mm, N, s, MPa.
 preset: default
 
 surface:
@@ -36,7 +38,7 @@ nft:
   u_max: 0.01            # mm     sliding distance of the test
   n_u: 101               # -      sliding points recorded from 0 to u_max
   method: exact          # -      exact | incremental (GW)
-  model: gw              # -      gw | bem | auto (GW misses half of the BEM's contact area here)
+  model: gw              # -      gw | bem | auto (bem/auto: full contact from 0.05 MPa, above)
   bem:
     tol: 1.0e-4          # -      BEM solver tolerance (the scan's own 768 x 576 pixels are solved)
 

@@ -116,3 +116,23 @@ def test_two_close_caps_are_twelve_percent_softer_than_the_sum():
     k1 = _pair_stiffness(256, 16, 0.0, 1, two=False)
     k2 = _pair_stiffness(256, 16, 3.0, 1, two=True)
     assert 0.86 <= k2 / (2 * k1) <= 0.89
+
+
+def test_a_level_beyond_westergaards_full_contact_pressure_is_refused_naming_nft_fn():
+    """A wavy surface h = g cos(2 pi x / lambda) comes into full contact at Westergaard's
+    p* = pi E* g / lambda.  At 0.8 p* a gap remains (Sr < 1) and the campaign runs; at
+    1.2 p* every pixel touches, kn and kt are unbounded, and run_campaign refuses the level
+    with an InputError naming nft.fn."""
+    from meso_macro.errors import InputError
+    from meso_macro.meso.bem import BemSurface, run_campaign
+
+    n, lam, g, E, nu = 64, 1.0, 1e-3, 1.5, 0.49
+    x = (np.arange(n) + 0.5) * lam / n
+    h = np.tile(g * np.cos(2 * np.pi * x / lam), (n, 1))
+    s = BemSurface(h, lam / n, lam / n, E, nu, 0.4)
+    p_star = np.pi * E / (1 - nu ** 2) * g / lam
+    out = run_campaign(s, [0.8 * p_star], [0.0, 1e-4], 1e-6)
+    assert out["sr"][0, -1] < 1.0
+    with pytest.raises(InputError) as e:
+        run_campaign(s, [0.8 * p_star, 1.2 * p_star], [0.0, 1e-4], 1e-6)
+    assert e.value.key == "nft.fn" and "full contact" in str(e.value)

@@ -173,3 +173,26 @@ def test_the_coupled_step_converges_and_its_effect_scales_with_beta_tau_over_p()
         assert d < beta * tau * n.sr / fn
         effect.append(d)
     assert effect[1] > effect[0]
+
+
+def test_a_single_precision_solve_meets_its_tolerance_in_double_precision(cap):
+    """At tol >= tresca.SINGLE_TOL the transforms run in single precision: the returned q,
+    with u recomputed in double, has the complementarity error below tol, and its ft agrees
+    with the double-precision solve at 1e-9 within that tolerance."""
+    from meso_macro.meso.bem import tresca
+
+    s, fn, st0, us = cap
+    tol = 1e-5
+    assert tol >= tresca.SINGLE_TOL
+    on = st0.contact
+    b = np.zeros((2,) + s.shape)
+    b[0] = np.where(on, 0.5 * us, 0.0)
+    sol = tresca.solve_tresca(s.ops, b, on, TAU, tol=tol)
+    ref = tresca.solve_tresca(s.ops, b, on, TAU, tol=1e-9)
+    u = np.stack(s.ops.tangential(sol.q[0], sol.q[1]))
+    r = np.where(on, b - u, 0.0)
+    c = 1.0 / s.ops.tangential_diag
+    err = np.sqrt(np.sum((sol.q - tresca._proj(sol.q + c * r, on, TAU)) ** 2)) / (
+        c * np.sqrt(np.sum(b[:, on] ** 2)))
+    assert err < tol
+    assert sol.q[0].mean() == pytest.approx(ref.q[0].mean(), rel=10 * tol)

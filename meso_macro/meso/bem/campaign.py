@@ -54,6 +54,12 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         FFTs each, as one normal iteration), ``normal_iterations`` (L,) of the pressing
         solve, ``time`` (L,) s.
 
+    Raises
+    ------
+    InputError
+        ``nft.fn``: a level at which every pixel touches (full contact: kn and kt unbounded),
+        or a decreasing path ``nft.u``.
+
     Notes
     -----
     Per level: the pressing increment at ``s = 0`` (normal solve warm-started from the
@@ -79,6 +85,13 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         res, st = step(surface, initial_state(surface, warm), fn, 0.0, 0.0, tol,
                        coupled=coupled)
         p = res.pressure
+        if bool(np.all(p > 0.0)):
+            raise InputError(
+                f"at fn = {fn:g} MPa the map is in full contact on the BEM (every pixel "
+                "touches): the interface has no gap left to close or slip to take up, its "
+                "stiffnesses kn and kt are unbounded; use levels below it"
+                + (f" (the level before, {fns[i - 1]:g} MPa, has Sr {out['sr'][i - 1, -1]:.4f})"
+                   if i else ""), key="nft.fn")
         warm = p
         out["normal_iterations"][i] = res.normal_iterations
         out["d"][i] = res.gap_mean
