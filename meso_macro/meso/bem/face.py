@@ -94,46 +94,27 @@ def feasible_step(q, t, free, tau, a):
     """The largest step ``a_f <= a`` along ``t`` keeping the free points in their discs, and
     the free points that reach their circle at ``a_f``; returns ``(a_f, hit)``."""
     ny, nx = free.shape
+    reach = np.full(free.shape, np.inf)             # step at which a point meets its circle
     a_f = a
-    any_out = False
+    out = False
     for i in range(ny):
         for j in range(nx):
             if not free[i, j]:
                 continue
             t0, t1 = t[0, i, j], t[1, i, j]
             tt = t0 * t0 + t1 * t1
-            if tt == 0.0:
-                continue
             q0, q1 = q[0, i, j], q[1, i, j]
-            if (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
+            if tt == 0.0 or (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
                 continue
-            any_out = True
             qt = q0 * t0 + q1 * t1
             qq = q0 * q0 + q1 * q1
-            ai = (-qt + np.sqrt(max(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
-            if ai < a_f:
-                a_f = ai
-    hit = np.zeros(free.shape, np.bool_)
-    if not any_out:
-        return a, hit
+            reach[i, j] = (-qt + np.sqrt(max(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
+            a_f = min(a_f, reach[i, j])
+            out = True
+    if not out:
+        return a, np.zeros(free.shape, np.bool_)
     a_f = max(a_f, 0.0)
-    lim = a_f * (1.0 + 1e-9) + 1e-300
-    for i in range(ny):
-        for j in range(nx):
-            if not free[i, j]:
-                continue
-            t0, t1 = t[0, i, j], t[1, i, j]
-            tt = t0 * t0 + t1 * t1
-            if tt == 0.0:
-                continue
-            q0, q1 = q[0, i, j], q[1, i, j]
-            if (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
-                continue
-            qt = q0 * t0 + q1 * t1
-            qq = q0 * q0 + q1 * q1
-            ai = (-qt + np.sqrt(max(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
-            hit[i, j] = ai <= lim
-    return a_f, hit
+    return a_f, reach <= a_f * (1.0 + 1e-9) + 1e-300
 
 
 @njit(cache=True, nogil=True)
