@@ -11,6 +11,7 @@ increment.
 
 from __future__ import annotations
 
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
@@ -164,16 +165,17 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
             slide = slide & (lam > -RELEASE * nr)
         free = on & ~slide
         cap = FACE_ITER if (slide.any() and RESTART_ON_HIT) else max_iter - inner
-        k, u, q, hit, face_done = _cg(ops, b, (free, slide, on), q, u, tau,
+        k, u, q, hit, face_done = _cg(partial(_apply, ops, single=single), b,
+                                      (free, slide, on), q, u, tau,
                                       max(0.5 * tol, 0.1 * err) * bn,
-                                      min(cap, max_iter - inner), single)
+                                      min(cap, max_iter - inner))
         slide = slide | hit
         inner += max(k, 1)
         applies += k
     return TrescaSolution(q, u, inner, err, applies)
 
 
-def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int, single: bool = False):
+def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
     """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
     the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
     circle's curvature term ``lambda_i / tau``, ``lambda_i = r_i . e_i`` the slip increment
@@ -185,7 +187,8 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int, single: bool = Fals
     Stops at ``|r| <= atol`` (reduced residual) or after ``max_iter`` applications.
     Returns ``(applications, u, q, joined, solved)`` with ``u = K_t q`` (new arrays),
     ``joined`` the free points put on their circle and ``solved`` whether the face's
-    residual reached ``atol``.  ``sets = (free, slide, on)`` (ny, nx) bool."""
+    residual reached ``atol``.  ``apply(t)`` is ``K_t t`` (2, ny, nx); ``sets = (free, slide,
+    on)`` (ny, nx) bool."""
     free, slide, on = sets
     free, slide = free.copy(), slide.copy()
     q = q.copy()
@@ -195,7 +198,7 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int, single: bool = Fals
     t = r.copy()
     k = 0
     while rr > atol * atol and k < max_iter:
-        ct = _apply(ops, t, single)
+        ct = apply(t)
         k += 1
         tct, rt = face.step_terms(t, ct, curv, r)
         if not tct > 0.0:
@@ -207,7 +210,7 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int, single: bool = Fals
             qa, ua = face.axpy(q, a, t), face.axpy(u, a, ct)
             dq, hita, moved = face.retract(qa, free, slide, tau)
             if moved:
-                ua += _apply(ops, dq, single)
+                ua += apply(dq)
                 k += 1
             if face.energy(qa, ua, b) <= face.energy(q, u, b):
                 q, u, hit, whole = qa, ua, hita, True
@@ -215,7 +218,7 @@ def _cg(ops, b, sets, q, u, tau, atol: float, max_iter: int, single: bool = Fals
             q, u = face.axpy(q, a_f, t), face.axpy(u, a_f, ct)
             dq, _, moved = face.retract(q, hit, slide | hit, tau)
             if moved:
-                u += _apply(ops, dq, single)
+                u += apply(dq)
                 k += 1
         if hit.any():
             if RESTART_ON_HIT:
