@@ -102,6 +102,8 @@ _BEM_MAP = "surface.source!=gaussian | nft.model!=gw"
 #: A BEM campaign (auto: only when it chose bem, the nft.h5 root attribute ``model``): the
 #: nft.h5 ``bem/`` group and the BEM maps of a point localization on it.
 _BEM_LOC = "nft.model!=gw"
+#: Light levels: a GW campaign whose lowest level lies above the load of nft.light_contacts.
+_LIGHT = "nft.light_contacts!=0 & nft.model!=bem"
 
 
 # The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
@@ -159,6 +161,15 @@ NFT = (
     _o("auto/ft", "MPa", "(2, 2)", "auto: ft at u_max, rows lowest/highest level, columns GW, "
        "BEM", when="nft.model=auto"),
     *(_o(*r) for r in history_rows.NFT),
+    *(_o("light/" + n, u, sh, doc, optional_for=["fit"], when=_LIGHT) for n, u, sh, doc in (
+        ("fn", "MPa", "(Ll,)", "light levels below min(nft.fn), increasing (docs/model.md §7)"),
+        ("ft_mean", "MPa", "(Ll, M)", "realization mean of ft at the light levels"),
+        ("ft_std", "MPa", "(Ll, M)", "realization standard deviation of ft (ddof 1)"),
+        ("sr", "-", "(Ll, K)", "real contact ratio at u_max (full sliding)"),
+        ("kn", "MPa/mm", "(Ll, K)", "normal contact stiffness"),
+        ("kt", "MPa/mm", "(Ll, K)", "tangential contact stiffness"),
+        ("d", "mm", "(Ll, K)", "flat position"),
+        ("n_contact", "-", "(Ll, K)", "asperities in contact"))),
 )
 
 #: Measures of a fit written both for the selected form (top level) and per form (forms/).

@@ -68,19 +68,21 @@ def quick_fem(tmp_path_factory):
 
 
 def test_fem_records_and_warns_once_how_often_fn_left_the_nft_levels(quick_fem):
-    """The quick scene's contact edge has fn below the first level (0.05 MPa): fem.h5's
-    law/n_outside_nft_range equals the count from contact/fn and the fit's levels, and
-    stderr carries exactly one warning with that number."""
+    """The quick scene's contact edge has fn below the lowest knot of the law's tables (the
+    NFT's lightest light level, below the first configured level 0.05 MPa): fem.h5's
+    law/n_outside_nft_range equals the count from contact/fn and that range, and stderr
+    carries exactly one warning with that number."""
     d, res = quick_fem
     with h5py.File(d / "fit.h5") as f:
         lv = f["fn"][()]
-        assert f["params"].attrs["form"] == "table-kt"
+        lo = float(np.min(f["params"].attrs["fn_levels"]))
+        assert f["params"].attrs["form"] == "table-kt" and lo < lv[0]
     with h5py.File(d / "fem.h5") as f:
         n = int(f["law"].attrs["n_outside_nft_range"])
         fn = f["contact/fn"][()]
-        assert np.allclose(f["law"].attrs["nft_range"], [lv[0], lv[-1]])
+        assert np.allclose(f["law"].attrs["nft_range"], [lo, lv[-1]])
         assert f["law"].attrs["sliding"] == "table"
-    expected = int(np.count_nonzero((fn > 0) & ((fn < lv[0]) | (fn > lv[-1]))))
+    expected = int(np.count_nonzero((fn > 0) & ((fn < lo) | (fn > lv[-1]))))
     assert n == expected and n > 0
     warnings = [x for x in res.stderr.splitlines() if "outside the NFT" in x]
     assert len(warnings) == 1 and f" {n} of " in warnings[0]

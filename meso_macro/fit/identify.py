@@ -271,6 +271,7 @@ def fit_stiffness_r(data: LevelData, se, base: dict, stiffness: str, start: floa
     from scipy.optimize import least_squares
 
     u, fn, y, kt = data.u, data.fn, data.ft_meso, data.kt
+    kt_tab = np.r_[data.light_part("kt"), kt]
     w = 1.0 / np.asarray(se, dtype=np.float64)[:, None]
     y_ref, T_ref, at_fr = r_ref
     r0 = float(start_r(u, y_ref, T_ref, at_fr, base["evolution"]))
@@ -279,7 +280,7 @@ def fit_stiffness_r(data: LevelData, se, base: dict, stiffness: str, start: floa
         s = start * math.exp(x[0])
         if stiffness == "kt":
             at_l = s * kt
-            return base | {"alpha_t": s * at_fr / start, "alpha_t_levels": list(at_l),
+            return base | {"alpha_t": s * at_fr / start, "alpha_t_levels": list(s * kt_tab),
                            "r": r0 * math.exp(x[1])}, at_l
         return base | {"alpha_t": s, "r": r0 * math.exp(x[1])}, np.full(fn.size, s)
 
@@ -349,7 +350,10 @@ def identify(data: LevelData, opts: FitOptions, path=None) -> FitResult:
     fr = float(o.fn_ref)
     check_rise(d.u, y_ref, path)
     base = {"alpha_n": float(at_ref(d.kn, loc)), "tau": d.tau, "b": b,
-            "evolution": o.evolution} | law_forms(o.sliding, o.stiffness, d.fn, T_tab, d.kt)
+            "evolution": o.evolution} | law_forms(o.sliding, o.stiffness,
+                                                  np.r_[d.light_part("fn"), d.fn],
+                                                  np.r_[d.light_part("T"), T_tab],
+                                                  np.r_[d.light_part("kt"), d.kt])
     T_ref = float(make_law("subloading", **base, alpha_t=1.0, r=1.0).strength(fr))
     if not T_ref > 0:
         raise InputError("the sliding stress T(fn_ref) is 0: cannot fit alpha_t, r",
@@ -373,7 +377,11 @@ def identify(data: LevelData, opts: FitOptions, path=None) -> FitResult:
         substeps=int(o.substeps), sliding=o.sliding, stiffness=o.stiffness, kt=d.kt,
         alpha_t_levels=at_l, T_levels=T_tab.copy() if o.sliding == "table" else None,
         alpha_t_scale=solve.scale if o.stiffness == "kt" else math.nan, se=se,
-        steady_mask=mask, b_solve=b_solve, alpha_t_r_solve=solve)
+        steady_mask=mask, b_solve=b_solve, alpha_t_r_solve=solve,
+        light=None if d.light is None else {
+            "fn": d.light["fn"], "T": d.light["T"], "kt": d.light["kt"], "ft": d.light["ft"],
+            "d": d.light["d"],
+            "alpha_t": d.light["kt"] * (solve.scale if o.stiffness == "kt" else 1.0)})
 
 
 def identify_forms(data: LevelData, opts: FitOptions, path=None) -> tuple[FitResult, dict]:

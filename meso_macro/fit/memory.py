@@ -68,11 +68,15 @@ def asperity_params(res, meso: dict) -> dict:
         ``h_elements``, ``c_elements`` (M),
         ``gamma`` (:func:`meso_macro.fit.asperity_fit.identify_heights`).
     """
-    e, h, C, _, gamma = identify_heights(res.fn, res.u, res.ft_meso, meso["d"],
-                                         meso["z_top"], meso["gamma"],
+    fn, ft, d, kt = res.fn, res.ft_meso, np.asarray(meso["d"], np.float64), res.kt
+    if res.light is not None:
+        lt = res.light
+        fn, ft, d, kt = (np.r_[lt["fn"], fn], np.vstack([lt["ft"], ft]), np.r_[lt["d"], d],
+                         np.r_[lt["kt"], kt])
+    e, h, C, _, gamma = identify_heights(fn, res.u, ft, d, meso["z_top"], meso["gamma"],
                                          fit_gamma=meso.get("fit_gamma", False))
-    return {"memory": "asperity", "fn_levels": [float(x) for x in res.fn],
-            "e_levels": e.tolist(), "kt_levels": [float(x) for x in res.kt],
+    return {"memory": "asperity", "fn_levels": [float(x) for x in fn],
+            "e_levels": e.tolist(), "kt_levels": [float(x) for x in kt],
             "h_elements": h.tolist(), "c_elements": C.tolist(),
             "gamma": gamma}
 
@@ -90,7 +94,7 @@ def apply_memory(res, memory: str, m: int = N_ELEMENTS, meso: dict | None = None
             raise ValueError("memory asperity needs the NFT's d, z_top and gamma (meso)")
         res.memory_params = asperity_params(res, meso)
     else:
-        res.memory_params = memory_params(res.params, res.fn, m)
+        res.memory_params = memory_params(res.params, res.params.get("fn_levels", res.fn), m)
     res.ft_macro, _ = macro_curves(res.params, res.fn, res.u, res.substeps)
     res.ft_macro_ref = macro_curves(res.params, [res.fn_ref], res.u, res.substeps)[0][0]
     res.rms = np.sqrt(np.mean((res.ft_macro - res.ft_meso) ** 2, axis=1))

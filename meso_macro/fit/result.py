@@ -109,6 +109,12 @@ class FitResult:
     memory_params : dict
         The ``make_law`` keywords of the law's memory form (``fit.memory``,
         :func:`meso_macro.fit.memory.apply_memory`); empty for the single surface.
+    light : dict or None
+        The tables' knots below the levels (the NFT's light levels, docs/model.md §7):
+        ``fn`` (Ll,) MPa, ``T`` (Ll,) MPa (table sliding), ``alpha_t`` (Ll,) MPa/mm (kt
+        stiffness); :attr:`params` prepends them to ``fn_levels``, ``T_levels``,
+        ``alpha_t_levels``.  Also the NFT's ``kt`` (Ll,), ``ft`` (Ll, M) and ``d`` (Ll,)
+        there (the asperity memory's identification).
     """
 
     alpha_n: float
@@ -139,6 +145,7 @@ class FitResult:
     b_solve: BSolve
     alpha_t_r_solve: StiffnessSolve
     memory_params: dict = field(default_factory=dict)
+    light: dict | None = None
 
     @property
     def name(self) -> str:
@@ -150,8 +157,12 @@ class FitResult:
         """The law's parameters (``make_law("subloading", **params)`` rebuilds it)."""
         d = {"alpha_n": self.alpha_n, "alpha_t": self.alpha_t, "tau": self.tau,
              "b": self.b, "r": self.r, "evolution": self.evolution}
-        return d | law_forms(self.sliding, self.stiffness, self.fn, self.T_levels,
-                             self.alpha_t_levels) | self.memory_params
+        fn, T, at = self.fn, self.T_levels, self.alpha_t_levels
+        if self.light is not None:
+            fn = np.r_[self.light["fn"], fn]
+            T = None if T is None else np.r_[self.light["T"], T]
+            at = np.r_[self.light["alpha_t"], at]
+        return d | law_forms(self.sliding, self.stiffness, fn, T, at) | self.memory_params
 
     @property
     def rms_ref(self) -> float:

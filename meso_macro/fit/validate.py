@@ -34,6 +34,10 @@ class LevelData:
     K : int, number of realizations behind the means.
     T_full : (L,) or None, full-sliding stress ``τ Sr_l`` (MPa) for the table (default: the
         steady stresses).
+    light : dict or None, the NFT's light levels below ``fn_1`` (docs/model.md §7): ``fn``
+        (Ll,) MPa, ``T`` (Ll,) ``τ Sr`` MPa, ``kt`` (Ll,) MPa/mm, ``ft`` (Ll, M) MPa the mean
+        curves, ``d`` (Ll,) mm the mean flat position.  They extend the law's tables below
+        ``fn_1`` and take no part in the fit of ``αt, r``.
     """
 
     fn: np.ndarray
@@ -45,6 +49,7 @@ class LevelData:
     ft_std: np.ndarray | None = None
     K: int = 1
     T_full: np.ndarray | None = None
+    light: dict | None = None
 
     def __post_init__(self):
         for k in ("fn", "u", "kn", "kt"):
@@ -53,6 +58,19 @@ class LevelData:
         self.tau = float(self.tau)
         if self.T_full is not None:
             self.T_full = np.asarray(self.T_full, dtype=np.float64).reshape(-1)
+        if self.light is not None:
+            self.light = {k: np.asarray(v, dtype=np.float64) for k, v in self.light.items()}
+            lf = self.light["fn"]
+            if lf.size == 0:
+                self.light = None
+            elif not (np.all(lf > 0) and np.all(np.diff(lf) > 0) and lf[-1] < self.fn[0]
+                      and np.all(self.light["T"] > 0) and np.all(self.light["kt"] > 0)):
+                raise ValueError("light levels must be > 0, increasing, below the lowest "
+                                 "level, with T > 0 and kt > 0")
+
+    def light_part(self, name: str) -> np.ndarray:
+        """The light levels' ``name`` (Ll,) (empty without light levels)."""
+        return np.zeros(0) if self.light is None else self.light[name]
 
 
 def check_levels(fn, fn_ref, path=None) -> tuple[int, int, float]:

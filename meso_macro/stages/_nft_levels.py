@@ -60,6 +60,15 @@ def _tau(nft, path) -> float:
     return tau
 
 
+def _light(nft, tau) -> dict | None:
+    """The light levels of ``light/`` (docs/model.md §7) as :class:`LevelData` reads them."""
+    if "light/fn" not in nft or nft["light/fn"].size == 0:
+        return None
+    g = nft["light"]
+    return {"fn": g["fn"][()], "T": tau * _level_means(g, "sr"), "kt": _level_means(g, "kt"),
+            "ft": g["ft_mean"][()], "d": _level_means(g, "d")}
+
+
 def read_nft(nft, opts: FitOptions) -> NftLevels:
     """The fit's input from an open nft artifact (``τ`` from its recorded config).
 
@@ -97,7 +106,8 @@ def read_nft(nft, opts: FitOptions) -> NftLevels:
     if "sr" in nft and nft["sr"].ndim == 3:
         T_full = tau * np.asarray(nft["sr"][:, :, -1], dtype=np.float64).mean(axis=1)
     levels = LevelData(fn, u, nft["ft_mean"][()], _level_means(nft, "kn"),
-                       _level_means(nft, "kt"), tau, ft_std=ft_std, K=K, T_full=T_full)
+                       _level_means(nft, "kt"), tau, ft_std=ft_std, K=K, T_full=T_full,
+                       light=_light(nft, tau) if T_full is not None else None)
     std = (steady_mu_std(nft["ft"][()], u, fn, opts.steady_window) if "ft" in nft
            else np.zeros(fn.size))
     return NftLevels(levels, _level_means(nft, "mu_ss"), std, path)

@@ -61,7 +61,8 @@ def _range_honesty(out, hist, cfg, upstream, note):
     g.attrs["n_contact_node_steps"] = int(np.count_nonzero(np.asarray(hist["fn"]) > 0.0))
     if n:
         note(f"mmc fem: warning: {n} of {g.attrs['n_contact_node_steps']} contact "
-             f"node-steps had fn outside the NFT's levels [{rng[0]:g}, {rng[1]:g}] MPa; "
+             f"node-steps had fn outside the NFT's levels (light levels included) "
+             f"[{rng[0]:g}, {rng[1]:g}] MPa; "
              "the law is extrapolated there (fem.h5 law/n_outside_nft_range)")
     return n
 

@@ -139,7 +139,8 @@ def law_from_config(cfg: dict, fit=None) -> Law:
 
 
 def nft_range(fit) -> tuple | None:
-    """``(fn_1, fn_L)``: the NFT level range a fit artifact was identified on (MPa).
+    """``(fn_1, fn_L)``: the NFT level range a fit artifact was identified on (MPa), ``fn_1``
+    the lowest knot of the law's tables (the NFT's light levels included, docs/model.md §7).
 
     Parameters
     ----------
@@ -154,7 +155,10 @@ def nft_range(fit) -> tuple | None:
     if fit is None or "fn" not in fit:
         return None
     fn = np.asarray(fit["fn"][()], dtype=np.float64)
-    return float(fn[0]), float(fn[-1])
+    knots = fit["params"].attrs.get("fn_levels") if "params" in fit else None
+    lo = float(fn[0]) if knots is None or np.size(knots) == 0 else min(float(fn[0]),
+                                                                        float(np.min(knots)))
+    return lo, float(fn[-1])
 
 
 def count_outside(fn, fn_range) -> int:

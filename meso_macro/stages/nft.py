@@ -104,18 +104,59 @@ def campaign_from_config(cfg: dict, progress=None):
     require_memory(NFT_ARRAYS * 8 * L * K * M, f"the NFT's {L} x {K} x {M} (levels x "
                    "realizations x points) arrays", "nft.realizations or nft.n_u")
 
-    def realize(k):
-        surf = surface_from_config(cfg, k)
-        return surf, AsperityParams.for_surface(cfg, surf)
+    seen = []
 
-    res = campaign(realize, K, c["fn"], sliding_points(c["u_max"], c["n_u"]), c["method"],
-                   progress)
+    def realize(k):
+        if k < len(seen):
+            return seen[k]
+        surf = surface_from_config(cfg, k)
+        pair = surf, AsperityParams.for_surface(cfg, surf)
+        if c.get("light_contacts", 0) > 0:
+            seen.append(pair)
+        return pair
+
+    u = sliding_points(c["u_max"], c["n_u"])
+    res = campaign(realize, K, c["fn"], u, c["method"], progress)
+    if c.get("light_contacts", 0) > 0:
+        res.info["light"] = _light(seen, K, c, u)
     if c.get("protocols"):
         from ..meso.protocols import run_protocols
 
         res.info["protocols"] = run_protocols(realize, K, res.fn, c["u_max"], c["n_u"],
                                                 progress=progress)
     return res
+
+
+def _light(seen, K, c, u):
+    """The light levels' campaign (:mod:`meso_macro.meso.light`) on the same realizations, or
+    None when the configured levels already reach the load of ``nft.light_contacts``."""
+    from ..meso.light import contact_load, light_levels
+
+    loads = [contact_load(s.z, p, int(c["light_contacts"])) for s, p in seen]
+    fn = light_levels(min(c["fn"]), loads)
+    if fn.size == 0:
+        return None
+    return campaign(lambda k: seen[k], K, fn, u, c["method"])
+
+
+def write_light(out, r, K: int, M: int) -> int:
+    """``light/`` of nft.h5 (docs/model.md §7): the light levels' ``fn`` (Ll,), ``ft_mean``,
+    ``ft_std`` (Ll, M), ``sr``, ``kn``, ``kt``, ``d``, ``n_contact`` (Ll, K) (``sr`` at
+    ``u_max``); ``r`` None: Ll = 0 (the configured levels reach that load).  Returns Ll."""
+    g = out.require_group("light")
+    g.attrs["doc"] = ("light levels below min(nft.fn) down to the load at which "
+                      "nft.light_contacts asperities touch (meso_macro.meso.light)")
+    if r is None:
+        rows = [("fn", np.zeros(0))] + [(n, np.zeros((0, M))) for n in ("ft_mean", "ft_std")] \
+            + [(n, np.zeros((0, K))) for n in ("sr", "kn", "kt", "d")] \
+            + [("n_contact", np.zeros((0, K), dtype=np.int64))]
+    else:
+        rows = (("fn", r.fn), ("ft_mean", r.ft_mean), ("ft_std", r.ft_std),
+                ("sr", r.sr[:, :, -1]), ("kn", r.kn), ("kt", r.kt), ("d", r.d),
+                ("n_contact", r.n_contact))
+    for name, data in rows:
+        write(g, "nft", name, data)
+    return 0 if r is None else int(r.fn.size)
 
 
 def write_protocols(out, protocols: dict) -> list[str]:
@@ -240,6 +281,7 @@ def _write(out, cfg, r, extra: dict) -> dict:
         g.attrs[k] = v
     g.attrs["units"] = ("E_star, G_star, tau: MPa; beta, rz, sigma: mm; area: mm^2")
     prot = write_protocols(out, r.info["protocols"]) if "protocols" in r.info else []
+    n_light = (write_light(out, r.info["light"], K, r.u.size) if "light" in r.info else 0)
     rec, warnings = validity(r.fn, r.sr, r.delta_over_beta)
     hmap = (extra["heights"], extra["dx"], extra["dy"]) if "heights" in extra else None
     sinfo = write_surface(out.require_group("surface"), r.surface, cfg, heights=hmap)
@@ -256,6 +298,8 @@ def _write(out, cfg, r, extra: dict) -> dict:
                "sr_mean": [round(float(x), 6) for x in srm[:, -1]], **sinfo}
     if prot:
         summary["protocols"] = prot
+    if n_light:
+        summary["light_fn"] = [float(f"{x:.4g}") for x in r.info["light"].fn]
     if warnings:
         summary["warnings"] = warnings
     return summary
