@@ -1,4 +1,4 @@
-# A scene outside the paper's (issue #22): a stronger interface (Rz 20 um, beta 15 um, E 1.0 MPa, tau 1.2 MPa, fn 0.0005-0.6 MPa).
+# A scene outside the paper's (issue #22): a stronger interface (Rz 20 um, beta 15 um, E 1.0 MPa, tau 1.2 MPa, fn 0.01-0.6 MPa).
 # It checks the fitted law on the NFT's history protocols (unload_reload, fn_step_up,
 # fn_step_down, turn_90, fn_ramp_down_partial) and the per-node loop closure with localize.realization: all.
 # Units: mm, N, s, MPa.  None of these values is the paper's.
@@ -17,7 +17,7 @@ material:
   tau: 1.2               # MPa    shear strength of an asperity contact (paper stand-in: 0.4)
 
 nft:
-  fn: [0.0005, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6]   # MPa  11 levels, down to the contact edge's fn
+  fn: [0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.45, 0.6]   # MPa  8 levels (nft.light_contacts adds the light ones below 0.01)
   realizations: 10       # -      surface realizations per level (paper: 10 tests per condition)
   u_max: 0.03            # mm     sliding distance of the test (full sliding at every level)
   n_u: 201               # -      sliding points recorded from 0 to u_max

@@ -123,9 +123,10 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
     """nft.h5 protocols/{name}/ft_mean (L, T, 2); fit.h5 protocols/{name}/rms_rel (L,) ≥ 0,
     and mmc fit prints one 'protocol' line per protocol; with fit.memory=iwan the law carries
     the element state (3 + 2·16) and misses the unload-reload and the turn by less than the
-    paper's single surface at every level; with fit.memory=asperity (height groups) every
-    protocol error is below 2 % at every level whose history stays within the NFT's levels,
-    and an NFT without the GW datasets it reads is refused (exit 2, naming fit.memory)."""
+    paper's single surface at every level; with fit.memory auto (asperity for this GW NFT:
+    height groups) every protocol error is below 2 % at every level,
+    and an NFT without the GW datasets it reads is refused (exit 2, naming fit.memory), while
+    auto resolves to none on it (as on a BEM NFT)."""
     cfgp = tmp_path / "s.yaml"
     cfgp.write_text(yaml.safe_dump({**SCENE, "nft": {"fn": [0.05, 0.1, 0.25],
                                                      "realizations": 2, "n_u": 41}}))
@@ -133,7 +134,7 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
     res = r.invoke(main, ["nft", str(cfgp), "-o", str(tmp_path / "nft.h5"), "-q"])
     assert res.exit_code == 0, res.output
     res = r.invoke(main, ["fit", str(cfgp), "--nft", str(tmp_path / "nft.h5"), "-o",
-                          str(tmp_path / "fit.h5"), "-q"])
+                          str(tmp_path / "fit.h5"), "-q", "--set", "fit.memory=none"])
     assert res.exit_code == 0, res.output
     lines = [ln for ln in res.output.splitlines() if "protocol " in ln]
     assert [ln.split("protocol ")[1].split()[0] for ln in lines] == list(PROTOCOLS)
@@ -155,15 +156,14 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
         for name in ("unload_reload", "turn_90"):   # Masing memory and the turning rates
             assert np.all(b[f"protocols/{name}/rms_rel"][()] < a[f"protocols/{name}/rms_rel"][()])
     res = r.invoke(main, ["fit", str(cfgp), "--nft", str(tmp_path / "nft.h5"), "-o",
-                          str(tmp_path / "fit-asp.h5"), "-q", "--set", "fit.memory=asperity"])
+                          str(tmp_path / "fit-asp.h5"), "-q"])   # fit.memory auto: GW NFT
     assert res.exit_code == 0, res.output
     with h5py.File(tmp_path / "fit-asp.h5") as c:
         m = c["params"].attrs["h_elements"].size
         assert c["params"].attrs["memory"] == "asperity" and m >= 3
         for name in PROTOCOLS:                      # the asperities' own laws: every history
             rr = c[f"protocols/{name}/rms_rel"][()]
-            inside = slice(1, None) if name == "fn_ramp_down_partial" else slice(None)
-            assert np.all(rr[inside] < 0.02)        # (the ramp from fn_1 leaves the levels)
+            assert np.all(rr < 0.02)                # (the light levels cover the ramp's fn)
     assert law_from_fit(tmp_path / "fit-asp.h5").initial_state(1).shape == (1, 3 + 2 * m)
     import shutil
 
@@ -174,6 +174,11 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
                           str(tmp_path / "fit-bad.h5"), "-q", "--set", "fit.memory=asperity"])
     assert res.exit_code == 2 and "fit.memory" in res.output and "delta_max" in res.output
     assert not (tmp_path / "fit-bad.h5").exists()
+    res = r.invoke(main, ["fit", str(cfgp), "--nft", str(tmp_path / "nft-nod.h5"), "-o",
+                          str(tmp_path / "fit-auto.h5"), "-q"])   # auto without the heights
+    assert res.exit_code == 0, res.output
+    with h5py.File(tmp_path / "fit-auto.h5") as c:
+        assert c["params"].attrs["memory"] == "none" and "h_elements" not in c["params"].attrs
 
 
 def test_localize_realization_all_reports_the_mean_its_std_and_the_closure_split(tmp_path):

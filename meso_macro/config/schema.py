@@ -152,12 +152,13 @@ SCHEMA: dict[str, dict] = {
         "substeps": _i(20, "-", "backward-Euler sub-increments per NFT interval when the macro "
                        "law is driven along the NFT's u path (step error < 0.1 % at 20)",
                        1, 10000),
-        "memory": Key("none", "choice", "-", "the law's memory: none = the paper's single "
+        "memory": Key("auto", "choice", "-", "the law's memory: none = the paper's single "
                       "subloading surface; iwan = the fitted skeleton carried by 16 parallel "
                       "slip elements (Masing unloading and reloading, the asperities' turning); "
                       "asperity = height groups of the GW surface whose capacity and stiffness "
-                      "follow the asperities' laws as fn changes (docs/protocols.md)",
-                      choices=("none", "iwan", "asperity")),
+                      "follow the asperities' laws as fn changes (docs/protocols.md); auto = "
+                      "asperity for a GW NFT, none for a BEM NFT (fit.h5 params/memory)",
+                      choices=("auto", "none", "iwan", "asperity")),
         "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
                             "the last steady_window*u_max of sliding (0: the value at u_max)",
                             0.0, 1.0, hi_open=True),

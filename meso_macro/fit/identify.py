@@ -13,6 +13,9 @@ stresses ``τ Sr_l``) for a choice of pressure-dependence forms (:data:`FORMS`):
   NFT's own full-sliding stress (at full sliding every asperity carries ``τ A_i``), PCHIP in
   ``fn`` with log–log tangent extrapolation (:mod:`meso_macro.friction.tables`); ``b`` is
   still fitted and recorded for comparison.
+* table knots: the levels, preceded by the NFT's light levels below ``fn_1`` when it ran them
+  (:attr:`LevelData.light`, docs/model.md §7); these only extend ``T(fn)`` and ``αt(fn)``
+  below ``fn_1`` and take no part in the least squares below.
 * ``αn``: ``kn`` at ``fn_ref`` (linear interpolation in ``fn`` between the two bracketing
   levels when ``fn_ref`` is not a level; ``fn_ref`` outside the levels is refused).
 * stiffness ``constant``: one ``αt``; ``kt``: ``αt(fn) = c kt(fn)`` (PCHIP of ``c kt_l``),

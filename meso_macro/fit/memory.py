@@ -1,6 +1,7 @@
 """The law's memory form (``fit.memory``): the fitted skeleton carried by slip elements.
 
-``none`` keeps the paper's single subloading surface.  ``asperity``
+``none`` keeps the paper's single subloading surface (``auto``, the config's default, is
+resolved by the fit stage: ``asperity`` for a GW NFT, ``none`` for a BEM NFT).  ``asperity``
 (:mod:`meso_macro.friction.asperity`, docs/model.md §7) carries the law by height groups of the
 GW surface identified from the NFT's curves (:mod:`meso_macro.fit.asperity_fit`): their
 capacities and stiffnesses follow the asperities' laws as ``fn`` changes.  ``iwan``
@@ -55,7 +56,9 @@ def asperity_params(res, meso: dict) -> dict:
     Parameters
     ----------
     res : FitResult
-        Its ``fn`` (L,), ``u`` (M_u,) and ``ft_meso`` (L, M_u) (the NFT's mean curves).
+        Its ``fn`` (L,), ``u`` (M_u,) and ``ft_meso`` (L, M_u) (the NFT's mean curves), and
+        its ``light`` levels (``fn``, ``ft``, ``d``, ``kt``), prepended to the levels: the
+        groups are identified on both and the tables ``e``, ``kt`` have both as knots.
     meso : dict
         ``d`` (L,) mm the flat's mean position per level, ``z_top`` mm the highest asperity,
         ``gamma`` mm^½ (``πτ sqrt(β)/(8G*)``), ``fit_gamma`` (tip radii that differ: ``γ``

@@ -71,10 +71,11 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     opts = FitOptions.from_section(cfg["fit"])
     src = read_nft(nft, opts)
     res, forms = identify_forms(src.levels, opts, src.path)
-    apply_memory(res, cfg["fit"]["memory"],
-                 meso=_meso_heights(nft, src.path) if cfg["fit"]["memory"] == "asperity"
-                 else None)
+    memory = resolve_memory(cfg["fit"]["memory"], nft)
+    apply_memory(res, memory,
+                 meso=_meso_heights(nft, src.path) if memory == "asperity" else None)
     _write_params(out, res, opts.steady_window)
+    out["params"].attrs["memory"] = memory
     rr = _write_curves(out, res, src)
     _write_forms(out, forms)
     plines = _write_protocols(out, nft, res)
@@ -97,6 +98,21 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     return summary
 
 
+def _model(nft) -> str:
+    model = nft.attrs.get("model", "gw")
+    return model.decode() if isinstance(model, bytes) else str(model)
+
+
+def resolve_memory(memory: str, nft) -> str:
+    """``fit.memory`` for this NFT: ``auto`` is ``asperity`` for a GW NFT holding ``d``,
+    ``delta_max`` and ``surface/beta`` (what the height groups read), ``none`` otherwise (a
+    BEM NFT); any other value as given."""
+    if memory != "auto":
+        return memory
+    gw = _model(nft) == "gw" and all(k in nft for k in ("d", "delta_max", "surface/beta"))
+    return "asperity" if gw else "none"
+
+
 def _meso_heights(nft, path) -> dict:
     """What ``fit.memory: asperity`` reads from a GW NFT: ``d`` (L,) the realization-mean flat
     position, ``z_top`` the highest asperity over the realizations (``max d + delta_max``) and
@@ -107,8 +123,7 @@ def _meso_heights(nft, path) -> dict:
     from ..errors import InputError
     from ..meso.asperities import effective_moduli
 
-    model = nft.attrs.get("model", "gw")
-    model = model.decode() if isinstance(model, bytes) else str(model)
+    model = _model(nft)
     need = [k for k in ("d", "delta_max", "surface/beta") if k not in nft]
     if model != "gw" or need:
         raise InputError(f"fit.memory asperity needs a GW NFT with d, delta_max and "
