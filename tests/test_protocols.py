@@ -156,7 +156,7 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
         for name in ("unload_reload", "turn_90"):   # Masing memory and the turning rates
             assert np.all(b[f"protocols/{name}/rms_rel"][()] < a[f"protocols/{name}/rms_rel"][()])
     res = r.invoke(main, ["fit", str(cfgp), "--nft", str(tmp_path / "nft.h5"), "-o",
-                          str(tmp_path / "fit-asp.h5"), "-q"])   # fit.memory auto: GW NFT
+                          str(tmp_path / "fit-asp.h5"), "-q", "--set", "fit.memory=auto"])
     assert res.exit_code == 0, res.output
     with h5py.File(tmp_path / "fit-asp.h5") as c:
         m = c["params"].attrs["h_elements"].size
@@ -175,7 +175,7 @@ def test_mmc_nft_and_fit_write_the_protocols_and_the_fit_prints_one_line_each(tm
     assert res.exit_code == 2 and "fit.memory" in res.output and "delta_max" in res.output
     assert not (tmp_path / "fit-bad.h5").exists()
     res = r.invoke(main, ["fit", str(cfgp), "--nft", str(tmp_path / "nft-nod.h5"), "-o",
-                          str(tmp_path / "fit-auto.h5"), "-q"])   # auto without the heights
+                          str(tmp_path / "fit-auto.h5"), "-q", "--set", "fit.memory=auto"])
     assert res.exit_code == 0, res.output
     with h5py.File(tmp_path / "fit-auto.h5") as c:
         assert c["params"].attrs["memory"] == "none" and "h_elements" not in c["params"].attrs

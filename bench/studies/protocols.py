@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 SCENES = ("paper-rz20", "wide", "scene-smooth-soft", "scene-strong", "scene-wide-fn")
 TARGET = 0.02
 #: fit.memory values compared: the paper's single surface, the skeleton elements and the
-#: height groups (what the default auto resolves to on these GW NFTs).
+#: height groups (what auto resolves to on these GW NFTs).
 MEMORIES = ("none", "iwan", "asperity")
 
 
@@ -65,7 +65,7 @@ def render(data: dict) -> str:
     L = ["## History protocols", "",
          "The fitted law along the NFT's history protocols (docs/model.md §7): the worst level's "
          "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: none` "
-         "(the paper's single surface) / `iwan` / `asperity` (the default `auto` on a GW NFT), "
+         "(the paper's single surface, the default) / `iwan` / `asperity` (`auto` on a GW NFT), "
          "the NFT with its light levels (`nft.light_contacts`); target "
          f"≤ {t:.0%} at every level. `{data['_run']['command']}`"
          + (" (quick run)" if data["quick"] else "")

@@ -1,7 +1,7 @@
 """The law's memory form (``fit.memory``): the fitted skeleton carried by slip elements.
 
-``none`` keeps the paper's single subloading surface (``auto``, the config's default, is
-resolved by the fit stage: ``asperity`` for a GW NFT, ``none`` for a BEM NFT).  ``asperity``
+``none`` keeps the paper's single subloading surface (``auto`` is resolved by the fit
+stage: ``asperity`` for a GW NFT, ``none`` for a BEM NFT).  ``asperity``
 (:mod:`meso_macro.friction.asperity`, docs/model.md §7) carries the law by height groups of the
 GW surface identified from the NFT's curves (:mod:`meso_macro.fit.asperity_fit`): their
 capacities and stiffnesses follow the asperities' laws as ``fn`` changes.  ``iwan``
