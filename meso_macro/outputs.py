@@ -162,7 +162,8 @@ NFT = (
        "BEM", when="nft.model=auto"),
     *(_o(*r) for r in history_rows.NFT),
     *(_o("light/" + n, u, sh, doc, optional_for=["fit"], when=_LIGHT) for n, u, sh, doc in (
-        ("fn", "MPa", "(Ll,)", "light levels below min(nft.fn), increasing (docs/model.md §7)"),
+        ("fn", "MPa", "(Ll,)", "light levels below min(nft.fn), increasing; Ll = 0 when the "
+         "levels reach that load (docs/model.md §1.7; auto: only when it chose gw)"),
         ("ft_mean", "MPa", "(Ll, M)", "realization mean of ft at the light levels"),
         ("ft_std", "MPa", "(Ll, M)", "realization standard deviation of ft (ddof 1)"),
         ("sr", "-", "(Ll, K)", "real contact ratio at u_max (full sliding)"),

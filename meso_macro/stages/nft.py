@@ -18,6 +18,12 @@ protocols of :mod:`meso_macro.meso.protocols` (``unload_reload``, ``fn_step_up``
 ``fn_step_down``, ``turn_90``, ``fn_ramp_down_partial``; docs/model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,K,T,2),
 ``ft_mean`` (L,T,2), ``sr_mean`` (L,T), run on the incremental kernel whatever ``nft.method``.
 
+Light levels.  With ``nft.light_contacts = n > 0`` (GW) the group ``light`` holds the same
+realizations tested at levels below ``min(nft.fn)`` down to the median load at which ``n``
+asperities touch (:mod:`meso_macro.meso.light`, docs/model.md §1.7): ``fn`` (Ll,),
+``ft_mean``, ``ft_std`` (Ll, M), ``sr``, ``kn``, ``kt``, ``d``, ``n_contact`` (Ll, K); Ll = 0
+when the levels already reach that load.  The fit adds them to its tables' knots.
+
 Surface.  The group ``surface`` describes realization 0 (:mod:`meso_macro.stages._surface`):
 the asperities ``x, y, z, beta`` (N,) mm and, for a height-map source, ``heights`` (ny, nx) mm
 (attributes ``dx, dy``), the repairs, the spectral moments and the summit statistics counted
