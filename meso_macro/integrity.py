@@ -142,6 +142,7 @@ def check_contents(f, rows, attributes, path) -> None:
         v = f[group].attrs.get(name) if group in f else None
         a = np.asarray(v) if v is not None else None
         if a is not None and a.dtype.kind == "f" and not np.isfinite(a).all():
-            raise ArtifactError(f"attribute {name!r} of /{group} is not finite ({v!r}); the "
+            shown = np.array2string(a.ravel(), threshold=8, max_line_width=10 ** 9)
+            raise ArtifactError(f"attribute {name!r} of /{group} is not finite ({shown}); the "
                                 "upstream run is broken, rerun it", path=path,
                                 key=f"{group}.{name}")
