@@ -115,6 +115,11 @@ SCHEMA: dict[str, dict] = {
         "method": Key("exact", "choice", "-",
                       "exact: sorted slip-onset path (no step error); incremental: the "
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
+        "light_contacts": _i(10, "-", "GW: also run light levels below min(fn), geometric "
+                             "(ratio <= 2) down to the median load at which this many "
+                             "asperities touch; the fit's T(fn), kt(fn) tables interpolate "
+                             "there instead of extrapolating (nft.h5 light/; docs/model.md "
+                             "§7); 0: none; a BEM campaign runs none", 0, 1_000_000),
         "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
                          "fn_step_up, fn_step_down, turn_90, fn_ramp_down_partial on the "
                          "incremental kernel (fit "
@@ -151,8 +156,9 @@ SCHEMA: dict[str, dict] = {
                       "subloading surface; iwan = the fitted skeleton carried by 16 parallel "
                       "slip elements (Masing unloading and reloading, the asperities' turning); "
                       "asperity = height groups of the GW surface whose capacity and stiffness "
-                      "follow the asperities' laws as fn changes (docs/protocols.md)",
-                      choices=("none", "iwan", "asperity")),
+                      "follow the asperities' laws as fn changes (docs/protocols.md); auto = "
+                      "asperity for a GW NFT, none for a BEM NFT (fit.h5 params/memory)",
+                      choices=("auto", "none", "iwan", "asperity")),
         "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
                             "the last steady_window*u_max of sliding (0: the value at u_max)",
                             0.0, 1.0, hi_open=True),
