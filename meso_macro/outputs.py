@@ -354,7 +354,7 @@ LOCALIZE = (
 OUTPUTS: dict[str, tuple[Output, ...]] = {"nft": NFT, "fit": FIT, "fem": FEM,
                                           "localize": LOCALIZE}
 
-#: Attributes of groups/datasets: those downstream stages read (the fitted law: spec 2's
+#: Attributes of groups/datasets: those downstream stages read (the fitted law: docs/model.md §2's
 #: parameters) and a few the artifacts document (the range honesty of fem, the surface).
 ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
     "nft": (Attribute("/", "model", "-", "the mesoscale model the campaign ran on: gw | bem",

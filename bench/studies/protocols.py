@@ -65,7 +65,7 @@ def render(data: dict) -> str:
     L = ["## History protocols", "",
          "The fitted law along the NFT's history protocols (docs/model.md §7): the worst level's "
          "RMS of |ft_macro − ft_meso| over the steady stress, per scene, for `fit.memory: none` "
-         "(the paper's single surface, the default) / `iwan` / `asperity` (`auto` on a GW NFT), "
+         "(the paper's single surface) / `iwan` / `asperity` (`auto`, the default, on a GW NFT), "
          "the NFT with its light levels (`nft.light_contacts`); target "
          f"≤ {t:.0%} at every level. `{data['_run']['command']}`"
          + (" (quick run)" if data["quick"] else "")

@@ -152,7 +152,7 @@ SCHEMA: dict[str, dict] = {
         "substeps": _i(20, "-", "backward-Euler sub-increments per NFT interval when the macro "
                        "law is driven along the NFT's u path (step error < 0.1 % at 20)",
                        1, 10000),
-        "memory": Key("none", "choice", "-", "the law's memory: none = the paper's single "
+        "memory": Key("auto", "choice", "-", "the law's memory: none = the paper's single "
                       "subloading surface; iwan = the fitted skeleton carried by 16 parallel "
                       "slip elements (Masing unloading and reloading, the asperities' turning); "
                       "asperity = height groups of the GW surface whose capacity and stiffness "

@@ -168,7 +168,7 @@ def _write_params(out, res, steady_window):
     if res.stiffness == "kt":
         g.attrs["alpha_t_scale"] = res.alpha_t_scale
     g.attrs["units"] = json.dumps(PARAM_UNITS)
-    g.attrs["doc"] = ("subloading-friction law (spec 2): T(fn) = tau (1 - exp(-b fn)) (exp) or "
+    g.attrs["doc"] = ("subloading-friction law (docs/model.md §2): T(fn) = tau (1 - exp(-b fn)) (exp) or "
                       "PCHIP of T_levels, log-log tangent beyond (table); alpha_t constant or "
                       "PCHIP of alpha_t_levels = alpha_t_scale * kt (table); U(R) = r cot(pi R/2) or "
                       "-r ln R; fitted over all levels (meso_macro.fit.identify)")
