@@ -200,7 +200,7 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
         ns = ns_new
         changed = int(np.count_nonzero((ns.pressure > 0.0) != on))
         key = np.packbits(ns.pressure > 0.0).tobytes()
-        cycle, seen = key in seen, seen | {key}
+        cycle, seen = changed > 0 and key in seen, seen | {key}   # back to an earlier set
         if cycle or (max(dq, dp) < tol ** 0.5
                      and changed <= max(2, COUPLED_EDGE_SHARE * on.sum())):
             if changed:                             # the last pixels: q on the final set
