@@ -17,7 +17,7 @@ from .surface import BemSurface
 
 #: Bytes per grid point the solver holds at its peak (float64 fields of the normal and the
 #: tangential solve, their FFT half-spectra and the influence coefficients); measured with
-#: tracemalloc by bench/bem.py (section ``scaling``: 476 bytes per point on 250^2-707^2) and
+#: tracemalloc by bench/bem.py (section ``scaling``: 484-488 bytes per point on 250^2-1000^2) and
 #: rounded up.
 BYTES_PER_POINT = 8 * 72
 
