@@ -220,17 +220,18 @@ def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
             if moved:
                 u += apply(dq)
                 k += 1
-        if hit.any():
+        new_face = bool(hit.any())
+        if new_face:
             if RESTART_ON_HIT:
                 return k, u, q, hit, False
             free &= ~hit
             slide |= hit
             joined |= hit
-            r_new, rr_new, curv = face.face_terms(q, u, b, free, slide, on, tau)
-        else:
-            r_new, rr_new, _ = face.face_terms(q, u, b, free, slide, on, tau)
+        r_new, rr_new, curv_new = face.face_terms(q, u, b, free, slide, on, tau)
+        if new_face:                                # its curvature terms
+            curv = curv_new
         t, _ = face.reduce_to_face(face.axpy(r_new, rr_new / rr, t), q, free, slide)
-        if hit.any() and not float(np.sum(r_new * t)) > DESCENT * rr_new:
+        if new_face and not float(np.sum(r_new * t)) > DESCENT * rr_new:
             t = r_new                               # carried direction not downhill: restart
         r, rr = r_new, rr_new
     return k, u, q, joined, rr <= atol * atol
