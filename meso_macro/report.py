@@ -99,7 +99,7 @@ def _say(lines, tends, section) -> None:
             lines.append(f"*{t.claim}*: {_holds(t.holds)} — {t.detail}.")
 
 
-def _nft_section(study, lines):
+def _nft_section(study, lines, tends):
     mus = nft_mu(study)
     if not mus:
         return
@@ -109,7 +109,7 @@ def _nft_section(study, lines):
         lines.append(f"| {n} | {rz * 1e3:.1f} | {mu[0]:.3f} (fn = {fn[0]:g} MPa) | "
                      f"{mu[-1]:.3f} (fn = {fn[-1]:g} MPa) |")
     lines.append("")
-    _say(lines, evaluate(study), "nft")
+    _say(lines, tends, "nft")
     lines.append("")
 
 
@@ -152,7 +152,7 @@ def _centre_index(f):
     return int(np.argmin(np.hypot(nodes[cn, 0], nodes[cn, 1])))
 
 
-def _fem_section(study, lines):
+def _fem_section(study, lines, tends):
     names = _table(study, "fem", lines, ("run", "steps", "Newton iterations",
                                           "Fz end of pressing (N)", "Fx steady (N)", "Fx/Fz",
                                           "wall time (s)"))
@@ -170,12 +170,12 @@ def _fem_section(study, lines):
                          f"{fx / max(abs(force[-1, 2]), 1e-300):.3f} | "
                          f"{float(_attr(f, 'wall_time_s')):.1f} |")
     lines.append("")
-    _say(lines, evaluate(study), "fem")
+    _say(lines, tends, "fem")
     lines.append("")
     return steady
 
 
-def _loc_section(study, lines):
+def _loc_section(study, lines, tends):
     names = _table(study, "loc", lines, ("localization", "point", "node (x, y) mm",
                                           "distance (mm)", "fn at C (MPa)", "Sr at C",
                                           "steady closure", "history closure"))
@@ -193,7 +193,7 @@ def _loc_section(study, lines):
                              f"{rec['sr_C']:.4f} | {rec['closure']:.2%} | "
                              f"{float(g.attrs['closure_history']):.2%} |")
     lines.append("")
-    _say(lines, evaluate(study), "loc")
+    _say(lines, tends, "loc")
     lines.append("")
 
 
@@ -309,10 +309,10 @@ def _bem_mu_table(bem: Study, gw: Study, lines) -> None:
     lines.append("The BEM NFTs (`configs/paper-<rz>-bem.yaml`) took " + ", ".join(times) + ".")
 
 
-def _bem_tendencies(bem: Study, gw: Study, lines) -> None:
+def _bem_tendencies(bem: Study, gw_tends, lines) -> None:
     """Every tendency of the paper decided on both folders: one row each."""
     t_b = {t.claim: t for t in evaluate(bem)}
-    t_g = {t.claim: t for t in evaluate(gw)}
+    t_g = {t.claim: t for t in gw_tends}
     claims = list(t_g) + [c for c in t_b if c not in t_g]
     lines += ["", "| tendency | GW | BEM | the BEM's numbers |", "|---|---|---|---|"]
     for c in claims:
@@ -324,18 +324,20 @@ def _bem_tendencies(bem: Study, gw: Study, lines) -> None:
               f"(the runs `make paper` writes into bem/); {held} of them hold.", ""]
 
 
-def _bem_section(folder: Path, lines) -> None:
+def _bem_section(gw: Study, lines, gw_tends) -> None:
     """``## 6``: the paper's study on the BEM mesoscale beside GW: μ_ss and Sr of both NFTs,
     the laws fitted on them, the FE and the centre localization at press 0.45 mm, and the
-    table of every tendency of the paper decided on both mesoscales."""
-    bem, gw = Study(folder / "bem"), Study(folder)
+    table of every tendency of the paper decided on both mesoscales (``gw`` the folder's
+    study, ``gw_tends`` its tendencies)."""
+    folder = gw.dir
+    bem = Study(folder / "bem")
     if not bem.has("nft-rz20"):
         lines += ["No BEM run in this folder (make paper writes them into bem/).", ""]
         return
     _bem_mu_table(bem, gw, lines)
     _bem_fits(bem, gw, lines)
     _bem_fem_loc(bem, gw, lines)
-    _bem_tendencies(bem, gw, lines)
+    _bem_tendencies(bem, gw_tends, lines)
     for p in _bem_figures(folder, bem, gw):
         lines.append(_img(p, folder))
     lines.append("")
@@ -392,6 +394,7 @@ def write_report(folder) -> Path:
     folder = Path(folder)
     study = Study(folder)
     figs = _figures(study, folder / "figures")
+    tends = evaluate(study)
     L = ["# The paper's study: meso–macro coupled analysis (Ozaki et al. 2020)", "",
          f"Generated {_dt.datetime.now(_dt.timezone.utc).isoformat(timespec='seconds')} by "
          f"mmc {__version__} (`make paper`) on {platform.node()} ({os.cpu_count()} cores, "
@@ -406,19 +409,19 @@ def write_report(folder) -> Path:
             L.append("")
 
     L += ["## 1. Numerical friction test (Figs. 3, 4)", ""]
-    _nft_section(study, L)
+    _nft_section(study, L, tends)
     add("nft", "NFT curves and μ_ss(fn)")
     L += ["## 2. Identified macroscale law", ""]
     _fit_section(study, L)
     add("fit", "Macro law (open circles) on the NFT (Figs. 3, 4 analogs)")
     L += ["## 3. Finite element analysis (Figs. 6, 7, 8A, 10A, 13A)", ""]
-    _fem_section(study, L)
+    _fem_section(study, L, tends)
     add("fem-p0.25", "Press 0.25 mm, both roughness levels (Figs. 6, 7)")
     add("fem-rz20-press", "Rz 20 µm, press 0.25 vs 0.45 mm (Fig. 8A)")
     add("fem-p0.35", "Press 0.35 mm, both roughness levels (Fig. 10A)")
     add("fem-p0.45", "Press 0.45 mm, Rz 20 µm (Fig. 13A)")
     L += ["## 4. Localization and loop closure (Figs. 8B, 9, 10B, 11, 13B, 14)", ""]
-    _loc_section(study, L)
+    _loc_section(study, L, tends)
     for n in study.names("loc"):
         add(n, n)
     L += ["### Closure per contact node", ""]
@@ -426,7 +429,7 @@ def write_report(folder) -> Path:
     L += ["## 5. Run times", ""]
     _times_section(study, L)
     L += ["## 6. The boundary-element mesoscale (issue 19, docs/bem.md)", ""]
-    _bem_section(folder, L)
+    _bem_section(study, L, tends)
     out = folder / "report.md"
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(L) + "\n")
