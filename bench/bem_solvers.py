@@ -13,9 +13,10 @@
   point reaches its circle (``tresca.RESTART_ON_HIT = True``) against carrying the directions
   over to the new face (mmc's): applications of the influence (4 real FFTs each), time, and
   the largest difference of the mean tractions of the two.
-* ``baseline`` (``--baseline DIR``, a folder holding another ``meso_macro``, e.g. ``git
-  archive`` of an older commit): the 16 sliding increments in child processes on that
-  package and on this one, alternating: CPU time (best of the warm runs) and applications.
+* ``baseline`` (``--baseline REV``: a git revision, or a folder holding another
+  ``meso_macro`` and no ``bench``, as ``bench.fem.baseline_source`` takes it): the 16
+  sliding increments in child processes on that package and on this one, alternating: CPU
+  time (best of the warm runs) and applications.
 * ``full_stick``: the stick stiffness ``kt`` (the full-stick solve) on each grid (and on the
   scan at 0.005 MPa) with both rules.
 
@@ -60,20 +61,32 @@ def _normal(label, surf, fn, tol):
     return row
 
 
-def _path(surf, fn, tol):
-    from meso_macro.meso.bem import initial_state, solve_normal, step
-    ns = solve_normal(surf, fn, tol)
-    st = initial_state(surf, ns.pressure)
+#: The sliding path of the comparisons: 16 increments to 4 um along +x ...
+SLIDE = [(float(u), 0.0) for u in np.linspace(0, 0.004, 17)[1:]]
+#: ... then three increments turning toward +y.
+TURN = [(0.004, uy) for uy in (0.0005, 0.001, 0.002)]
+
+
+def _slide(surf, pressure, fn, tol, moves):
+    """Press at ``fn`` (warm from ``pressure``), then move the flat through ``moves``
+    ((s_x, s_y) pairs, mm); returns (applications, ft (n, 2), wall s, CPU s) of the moves."""
+    from meso_macro.meso.bem import initial_state, step
+    st = initial_state(surf, pressure)
     _, st = step(surf, st, fn, 0.0, 0.0, tol)
-    moves = [(u, 0.0) for u in np.linspace(0, 0.004, 17)[1:]]
-    moves += [(0.004, uy) for uy in (0.0005, 0.001, 0.002)]
     applies, ft = 0, []
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for sx, sy in moves:
         r, st = step(surf, st, fn, sx, sy, tol)
         applies += r.applies
         ft.append((r.ftx, r.fty))
-    return {"applies": applies, "time_s": time.perf_counter() - t0}, np.array(ft), ns
+    return applies, np.array(ft), time.perf_counter() - t0, time.process_time() - c0
+
+
+def _path(surf, fn, tol):
+    from meso_macro.meso.bem import solve_normal
+    ns = solve_normal(surf, fn, tol)
+    applies, ft, wall, _ = _slide(surf, ns.pressure, fn, tol, SLIDE + TURN)
+    return {"applies": applies, "time_s": wall}, ft, ns
 
 
 def _sliding(label, surf, fn, tol):
@@ -99,22 +112,14 @@ def _sliding(label, surf, fn, tol):
 
 
 def _path_cpu(px, fn, tol) -> dict:
-    """CPU time and applications of 16 sliding increments on the lattice (``--child``: with
-    whatever ``meso_macro`` is first on the path)."""
-    from meso_macro.meso.bem import initial_state, solve_normal, step
+    """CPU time and applications of the 16 sliding increments on the lattice (``--child``:
+    with whatever ``meso_macro`` is first on the path); the best of three runs, the first of
+    which compiles and warms."""
+    from meso_macro.meso.bem import solve_normal
     _, surf = lattice_surface(paper_cfg(), 0, px)
     ns = solve_normal(surf, fn, tol)
-    best = None
-    for _ in range(3):                               # the first run compiles and warms
-        st = initial_state(surf, ns.pressure)
-        _, st = step(surf, st, fn, 0.0, 0.0, tol)
-        t0, applies = time.process_time(), 0
-        for u in np.linspace(0, 0.004, 17)[1:]:
-            r, st = step(surf, st, fn, u, 0.0, tol)
-            applies += r.applies
-        t = time.process_time() - t0
-        best = t if best is None else min(best, t)
-    return {"cpu_s": best, "applies": applies}
+    runs = [_slide(surf, ns.pressure, fn, tol, SLIDE) for _ in range(3)]
+    return {"cpu_s": min(r[3] for r in runs), "applies": runs[-1][0]}
 
 
 def _baseline(px, fn, tol, tree) -> dict:
@@ -148,7 +153,8 @@ def main():
     ap.add_argument("--grids", default="250,500")
     ap.add_argument("--scan", action="store_true", help="add the measured scan plu-1")
     ap.add_argument("--tol", type=float, default=1e-4)
-    ap.add_argument("--baseline", help="a source tree to compare the Tresca solve with")
+    ap.add_argument("--baseline", metavar="REV",
+                    help="a git revision (or a folder with its meso_macro) to compare with")
     ap.add_argument("--json", default=str(harness.OUT / "bem_solvers.json"))
     ap.add_argument("--child", nargs=4, metavar=("PX", "FN", "TOL", "JSON"),
                     help=argparse.SUPPRESS)
@@ -169,8 +175,13 @@ def main():
         res["sliding"].append(row)
         res["full_stick"].append(kt)
     if a.baseline:
-        res["baseline"] = [_baseline(int(px), 0.1, a.tol, a.baseline)
-                           for px in a.grids.split(",")]
+        import tempfile
+
+        from bench.fem import baseline_source
+        with tempfile.TemporaryDirectory() as tmp:
+            src = baseline_source(a.baseline, tmp)
+            res["baseline"] = [_baseline(int(px), 0.1, a.tol, src)
+                               for px in a.grids.split(",")]
     if a.scan:
         scan = _scan_surface()
         label = f"plu-1 {scan.shape[0]}x{scan.shape[1]}"
