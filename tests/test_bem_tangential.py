@@ -15,20 +15,25 @@ G = E / (2 * (1 + NU))
 G_STAR = G / (2 - NU)
 
 
-@pytest.fixture(scope="module")
-def cap():
-    """One paraboloid cap, Hertz radius 8 px on a 64^2 cell; its slip onset
-    u* = pi tau a / (8 G*) (GW's, for the scale of the path)."""
-    n, L = 64, 1.0
+def _cap(tau=TAU, nu=NU, n=64, L=1.0):
+    """One paraboloid cap, Hertz radius a = 8 px on an n^2 cell, pressed to Hertz's load:
+    ``(surface, fn, u*)`` with GW's slip onset u* = pi tau a / (8 G*) (the path's scale)."""
     dx = L / n
     a = 8 * dx
-    P = 4 * E / (1 - NU ** 2) * a ** 3 / (3 * R)
     x = (np.arange(n) - n // 2) * dx
     X, Y = np.meshgrid(x, x)
-    s = BemSurface(-(X ** 2 + Y ** 2) / (2 * R), dx, dx, E, NU, TAU)
-    fn = P / s.area
+    s = BemSurface(-(X ** 2 + Y ** 2) / (2 * R), dx, dx, E, nu, tau)
+    fn = 4 * E / (1 - nu ** 2) * a ** 3 / (3 * R) / s.area
+    g_star = E / (2 * (1 + nu)) / (2 - nu)
+    return s, fn, np.pi * tau * a / (8 * g_star)
+
+
+@pytest.fixture(scope="module")
+def cap():
+    """:func:`_cap` pressed: ``(surface, fn, state after pressing, u*)``."""
+    s, fn, us = _cap()
     _, st0 = step(s, initial_state(s), fn, 0.0, 0.0, TOL)
-    return s, fn, st0, np.pi * TAU * a / (8 * G_STAR)
+    return s, fn, st0, us
 
 
 def _path(s, st, fn, us):
@@ -137,16 +142,10 @@ def test_raising_fn_at_rest_keeps_the_tractions_and_new_contact_enters_unloaded(
     assert np.abs(r2.q - r1.q)[:, st1.contact].max() < 1e-6 * TAU
 
 
-def _coupled_and_not(tau, nu=0.49, n=64, L=1.0):
-    """One cap (Hertz radius 8 px) slid to three slip onsets, uncoupled and coupled: the
-    last StepResult of each."""
-    dx = L / n
-    x = (np.arange(n) - n // 2) * dx
-    X, Y = np.meshgrid(x, x)
-    s = BemSurface(-(X ** 2 + Y ** 2) / (2 * R), dx, dx, E, nu, tau)
-    a = 8 * dx
-    fn = 4 * E / (1 - nu ** 2) * a ** 3 / (3 * R) / s.area
-    us = np.pi * tau * a / (8 * E / (2 * (1 + nu)) / (2 - nu))
+def _coupled_and_not(tau, nu=0.49):
+    """:func:`_cap` slid to three slip onsets, uncoupled and coupled: the last StepResult of
+    each."""
+    s, fn, us = _cap(tau, nu)
     res = []
     for coupled in (False, True):
         st = step(s, initial_state(s), fn, 0.0, 0.0, 1e-8, coupled=coupled)[1]
