@@ -18,6 +18,17 @@ PRESET_NAMES = ("fast", "default", "fine")
 H_STUDY_MESH = {"r_refine": 3.0, "h_far": 1.5}
 
 
+def _hertz_row(head: dict, mesh: dict) -> dict:
+    """``head`` with the frictionless FE run on ``mesh``: its costs and, at the plate
+    displacements 0.10 and 0.25 mm, the Hertz comparison (``<quantity>@<d>``)."""
+    hist, model, c = fe_run(mesh, coulomb(0.0, mesh["h_contact"]))
+    row = {**head, **c}
+    for d in (0.10, 0.25):
+        for k, v in hertz_at(hist, model, d).items():
+            row[f"{k}@{d:g}"] = v
+    return row
+
+
 def fem_mesh(quick):
     """h_contact, h_far, r_refine against Hertz (frictionless, peer forces and a^3 = 3PR/4E*)."""
     law0 = lambda h: coulomb(0.0, h)
@@ -25,15 +36,11 @@ def fem_mesh(quick):
     hs = [0.8, 0.57, 0.4, 0.28] + ([] if quick else [0.2])
     rows = []
     for h in hs:
-        hist, model, c = fe_run(dict(H_STUDY_MESH, h_contact=h), law0(h))
-        row = {"h_contact": h, **c}
-        for d in (0.10, 0.25):
-            for k, v in hertz_at(hist, model, d).items():
-                row[f"{k}@{d:g}"] = v
+        row = _hertz_row({"h_contact": h}, dict(H_STUDY_MESH, h_contact=h))
         rows.append(row)
         print(f"  fem h_contact={h}: P(0.25)={row['P@0.25']:.4f} ({row['P_err_peer@0.25']:+.2%}"
-              f" vs peer), a err {row['a_err@0.25']:+.2%}, {c['nodes']} nodes, "
-              f"{c['time_build_s'] + c['time_run_s']:.1f} s", flush=True)
+              f" vs peer), a err {row['a_err@0.25']:+.2%}, {row['nodes']} nodes, "
+              f"{row['time_build_s'] + row['time_run_s']:.1f} s", flush=True)
     ref = rows[-1]
     for row in rows:
         for d in (0.10, 0.25):
@@ -62,12 +69,7 @@ def fem_mesh(quick):
     rows = []
     for sc in scales:
         mesh = {"h_contact": round(0.2 * sc, 4), "r_refine": 3.0, "h_far": round(1.5 * sc, 4)}
-        hist, model, c = fe_run(mesh, law0(mesh["h_contact"]))
-        row = {"scale": sc, **mesh, **c}
-        for d in (0.10, 0.25):
-            for k, v in hertz_at(hist, model, d).items():
-                row[f"{k}@{d:g}"] = v
-        rows.append(row)
+        rows.append(_hertz_row({"scale": sc, **mesh}, mesh))
     orders_u = []
     for d in (0.10, 0.25):
         P = [r_[f"P@{d:g}"] for r_ in rows]
@@ -106,12 +108,7 @@ def fem_mesh(quick):
         series.append(("reference", {"h_contact": 0.2, "r_refine": 5.0, "h_far": 0.75}))
     rows = []
     for label, mesh in series:
-        hist, model, c = fe_run(mesh, law0(mesh["h_contact"]))
-        row = {"mesh": label, **mesh, **c}
-        for d in (0.10, 0.25):
-            for k, v in hertz_at(hist, model, d).items():
-                row[f"{k}@{d:g}"] = v
-        rows.append(row)
+        rows.append(_hertz_row({"mesh": label, **mesh}, mesh))
     for row in rows:
         for d in (0.10, 0.25):
             row[f"P_err_ref@{d:g}"] = row[f"P@{d:g}"] / rows[-1][f"P@{d:g}"] - 1
@@ -126,13 +123,7 @@ def fem_mesh(quick):
                               {"h_contact": hb, "h_far": 1.5})):
         rows = []
         for v in vals:
-            mesh = dict(base, **{knob: v})
-            hist, model, c = fe_run(mesh, law0(hb))
-            row = {knob: v, **c}
-            for d in (0.10, 0.25):
-                for k, x in hertz_at(hist, model, d).items():
-                    row[f"{k}@{d:g}"] = x
-            rows.append(row)
+            rows.append(_hertz_row({knob: v}, dict(base, **{knob: v})))
         ref = rows[-1] if knob == "r_refine" else rows[-1]
         for row in rows:
             row["P_err_ref@0.25"] = row["P@0.25"] / ref["P@0.25"] - 1
