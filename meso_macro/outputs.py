@@ -64,7 +64,8 @@ class Output:
     optional_for : tuple of str
         Downstream stages that read it when present (and do without it).
     dtype : str
-        ``"int"``: integers (node numbers); ``""``: any real type (checked by readers).
+        ``"int"``: integers (node numbers); ``"inf"``: reals that may be ``+inf`` (the
+        stiffness of a rigid interface, BEM full contact); ``""``: any finite real.
     """
 
     name: str
@@ -122,17 +123,18 @@ NFT = (
        optional_for=["fit"]),
     _o("mu_ss", "-", "(L, K)", "steady friction coefficient ft(u_max) / fn", ["fit"]),
     _o("kn", "MPa/mm", "(L, K)", "normal contact stiffness: GW sum 2 E* a_i / Aa; BEM "
-       "-dfn/d(mean gap)", ["fit"]),
+       "-dfn/d(mean gap), inf in full contact", ["fit"], dtype="inf"),
     _o("kt", "MPa/mm", "(L, K)", "tangential contact stiffness: GW sum 8 G* a_i / Aa; "
-       "BEM the stick stiffness of the pressed contact (initial slope of ft(u))", ["fit"]),
+       "BEM the stick stiffness of the pressed contact (initial slope of ft(u)), inf in full "
+       "contact", ["fit"], dtype="inf"),
     _o("d", "mm", "(L, K)", "flat position above the mean plane of the heights (BEM: the "
        "mean gap, the same)"),
     _o("sr_mean", "-", "(L, M)", "realization mean of sr"),
     _o("sr_std", "-", "(L, M)", "realization standard deviation of sr (ddof 1)"),
     _o("mu_ss_mean", "-", "(L,)", "realization mean of mu_ss"),
     _o("mu_ss_std", "-", "(L,)", "realization standard deviation of mu_ss (ddof 1)"),
-    _o("kn_mean", "MPa/mm", "(L,)", "realization mean of kn"),
-    _o("kt_mean", "MPa/mm", "(L,)", "realization mean of kt"),
+    _o("kn_mean", "MPa/mm", "(L,)", "realization mean of kn", dtype="inf"),
+    _o("kt_mean", "MPa/mm", "(L,)", "realization mean of kt", dtype="inf"),
     _o("d_mean", "mm", "(L,)", "realization mean of d"),
     _o("n_contact", "-", "(L, K)", "asperities in contact (BEM: pixels carrying pressure)"),
     _o("delta_max", "mm", "(L, K)", "compression of the highest asperity (BEM: highest "
@@ -153,6 +155,9 @@ NFT = (
        "(nft.bem.pixels); auto: only when it chose bem", when=_BEM_LOC),
     _o("bem/iterations", "-", "(L, K)", "BEM: iterations of the normal solve; auto: only "
        "when it chose bem", when=_BEM_LOC),
+    _o("bem/full_contact", "-", "(L, K)", "BEM: 1 where every pixel touches (Sr = 1, "
+       "ft = tau for u > 0, kn = kt = inf: a rigid interface); auto: only when it chose bem",
+       when=_BEM_LOC),
     _o("auto/gw_vs_bem", "-", "(2, 2)", "nft.model auto on realization 0: rows the lowest and "
        "highest level, columns Sr GW/BEM and steady ft GW/BEM (ft at u_max)",
        when="nft.model=auto"),
@@ -212,8 +217,13 @@ FIT = (
        "tangential stiffness alpha_t(fn) of the macro law at the levels"),
     _o("se", "MPa", "(L,)",
        "standard error of each level's mean curve (the fit weights the level by 1/se)"),
-    _o("kn", "MPa/mm", "(L,)", "realization mean NFT normal stiffness"),
-    _o("kt", "MPa/mm", "(L,)", "realization mean NFT tangential stiffness"),
+    _o("kn", "MPa/mm", "(L,)", "realization mean NFT normal stiffness (inf: BEM full "
+       "contact; the law uses min(kn, k_max))", dtype="inf"),
+    _o("kt", "MPa/mm", "(L,)", "realization mean NFT tangential stiffness (inf: BEM full "
+       "contact; the law uses min(kt, k_max))", dtype="inf"),
+    _o("fitted", "-", "(L,)", "1: the level is in the least squares of alpha_t, r; 0: its "
+       "stick-to-slip rise is resolved by fewer than 4 points of nft.u (a BEM level near or "
+       "in full contact); its T and kt stay table knots"),
     _o("forms/{form}/ft_macro", "MPa", "(L, M)", "macro law of this form at each level"),
     _o("forms/{form}/ft_ss_macro", "MPa", "(L,)", "T(fn) of this form"),
     *(_fit_row(n, "forms/{form}/") for n in ("rms", "rms_rel", "steady_err", "slope_ratio")),
@@ -384,7 +394,9 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
            Attribute("params", "alpha_t_levels", "MPa/mm", "alpha_t at fn_levels",
                      when="fit.stiffness=kt", optional_for=("fem",)),
            Attribute("params", "alpha_t_scale", "-", "alpha_t_levels / kt",
-                     when="fit.stiffness=kt")),
+                     when="fit.stiffness=kt"),
+           Attribute("params", "k_max", "MPa/mm", "rigid-interface cap on kn and kt "
+                     "(fit.k_max)")),
     "fem": (Attribute("law", "n_outside_nft_range", "-", "contact node-steps with fn outside "
                       "the NFT's levels (the law extrapolated there)"),
             Attribute("law", "nft_range", "MPa", "(fn_1, fn_L) of fit.h5 fn (NaN: coulomb)"),

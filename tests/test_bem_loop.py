@@ -215,13 +215,15 @@ def test_a_bem_localization_turns_its_friction_with_a_2d_slide(tmp_path):
     assert np.all(np.diff(angle) > 0) and ft[-1, 1] > 10 * abs(ft[-1, 0])
 
 
-def test_auto_keeps_gw_on_a_sparse_light_scene_and_takes_the_bem_on_a_dense_one(tmp_path):
+def test_auto_keeps_gw_on_a_sparse_light_scene_and_takes_the_bem_on_a_dense_one(tmp_path, loop):
     """nft.model auto: 4 equal caps 40 um apart pressed lightly (Hertz radius 4-5 um, about
     10 pixels: independent contacts, and by symmetry each carries fn Aa / N whatever the
     neighbours do) keep GW, model = "gw"; the paper-density lattice at up to 0.3 MPa (Sr of
     tens of %, interacting) takes the BEM.  Both write auto/ with choice and
     gw_vs_bem (2, 2) = auto/sr[:, 0] / auto/sr[:, 1] and auto/ft likewise, and print one line
-    with both ratios and the decision."""
+    with both ratios and the decision.  The campaign auto chose takes the judgement's lowest
+    level instead of solving it again: its curves and stiffnesses are those of nft.model bem
+    on the same scene, bit for bit."""
     sparse = tmp_path / "sparse"
     dense = tmp_path / "dense"
     sparse.mkdir()
@@ -241,6 +243,9 @@ def test_auto_keeps_gw_on_a_sparse_light_scene_and_takes_the_bem_on_a_dense_one(
         np.testing.assert_allclose(r, np.c_[sr[:, 0] / sr[:, 1], ft[:, 0] / ft[:, 1]])
         tol_ok = bool(np.all(np.abs(r - 1) <= 0.05))
         assert tol_ok == (want == "gw")
+    with h5py.File(dense / "nft.h5") as a, h5py.File(loop / "nft.h5") as b:
+        for name in ("ft", "sr", "kn", "kt", "d"):
+            np.testing.assert_array_equal(a[name][()], b[name][()], err_msg=name)
 
 
 def test_too_few_pixels_per_contact_radius_warn_naming_the_key(tmp_path):

@@ -118,21 +118,47 @@ def test_two_close_caps_are_twelve_percent_softer_than_the_sum():
     assert 0.86 <= k2 / (2 * k1) <= 0.89
 
 
-def test_a_level_beyond_westergaards_full_contact_pressure_is_refused_naming_nft_fn():
-    """A wavy surface h = g cos(2 pi x / lambda) comes into full contact at Westergaard's
-    p* = pi E* g / lambda.  At 0.8 p* a gap remains (Sr < 1) and the campaign runs; at
-    1.2 p* every pixel touches, kn and kt are unbounded, and run_campaign refuses the level
-    with an InputError naming nft.fn."""
-    from meso_macro.errors import InputError
-    from meso_macro.meso.bem import BemSurface, run_campaign
+def _wavy(n=64, lam=1.0, g=1e-3, E=1.5, nu=0.49, tau=0.4):
+    """Westergaard's wavy surface h = g cos(2 pi x / lambda) on n x n pixels, and its full
+    contact pressure p* = pi E* g / lambda."""
+    from meso_macro.meso.bem import BemSurface
 
-    n, lam, g, E, nu = 64, 1.0, 1e-3, 1.5, 0.49
     x = (np.arange(n) + 0.5) * lam / n
     h = np.tile(g * np.cos(2 * np.pi * x / lam), (n, 1))
-    s = BemSurface(h, lam / n, lam / n, E, nu, 0.4)
-    p_star = np.pi * E / (1 - nu ** 2) * g / lam
-    out = run_campaign(s, [0.8 * p_star], [0.0, 1e-4], 1e-6)
-    assert out["sr"][0, -1] < 1.0
-    with pytest.raises(InputError) as e:
-        run_campaign(s, [0.8 * p_star, 1.2 * p_star], [0.0, 1e-4], 1e-6)
-    assert e.value.key == "nft.fn" and "full contact" in str(e.value)
+    return BemSurface(h, lam / n, lam / n, E, nu, tau), np.pi * E / (1 - nu ** 2) * g / lam
+
+
+def test_beyond_westergaards_full_contact_pressure_the_interface_is_rigid_plastic():
+    """A wavy surface h = g cos(2 pi x / lambda) comes into full contact at Westergaard's
+    p* = pi E* g / lambda.  At 0.8 p* a gap remains (Sr < 1, finite kn and kt).  At 1.2 p*
+    every pixel touches: no gap is left to close and no mean-free displacement can follow
+    the flat, so kn = kt = inf, and since a uniform traction costs no elastic energy
+    (K_t q = 0) the Tresca problem's unique minimiser for any s_x > 0 is q = tau x
+    everywhere: ft = tau Sr = tau exactly (docs/model.md §6.5)."""
+    from meso_macro.meso.bem import run_campaign
+
+    s, p_star = _wavy()
+    u = [0.0, 1e-5, 1e-4]
+    out = run_campaign(s, [0.8 * p_star, 1.2 * p_star], u, 1e-6)
+    assert out["sr"][0, -1] < 1.0 and not out["full_contact"][0]
+    assert np.isfinite(out["kn"][0]) and np.isfinite(out["kt"][0])
+    assert out["full_contact"][1] and np.all(out["sr"][1] == 1.0)
+    assert out["kn"][1] == np.inf and out["kt"][1] == np.inf
+    assert out["ft"][1, 0] == 0.0
+    np.testing.assert_allclose(out["ft"][1, 1:], 0.4, rtol=1e-9)
+
+
+def test_on_full_contact_a_turn_of_the_flat_turns_the_whole_traction_at_once():
+    """From q = tau x on full contact, moving the flat along +y: every point slips, and
+    q = tau y uniform satisfies the flow rule (the slip increment b - K_t q = (0, ds) is
+    parallel to q because K_t q = 0): the mean traction turns to (0, tau) in one
+    increment (rigid-plastic)."""
+    from meso_macro.meso.bem.tangential import initial_state, step
+
+    s, p_star = _wavy()
+    st = initial_state(s)
+    for sx in (0.0, 1e-4, 2e-4):
+        r, st = step(s, st, 1.2 * p_star, sx, 0.0, 1e-6)
+    r, st = step(s, st, 1.2 * p_star, 2e-4, 1e-4, 1e-6)
+    assert abs(r.ftx) < 1e-6 * 0.4
+    assert r.fty == pytest.approx(0.4, rel=1e-6)

@@ -388,3 +388,45 @@ def test_fit_refuses_a_form_the_nft_cannot_identify_with_exit_2_and_one_line(tmp
     with open_artifact(tmp_path / "g.h5", "fit") as f:
         assert "fit.stiffness" in f["forms/exp-kt"].attrs["refused"]
         assert f["params"].attrs["form"] == "table-constant"
+
+
+def test_rigid_levels_are_capped_at_k_max_and_left_out_of_the_alpha_t_r_fit():
+    """The table-kt law above (c = 1.09, r = 1500 /mm) plus two levels in full contact on
+    the BEM (ft = tau for every u > 0, kn = kt = inf, T = tau: a rigid-plastic interface,
+    docs/model.md §3.6, §6.5).  Their rise is resolved by no sliding point, so they take no
+    part in the least squares: c and r come back within 0.5 % and 1 % as without them;
+    their knots are T = tau and alpha_t = c k_max, and alpha_n stays kn(fn_ref)."""
+    fn = np.array([0.01, 0.025, 0.05, 0.1, 0.2, 0.3])
+    T = 0.4 * 0.6 * fn ** 0.9
+    kt = 240.0 * fn ** 0.8
+    c, r, k_max = 1.09, 1500.0, 1.0e4
+    true = dict(alpha_n=50.0, alpha_t=1.0, tau=0.4, b=2.0, r=r, sliding="table",
+                stiffness="table", fn_levels=list(fn), T_levels=list(T),
+                alpha_t_levels=list(c * kt))
+    u_fine = np.linspace(0.0, 0.02, 4001)
+    ft_fine, _ = macro_curves(true, fn, u_fine, substeps=50)
+    u = u_fine[::20]
+    rigid = np.where(u > 0, 0.4, 0.0)
+    fn2 = np.r_[fn, 0.4, 0.5]
+    ft2 = np.vstack([ft_fine[:, ::20], rigid, rigid])
+    inf2 = np.array([np.inf, np.inf])
+    res = identify(LevelData(fn2, u, ft2, kn=np.r_[np.full(6, 50.0), inf2],
+                             kt=np.r_[kt, inf2], tau=0.4, T_full=np.r_[T, 0.4, 0.4]),
+                   options(fn_ref=0.1, substeps=20, sliding="table", stiffness="kt",
+                           k_max=k_max))
+    assert res.fitted.tolist() == [True] * 6 + [False] * 2
+    assert abs(res.alpha_t_scale / c - 1) < 0.005, res.alpha_t_scale
+    assert abs(res.r / r - 1) < 0.01, res.r
+    assert res.alpha_n == 50.0 and res.k_max == k_max
+    np.testing.assert_allclose(res.alpha_t_levels[6:], res.alpha_t_scale * k_max, rtol=1e-12)
+    np.testing.assert_allclose(res.T_levels[6:], 0.4)
+    assert all("not in the alpha_t, r fit" in line for line in res.lines()[6:])
+
+
+def test_k_max_defaults_to_a_thousand_contact_elements_stiffness():
+    """fit.k_max null is 1000 E / h_contact (1000 x 1.5 / 0.2 = 7500 MPa/mm on the paper
+    mesh); a number is taken as given."""
+    cfg = resolve({"material": {"E": 1.5}, "fem": {"mesh": {"h_contact": 0.2}}})
+    assert fit_stage.k_max_of(cfg) == pytest.approx(7500.0, rel=1e-12)
+    cfg["fit"]["k_max"] = 123.0
+    assert fit_stage.k_max_of(cfg) == 123.0

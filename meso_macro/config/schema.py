@@ -170,6 +170,11 @@ SCHEMA: dict[str, dict] = {
         "stiffness": Key("kt", "choice", "-", "form of the tangential stiffness alpha_t(fn): "
                          "kt = c * kt(fn), PCHIP of the NFT's kt with one fitted scale c; "
                          "constant = one fitted alpha_t", choices=("kt", "constant")),
+        "k_max": Key(None, "float_or_null", "MPa/mm", "rigid-interface cap: the NFT's kn and kt "
+                     "(alpha_n and the alpha_t table) are clipped at k_max; a BEM level in full "
+                     "contact has kn = kt = inf. null: 1000 material.E / fem.mesh.h_contact "
+                     "(the interface compliance then 0.1 % of a contact element's)",
+                     lo=0.0, lo_open=True),
     },
     "fem": {
         "radius": _f(11.0, "mm", "hemisphere radius", 0.0, 1e4, lo_open=True),

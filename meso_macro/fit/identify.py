@@ -52,8 +52,8 @@ from ..friction.laws import make_law
 from ..friction.subloading import plastic_slip
 from ..outputs import FORMS as _FORM_NAMES
 from .result import BSolve, FitResult, StiffnessSolve, form_name, law_forms, steady_mask
-from .validate import (MIN_LEVELS, LevelData, at_ref, check_form, check_inputs, check_levels,
-                       check_rise)
+from .validate import (MIN_LEVELS, MIN_RISE_POINTS, LevelData, at_ref, check_form,
+                       check_inputs, check_levels, check_rise, rise_points)
 
 #: The fittable forms ``(sliding, stiffness)``; the first is the default of the schema.
 FORMS = tuple(tuple(name.split("-")) for name in _FORM_NAMES)
@@ -79,6 +79,7 @@ class FitOptions:
     steady_window : float, fraction of ``u_max`` averaged for the steady stress, in [0, 1).
     sliding : {"table", "exp"}
     stiffness : {"kt", "constant"}
+    k_max : float, the rigid-interface cap on ``kn`` and ``kt`` (MPa/mm; inf: none).
     """
 
     fn_ref: float
@@ -87,11 +88,30 @@ class FitOptions:
     steady_window: float
     sliding: str
     stiffness: str
+    k_max: float = math.inf
 
     @classmethod
     def from_section(cls, section: dict) -> "FitOptions":
-        """The options from a resolved ``fit`` section (a mapping holding every field)."""
-        return cls(**{f.name: section[f.name] for f in fields(cls)})
+        """The options from a resolved ``fit`` section (a mapping holding every field;
+        ``k_max`` None or absent: no cap)."""
+        kw = {f.name: section[f.name] for f in fields(cls) if f.name in section}
+        if kw.get("k_max") is None:
+            kw["k_max"] = math.inf
+        return cls(**kw)
+
+
+def cap_stiffness(data: LevelData, k_max: float) -> LevelData:
+    """The level data with ``kn``, ``kt`` (and the light levels' ``kt``) clipped at
+    ``k_max`` (docs/model.md §3.6): a copy, or ``data`` itself when nothing exceeds it."""
+    light = data.light
+    over = bool(np.any(data.kn > k_max) or np.any(data.kt > k_max)
+                or (light is not None and np.any(light["kt"] > k_max)))
+    if not over:
+        return data
+    if light is not None:
+        light = light | {"kt": np.minimum(light["kt"], k_max)}
+    return replace(data, kn=np.minimum(data.kn, k_max), kt=np.minimum(data.kt, k_max),
+                   light=light)
 
 
 def fit_b(fn, ft_ss, tau) -> tuple[float, BSolve]:
@@ -341,7 +361,8 @@ def identify(data: LevelData, opts: FitOptions, path=None) -> FitResult:
     4. The macro curves of the result at every level and at ``fn_ref`` (``substeps``
        sub-increments); ``alpha_t`` reported as ``αt(fn_ref)`` of the fitted law.
     """
-    d, o = data, opts
+    o = opts
+    d = cap_stiffness(data, o.k_max)
     loc = check_levels(d.fn, o.fn_ref, path)
     check_inputs(d.fn, d.u, d.ft_meso, d.kn, d.kt, path)
     mask = steady_mask(d.u, o.steady_window)
@@ -366,7 +387,8 @@ def identify(data: LevelData, opts: FitOptions, path=None) -> FitResult:
         raise InputError(f"starting alpha_t {at0!r} must be > 0 (kt at fn_ref)",
                          key="fit.fn_ref")
     se = level_weights(ft_ss, d.ft_std, d.K)
-    kw, at_l, solve = fit_stiffness_r(d, se, base, o.stiffness,
+    fitted = rise_points(d.u, d.ft_meso) >= MIN_RISE_POINTS
+    kw, at_l, solve = fit_stiffness_r(d, np.where(fitted, se, np.inf), base, o.stiffness,
                                       1.0 if o.stiffness == "kt" else at0, (y_ref, T_ref, at0),
                                       o.substeps)
     ft_macro, _ = macro_curves(kw, d.fn, d.u, o.substeps)
@@ -380,7 +402,8 @@ def identify(data: LevelData, opts: FitOptions, path=None) -> FitResult:
         substeps=int(o.substeps), sliding=o.sliding, stiffness=o.stiffness, kt=d.kt,
         alpha_t_levels=at_l, T_levels=T_tab.copy() if o.sliding == "table" else None,
         alpha_t_scale=solve.scale if o.stiffness == "kt" else math.nan, se=se,
-        steady_mask=mask, b_solve=b_solve, alpha_t_r_solve=solve,
+        steady_mask=mask, b_solve=b_solve, alpha_t_r_solve=solve, k_max=float(o.k_max),
+        fitted=None if fitted.all() else fitted,
         light=None if d.light is None else {
             "fn": d.light["fn"], "T": d.light["T"], "kt": d.light["kt"], "ft": d.light["ft"],
             "d": d.light["d"],

@@ -115,6 +115,11 @@ class FitResult:
         stiffness); :attr:`params` prepends them to ``fn_levels``, ``T_levels``,
         ``alpha_t_levels``.  Also the NFT's ``kt`` (Ll,), ``ft`` (Ll, M) and ``d`` (Ll,)
         there (the asperity memory's identification).
+    fitted : (L,) bool or None
+        The levels in the least squares of ``αt, r`` (their rise resolved by the path;
+        None: all).
+    k_max : float
+        The rigid-interface cap on ``kn`` and ``kt`` (MPa/mm, docs/model.md §3.6).
     """
 
     alpha_n: float
@@ -146,6 +151,8 @@ class FitResult:
     alpha_t_r_solve: StiffnessSolve
     memory_params: dict = field(default_factory=dict)
     light: dict | None = None
+    fitted: np.ndarray | None = None
+    k_max: float = math.inf
 
     @property
     def name(self) -> str:
@@ -202,10 +209,12 @@ class FitResult:
     def lines(self) -> list[str]:
         """One short line per level: steady error, curve RMS, initial slope vs the NFT's kt."""
         lv = self.per_level()
+        fitted = np.ones(self.fn.size, bool) if self.fitted is None else self.fitted
         return [f"{self.name} fn={f:<6.4g} MPa  steady {100 * e:+6.2f} %  curve rms "
                 f"{100 * c:5.2f} %  slope alpha_t/kt {s:6.3f}"
-                for f, e, c, s in zip(self.fn, lv["steady_err"], lv["rms_rel"],
-                                      lv["slope_ratio"])]
+                + ("" if ok else "  (rise not resolved by nft.u: not in the alpha_t, r fit)")
+                for f, e, c, s, ok in zip(self.fn, lv["steady_err"], lv["rms_rel"],
+                                          lv["slope_ratio"], fitted)]
 
 
 def form_lines(forms: dict, chosen: str) -> list[str]:

@@ -137,12 +137,27 @@ def check_inputs(fn, u, ft_meso, kn, kt, path):
                          key="u")
 
 
+def rise_points(u, ft) -> np.ndarray:
+    """Sliding points of each curve below 95 % of its end value (its stick-to-slip rise).
+
+    Parameters
+    ----------
+    u : (M,) mm; ft : (L, M) MPa.
+
+    Returns
+    -------
+    (L,) int
+    """
+    ft = np.atleast_2d(np.asarray(ft, dtype=np.float64))
+    return np.count_nonzero((np.asarray(u) > 0) & (ft < 0.95 * ft[:, -1:]), axis=1)
+
+
 def check_rise(u, y_ref, path):
     """Refuse a curve at fn_ref whose rise holds fewer than :data:`MIN_RISE_POINTS` points."""
     # alpha_t and r live in the stick-to-slip rise of the curve: refuse to fit them from a
     # curve whose rise is resolved by fewer than MIN_RISE_POINTS sliding points (a coarse n_u
     # otherwise gives a wrong r with a deceptively small residual)
-    n_rise = int(np.count_nonzero((u > 0) & (y_ref < 0.95 * y_ref[-1])))
+    n_rise = int(rise_points(u, y_ref)[0])
     if n_rise < MIN_RISE_POINTS:
         raise InputError(f"the stick-to-slip rise of the curve at fn_ref is resolved by only "
                          f"{n_rise} sliding point(s) (needs >= {MIN_RISE_POINTS} below 95 % of "

@@ -31,15 +31,18 @@ def decide(gw_vs_bem, tol: float) -> str:
     return "gw" if bool(np.all(np.isfinite(r)) and np.all(np.abs(r - 1.0) <= tol)) else "bem"
 
 
-def choose(cfg: dict) -> dict:
+def choose(cfg: dict, progress=None) -> dict:
     """Run GW and the BEM on realization 0 at the lowest and highest level and decide.
+
+    ``progress`` (optional) is called with 1 after each of the two BEM levels.
 
     Returns
     -------
     dict
         ``choice`` ("gw" | "bem"), ``gw_vs_bem`` (2, 2), ``sr`` and ``ft`` (2, 2) (rows the two
         levels, columns GW, BEM), ``fn`` (2,), ``tol``, the BEM's map ``heights, dx, dy``
-        and ``line`` (the one line ``mmc nft`` prints).
+        and ``line`` (the one line ``mmc nft`` prints); ``bem`` the BEM's
+        :func:`meso_macro.meso.bem.run_campaign` output (its lowest level is the campaign's).
     """
     from ..meso.asperities import AsperityParams
     from ..meso.nft import check_levels, run_realization, sliding_points
@@ -51,7 +54,7 @@ def choose(cfg: dict) -> dict:
     u = sliding_points(c["u_max"], c["n_u"])
     bs, surf = _bem.bem_surface(cfg, 0)
     g = run_realization(surf.z, fn, u, AsperityParams.for_surface(cfg, surf), c["method"])
-    b = _bem.run_levels(cfg, bs, fn, u)
+    b = _bem.run_levels(cfg, bs, fn, u, progress)
     sr = np.column_stack([g["sr"][:, -1], b["sr"][:, -1]])
     ft = np.column_stack([g["ft"][:, -1], b["ft"][:, -1]])
     r = ratios(sr[:, 0], ft[:, 0], sr[:, 1], ft[:, 1])
@@ -61,7 +64,7 @@ def choose(cfg: dict) -> dict:
             f"{fn[1]:g} MPa; steady ft {r[0, 1]:.3f}, {r[1, 1]:.3f}; tolerance {tol:g} -> "
             f"{choice}")
     return {"choice": choice, "gw_vs_bem": r, "sr": sr, "ft": ft, "fn": fn, "tol": tol,
-            "heights": bs.heights, "dx": bs.dx, "dy": bs.dy, "line": line}
+            "heights": bs.heights, "dx": bs.dx, "dy": bs.dy, "line": line, "bem": b["raw"]}
 
 
 def write_auto(out, auto: dict) -> str:

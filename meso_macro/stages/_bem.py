@@ -135,15 +135,18 @@ def radius_px(pressure) -> float:
     return float(np.sqrt(n / (np.pi * max(spots, 1))))
 
 
-def run_levels(cfg: dict, bs, fn, u, progress=None):
+def run_levels(cfg: dict, bs, fn, u, progress=None, first=None):
     """The BEM NFT of one surface at the levels ``fn`` (L,) along ``u`` (M,).
 
     Returns
     -------
     dict
-        ``ft, sr`` (L, M); ``kn, kt, d, n_contact, radius_px, iterations`` (L,) (``d``: the
-        mean gap, the flat's height above the map's mean plane; ``iterations``: of the
-        normal solve); ``pressure`` (ny, nx) at the first level at the end of sliding.
+        ``ft, sr`` (L, M); ``kn, kt, d, n_contact, radius_px, iterations, full_contact``
+        (L,) (``d``: the mean gap, the flat's height above the map's mean plane;
+        ``iterations``: of the normal solve; ``full_contact``: every pixel touches,
+        ``kn = kt = inf``); ``pressure`` (ny, nx) at the first level at the end of sliding;
+        ``raw`` the :func:`meso_macro.meso.bem.run_campaign` output (``first`` of a later
+        call).  ``first``: see there.
 
     Notes
     -----
@@ -159,7 +162,7 @@ def run_levels(cfg: dict, bs, fn, u, progress=None):
             progress(1)
 
     r = bem.run_campaign(bs, np.asarray(fn, float), np.asarray(u, float),
-                         float(cfg["nft"]["bem"]["tol"]), progress=done)
+                         float(cfg["nft"]["bem"]["tol"]), progress=done, first=first)
     L = len(fn)
     press = np.asarray(r["pressure"], float).reshape((L,) + bs.shape)
     out = {"ft": np.asarray(r["ft"], float).reshape(L, -1),
@@ -169,7 +172,8 @@ def run_levels(cfg: dict, bs, fn, u, progress=None):
            "n_contact": np.array([int(np.count_nonzero(p > 0)) for p in press], dtype=np.int64),
            "radius_px": np.array([radius_px(p) for p in press]),
            "iterations": np.asarray(r["normal_iterations"], dtype=np.int64).reshape(L),
-           "pressure": press[0]}
+           "full_contact": np.asarray(r["full_contact"], dtype=bool).reshape(L),
+           "pressure": press[0], "raw": r}
     return out
 
 
@@ -182,7 +186,22 @@ def pixel_warning(radius_lowest: float, fn0: float):
             f"{_PIXELS_KEY} (lattice) or measure finer")
 
 
-def campaign(cfg: dict, levels=None, realizations=None, progress=None):
+def full_contact_warning(fn, full) -> list:
+    """One line (in a list) naming the levels in full contact on the BEM, or ``[]``.
+
+    Parameters
+    ----------
+    fn : (L,) MPa; full : (L, K) bool, every pixel touching.
+    """
+    on = np.asarray(full, bool).reshape(len(fn), -1).any(axis=1)
+    if not on.any():
+        return []
+    lv = ", ".join(f"{f:g}" for f in np.asarray(fn)[on])
+    return [f"full contact on the BEM at fn = {lv} MPa (every pixel touches): Sr = 1, "
+            "ft = tau, kn = kt = inf (a rigid interface; the fit caps them at fit.k_max)"]
+
+
+def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=None):
     """The BEM campaign of ``cfg``: levels x realizations, as GW's arrays.
 
     Parameters
@@ -194,14 +213,17 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None):
         ``range(nft.realizations)``).
     progress : callable, optional
         Called with 1 after every (level, realization) pair.
+    judged : dict, optional
+        A :func:`run_levels` ``raw`` output of realization 0 starting at this campaign's first
+        level (``nft.model: auto``'s judgement): that level is not solved again.
 
     Returns
     -------
     result : meso_macro.meso.nft.NFTResult
         ``method = "bem"``; ``delta_max`` the highest point of the map above ``d``.
     extra : dict
-        ``radius_px, iterations`` (L, K); ``heights`` (ny, nx), ``dx, dy`` of the first
-        realization's map; ``warnings`` (list of str).
+        ``radius_px, iterations, full_contact`` (L, K); ``heights`` (ny, nx), ``dx, dy`` of
+        the first realization's map; ``warnings`` (list of str).
     """
     from ..meso.asperities import AsperityParams
     from ..meso.nft import NFTResult, check_levels, sliding_points
@@ -220,21 +242,24 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None):
     res.update({n: np.empty((L, K)) for n in ("kn", "kt", "d", "delta_max", "radius_px")})
     res["n_contact"] = np.empty((L, K), dtype=np.int64)
     res["iterations"] = np.empty((L, K), dtype=np.int64)
+    res["full_contact"] = np.empty((L, K), dtype=bool)
     seeds, counts, first = np.empty((K, 2), dtype=np.int64), np.empty(K, dtype=np.int64), None
     for j, k in enumerate(ks):
         bs, surf = bem_surface(cfg, k)
         first = first or (bs, surf)
-        r = run_levels(cfg, bs, fn, u, progress)
-        for n in ("ft", "sr", "kn", "kt", "d", "n_contact", "radius_px", "iterations"):
+        r = run_levels(cfg, bs, fn, u, progress, judged if k == 0 else None)
+        for n in ("ft", "sr", "kn", "kt", "d", "n_contact", "radius_px", "iterations",
+                  "full_contact"):
             res[n][:, j] = r[n]
         res["delta_max"][:, j] = float(np.max(bs.heights)) - r["d"]
         seeds[j], counts[j] = (surf.seed, surf.realization), surf.z.size
     bs, surf = first
     warn = pixel_warning(float(np.min(res["radius_px"][0])), float(fn[0])) if li[0] == 0 \
         else None
+    full = res.pop("full_contact")
     extra = {"radius_px": res.pop("radius_px"), "iterations": res.pop("iterations"),
-             "heights": bs.heights, "dx": bs.dx, "dy": bs.dy,
-             "warnings": [warn] if warn else []}
+             "full_contact": full, "heights": bs.heights, "dx": bs.dx, "dy": bs.dy,
+             "warnings": ([warn] if warn else []) + full_contact_warning(fn, full)}
     r = NFTResult(fn=fn, u=u, mu_ss=res["ft"][:, :, -1] / fn[:, None], seeds=seeds,
                   method="bem", params=AsperityParams.for_surface(cfg, surf), n=int(surf.n),
                   n_asperities=counts, surface=surf, delta_over_beta=np.full((L, K), np.nan),

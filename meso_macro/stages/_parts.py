@@ -55,6 +55,7 @@ def _read_part(path, sha):
                              "must come from this config and --set", path=path, key="--merge")
         data = {n: f[n][()] for n in _LK + ("u",)}
         data["radius_px"], data["iterations"] = f["bem/radius_px"][()], f["bem/iterations"][()]
+        data["full_contact"] = f["bem/full_contact"][()].astype(bool)
         data["seeds"] = f["seeds"][()]
         h = f["surface/heights"]
         data["heights"] = (h[()], float(h.attrs["dx"]), float(h.attrs["dy"]))
@@ -100,17 +101,19 @@ def merge_parts(cfg: dict, paths):
     L, K = fn.size, int(cfg["nft"]["realizations"])
     u = got[(0, 0)]["u"]
     res = {n: np.empty((L, K) + got[(0, 0)][n].shape[2:], dtype=got[(0, 0)][n].dtype)
-           for n in _LK + ("radius_px", "iterations")}
+           for n in _LK + ("radius_px", "iterations", "full_contact")}
     for (l, k), data in got.items():
         for n in res:
             res[n][l, k] = data[n][0, 0]
     seeds = np.array([got[(0, k)]["seeds"][0] for k in range(K)], dtype=np.int64)
     surf = surface_from_config(cfg, 0)
     h, dx, dy = got[(0, 0)]["heights"]
-    from ._bem import pixel_warning
+    from ._bem import full_contact_warning, pixel_warning
     warn = pixel_warning(float(np.min(res["radius_px"][0])), float(fn[0]))
+    full = res.pop("full_contact")
     extra = {"radius_px": res.pop("radius_px"), "iterations": res.pop("iterations"),
-             "heights": h, "dx": dx, "dy": dy, "warnings": [warn] if warn else []}
+             "full_contact": full, "heights": h, "dx": dx, "dy": dy,
+             "warnings": ([warn] if warn else []) + full_contact_warning(fn, full)}
     r = NFTResult(fn=fn, u=u, seeds=seeds, method="bem",
                   params=AsperityParams.for_surface(cfg, surf), n=int(surf.n),
                   n_asperities=np.full(K, surf.z.size), surface=surf,

@@ -68,7 +68,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     nft = upstream.get("nft") if upstream else None
     if nft is None:
         raise ArtifactError("fit needs the nft artifact (--nft nft.h5)", key="nft")
-    opts = FitOptions.from_section(cfg["fit"])
+    opts = FitOptions.from_section(cfg["fit"] | {"k_max": k_max_of(cfg)})
     src = read_nft(nft, opts)
     res, forms = identify_forms(src.levels, opts, src.path)
     memory = resolve_memory(cfg["fit"]["memory"], nft)
@@ -76,6 +76,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                  meso=_meso_heights(nft, src.path) if memory == "asperity" else None)
     _write_params(out, res, opts.steady_window)
     out["params"].attrs["memory"] = memory
+    out["params"].attrs["k_max"] = res.k_max
     rr = _write_curves(out, res, src)
     _write_forms(out, forms)
     plines = _write_protocols(out, nft, res)
@@ -96,6 +97,20 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         summary["note"] = (f"material.tau of this config ({tau_cfg}) differs from the NFT's "
                            f"({tau_nft}); the NFT's value is used")
     return summary
+
+
+#: ``fit.k_max: null`` is ``K_RIGID E / h_contact``: the interface compliance 1/k_max is then
+#: 1/K_RIGID of a contact element's h/E (docs/model.md §3.6).
+K_RIGID = 1000.0
+
+
+def k_max_of(cfg: dict) -> float:
+    """The rigid-interface cap of a resolved config, MPa/mm: ``fit.k_max`` or
+    ``K_RIGID material.E / fem.mesh.h_contact``."""
+    k = cfg["fit"].get("k_max")
+    if k is not None:
+        return float(k)
+    return K_RIGID * float(cfg["material"]["E"]) / float(cfg["fem"]["mesh"]["h_contact"])
 
 
 def _model(nft) -> str:
@@ -197,6 +212,8 @@ def _write_curves(out, res, src) -> dict:
     write(out, "fit", "se", res.se)
     write(out, "fit", "kn", src.levels.kn)
     write(out, "fit", "kt", src.levels.kt)
+    write(out, "fit", "fitted", np.ones(res.fn.size, np.int8) if res.fitted is None
+          else res.fitted.astype(np.int8))
     gr = out.require_group("residuals")
     for k, a in (("rms_ref", "rms_ref_MPa"), ("rms_ref_rel", "rms_ref_rel"),
                  ("rms_ss", "rms_ss_MPa"), ("rms_ss_rel", "rms_ss_rel"),

@@ -231,12 +231,15 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
     else:
         if model == "auto":
             from ._auto import choose
-            auto = choose(cfg)
+            with _bar(2, progress) as bar:
+                bar.set_description("nft auto (GW and BEM at the end levels)")
+                auto = choose(cfg, progress=bar.update)
             model = auto["choice"]
         n_prot = 4 if c.get("protocols") and model == "gw" else 0
         with _bar(len(c["fn"]) * int(c["realizations"]) * (1 + n_prot), progress) as bar:
             if model == "bem":
-                r, extra = _bem.campaign(cfg, progress=bar.update)
+                r, extra = _bem.campaign(cfg, progress=bar.update,
+                                         judged=None if auto is None else auto["bem"])
             else:
                 r = campaign_from_config(cfg, progress=bar.update)
     if auto is not None and model == "gw":
@@ -275,6 +278,7 @@ def _write(out, cfg, r, extra: dict) -> dict:
         gb = out.require_group("bem")
         write(gb, "nft", "radius_px", extra["radius_px"])
         write(gb, "nft", "iterations", extra["iterations"])
+        write(gb, "nft", "full_contact", np.asarray(extra["full_contact"], np.int8))
         gb.attrs.update(pixels=np.asarray(extra["heights"]).shape[::-1], dx=extra["dx"],
                         dy=extra["dy"], tol=float(cfg["nft"]["bem"]["tol"]))
     g = out.require_group("params")

@@ -18,15 +18,19 @@ KN_EPS = 0.02
 
 def normal_stiffness(surface: BemSurface, fn: float, pressure, tol: float) -> float:
     """``kn = -d fn / d gap_mean`` at ``fn``, MPa/mm, by the central difference of two
-    warm-started normal solves at ``fn (1 +- KN_EPS)``."""
+    warm-started normal solves at ``fn (1 +- KN_EPS)``; ``inf`` on full contact (no gap
+    left: the mean gap does not change)."""
     lo = solve_normal(surface, fn * (1 - KN_EPS), tol, pressure)
     hi = solve_normal(surface, fn * (1 + KN_EPS), tol, lo.pressure)
-    return 2.0 * KN_EPS * fn / (lo.gap_mean - hi.gap_mean)
+    closing = lo.gap_mean - hi.gap_mean
+    if bool(np.all(lo.pressure > 0.0)) or not closing > 0.0:
+        return float("inf")
+    return 2.0 * KN_EPS * fn / closing
 
 
 def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
                  progress: Callable[[int, int], None] | None = None,
-                 coupled: bool = False) -> dict:
+                 coupled: bool = False, first: dict | None = None) -> dict:
     """Press to each level and slide monotonically along +x.
 
     Parameters
@@ -42,6 +46,10 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         Called after every increment.
     coupled : bool
         Normal-tangential coupling (see :func:`~.tangential.step`).
+    first : dict, optional
+        This function's output on the same surface, path and options for levels starting
+        with ``fn_levels[0]`` (the first level starts cold either way): its first row is
+        taken instead of solved again.
 
     Returns
     -------
@@ -52,13 +60,12 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         (L, ny, nx) bool at the end of each path, ``iterations`` (L, n_u) tangential
         iterations, ``applies`` (L, n_u) tangential applications of the influence (4 real
         FFTs each, as one normal iteration), ``normal_iterations`` (L,) of the pressing
-        solve, ``time`` (L,) s.
+        solve, ``full_contact`` (L,) bool (every pixel touches), ``time`` (L,) s.
 
     Raises
     ------
     InputError
-        ``nft.fn``: a level at which every pixel touches (full contact: kn and kt unbounded),
-        or a decreasing path ``nft.u``.
+        A decreasing path ``nft.u``.
 
     Notes
     -----
@@ -66,6 +73,11 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
     previous level's pressure), ``kn`` and ``kt`` (:func:`normal_stiffness`,
     :func:`~.tangential.stick_stiffness`), then one :func:`~.tangential.step` per point of
     ``u``, each warm-started from the last.
+
+    Full contact (every pixel touches, ``Sr = 1``) leaves no gap to close and no mean-free
+    displacement to follow the flat: ``kn = kt = inf``, and since a uniform traction costs no
+    elastic energy (``K_t q = 0``) the Tresca problem's unique solution for any ``s_x > 0``
+    is ``q = tau`` everywhere along the slip, ``ft(u) = tau`` (docs/model.md §6.5).
     """
     fns = np.asarray(fn_levels, dtype=np.float64).reshape(-1)
     u = np.asarray(u, dtype=np.float64).reshape(-1)
@@ -77,21 +89,24 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
            "kn": np.zeros(L), "kt": np.zeros(L), "d": np.zeros(L), "mu_ss": np.zeros(L),
            "pressure": np.zeros((L, ny, nx)), "stick": np.zeros((L, ny, nx), bool),
            "iterations": np.zeros((L, M), int), "applies": np.zeros((L, M), int),
-           "normal_iterations": np.zeros(L, int),
+           "normal_iterations": np.zeros(L, int), "full_contact": np.zeros(L, bool),
            "time": np.zeros(L)}
     warm = None
     for i, fn in enumerate(fns):
+        if i == 0 and first is not None and _same_first(first, fn, u):
+            for k, v in out.items():
+                if k not in ("fn", "u"):
+                    v[0] = first[k][0]
+            warm = out["pressure"][0]
+            if progress is not None:
+                for j in range(M):
+                    progress(0, j)
+            continue
         t0 = time.perf_counter()
         res, st = step(surface, initial_state(surface, warm), fn, 0.0, 0.0, tol,
                        coupled=coupled)
         p = res.pressure
-        if bool(np.all(p > 0.0)):
-            raise InputError(
-                f"at fn = {fn:g} MPa the map is in full contact on the BEM (every pixel "
-                "touches): the interface has no gap left to close or slip to take up, its "
-                "stiffnesses kn and kt are unbounded; use levels below it"
-                + (f" (the level before, {fns[i - 1]:g} MPa, has Sr {out['sr'][i - 1, -1]:.4f})"
-                   if i else ""), key="nft.fn")
+        out["full_contact"][i] = bool(np.all(p > 0.0))
         warm = p
         out["normal_iterations"][i] = res.normal_iterations
         out["d"][i] = res.gap_mean
@@ -109,3 +124,10 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         out["mu_ss"][i] = out["ft"][i, -1] / fn
         out["time"][i] = time.perf_counter() - t0
     return out
+
+
+def _same_first(first: dict, fn: float, u) -> bool:
+    """Whether ``first`` (a :func:`run_campaign` output) starts with the level ``fn`` along
+    the path ``u``."""
+    return (float(np.asarray(first["fn"])[0]) == float(fn)
+            and np.array_equal(np.asarray(first["u"]), u))

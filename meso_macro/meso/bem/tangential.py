@@ -231,9 +231,12 @@ def stick_stiffness(surface: BemSurface, pressure, tol: float = 1e-8) -> float:
     -----
     As ``s -> 0`` the slip zone vanishes: ``kt`` is the full-stick stiffness, ``mean(q_x)``
     of the solution of ``K_t q = (1, 0)`` on ``I = {p > 0}`` (no Tresca bound), the BEM's
-    counterpart of GW's ``sum 8 G* a_i / Aa``.
+    counterpart of GW's ``sum 8 G* a_i / Aa``.  On full contact (every pixel in ``I``) the
+    uniform shear moves the flat without any mean-free displacement: ``kt = inf``.
     """
     on = np.asarray(pressure) > 0.0
+    if bool(on.all()):
+        return float("inf")
     ny, nx = surface.shape
     b = np.zeros((2, ny, nx))
     b[0] = 1.0

@@ -201,12 +201,16 @@ def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
         ct = apply(t)
         k += 1
         tct, rt = face.step_terms(t, ct, curv, r)
-        if not tct > 0.0:
-            break
-        a = rt / tct                                # = rr / tct for conjugate t
+        # no curvature along t: on full contact a uniform traction costs no elastic energy
+        # (K_t q = 0), so f falls linearly along t: go to the first disc, turning the
+        # sliding points by at most their circle's radius tau along the tangent
+        flat = not tct > 0.0
+        a = _flat_step(t, slide, tau) if flat else rt / tct   # = rr / tct for conjugate t
         a_f, hit = face.feasible_step(q, t, free, tau, a)
+        if not np.isfinite(a_f):
+            break
         whole = False
-        if hit.any() and EXPAND:                    # try the whole step, projected
+        if hit.any() and EXPAND and not flat:       # try the whole step, projected
             qa, ua = face.axpy(q, a, t), face.axpy(u, a, ct)
             dq, hita, moved = face.retract(qa, free, slide, tau)
             if moved:
@@ -235,3 +239,13 @@ def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
             t = r_new                               # carried direction not downhill: restart
         r, rr = r_new, rr_new
     return k, u, q, joined, rr <= atol * atol
+
+
+def _flat_step(t, slide, tau):
+    """The step along a direction of no curvature: ``tau / max |t_i|`` over the sliding
+    points (a turn of at most 45 degrees once retracted onto the circle), ``inf`` without
+    sliding points moving (the free points' discs then bound it)."""
+    if not slide.any():
+        return np.inf
+    tn = float(np.sqrt(np.max(t[0][slide] ** 2 + t[1][slide] ** 2)))
+    return tau / tn if tn > 0.0 else np.inf
