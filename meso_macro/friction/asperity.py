@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from . import tables as _tab
-from .elements import element
+from .elements import add_tangent, element
 
 
 def asperity_table(fn_levels, e_levels, kt_levels, h, C, gamma) -> np.ndarray:
@@ -81,17 +81,18 @@ def asperity_table(fn_levels, e_levels, kt_levels, h, C, gamma) -> np.ndarray:
 
 
 @njit(cache=True, inline="always")
-def _release(st, p, an, Ci, tangent):
-    for c in range(st.shape[0]):
-        st[c] = 0.0
+def _release(sn, p, an, Ci, tangent):
+    for c in range(sn.shape[0]):
+        sn[c] = 0.0
     if p > 0.0 and tangent:
         Ci[2, 2] = an
     return an * p if p > 0.0 else 0.0
 
 
 @njit(cache=True)
-def point(p, dux, duy, st, an, T, Tp, el, Ci, tangent):
-    """One point of the asperity-memory law; ``st`` (3 + 2M,) read and overwritten.
+def point(p, dux, duy, so, sn, an, T, Tp, el, Ci, tangent):
+    """One point of the asperity-memory law: state ``so`` (3 + 2M,) read, the new one written
+    to ``sn`` (3 + 2M,), which may be ``so`` itself (each value read before it is written).
 
     ``T, Tp`` the fitted ``T(fn)`` and its slope at ``fn = αn p``; ``Ci`` (3, 3) receives the
     tangent when ``tangent`` (zeros on entry).  Returns ``fn``.  ``p <= 0`` (open) or
@@ -108,7 +109,7 @@ def point(p, dux, duy, st, an, T, Tp, el, Ci, tangent):
     M = int(el[0, 1])
     g = el[0, 2]
     if not (p > 0.0) or not (T > 0.0):
-        return _release(st, p, an, Ci, tangent)
+        return _release(sn, p, an, Ci, tangent)
     tab = el[1:1 + L]
     e, ep = _tab.hermite(tab, 1, an * p)
     kt, ktp = _tab.hermite(tab, 3, an * p)
@@ -116,40 +117,45 @@ def point(p, dux, duy, st, an, T, Tp, el, Ci, tangent):
     Sc = 0.0
     Sk = 0.0
     Skp = 0.0
+    rds = np.empty(M)
     for j in range(M):
         dl = e - el[1 + L + j, 0]
         if dl > 0.0:
             Cj = el[1 + L + j, 1]
+            rd = math.sqrt(dl)
+            rds[j] = rd
             S += Cj * dl
             Sc += Cj
-            Sk += Cj * math.sqrt(dl) / g
-            Skp += 0.5 * Cj * ep / (g * math.sqrt(dl))
+            Sk += Cj * rd / g
+            Skp += 0.5 * Cj * ep / (g * rd)
     if not (S > 0.0 and Sk > 0.0):
-        return _release(st, p, an, Ci, tangent)
+        return _release(sn, p, an, Ci, tangent)
     s = T / S
     sp = (Tp - s * ep * Sc) / S
     sk = kt / Sk
     skp = (ktp - sk * Skp) / Sk
     fx = 0.0
     fy = 0.0
+    acc = (0.0, 0.0, 0.0, 0.0, 0.0)
     for j in range(M):
         dl = e - el[1 + L + j, 0]
         if not (dl > 0.0):
-            st[3 + 2 * j] = 0.0
-            st[4 + 2 * j] = 0.0
+            sn[3 + 2 * j] = 0.0
+            sn[4 + 2 * j] = 0.0
             continue
         Cj = el[1 + L + j, 1]
-        rd = math.sqrt(dl)
+        rd = rds[j]
         k = sk * Cj * rd / g
         kp = (skp * Cj * rd + 0.5 * sk * Cj * ep / rd) / g
         c = s * Cj * dl
         cp = sp * Cj * dl + s * Cj * ep
-        qx, qy = element(st, j, k, kp, c, cp, dux, duy, an, Ci, tangent)
+        qx, qy, acc = element(so, sn, j, k, kp, c, cp, dux, duy, an, acc, tangent)
         fx += qx
         fy += qy
-    st[0] = fx
-    st[1] = fy
-    st[2] = min(math.hypot(fx, fy) / T, 1.0)
+    sn[0] = fx
+    sn[1] = fy
+    sn[2] = min(math.hypot(fx, fy) / T, 1.0)
     if tangent:
+        add_tangent(Ci, acc)
         Ci[2, 2] = an
     return an * p

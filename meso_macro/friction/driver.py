@@ -67,10 +67,11 @@ def _drive(kind, p, u, u0, state0, prm, codes, tab, el, substeps):
                     if pj > 0.0:
                         T, Tp, at, atp = _sub._forms(prm[0] * pj, prm, codes, tab)
                     if codes[3] == 2:
-                        f = _asp.point(pj, dux, duy, st[i], prm[0], T, Tp, el, Cd, False)
+                        f = _asp.point(pj, dux, duy, st[i], st[i], prm[0], T, Tp, el, Cd,
+                                       False)
                     else:
-                        f = _iw.point(pj, dux, duy, st[i], prm[0], T, Tp, at, atp, el, Cd,
-                                      False)
+                        f = _iw.point(pj, dux, duy, st[i], st[i], prm[0], T, Tp, at, atp, el,
+                                      Cd, False)
                     continue
                 if kind == 0:
                     out = _sub._point(pj, dux, duy, st[i, 0], st[i, 1], st[i, 2], prm, codes,

@@ -19,36 +19,61 @@ from numba import njit
 
 
 @njit(cache=True, inline="always")
-def element(st, j, k, kp, c, cp, dux, duy, an, Ci, tangent):
+def element(so, sn, j, k, kp, c, cp, dux, duy, an, acc, tangent):
     """Element ``j`` of a parallel slip system: trial, check, radial return, in place.
 
-    ``st[3 + 2j : 5 + 2j]`` holds its force ``q_j`` (read, overwritten); ``k, c`` its
-    stiffness and capacity at the new ``fn``, ``kp, cp`` their ``fn``-derivatives; ``Ci``
-    (3, 3) accumulates its tangent (module docstring) when ``tangent``.  Returns ``q_j``.
+    ``so[3 + 2j : 5 + 2j]`` holds its force ``q_j`` (read), ``sn[3 + 2j : 5 + 2j]`` receives
+    the new one (``sn`` may be ``so``: read before written); ``k, c`` its
+    stiffness and capacity at the new ``fn``, ``kp, cp`` their ``fn``-derivatives; ``acc``
+    the running sums ``(C_00, C_11, C_01, C_02, C_12)`` of the elements' tangents (module
+    docstring; ``C_10 = C_01``), returned with this element's terms added when ``tangent``
+    (unchanged otherwise).  Returns ``(q_jx, q_jy, acc)``.
+
+    Notes
+    -----
+    The check ``|q*| ≤ c`` first tries ``|q*_x| + |q*_y| ≤ c`` (which implies it) and needs
+    ``|q*|`` only when that fails.  The sums travel as scalars, not through the caller's
+    ``(3, 3)`` array, so that they stay in registers across the loop over elements.
     """
-    qx = st[3 + 2 * j] + k * dux
-    qy = st[4 + 2 * j] + k * duy
-    s = math.hypot(qx, qy)
-    if s <= c:
+    qx = so[3 + 2 * j] + k * dux
+    qy = so[4 + 2 * j] + k * duy
+    a00, a11, a01, a02, a12 = acc
+    stick = abs(qx) + abs(qy) <= c
+    s = 0.0
+    if not stick:
+        s = math.hypot(qx, qy)
+        stick = s <= c
+    if stick:
         if tangent:
-            Ci[0, 0] += k
-            Ci[1, 1] += k
-            Ci[0, 2] += an * kp * dux
-            Ci[1, 2] += an * kp * duy
+            a00 += k
+            a11 += k
+            a02 += an * kp * dux
+            a12 += an * kp * duy
     else:
         nx = qx / s
         ny = qy / s
         g = c / s
         if tangent:
-            Ci[0, 0] += g * k * (1.0 - nx * nx)
-            Ci[1, 1] += g * k * (1.0 - ny * ny)
-            Ci[0, 1] -= g * k * nx * ny
-            Ci[1, 0] -= g * k * nx * ny
+            a00 += g * k * (1.0 - nx * nx)
+            a11 += g * k * (1.0 - ny * ny)
+            a01 -= g * k * nx * ny
             nv = nx * kp * dux + ny * kp * duy
-            Ci[0, 2] += an * (cp * nx + g * (kp * dux - nv * nx))
-            Ci[1, 2] += an * (cp * ny + g * (kp * duy - nv * ny))
+            a02 += an * (cp * nx + g * (kp * dux - nv * nx))
+            a12 += an * (cp * ny + g * (kp * duy - nv * ny))
         qx *= g
         qy *= g
-    st[3 + 2 * j] = qx
-    st[4 + 2 * j] = qy
-    return qx, qy
+    sn[3 + 2 * j] = qx
+    sn[4 + 2 * j] = qy
+    return qx, qy, (a00, a11, a01, a02, a12)
+
+
+@njit(cache=True, inline="always")
+def add_tangent(Ci, acc):
+    """Add the elements' tangent sums ``acc = (C_00, C_11, C_01, C_02, C_12)`` of
+    :func:`element` to ``Ci`` (3, 3) (``C_10 = C_01``)."""
+    Ci[0, 0] += acc[0]
+    Ci[1, 1] += acc[1]
+    Ci[0, 1] += acc[2]
+    Ci[1, 0] += acc[2]
+    Ci[0, 2] += acc[3]
+    Ci[1, 2] += acc[4]

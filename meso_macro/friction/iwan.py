@@ -39,7 +39,7 @@ import numpy as np
 from numba import njit
 
 from .closed_forms import plastic_slip
-from .elements import element
+from .elements import add_tangent, element
 from .params import element_table  # noqa: F401  (the table layout lives with the parameters)
 
 #: Elements of the default discretisation.
@@ -100,31 +100,34 @@ def _lerp(el, col, fn):
 
 
 @njit(cache=True)
-def point(p, dux, duy, st, an, T, Tp, at, atp, el, Ci, tangent):
-    """One point of the element law; ``st`` (3 + 2M,) read and overwritten with the new state.
+def point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent):
+    """One point of the element law: state ``so`` (3 + 2M,) read, the new one written to
+    ``sn`` (3 + 2M,), which may be ``so`` itself (each value read before it is written).
 
     ``Ci`` (3, 3) receives the tangent when ``tangent`` (zeros on entry).  Returns ``fn``.
     ``p <= 0`` (open) or ``T = 0``/``αt = 0`` (no strength): every force released.
     """
     m = (el.shape[1] - 1) // 2
     if not (p > 0.0) or not (T > 0.0 and at > 0.0):
-        for c in range(st.shape[0]):
-            st[c] = 0.0
+        for c in range(sn.shape[0]):
+            sn[c] = 0.0
         if p > 0.0 and tangent:
             Ci[2, 2] = an
         return an * p if p > 0.0 else 0.0
     fx = 0.0
     fy = 0.0
+    acc = (0.0, 0.0, 0.0, 0.0, 0.0)
     for j in range(m):
         w, wp = _lerp(el, 1 + j, an * p)
         f, fp = _lerp(el, 1 + m + j, an * p)
-        qx, qy = element(st, j, w * at, wp * at + w * atp, f * T, fp * T + f * Tp, dux, duy,
-                         an, Ci, tangent)
+        qx, qy, acc = element(so, sn, j, w * at, wp * at + w * atp, f * T, fp * T + f * Tp,
+                              dux, duy, an, acc, tangent)
         fx += qx
         fy += qy
-    st[0] = fx
-    st[1] = fy
-    st[2] = min(math.hypot(fx, fy) / T, 1.0)
+    sn[0] = fx
+    sn[1] = fy
+    sn[2] = min(math.hypot(fx, fy) / T, 1.0)
     if tangent:
+        add_tangent(Ci, acc)
         Ci[2, 2] = an
     return an * p

@@ -277,17 +277,15 @@ def _iwan_points(p, du, state, prm, codes, tab, el, fn, ft, C, ns, tangent):
     :func:`meso_macro.friction.iwan.point` / :func:`meso_macro.friction.asperity.point`."""
     Cd = np.zeros((3, 3))
     for i in range(p.shape[0]):
-        for c in range(state.shape[1]):
-            ns[i, c] = state[i, c]
         T = Tp = at = atp = 0.0
         if p[i] > 0.0:
             T, Tp, at, atp = _forms(prm[0] * p[i], prm, codes, tab)
         if codes[3] == 2:
-            fn[i] = _asp.point(p[i], du[i, 0], du[i, 1], ns[i], prm[0], T, Tp, el,
+            fn[i] = _asp.point(p[i], du[i, 0], du[i, 1], state[i], ns[i], prm[0], T, Tp, el,
                                C[i] if tangent else Cd, tangent)
         else:
-            fn[i] = _iw.point(p[i], du[i, 0], du[i, 1], ns[i], prm[0], T, Tp, at, atp, el,
-                              C[i] if tangent else Cd, tangent)
+            fn[i] = _iw.point(p[i], du[i, 0], du[i, 1], state[i], ns[i], prm[0], T, Tp, at,
+                              atp, el, C[i] if tangent else Cd, tangent)
         ft[i, 0] = ns[i, 0]
         ft[i, 1] = ns[i, 1]
 
