@@ -130,3 +130,23 @@ def test_the_slip_onset_constant_is_the_asperities_ratio_of_capacity_to_stiffnes
     dl = 1e-3
     c, k = P.tau * math.pi * P.beta * dl, 8 * P.G_star * math.sqrt(P.beta * dl)
     assert LAW.parameters.gamma * math.sqrt(dl) == pytest.approx(c / k, rel=1e-14)
+
+
+@pytest.mark.parametrize("name", ["unload_reload", "turn_90", "fn_step_down"])
+def test_the_update_into_a_new_state_equals_the_in_place_drive_and_leaves_its_input(name):
+    """The FE's ``update`` reads the old state and writes a new array; ``drive`` updates one
+    array in place (old and new state the same memory).  Step by step along a protocol (the
+    groups sticking, sliding, turning, leaving contact as fn falls) the two give the same
+    state bit for bit, and ``update`` never writes into its input."""
+    s, u = history(name, 0.03, 41)
+    fn = np.where(s > 1, LEVELS[1], LEVELS[2])
+    ref = drive(LAW, u, fn=fn)
+    st = LAW.initial_state(1)
+    u_prev = np.zeros(2)
+    for i in range(s.size):
+        old = st.copy()
+        res = LAW.update(np.array([fn[i] / BASE["alpha_n"]]), (u[i] - u_prev)[None, :], st)
+        np.testing.assert_array_equal(st, old)
+        np.testing.assert_array_equal(res.ft[0], ref.ft[i])
+        st, u_prev = np.asarray(res.state), u[i]
+    np.testing.assert_array_equal(st.reshape(-1), np.asarray(ref.state).reshape(-1))
