@@ -9,9 +9,11 @@ paper's law form, and ``fit.memory=asperity``, what ``auto`` picks on a GW NFT).
 child processes alternating the memories on the same machine in one run, ``mmc fem`` (library
 entry point ``run_stage``) on each fit.  Each child reports the stage's wall and CPU time
 (``time.process_time``, less sensitive to a loaded machine), the time and count of
-``Law.update`` calls, Newton iterations, GMRES iterations (``solver`` attribute
+``Law.update`` calls and the law's *replayed* cost (every twentieth call's inputs kept, replayed
+after the run seven times, the best of each, times the number of calls: little affected by
+other jobs, unlike the run's own times), Newton iterations, GMRES iterations (``solver`` attribute
 ``krylov_iterations``), dense factorisations, row updates, the final force and its peak
-resident set (``os.wait4``).  The table gives the best of the repeats and the ratios to
+resident set (``os.wait4``; it includes the kept inputs, ``kept_mb``).  The table gives the best of the repeats and the ratios to
 ``none``.  The law kernels are compiled (or loaded from numba's cache) before anything is
 timed.
 
@@ -39,18 +41,27 @@ MEMORIES = ("none", "asperity")
 CHILD = r"""
 import cProfile, io, json, pstats, sys, time
 import h5py
+import numpy as np
 from meso_macro.cli import run_stage
 from meso_macro.friction import laws
 cfg, fit, fem, press, prof = sys.argv[1:6]
 calls = {"n": 0, "s": 0.0}
+kept = []
 _update = laws.Law.update
-def update(self, *a, **k):
+def update(self, p, du, state, tangent=True):
+    if calls["n"] % EVERY == 0:
+        kept.append((self, np.array(p), np.array(du), np.array(state), tangent))
     t = time.perf_counter()
-    r = _update(self, *a, **k)
+    r = _update(self, p, du, state, tangent)
     calls["s"] += time.perf_counter() - t
     calls["n"] += 1
     return r
 laws.Law.update = update
+EVERY, REPLAYS = 20, 7
+def _timed(law, p, du, state, tangent):
+    t = time.perf_counter()
+    _update(law, p, du, state, tangent)
+    return time.perf_counter() - t
 pr = cProfile.Profile() if prof == "1" else None
 t0, c0 = time.perf_counter(), time.process_time()
 if pr is not None:
@@ -62,6 +73,9 @@ out = {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
        "stage_wall_s": s["wall_s"], "newton_iterations": s["newton_iterations"],
        "steps": s["steps"], "force_N": s["force_N"], "mu_final": s["mu_final"],
        "law_calls": calls["n"], "law_s": calls["s"]}
+best = [min(_timed(*c) for _ in range(REPLAYS)) for c in kept]
+out["law_replay_s"] = float(np.mean(best)) * calls["n"]
+out["kept_mb"] = sum(c[3].nbytes + c[1].nbytes + c[2].nbytes for c in kept) / 2**20
 with h5py.File(fem, "r") as f:
     a = f["solver"].attrs
     for k in ("krylov_iterations", "dense_factorizations", "row_updates",
@@ -161,7 +175,8 @@ def main(argv=None):
                 rows[name].append(r)
                 print(f"{name:17s} run {k}: fem {r['wall_s']:.2f} s wall, "
                       f"{r['cpu_s']:.2f} s CPU, "
-                      f"law {r['law_s']:.2f} s in {r['law_calls']} calls, "
+                      f"law {r['law_s']:.2f} s in {r['law_calls']} calls "
+                      f"(replayed {r['law_replay_s']:.3f} s), "
                       f"{r['newton_iterations']} Newton, {r['krylov_iterations']} GMRES, "
                       f"{rss:.0f} MB, F {r['force_N']}, load {harness.loadavg()}", flush=True)
         if a.profile:
@@ -171,9 +186,9 @@ def main(argv=None):
                 print(f"\n--- profile {m}\n{profiles[m]}")
     best = {m: min(r["wall_s"] for r in v) for m, v in rows.items()}
     cpu = {m: min(r["cpu_s"] for r in v) for m, v in rows.items()}
-    law = {m: min(r["law_s"] for r in v) for m, v in rows.items()}
+    law = {m: min(r["law_replay_s"] for r in v) for m, v in rows.items()}
     print(f"\nload before {load0}, after {harness.loadavg()}")
-    print("| memory | best fem wall (s) | ratio | best CPU (s) | ratio | law.update (s) | "
+    print("| memory | best fem wall (s) | ratio | best CPU (s) | ratio | law replayed (s) | "
           "Newton | GMRES | peak RSS (MB) |")
     print("|---|---|---|---|---|---|---|---|---|")
     for m, v in rows.items():
