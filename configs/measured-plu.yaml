@@ -5,16 +5,16 @@
 # roughness left is 18 nm rms), its spikes and missing points interpolated (recorded in
 # nft.h5 surface/repairs), and its ~21,000 strict 8-neighbour summits are the asperities,
 # each with its own tip radius beta_i = 1/kappa_i.
-# Such a smooth scan against soft PDMS comes into full contact at low pressure: Greenwood-
-# Williamson holds only while Sr stays well below 1 (docs/surfaces.md; here up to
-# fn ~ 0.01 MPa).  The levels still span the FE's contact pressures (up to ~0.3 MPa) so that
-# the fit is not extrapolated.  GW warns "Sr > 1" from 0.02 MPa on, and the BEM finds GW's
-# contact area about half its own.  On the boundary-element mesoscale (docs/bem.md) the scan
-# is in contact at 81 % of its pixels at 0.005 MPa, 98 % at 0.01 and 99.94 % at 0.02; from
-# 0.05 MPa every pixel touches, the interface has nothing left to close or slip, and a BEM
-# campaign of these levels (nft.model bem or auto) exits 2 naming nft.fn.  The BEM NFT of the
-# scan's light levels runs in about 4 min:
-#   mmc nft configs/measured-plu.yaml --set nft.model=bem --set "nft.fn=[0.005,0.01,0.02]"
+# Such a smooth scan against soft PDMS comes into full contact at low pressure.  Greenwood-
+# Williamson holds only while Sr stays well below 1 (docs/surfaces.md; here up to fn ~ 0.01
+# MPa): GW warns "Sr > 1" from 0.02 MPa on and finds Sr 9.5, mu 12.6 at 0.3 MPa.  nft.model
+# auto therefore runs the boundary-element mesoscale (docs/bem.md): the scan is in contact at
+# 81 % of its pixels at 0.005 MPa, 98 % at 0.01, within 2e-4 of full contact from 0.05 MPa
+# and in full contact (a rigid-plastic interface: ft = tau, kn = kt = inf) from 0.2 MPa.  The
+# fit caps kn, kt at fit.k_max and fits alpha_t, r on the levels whose stick-to-slip rise the
+# sliding path resolves (here the lowest one, hence fn_ref; docs/model.md §3.6).  The levels
+# span the FE's contact pressures (up to ~0.3 MPa) so that the fit is not extrapolated.
+# GW on the same scan: --set nft.model=gw.
 # Units: mm, N, s, MPa.
 preset: default
 
@@ -35,15 +35,15 @@ material:
 nft:
   fn: [0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.3]   # MPa  Sr < 1 only up to ~0.01 MPa
   realizations: 1        # -      a scan is one realization
-  u_max: 0.01            # mm     sliding distance of the test
-  n_u: 101               # -      sliding points recorded from 0 to u_max
+  u_max: 0.002           # mm     sliding distance of the test (the rise at 0.005 MPa: ~0.2 um)
+  n_u: 41                # -      sliding points recorded from 0 to u_max
   method: exact          # -      exact | incremental (GW)
-  model: gw              # -      gw | bem | auto (bem/auto: full contact from 0.05 MPa, above)
+  model: auto            # -      gw | bem | auto (auto picks bem on this scan, above)
   bem:
     tol: 1.0e-4          # -      BEM solver tolerance (the scan's own 768 x 576 pixels are solved)
 
 fit:
-  fn_ref: 0.1            # MPa    reference normal stress for alpha_n, alpha_t, r
+  fn_ref: 0.005          # MPa    reference normal stress for alpha_n, alpha_t, r (a resolved rise)
 
 fem:
   radius: 11.0           # mm     rubber hemisphere radius (paper)

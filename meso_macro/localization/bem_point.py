@@ -85,8 +85,9 @@ def _step_cut(surface, state, prev, target, tol, cuts=MAX_CUTS):
     return _step_cut(surface, half, mid, target, tol, cuts - 1)
 
 
-def _run(surface, fn, u, tol, keep):
-    """Drive along ``fn`` (S,), ``u`` (S, 2); snapshots at the step positions ``keep``."""
+def _run(surface, fn, u, tol, keep, progress=None):
+    """Drive along ``fn`` (S,), ``u`` (S, 2); snapshots at the step positions ``keep``;
+    ``progress(done, S)`` after every step."""
     from ..meso import bem
 
     S = fn.size
@@ -111,10 +112,13 @@ def _run(surface, fn, u, tol, keep):
         sr[i], gap[i] = res.sr, res.gap_mean
         if i in keep:
             snaps[i] = _snapshot(res, shape)
+        if progress is not None:
+            progress(i + 1, S)
     return ft, sr, gap, snaps
 
 
-def drive_bem(surface, fn_full, u_full, idx, tol, map_at=None, pick=None) -> tuple:
+def drive_bem(surface, fn_full, u_full, idx, tol, map_at=None, pick=None,
+              progress=None) -> tuple:
     """Drive the BEM surface by one node's history; record the maps at A, B, C.
 
     Parameters
@@ -133,6 +137,8 @@ def drive_bem(surface, fn_full, u_full, idx, tol, map_at=None, pick=None) -> tup
     pick : callable, optional
         ``pick(ft (T, 2)) -> (iA, iB, iC)``: the map positions from the drive's own friction
         stress (characteristic times), used when ``map_at`` is None.
+    progress : callable, optional
+        ``progress(done, total)`` after every driving step (and again for a repeated drive).
 
     Returns
     -------
@@ -158,14 +164,14 @@ def drive_bem(surface, fn_full, u_full, idx, tol, map_at=None, pick=None) -> tup
         keep = {int(p) for p in pos}
     else:
         keep = set()
-    ft, sr, gap, snaps = _run(surface, fn, u, tol, keep)
+    ft, sr, gap, snaps = _run(surface, fn, u, tol, keep, progress)
     ft, sr, gap = ft[pos], sr[pos], gap[pos]
     if map_at is None:
         map_at = tuple(int(i) for i in pick(ft))
     at = [int(pos[i]) for i in map_at]
     if not all(a in snaps for a in at):
         last = max(at) + 1
-        _, _, _, snaps = _run(surface, fn[:last], u[:last], tol, set(at))
+        _, _, _, snaps = _run(surface, fn[:last], u[:last], tol, set(at), progress)
     p = np.stack([snaps[a][0] for a in at])
     st = np.stack([snaps[a][1] for a in at])
     return BemDrive(ft, sr, gap, p, st), tuple(map_at)

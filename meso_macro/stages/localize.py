@@ -104,7 +104,7 @@ def run(cfg, out, upstream, progress):
            "params": params, "beta": beta, "beta0": float(scfg["surface"]["beta"]),
            "cell": loc["cell"], "extra": extra,
            "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all,
-           "ensemble": ens if every else None}
+           "ensemble": ens if every else None, "progress": progress}
     if model == "bem":
         ctx["bem"] = _bem_surface(scfg, cfg, upstream, int(loc["realization"]))
     out.attrs["model"] = model
@@ -254,8 +254,16 @@ def _drive_bem(ctx, j):
         return abc
 
     fixed = None if ctx["times"] == "auto" else _times(ctx, None)[0]
-    run, abc = drive_bem(b["surface"], hist["fn"][:, j], hist["u"][:, j], ctx["idx"],
-                         b["tol"], map_at=fixed, pick=pick)
+    from tqdm.auto import tqdm
+
+    with tqdm(desc="localize on the BEM", unit="step", leave=False,
+              disable=not ctx.get("progress")) as bar:
+        def advance(done, total):
+            bar.total, bar.n = total, done
+            bar.refresh()
+
+        run, abc = drive_bem(b["surface"], hist["fn"][:, j], hist["u"][:, j], ctx["idx"],
+                             b["tol"], map_at=fixed, pick=pick, progress=advance)
     if fixed is not None:
         info.update(steady=True, how="config")
     return run, abc, info["steady"], info["how"]
