@@ -31,6 +31,7 @@ from ..localization.history import (CLOSURE_WINDOW, STEADY_TOL,  # noqa: F401
                                     characteristic_times, closure, drive_node, nearest_node,
                                     node_steps, window_start)
 from ..resources import require_memory
+from ._rigid import rigid_warning, stiffness_ratio
 from ..localization.realizations import closure_split, drive_all
 
 
@@ -178,7 +179,8 @@ def _bem_surface(scfg, cfg, upstream, k):
     if "nft" in upstream:
         full["nft"] = artifact_config(upstream["nft"])["nft"]
     bs, _ = bem_surface(full, k)
-    return {"surface": bs, "tol": float(full["nft"]["bem"]["tol"])}
+    return {"surface": bs, "tol": float(full["nft"]["bem"]["tol"]),
+            "stiffer": stiffness_ratio(upstream)}
 
 
 def _times(ctx, ft):
@@ -233,7 +235,11 @@ def _point(points, ctx, name, xy):
     write(g, "localize", "map_steps", mi)
     if bem_run is not None:
         _write_bem_maps(g, ctx["bem"]["surface"], bem_run)
-        return {"closure": c_ss, "node": node, "distance_mm": dist}, (iA, iB, iC)
+        res = {"closure": c_ss, "node": node, "distance_mm": dist}
+        note = rigid_warning(name, ctx["fn"][:, j], ctx["bem"]["stiffer"])
+        if note:
+            res["warning"] = note
+        return res, (iA, iB, iC)
     delta = np.maximum(surface.z[None, :] - d[mi, None], 0.0)
     if surface.is_lattice:
         write(g, "localize", "maps", (delta / beta).reshape(3, surface.n, surface.n))
