@@ -1,166 +1,231 @@
-"""Pointwise kernels of the Tresca face CG (docs/model.md §6.3), one pass over the grid each.
+"""Pointwise kernels of the Tresca face CG (docs/model.md §6.3), one parallel pass each.
 
 The tangential solve (:mod:`.tresca`) spends one influence application (4 real FFTs) per CG
 iteration; everything else is pointwise over the ``(2, ny, nx)`` traction fields: the
 reduction of a vector to the face's admissible directions, the largest feasible step, the
-retraction onto the Tresca circles, the energy and the dot products.  As numpy expressions
-these are some thirty passes with temporaries per iteration, more than the FFTs on a large
-grid; here each is one numba loop.
+step and the retraction onto the Tresca circles, the energy and the dot products.  Each
+kernel here is one numba loop over the grid's rows in parallel (``prange``, the numba
+threads, ``NUMBA_NUM_THREADS``), fusing what one CG iteration does to the same points; the
+sums are parallel reductions (their order, hence their last bits, depends on the thread
+count).
 
-Arrays: ``q, u, b, t, r`` (2, ny, nx) float64 (traction MPa, displacement mm); ``free``,
-``slide``, ``on`` (ny, nx) bool (the free points, the sliding points on their circle
-``|q| = tau``, the contact set).  ``e = q / |q|`` is the sliding point's unit traction.
+Arrays: ``q, u, b, t, r`` (2, ny, nx) float64 (traction MPa, displacement mm; ``ct = K_t t``
+may be float32, the single-precision transforms' output); ``free``, ``slide``, ``on``,
+``hit`` (ny, nx) bool (the free points, the sliding points on their circle ``|q| = tau``,
+the contact set, the points put on their circle by a step).  ``e = q / |q|`` is the sliding
+point's unit traction.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
+import os
+
+#: The OpenMP threads of numba's parallel regions sleep at the barriers instead of spinning
+#: (unless the environment says otherwise): a CG iteration runs a few regions of ~1 ms, and
+#: on a machine busier than its cores a spinning thread takes the core from the thread that
+#: has work (5-15 times slower kernels).  Read when libgomp loads: the first parallel region.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
+import numpy as np  # noqa: E402
+from numba import njit, prange  # noqa: E402
 
 
-@njit(cache=True, nogil=True)
-def reduce_to_face(v, q, free, slide):
-    """``v`` restricted to the admissible directions: both components on ``free``, the
-    circle's tangent ``(-e_y, e_x) (v . (-e_y, e_x))`` on ``slide``, zero elsewhere; returns
-    ``(reduced v, |reduced v|^2)``."""
-    out = np.zeros_like(v)
-    ss = 0.0
-    ny, nx = free.shape
-    for i in range(ny):
-        for j in range(nx):
-            if free[i, j]:
-                out[0, i, j] = v[0, i, j]
-                out[1, i, j] = v[1, i, j]
-            elif slide[i, j]:
-                n = np.sqrt(q[0, i, j] ** 2 + q[1, i, j] ** 2)
-                if n > 0.0:
-                    ex, ey = q[0, i, j] / n, q[1, i, j] / n
-                    tg = v[1, i, j] * ex - v[0, i, j] * ey
-                    out[0, i, j] = -ey * tg
-                    out[1, i, j] = ex * tg
-            else:
-                continue
-            ss += out[0, i, j] ** 2 + out[1, i, j] ** 2
-    return out, ss
-
-
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, parallel=True)
 def face_terms(q, u, b, free, slide, on, tau):
     """At ``q`` (``u = K_t q``): the residual ``b - u`` on ``on`` reduced to the face, its
-    squared norm, and the curvature terms ``max(lambda_i, 0) / tau`` of the sliding points
-    (``lambda_i = (b - u)_i . e_i``); returns ``(r, rr, curv)``."""
+    squared norm, the curvature terms ``max(lambda_i, 0) / tau`` of the sliding points
+    (``lambda_i = (b - u)_i . e_i``) and the energy ``f = 1/2 q . K_t q - b . q`` (``q``
+    zero off ``on``); returns ``(r, rr, curv, f)``."""
     ny, nx = free.shape
-    r = np.zeros_like(q)
-    curv = np.zeros(free.shape)
+    r = np.empty_like(q)
+    curv = np.empty(free.shape)
     rr = 0.0
-    for i in range(ny):
+    f = 0.0
+    for i in prange(ny):
         for j in range(nx):
+            curv[i, j] = 0.0
             if not on[i, j]:
+                r[0, i, j], r[1, i, j] = 0.0, 0.0
                 continue
+            q0, q1 = q[0, i, j], q[1, i, j]
+            f += q0 * (0.5 * u[0, i, j] - b[0, i, j]) + q1 * (0.5 * u[1, i, j] - b[1, i, j])
             rx, ry = b[0, i, j] - u[0, i, j], b[1, i, j] - u[1, i, j]
+            r0, r1 = 0.0, 0.0
             if free[i, j]:
-                r[0, i, j], r[1, i, j] = rx, ry
+                r0, r1 = rx, ry
             elif slide[i, j]:
-                n = np.sqrt(q[0, i, j] ** 2 + q[1, i, j] ** 2)
+                n = np.sqrt(q0 * q0 + q1 * q1)
                 if n > 0.0:
-                    ex, ey = q[0, i, j] / n, q[1, i, j] / n
+                    ex, ey = q0 / n, q1 / n
                     lam = rx * ex + ry * ey
                     curv[i, j] = max(lam, 0.0) / tau
                     tg = ry * ex - rx * ey
-                    r[0, i, j], r[1, i, j] = -ey * tg, ex * tg
-            rr += r[0, i, j] ** 2 + r[1, i, j] ** 2
-    return r, rr, curv
+                    r0, r1 = -ey * tg, ex * tg
+            r[0, i, j], r[1, i, j] = r0, r1
+            rr += r0 * r0 + r1 * r1
+    return r, rr, curv, f
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, parallel=True)
 def step_terms(t, ct, curv, r):
     """``(t . K_t t + sum curv |t|^2, r . t)``: the face Hessian's curvature along ``t`` and
     the descent along it (``ct = K_t t``)."""
     tct = 0.0
     rt = 0.0
     ny, nx = curv.shape
-    for i in range(ny):
+    for i in prange(ny):
         for j in range(nx):
             t0, t1 = t[0, i, j], t[1, i, j]
             if t0 == 0.0 and t1 == 0.0:
                 continue
-            tct += t0 * ct[0, i, j] + t1 * ct[1, i, j] + curv[i, j] * (t0 * t0 + t1 * t1)
+            tct += (t0 * np.float64(ct[0, i, j]) + t1 * np.float64(ct[1, i, j])
+                    + curv[i, j] * (t0 * t0 + t1 * t1))
             rt += r[0, i, j] * t0 + r[1, i, j] * t1
     return tct, rt
 
 
 @njit(cache=True, nogil=True)
+def _reach(q0, q1, t0, t1, tau):
+    """The step along ``t`` at which ``q`` (inside its disc) meets its circle."""
+    tt = t0 * t0 + t1 * t1
+    qt = q0 * t0 + q1 * t1
+    qq = q0 * q0 + q1 * q1
+    return (-qt + np.sqrt(max(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
+
+
+@njit(cache=True, nogil=True, parallel=True)
 def feasible_step(q, t, free, tau, a):
     """The largest step ``a_f <= a`` along ``t`` keeping the free points in their discs, and
-    the free points that reach their circle at ``a_f``; returns ``(a_f, hit)``."""
+    the free points that reach their circle at ``a_f``; returns ``(a_f, hit, n_hit)``."""
     ny, nx = free.shape
-    reach = np.full(free.shape, np.inf)             # step at which a point meets its circle
     a_f = a
-    out = False
-    for i in range(ny):
+    n_out = 0
+    for i in prange(ny):
         for j in range(nx):
             if not free[i, j]:
                 continue
             t0, t1 = t[0, i, j], t[1, i, j]
-            tt = t0 * t0 + t1 * t1
             q0, q1 = q[0, i, j], q[1, i, j]
-            if tt == 0.0 or (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
+            if (t0 == 0.0 and t1 == 0.0) or (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
                 continue
-            qt = q0 * t0 + q1 * t1
-            qq = q0 * q0 + q1 * q1
-            reach[i, j] = (-qt + np.sqrt(max(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
-            a_f = min(a_f, reach[i, j])
-            out = True
-    if not out:
-        return a, np.zeros(free.shape, np.bool_)
-    a_f = max(a_f, 0.0)
-    return a_f, reach <= a_f * (1.0 + 1e-9) + 1e-300
-
-
-@njit(cache=True, nogil=True)
-def retract(q, free, slide, tau):
-    """Put ``slide`` back on its circle and the ``free`` points outside their disc onto it
-    (``q`` in place); returns ``(dq, hit, moved)``: the change, the free points moved and
-    whether anything moved."""
-    ny, nx = free.shape
-    dq = np.zeros_like(q)
+            a_f = min(a_f, _reach(q0, q1, t0, t1, tau))
+            n_out += 1
     hit = np.zeros(free.shape, np.bool_)
-    moved = False
-    for i in range(ny):
+    if n_out == 0:
+        return a, hit, 0
+    a_f = max(a_f, 0.0)
+    lim = a_f * (1.0 + 1e-9) + 1e-300
+    n_hit = 0
+    for i in prange(ny):
         for j in range(nx):
+            if not free[i, j]:
+                continue
+            t0, t1 = t[0, i, j], t[1, i, j]
+            q0, q1 = q[0, i, j], q[1, i, j]
+            if (t0 == 0.0 and t1 == 0.0) or (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
+                continue
+            if _reach(q0, q1, t0, t1, tau) <= lim:
+                hit[i, j] = True
+                n_hit += 1
+    return a_f, hit, n_hit
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def advance(q, u, t, ct, a, free, slide, tau):
+    """The step ``q + a t``, ``u + a ct`` (new arrays), then the sliding points and the free
+    points left outside their disc put on their circle; returns ``(q, u, dq, hit,
+    n_moved)``: ``dq`` the retraction's change of ``q`` (``u`` does not include its
+    ``K_t dq``), ``hit`` the free points moved."""
+    ny, nx = free.shape
+    qn = np.empty_like(q)
+    un = np.empty_like(u)
+    dq = np.empty_like(q)
+    hit = np.empty(free.shape, np.bool_)
+    n_moved = 0
+    for i in prange(ny):
+        for j in range(nx):
+            dq[0, i, j], dq[1, i, j] = 0.0, 0.0
+            hit[i, j] = False
+            un[0, i, j] = u[0, i, j] + a * ct[0, i, j]
+            un[1, i, j] = u[1, i, j] + a * ct[1, i, j]
+            q0 = q[0, i, j] + a * t[0, i, j]
+            q1 = q[1, i, j] + a * t[1, i, j]
             s = slide[i, j]
             f = free[i, j]
-            if not (s or f):
-                continue
-            n = np.sqrt(q[0, i, j] ** 2 + q[1, i, j] ** 2)
-            out = f and n > tau
-            if out:
-                hit[i, j] = True
-            if (s or out) and n > 0.0:
-                c = tau / n
-                d0, d1 = q[0, i, j] * (c - 1.0), q[1, i, j] * (c - 1.0)
-                if d0 != 0.0 or d1 != 0.0:
-                    dq[0, i, j], dq[1, i, j] = d0, d1
-                    q[0, i, j] += d0
-                    q[1, i, j] += d1
-                    moved = True
-    return dq, hit, moved
+            if s or f:
+                n = np.sqrt(q0 * q0 + q1 * q1)
+                out = f and n > tau
+                if out:
+                    hit[i, j] = True
+                if (s or out) and n > 0.0:
+                    c = tau / n
+                    d0, d1 = q0 * (c - 1.0), q1 * (c - 1.0)
+                    if d0 != 0.0 or d1 != 0.0:
+                        dq[0, i, j], dq[1, i, j] = d0, d1
+                        q0 += d0
+                        q1 += d1
+                        n_moved += 1
+            qn[0, i, j], qn[1, i, j] = q0, q1
+    return qn, un, dq, hit, n_moved
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, parallel=True)
 def energy(q, u, b):
     """``f(q) = 1/2 q . K_t q - b . q`` (``u = K_t q``; ``q`` zero off the contact)."""
     f = 0.0
     ny, nx = q.shape[1], q.shape[2]
-    for c in range(2):
-        for i in range(ny):
-            for j in range(nx):
+    for i in prange(ny):
+        for j in range(nx):
+            for c in range(2):
                 if q[c, i, j] != 0.0:
                     f += q[c, i, j] * (0.5 * u[c, i, j] - b[c, i, j])
     return f
 
 
-@njit(cache=True, nogil=True)
-def axpy(x, a, y):
-    """``x + a y`` (a new array)."""
-    return x + a * y
+@njit(cache=True, nogil=True, parallel=True)
+def direction(r, beta, t, q, free, slide):
+    """The next conjugate direction ``r + beta t`` restricted to the admissible directions:
+    both components on ``free``, the circle's tangent ``(-e_y, e_x) (v . (-e_y, e_x))`` on
+    ``slide``, zero elsewhere; returns ``(t_new, r . t_new)``."""
+    out = np.empty_like(t)
+    rt = 0.0
+    ny, nx = free.shape
+    for i in prange(ny):
+        for j in range(nx):
+            out[0, i, j], out[1, i, j] = 0.0, 0.0
+            v0 = r[0, i, j] + beta * t[0, i, j]
+            v1 = r[1, i, j] + beta * t[1, i, j]
+            if free[i, j]:
+                out[0, i, j], out[1, i, j] = v0, v1
+            elif slide[i, j]:
+                n = np.sqrt(q[0, i, j] ** 2 + q[1, i, j] ** 2)
+                if n > 0.0:
+                    ex, ey = q[0, i, j] / n, q[1, i, j] / n
+                    tg = v1 * ex - v0 * ey
+                    out[0, i, j], out[1, i, j] = -ey * tg, ex * tg
+            else:
+                continue
+            rt += r[0, i, j] * out[0, i, j] + r[1, i, j] * out[1, i, j]
+    return out, rt
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def kkt_residual(q, u, b, on, c, tau):
+    """The residual ``r = b - u`` on ``on`` (zero off it) and ``|q - P(q + c r)|^2``
+    (``P``: the projection onto the discs ``|y| <= tau`` on ``on``, zero off it)."""
+    ny, nx = on.shape
+    r = np.empty_like(q)
+    e2 = 0.0
+    for i in prange(ny):
+        for j in range(nx):
+            r[0, i, j], r[1, i, j] = 0.0, 0.0
+            if not on[i, j]:
+                e2 += q[0, i, j] ** 2 + q[1, i, j] ** 2
+                continue
+            r0, r1 = b[0, i, j] - u[0, i, j], b[1, i, j] - u[1, i, j]
+            r[0, i, j], r[1, i, j] = r0, r1
+            y0, y1 = q[0, i, j] + c * r0, q[1, i, j] + c * r1
+            n = np.sqrt(y0 * y0 + y1 * y1)
+            f = min(1.0, tau / max(n, 1e-300))
+            e2 += (q[0, i, j] - y0 * f) ** 2 + (q[1, i, j] - y1 * f) ** 2
+    return r, e2

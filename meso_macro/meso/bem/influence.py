@@ -36,6 +36,7 @@ import os
 
 import numpy as np
 import scipy.fft as sfft
+from numba import njit, prange
 
 #: ``lim_{r->0} L (phi(r) - 1/r)`` of the mean-free periodic ``1/r`` on a square ``L x L``
 #: lattice: ``4 zeta(1/2) beta(1/2)``.
@@ -108,19 +109,39 @@ class Influence:
         return self._c32
 
     def _f(self, a):
-        return sfft.rfft2(a, workers=WORKERS)
+        return sfft.rfft2(a, axes=(-2, -1), workers=WORKERS)
 
     def _b(self, a):
-        return sfft.irfft2(a, s=self.shape, workers=WORKERS)
+        return sfft.irfft2(a, s=self.shape, axes=(-2, -1), workers=WORKERS)
 
     def normal(self, p, single: bool = False):
         """``w = K_n p`` (ny, nx), mm, of a pressure field ``p`` (ny, nx), MPa.  ``single``:
         the transforms in single precision (relative rounding ~1e-7, half the time of
         double on a large grid); the result is float64 either way."""
+        return self.normal_raw(p, single).astype(np.float64, copy=False)
+
+    def normal_raw(self, p, single: bool = False):
+        """``w = K_n p`` as :meth:`normal`, float32 with ``single``."""
         if single:
-            cn = self._single()[0]
-            return self._b(cn * self._f(p.astype(np.float32))).astype(np.float64)
-        return self._b(self.cn * self._f(p))
+            f = self._f(p.astype(np.float32))
+            _scale(f, self._single()[0])
+        else:
+            f = self._f(p)
+            _scale(f, self.cn)
+        return self._b(f)
+
+    def tangential_stack(self, q, single: bool = False):
+        """``K_t q`` (2, ny, nx) mm of the traction ``q`` (2, ny, nx) MPa: both components
+        transformed together and mixed in place in Fourier space; float64, or float32 with
+        ``single`` (the transforms in single precision, as in :meth:`normal`)."""
+        if single:
+            _, cxx, cyy, cxy = self._single()
+            f = self._f(q.astype(np.float32))
+        else:
+            cxx, cyy, cxy = self.cxx, self.cyy, self.cxy
+            f = self._f(q)
+        _mix(f, cxx, cxy, cyy)
+        return self._b(f)
 
     def tangential(self, qx, qy, single: bool = False):
         """``(u_x, u_y) = K_t q``, each (ny, nx) mm, of the traction ``q`` (MPa);
@@ -159,3 +180,24 @@ class Influence:
         """Bytes held by the coefficient arrays."""
         return sum(a.nbytes for a in (self.cn, self.cxx, self.cyy, self.cxy, self.cpx, self.cpy)
                    + (self._c32 or ()))
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _mix(f, cxx, cxy, cyy):
+    """``f <- (cxx f_x + cxy f_y, cxy f_x + cyy f_y)`` in place; ``f`` (2, ny, nk) complex,
+    the coefficients (ny, nk) real."""
+    ny, nk = cxx.shape
+    for i in prange(ny):
+        for j in range(nk):
+            fx, fy = f[0, i, j], f[1, i, j]
+            f[0, i, j] = cxx[i, j] * fx + cxy[i, j] * fy
+            f[1, i, j] = cxy[i, j] * fx + cyy[i, j] * fy
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _scale(f, c):
+    """``f <- c f`` in place; ``f`` (ny, nk) complex, ``c`` (ny, nk) real."""
+    ny, nk = c.shape
+    for i in prange(ny):
+        for j in range(nk):
+            f[i, j] = c[i, j] * f[i, j]

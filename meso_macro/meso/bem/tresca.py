@@ -52,7 +52,8 @@ class TrescaSolution(NamedTuple):
 
 
 def _apply(ops, q, single: bool = False):
-    return np.stack(ops.tangential(q[0], q[1], single))
+    """``K_t q`` (2, ny, nx): float64, or float32 with ``single``."""
+    return ops.tangential_stack(q, single)
 
 
 def _proj(y, on, tau):
@@ -145,8 +146,8 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     inner, err, face_done = 0, np.inf, False
     single = tol >= SINGLE_TOL
     while True:
-        r = np.where(on, b - u, 0.0)
-        err = float(np.sqrt(np.sum((q - _proj(q + c * r, on, tau)) ** 2))) / (c * bn)
+        r, e2 = face.kkt_residual(q, u, b, on, c, tau)
+        err = float(np.sqrt(e2)) / (c * bn)
         if not np.isfinite(err):
             raise NumericalError(f"tangential BEM solve: non-finite values at iteration {inner}")
         if err < tol:
@@ -185,16 +186,15 @@ def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
     cut at the first disc; the points put on their circle join the sliding set and the
     directions carry on, reduced to the new face (:data:`RESTART_ON_HIT`: return instead).
     Stops at ``|r| <= atol`` (reduced residual) or after ``max_iter`` applications.
-    Returns ``(applications, u, q, joined, solved)`` with ``u = K_t q`` (new arrays),
+    Returns ``(applications, u, q, joined, solved)`` with ``u = K_t q`` (new arrays once a
+    step is taken; the inputs are not modified),
     ``joined`` the free points put on their circle and ``solved`` whether the face's
     residual reached ``atol``.  ``apply(t)`` is ``K_t t`` (2, ny, nx); ``sets = (free, slide,
     on)`` (ny, nx) bool."""
     free, slide, on = sets
     free, slide = free.copy(), slide.copy()
-    q = q.copy()
-    u = u.copy()
     joined = np.zeros(free.shape, bool)
-    r, rr, curv = face.face_terms(q, u, b, free, slide, on, tau)
+    r, rr, curv, f_q = face.face_terms(q, u, b, free, slide, on, tau)
     t = r.copy()
     k = 0
     while rr > atol * atol and k < max_iter:
@@ -204,34 +204,32 @@ def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
         if not tct > 0.0:
             break
         a = rt / tct                                # = rr / tct for conjugate t
-        a_f, hit = face.feasible_step(q, t, free, tau, a)
+        a_f, hit, n_hit = face.feasible_step(q, t, free, tau, a)
         whole = False
-        if hit.any() and EXPAND:                    # try the whole step, projected
-            qa, ua = face.axpy(q, a, t), face.axpy(u, a, ct)
-            dq, hita, moved = face.retract(qa, free, slide, tau)
+        if n_hit and EXPAND:                        # try the whole step, projected
+            qa, ua, dq, hita, moved = face.advance(q, u, t, ct, a, free, slide, tau)
             if moved:
                 ua += apply(dq)
                 k += 1
-            if face.energy(qa, ua, b) <= face.energy(q, u, b):
-                q, u, hit, whole = qa, ua, hita, True
+            if face.energy(qa, ua, b) <= f_q:
+                q, u, hit, n_hit, whole = qa, ua, hita, int(np.count_nonzero(hita)), True
         if not whole:
-            q, u = face.axpy(q, a_f, t), face.axpy(u, a_f, ct)
-            dq, _, moved = face.retract(q, hit, slide | hit, tau)
+            q, u, dq, _, moved = face.advance(q, u, t, ct, a_f, hit, slide | hit, tau)
             if moved:
                 u += apply(dq)
                 k += 1
-        new_face = bool(hit.any())
+        new_face = n_hit > 0
         if new_face:
             if RESTART_ON_HIT:
                 return k, u, q, hit, False
             free &= ~hit
             slide |= hit
             joined |= hit
-        r_new, rr_new, curv_new = face.face_terms(q, u, b, free, slide, on, tau)
+        r_new, rr_new, curv_new, f_q = face.face_terms(q, u, b, free, slide, on, tau)
         if new_face:                                # its curvature terms
             curv = curv_new
-        t, _ = face.reduce_to_face(face.axpy(r_new, rr_new / rr, t), q, free, slide)
-        if new_face and not float(np.sum(r_new * t)) > DESCENT * rr_new:
+        t, rt_new = face.direction(r_new, rr_new / rr, t, q, free, slide)
+        if new_face and not rt_new > DESCENT * rr_new:
             t = r_new                               # carried direction not downhill: restart
         r, rr = r_new, rr_new
     return k, u, q, joined, rr <= atol * atol
