@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit, prange
 
 from ...errors import InputError, NumericalError
 from .surface import BemSurface
@@ -97,11 +98,8 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
     best, since = np.inf, 0
     single = tol >= SINGLE_TOL
     for it in range(1, max_iter + 1):
-        raw = ops.normal(p, single) - h
-        on = p > 0.0
-        g = raw - raw[on].mean()
-        err = (float(np.sum(p * np.abs(g))) / (float(p.sum()) * scale)
-               + max(0.0, -float(g.min())) / scale)
+        raw, g, m, s_pg, s_p, g_min, G = _gap(ops.normal_raw(p, single), h, p)
+        err = s_pg / (s_p * scale) + max(0.0, -g_min) / scale
         if not np.isfinite(err):
             raise NumericalError(f"normal BEM solve: non-finite values at iteration {it} "
                                  f"(fn = {fn:g} MPa)")
@@ -113,23 +111,98 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
         best, since = (err, 0) if err < best else (best, since + 1)
         if since >= RESTART_AFTER:
             delta, best, since = 0.0, err, 0
-        G = float(np.sum(g[on] ** 2))
-        t = np.where(on, g + (delta * G / g_old) * t, 0.0)
+        _direction(t, g, p, delta * G / g_old)
         g_old, delta = G, 1.0
-        r = ops.normal(t, single)
-        r -= r[on].mean()
-        a = float(np.sum(g[on] * t[on])) / float(np.sum(r[on] * t[on]))
-        p = np.maximum(p - a * t, 0.0)
-        ol = (p == 0.0) & (g < 0.0)
-        if ol.any():
-            p[ol] -= a * g[ol]
+        a = _step(ops.normal_raw(t, single), g, t, p)
+        entered, s_p = _update(p, t, g, a)
+        if entered:
             delta = 0.0 if RESET_ON_ENTRY else delta
-        p *= fn / p.mean()
+        p *= fn * p.size / s_p
     else:
         raise NumericalError(f"normal BEM solve: error {err:.3g} > tol {tol:g} after "
                              f"{max_iter} iterations (fn = {fn:g} MPa)")
+    on = p > 0.0
     w = raw + h                                      # K_n p
-    d = -float(raw[on].mean())
+    d = -m
     if w_extra is not None:
         w = w + w_extra
     return NormalSolution(p, d - float(surface.heights.mean()), float(on.mean()), it, w, err, d)
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _gap(w, h, p):
+    """``raw = w - h`` and the gap ``g = raw - mean_I raw`` (``I = {p > 0}``), both new
+    (ny, nx) float64 (``w`` may be float32); returns ``(raw, g, mean_I raw, sum p |g|,
+    sum p, min g, sum_I g^2)``."""
+    ny, nx = p.shape
+    raw = np.empty(p.shape)
+    s = 0.0
+    n = 0
+    for i in prange(ny):
+        for j in range(nx):
+            v = np.float64(w[i, j]) - h[i, j]
+            raw[i, j] = v
+            if p[i, j] > 0.0:
+                s += v
+                n += 1
+    m = s / n if n > 0 else np.nan
+    g = np.empty(p.shape)
+    s_pg, s_p, g_min, gg = 0.0, 0.0, np.inf, 0.0
+    for i in prange(ny):
+        for j in range(nx):
+            v = raw[i, j] - m
+            g[i, j] = v
+            s_pg += p[i, j] * abs(v)
+            s_p += p[i, j]
+            g_min = min(g_min, v)
+            if p[i, j] > 0.0:
+                gg += v * v
+    return raw, g, m, s_pg, s_p, g_min, gg
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _direction(t, g, p, c):
+    """``t <- g + c t`` on ``I = {p > 0}``, zero elsewhere (in place)."""
+    ny, nx = p.shape
+    for i in prange(ny):
+        for j in range(nx):
+            t[i, j] = g[i, j] + c * t[i, j] if p[i, j] > 0.0 else 0.0
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _step(r, g, t, p):
+    """The step ``a = sum_I g t / sum_I (r - mean_I r) t`` (``r = K_n t``, maybe float32)."""
+    ny, nx = p.shape
+    s = 0.0
+    n = 0
+    for i in prange(ny):
+        for j in range(nx):
+            if p[i, j] > 0.0:
+                s += np.float64(r[i, j])
+                n += 1
+    m = s / n if n > 0 else np.nan
+    gt, rt = 0.0, 0.0
+    for i in prange(ny):
+        for j in range(nx):
+            if p[i, j] > 0.0:
+                gt += g[i, j] * t[i, j]
+                rt += (np.float64(r[i, j]) - m) * t[i, j]
+    return gt / rt
+
+
+@njit(cache=True, nogil=True, parallel=True)
+def _update(p, t, g, a):
+    """``p <- max(p - a t, 0)``, then the points at zero with ``g < 0`` enter with
+    ``p = -a g`` (in place); returns ``(entered, sum p)``."""
+    ny, nx = p.shape
+    entered = 0
+    s = 0.0
+    for i in prange(ny):
+        for j in range(nx):
+            v = max(p[i, j] - a * t[i, j], 0.0)
+            if v == 0.0 and g[i, j] < 0.0:
+                v -= a * g[i, j]
+                entered += 1
+            p[i, j] = v
+            s += v
+    return entered, s
