@@ -1,6 +1,7 @@
 """The BEM solvers' restart rules side by side: the same problems, both rules, one run.
 
-    python -m bench.bem_solvers [--grids 250,500] [--scan] [--json bench/out/bem_solvers.json]
+    python -m bench.bem_solvers [--grids 250,500] [--scan] [--baseline REV]
+        [--sections normal,sliding,campaign,threads] [--json bench/out/bem_solvers.json]
 
 * ``normal``: the Polonsky-Keer normal solve with its original rule (conjugate directions
   reset whenever a point enters the contact, ``normal.RESET_ON_ENTRY = True``) and with the
@@ -11,13 +12,23 @@
 * ``sliding``: the incremental Tresca solve along 16 sliding increments to 4 um and three
   increments turning toward +y at fn = 0.1 MPa, the classical active-set restart whenever a
   point reaches its circle (``tresca.RESTART_ON_HIT = True``) against carrying the directions
-  over to the new face (mmc's): applications of the influence (4 real FFTs each), time, and
-  the largest difference of the mean tractions of the two.
+  over to the new face (mmc's): applications of the influence (4 real FFTs each; their mean
+  and largest per increment), time, and the largest difference of the mean tractions of the
+  two.
+* ``campaign``: the BEM NFT of configs/paper-rz20-bem.yaml (its levels and
+  sliding path) on each grid: per level the pressing solve's iterations (warm from the level
+  before), a cold normal solve's iterations at the level, the mean and the largest
+  applications of an increment, and the largest over the cold solve (one tangential
+  application and one normal iteration are both 4 real FFTs: the increment's cost in normal
+  solves).
+* ``threads``: that campaign in child processes with ``NUMBA_NUM_THREADS`` and
+  ``MMC_BEM_WORKERS`` 1 and 2 (and on ``--baseline`` with 2), alternating: wall and CPU time
+  and the largest relative differences of ft and Sr against the 2-thread run.
 * ``baseline`` (``--baseline REV``: a git revision, or a folder holding another
   ``meso_macro`` and no ``bench``, as ``bench.fem.baseline_source`` takes it): the 16
   sliding increments in child processes on that package and on this one, alternating: CPU
   time (best of the warm runs) and applications.
-* ``full_stick``: the stick stiffness ``kt`` (the full-stick solve) on each grid (and on the
+* ``full_stick`` (with ``sliding``): the stick stiffness ``kt`` (the full-stick solve) on each grid (and on the
   scan at 0.005 MPa) with both rules.
 
 Same-run ratios hold on a loaded machine; the load average is recorded beside each row.
@@ -69,15 +80,15 @@ TURN = [(0.004, uy) for uy in (0.0005, 0.001, 0.002)]
 
 def _slide(surf, pressure, fn, tol, moves):
     """Press at ``fn`` (warm from ``pressure``), then move the flat through ``moves``
-    ((s_x, s_y) pairs, mm); returns (applications, ft (n, 2), wall s, CPU s) of the moves."""
+    ((s_x, s_y) pairs, mm); returns (applications per move, ft (n, 2), wall s, CPU s)."""
     from meso_macro.meso.bem import initial_state, step
     st = initial_state(surf, pressure)
     _, st = step(surf, st, fn, 0.0, 0.0, tol)
-    applies, ft = 0, []
+    applies, ft = [], []
     t0, c0 = time.perf_counter(), time.process_time()
     for sx, sy in moves:
         r, st = step(surf, st, fn, sx, sy, tol)
-        applies += r.applies
+        applies.append(r.applies)
         ft.append((r.ftx, r.fty))
     return applies, np.array(ft), time.perf_counter() - t0, time.process_time() - c0
 
@@ -86,7 +97,8 @@ def _path(surf, fn, tol):
     from meso_macro.meso.bem import solve_normal
     ns = solve_normal(surf, fn, tol)
     applies, ft, wall, _ = _slide(surf, ns.pressure, fn, tol, SLIDE + TURN)
-    return {"applies": applies, "time_s": wall}, ft, ns
+    return {"applies": sum(applies), "applies_mean": float(np.mean(applies)),
+            "applies_max": max(applies), "time_s": wall}, ft, ns
 
 
 def _sliding(label, surf, fn, tol):
@@ -119,7 +131,81 @@ def _path_cpu(px, fn, tol) -> dict:
     _, surf = lattice_surface(paper_cfg(), 0, px)
     ns = solve_normal(surf, fn, tol)
     runs = [_slide(surf, ns.pressure, fn, tol, SLIDE) for _ in range(3)]
-    return {"cpu_s": min(r[3] for r in runs), "applies": runs[-1][0]}
+    return {"cpu_s": min(r[3] for r in runs), "applies": sum(runs[-1][0])}
+
+
+def _bem_cfg():
+    import yaml
+
+    from bench.bem import ROOT
+    return yaml.safe_load((ROOT / "configs" / "paper-rz20-bem.yaml").read_text())["nft"]
+
+
+def _campaign_run(px, tol) -> dict:
+    """The BEM NFT of configs/paper-rz20-bem.yaml on ``px``^2 (after a warm-up increment
+    that compiles): wall and CPU s, ``ft``, ``sr``, ``applies`` (L, n_u), ``normal_iterations``
+    (L,) (``--child-campaign``: with whatever ``meso_macro`` is first on the path)."""
+    from meso_macro.meso.bem import initial_state, run_campaign, step
+    from meso_macro.meso.nft import sliding_points
+    nft = _bem_cfg()
+    _, surf = lattice_surface(paper_cfg(), 0, px)
+    _, st = step(surf, initial_state(surf), 0.1, 0.0, 0.0, tol)
+    step(surf, st, 0.1, 2e-4, 0.0, tol)
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = run_campaign(surf, nft["fn"], sliding_points(nft["u_max"], nft["n_u"]), tol)
+    return {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+            "load": os.getloadavg()[0],
+            **{k: np.asarray(out[k]).tolist() for k in ("fn", "ft", "sr", "applies",
+                                                         "normal_iterations")}}
+
+
+def _campaign(px, tol) -> dict:
+    """Per level of the campaign: the increments' applications against the level's normal
+    solves (the pressing one, warm, and a cold one)."""
+    from meso_macro.meso.bem import solve_normal
+    run = _campaign_run(px, tol)
+    _, surf = lattice_surface(paper_cfg(), 0, px)
+    levels = []
+    for fn, a, warm in zip(run["fn"], run["applies"], run["normal_iterations"]):
+        cold = solve_normal(surf, fn, tol).iterations
+        inc = a[1:]                                 # the sliding increments (a[0]: u = 0)
+        levels.append({"fn": fn, "normal_warm": warm, "normal_cold": cold,
+                       "applies_mean": float(np.mean(inc)), "applies_max": int(max(inc)),
+                       "max_over_cold": max(inc) / cold, "max_over_warm": max(inc) / warm,
+                       "mean_over_cold": float(np.mean(inc)) / cold})
+    return {"surface": f"lattice {px}²", "wall_s": run["wall_s"], "cpu_s": run["cpu_s"],
+            "load": run["load"], "levels": levels}
+
+
+def _threads(px, tol, tree) -> dict:
+    """The campaign in child processes on 1 and 2 threads (and the baseline tree on 2),
+    alternating; wall and CPU s of each, ft and Sr against the 2-thread run."""
+    import json
+    import tempfile
+    from pathlib import Path
+    import subprocess
+
+    runs = {}
+    variants = [("this, 1 thread", None, 1), ("this, 2 threads", None, 2)]
+    variants += [("baseline, 2 threads", tree, 2)] if tree else []
+    for name, src, n in variants:
+        with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
+            path = Path(tf.name)
+        subprocess.run(harness.child_argv("bench.bem_solvers", "--child-campaign", px, tol,
+                                          path), check=True, cwd=harness.child_cwd(),
+                       env=harness.child_env(src, NUMBA_NUM_THREADS=n, MMC_BEM_WORKERS=n))
+        runs[name] = json.loads(path.read_text())
+        path.unlink()
+    ref = runs["this, 2 threads"]
+    rows = []
+    for name, r in runs.items():
+        ft, sr = np.array(r["ft"]), np.array(r["sr"])
+        rows.append({"variant": name, "wall_s": r["wall_s"], "cpu_s": r["cpu_s"],
+                     "load": r["load"], "applies": int(np.sum(r["applies"])),
+                     "ft_rel_diff": float((np.abs(ft - ref["ft"]).max(1)
+                                           / np.abs(ref["ft"]).max(1)).max()),
+                     "sr_rel_diff": float(np.abs(sr / np.array(ref["sr"]) - 1.0).max())})
+    return {"surface": f"lattice {px}²", "rows": rows}
 
 
 def _baseline(px, fn, tol, tree) -> dict:
@@ -156,32 +242,47 @@ def main():
     ap.add_argument("--baseline", metavar="REV",
                     help="a git revision (or a folder with its meso_macro) to compare with")
     ap.add_argument("--json", default=str(harness.OUT / "bem_solvers.json"))
+    ap.add_argument("--sections", default="normal,sliding",
+                    help="of normal, sliding, campaign, threads (the docstring)")
     ap.add_argument("--child", nargs=4, metavar=("PX", "FN", "TOL", "JSON"),
+                    help=argparse.SUPPRESS)
+    ap.add_argument("--child-campaign", nargs=3, metavar=("PX", "TOL", "JSON"),
                     help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
         px, fn, tol, path = a.child
         harness.write_json(path, _path_cpu(int(px), float(fn), float(tol)))
         return
+    if a.child_campaign:
+        px, tol, path = a.child_campaign
+        harness.write_json(path, _campaign_run(int(px), float(tol)))
+        return
     cfg = paper_cfg()
     res = {"tol": a.tol, "normal": [], "sliding": [], "full_stick": [], "baseline": [],
-           "machine": harness.machine()}
+           "campaign": [], "threads": [], "machine": harness.machine()}
     surfaces = [(f"lattice {px}²", lattice_surface(cfg, 0, int(px))[1])
-                for px in a.grids.split(",")]
+                for px in a.grids.split(",")] if {"normal", "sliding"} & set(a.sections.split(",")) else []
+    sections = a.sections.split(",")
     for label, surf in surfaces:
-        for fn in (0.01, 0.1, 0.3):
-            res["normal"].append(_normal(label, surf, fn, a.tol))
-        row, kt = _sliding(label, surf, 0.1, a.tol)
-        res["sliding"].append(row)
-        res["full_stick"].append(kt)
-    if a.baseline:
-        import tempfile
+        if "normal" in sections:
+            for fn in (0.01, 0.1, 0.3):
+                res["normal"].append(_normal(label, surf, fn, a.tol))
+        if "sliding" in sections:
+            row, kt = _sliding(label, surf, 0.1, a.tol)
+            res["sliding"].append(row)
+            res["full_stick"].append(kt)
+    if "campaign" in sections:
+        res["campaign"] = [_campaign(int(px), a.tol) for px in a.grids.split(",")]
+    import tempfile
 
-        from bench.fem import baseline_source
-        with tempfile.TemporaryDirectory() as tmp:
-            src = baseline_source(a.baseline, tmp)
+    from bench.fem import baseline_source
+    with tempfile.TemporaryDirectory() as tmp:
+        src = baseline_source(a.baseline, tmp) if a.baseline else None
+        if a.baseline:
             res["baseline"] = [_baseline(int(px), 0.1, a.tol, src)
                                for px in a.grids.split(",")]
+        if "threads" in sections:
+            res["threads"] = [_threads(int(px), a.tol, src) for px in a.grids.split(",")]
     if a.scan:
         scan = _scan_surface()
         label = f"plu-1 {scan.shape[0]}x{scan.shape[1]}"
@@ -197,11 +298,13 @@ def main():
               f"{r['mmc']['iterations']} | {r['iterations_ratio']:.2f} | "
               f"{r['reset_on_entry']['time_s']:.2f} / {r['mmc']['time_s']:.2f} | "
               f"{r['sr_rel_diff']:.1e} |")
-    print("\n| sliding path | fn | applies restart / mmc | ratio | time ratio | "
-          "max |Δft|/τ |\n|---|---|---|---|---|---|")
+    print("\n| sliding path | fn | applies restart / mmc | ratio | per increment mean / max "
+          "restart; mmc | time ratio | max |Δft|/τ |\n|---|---|---|---|---|---|---|")
     for r in res["sliding"]:
-        print(f"| {r['surface']} | {r['fn']:g} | {r['restart_on_hit']['applies']} / "
-              f"{r['mmc']['applies']} | {r['applies_ratio']:.2f} | {r['time_ratio']:.2f} | "
+        rs, mm = r["restart_on_hit"], r["mmc"]
+        print(f"| {r['surface']} | {r['fn']:g} | {rs['applies']} / {mm['applies']} | "
+              f"{r['applies_ratio']:.2f} | {rs['applies_mean']:.1f} / {rs['applies_max']}; "
+              f"{mm['applies_mean']:.1f} / {mm['applies_max']} | {r['time_ratio']:.2f} | "
               f"{r['max_ft_diff_over_tau']:.1e} |")
     print("\n| full stick (kt) | fn | time restart / mmc (s) | ratio | kt mmc/restart - 1 |"
           "\n|---|---|---|---|---|")
@@ -215,6 +318,20 @@ def main():
             print(f"| {r['surface']} | {r['fn']:g} | {r['baseline']['cpu_s']:.2f} / "
                   f"{r['this']['cpu_s']:.2f} | {r['cpu_ratio']:.2f} | "
                   f"{r['baseline']['applies']} / {r['this']['applies']} |")
+    for c in res["campaign"]:
+        print(f"\n| campaign {c['surface']} (wall {c['wall_s']:.0f} s, CPU {c['cpu_s']:.0f} s, "
+              f"load {c['load']:.1f}) fn | normal its warm / cold | increment applies mean / "
+              "max | max / cold | max / warm |\n|---|---|---|---|---|")
+        for lv in c["levels"]:
+            print(f"| {lv['fn']:g} | {lv['normal_warm']} / {lv['normal_cold']} | "
+                  f"{lv['applies_mean']:.1f} / {lv['applies_max']} | "
+                  f"{lv['max_over_cold']:.2f} | {lv['max_over_warm']:.2f} |")
+    for t in res["threads"]:
+        print(f"\n| campaign {t['surface']} | wall s | CPU s | load | applies | ft rel diff | "
+              "Sr rel diff |\n|---|---|---|---|---|---|---|")
+        for r in t["rows"]:
+            print(f"| {r['variant']} | {r['wall_s']:.1f} | {r['cpu_s']:.1f} | {r['load']:.1f} | "
+                  f"{r['applies']} | {r['ft_rel_diff']:.1e} | {r['sr_rel_diff']:.1e} |")
     print(f"\nload average {os.getloadavg()}; JSON: {harness.write_json(a.json, res)}")
 
 

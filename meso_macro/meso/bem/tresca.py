@@ -35,6 +35,8 @@ RESTART_ON_HIT = False
 #: After a face change the carried direction ``t`` must keep ``r . t > DESCENT |r|^2``
 #: (downhill), else it restarts from ``r``.
 DESCENT = 0.1
+#: Each outer round's CG runs to ``max(tol / 2, INNER eps) |b_I|`` of the reduced residual.
+INNER = 0.1
 #: A sliding point is released when its slip increment along the traction is below
 #: ``-RELEASE |r|`` (a clear reversal; a slip turning sideways keeps sliding).
 RELEASE = 0.05
@@ -168,7 +170,7 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
         cap = FACE_ITER if (slide.any() and RESTART_ON_HIT) else max_iter - inner
         k, u, q, hit, face_done = _cg(partial(_apply, ops, single=single), b,
                                       (free, slide, on), q, u, tau,
-                                      max(0.5 * tol, 0.1 * err) * bn,
+                                      max(0.5 * tol, INNER * err) * bn,
                                       min(cap, max_iter - inner))
         slide = slide | hit
         inner += max(k, 1)
