@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import math
 import os
+from functools import cached_property
 
 import numpy as np
 import scipy.fft as sfft
@@ -163,7 +164,7 @@ class Influence:
         fp = 1j * self._f(p)
         return self._b(self.cpx * fp), self._b(self.cpy * fp)
 
-    @property
+    @cached_property
     def tangential_diag(self) -> float:
         """The real-space self-compliance of a pixel, ``mean_k (K_xx + K_yy) / 2``, mm/MPa
         (the mean over the full spectrum of the half-spectrum coefficients, the Hermitian
