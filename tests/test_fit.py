@@ -337,10 +337,9 @@ def test_on_a_wide_scene_exp_misses_the_targets_and_the_default_form_meets_them(
     assert sum(x.startswith("form ") for x in summary["lines"]) == 4
 
 
-def test_fit_recovers_a_known_table_law_from_curves_made_with_a_finer_step():
-    """No inverse crime: curves of a table-kt law (c = 1.09, r = 1500 /mm) generated on
-    4001 points with 50 substeps, sampled at 201 points and fitted with 20 substeps per
-    interval, give back c and r within 0.5 % and 1 %."""
+def _table_kt_curves():
+    """A table-kt law (c = 1.09, r = 1500 /mm; T = 0.24 fn^0.9, kt = 240 fn^0.8) driven on
+    4001 points with 50 substeps and sampled at 201: ``(fn, T, kt, c, r, u, ft)``."""
     fn = np.array([0.01, 0.025, 0.05, 0.1, 0.2, 0.3])
     T = 0.4 * 0.6 * fn ** 0.9
     kt = 240.0 * fn ** 0.8
@@ -350,8 +349,15 @@ def test_fit_recovers_a_known_table_law_from_curves_made_with_a_finer_step():
                 alpha_t_levels=list(c * kt))
     u_fine = np.linspace(0.0, 0.02, 4001)
     ft_fine, _ = macro_curves(true, fn, u_fine, substeps=50)
-    u = u_fine[::20]
-    res = identify(LevelData(fn, u, ft_fine[:, ::20], kn=np.full(6, 50.0), kt=kt, tau=0.4,
+    return fn, T, kt, c, r, u_fine[::20], ft_fine[:, ::20]
+
+
+def test_fit_recovers_a_known_table_law_from_curves_made_with_a_finer_step():
+    """No inverse crime: curves of a table-kt law (c = 1.09, r = 1500 /mm) generated on
+    4001 points with 50 substeps, sampled at 201 points and fitted with 20 substeps per
+    interval, give back c and r within 0.5 % and 1 %."""
+    fn, T, kt, c, r, u, ft = _table_kt_curves()
+    res = identify(LevelData(fn, u, ft, kn=np.full(6, 50.0), kt=kt, tau=0.4,
                              T_full=T),
                    options(fn_ref=0.1, substeps=20, sliding="table", stiffness="kt"))
     assert abs(res.alpha_t_scale / c - 1) < 0.005, res.alpha_t_scale
@@ -396,19 +402,11 @@ def test_rigid_levels_are_capped_at_k_max_and_left_out_of_the_alpha_t_r_fit():
     docs/model.md §3.6, §6.5).  Their rise is resolved by no sliding point, so they take no
     part in the least squares: c and r come back within 0.5 % and 1 % as without them;
     their knots are T = tau and alpha_t = c k_max, and alpha_n stays kn(fn_ref)."""
-    fn = np.array([0.01, 0.025, 0.05, 0.1, 0.2, 0.3])
-    T = 0.4 * 0.6 * fn ** 0.9
-    kt = 240.0 * fn ** 0.8
-    c, r, k_max = 1.09, 1500.0, 1.0e4
-    true = dict(alpha_n=50.0, alpha_t=1.0, tau=0.4, b=2.0, r=r, sliding="table",
-                stiffness="table", fn_levels=list(fn), T_levels=list(T),
-                alpha_t_levels=list(c * kt))
-    u_fine = np.linspace(0.0, 0.02, 4001)
-    ft_fine, _ = macro_curves(true, fn, u_fine, substeps=50)
-    u = u_fine[::20]
+    fn, T, kt, c, r, u, ft = _table_kt_curves()
+    k_max = 1.0e4
     rigid = np.where(u > 0, 0.4, 0.0)
     fn2 = np.r_[fn, 0.4, 0.5]
-    ft2 = np.vstack([ft_fine[:, ::20], rigid, rigid])
+    ft2 = np.vstack([ft, rigid, rigid])
     inf2 = np.array([np.inf, np.inf])
     res = identify(LevelData(fn2, u, ft2, kn=np.r_[np.full(6, 50.0), inf2],
                              kt=np.r_[kt, inf2], tau=0.4, T_full=np.r_[T, 0.4, 0.4]),

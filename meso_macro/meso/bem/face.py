@@ -93,6 +93,17 @@ def _reach(q0, q1, t0, t1, tau):
     return (-qt + np.sqrt(max(qt * qt - tt * (qq - tau * tau), 0.0))) / tt
 
 
+@njit(cache=True, nogil=True)
+def _leaves(q, t, i, j, a, tau):
+    """The step to ``a`` along ``t`` (nonzero at ``(i, j)``) leaves the point's disc; then its
+    meeting step with the circle, else ``inf``."""
+    t0, t1 = t[0, i, j], t[1, i, j]
+    q0, q1 = q[0, i, j], q[1, i, j]
+    if (t0 == 0.0 and t1 == 0.0) or (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
+        return np.inf
+    return _reach(q0, q1, t0, t1, tau)
+
+
 @njit(cache=True, nogil=True, parallel=True)
 def feasible_step(q, t, free, tau, a):
     """The largest step ``a_f <= a`` along ``t`` keeping the free points in their discs, and
@@ -102,14 +113,11 @@ def feasible_step(q, t, free, tau, a):
     n_out = 0
     for i in prange(ny):
         for j in range(nx):
-            if not free[i, j]:
-                continue
-            t0, t1 = t[0, i, j], t[1, i, j]
-            q0, q1 = q[0, i, j], q[1, i, j]
-            if (t0 == 0.0 and t1 == 0.0) or (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
-                continue
-            a_f = min(a_f, _reach(q0, q1, t0, t1, tau))
-            n_out += 1
+            if free[i, j]:
+                r = _leaves(q, t, i, j, a, tau)
+                if r < np.inf:
+                    a_f = min(a_f, r)
+                    n_out += 1
     hit = np.zeros(free.shape, np.bool_)
     if n_out == 0:
         return a, hit, 0
@@ -118,13 +126,7 @@ def feasible_step(q, t, free, tau, a):
     n_hit = 0
     for i in prange(ny):
         for j in range(nx):
-            if not free[i, j]:
-                continue
-            t0, t1 = t[0, i, j], t[1, i, j]
-            q0, q1 = q[0, i, j], q[1, i, j]
-            if (t0 == 0.0 and t1 == 0.0) or (q0 + a * t0) ** 2 + (q1 + a * t1) ** 2 <= tau * tau:
-                continue
-            if _reach(q0, q1, t0, t1, tau) <= lim:
+            if free[i, j] and _leaves(q, t, i, j, a, tau) <= lim:
                 hit[i, j] = True
                 n_hit += 1
     return a_f, hit, n_hit
