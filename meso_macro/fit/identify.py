@@ -61,7 +61,7 @@ FORMS = tuple(tuple(name.split("-")) for name in _FORM_NAMES)
 SE_FLOOR = 1e-3
 
 __all__ = ["FORMS", "SE_FLOOR", "MIN_LEVELS", "FitOptions", "FitResult", "LevelData",
-           "check_levels", "fit_b", "start_r", "macro_curves", "level_weights",
+           "check_levels", "cap_stiffness", "fit_b", "start_r", "macro_curves", "level_weights",
            "fit_stiffness_r", "identify", "identify_forms", "steady_mu_std", "steady_mask",
            "form_name"]
 
@@ -353,11 +353,13 @@ def identify(data: LevelData, opts: FitOptions, path=None) -> FitResult:
 
     Notes
     -----
+    0. ``kn``, ``kt`` clipped at ``opts.k_max`` (:func:`cap_stiffness`, docs/model.md §3.6).
     1. ``ft_ss_l`` = steady-window mean of ``ft_meso_l``; ``b`` from :func:`fit_b`;
        ``T_l = T_full_l`` (``τ Sr_l``) for the table.
     2. ``αn = kn(fn_ref)``; the start ``αt0 = kt(fn_ref)`` (constant) or ``c0 = 1`` (kt).
-    3. ``se_l`` by :func:`level_weights`; ``(αt or c, r)`` by :func:`fit_stiffness_r` over all
-       levels.
+    3. ``se_l`` by :func:`level_weights`; ``(αt or c, r)`` by :func:`fit_stiffness_r` over the
+       levels whose rise holds at least ``MIN_RISE_POINTS`` points (the others weight 0:
+       ``FitResult.fitted``).
     4. The macro curves of the result at every level and at ``fn_ref`` (``substeps``
        sub-increments); ``alpha_t`` reported as ``αt(fn_ref)`` of the fitted law.
     """
