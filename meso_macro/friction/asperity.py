@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit
 
 from . import tables as _tab
-from .elements import add_tangent, element
+from .elements import commit, element, release
 
 
 def asperity_table(fn_levels, e_levels, kt_levels, h, C, gamma) -> np.ndarray:
@@ -80,15 +80,6 @@ def asperity_table(fn_levels, e_levels, kt_levels, h, C, gamma) -> np.ndarray:
     return np.ascontiguousarray(el)
 
 
-@njit(cache=True, inline="always")
-def _release(sn, p, an, Ci, tangent):
-    for c in range(sn.shape[0]):
-        sn[c] = 0.0
-    if p > 0.0 and tangent:
-        Ci[2, 2] = an
-    return an * p if p > 0.0 else 0.0
-
-
 @njit(cache=True)
 def point(p, dux, duy, so, sn, an, T, Tp, el, Ci, tangent):
     """One point of the asperity-memory law: state ``so`` (3 + 2M,) read, the new one written
@@ -109,7 +100,7 @@ def point(p, dux, duy, so, sn, an, T, Tp, el, Ci, tangent):
     M = int(el[0, 1])
     g = el[0, 2]
     if not (p > 0.0) or not (T > 0.0):
-        return _release(sn, p, an, Ci, tangent)
+        return release(sn, p, an, Ci, tangent)
     tab = el[1:1 + L]
     e, ep = _tab.hermite(tab, 1, an * p)
     kt, ktp = _tab.hermite(tab, 3, an * p)
@@ -129,7 +120,7 @@ def point(p, dux, duy, so, sn, an, T, Tp, el, Ci, tangent):
             Sk += Cj * rd / g
             Skp += 0.5 * Cj * ep / (g * rd)
     if not (S > 0.0 and Sk > 0.0):
-        return _release(sn, p, an, Ci, tangent)
+        return release(sn, p, an, Ci, tangent)
     s = T / S
     sp = (Tp - s * ep * Sc) / S
     sk = kt / Sk
@@ -152,10 +143,4 @@ def point(p, dux, duy, so, sn, an, T, Tp, el, Ci, tangent):
         qx, qy, acc = element(so, sn, j, k, kp, c, cp, dux, duy, an, acc, tangent)
         fx += qx
         fy += qy
-    sn[0] = fx
-    sn[1] = fy
-    sn[2] = min(math.hypot(fx, fy) / T, 1.0)
-    if tangent:
-        add_tangent(Ci, acc)
-        Ci[2, 2] = an
-    return an * p
+    return commit(sn, fx, fy, T, an, p, Ci, acc, tangent)

@@ -77,3 +77,28 @@ def add_tangent(Ci, acc):
     Ci[1, 0] += acc[2]
     Ci[0, 2] += acc[3]
     Ci[1, 2] += acc[4]
+
+
+@njit(cache=True, inline="always")
+def release(sn, p, an, Ci, tangent):
+    """Every force of a point released (open, or without strength): ``sn`` zeroed, ``Ci[2, 2]
+    = αn`` when in contact and ``tangent``; returns ``fn`` (``αn p``, or 0 when open)."""
+    for c in range(sn.shape[0]):
+        sn[c] = 0.0
+    if p > 0.0 and tangent:
+        Ci[2, 2] = an
+    return an * p if p > 0.0 else 0.0
+
+
+@njit(cache=True, inline="always")
+def commit(sn, fx, fy, T, an, p, Ci, acc, tangent):
+    """A point's friction stress ``(fx, fy)`` (the sum of its elements' forces) and ``R =
+    min(|ft|/T, 1)`` into ``sn[:3]``; with ``tangent`` the elements' sums ``acc``
+    (:func:`add_tangent`) and ``Ci[2, 2] = αn`` into ``Ci``; returns ``fn = αn p``."""
+    sn[0] = fx
+    sn[1] = fy
+    sn[2] = min(math.hypot(fx, fy) / T, 1.0)
+    if tangent:
+        add_tangent(Ci, acc)
+        Ci[2, 2] = an
+    return an * p

@@ -33,13 +33,11 @@ stick ``∂q/∂Δu = k_j I``, ``∂q/∂fn = k_j' Δu``; slide (``s = |q*| > c_
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
 from .closed_forms import plastic_slip
-from .elements import add_tangent, element
+from .elements import commit, element, release
 from .params import element_table  # noqa: F401  (the table layout lives with the parameters)
 
 #: Elements of the default discretisation.
@@ -109,11 +107,7 @@ def point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent):
     """
     m = (el.shape[1] - 1) // 2
     if not (p > 0.0) or not (T > 0.0 and at > 0.0):
-        for c in range(sn.shape[0]):
-            sn[c] = 0.0
-        if p > 0.0 and tangent:
-            Ci[2, 2] = an
-        return an * p if p > 0.0 else 0.0
+        return release(sn, p, an, Ci, tangent)
     fx = 0.0
     fy = 0.0
     acc = (0.0, 0.0, 0.0, 0.0, 0.0)
@@ -124,10 +118,4 @@ def point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent):
                               dux, duy, an, acc, tangent)
         fx += qx
         fy += qy
-    sn[0] = fx
-    sn[1] = fy
-    sn[2] = min(math.hypot(fx, fy) / T, 1.0)
-    if tangent:
-        add_tangent(Ci, acc)
-        Ci[2, 2] = an
-    return an * p
+    return commit(sn, fx, fy, T, an, p, Ci, acc, tangent)
