@@ -75,10 +75,10 @@ def validity(fn, sr, delta_over_beta) -> tuple[dict, list[str]]:
     return rec, warnings
 
 
-def _bar(total, progress):
+def _bar(total, progress, desc="nft"):
     from tqdm import tqdm
 
-    return tqdm(total=total, desc="nft", unit="test", file=sys.stderr, disable=not progress,
+    return tqdm(total=total, desc=desc, unit="test", file=sys.stderr, disable=not progress,
                 leave=False, dynamic_ncols=True)
 
 
@@ -231,8 +231,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
     else:
         if model == "auto":
             from ._auto import choose
-            with _bar(2, progress) as bar:
-                bar.set_description("nft auto (GW and BEM at the end levels)")
+            with _bar(2, progress, "nft auto (GW and BEM at the end levels)") as bar:
                 auto = choose(cfg, progress=bar.update)
             model = auto["choice"]
         n_prot = 4 if c.get("protocols") and model == "gw" else 0
