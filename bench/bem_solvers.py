@@ -1,7 +1,7 @@
 """The BEM solvers' restart rules side by side: the same problems, both rules, one run.
 
     python -m bench.bem_solvers [--grids 250,500] [--scan] [--baseline REV]
-        [--sections normal,sliding,campaign,threads] [--json bench/out/bem_solvers.json]
+        [--sections normal,sliding,campaign,threads,precond] [--json bench/out/bem_solvers.json]
 
 * ``normal``: the Polonsky-Keer normal solve with its original rule (conjugate directions
   reset whenever a point enters the contact, ``normal.RESET_ON_ENTRY = True``) and with the
@@ -24,6 +24,11 @@
 * ``threads``: that campaign in child processes with ``NUMBA_NUM_THREADS`` and
   ``MMC_BEM_WORKERS`` 1 and 2 (and on ``--baseline`` with 2), alternating: wall and CPU time
   and the largest relative differences of ft and Sr against the 2-thread run.
+* ``precond``: the campaign on each grid (and, with ``--scan``, the scan at 0.005, 0.01 and
+  0.05 MPa along configs/measured-plu.yaml's path) with the plain and the preconditioned face
+  CG (``tresca.PRECONDITION``) one after the other: wall and CPU time, applications per level
+  (the preconditioner's included) and the largest increment against a cold normal solve of
+  its level, and the largest differences of ft and Sr.
 * ``baseline`` (``--baseline REV``: a git revision, or a folder holding another
   ``meso_macro`` and no ``bench``, as ``bench.fem.baseline_source`` takes it): the 16
   sliding increments in child processes on that package and on this one, alternating: CPU
@@ -177,6 +182,55 @@ def _campaign(px, tol) -> dict:
             "load": run["load"], "levels": levels}
 
 
+def _with_precond(flag: bool, f, *a):
+    """``f(*a)`` with ``tresca.PRECONDITION = flag`` (restored after)."""
+    from meso_macro.meso.bem import tresca
+    old, tresca.PRECONDITION = tresca.PRECONDITION, flag
+    try:
+        return f(*a)
+    finally:
+        tresca.PRECONDITION = old
+
+
+def _scan_run(tol) -> dict:
+    """The scan plu-1 at 0.005, 0.01 and 0.05 MPa along configs/measured-plu.yaml's path (41
+    points to 2 um) as one BEM campaign: wall and CPU s, ``ft``, ``sr``, ``applies`` (L,
+    n_u), ``fn``."""
+    from meso_macro.meso.bem import run_campaign
+    from meso_macro.meso.nft import sliding_points
+    surf = _scan_surface()
+    t0, c0 = time.perf_counter(), time.process_time()
+    out = run_campaign(surf, [0.005, 0.01, 0.05], sliding_points(0.002, 41), tol)
+    return {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
+            "load": os.getloadavg()[0],
+            **{k: np.asarray(out[k]).tolist() for k in ("fn", "ft", "sr", "applies")}}
+
+
+def _precond(label, run, surf, tol) -> dict:
+    """A campaign (``run()``) with the plain and the preconditioned face CG, one after the
+    other in this process: wall, CPU, applications per level (total and largest increment,
+    the preconditioner's included) against a cold normal solve of the level, and the
+    largest differences of ft (relative) and Sr."""
+    from meso_macro.meso.bem import solve_normal
+    out = {"surface": label}
+    for key, flag in (("plain", False), ("precond", True)):
+        out[key] = _with_precond(flag, run)
+    cold = [solve_normal(surf, fn, tol).iterations for fn in out["plain"]["fn"]]
+    out["levels"] = [{"fn": fn, "normal_cold": c,
+                      **{f"{k}_applies": int(sum(out[k]["applies"][i])) for k in
+                         ("plain", "precond")},
+                      **{f"{k}_max_over_cold": max(out[k]["applies"][i][1:]) / c for k in
+                         ("plain", "precond")}}
+                     for i, (fn, c) in enumerate(zip(out["plain"]["fn"], cold))]
+    a, b = np.array(out["plain"]["ft"]), np.array(out["precond"]["ft"])
+    out["ft_rel_diff"] = float(np.max(np.abs(b - a) / np.maximum(np.abs(a), 1e-12)))
+    out["sr_diff"] = float(np.max(np.abs(np.array(out["plain"]["sr"])
+                                         - np.array(out["precond"]["sr"]))))
+    out["wall_ratio"] = out["plain"]["wall_s"] / out["precond"]["wall_s"]
+    out["cpu_ratio"] = out["plain"]["cpu_s"] / out["precond"]["cpu_s"]
+    return out
+
+
 def _threads(px, tol, tree) -> dict:
     """The campaign in child processes on 1 and 2 threads (and the baseline tree on 2),
     alternating; wall and CPU s of each, ft and Sr against the 2-thread run."""
@@ -243,7 +297,7 @@ def main():
                     help="a git revision (or a folder with its meso_macro) to compare with")
     ap.add_argument("--json", default=str(harness.OUT / "bem_solvers.json"))
     ap.add_argument("--sections", default="normal,sliding",
-                    help="of normal, sliding, campaign, threads (the docstring)")
+                    help="of normal, sliding, campaign, threads, precond (the docstring)")
     ap.add_argument("--child", nargs=4, metavar=("PX", "FN", "TOL", "JSON"),
                     help=argparse.SUPPRESS)
     ap.add_argument("--child-campaign", nargs=3, metavar=("PX", "TOL", "JSON"),
@@ -259,7 +313,7 @@ def main():
         return
     cfg = paper_cfg()
     res = {"tol": a.tol, "normal": [], "sliding": [], "full_stick": [], "baseline": [],
-           "campaign": [], "threads": [], "machine": harness.machine()}
+           "campaign": [], "threads": [], "precond": [], "machine": harness.machine()}
     surfaces = [(f"lattice {px}²", lattice_surface(cfg, 0, int(px))[1])
                 for px in a.grids.split(",")] if {"normal", "sliding"} & set(a.sections.split(",")) else []
     sections = a.sections.split(",")
@@ -283,7 +337,16 @@ def main():
                                for px in a.grids.split(",")]
         if "threads" in sections:
             res["threads"] = [_threads(int(px), a.tol, src) for px in a.grids.split(",")]
-    if a.scan:
+    if "precond" in sections:
+        from functools import partial
+        for px in a.grids.split(","):
+            res["precond"].append(_precond(f"lattice {px}²", partial(_campaign_run, int(px),
+                                                                       a.tol),
+                                           lattice_surface(cfg, 0, int(px))[1], a.tol))
+        if a.scan:
+            res["precond"].append(_precond("plu-1 576x768", partial(_scan_run, a.tol),
+                                           _scan_surface(), a.tol))
+    if a.scan and {"normal", "sliding"} & set(sections):
         scan = _scan_surface()
         label = f"plu-1 {scan.shape[0]}x{scan.shape[1]}"
         for fn in (0.005, 0.01):
@@ -326,6 +389,17 @@ def main():
             print(f"| {lv['fn']:g} | {lv['normal_warm']} / {lv['normal_cold']} | "
                   f"{lv['applies_mean']:.1f} / {lv['applies_max']} | "
                   f"{lv['max_over_cold']:.2f} | {lv['max_over_warm']:.2f} |")
+    for c in res["precond"]:
+        pl, pc = c["plain"], c["precond"]
+        print(f"\n| {c['surface']}: plain / preconditioned CG (wall {pl['wall_s']:.0f} / "
+              f"{pc['wall_s']:.0f} s = {c['wall_ratio']:.2f}, CPU {c['cpu_ratio']:.2f}, load "
+              f"{pc['load']:.1f}; ft {c['ft_rel_diff']:.1e}, Sr {c['sr_diff']:.1e}) fn | cold "
+              "normal its | applies plain / precond | largest increment / cold normal solve "
+              "plain / precond |\n|---|---|---|---|")
+        for lv in c["levels"]:
+            print(f"| {lv['fn']:g} | {lv['normal_cold']} | {lv['plain_applies']} / "
+                  f"{lv['precond_applies']} | {lv['plain_max_over_cold']:.2f} / "
+                  f"{lv['precond_max_over_cold']:.2f} |")
     for t in res["threads"]:
         print(f"\n| campaign {t['surface']} | wall s | CPU s | load | applies | ft rel diff | "
               "Sr rel diff |\n|---|---|---|---|---|---|---|")

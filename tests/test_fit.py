@@ -428,3 +428,38 @@ def test_k_max_defaults_to_a_thousand_contact_elements_stiffness():
     assert fit_stage.k_max_of(cfg) == pytest.approx(7500.0, rel=1e-12)
     cfg["fit"]["k_max"] = 123.0
     assert fit_stage.k_max_of(cfg) == 123.0
+
+
+def test_fig3_marks_the_levels_left_out_of_the_alpha_t_r_fit(tmp_path, monkeypatch):
+    """A level whose fitted flag is False (a rigid step, docs/model.md §3.6) is drawn dotted
+    and its legend entry says it is not in the αt, r fit; a measured map's title names the
+    scan instead of an Rz it does not have."""
+    from meso_macro.plot import fit as plot_fit
+    from meso_macro.plot.style import pyplot, surface_label
+
+    assert surface_label({"source": "file", "file": "/data/plu-1.plu", "rz": 0.02}) == \
+        "scan plu-1.plu"
+    assert surface_label({"source": "gaussian", "rz": 0.0565}) == "Rz = 56.5 µm"
+    seen = {}
+
+    def record(fig, path):
+        (ax,) = fig.axes
+        seen["lines"] = [(ln.get_linestyle(), ln.get_label(), np.asarray(ln.get_ydata()))
+                         for ln in ax.get_lines()]
+        seen["title"] = ax.get_title()
+        return path
+
+    monkeypatch.setattr(plot_fit, "save", record)
+    u = np.linspace(0, 2e-3, 21)
+    meso = np.stack([0.3 * (1 - np.exp(-u / 2e-4)), np.where(u > 0, 0.4, 0.0)])
+    d = {"fn": np.array([0.005, 0.2]), "u": u, "ft_meso": meso, "ft_macro": meso * 0.99,
+         "ft_meso_std": None, "fitted": np.array([True, False]),
+         "surface": surface_label({"source": "file", "file": "plu-1.plu"}),
+         "params": {"form": "exp-constant", "alpha_t": 9949.0, "r": 7776.0, "b": 1.0}}
+    plot_fit._fig3(pyplot(), d, tmp_path / "f_fig3_ft_u.png")
+    by_label = {lab: (ls, y) for ls, lab, y in seen["lines"]}
+    ls, y = by_label["0.005 MPa"]
+    assert ls == "-" and np.array_equal(y, meso[0])
+    ls, y = by_label["0.2 MPa (not in αt, r fit)"]
+    assert ls == ":" and np.array_equal(y, meso[1])
+    assert seen["title"].startswith("scan plu-1.plu") and "Rz" not in seen["title"]

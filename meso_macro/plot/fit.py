@@ -1,8 +1,9 @@
 """Figures of the ``fit`` stage: the paper's Figs. 3 and 4 with the macro law on the NFT.
 
 * ``<stem>_fig3_ft_u.png`` — friction stress against sliding displacement at every normal-stress
-  level: NFT mean curves (solid lines, ±1 std band) and the fitted macro law driven along the
-  same path (open circles).
+  level: NFT mean curves (solid lines, ±1 std band; dotted for a level left out of the
+  alpha_t, r fit, fit.h5 ``fitted``) and the fitted macro law driven along the same path (open
+  circles).
 * ``<stem>_fig4_mu_fn.png`` — steady friction coefficient against normal stress: NFT (closed
   circles, ±1 std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` of the
   fitted form between and beyond them).
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import save, start
+from .style import save, start, surface_label
 
 
 
@@ -35,7 +36,8 @@ def _load(path):
         d["forms"] = {k: {q: g[q][()] for q in ("rms_rel", "steady_err")}
                       for k, g in f["forms"].items() if "rms_rel" in g} if "forms" in f else {}
         cfg = artifact_config(f)
-    d["rz_um"] = 1e3 * float(cfg.get("surface", {}).get("rz", float("nan")))
+        d["fitted"] = f["fitted"][()].astype(bool) if "fitted" in f else None
+    d["surface"] = surface_label(cfg.get("surface", {}))
     return d
 
 
@@ -51,7 +53,7 @@ def _law(f):
 
 
 def _label(d):
-    return f"Rz = {d['rz_um']:.1f} µm" if np.isfinite(d["rz_um"]) else ""
+    return d["surface"]
 
 
 def _fig3(plt, d, out: Path) -> Path:
@@ -62,8 +64,9 @@ def _fig3(plt, d, out: Path) -> Path:
     step = max(1, M // 18)
     for lvl in range(L - 1, -1, -1):
         c = cmap(lvl / max(L - 1, 1) * 0.9)
-        ax.plot(u, d["ft_meso"][lvl], "-", color=c, lw=1.3,
-                label=f"{fn[lvl]:g} MPa")
+        left = d.get("fitted") is not None and not d["fitted"][lvl]
+        ax.plot(u, d["ft_meso"][lvl], ":" if left else "-", color=c, lw=1.3,
+                label=f"{fn[lvl]:g} MPa" + (" (not in αt, r fit)" if left else ""))
         if d.get("ft_meso_std") is not None:
             s = d["ft_meso_std"][lvl]
             ax.fill_between(u, d["ft_meso"][lvl] - s, d["ft_meso"][lvl] + s, color=c,

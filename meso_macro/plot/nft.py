@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import save, shared_name, start
+from .style import save, shared_name, start, surface_label
 
 from ..artifacts import artifact_config, open_artifact
 
@@ -26,14 +26,11 @@ def _load(path):
         data = {k: f[k][()] for k in ("fn", "u", "ft_mean", "ft_std", "mu_ss")}
         n_asp = int(f["params"].attrs["N"]) if "params" in f else 0
     data["rz"] = float(cfg["surface"]["rz"])
+    data["surface"] = surface_label(cfg["surface"])
     data["N"] = n_asp or int(cfg["surface"]["n"]) ** 2
     data["K"] = data["mu_ss"].shape[1]
     data["stem"] = Path(path).stem
     return data
-
-
-def _rz_label(rz_mm: float) -> str:
-    return f"Rz = {rz_mm * 1e3:.1f} µm"
 
 
 def _fig_ft_u(plt, d, outdir: Path) -> Path:
@@ -48,7 +45,7 @@ def _fig_ft_u(plt, d, outdir: Path) -> Path:
         ax.plot(u_um, m, color=col, lw=1.6, label=f"{d['fn'][l]:g}")
     ax.set_xlabel("sliding displacement u (µm)")
     ax.set_ylabel("friction stress $f_t$ (MPa)")
-    ax.set_title(f"Numerical friction test, {_rz_label(d['rz'])}\n"
+    ax.set_title(f"Numerical friction test, {d['surface']}\n"
                  f"mean ± 1 s.d. of {d['K']} realizations, N = {d['N']} asperities",
                  fontsize=10)
     ax.set_xlim(u_um[0], u_um[-1])
@@ -68,7 +65,7 @@ def _fig_mu(plt, datas, outdir: Path) -> Path:
         mean = mu.mean(axis=1)
         std = mu.std(axis=1, ddof=1) if mu.shape[1] > 1 else np.zeros_like(mean)
         ax.errorbar(d["fn"], mean, yerr=std, marker=markers[i % len(markers)], ms=5,
-                    capsize=3, lw=1.3, label=_rz_label(d["rz"]) + f" ({d['stem']})")
+                    capsize=3, lw=1.3, label=d["surface"] + f" ({d['stem']})")
     ax.set_xlabel("normal stress $f_n$ (MPa)")
     ax.set_ylabel(r"steady friction coefficient $\mu_{ss} = f_t(u_{max})/f_n$ (-)")
     ax.set_title("Pressure dependence of friction (NFT, mean ± 1 s.d.)", fontsize=10)

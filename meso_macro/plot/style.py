@@ -57,3 +57,14 @@ def save(fig, path) -> Path:
     finally:
         plt.close(fig)
     return path
+
+
+def surface_label(surface: dict) -> str:
+    """What a figure's title calls the surface of a resolved config's ``surface`` block:
+    ``Rz = 20.0 µm`` for the generated ones, the file's name for a measured map (which has
+    no Rz key of its own)."""
+    if surface.get("source") == "file":
+        return f"scan {Path(str(surface.get('file', ''))).name}"
+    rz = surface.get("rz")
+    return f"Rz = {float(rz) * 1e3:.1f} µm" if rz is not None else ""
+

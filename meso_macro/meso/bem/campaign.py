@@ -10,7 +10,7 @@ import numpy as np
 from ...errors import InputError
 from .normal import solve_normal
 from .surface import BemSurface
-from .tangential import initial_state, step, stick_stiffness
+from .tangential import initial_state, prime, step, stick_response
 
 #: Relative pressure perturbation of the kn estimate.
 KN_EPS = 0.02
@@ -72,7 +72,8 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
     Per level: the pressing increment at ``s = 0`` (normal solve warm-started from the
     previous level's pressure), ``kn`` and ``kt`` (:func:`normal_stiffness`,
     :func:`~.tangential.stick_stiffness`), then one :func:`~.tangential.step` per point of
-    ``u``, each warm-started from the last.
+    ``u``, each warm-started from the last, the first from ``u`` times ``kt``'s full-stick
+    traction field (:func:`~.tangential.prime`; uncoupled only).
 
     Full contact (every pixel touches, ``Sr = 1``) leaves no gap to close and no mean-free
     displacement to follow the flat: ``kn = kt = inf``, and since a uniform traction costs no
@@ -111,7 +112,9 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         out["normal_iterations"][i] = res.normal_iterations
         out["d"][i] = res.gap_mean
         out["kn"][i] = normal_stiffness(surface, fn, p, tol)
-        out["kt"][i] = stick_stiffness(surface, p, tol)
+        out["kt"][i], unit = stick_response(surface, p, tol)
+        if not coupled:
+            st = prime(st, unit)
         for j, uj in enumerate(u):
             res, st = step(surface, st, fn, uj, 0.0, tol, coupled=coupled)
             out["ft"][i, j], out["sr"][i, j] = res.ftx, res.sr

@@ -67,21 +67,26 @@ def face_terms(q, u, b, free, slide, on, tau):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def step_terms(t, ct, curv, r):
-    """``(t . K_t t + sum curv |t|^2, r . t)``: the face Hessian's curvature along ``t`` and
-    the descent along it (``ct = K_t t``)."""
+def step_terms(t, ct, curv, r, slide):
+    """``(t . K_t t + sum curv |t|^2, r . t, max |t_i|^2 over slide)``: the face Hessian's
+    curvature along ``t``, the descent along it (``ct = K_t t``) and the largest tangent step
+    of a sliding point per unit step."""
     tct = 0.0
     rt = 0.0
+    tmax = 0.0
     ny, nx = curv.shape
     for i in prange(ny):
         for j in range(nx):
             t0, t1 = t[0, i, j], t[1, i, j]
             if t0 == 0.0 and t1 == 0.0:
                 continue
+            tt = t0 * t0 + t1 * t1
             tct += (t0 * np.float64(ct[0, i, j]) + t1 * np.float64(ct[1, i, j])
-                    + curv[i, j] * (t0 * t0 + t1 * t1))
+                    + curv[i, j] * tt)
             rt += r[0, i, j] * t0 + r[1, i, j] * t1
-    return tct, rt
+            if slide[i, j]:
+                tmax = max(tmax, tt)
+    return tct, rt, tmax
 
 
 @njit(cache=True, nogil=True)
@@ -185,18 +190,19 @@ def energy(q, u, b):
 
 
 @njit(cache=True, nogil=True, parallel=True)
-def direction(r, beta, t, q, free, slide):
-    """The next conjugate direction ``r + beta t`` restricted to the admissible directions:
+def direction(z, beta, t, q, free, slide, r):
+    """The next conjugate direction ``z + beta t`` restricted to the admissible directions:
     both components on ``free``, the circle's tangent ``(-e_y, e_x) (v . (-e_y, e_x))`` on
-    ``slide``, zero elsewhere; returns ``(t_new, r . t_new)``."""
+    ``slide``, zero elsewhere; returns ``(t_new, r . t_new)``.  ``z`` is the (preconditioned)
+    residual, ``r`` the residual; ``beta = 0`` with ``t = z`` projects ``z`` onto the face."""
     out = np.empty_like(t)
     rt = 0.0
     ny, nx = free.shape
     for i in prange(ny):
         for j in range(nx):
             out[0, i, j], out[1, i, j] = 0.0, 0.0
-            v0 = r[0, i, j] + beta * t[0, i, j]
-            v1 = r[1, i, j] + beta * t[1, i, j]
+            v0 = z[0, i, j] + beta * t[0, i, j]
+            v1 = z[1, i, j] + beta * t[1, i, j]
             if free[i, j]:
                 out[0, i, j], out[1, i, j] = v0, v1
             elif slide[i, j]:

@@ -90,6 +90,8 @@ class Influence:
         self.cxx = g * (1.0 - nu * kx * kx / k2)
         self.cyy = g * (1.0 - nu * ky * ky / k2)
         self.cxy = -g * nu * kx * ky / k2
+        if nx % 2 == 0:                 # odd in k_y on the self-conjugate Nyquist column:
+            self.cxy[:, -1] = 0.0       # the inverse real FFT drops it anyway
         c = (1.0 - 2.0 * nu) / (2.0 * self.G)
         self.cpx = np.broadcast_to(c * kx / k2, k2.shape).copy()
         self.cpy = np.broadcast_to(c * ky / k2, k2.shape).copy()
@@ -101,6 +103,7 @@ class Influence:
             self.cpx[ny // 2, :] = 0.0
             self.cpy[ny // 2, :] = 0.0
         self._c32 = None
+        self._m32 = None
 
     def _single(self):
         """float32 copies of ``cn, cxx, cyy, cxy`` (made on first use)."""
@@ -165,22 +168,76 @@ class Influence:
         return self._b(self.cpx * fp), self._b(self.cpy * fp)
 
     @cached_property
-    def tangential_diag(self) -> float:
-        """The real-space self-compliance of a pixel, ``mean_k (K_xx + K_yy) / 2``, mm/MPa
-        (the mean over the full spectrum of the half-spectrum coefficients, the Hermitian
-        twins counted twice)."""
+    def _inverse(self):
+        """``(mxx, mxy, myy)`` (ny, nx//2+1): the inverse of the 2 x 2 tangential symbol,
+        ``[[cyy, -cxy], [-cxy, cxx]] / (cxx cyy - cxy^2)`` (``G |k| (delta_ij + nu / (1 - nu)
+        k_i k_j / |k|^2)``), MPa/mm; zero at ``k = 0``."""
+        det = self.cxx * self.cyy - self.cxy * self.cxy
+        det[0, 0] = 1.0
+        m = (self.cyy / det, -self.cxy / det, self.cxx / det)
+        for a in m:
+            a[0, 0] = 0.0
+        return m
+
+    def tangential_inverse(self, r, m0, single: bool = False):
+        """``C^-1 r`` (2, ny, nx), MPa, of a displacement field ``r`` (2, ny, nx) mm: the
+        whole grid's inverse tangential compliance (the Dirichlet-to-Neumann map of the
+        half-space), with ``m0 = (m0x, m0y)`` (MPa/mm) multiplying the mean of each
+        component, where the mean-free compliance has no inverse.  The preconditioner of the
+        Tresca CG (:mod:`.tresca`); float64, or float32 with ``single``."""
+        if single:
+            if self._m32 is None:
+                self._m32 = tuple(a.astype(np.float32) for a in self._inverse)
+            mxx, mxy, myy = self._m32
+            f = self._f(r.astype(np.float32))
+        else:
+            mxx, mxy, myy = self._inverse
+            f = self._f(r)
+        f00 = f[:, 0, 0].copy()
+        _mix(f, mxx, mxy, myy)
+        f[0, 0, 0], f[1, 0, 0] = m0[0] * f00[0], m0[1] * f00[1]
+        return self._b(f)
+
+    def mean_compliance(self, mask):
+        """``(1_M . K_xx 1_M, 1_M . K_yy 1_M)``, mm/MPa times pixels: the compliance of a
+        uniform unit traction on the pixels ``mask`` (ny, nx) bool, by Parseval from one real
+        FFT of the mask (a uniform traction on the whole grid costs nothing)."""
+        f = self._f(mask.astype(np.float64))
+        a2 = (f.real ** 2 + f.imag ** 2) * self._half_weights[None, :]
+        n = self.shape[0] * self.shape[1]
+        return float(np.sum(self.cxx * a2)) / n, float(np.sum(self.cyy * a2)) / n
+
+    @cached_property
+    def _half_weights(self):
+        """(nx//2+1,): how often each column of the real-FFT half spectrum counts in the full
+        one (the Hermitian twins twice)."""
         w = np.full(self.cxx.shape[1], 2.0)
         w[0] = 1.0
         if self.shape[1] % 2 == 0:
             w[-1] = 1.0
-        s = float(np.sum((self.cxx + self.cyy) * w[None, :])) / 2.0
+        return w
+
+    @cached_property
+    def tangential_norm(self) -> float:
+        """``|K_t|_2``, mm/MPa: the largest eigenvalue of the tangential symbol, ``1 / (G
+        |k|)`` at the smallest nonzero wave number."""
+        return float(np.max(self.cxx + self.cyy + np.sqrt((self.cxx - self.cyy) ** 2
+                                                          + 4.0 * self.cxy ** 2)) / 2.0)
+
+    @cached_property
+    def tangential_diag(self) -> float:
+        """The real-space self-compliance of a pixel, ``mean_k (K_xx + K_yy) / 2``, mm/MPa
+        (the mean over the full spectrum of the half-spectrum coefficients, the Hermitian
+        twins counted twice)."""
+        s = float(np.sum((self.cxx + self.cyy) * self._half_weights[None, :])) / 2.0
         return s / (self.shape[0] * self.shape[1])
 
     @property
     def nbytes(self) -> int:
         """Bytes held by the coefficient arrays."""
+        inv = self.__dict__.get("_inverse", ())
         return sum(a.nbytes for a in (self.cn, self.cxx, self.cyy, self.cxy, self.cpx, self.cpy)
-                   + (self._c32 or ()))
+                   + tuple(inv) + (self._c32 or ()) + (self._m32 or ()))
 
 
 @njit(cache=True, nogil=True, parallel=True)

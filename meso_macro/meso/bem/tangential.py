@@ -8,7 +8,7 @@ slip memory: it changes only where the point slips), the traction ``q`` and ``u 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -16,7 +16,7 @@ import numpy as np
 from ...errors import NumericalError
 from .normal import NormalSolution, solve_normal
 from .surface import BemSurface
-from .tresca import solve_tresca
+from .tresca import TrescaSolution, solve_tresca
 
 #: Fixed-point rounds of the coupled (normal <-> tangential) solve.
 COUPLED_MAX_ROUNDS = 30
@@ -49,10 +49,11 @@ class TangentialState:
     fn : float
         Its mean pressure (NaN: never pressed), MPa.
     dq, du : ndarray (2, ny, nx) or None
-        The last increment's change of ``q`` and ``u`` (the predictor of the next one's warm
-        start; not memory).
+        The last moving increment's change of ``q`` and ``u`` (the predictor of the next
+        one's warm start; not memory; an increment without motion keeps them), or the
+        full-stick response to ``ds`` (:func:`prime`).
     ds : ndarray (2,) or None
-        The last increment of ``s``, mm.
+        That increment of ``s``, mm.
     """
 
     s: np.ndarray
@@ -71,7 +72,8 @@ class StepResult(NamedTuple):
     """One increment.  ftx, fty : mean tangential traction, MPa; sr : contact fraction;
     gap_mean : mm; pressure (ny, nx) MPa; q (2, ny, nx) MPa; stick (ny, nx) bool (contact
     points with ``|q| < tau``); iterations (tangential), error, applies (tangential
-    applications of the influence, 4 real FFTs each), normal_iterations (0: reused)."""
+    applications of the influence and of the preconditioner, 4 real FFTs each),
+    normal_iterations (0: reused)."""
 
     ftx: float
     fty: float
@@ -217,8 +219,11 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
     q = ts.q
     stick = on & (np.hypot(q[0], q[1]) < surface.tau * (1.0 - 1e-9))
     same = np.array_equal(on, state.contact)
-    new = TangentialState(s, q, u, rel, on, ns, float(fn), q - state.q if same else None,
-                          u - state.u if same else None, s - state.s)
+    if same and not (s - state.s).any():            # no motion: the predictor carries on
+        pred = (state.dq, state.du, state.ds)
+    else:
+        pred = (q - state.q, u - state.u, s - state.s) if same else (None, None, s - state.s)
+    new = TangentialState(s, q, u, rel, on, ns, float(fn), *pred)
     res = StepResult(float(q[0].mean()), float(q[1].mean()), float(on.mean()), ns.gap_mean,
                      ns.pressure, q, stick, ts.iterations, ts.error, ts.applies, n_it)
     return res, new
@@ -234,11 +239,27 @@ def stick_stiffness(surface: BemSurface, pressure, tol: float = 1e-8) -> float:
     counterpart of GW's ``sum 8 G* a_i / Aa``.  On full contact (every pixel in ``I``) the
     uniform shear moves the flat without any mean-free displacement: ``kt = inf``.
     """
+    return stick_response(surface, pressure, tol)[0]
+
+
+def stick_response(surface: BemSurface, pressure, tol: float = 1e-8):
+    """``(kt, unit)``: :func:`stick_stiffness` and the full-stick traction field of a unit
+    slide along x (a :class:`~.tresca.TrescaSolution`; None on full contact)."""
     on = np.asarray(pressure) > 0.0
     if bool(on.all()):
-        return float("inf")
+        return float("inf"), None
     ny, nx = surface.shape
     b = np.zeros((2, ny, nx))
     b[0] = 1.0
     ts = solve_tresca(surface.ops, b, on, np.inf, None, None, tol)
-    return float(ts.q[0].mean())
+    return float(ts.q[0].mean()), ts
+
+
+def prime(state: TangentialState, unit: TrescaSolution | None) -> TangentialState:
+    """``state`` (pressed, at rest) with the full-stick response ``unit`` to a unit slide
+    along x as its predictor (:func:`stick_response`): the first increment then starts from
+    ``s_x`` times the stick solution, projected onto the Tresca discs, instead of from
+    ``q = 0``."""
+    if unit is None or state.s.any() or state.q.any():
+        return state
+    return replace(state, dq=unit.q, du=unit.u, ds=np.array([1.0, 0.0]))

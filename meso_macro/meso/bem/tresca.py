@@ -12,7 +12,7 @@ increment.
 from __future__ import annotations
 
 from functools import partial
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -32,19 +32,72 @@ SINGLE_TOL = 1e-6
 #: active-set CG; kept for the side-by-side comparison of ``bench/bem_solvers.py``).  False:
 #: the point joins the sliding set and the directions carry on, reduced to the new face.
 RESTART_ON_HIT = False
-#: After a face change the carried direction ``t`` must keep ``r . t > DESCENT |r|^2``
-#: (downhill), else it restarts from ``r``.
+#: After a face change, and after any step with sliding points (their tangents turn), the
+#: carried direction ``t`` must keep ``r . t > DESCENT r . z`` (downhill), else it restarts
+#: from the (preconditioned) residual ``z``.
 DESCENT = 0.1
 #: Each outer round's CG runs to ``max(tol / 2, INNER eps) |b_I|`` of the reduced residual.
 INNER = 0.1
 #: A sliding point is released when its slip increment along the traction is below
 #: ``-RELEASE |r|`` (a clear reversal; a slip turning sideways keeps sliding).
 RELEASE = 0.05
+#: Precondition the face CG with the whole grid's inverse compliance (:class:`Precond`);
+#: False: plain CG (kept for the side-by-side comparison of ``bench/bem_solvers.py``).
+PRECONDITION = True
+#: The preconditioner's mean terms are recomputed when the free set has changed by more than
+#: this share of its points since they were last computed.
+PRECOND_REFRESH = 0.02
+#: The displacement ``K_t dq`` of the retraction onto the circles is deferred to a later
+#: application while ``|K_t| |dq|`` (summed) stays below this share of the face CG's target
+#: residual (:func:`_retracted`); 0: applied at every step.
+DEFER = 0.1
+#: The preconditioner's transforms in single precision (it only shapes the directions; the
+#: residual and the error are computed from ``K_t q`` as before).
+PREC_SINGLE = True
+#: A face CG round is preconditioned when its free points are at least this share of the
+#: contact set.  On faces where most points slide the preconditioned directions turn a few
+#: edge points by large angles at every step and the round stalls (one cap turned from +x to
+#: +y in full sliding: error 0.016 after 5000 iterations); those rounds run plain CG.
+PREC_MIN_FREE = 0.5
+
+
+class Precond:
+    """The face CG's preconditioner ``z = P C^-1 r`` (docs/model.md §6.3).
+
+    ``C^-1`` is the inverse of the whole grid's tangential compliance (one FFT pair,
+    :meth:`~.influence.Influence.tangential_inverse`), ``P`` the projection onto the face's
+    admissible directions.  The mean-free compliance has no inverse at ``k = 0``; there the
+    mean of each component is multiplied by ``m0_i = |F| / (1_F . K_ii 1_F)``, the inverse
+    of the Rayleigh quotient of a uniform traction on the free points ``F`` (a row-sum
+    modification).  That uniform mode is the stiff one near full contact, where its energy
+    ``1_F . K 1_F = 1_F' . K 1_F'`` (``F'`` the rest of the grid) vanishes with the holes;
+    unpreconditioned CG then needs hundreds of iterations where this one needs tens.
+    ``m0`` is refreshed when ``|F|`` has changed by more than :data:`PRECOND_REFRESH`.
+    """
+
+    def __init__(self, ops, on, single: bool):
+        self.ops, self.on, self.single = ops, on, single
+        self.n_free, self.m0 = -1, (0.0, 0.0)
+        self.calls = 0                              # FFT pairs of the size of one K_t q
+
+    def __call__(self, r, q, free, slide):
+        """``(z, r . z)``: ``z`` (2, ny, nx) the preconditioned face residual of ``r``."""
+        self.calls += 1
+        nf = int(np.count_nonzero(free))
+        if abs(nf - self.n_free) > PRECOND_REFRESH * max(self.n_free, 1):
+            mask = free if nf else self.on
+            n = float(np.count_nonzero(mask))
+            e = self.ops.mean_compliance(mask)
+            self.m0 = tuple(n / ei if ei > 0.0 else 0.0 for ei in e)
+            self.n_free = nf
+        y = self.ops.tangential_inverse(r, self.m0, self.single)
+        return face.direction(y, 0.0, r, q, free, slide, r)
 
 
 class TrescaSolution(NamedTuple):
     """``q`` (2, ny, nx) MPa, ``u = K_t q`` (2, ny, nx) mm, iterations, error, the number of
-    tangential applications of the influence (each 2 forward + 2 inverse real FFTs)."""
+    tangential applications of the influence and of the preconditioner (each 2 forward + 2
+    inverse real FFTs)."""
 
     q: np.ndarray
     u: np.ndarray
@@ -128,8 +181,9 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     Error ``eps = |q - P(q + c r)| / (c |b_I|)`` (``P`` the projection onto the discs,
     ``c = 1 / K_t,ii`` the inverse self-compliance of a pixel): zero exactly at the
     solution, in units of displacement relative to ``b``.  The inner CG runs to
-    ``max(tol/2, eps/10) |b_I|``.  Cost: one application of ``K_t`` per CG iteration plus
-    one per step that moved sliding points.
+    ``max(tol/2, eps/10) |b_I|``.  The CG is preconditioned (:class:`Precond`, not on full
+    contact).  Cost: one application of ``K_t`` and one of the preconditioner per CG
+    iteration plus one application per step that moved sliding points.
     """
     q = np.zeros_like(b) if q0 is None else np.where(on, q0, 0.0)
     q_in = q.copy()
@@ -147,6 +201,8 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     slide = on & (nq >= tau * (1.0 - 1e-12))        # the sliding points of this solve
     inner, err, face_done = 0, np.inf, False
     single = tol >= SINGLE_TOL
+    n_on = int(np.count_nonzero(on))
+    prec = Precond(ops, on, PREC_SINGLE) if PRECONDITION and n_on < on.size else None
     while True:
         r, e2 = face.kkt_residual(q, u, b, on, c, tau)
         err = float(np.sqrt(e2)) / (c * bn)
@@ -168,17 +224,29 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
             slide = slide & (lam > -RELEASE * nr)
         free = on & ~slide
         cap = FACE_ITER if (slide.any() and RESTART_ON_HIT) else max_iter - inner
-        k, u, q, hit, face_done = _cg(partial(_apply, ops, single=single), b,
-                                      (free, slide, on), q, u, tau,
+        lin = _Linear(partial(_apply, ops, single=single),
+                      prec if np.count_nonzero(free) >= PREC_MIN_FREE * n_on else None,
+                      ops.tangential_norm if DEFER > 0.0 else None)
+        k, u, q, hit, face_done = _cg(lin, b, (free, slide, on), q, u, tau,
                                       max(0.5 * tol, INNER * err) * bn,
                                       min(cap, max_iter - inner))
         slide = slide | hit
         inner += max(k, 1)
         applies += k
-    return TrescaSolution(q, u, inner, err, applies)
+    return TrescaSolution(q, u, inner, err, applies + (prec.calls if prec is not None else 0))
 
 
-def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
+class _Linear(NamedTuple):
+    """The face CG's linear algebra: ``apply(t) = K_t t`` (2, ny, nx), the preconditioner
+    ``prec(r, q, free, slide) -> (z, r . z)`` (:class:`Precond`; None: ``z = r``) and
+    ``sigma = |K_t|_2`` for the deferred retractions (None: none deferred)."""
+
+    apply: Callable
+    prec: Callable | None
+    sigma: float | None
+
+
+def _cg(lin: _Linear, b, sets, q, u, tau, atol: float, max_iter: int):
     """Conjugate gradients on the face: ``(K_t q) = b`` on ``free``, its tangential part on
     the sliding points ``slide`` (``|q| = tau``, turning only; their Hessian carries the
     circle's curvature term ``lambda_i / tau``, ``lambda_i = r_i . e_i`` the slip increment
@@ -191,42 +259,49 @@ def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
     Returns ``(applications, u, q, joined, solved)`` with ``u = K_t q`` (new arrays once a
     step is taken; the inputs are not modified),
     ``joined`` the free points put on their circle and ``solved`` whether the face's
-    residual reached ``atol``.  ``apply(t)`` is ``K_t t`` (2, ny, nx); ``sets = (free, slide,
-    on)`` (ny, nx) bool."""
+    residual reached ``atol``.  ``lin``: :class:`_Linear`; ``sets = (free, slide, on)``
+    (ny, nx) bool."""
+    apply, prec, sigma = lin
     free, slide, on = sets
     free, slide = free.copy(), slide.copy()
     joined = np.zeros(free.shape, bool)
     r, rr, curv, f_q = face.face_terms(q, u, b, free, slide, on, tau)
-    t = r.copy()
+    z, rz = prec(r, q, free, slide) if prec is not None else (r, rr)
+    t = z.copy()
     k = 0
+    pend = None                                 # deferred retractions (_retracted)
     while rr > atol * atol and k < max_iter:
         ct = apply(t)
         k += 1
-        tct, rt = face.step_terms(t, ct, curv, r)
-        # no curvature along t: on full contact a uniform traction costs no elastic energy
-        # (K_t q = 0), so f falls linearly along t: go to the first disc, turning the
-        # sliding points by at most their circle's radius tau along the tangent
+        tct, rt, tmax = face.step_terms(t, ct, curv, r, slide)
+        # a sliding point turns by at most 45 degrees in one step (a tangent step of at most
+        # tau before the retraction onto its circle): the curvature term is the circle's
+        # only to first order.  No curvature along t: on full contact a uniform traction
+        # costs no elastic energy (K_t q = 0), so f falls linearly along t: go to the first
+        # disc or the largest turn
+        turn = tau / np.sqrt(tmax) if tmax > 0.0 else np.inf
         flat = not tct > 0.0
-        a = _flat_step(t, slide, tau) if flat else rt / tct   # = rr / tct for conjugate t
+        a = turn if flat else min(rt / tct, turn)   # rt / tct = rz / tct for conjugate t
         a_f, hit, n_hit = face.feasible_step(q, t, free, tau, a)
         if not np.isfinite(a_f):
             break
         whole = False
         if n_hit and EXPAND and not flat:           # try the whole step, projected
             qa, ua, dq, hita, moved = face.advance(q, u, t, ct, a, free, slide, tau)
+            pend_a = pend
             if moved:
-                ua += apply(dq)
-                k += 1
+                ua, pend_a, k = _retracted(apply, ua, dq, pend, sigma, atol, k)
             if face.energy(qa, ua, b) <= f_q:
                 q, u, hit, n_hit, whole = qa, ua, hita, int(np.count_nonzero(hita)), True
+                pend = pend_a
         if not whole:
             q, u, dq, _, moved = face.advance(q, u, t, ct, a_f, hit, slide | hit, tau)
             if moved:
-                u += apply(dq)
-                k += 1
+                u, pend, k = _retracted(apply, u, dq, pend, sigma, atol, k)
         new_face = n_hit > 0
         if new_face:
             if RESTART_ON_HIT:
+                u, k = _settle(apply, u, pend, k)
                 return k, u, q, hit, False
             free &= ~hit
             slide |= hit
@@ -234,18 +309,32 @@ def _cg(apply, b, sets, q, u, tau, atol: float, max_iter: int):
         r_new, rr_new, curv_new, f_q = face.face_terms(q, u, b, free, slide, on, tau)
         if new_face:                                # its curvature terms
             curv = curv_new
-        t, rt_new = face.direction(r_new, rr_new / rr, t, q, free, slide)
-        if new_face and not rt_new > DESCENT * rr_new:
-            t = r_new                               # carried direction not downhill: restart
-        r, rr = r_new, rr_new
+        z_new, rz_new = (prec(r_new, q, free, slide) if prec is not None
+                         else (r_new, rr_new))
+        t, rt_new = face.direction(z_new, rz_new / rz if rz > 0.0 else 0.0, t, q, free,
+                                   slide, r_new)
+        if (new_face or slide.any()) and not rt_new > DESCENT * rz_new:
+            t = z_new                               # carried direction not downhill: restart
+        r, rr, rz = r_new, rr_new, rz_new
+    u, k = _settle(apply, u, pend, k)
     return k, u, q, joined, rr <= atol * atol
 
 
-def _flat_step(t, slide, tau):
-    """The step along a direction of no curvature: ``tau / max |t_i|`` over the sliding
-    points (a turn of at most 45 degrees once retracted onto the circle), ``inf`` without
-    sliding points moving (the free points' discs then bound it)."""
-    if not slide.any():
-        return np.inf
-    tn = float(np.sqrt(np.max(t[0][slide] ** 2 + t[1][slide] ** 2)))
-    return tau / tn if tn > 0.0 else np.inf
+def _retracted(apply, u, dq, pend, sigma, atol, k):
+    """``(u, pend, k)`` after a retraction ``dq`` of ``q`` onto the circles: ``u += K_t
+    (pend + dq)`` (one application), or, while ``sigma |pend + dq| <= DEFER atol`` (``sigma``
+    the norm of ``K_t``, so the residual it leaves out is below ``DEFER`` of the CG's target),
+    ``pend + dq`` carried to a later application; ``sigma`` None: always at once."""
+    acc = dq if pend is None else pend + dq
+    if sigma is not None and sigma * float(np.sqrt(np.sum(acc * acc))) <= DEFER * atol:
+        return u, acc, k
+    u += apply(acc)
+    return u, None, k + 1
+
+
+def _settle(apply, u, pend, k):
+    """``(u + K_t pend, k + 1)``: the deferred retractions made exact; ``(u, k)`` without."""
+    if pend is None:
+        return u, k
+    return u + apply(pend), k + 1
+
