@@ -140,3 +140,39 @@ def test_priming_survives_the_increment_at_rest_and_matches_the_unprimed_path(ne
     np.testing.assert_allclose(runs[1], runs[0], rtol=1e-7, atol=1e-12)
     _, moved = step(s, prime(st0, unit), FN, 0.0, 0.0, 1e-10)
     assert moved.dq is unit.q and moved.ds[0] == 1.0
+
+
+def test_a_turn_in_full_sliding_falls_back_to_plain_cg_and_gives_its_traction(monkeypatch):
+    """One Hertz cap (a = 8 px) slid along +x past full sliding, then the flat moved along
+    +y: every point slides and the whole contact turns.  There a preconditioned step raises
+    the energy (the retraction onto the circles outgrows its first-order model); the round
+    stops and the solve goes on with plain CG, reaching the same traction field as plain CG
+    throughout (max |dq| < 1e-6 tau at tol 1e-9)."""
+    n, R = 64, 5.0
+    x = (np.arange(n) - n // 2) / n
+    X, Y = np.meshgrid(x, x)
+    s = BemSurface(-(X ** 2 + Y ** 2) / (2 * R), 1.0 / n, 1.0 / n, E, NU, TAU)
+    a = 8.0 / n
+    fn = 4 * E / (1 - NU ** 2) * a ** 3 / (3 * R) / s.area
+    us = np.pi * TAU * a / (8 * E / (2 * (1 + NU)) / (2 - NU))
+    calls, cg = [], tresca._cg
+
+    def counted(*args):
+        out = cg(*args)
+        calls.append(out[4] is None)
+        return out
+
+    monkeypatch.setattr(tresca, "_cg", counted)
+    ends = {}
+    for flag in (False, True):
+        monkeypatch.setattr(tresca, "PRECONDITION", flag)
+        calls.clear()
+        _, st = step(s, initial_state(s), fn, 0.0, 0.0, 1e-9)
+        for ux in np.linspace(0, 3 * us, 7)[1:]:
+            r, st = step(s, st, fn, ux, 0.0, 1e-9)
+        assert not r.stick.any()
+        r, st = step(s, st, fn, 3 * us, 0.5 * us, 1e-9)
+        ends[flag] = r, any(calls)
+    (r0, fell0), (r1, fell1) = ends[False], ends[True]
+    assert not fell0 and fell1
+    assert float(np.max(np.abs(r1.q - r0.q))) < 1e-6 * TAU

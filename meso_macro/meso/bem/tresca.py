@@ -54,11 +54,6 @@ DEFER = 0.1
 #: The preconditioner's transforms in single precision (it only shapes the directions; the
 #: residual and the error are computed from ``K_t q`` as before).
 PREC_SINGLE = True
-#: A face CG round is preconditioned when its free points are at least this share of the
-#: contact set.  On faces where most points slide the preconditioned directions turn a few
-#: edge points by large angles at every step and the round stalls (one cap turned from +x to
-#: +y in full sliding: error 0.016 after 5000 iterations); those rounds run plain CG.
-PREC_MIN_FREE = 0.5
 
 
 class Precond:
@@ -72,6 +67,7 @@ class Precond:
     modification).  That uniform mode is the stiff one near full contact, where its energy
     ``1_F . K 1_F = 1_F' . K 1_F'`` (``F'`` the rest of the grid) vanishes with the holes;
     unpreconditioned CG then needs hundreds of iterations where this one needs tens.
+    A round in which a step goes uphill gives it up (:func:`solve_tresca`).
     ``m0`` is refreshed when ``|F|`` has changed by more than :data:`PRECOND_REFRESH`.
     """
 
@@ -182,7 +178,9 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     ``c = 1 / K_t,ii`` the inverse self-compliance of a pixel): zero exactly at the
     solution, in units of displacement relative to ``b``.  The inner CG runs to
     ``max(tol/2, eps/10) |b_I|``.  The CG is preconditioned (:class:`Precond`, not on full
-    contact).  Cost: one application of ``K_t`` and one of the preconditioner per CG
+    contact); a preconditioned step that raises ``f`` (the retraction onto the circles
+    outgrowing its first-order model, seen where all points slide and turn) ends the round,
+    and the solve goes on with plain CG.  Cost: one application of ``K_t`` and one of the preconditioner per CG
     iteration plus one application per step that moved sliding points.
     """
     q = np.zeros_like(b) if q0 is None else np.where(on, q0, 0.0)
@@ -201,8 +199,8 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     slide = on & (nq >= tau * (1.0 - 1e-12))        # the sliding points of this solve
     inner, err, face_done = 0, np.inf, False
     single = tol >= SINGLE_TOL
-    n_on = int(np.count_nonzero(on))
-    prec = Precond(ops, on, PREC_SINGLE) if PRECONDITION and n_on < on.size else None
+    prec = Precond(ops, on, PREC_SINGLE) if PRECONDITION and not bool(on.all()) else None
+    calls = prec
     while True:
         r, e2 = face.kkt_residual(q, u, b, on, c, tau)
         err = float(np.sqrt(e2)) / (c * bn)
@@ -224,16 +222,17 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
             slide = slide & (lam > -RELEASE * nr)
         free = on & ~slide
         cap = FACE_ITER if (slide.any() and RESTART_ON_HIT) else max_iter - inner
-        lin = _Linear(partial(_apply, ops, single=single),
-                      prec if np.count_nonzero(free) >= PREC_MIN_FREE * n_on else None,
+        lin = _Linear(partial(_apply, ops, single=single), prec,
                       ops.tangential_norm if DEFER > 0.0 else None)
         k, u, q, hit, face_done = _cg(lin, b, (free, slide, on), q, u, tau,
                                       max(0.5 * tol, INNER * err) * bn,
                                       min(cap, max_iter - inner))
+        if face_done is None:                       # uphill under the preconditioner:
+            prec, face_done = None, False           # plain CG for the rest of the solve
         slide = slide | hit
         inner += max(k, 1)
         applies += k
-    return TrescaSolution(q, u, inner, err, applies + (prec.calls if prec is not None else 0))
+    return TrescaSolution(q, u, inner, err, applies + (calls.calls if calls is not None else 0))
 
 
 class _Linear(NamedTuple):
@@ -259,7 +258,7 @@ def _cg(lin: _Linear, b, sets, q, u, tau, atol: float, max_iter: int):
     Returns ``(applications, u, q, joined, solved)`` with ``u = K_t q`` (new arrays once a
     step is taken; the inputs are not modified),
     ``joined`` the free points put on their circle and ``solved`` whether the face's
-    residual reached ``atol``.  ``lin``: :class:`_Linear`; ``sets = (free, slide, on)``
+    residual reached ``atol`` (None: a preconditioned step raised ``f``; the round stops).  ``lin``: :class:`_Linear`; ``sets = (free, slide, on)``
     (ny, nx) bool."""
     apply, prec, sigma = lin
     free, slide, on = sets
@@ -306,7 +305,10 @@ def _cg(lin: _Linear, b, sets, q, u, tau, atol: float, max_iter: int):
             free &= ~hit
             slide |= hit
             joined |= hit
+        f_old = f_q
         r_new, rr_new, curv_new, f_q = face.face_terms(q, u, b, free, slide, on, tau)
+        if prec is not None and pend is None and f_q > f_old + 1e-12 * abs(f_old):
+            return k, u, q, joined, None            # uphill: the round stalls (Precond)
         if new_face:                                # its curvature terms
             curv = curv_new
         z_new, rz_new = (prec(r_new, q, free, slide) if prec is not None
