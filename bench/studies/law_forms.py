@@ -266,7 +266,7 @@ def figures(data: dict, figs) -> list:
 
     s = next(s for s in data["scenes"] if s["config"] == FIGURE_CONFIG)
     d = {"fn": np.asarray(s["fn"]), "params": {"form": data["default_form"]},
-         "rz_um": s["rz_um"],
+         "surface": f"Rz = {s['rz_um']:.1f} µm",
          "forms": {k: {q: np.asarray(v[q]) for q in ("rms_rel", "steady_err")}
                    for k, v in s["forms"].items()}}
     return [pf._forms(pyplot(), d, figs / f"law_forms_{FIGURE_CONFIG}.png")]
