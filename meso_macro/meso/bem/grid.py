@@ -17,8 +17,8 @@ from .surface import BemSurface
 
 #: Bytes per grid point the solver holds at its peak (float64 fields of the normal and the
 #: tangential solve, their FFT half-spectra and the influence coefficients); measured with
-#: tracemalloc by bench/bem.py (section ``scaling``: 484-488 bytes per point on 250^2-1000^2) and
-#: rounded up.
+#: tracemalloc by bench/bem.py (section ``scaling``: 518-556 bytes per point on 250^2-1000^2
+#: with the tangential preconditioner's coefficients and transforms) and rounded up.
 BYTES_PER_POINT = 8 * 72
 
 
