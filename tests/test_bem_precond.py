@@ -176,3 +176,22 @@ def test_a_turn_in_full_sliding_falls_back_to_plain_cg_and_gives_its_traction(mo
     (r0, fell0), (r1, fell1) = ends[False], ends[True]
     assert not fell0 and fell1
     assert float(np.max(np.abs(r1.q - r0.q))) < 1e-6 * TAU
+
+
+def test_importing_the_package_makes_openmp_threads_sleep_unless_the_environment_says_so():
+    """OMP_WAIT_POLICY is read once, when libgomp loads at the first parallel region of any
+    kernel; the package sets PASSIVE at import (before any numba kernel can run) and leaves
+    a value the user set alone."""
+    import os
+    import subprocess
+    import sys
+
+    code = "import meso_macro, os; print(os.environ['OMP_WAIT_POLICY'])"
+    env = {k: v for k, v in os.environ.items() if k != "OMP_WAIT_POLICY"}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True).stdout.strip()
+    assert out == "PASSIVE"
+    env["OMP_WAIT_POLICY"] = "ACTIVE"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True).stdout.strip()
+    assert out == "ACTIVE"

@@ -18,16 +18,8 @@ point's unit traction.
 
 from __future__ import annotations
 
-import os
-
-#: The OpenMP threads of numba's parallel regions sleep at the barriers instead of spinning
-#: (unless the environment says otherwise): a CG iteration runs a few regions of ~1 ms, and
-#: on a machine busier than its cores a spinning thread takes the core from the thread that
-#: has work (5-15 times slower kernels).  Read when libgomp loads: the first parallel region.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-
-import numpy as np  # noqa: E402
-from numba import njit, prange  # noqa: E402
+import numpy as np
+from numba import njit, prange
 
 
 @njit(cache=True, nogil=True, parallel=True)

@@ -180,8 +180,10 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     ``max(tol/2, eps/10) |b_I|``.  The CG is preconditioned (:class:`Precond`, not on full
     contact); a preconditioned step that raises ``f`` (the retraction onto the circles
     outgrowing its first-order model, seen where all points slide and turn) ends the round,
-    and the solve goes on with plain CG.  Cost: one application of ``K_t`` and one of the preconditioner per CG
-    iteration plus one application per step that moved sliding points.
+    and the solve goes on with plain CG.  A step turns a sliding point by at most 45
+    degrees.  Cost: one application of ``K_t`` and one of the preconditioner per CG
+    iteration, plus one per step whose retraction onto the circles is not deferred
+    (:func:`_retracted`).
     """
     q = np.zeros_like(b) if q0 is None else np.where(on, q0, 0.0)
     q_in = q.copy()
@@ -200,7 +202,7 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     inner, err, face_done = 0, np.inf, False
     single = tol >= SINGLE_TOL
     prec = Precond(ops, on, PREC_SINGLE) if PRECONDITION and not bool(on.all()) else None
-    calls = prec
+    counted = prec                                  # its applications, after any fallback
     while True:
         r, e2 = face.kkt_residual(q, u, b, on, c, tau)
         err = float(np.sqrt(e2)) / (c * bn)
@@ -232,7 +234,7 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
         slide = slide | hit
         inner += max(k, 1)
         applies += k
-    return TrescaSolution(q, u, inner, err, applies + (calls.calls if calls is not None else 0))
+    return TrescaSolution(q, u, inner, err, applies + (counted.calls if counted is not None else 0))
 
 
 class _Linear(NamedTuple):
