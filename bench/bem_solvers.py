@@ -150,18 +150,24 @@ def _campaign_run(px, tol) -> dict:
     """The BEM NFT of configs/paper-rz20-bem.yaml on ``px``^2 (after a warm-up increment
     that compiles): wall and CPU s, ``ft``, ``sr``, ``applies`` (L, n_u), ``normal_iterations``
     (L,) (``--child-campaign``: with whatever ``meso_macro`` is first on the path)."""
-    from meso_macro.meso.bem import initial_state, run_campaign, step
+    from meso_macro.meso.bem import initial_state, step
     from meso_macro.meso.nft import sliding_points
     nft = _bem_cfg()
     _, surf = lattice_surface(paper_cfg(), 0, px)
     _, st = step(surf, initial_state(surf), 0.1, 0.0, 0.0, tol)
     step(surf, st, 0.1, 2e-4, 0.0, tol)
+    return _timed_campaign(surf, nft["fn"], sliding_points(nft["u_max"], nft["n_u"]), tol,
+                           ("fn", "ft", "sr", "applies", "normal_iterations"))
+
+
+def _timed_campaign(surf, fns, u, tol, keys) -> dict:
+    """``run_campaign(surf, fns, u, tol)``: wall and CPU s, the load, and its ``keys`` as
+    lists."""
+    from meso_macro.meso.bem import run_campaign
     t0, c0 = time.perf_counter(), time.process_time()
-    out = run_campaign(surf, nft["fn"], sliding_points(nft["u_max"], nft["n_u"]), tol)
+    out = run_campaign(surf, fns, u, tol)
     return {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
-            "load": os.getloadavg()[0],
-            **{k: np.asarray(out[k]).tolist() for k in ("fn", "ft", "sr", "applies",
-                                                         "normal_iterations")}}
+            "load": os.getloadavg()[0], **{k: np.asarray(out[k]).tolist() for k in keys}}
 
 
 def _campaign(px, tol) -> dict:
@@ -196,14 +202,9 @@ def _scan_run(tol) -> dict:
     """The scan plu-1 at 0.005, 0.01 and 0.05 MPa along configs/measured-plu.yaml's path (41
     points to 2 um) as one BEM campaign: wall and CPU s, ``ft``, ``sr``, ``applies`` (L,
     n_u), ``fn``."""
-    from meso_macro.meso.bem import run_campaign
     from meso_macro.meso.nft import sliding_points
-    surf = _scan_surface()
-    t0, c0 = time.perf_counter(), time.process_time()
-    out = run_campaign(surf, [0.005, 0.01, 0.05], sliding_points(0.002, 41), tol)
-    return {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
-            "load": os.getloadavg()[0],
-            **{k: np.asarray(out[k]).tolist() for k in ("fn", "ft", "sr", "applies")}}
+    return _timed_campaign(_scan_surface(), [0.005, 0.01, 0.05], sliding_points(0.002, 41),
+                           tol, ("fn", "ft", "sr", "applies"))
 
 
 def _precond(label, run, surf, tol) -> dict:

@@ -234,7 +234,8 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
         slide = slide | hit
         inner += max(k, 1)
         applies += k
-    return TrescaSolution(q, u, inner, err, applies + (counted.calls if counted is not None else 0))
+    applies += counted.calls if counted is not None else 0
+    return TrescaSolution(q, u, inner, err, applies)
 
 
 class _Linear(NamedTuple):
@@ -260,8 +261,8 @@ def _cg(lin: _Linear, b, sets, q, u, tau, atol: float, max_iter: int):
     Returns ``(applications, u, q, joined, solved)`` with ``u = K_t q`` (new arrays once a
     step is taken; the inputs are not modified),
     ``joined`` the free points put on their circle and ``solved`` whether the face's
-    residual reached ``atol`` (None: a preconditioned step raised ``f``; the round stops).  ``lin``: :class:`_Linear`; ``sets = (free, slide, on)``
-    (ny, nx) bool."""
+    residual reached ``atol`` (None: a preconditioned step raised ``f``; the round stops).
+    ``lin``: :class:`_Linear`; ``sets = (free, slide, on)`` (ny, nx) bool."""
     apply, prec, sigma = lin
     free, slide, on = sets
     free, slide = free.copy(), slide.copy()
