@@ -1,7 +1,10 @@
-# The paper's smoother surface, Rz = 20.0 um, on the boundary-element mesoscale (issue 19,
-# docs/bem.md): paper-rz20.yaml with nft.model bem.  The lattice is rendered as paraboloid caps
-# on nft.bem.pixels per side over the 1 mm window and pressed/slid as one elastic half-space
-# (the asperities interact); make paper runs it beside GW into results/paper/bem/.
+# The paper's smoother surface, Rz = 20.0 um, on the boundary-element mesoscale (docs/bem.md):
+# paper-rz20.yaml with nft.model bem.  The lattice is rendered as paraboloid caps on
+# nft.bem.pixels per side over the 1 mm window and pressed/slid as one elastic half-space (the
+# asperities interact); make paper runs it beside GW into results/paper/bem/.  pixels: auto
+# picks the grid at which the lowest level's extrapolated Sr has an estimated error of at most
+# nft.bem.sr_tol (docs/model.md §6.6); every level is also solved on a companion grid of half
+# the pixels, and Sr and ft are extrapolated to zero pixel size.
 preset: default          # -      accuracy/speed preset applied before this file: fast | default | fine
 
 surface:
@@ -24,7 +27,9 @@ nft:
   method: exact          # -      GW's path (used by nft.model auto's GW only)
   model: bem             # -      gw | bem | auto: boundary elements on the height map
   bem:
-    pixels: 250          # -      pixels per side of the caps map (4 um on 1 mm; docs/bem.md: cost and error)
+    pixels: auto         # -      the grid for nft.bem.sr_tol (1 um on the 1 mm window: docs/bem.md)
+    sr_tol: 0.02         # -      largest estimated relative error of the lowest level's Sr
+    extrapolate: true    # -      Sr, ft extrapolated to zero pixel size (raw values in nft.h5 bem/grid/)
     tol: 1.0e-4          # -      BEM solver tolerance
 
 fit:

@@ -112,8 +112,9 @@ def check_array(name: str, arr, row, sizes: dict, path) -> None:
                             path=path, key=name)
     _check_shape(name, arr.shape, shape_axes(row.shape), sizes, path)
     if kind == "f":
-        bad = np.isnan(arr) | (np.isneginf(arr) if getattr(row, "dtype", "") == "inf"
-                               else np.isinf(arr))
+        allow = getattr(row, "dtype", "")
+        bad = (np.isinf(arr) if allow == "nan" else
+               np.isnan(arr) | (np.isneginf(arr) if allow == "inf" else np.isinf(arr)))
         if bad.any():
             first = tuple(int(i) for i in np.argwhere(bad)[0])
             raise ArtifactError(f"holds {int(bad.sum())} NaN or infinite value(s) of {arr.size} "

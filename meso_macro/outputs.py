@@ -22,7 +22,8 @@ iterations of the whole run, ``n_top``/``n_sym`` nodes of the top face/symmetry 
 the lattice side (``surface.n``), ``c'`` candidates that touch at some step, ``N`` asperities
 of the surface (``s^2`` on the lattice, the summits of a height map), ``ny, nx`` pixels of a
 height map, ``P`` asperities a patch or the zone places, ``Q`` map times (A, B, C and
-``localize.map_time`` if set), ``cy, cx`` cells of a patch/zone grid, ``B`` radial bins.
+``localize.map_time`` if set), ``cy, cx`` cells of a patch/zone grid, ``B`` radial bins,
+``J`` the levels ``nft.model: auto`` judges.
 ``{point}`` in a name stands for each evaluation point of ``localize.points``, ``{form}`` for
 each fitted form of :data:`FORMS` (``<sliding>-<stiffness>``; a form the data refuse holds no
 datasets, only its attribute ``refused``).
@@ -65,7 +66,8 @@ class Output:
         Downstream stages that read it when present (and do without it).
     dtype : str
         ``"int"``: integers (node numbers); ``"inf"``: reals that may be ``+inf`` (the
-        stiffness of a rigid interface, BEM full contact); ``""``: any finite real.
+        stiffness of a rigid interface, BEM full contact); ``"nan"``: reals that may be NaN
+        (an error that is not estimated); ``""``: any finite real.
     """
 
     name: str
@@ -158,13 +160,38 @@ NFT = (
     _o("bem/full_contact", "-", "(L, K)", "BEM: 1 where every pixel touches (Sr = 1, "
        "ft = tau for u > 0, kn = kt = inf: a rigid interface); auto: only when it chose bem",
        when=_BEM_LOC),
-    _o("auto/gw_vs_bem", "-", "(2, 2)", "nft.model auto on realization 0: rows the lowest and "
-       "highest level, columns Sr GW/BEM and steady ft GW/BEM (ft at u_max)",
+    _o("auto/gw_vs_bem", "-", "(J, 4)", "nft.model auto on realization 0: rows the judged "
+       "levels (the lowest, fit.fn_ref, the highest; attribute fn), columns Sr, steady ft, kn, "
+       "kt of GW over the BEM's (GW's kn, kt with the periodic cell's term, docs/model.md "
+       "§6.7)", when="nft.model=auto"),
+    _o("auto/sr", "-", "(J, 2)", "auto: Sr at u_max at the judged levels, columns GW, BEM",
        when="nft.model=auto"),
-    _o("auto/sr", "-", "(2, 2)", "auto: Sr at u_max, rows lowest/highest level, columns GW, BEM",
+    _o("auto/ft", "MPa", "(J, 2)", "auto: ft at u_max at the judged levels, columns GW, BEM",
        when="nft.model=auto"),
-    _o("auto/ft", "MPa", "(2, 2)", "auto: ft at u_max, rows lowest/highest level, columns GW, "
-       "BEM", when="nft.model=auto"),
+    _o("auto/kn", "MPa/mm", "(J, 2)", "auto: kn at the judged levels, columns GW (with the "
+       "cell's term), BEM", when="nft.model=auto", dtype="inf"),
+    _o("auto/kt", "MPa/mm", "(J, 2)", "auto: kt at the judged levels, columns GW (with the "
+       "cell's term), BEM", when="nft.model=auto", dtype="inf"),
+    _o("auto/tolerance", "-", "(J, 4)", "auto: the tolerance of each ratio, "
+       "max(nft.model_tol, the BEM's estimated error of the quantity); NaN: not estimated",
+       when="nft.model=auto", dtype="nan"),
+    *(_o("error/" + n, "-", "(L,)", f"estimated relative error of each level's {what} (the "
+         "value the fit uses; attribute method: how it is estimated; NaN: not estimated): GW "
+         "the standard error of the realization mean, BEM the grid error (docs/model.md §6.6)",
+         optional_for=["fit"], dtype="nan") for n, what in (
+        ("sr", "Sr at u_max"), ("ft_ss", "steady ft (ft at u_max)"), ("kn", "kn"),
+        ("kt", "kt"))),
+    *(_o(f"bem/{g}/{n}", u, sh, f"BEM: {what} ({doc})", when=_BEM_LOC, dtype=dt)
+      for g, sh, doc in (
+          ("grid", "(L, K)", "the campaign grid's raw value; the top-level datasets hold the "
+           "extrapolated ones when nft.bem.extrapolate"),
+          ("companion", "(L, K)", "on the companion grid, attribute companion_ratio of bem/ "
+           "its pixel over the campaign's"))
+      for n, u, what, dt in (("sr", "-", "Sr at u_max", ""), ("ft_ss", "MPa", "ft at u_max", ""),
+                             ("kn", "MPa/mm", "kn", "inf"), ("kt", "MPa/mm", "kt", "inf"))),
+    *(_o(f"bem/grid_error/{n}", "-", "(L,)", f"BEM: estimated relative error of the campaign "
+         f"grid's raw {n} (realization mean; NaN: not estimated)", when=_BEM_LOC, dtype="nan")
+      for n in ("sr", "ft_ss", "kn", "kt")),
     *(_o(*r) for r in history_rows.NFT),
     *(_o("light/" + n, u, sh, doc, optional_for=["fit"], when=_LIGHT) for n, u, sh, doc in (
         ("fn", "MPa", "(Ll,)", "light levels below min(nft.fn), increasing; Ll = 0 when the "
@@ -224,6 +251,13 @@ FIT = (
     _o("fitted", "-", "(L,)", "1: the level is in the least squares of alpha_t, r; 0: its "
        "stick-to-slip rise is resolved by fewer than 4 points of nft.u (a BEM level near or "
        "in full contact); its T and kt stay table knots"),
+    _o("errors/T", "MPa", "(L,)", "absolute estimated error (1 estimated error) of the NFT's "
+       "sliding stress T at the levels: nft.h5 error/sr times tau Sr (without nft.h5 sr: "
+       "error/ft_ss times ft_ss_meso); attribute method: how it was estimated (nft.h5); NaN: "
+       "not estimated (e.g. an nft.h5 without error/)", dtype="nan"),
+    _o("errors/mu_ss", "-", "(L,)", "absolute estimated error of the NFT's steady mu_ss "
+       "(mu_ss_nft): nft.h5 error/ft_ss times mu_ss_nft; attribute method; NaN: not "
+       "estimated", dtype="nan"),
     _o("forms/{form}/ft_macro", "MPa", "(L, M)", "macro law of this form at each level"),
     _o("forms/{form}/ft_ss_macro", "MPa", "(L,)", "T(fn) of this form"),
     *(_fit_row(n, "forms/{form}/") for n in ("rms", "rms_rel", "steady_err", "slope_ratio")),

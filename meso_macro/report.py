@@ -3,9 +3,12 @@
 Reads the artifacts ``make paper`` writes into DIR (``nft-rz20.h5``, ``fit-rz56.h5``,
 ``fem-rz20-p0.45.h5``, ``loc-rz20-p0.45-points.h5`` ...), draws every figure with the stages'
 own plot functions into ``DIR/figures``, and writes ``DIR/report.md``: the figures (analogs of the
-paper's Figs. 3, 4, 6-11, 13, 14), the fitted parameters, the FE forces, the loop-closure table,
-the run times, and one sentence per figure on whether the paper's stated tendency holds, decided
-from the numbers (not asserted).
+paper's Figs. 3, 4, 6-11, 13, 14), every level's mesoscale figures (μ_ss, Sr, T, kn, kt) with
+their estimated errors (nft.h5 ``error/``, printed ``0.412 ± 0.006``; none for an artifact
+without ``error/``), the fitted parameters, the FE forces, the loop-closure table, the run
+times, and one sentence per figure with the verdict on the paper's stated tendency (holds,
+within error or fails, :mod:`meso_macro.tendencies`) and its margin, decided from the numbers
+(not asserted).
 """
 
 from __future__ import annotations
@@ -20,17 +23,23 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
+from ._nft_figures import QUANTITIES, errors_sentence, pm
 from .artifacts import open_artifact
 from .diskio import atomic_path
-from .tendencies import COUNT, evaluate, loc_points, nft_mu
+from .tendencies import COUNT, Verdict, evaluate, loc_points, nft_levels
 
 
 def _attr(f, name, default=float("nan")):
     return f.attrs.get(name, default)
 
 
+def _verdict(v: Verdict) -> str:
+    return f"**{v}**"
+
+
 def _holds(ok: bool) -> str:
-    return "**holds**" if ok else "**does not hold**"
+    """The verdict on a check of FE or localization numbers with no error estimate."""
+    return _verdict(Verdict.HOLDS if ok else Verdict.FAILS)
 
 
 def _is_artifact(path) -> bool:
@@ -93,21 +102,40 @@ def _img(p: Path, base: Path) -> str:
 
 
 def _say(lines, tends, section) -> None:
-    """One sentence per tendency of ``section``: claim, verdict, numbers."""
+    """One sentence per tendency of ``section``: claim, verdict, margin, numbers."""
     for t in tends:
         if t.section == section:
-            lines.append(f"*{t.claim}*: {_holds(t.holds)} — {t.detail}.")
+            lines.append(f"*{t.claim}*: {_verdict(t.verdict)} ({t.margin}) — {t.detail}.")
 
 
-def _nft_section(study, lines, tends):
-    mus = nft_mu(study)
-    if not mus:
+#: Decimal places of each mesoscale figure (None: 4 significant digits).
+_DECIMALS = {"mu_ss": 3, "sr": 4, "T": None, "kn": None, "kt": None}
+
+
+def _fig(lv, q, i) -> str:
+    """Level ``i``'s figure ``q`` of ``lv`` with its estimated error."""
+    return pm(lv.value[q][i], lv.rel[q][i], _DECIMALS[q])
+
+
+def _nft_section(study, lines, tends, bem=None):
+    """``## 1``: how the mesoscale errors were estimated (for the NFTs of ``study`` and of
+    the BEM study ``bem``), then every level's μ_ss, Sr, T, kn, kt with their errors, and the
+    tendencies of the NFT."""
+    levels = nft_levels(study)
+    named = dict(levels)
+    if bem is not None:
+        named.update({f"bem/{n}": lv for n, lv in nft_levels(bem).items()})
+    if named:
+        lines += [errors_sentence(named), ""]
+    if not levels:
         return
-    lines.append("| surface | Rz (µm) | μ_ss at the lowest fn | μ_ss at the highest fn |")
-    lines.append("|---|---|---|---|")
-    for n, (fn, mu, rz) in mus.items():
-        lines.append(f"| {n} | {rz * 1e3:.1f} | {mu[0]:.3f} (fn = {fn[0]:g} MPa) | "
-                     f"{mu[-1]:.3f} (fn = {fn[-1]:g} MPa) |")
+    lines.append("| surface | Rz (µm) | fn (MPa) | μ_ss | Sr | T = τ Sr (MPa) | "
+                 "kn (MPa/mm) | kt (MPa/mm) |")
+    lines.append("|---|---|---|---|---|---|---|---|")
+    for n, lv in levels.items():
+        for i, fn in enumerate(lv.fn):
+            lines.append(f"| {n} | {lv.rz * 1e3:.1f} | {fn:g} | "
+                         + " | ".join(_fig(lv, q, i) for q in QUANTITIES) + " |")
     lines.append("")
     _say(lines, tends, "nft")
     lines.append("")
@@ -257,13 +285,7 @@ def _times_section(study, lines):
     lines.append("")
 
 
-# ---------------------------------------------------------------- the BEM mesoscale (issue 19)
-def _bem_mu_sr(path):
-    with open_artifact(path, "nft") as f:
-        return (f["fn"][()], f["mu_ss"][()].mean(axis=1), f["sr"][()][:, :, -1].mean(axis=1),
-                str(f.attrs.get("model", "gw")), float(_attr(f, "wall_time_s")))
-
-
+# ---------------------------------------------------------------- the BEM mesoscale
 def _bem_centre(path):
     """(Sr at C, steady closure, fn at C) of the centre point of a localization."""
     with open_artifact(path, "localize") as f:
@@ -288,49 +310,66 @@ def _bem_figures(folder: Path, bem: Study, gw: Study) -> list[Path]:
     return pngs
 
 
+def _ratio(g, b, q, j, i) -> str:
+    """GW's figure ``q`` at level ``j`` over the BEM's at level ``i``, with the combined
+    relative error of the two."""
+    return pm(g.value[q][j] / b.value[q][i], np.hypot(g.rel[q][j], b.rel[q][i]), 3)
+
+
 def _bem_mu_table(bem: Study, gw: Study, lines) -> None:
-    """μ_ss and Sr of each surface's NFT on both mesoscales, level by level."""
+    """μ_ss and Sr of each surface's NFT on both mesoscales, level by level, with their
+    estimated errors (the errors of section 1)."""
     lines.append("| surface | fn (MPa) | μ_ss GW | μ_ss BEM | Sr GW | Sr BEM | Sr GW/BEM |")
     lines.append("|---|---|---|---|---|---|---|")
     times = []
+    lv_b, lv_g = nft_levels(bem), nft_levels(gw)
     for rz in ("rz20", "rz56"):
         name = f"nft-{rz}"
-        if not bem.has(name):
+        if name not in lv_b:
             continue
-        fn, mu_b, sr_b, model, t_b = _bem_mu_sr(bem.paths[name])
-        times.append(f"{name} (model `{model}`) {t_b:.1f} s")
-        fn_g, mu_g, sr_g = (_bem_mu_sr(gw.paths[name])[:3] if gw.has(name)
-                            else (fn, mu_b * np.nan, sr_b * np.nan))
-        for i, f in enumerate(fn):
-            j = int(np.argmin(np.abs(fn_g - f)))
-            lines.append(f"| {rz} | {f:g} | {mu_g[j]:.3f} | {mu_b[i]:.3f} | {sr_g[j]:.4f} | "
-                         f"{sr_b[i]:.4f} | {sr_g[j] / sr_b[i]:.3f} |")
+        b = lv_b[name]
+        times.append(f"{name} (model `{b.model}`) {b.wall_time_s:.1f} s")
+        g = lv_g.get(name)
+        for i, f in enumerate(b.fn):
+            if g is None:
+                cells = ["–", _fig(b, "mu_ss", i), "–", _fig(b, "sr", i), "–"]
+            else:
+                j = int(np.argmin(np.abs(g.fn - f)))
+                cells = [_fig(g, "mu_ss", j), _fig(b, "mu_ss", i), _fig(g, "sr", j),
+                         _fig(b, "sr", i), _ratio(g, b, "sr", j, i)]
+            lines.append(f"| {rz} | {f:g} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append("The BEM NFTs (`configs/paper-<rz>-bem.yaml`) took " + ", ".join(times) + ".")
 
 
+def _cells(t) -> str:
+    """``verdict | margin`` cells of a tendency (``not run`` when ``t`` is None)."""
+    return f"{_verdict(t.verdict)} | {t.margin}" if t else "not run | –"
+
+
 def _bem_tendencies(bem: Study, gw_tends, lines) -> None:
-    """Every tendency of the paper decided on both folders: one row each."""
+    """Every tendency of the paper decided on both folders: one row each, with the verdict
+    and the margin (the deciding difference against its combined error) of each."""
     t_b = {t.claim: t for t in evaluate(bem)}
     t_g = {t.claim: t for t in gw_tends}
     claims = list(t_g) + [c for c in t_b if c not in t_g]
-    lines += ["", "| tendency | GW | BEM | the BEM's numbers |", "|---|---|---|---|"]
+    lines += ["", "| tendency | GW | GW margin | BEM | BEM margin | the BEM's numbers |",
+              "|---|---|---|---|---|---|"]
     for c in claims:
         g, b = t_g.get(c), t_b.get(c)
-        lines.append(f"| {c} | {_holds(g.holds) if g else 'not run'} | "
-                     f"{_holds(b.holds) if b else 'not run'} | {b.detail if b else '–'} |")
-    held = sum(t.holds for t in t_b.values())
+        lines.append(f"| {c} | {_cells(g)} | {_cells(b)} | {b.detail if b else '–'} |")
+    n = {v: sum(t.verdict == v for t in t_b.values()) for v in Verdict}
     lines += ["", f"Under the BEM {len(t_b)} of the paper's {COUNT} tendencies were evaluated "
-              f"(the runs `make paper` writes into bem/); {held} of them hold.", ""]
+              f"(the runs `make paper` writes into bem/): {n[Verdict.HOLDS]} hold, "
+              f"{n[Verdict.WITHIN_ERROR]} within error, {n[Verdict.FAILS]} fail.", ""]
 
 
-def _bem_section(gw: Study, lines, gw_tends) -> None:
+def _bem_section(gw: Study, bem: Study, lines, gw_tends) -> None:
     """``## 6``: the paper's study on the BEM mesoscale beside GW: μ_ss and Sr of both NFTs,
     the laws fitted on them, the FE and the centre localization at press 0.45 mm, and the
     table of every tendency of the paper decided on both mesoscales (``gw`` the folder's
-    study, ``gw_tends`` its tendencies)."""
+    study, ``bem`` its bem/ study, ``gw_tends`` the folder's tendencies)."""
     folder = gw.dir
-    bem = Study(folder / "bem")
     if not bem.has("nft-rz20"):
         lines += ["No BEM run in this folder (make paper writes them into bem/).", ""]
         return
@@ -393,6 +432,7 @@ def write_report(folder) -> Path:
     """Draw the figures and write ``folder/report.md``; returns its path."""
     folder = Path(folder)
     study = Study(folder)
+    bem = Study(folder / "bem")
     figs = _figures(study, folder / "figures")
     tends = evaluate(study)
     L = ["# The paper's study: meso–macro coupled analysis (Ozaki et al. 2020)", "",
@@ -409,7 +449,7 @@ def write_report(folder) -> Path:
             L.append("")
 
     L += ["## 1. Numerical friction test (Figs. 3, 4)", ""]
-    _nft_section(study, L, tends)
+    _nft_section(study, L, tends, bem)
     add("nft", "NFT curves and μ_ss(fn)")
     L += ["## 2. Identified macroscale law", ""]
     _fit_section(study, L)
@@ -428,8 +468,8 @@ def write_report(folder) -> Path:
     _closure_section(study, L)
     L += ["## 5. Run times", ""]
     _times_section(study, L)
-    L += ["## 6. The boundary-element mesoscale (issue 19, docs/bem.md)", ""]
-    _bem_section(study, L, tends)
+    L += ["## 6. The boundary-element mesoscale (docs/bem.md)", ""]
+    _bem_section(study, bem, L, tends)
     out = folder / "report.md"
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(L) + "\n")

@@ -220,8 +220,11 @@ def test_auto_keeps_gw_on_a_sparse_light_scene_and_takes_the_bem_on_a_dense_one(
     10 pixels: independent contacts, and by symmetry each carries fn Aa / N whatever the
     neighbours do) keep GW, model = "gw"; the paper-density lattice at up to 0.3 MPa (Sr of
     tens of %, interacting) takes the BEM.  Both write auto/ with choice and
-    gw_vs_bem (2, 2) = auto/sr[:, 0] / auto/sr[:, 1] and auto/ft likewise, and print one line
-    with both ratios and the decision.  The campaign auto chose takes the judgement's lowest
+    gw_vs_bem (J, 4): the columns Sr, ft, kn, kt are auto/<q>[:, 0] / auto/<q>[:, 1] at the
+    judged levels (the lowest, fit.fn_ref when inside, the highest), and print one line with
+    the ratios, the worst one and the decision; GW is kept exactly when every ratio is within
+    its auto/tolerance.  The sparse caps' kt agrees only with the periodic cell's term added
+    to GW's contacts (without it GW's kt is about 30 % below the BEM's).  The campaign auto chose takes the judgement's lowest
     level instead of solving it again: its curves and stiffnesses are those of nft.model bem
     on the same scene, bit for bit."""
     sparse = tmp_path / "sparse"
@@ -238,14 +241,33 @@ def test_auto_keeps_gw_on_a_sparse_light_scene_and_takes_the_bem_on_a_dense_one(
         assert len(line) == 1 and line[0].endswith(f"-> {want}"), res.output
         with h5py.File(folder / "nft.h5") as f:
             assert f.attrs["model"] == want and f["auto"].attrs["choice"] == want
-            r, sr, ft = f["auto/gw_vs_bem"][()], f["auto/sr"][()], f["auto/ft"][()]
-        assert r.shape == (2, 2)
-        np.testing.assert_allclose(r, np.c_[sr[:, 0] / sr[:, 1], ft[:, 0] / ft[:, 1]])
-        tol_ok = bool(np.all(np.abs(r - 1) <= 0.05))
-        assert tol_ok == (want == "gw")
+            r, tol = f["auto/gw_vs_bem"][()], f["auto/tolerance"][()]
+            pairs = [f[f"auto/{q}"][()] for q in ("sr", "ft", "kn", "kt")]
+            fn_j = f["auto"].attrs["fn"]
+        assert r.shape == (fn_j.size, 4) and tol.shape == r.shape
+        np.testing.assert_allclose(r, np.column_stack([p[:, 0] / p[:, 1] for p in pairs]))
+        assert np.all(tol >= 0.05)
+        assert bool(np.all(np.abs(r - 1) <= tol)) == (want == "gw")
     with h5py.File(dense / "nft.h5") as a, h5py.File(loop / "nft.h5") as b:
         for name in ("ft", "sr", "kn", "kt", "d"):
             np.testing.assert_array_equal(a[name][()], b[name][()], err_msg=name)
+
+
+def test_auto_keeps_gw_on_caps_far_apart_resolved_by_three_pixels_per_radius(tmp_path):
+    """The four sparse caps at 64 pixels on 0.08 mm (1.25 um: a Hertz radius of 4-5 um is
+    3-4 pixels): the BEM's raw Sr is a few % off GW's, which is the BEM's own grid error,
+    not interaction.  Four spots are too few to extrapolate, so the BEM's estimated error
+    of Sr is the whole two-grid difference (auto/tolerance above nft.model_tol), and auto
+    keeps GW: it judges the BEM by what the BEM can know about its own accuracy."""
+    cfg = scene(tmp_path, surface={"n": 2, "side": 0.08, "rz": 0.0},
+                nft={"model": "auto", "fn": [0.01, 0.02], "model_tol": 0.05, "n_u": 5,
+                     "u_max": 0.01, "bem": {"pixels": 64, "tol": 1e-4}})
+    ok("nft", cfg, "-o", tmp_path / "nft.h5", "-q")
+    with h5py.File(tmp_path / "nft.h5") as f:
+        r, tol = f["auto/gw_vs_bem"][()], f["auto/tolerance"][()]
+        assert f["auto"].attrs["choice"] == "gw"
+    assert np.all(tol[:, 0] > 0.05)
+    assert np.all(np.abs(r - 1.0) <= tol)
 
 
 def test_too_few_pixels_per_contact_radius_warn_naming_the_key(tmp_path):

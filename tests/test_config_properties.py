@@ -43,8 +43,8 @@ def valid_value(k):
         return _num(k, False)
     if k.kind == "float_or_null":
         return st.none() | _num(k, False)
-    if k.kind == "int_or_all":
-        return st.just("all") | _num(k, True)
+    if k.kind in ("int_or_all", "int_or_auto"):
+        return st.just(k.kind.rsplit("_", 1)[1]) | _num(k, True)
     if k.kind == "bool":
         return st.booleans()
     if k.kind == "choice":
@@ -65,13 +65,13 @@ def valid_value(k):
 
 def invalid_value(k):
     bad = st.sampled_from(["abc", [1, 2], {"x": 1}, float("nan"), float("inf")])
-    if k.kind in ("int", "float", "float_or_null", "int_or_all"):
+    if k.kind in ("int", "float", "float_or_null", "int_or_all", "int_or_auto"):
         outs = []
         if k.lo is not None:
             outs.append(st.just(k.lo - 1.0 if not k.lo_open else k.lo))
         if k.hi is not None:
             outs.append(st.just(k.hi + 1.0 if not k.hi_open else k.hi))
-        if k.kind in ("int", "int_or_all"):
+        if k.kind in ("int", "int_or_all", "int_or_auto"):
             outs.append(st.just(2.5))
         return st.one_of(bad, *outs)
     if k.kind == "bool":

@@ -70,12 +70,16 @@ def json_value(v):
 
 
 def nonfinite_datasets(path):
-    """Names of the float datasets of an HDF5 file holding a NaN or inf (should be none)."""
+    """Names of the float datasets of an HDF5 file holding a NaN or inf (should be none),
+    but for the estimated errors the output table allows to be NaN (not estimated)."""
+    from meso_macro.outputs import FIT, NFT
+
+    may_be_nan = {o.name for o in NFT + FIT if o.dtype == "nan"}
     bad = []
 
     def visit(name, obj):
         if isinstance(obj, h5py.Dataset) and obj.dtype.kind == "f" \
-                and not np.all(np.isfinite(obj[()])):
+                and name not in may_be_nan and not np.all(np.isfinite(obj[()])):
             bad.append(name)
 
     with h5py.File(path, "r") as f:

@@ -33,6 +33,7 @@ STUDIES = (
     "law_forms",
     "gw_vs_bem",
     "bem",
+    "bem_grid",
     "protocols",
 )
 

@@ -70,7 +70,10 @@ def render(data: dict) -> str:
              f"u = {1e3 * data['u_max']:g} um; errors against the reference "
              f"({data['reference']['side_mm']:g} mm window, "
              f"{data['reference']['dx_um']:g} um pixels, tol "
-             f"{data['reference']['tol']:g}){' (quick run)' if data['quick'] else ''}.", ""]
+             f"{data['reference']['tol']:g}){' (quick run)' if data['quick'] else ''}. "
+             "That reference is itself a grid: its Sr carries the first-order grid error the "
+             "next section measures against the zero-pixel limit, so the pixel rows here are "
+             "differences between grids, not errors against the surface.", ""]
     for key, title in (("pixels", "pixel size"), ("tolerance", "tolerance (1 um pixels)"),
                        ("window", "window (2 um pixels; vs the largest window)")):
         lines += [f"**{title}**", "",

@@ -20,7 +20,7 @@ _TYPE_NAMES = {"float": "a number", "int": "an integer", "bool": "true or false"
                "str": "a string", "floats": "a list of numbers",
                "points": "a mapping NAME: [x, y]", "times": "auto or a list [t_A, t_B, t_C]",
                "float_or_null": "a number or null", "path": "a file path or null",
-               "int_or_all": "an integer or all"}
+               "int_or_all": "an integer or all", "int_or_auto": "an integer or auto"}
 
 #: Numbers YAML 1.1 (PyYAML) reads as strings: an exponent without a decimal point, ``1e-3``.
 _EXP_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
@@ -79,16 +79,21 @@ def _float_or_null(v, k: Key, where, key):
     return None if v is None else check_number(v, _float_key(k), where, key)
 
 
-def _int_or_all(v, k: Key, where, key):
-    """``all``, or an integer in the key's range (a digit string as YAML gives ``--set``)."""
-    if v == "all":
-        return v
-    if isinstance(v, str) and v.strip().lstrip("+-").isdigit():
-        v = int(v)
-    if isinstance(v, str):
-        raise ConfigError(f"{v!r} is not allowed: an integer >= {k.lo:g} or all",
-                          path=where, key=key)
-    return check_number(v, Key(None, "int", k.unit, "", k.lo, k.hi), where, key)
+def _int_or_word(word: str):
+    """The checker of an integer key that also takes the word ``word`` (``all``, ``auto``)."""
+
+    def check(v, k: Key, where, key):
+        """``word``, or an integer in the key's range (a digit string as ``--set`` gives)."""
+        if v == word:
+            return v
+        if isinstance(v, str) and v.strip().lstrip("+-").isdigit():
+            v = int(v)
+        if isinstance(v, str):
+            raise ConfigError(f"{v!r} is not allowed: an integer >= {k.lo:g} or {word}",
+                              path=where, key=key)
+        return check_number(v, Key(None, "int", k.unit, "", k.lo, k.hi), where, key)
+
+    return check
 
 
 def _path(v, k: Key, where, key):
@@ -157,7 +162,8 @@ def _times(v, k: Key, where, key):
 #: kind -> checker ``(value, key, where, name) -> normalised value``.
 CHECKERS = {"float": check_number, "int": check_number, "float_or_null": _float_or_null,
             "path": _path, "bool": _bool, "str": _str, "choice": _choice, "floats": _floats,
-            "points": _points, "times": _times, "int_or_all": _int_or_all}
+            "points": _points, "times": _times, "int_or_all": _int_or_word("all"),
+            "int_or_auto": _int_or_word("auto")}
 
 
 def check_value(v, k: Key, where=None, key=None):

@@ -14,8 +14,8 @@ def _allowed_markdown(k) -> str:
         return " \\| ".join(map(str, k.choices))
     if k.kind in ("float", "int", "floats", "float_or_null"):
         return range_text(k)
-    if k.kind == "int_or_all":
-        return range_text(k) + " \\| all"
+    if k.kind in ("int_or_all", "int_or_auto"):
+        return range_text(k) + " \\| " + k.kind.rsplit("_", 1)[1]
     return _ALLOWED.get(k.kind, "")
 
 

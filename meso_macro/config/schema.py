@@ -18,7 +18,7 @@ class Key:
     """One config key.
 
     kind : "float" | "int" | "bool" | "str" | "choice" | "floats" | "points" | "times"
-        | "float_or_null" | "path" | "int_or_all"  (each has its checker in
+        | "float_or_null" | "path" | "int_or_all" | "int_or_auto"  (each has its checker in
         :data:`meso_macro.config.check.CHECKERS`)
     """
 
@@ -129,18 +129,32 @@ SCHEMA: dict[str, dict] = {
         "model": Key("gw", "choice", "-", "mesoscale model of the NFT: gw = Greenwood-Williamson "
                      "(independent Hertz-Mindlin asperities, fast); bem = boundary elements on "
                      "the height map (elastic interaction, Tresca tau on the pressure support); "
-                     "auto = GW if it is within nft.model_tol of a BEM on realization 0 at the "
-                     "lowest and highest level, else BEM", choices=("gw", "bem", "auto")),
-        "model_tol": _f(0.05, "-", "auto: largest relative difference |GW/BEM - 1| of Sr and of "
-                        "the steady ft at the lowest and highest level for which GW is kept",
-                        0.0, 10.0, lo_open=True),
+                     "auto = GW if its Sr, steady ft, kn and kt are within tolerance of the "
+                     "BEM's on realization 0 at the lowest level, fit.fn_ref and the highest, "
+                     "else BEM (docs/bem.md)", choices=("gw", "bem", "auto")),
+        "model_tol": _f(0.05, "-", "auto: largest relative difference |GW/BEM - 1| of Sr, the "
+                        "steady ft, kn and kt (GW's with the periodic cell's term) at the judged "
+                        "levels for which GW is kept; the BEM's estimated error of a quantity "
+                        "replaces it where larger", 0.0, 10.0, lo_open=True),
         "bem": {
-            "pixels": _i(500, "-", "BEM of the gaussian lattice: pixels per side of the "
-                         "rendered paraboloid caps over surface.side (pixel surface.side/pixels; "
-                         "1000 on a 1 mm side = 1 um); height-map sources solve their own map",
-                         16, 16384),
+            "pixels": Key(500, "int_or_auto", "-", "BEM of the gaussian lattice: pixels per "
+                          "side of the rendered paraboloid caps over surface.side (pixel "
+                          "surface.side/pixels; 1000 on a 1 mm side = 1 um); height-map sources "
+                          "solve their own map. auto: the pixels (lattice) or the map's "
+                          "refinement (height maps) at which the estimated error of Sr at the "
+                          "lowest level is at most nft.bem.sr_tol, within the memory (printed "
+                          "before the campaign runs)", 16, 16384),
             "tol": _f(1e-4, "-", "BEM solver tolerance (relative residual of the normal and "
                       "tangential solves)", 0.0, 0.1, lo_open=True),
+            "extrapolate": Key(True, "bool", "-", "Sr and the steady ft of every level "
+                               "extrapolated to zero pixel size from the campaign grid and a "
+                               "companion grid (first-order Richardson; the ft(u) rise scaled "
+                               "to them); false: the campaign grid's values. The raw values "
+                               "stay in nft.h5 bem/grid/, the errors in error/ either way "
+                               "(docs/model.md §6.6)"),
+            "sr_tol": _f(0.02, "-", "pixels auto: the largest estimated relative error of Sr "
+                         "(the value the fit uses) at the lowest level", 0.0, 1.0,
+                         lo_open=True, hi_open=True),
         },
     },
     "fit": {

@@ -5,8 +5,9 @@
   alpha_t, r fit, fit.h5 ``fitted``) and the fitted macro law driven along the same path (open
   circles).
 * ``<stem>_fig4_mu_fn.png`` — steady friction coefficient against normal stress: NFT (closed
-  circles, ±1 std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` of the
-  fitted form between and beyond them).
+  circles; capped bars ±1 estimated error, fit.h5 ``errors/mu_ss``, none where NaN; pale bars
+  ±1 realization std) and macro law (open circles at the levels, dashed ``T(fn)/fn`` of the
+  fitted form between and beyond them); a caption names the errors' ``method``.
 * ``<stem>_forms.png`` — every fitted form (``forms/*``): curve RMS and |steady error| per level
   against the targets (2 %, 1 %), the law's form drawn thick.
 * ``fit_fig4_mu_fn.png`` — with several artifacts, Fig. 4 with every surface on one axis.
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .style import save, start, surface_label
+from .style import error_bars, error_caption, save, start, surface_label
 
 
 
@@ -30,6 +31,7 @@ def _load(path):
                                    "ft_ss_macro", "rms") if k in f}
         for k in ("ft_meso_std", "mu_ss_meso_std"):
             d[k] = f[k][()] if k in f else None
+        d["errors"] = {k: _error(f, k, d["fn"].size) for k in ("T", "mu_ss")}
         d["params"] = {k: (v.decode() if isinstance(v, bytes) else v)
                        for k, v in f["params"].attrs.items() if k != "units"}
         d["law"] = _law(f)
@@ -39,6 +41,17 @@ def _load(path):
         d["fitted"] = f["fitted"][()].astype(bool) if "fitted" in f else None
     d["surface"] = surface_label(cfg.get("surface", {}))
     return d
+
+
+def _error(f, name: str, L: int) -> tuple[np.ndarray, str]:
+    """fit.h5 ``errors/<name>`` (L,) and its ``method``; NaN and why for an older fit.h5."""
+    key = f"errors/{name}"
+    if key not in f:
+        return np.full(L, np.nan), "not estimated (the fit artifact has no errors/)"
+    method = f[key].attrs.get("method", "")
+    return (np.asarray(f[key][()], dtype=np.float64),
+            (method.decode() if isinstance(method, bytes) else str(method)) or
+            "method not stated")
 
 
 def _law(f):
@@ -94,29 +107,36 @@ def _fig3(plt, d, out: Path) -> Path:
 
 
 def _mu_axes(plt, ax, d, color, marker="o", label=""):
+    """One surface on Fig. 4: the NFT's ``mu_ss`` with its bars, the law's at the levels and
+    its ``T(fn)/fn``; returns the plotted estimated error, its method and the series' name."""
     fn = d["fn"]
     mu = d["ft_ss_meso"] / fn
-    err = d["mu_ss_meso_std"] if d.get("mu_ss_meso_std") is not None else None
-    ax.errorbar(fn, mu, yerr=err, fmt=marker, color=color, ms=5, capsize=2, lw=0.8,
-                label=f"NFT {label}".strip())
+    std = d.get("mu_ss_meso_std")
+    err, method = d.get("errors", {}).get("mu_ss", (None, "not estimated"))
+    error_bars(ax, fn, mu, err, std, fmt=marker, color=color, ms=5, lw=0.8,
+               label=f"NFT {label}".strip())
     ax.plot(fn, d["ft_ss_macro"] / fn, marker, mfc="white", mec=color, ms=8, mew=1.0,
             label=f"macro FM {label}".strip(), zorder=1)
     if d.get("law") is not None:
         x = np.linspace(fn[0] * 0.8, fn[-1] * 1.05, 200)
         ax.plot(x, d["law"].strength(x) / x, "--", color=color, lw=0.8, zorder=0)
+    return (np.full(fn.size, np.nan) if err is None else err), method, label or "mu_ss"
 
 
 def _fig4(plt, ds, out: Path) -> Path:
     fig, ax = plt.subplots(figsize=(4.6, 3.6))
     colors = plt.get_cmap("tab10")
     markers = "osD^v"
-    for i, d in enumerate(ds):
-        _mu_axes(plt, ax, d, colors(i), markers[i % len(markers)], _label(d))
+    errors = [_mu_axes(plt, ax, d, colors(i), markers[i % len(markers)], _label(d))
+              for i, d in enumerate(ds)]
     ax.set_xlabel("normal stress $f_n$ (MPa)")
     ax.set_ylabel(r"friction coefficient $\mu_{ss} = f_t/f_n$")
     ax.set_xlim(0, None)
     ax.legend(frameon=False)
     fig.tight_layout()
+    spread = any(d.get("mu_ss_meso_std") is not None and np.any(d["mu_ss_meso_std"] > 0)
+                 for d in ds)
+    error_caption(fig, errors, spread, width=80)
     return save(fig, out)
 
 

@@ -68,3 +68,63 @@ def surface_label(surface: dict) -> str:
     rz = surface.get("rz")
     return f"Rz = {float(rz) * 1e3:.1f} µm" if rz is not None else ""
 
+
+def error_bars(ax, x, y, err, spread=None, **kw):
+    """Points ``(x, y)`` with capped bars of ±1 estimated error ``err`` (NaN: no bar at that
+    point; None or all NaN: the points alone) over pale uncapped bars of ±1 realization
+    standard deviation ``spread`` (None or all 0: none); ``kw`` styles the points
+    (``fmt``, ``color``, ``label``, ...).  Returns the estimated error's
+    :class:`~matplotlib.container.ErrorbarContainer`."""
+    import numpy as np
+
+    color = kw.get("color")
+    if spread is not None and np.nanmax(np.abs(spread), initial=0.0) > 0:
+        ax.errorbar(x, y, yerr=spread, fmt="none", ecolor=color, elinewidth=3.0, alpha=0.3,
+                    capsize=0, zorder=kw.get("zorder", 2) - 0.5)
+    err = None if err is None else np.asarray(err, dtype=float)
+    has = err is not None and np.isfinite(err).any()
+    kw.setdefault("capsize", 2.5)
+    kw.setdefault("elinewidth", 0.9)
+    return ax.errorbar(x, y, yerr=err if has else None, **kw)
+
+
+def error_caption(fig, errors, spread: bool, width: int = 100):
+    """A caption under ``fig`` saying what its bars are.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    errors : iterable of (array_like, str, str)
+        Each plotted estimated error, its ``method`` attribute and what it is the error of
+        (e.g. ``"rz20 Sr"``).
+    spread : bool
+        Whether the figure has the pale bars of ±1 realization standard deviation.
+    width : int
+        Characters per caption line.
+
+    Notes
+    -----
+    The caption names the method of the errors with a finite value ("Capped bars: ±1
+    estimated error (...)"; each one once, prefixed by what it is the error of when they
+    differ), says that points without a bar are not estimated when some error is NaN, and
+    with no finite error at all names the reasons instead.
+    """
+    import textwrap
+
+    import numpy as np
+
+    errors = [(np.asarray(e, dtype=float), str(m), str(w)) for e, m, w in errors]
+    finite = [(m, w) for e, m, w in errors if np.isfinite(e).any()]
+    methods = list(dict.fromkeys(m for m, _ in finite))
+    if len(methods) > 1:
+        methods = [f"{w}: {m}" for m, w in finite]
+    if methods:
+        text = "Capped bars: ±1 estimated error (" + "; ".join(methods) + ")."
+        if any(np.isnan(e).any() for e, _, _ in errors):
+            text += " Points without a capped bar: error not estimated."
+    else:
+        text = ("No estimated-error bars: "
+                + ("; ".join(dict.fromkeys(m for _, m, _ in errors)) or "not estimated") + ".")
+    if spread:
+        text += " Pale bars: ±1 standard deviation of the realizations."
+    fig.text(0.01, 0.0, textwrap.fill(text, width), ha="left", va="top", fontsize=7)

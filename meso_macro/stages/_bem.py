@@ -17,9 +17,12 @@ This module knows the config; the numerics (``meso.bem``) do not.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import InputError
+from ..meso.bem.convergence import QUANTITIES
 from ..resources import require_memory
 
 #: A map with fewer pixels than this along a side is not a usable BEM surface (exit 2).
@@ -29,10 +32,58 @@ MIN_SIDE_PX = 16
 #: (bench/bem_radius_px.py, docs/bem.md).
 MIN_RADIUS_PX = 3.0
 _PIXELS_KEY = "nft.bem.pixels"
+#: A map with more than this fraction of its height variance above half its Nyquist frequency
+#: has roughness that half its pixels would lose: its companion grid is the finer one.
+BAND_TOL = 1e-4
 
 
-def map_of(cfg: dict, surf):
+@dataclass(frozen=True)
+class Grid:
+    """The campaign's grid: ``pixels`` per side of the rendered lattice (a gaussian source) or
+    ``refine``, the factor by which a height map's pixels per side are multiplied (its
+    band-limited interpolant, :func:`meso_macro.meso.bem.convergence.resample_map`; 1: the
+    map as given)."""
+
+    pixels: int | None = None
+    refine: int = 1
+
+    def text(self, shape, dx: float) -> str:
+        """``"1000 x 1000 pixels of 1 um"`` (and the map's refinement)."""
+        ny, nx = shape
+        ref = f" (the map refined {self.refine}x)" if self.refine > 1 else ""
+        return f"{ny} x {nx} pixels of {dx * 1e3:.3g} um{ref}"
+
+
+def grid_of(cfg: dict) -> Grid:
+    """The grid of ``nft.bem.pixels`` when it is a number (``auto``: :func:`choose_grid`)."""
+    px = cfg["nft"]["bem"]["pixels"]
+    if px == "auto":
+        raise InputError("auto is resolved by a whole mmc nft campaign; a campaign split into "
+                         "parts (mmc nft --part, mmc sweep) needs a number of pixels",
+                         key=_PIXELS_KEY)
+    return Grid(int(px) if cfg["surface"]["source"] == "gaussian" else None, 1)
+
+
+def grid_in(nft, cfg: dict) -> Grid:
+    """The grid a BEM nft artifact ran on: ``nft.bem.pixels`` of ``cfg``, or with ``auto``
+    the one it chose (the ``bem`` group's attributes ``pixels``, ``refine``)."""
+    if cfg["nft"]["bem"]["pixels"] != "auto" or "bem" not in nft:
+        return grid_of(cfg)
+    a = nft["bem"].attrs
+    if cfg["surface"]["source"] == "gaussian":
+        return Grid(int(np.asarray(a["pixels"]).reshape(-1)[0]), 1)
+    return Grid(None, int(a.get("refine", 1)))
+
+
+def map_of(cfg: dict, surf, grid: Grid | None = None):
     """The height map the BEM solves for the surface realization ``surf`` (of ``cfg``).
+
+    Parameters
+    ----------
+    cfg : dict
+    surf : meso_macro.meso.surface.Surface
+    grid : Grid, optional
+        Default :func:`grid_of` ``(cfg)``.
 
     Returns
     -------
@@ -47,20 +98,64 @@ def map_of(cfg: dict, surf):
         The grid would not fit in memory (:func:`require_memory`, naming ``nft.bem.pixels``).
     """
     from ..meso import bem
+    from ..meso.bem.convergence import resample_map
 
+    grid = grid_of(cfg) if grid is None else grid
     s = cfg["surface"]
     hm = surf.heightmap
     if hm is None:
-        px = int(cfg["nft"]["bem"]["pixels"])
+        px = int(grid.pixels)
         require_memory(bem.grid_bytes(px, px), f"the BEM grid of {px} x {px} pixels",
                        _PIXELS_KEY)
         h, dx = bem.lattice_map(surf.z, surf.xy(), float(s["beta"]), float(s["side"]), px)
         return np.asarray(h, dtype=float), float(dx), float(dx)
     ny, nx = hm.h.shape
     check_map((ny, nx), s)
-    what = f"the BEM grid of the {ny} x {nx} height map"
-    require_memory(bem.grid_bytes(ny, nx), what, "surface.file" if s.get("file") else "surface.n")
-    return np.asarray(hm.h, dtype=float), float(hm.dx), float(hm.dy)
+    f = int(grid.refine)
+    what = f"the BEM grid of the {ny} x {nx} height map" + (f" refined {f}x" if f > 1 else "")
+    require_memory(bem.grid_bytes(f * ny, f * nx), what,
+                   "surface.file" if s.get("file") else "surface.n")
+    h = np.asarray(hm.h, dtype=float)
+    if f > 1:
+        h = resample_map(h, (f * ny, f * nx))
+    return h, float(hm.dx) / f, float(hm.dy) / f
+
+
+def companion_map(cfg: dict, surf, heights, dx: float, dy: float, grid: Grid):
+    """The companion grid of the campaign's map: the same surface on other pixels.
+
+    Returns
+    -------
+    heights : (my, mx) ndarray, mm;  dx, dy : float, mm
+    ratio : float
+        Companion pixel over campaign pixel: about 2 (half the pixels per side: the lattice
+        re-rendered, or a map whose roughness lies below half its Nyquist frequency,
+        resampled), or 0.5 (twice the pixels: a map with roughness up to its Nyquist
+        frequency, which half the pixels would smooth away, on its band-limited interpolant).
+
+    Notes
+    -----
+    A map carrying more than :data:`BAND_TOL` of its variance above half its Nyquist
+    frequency (a measured scan) gets the finer companion when its memory is available, else
+    the coarser one (its estimate then includes the octave the coarse grid drops).
+    """
+    from ..meso import bem
+    from ..meso.bem.convergence import band_fraction, resample_map
+    from ..resources import available_memory
+
+    ny, nx = np.asarray(heights).shape
+    if surf.heightmap is None:
+        pc = max(int(grid.pixels) // 2, MIN_SIDE_PX // 2)
+        h, dxc = bem.lattice_map(surf.z, surf.xy(), float(cfg["surface"]["beta"]),
+                                 float(cfg["surface"]["side"]), pc)
+        return np.asarray(h, float), float(dxc), float(dxc), float(dxc / dx)
+    avail = available_memory()
+    fine_fits = avail is None or bem.grid_bytes(2 * ny, 2 * nx) <= avail
+    if grid.refine == 1 and band_fraction(heights) > BAND_TOL and fine_fits:
+        return resample_map(heights, (2 * ny, 2 * nx)), dx / 2, dy / 2, 0.5
+    my, mx = ny // 2, nx // 2
+    ratio = float(np.sqrt((ny / my) * (nx / mx)))
+    return resample_map(heights, (my, mx)), dx * nx / mx, dy * ny / my, ratio
 
 
 def _map_surface(cfg: dict, k: int):
@@ -89,27 +184,46 @@ def check_map(shape, s: dict) -> None:
                      key="surface.file" if where else "surface.n")
 
 
-def bem_surface(cfg: dict, k: int):
+def realization(cfg: dict, k: int):
+    """Realization ``k`` of ``cfg``'s surface as GW asperities (a height-map source's map
+    checked first, :func:`check_map`)."""
+    from ..meso.surface import surface_from_config
+
+    if cfg["surface"]["source"] == "gaussian":
+        return surface_from_config(cfg, k)
+    return _map_surface(cfg, k)
+
+
+def solve_surface(cfg: dict, surf, grid: Grid | None = None, heights=None):
+    """The :class:`meso_macro.meso.bem.BemSurface` of the realization ``surf`` on ``grid``
+    (the map of :func:`map_of`, or ``heights = (h, dx, dy)`` given), with ``material.E, nu,
+    tau``, shifted to zero mean (:func:`meso_macro.meso.bem.map_surface`): ``d`` is the
+    flat's height above it."""
+    from ..meso import bem
+
+    h, dx, dy = map_of(cfg, surf, grid) if heights is None else heights
+    m = cfg["material"]
+    return bem.map_surface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"]))
+
+
+def bem_surface(cfg: dict, k: int, grid: Grid | None = None):
     """Realization ``k`` as a :class:`meso_macro.meso.bem.BemSurface` and as GW asperities.
 
     Returns
     -------
     bs : BemSurface
-        The map of :func:`map_of` with ``material.E, nu, tau``, shifted to zero mean
-        (:func:`meso_macro.meso.bem.map_surface`): ``d`` is the flat's height above it.
+        :func:`solve_surface` on ``grid`` (default :func:`grid_of`).
     surf : meso_macro.meso.surface.Surface
         The same realization's asperities (what ``surface/`` records).
     """
-    from ..meso import bem
-    from ..meso.surface import surface_from_config
+    surf = realization(cfg, k)
+    return solve_surface(cfg, surf, grid), surf
 
-    if cfg["surface"]["source"] == "gaussian":
-        surf = surface_from_config(cfg, k)
-    else:
-        surf = _map_surface(cfg, k)
-    h, dx, dy = map_of(cfg, surf)
-    m = cfg["material"]
-    return bem.map_surface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"])), surf
+
+def companion_surface(cfg: dict, surf, bs, grid: Grid):
+    """``(BemSurface, ratio)``: the companion grid of ``bs`` (:func:`companion_map`)."""
+    hc, dxc, dyc, ratio = companion_map(cfg, surf, bs.heights, bs.dx, bs.dy, grid)
+    return solve_surface(cfg, surf, grid, heights=(hc, dxc, dyc)), ratio
 
 
 def radius_px(pressure) -> float:
@@ -177,6 +291,51 @@ def run_levels(cfg: dict, bs, fn, u, progress=None, first=None):
     return out
 
 
+def companion_levels(cfg: dict, cs, fn, grid_run: dict, progress=None) -> dict:
+    """The companion grid's ``sr, ft_ss, kn, kt`` (L,) of each level.
+
+    Parameters
+    ----------
+    cfg : dict
+    cs : BemSurface
+        The companion grid (:func:`companion_surface`).
+    fn : (L,) MPa, increasing.
+    grid_run : dict
+        The campaign grid's :func:`run_levels` output at the same levels.
+    progress : callable, optional
+        Called with 1 after each level.
+
+    Notes
+    -----
+    Per level the pressed contact only: the normal solve (warm-started from the previous
+    level), ``kn`` and the full-stick ``kt`` (:func:`meso_macro.meso.bem.campaign.
+    normal_stiffness`, :func:`meso_macro.meso.bem.tangential.stick_response`), a few normal
+    solves' cost.  The sliding path is not run: at ``u_max`` the contact slides fully
+    (``ft = tau Sr``, docs/model.md §6.3), so the companion's steady ft is the campaign's
+    times ``Sr_companion / Sr_grid``, and ft's grid error is Sr's.
+    """
+    from ..meso.bem import solve_normal
+    from ..meso.bem.campaign import normal_stiffness
+    from ..meso.bem.tangential import stick_response
+
+    tol = float(cfg["nft"]["bem"]["tol"])
+    L = len(fn)
+    out = {q: np.empty(L) for q in QUANTITIES}
+    p = None
+    for i, f in enumerate(np.asarray(fn, float)):
+        sol = solve_normal(cs, f, tol, p)
+        p = sol.pressure
+        out["sr"][i] = sol.sr
+        out["kn"][i] = normal_stiffness(cs, f, p, tol)
+        out["kt"][i] = stick_response(cs, p, tol)[0]
+        if progress is not None:
+            progress(1)
+    sr_g, ft_g = grid_run["sr"][:, -1], grid_run["ft"][:, -1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out["ft_ss"] = np.where(sr_g > 0, ft_g * out["sr"] / sr_g, ft_g)
+    return out
+
+
 def pixel_warning(radius_lowest: float, fn0: float):
     """The one-line warning when the lowest level's contacts span too few pixels, or None."""
     if radius_lowest >= MIN_RADIUS_PX:
@@ -201,8 +360,10 @@ def full_contact_warning(fn, full) -> list:
             "ft = tau, kn = kt = inf (a rigid interface; the fit caps them at fit.k_max)"]
 
 
-def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=None):
-    """The BEM campaign of ``cfg``: levels x realizations, as GW's arrays.
+def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=None,
+             grid: Grid | None = None):
+    """The BEM campaign of ``cfg``: levels x realizations, as GW's arrays, with each level's
+    grid estimate.
 
     Parameters
     ----------
@@ -212,23 +373,33 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=No
         Indices into ``nft.fn`` (default: all).  ``realizations``: indices ``k`` (default
         ``range(nft.realizations)``).
     progress : callable, optional
-        Called with 1 after every (level, realization) pair.
+        Called with 1 after every (level, realization) pair of the campaign grid and of its
+        companion (:func:`tests_per_pair` calls per pair).
     judged : dict, optional
         A :func:`run_levels` ``raw`` output of realization 0 starting at this campaign's first
         level (``nft.model: auto``'s judgement): that level is not solved again.
+    grid : Grid, optional
+        The campaign grid (default :func:`grid_of`; ``nft.bem.pixels: auto`` resolves it
+        first, :func:`choose_grid`).
 
     Returns
     -------
     result : meso_macro.meso.nft.NFTResult
-        ``method = "bem"``; ``delta_max`` the highest point of the map above ``d``.
+        ``method = "bem"``; ``delta_max`` the highest point of the map above ``d``.  With
+        ``nft.bem.extrapolate`` ``sr``, ``ft``, ``kn``, ``kt`` and ``mu_ss`` are the
+        zero-pixel values (:func:`~meso_macro.stages._grid_error.extrapolated`), else the campaign grid's.
     extra : dict
         ``radius_px, iterations, full_contact`` (L, K); ``heights`` (ny, nx), ``dx, dy`` of
-        the first realization's map; ``warnings`` (list of str).
+        the first realization's map; ``grid`` (the :class:`Grid`); ``convergence`` (the
+        :func:`~meso_macro.stages._grid_error.extrapolated` record: the raw grid values, the companion's, the estimates);
+        ``warnings`` (list of str).
     """
     from ..meso.asperities import AsperityParams
     from ..meso.nft import NFTResult, check_levels, sliding_points
+    from ._grid_error import extrapolated, spots
 
     c = cfg["nft"]
+    grid = grid_of(cfg) if grid is None else grid
     fn_all = check_levels(c["fn"])
     li = list(range(fn_all.size)) if levels is None else [int(i) for i in levels]
     ks = list(range(int(c["realizations"]))) if realizations is None else list(realizations)
@@ -243,9 +414,11 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=No
     res["n_contact"] = np.empty((L, K), dtype=np.int64)
     res["iterations"] = np.empty((L, K), dtype=np.int64)
     res["full_contact"] = np.empty((L, K), dtype=bool)
+    comp = {n: np.empty((L, K)) for n in QUANTITIES}
     seeds, counts, first = np.empty((K, 2), dtype=np.int64), np.empty(K, dtype=np.int64), None
+    ratio = 2.0
     for j, k in enumerate(ks):
-        bs, surf = bem_surface(cfg, k)
+        bs, surf = bem_surface(cfg, k, grid)
         first = first or (bs, surf)
         r = run_levels(cfg, bs, fn, u, progress, judged if k == 0 else None)
         for n in ("ft", "sr", "kn", "kt", "d", "n_contact", "radius_px", "iterations",
@@ -253,15 +426,32 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=No
             res[n][:, j] = r[n]
         res["delta_max"][:, j] = float(np.max(bs.heights)) - r["d"]
         seeds[j], counts[j] = (surf.seed, surf.realization), surf.z.size
+        cs, ratio = companion_surface(cfg, surf, bs, grid)
+        for n, v in companion_levels(cfg, cs, fn, r, progress).items():
+            comp[n][:, j] = v
+        del cs
     bs, surf = first
+    conv = extrapolated(res, comp, u, ratio, bool(c["bem"]["extrapolate"]),
+                        spots(res["n_contact"], res["radius_px"]))
     warn = pixel_warning(float(np.min(res["radius_px"][0])), float(fn[0])) if li[0] == 0 \
         else None
     full = res.pop("full_contact")
     extra = {"radius_px": res.pop("radius_px"), "iterations": res.pop("iterations"),
              "full_contact": full, "heights": bs.heights, "dx": bs.dx, "dy": bs.dy,
+             "grid": grid, "convergence": conv,
              "warnings": ([warn] if warn else []) + full_contact_warning(fn, full)}
     r = NFTResult(fn=fn, u=u, mu_ss=res["ft"][:, :, -1] / fn[:, None], seeds=seeds,
                   method="bem", params=AsperityParams.for_surface(cfg, surf), n=int(surf.n),
                   n_asperities=counts, surface=surf, delta_over_beta=np.full((L, K), np.nan),
                   **res)
     return r, extra
+
+
+#: ``progress`` calls per (level, realization) pair of :func:`campaign`: the campaign grid
+#: and its companion.
+TESTS_PER_PAIR = 2
+
+
+def tests_per_pair() -> int:
+    """``progress`` calls of :func:`campaign` per (level, realization) pair."""
+    return TESTS_PER_PAIR

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError
+from ..meso.bem.convergence import QUANTITIES
 
 #: Per-part arrays (L=1, K=1 in a part) merged into (L, K, ...) of the campaign.
 _LK = ("ft", "sr", "mu_ss", "kn", "kt", "d", "n_contact", "delta_max")
@@ -56,6 +57,10 @@ def _read_part(path, sha):
         data = {n: f[n][()] for n in _LK + ("u",)}
         data["radius_px"], data["iterations"] = f["bem/radius_px"][()], f["bem/iterations"][()]
         data["full_contact"] = f["bem/full_contact"][()].astype(bool)
+        for g in ("grid", "companion"):
+            for q in QUANTITIES:
+                data[f"{g}/{q}"] = f[f"bem/{g}/{q}"][()]
+        data["companion_ratio"] = float(f["bem"].attrs["companion_ratio"])
         data["seeds"] = f["seeds"][()]
         h = f["surface/heights"]
         data["heights"] = (h[()], float(h.attrs["dx"]), float(h.attrs["dy"]))
@@ -108,11 +113,23 @@ def merge_parts(cfg: dict, paths):
     seeds = np.array([got[(0, k)]["seeds"][0] for k in range(K)], dtype=np.int64)
     surf = surface_from_config(cfg, 0)
     h, dx, dy = got[(0, 0)]["heights"]
-    from ._bem import full_contact_warning, pixel_warning
+    from ._bem import full_contact_warning, grid_of, pixel_warning
+    from ._grid_error import level_estimates, spots
     warn = pixel_warning(float(np.min(res["radius_px"][0])), float(fn[0]))
     full = res.pop("full_contact")
+    raw = {g: {q: np.empty((L, K)) for q in QUANTITIES} for g in ("grid", "companion")}
+    for (l, k), data in got.items():
+        for g in raw:
+            for q in QUANTITIES:
+                raw[g][q][l, k] = data[f"{g}/{q}"][0, 0]
+    ratio = got[(0, 0)]["companion_ratio"]
+    ext = bool(cfg["nft"]["bem"]["extrapolate"])
+    conv = {**raw, "ratio": ratio, "extrapolate": ext,
+            "estimates": level_estimates(raw["grid"], raw["companion"], ratio, ext,
+                                         spots(res["n_contact"], res["radius_px"]))}
     extra = {"radius_px": res.pop("radius_px"), "iterations": res.pop("iterations"),
              "full_contact": full, "heights": h, "dx": dx, "dy": dy,
+             "convergence": conv, "grid": grid_of(cfg),
              "warnings": ([warn] if warn else []) + full_contact_warning(fn, full)}
     r = NFTResult(fn=fn, u=u, seeds=seeds, method="bem",
                   params=AsperityParams.for_surface(cfg, surf), n=int(surf.n),

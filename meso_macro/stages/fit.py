@@ -7,6 +7,9 @@ table in :mod:`meso_macro.outputs`, the one list of them).  Besides them, ``/par
 ``steady_err_max``) and ``optimizer`` (starts, costs, status); ``forms/<sliding>-<stiffness>``
 holds every form fitted on the same data, with its parameters as attributes, or an attribute
 ``refused`` with the reason.
+``errors/T`` and ``errors/mu_ss`` are the absolute estimated errors of the NFT's sliding
+stress and steady friction coefficient at the levels, from nft.h5 ``error/`` (attribute
+``method``; NaN for an nft artifact without it).
 ``protocols/{name}/`` (when the NFT ran its history protocols): ``rms_rel`` (L), ``ft_meso``
 and ``ft_macro`` (L, T, 2) MPa (:mod:`meso_macro.fit.protocols`), and one line per protocol.
 """
@@ -80,6 +83,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
     rr = _write_curves(out, res, src)
     _write_forms(out, forms)
     plines = _write_protocols(out, nft, res)
+    elines = _write_errors(out, src)
     go = out.require_group("optimizer")
     for part, solve in (("b", res.b_solve), ("alpha_t_r", res.alpha_t_r_solve)):
         for k, v in asdict(solve).items():
@@ -92,7 +96,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
                "residuals": {k: (round(v, 8) if isinstance(v, float) else
                                  [round(x, 8) for x in v]) for k, v in rr.items()},
                "tau_source": "nft artifact config material.tau",
-               "lines": res.lines() + form_lines(forms, res.name) + plines}
+               "lines": res.lines() + elines + form_lines(forms, res.name) + plines}
     if tau_cfg is not None and float(tau_cfg) != float(tau_nft):
         summary["note"] = (f"material.tau of this config ({tau_cfg}) differs from the NFT's "
                            f"({tau_nft}); the NFT's value is used")
@@ -170,6 +174,27 @@ def _write_protocols(out, nft, res) -> list[str]:
         write(g, "fit", "ft_meso", e.ft_meso)
         write(g, "fit", "ft_macro", e.ft_macro)
     return protocol_lines(errs, res.fn)
+
+
+def _write_errors(out, src) -> list[str]:
+    """``errors/T`` and ``errors/mu_ss`` of fit.h5 (attribute ``method``); the summary line:
+    the largest relative error of ``T`` over the levels."""
+    g = out.require_group("errors")
+    g.attrs["doc"] = ("absolute estimated errors (1 estimated error) of the NFT's values at "
+                      "the levels, from nft.h5 error/ (NaN: not estimated)")
+    for name, e in src.errors.items():
+        write(g, "fit", name, e.error, method=e.method)
+    return [error_line(src.errors["T"])]
+
+
+def error_line(err_T) -> str:
+    """``mmc fit``'s line on the estimated error of the NFT's sliding stress ``T``: its largest
+    relative value over the levels and how it was estimated (or that it was not)."""
+    rel = err_T.relative[np.isfinite(err_T.relative)]
+    if rel.size == 0:
+        return f"error of T (NFT sliding stress): {err_T.method}"
+    return (f"error of T (NFT sliding stress): at most {100 * rel.max():.3g} % over the levels "
+            f"({err_T.method})")
 
 
 def _write_params(out, res, steady_window):

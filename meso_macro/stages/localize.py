@@ -172,13 +172,15 @@ def refuse_bem(loc, upstream):
 def _bem_surface(scfg, cfg, upstream, k):
     """The BEM surface of realization ``k`` of the NFT's surface (its nft.bem pixels/tol)."""
     from ..artifacts import artifact_config
-    from ._bem import bem_surface
+    from ._bem import bem_surface, grid_in
 
     full = dict(cfg)
     full.update(scfg)
+    grid = None
     if "nft" in upstream:
         full["nft"] = artifact_config(upstream["nft"])["nft"]
-    bs, _ = bem_surface(full, k)
+        grid = grid_in(upstream["nft"], full)
+    bs, _ = bem_surface(full, k, grid)
     return {"surface": bs, "tol": float(full["nft"]["bem"]["tol"]),
             "stiffer": stiffness_ratio(upstream)}
 

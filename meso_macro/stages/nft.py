@@ -39,6 +39,7 @@ import numpy as np
 from ..artifacts import write
 from ..errors import InputError
 from ..meso.nft import campaign, sliding_points
+from ..meso.protocols import PROTOCOLS as PROTOCOL_NAMES
 from ..resources import require_memory
 from ._surface import write_surface
 
@@ -165,6 +166,72 @@ def write_light(out, r, K: int, M: int) -> int:
     return 0 if r is None else int(r.fn.size)
 
 
+#: nft.h5 ``error/`` datasets: name -> the campaign's (L, K) values it is the error of.
+ERROR_OF = {"sr": lambda r: r.sr[:, :, -1], "ft_ss": lambda r: r.ft[:, :, -1],
+            "kn": lambda r: r.kn, "kt": lambda r: r.kt}
+
+
+def standard_error(a) -> np.ndarray:
+    """Relative standard error of the realization mean, ``std_k(a) / sqrt(K) / |mean_k(a)|``
+    (ddof 1), (L,) of ``a`` (L, K): 0 where every realization is equal (``inf`` included),
+    NaN for one realization or a zero mean."""
+    a = np.asarray(a, dtype=np.float64)
+    K = a.shape[1]
+    if K < 2:
+        return np.full(a.shape[0], np.nan)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        m = a.mean(axis=1)
+        se = a.std(axis=1, ddof=1) / np.sqrt(K) / np.abs(m)
+    equal = np.all(a == a[:, :1], axis=1)
+    se = np.where(equal, 0.0, se)
+    return np.where(np.isfinite(se), se, np.nan)
+
+
+def write_errors(out, r, conv=None) -> dict:
+    """``error/{sr, ft_ss, kn, kt}`` (L,) of nft.h5: each level's estimated relative error of
+    the value the fit uses, with its ``method`` attribute (docs/model.md §6.6).
+
+    GW: the standard error of the realization mean (:func:`standard_error`).  BEM (``conv``,
+    the :func:`meso_macro.stages._grid_error.extrapolated` record): the grid estimate, with the
+    realization standard error added in quadrature when there are several realizations.
+    Returns ``{name: (L,)}``.
+    """
+    g = out.require_group("error")
+    g.attrs["doc"] = ("estimated relative error of each level's value (the one the fit uses); "
+                      "NaN: not estimated")
+    K = r.seeds.shape[0]
+    errs = {}
+    for name, of in ERROR_OF.items():
+        se = standard_error(of(r))
+        sampling = (f"standard error of the mean of K = {K} realizations, std / sqrt(K) / "
+                    "|mean|" if K > 1 else "one realization: no sampling error estimated")
+        if conv is None:
+            e, method = se, sampling
+        else:
+            est = conv["estimates"][name]
+            e = est.error if K < 2 else np.sqrt(est.error ** 2 + se ** 2)
+            method = est.method + ("" if K < 2 else f"; and, in quadrature, the {sampling}")
+        errs[name] = e
+        write(g, "nft", name, e, method=method)
+    return errs
+
+
+def write_convergence(gb, conv: dict, grid) -> None:
+    """``bem/grid/``, ``bem/companion/`` (L, K) and ``bem/grid_error/`` (L,): the campaign
+    grid's raw ``sr, ft_ss, kn, kt``, the companion grid's, and the raw values' estimated
+    relative error (docs/model.md §6.6); attributes of ``bem``: ``companion_ratio``,
+    ``extrapolate``, ``refine``."""
+    for group, key in (("grid", "grid"), ("companion", "companion")):
+        sub = gb.require_group(group)
+        for q, v in conv[key].items():
+            write(sub, "nft", q, v)
+    sub = gb.require_group("grid_error")
+    for q, e in conv["estimates"].items():
+        write(sub, "nft", q, e.grid_error)
+    gb.attrs.update(companion_ratio=float(conv["ratio"]), extrapolate=bool(conv["extrapolate"]),
+                    refine=int(grid.refine))
+
+
 def write_protocols(out, protocols: dict) -> list[str]:
     """``protocols/{name}/`` of nft.h5 (docs/model.md §7); returns the protocol names written."""
     top = out.require_group("protocols")
@@ -178,6 +245,11 @@ def write_protocols(out, protocols: dict) -> list[str]:
         write(g, "nft", "ft_mean", r.ft_mean)
         write(g, "nft", "sr_mean", r.sr.mean(axis=1))
     return list(protocols)
+
+def note(text: str) -> None:
+    """One line on stderr before long work starts (the grid ``nft.bem.pixels: auto`` chose)."""
+    print(text, file=sys.stderr, flush=True)
+
 
 def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -> dict:
     """Run the NFT campaign of ``cfg`` and write its datasets into the open artifact ``out``.
@@ -217,7 +289,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
     from . import _bem
 
     c = cfg["nft"]
-    model, extra, auto = c["model"], {}, None
+    model, extra, auto, choice = c["model"], {}, None, None
     if merge:
         from ._parts import merge_parts
         _bem_only(cfg, "--merge")
@@ -229,15 +301,23 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
         out.attrs["part_level"], out.attrs["part_realization"] = int(part[0]), int(part[1])
         model = "bem"
     else:
+        grid = None
+        if model != "gw" and c["bem"]["pixels"] == "auto":
+            from ._resolution import choose_grid
+            choice = choose_grid(cfg)
+            note(f"mmc nft: {choice.line}")
+            grid = choice.grid
         if model == "auto":
-            from ._auto import choose
-            with _bar(2, progress, "nft auto (GW and BEM at the end levels)") as bar:
-                auto = choose(cfg, progress=bar.update)
+            from ._auto import choose, judged_levels
+            n_auto = len(judged_levels(cfg)) * _bem.tests_per_pair()
+            with _bar(n_auto, progress, "nft auto (GW and BEM at the judged levels)") as bar:
+                auto = choose(cfg, progress=bar.update, grid=grid)
             model = auto["choice"]
-        n_prot = 4 if c.get("protocols") and model == "gw" else 0
-        with _bar(len(c["fn"]) * int(c["realizations"]) * (1 + n_prot), progress) as bar:
+        per_test = _bem.tests_per_pair() if model == "bem" else \
+            1 + (len(PROTOCOL_NAMES) if c.get("protocols") else 0)
+        with _bar(len(c["fn"]) * int(c["realizations"]) * per_test, progress) as bar:
             if model == "bem":
-                r, extra = _bem.campaign(cfg, progress=bar.update,
+                r, extra = _bem.campaign(cfg, progress=bar.update, grid=grid,
                                          judged=None if auto is None else auto["bem"])
             else:
                 r = campaign_from_config(cfg, progress=bar.update)
@@ -246,6 +326,10 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
     out.attrs["model"] = model
     summary = _write(out, cfg, r, extra)
     summary["model"] = model
+    if choice is not None:
+        if "radius_px" in extra:
+            out["bem"].attrs["pixels_auto"] = choice.line
+        summary.setdefault("lines", []).append(choice.line)
     if auto is not None:
         from ._auto import write_auto
         summary.setdefault("lines", []).append(write_auto(out, auto))
@@ -280,6 +364,10 @@ def _write(out, cfg, r, extra: dict) -> dict:
         write(gb, "nft", "full_contact", np.asarray(extra["full_contact"], np.int8))
         gb.attrs.update(pixels=np.asarray(extra["heights"]).shape[::-1], dx=extra["dx"],
                         dy=extra["dy"], tol=float(cfg["nft"]["bem"]["tol"]))
+    conv = extra.get("convergence")
+    if conv is not None:
+        write_convergence(out.require_group("bem"), conv, extra["grid"])
+    write_errors(out, r, conv)
     g = out.require_group("params")
     p = r.params
     n_asp = int(r.n_asperities[0])

@@ -107,7 +107,9 @@ def grid_shape(cfg) -> tuple[int, int]:
     """``(ny, nx)`` of the map the BEM of ``cfg`` solves (a scan: read to know it)."""
     s = cfg["surface"]
     if s["source"] == "gaussian":
-        px = int(cfg["nft"]["bem"]["pixels"])
+        from ..stages._bem import grid_of
+
+        px = int(grid_of(cfg).pixels)
         return px, px
     if s["source"] == "self_affine":
         return int(s["n"]), int(s["n"])
