@@ -10,9 +10,9 @@ from __future__ import annotations
 #: The NFT's history protocols (:data:`meso_macro.meso.protocols.PROTOCOLS`, a test keeps
 #: them equal), as named in ``nft.h5``/``fit.h5`` ``protocols/``.
 PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90", "fn_ramp_down_partial")
-#: The protocols run on GW's incremental kernel: not written by a BEM campaign (under
-#: ``auto`` only when it chose gw).
-_PROT = "nft.protocols & nft.model!=bem"
+#: The protocols, run on GW's incremental kernel or on the BEM surface (whichever model the
+#: campaign ran on).
+_PROT = "nft.protocols"
 ALL = "localize.realization=all"
 _ALL_FIELD = "localize.all_nodes & localize.realization=all"
 
@@ -29,7 +29,8 @@ NFT = (
         _o(f"protocols/{n}/u", "mm", f"(T_{n}, 2)", f"{n}: displacement history of the flat",
            when=_PROT, optional_for=["fit"]),
         _o(f"protocols/{n}/ft", "MPa", f"(L, K, T_{n}, 2)", f"{n}: friction stress of every "
-           "realization (incremental kernel)", when=_PROT),
+           "realization (GW's incremental kernel or the BEM's incremental Tresca solver)",
+           when=_PROT),
         _o(f"protocols/{n}/ft_mean", "MPa", f"(L, T_{n}, 2)", f"{n}: realization mean of ft",
            when=_PROT, optional_for=["fit"]),
         _o(f"protocols/{n}/sr_mean", "-", f"(L, T_{n})", f"{n}: realization mean of Sr",

@@ -245,9 +245,9 @@ FIT = (
     _o("se", "MPa", "(L,)",
        "standard error of each level's mean curve (the fit weights the level by 1/se)"),
     _o("kn", "MPa/mm", "(L,)", "realization mean NFT normal stiffness (inf: BEM full "
-       "contact; the law uses min(kn, k_max))", dtype="inf"),
+       "contact; the law uses 1/(1/kn + 1/k_max))", dtype="inf"),
     _o("kt", "MPa/mm", "(L,)", "realization mean NFT tangential stiffness (inf: BEM full "
-       "contact; the law uses min(kt, k_max))", dtype="inf"),
+       "contact; the law uses 1/(1/kt + 1/k_max))", dtype="inf"),
     _o("fitted", "-", "(L,)", "1: the level is in the least squares of alpha_t, r; 0: its "
        "stick-to-slip rise is resolved by fewer than 4 points of nft.u (a BEM level near or "
        "in full contact); its T and kt stay table knots"),
@@ -429,8 +429,8 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
                      when="fit.stiffness=kt", optional_for=("fem",)),
            Attribute("params", "alpha_t_scale", "-", "alpha_t_levels / kt",
                      when="fit.stiffness=kt"),
-           Attribute("params", "k_max", "MPa/mm", "rigid-interface cap on kn and kt "
-                     "(fit.k_max)")),
+           Attribute("params", "k_max", "MPa/mm", "rigid-interface stiffness in series "
+                     "with kn and kt (fit.k_max)")),
     "fem": (Attribute("law", "n_outside_nft_range", "-", "contact node-steps with fn outside "
                       "the NFT's levels (the law extrapolated there)"),
             Attribute("law", "nft_range", "MPa", "(fn_1, fn_L) of fit.h5 fn (NaN: coulomb)"),

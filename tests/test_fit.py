@@ -400,8 +400,10 @@ def test_rigid_levels_are_capped_at_k_max_and_left_out_of_the_alpha_t_r_fit():
     """The table-kt law above (c = 1.09, r = 1500 /mm) plus two levels in full contact on
     the BEM (ft = tau for every u > 0, kn = kt = inf, T = tau: a rigid-plastic interface,
     docs/model.md §3.6, §6.5).  Their rise is resolved by no sliding point, so they take no
-    part in the least squares: c and r come back within 0.5 % and 1 % as without them;
-    their knots are T = tau and alpha_t = c k_max, and alpha_n stays kn(fn_ref)."""
+    part in the least squares: the law's alpha_t at the other levels (c times kt in series
+    with k_max) comes back within 1 % (kt/k_max reaches 0.9 % there, which one scale c
+    absorbs only on average) and r within 1 %; the rigid levels' knots are T = tau and
+    alpha_t = c k_max, and alpha_n is kn(fn_ref) in series with k_max."""
     fn, T, kt, c, r, u, ft = _table_kt_curves()
     k_max = 1.0e4
     rigid = np.where(u > 0, 0.4, 0.0)
@@ -413,9 +415,10 @@ def test_rigid_levels_are_capped_at_k_max_and_left_out_of_the_alpha_t_r_fit():
                    options(fn_ref=0.1, substeps=20, sliding="table", stiffness="kt",
                            k_max=k_max))
     assert res.fitted.tolist() == [True] * 6 + [False] * 2
-    assert abs(res.alpha_t_scale / c - 1) < 0.005, res.alpha_t_scale
+    np.testing.assert_allclose(res.alpha_t_levels[:6], c * kt, rtol=0.01)
     assert abs(res.r / r - 1) < 0.01, res.r
-    assert res.alpha_n == 50.0 and res.k_max == k_max
+    assert res.alpha_n == pytest.approx(1.0 / (1.0 / 50.0 + 1.0 / k_max), rel=1e-14)
+    assert res.k_max == k_max
     np.testing.assert_allclose(res.alpha_t_levels[6:], res.alpha_t_scale * k_max, rtol=1e-12)
     np.testing.assert_allclose(res.T_levels[6:], 0.4)
     assert all("not in the alpha_t, r fit" in line for line in res.lines()[6:])

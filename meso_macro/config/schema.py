@@ -122,9 +122,9 @@ SCHEMA: dict[str, dict] = {
                              "§7); 0: none; a BEM campaign runs none", 0, 1_000_000),
         "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
                          "fn_step_up, fn_step_down, turn_90, fn_ramp_down_partial on the "
-                         "incremental kernel (fit "
-                         "reports the law's error on each; docs/protocols.md); GW only: a BEM campaign "
-                         "runs the monotone test"),
+                         "mesoscale the campaign runs on: GW's incremental kernel or the BEM "
+                         "surface's incremental Tresca solver (fit reports the law's error on "
+                         "each; docs/protocols.md)"),
         # ---- the mesoscale model (docs/bem.md) ----
         "model": Key("gw", "choice", "-", "mesoscale model of the NFT: gw = Greenwood-Williamson "
                      "(independent Hertz-Mindlin asperities, fast); bem = boundary elements on "
@@ -184,10 +184,11 @@ SCHEMA: dict[str, dict] = {
         "stiffness": Key("kt", "choice", "-", "form of the tangential stiffness alpha_t(fn): "
                          "kt = c * kt(fn), PCHIP of the NFT's kt with one fitted scale c; "
                          "constant = one fitted alpha_t", choices=("kt", "constant")),
-        "k_max": Key(None, "float_or_null", "MPa/mm", "rigid-interface cap: the NFT's kn and kt "
-                     "(alpha_n and the alpha_t table) are clipped at k_max; a BEM level in full "
-                     "contact has kn = kt = inf. null: 1000 material.E / fem.mesh.h_contact "
-                     "(the interface compliance then 0.1 % of a contact element's)",
+        "k_max": Key(None, "float_or_null", "MPa/mm", "rigid-interface stiffness: the NFT's kn "
+                     "and kt (alpha_n and the alpha_t table) are taken in series with it, "
+                     "1/(1/k + 1/k_max), so a BEM level in full contact (kn = kt = inf) gets "
+                     "k_max. null: 1000 material.E / fem.mesh.h_contact (the interface "
+                     "compliance then 0.1 % of a contact element's)",
                      lo=0.0, lo_open=True),
     },
     "fem": {

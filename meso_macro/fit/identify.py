@@ -61,9 +61,9 @@ FORMS = tuple(tuple(name.split("-")) for name in _FORM_NAMES)
 SE_FLOOR = 1e-3
 
 __all__ = ["FORMS", "SE_FLOOR", "MIN_LEVELS", "FitOptions", "FitResult", "LevelData",
-           "check_levels", "cap_stiffness", "fit_b", "start_r", "macro_curves", "level_weights",
-           "fit_stiffness_r", "identify", "identify_forms", "steady_mu_std", "steady_mask",
-           "form_name"]
+           "check_levels", "cap_stiffness", "series_stiffness", "fit_b", "start_r",
+           "macro_curves", "level_weights", "fit_stiffness_r", "identify", "identify_forms",
+           "steady_mu_std", "steady_mask", "form_name"]
 
 
 @dataclass(frozen=True)
@@ -79,7 +79,8 @@ class FitOptions:
     steady_window : float, fraction of ``u_max`` averaged for the steady stress, in [0, 1).
     sliding : {"table", "exp"}
     stiffness : {"kt", "constant"}
-    k_max : float, the rigid-interface cap on ``kn`` and ``kt`` (MPa/mm; inf: none).
+    k_max : float, the rigid-interface stiffness in series with ``kn`` and ``kt`` (MPa/mm;
+        inf: none).
     """
 
     fn_ref: float
@@ -100,18 +101,41 @@ class FitOptions:
         return cls(**kw)
 
 
+def series_stiffness(k, k_max: float) -> np.ndarray:
+    """The stiffness ``k`` in series with the rigid-interface stiffness ``k_max``,
+    ``1 / (1/k + 1/k_max)`` (docs/model.md §3.6).
+
+    Parameters
+    ----------
+    k : array_like
+        The NFT's stiffnesses, MPa/mm (``inf``: full contact).
+    k_max : float
+        MPa/mm (``inf``: ``k`` unchanged).
+
+    Returns
+    -------
+    ndarray
+        Smooth in ``k`` and, for finite ``k``, below both ``k`` and ``k_max``:
+        ``k (1 - k/k_max)`` to first order in ``k/k_max``; exactly ``k_max`` for
+        ``k = inf`` and exactly ``k`` for ``k_max = inf``.
+    """
+    k = np.asarray(k, dtype=np.float64)
+    k_max = float(k_max)
+    with np.errstate(invalid="ignore"):
+        return np.where(np.isinf(k), k_max, k / (1.0 + k / k_max))
+
+
 def cap_stiffness(data: LevelData, k_max: float) -> LevelData:
-    """The level data with ``kn``, ``kt`` (and the light levels' ``kt``) clipped at
-    ``k_max`` (docs/model.md §3.6): a copy, or ``data`` itself when nothing exceeds it."""
-    light = data.light
-    over = bool(np.any(data.kn > k_max) or np.any(data.kt > k_max)
-                or (light is not None and np.any(light["kt"] > k_max)))
-    if not over:
+    """The level data with ``kn``, ``kt`` (and the light levels' ``kt``) in series with
+    ``k_max`` (:func:`series_stiffness`, docs/model.md §3.6): a copy, or ``data`` itself
+    when ``k_max`` is ``inf``."""
+    if math.isinf(k_max):
         return data
+    light = data.light
     if light is not None:
-        light = light | {"kt": np.minimum(light["kt"], k_max)}
-    return replace(data, kn=np.minimum(data.kn, k_max), kt=np.minimum(data.kt, k_max),
-                   light=light)
+        light = light | {"kt": series_stiffness(light["kt"], k_max)}
+    return replace(data, kn=series_stiffness(data.kn, k_max),
+                   kt=series_stiffness(data.kt, k_max), light=light)
 
 
 def fit_b(fn, ft_ss, tau) -> tuple[float, BSolve]:
@@ -353,7 +377,8 @@ def identify(data: LevelData, opts: FitOptions, path=None) -> FitResult:
 
     Notes
     -----
-    0. ``kn``, ``kt`` clipped at ``opts.k_max`` (:func:`cap_stiffness`, docs/model.md §3.6).
+    0. ``kn``, ``kt`` in series with ``opts.k_max`` (:func:`cap_stiffness`, docs/model.md
+       §3.6).
     1. ``ft_ss_l`` = steady-window mean of ``ft_meso_l``; ``b`` from :func:`fit_b`;
        ``T_l = T_full_l`` (``τ Sr_l``) for the table.
     2. ``αn = kn(fn_ref)``; the start ``αt0 = kt(fn_ref)`` (constant) or ``c0 = 1`` (kt).

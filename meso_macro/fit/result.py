@@ -119,7 +119,8 @@ class FitResult:
         The levels in the least squares of ``αt, r`` (their rise resolved by the path;
         None: all).
     k_max : float
-        The rigid-interface cap on ``kn`` and ``kt`` (MPa/mm, docs/model.md §3.6).
+        The rigid-interface stiffness in series with ``kn`` and ``kt`` (MPa/mm,
+        docs/model.md §3.6).
     """
 
     alpha_n: float

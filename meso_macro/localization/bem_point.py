@@ -7,8 +7,9 @@ the contact area follows ``fn(t)``.  Where the node is out of contact (``fn <= 0
 surface is unloaded and its tangential memory cleared; when it touches again the slide is
 counted from where the flat is then (the same rule as GW's kernel, whose freshly touching
 asperities start unloaded).  An increment whose solve fails is split into halves (linear in
-fn and the slide) up to :data:`MAX_CUTS` times before the failure is raised.  Pure functions of arrays: :mod:`meso_macro.stages.localize` reads
-and writes.
+fn and the slide) up to :data:`meso_macro.meso.bem.history.MAX_CUTS` times before the failure
+is raised (:func:`meso_macro.meso.bem.history.step_cut`).  Pure functions of arrays:
+:mod:`meso_macro.stages.localize` reads and writes.
 """
 
 from __future__ import annotations
@@ -57,38 +58,11 @@ def _snapshot(res, shape):
     return p, st
 
 
-#: Halvings of a driving increment whose tangential solve fails before giving up.
-MAX_CUTS = 4
-
-
-def _step_cut(surface, state, prev, target, tol, cuts=MAX_CUTS):
-    """One driving increment from ``prev = (fn, s)`` to ``target``; if the solve fails, the
-    increment is split into two halves (linear in fn and s), recursively up to ``cuts``
-    times (the state is pure: a failed attempt leaves it untouched).
-
-    Raises
-    ------
-    NumericalError
-        The increment still fails after ``cuts`` halvings.
-    """
-    from ..errors import NumericalError
-    from ..meso import bem
-
-    fn, s = target
-    try:
-        return bem.step(surface, state, float(fn), float(s[0]), float(s[1]), tol)
-    except NumericalError:
-        if cuts <= 0:
-            raise
-    mid = (0.5 * (prev[0] + fn), 0.5 * (np.asarray(prev[1]) + np.asarray(s)))
-    _, half = _step_cut(surface, state, prev, mid, tol, cuts - 1)
-    return _step_cut(surface, half, mid, target, tol, cuts - 1)
-
-
 def _run(surface, fn, u, tol, keep, progress=None):
     """Drive along ``fn`` (S,), ``u`` (S, 2); snapshots at the step positions ``keep``;
     ``progress(done, S)`` after every step."""
     from ..meso import bem
+    from ..meso.bem.history import step_cut
 
     S = fn.size
     ft, sr, gap = np.zeros((S, 2)), np.zeros(S), np.zeros(S)
@@ -106,7 +80,7 @@ def _run(surface, fn, u, tol, keep, progress=None):
             state, origin = bem.initial_state(surface), u[i].copy()
             last = (float(fn[i]), np.zeros(2))
         target = (float(fn[i]), u[i] - origin)
-        res, state = _step_cut(surface, state, last, target, tol)
+        res, state = step_cut(surface, state, last, target, tol)
         last = target
         ft[i] = (res.ftx, res.fty)
         sr[i], gap[i] = res.sr, res.gap_mean

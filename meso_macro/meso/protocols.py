@@ -4,8 +4,9 @@ The standard NFT slides along +x at constant ``fn``.  The FE applies other histo
 contact nodes: partial reversals, normal-stress changes during sliding, turns of the sliding
 direction.  Each protocol here is a history ``(fn(t), u(t))`` relative to a level ``fn_l``
 and the test's sliding distance ``u_max``, run on the mesoscale's own incremental kernel
-(:func:`meso_macro.meso.kernel.drive`: 2-D ``u``, a normal solve per step).  The macro law is
-driven by the same histories in :mod:`meso_macro.fit.protocols`.
+(:func:`meso_macro.meso.kernel.drive`: 2-D ``u``, a normal solve per step) or, for a BEM
+campaign, on the BEM surface (:func:`meso_macro.meso.bem.history.drive_histories`).  The macro
+law is driven by the same histories in :mod:`meso_macro.fit.protocols`.
 
 Every protocol first slides along +x to ``u_1 = U1 u_max`` at ``fn_l``, then:
 

@@ -128,7 +128,7 @@ def choose(cfg: dict, progress=None, grid=None) -> dict:
     from ..meso.asperities import AsperityParams
     from ..meso.nft import run_realization, sliding_points
     from . import _bem
-    from ._grid_error import extrapolated, spots
+    from ._grid_error import companion_levels, extrapolated, spots
 
     c = cfg["nft"]
     fn = judged_levels(cfg)
@@ -139,7 +139,7 @@ def choose(cfg: dict, progress=None, grid=None) -> dict:
     g = run_realization(surf.z, fn, u, p, c["method"])
     b = _bem.run_levels(cfg, bs, fn, u, progress)
     cs, ratio = _bem.companion_surface(cfg, surf, bs, grid)
-    bc = _bem.companion_levels(cfg, cs, fn, b, progress)
+    bc = companion_levels(cfg, cs, fn, b, progress)
     res = {"ft": b["ft"][:, None, :].copy(), "sr": b["sr"][:, None, :].copy(),
            "kn": b["kn"][:, None].copy(), "kt": b["kt"][:, None].copy()}
     comp = {q: v[:, None] for q, v in bc.items()}

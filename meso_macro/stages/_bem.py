@@ -21,8 +21,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, NumericalError
 from ..meso.bem.convergence import QUANTITIES
+from ._grid_error import level_index
 from ..resources import require_memory
 
 #: A map with fewer pixels than this along a side is not a usable BEM surface (exit 2).
@@ -249,8 +250,20 @@ def radius_px(pressure) -> float:
     return float(np.sqrt(n / (np.pi * max(spots, 1))))
 
 
-def run_levels(cfg: dict, bs, fn, u, progress=None, first=None):
+def run_levels(cfg: dict, bs, fn, u, progress=None, first=None, realization: int = 0):
     """The BEM NFT of one surface at the levels ``fn`` (L,) along ``u`` (M,).
+
+    Parameters
+    ----------
+    cfg : dict
+    bs : BemSurface
+    fn : (L,) MPa;  u : (M,) mm
+    progress : callable, optional
+        Called with 1 after each level's slide.
+    first : dict, optional
+        See :func:`meso_macro.meso.bem.run_campaign`.
+    realization : int
+        The surface's realization ``k``, named when a solve fails.
 
     Returns
     -------
@@ -260,7 +273,14 @@ def run_levels(cfg: dict, bs, fn, u, progress=None, first=None):
         ``iterations``: of the normal solve; ``full_contact``: every pixel touches,
         ``kn = kt = inf``); ``pressure`` (ny, nx) at the first level at the end of sliding;
         ``raw`` the :func:`meso_macro.meso.bem.run_campaign` output (``first`` of a later
-        call).  ``first``: see there.
+        call).
+
+    Raises
+    ------
+    meso_macro.meso.bem.campaign.SolveError
+        A BEM solve failed (a :class:`~meso_macro.errors.NumericalError`, exit 1): one line
+        naming the level (its index in ``nft.fn``), ``fn``, the realization and the solve
+        (pressing, kn, kt or the sliding point and its ``u``).
 
     Notes
     -----
@@ -268,6 +288,7 @@ def run_levels(cfg: dict, bs, fn, u, progress=None, first=None):
     ``n_contact`` counts the pixels carrying pressure at ``u_max``.
     """
     from ..meso import bem
+    from ..meso.bem.campaign import SolveError
 
     last = len(u) - 1
 
@@ -275,8 +296,12 @@ def run_levels(cfg: dict, bs, fn, u, progress=None, first=None):
         if progress is not None and j == last:
             progress(1)
 
-    r = bem.run_campaign(bs, np.asarray(fn, float), np.asarray(u, float),
-                         float(cfg["nft"]["bem"]["tol"]), progress=done, first=first)
+    try:
+        r = bem.run_campaign(bs, np.asarray(fn, float), np.asarray(u, float),
+                             float(cfg["nft"]["bem"]["tol"]), progress=done, first=first)
+    except SolveError as e:
+        raise e.placed(level_index(cfg, e.fn), f"realization {int(realization)}") \
+            from (e.__cause__ or e)
     L = len(fn)
     press = np.asarray(r["pressure"], float).reshape((L,) + bs.shape)
     out = {"ft": np.asarray(r["ft"], float).reshape(L, -1),
@@ -288,51 +313,6 @@ def run_levels(cfg: dict, bs, fn, u, progress=None, first=None):
            "iterations": np.asarray(r["normal_iterations"], dtype=np.int64).reshape(L),
            "full_contact": np.asarray(r["full_contact"], dtype=bool).reshape(L),
            "pressure": press[0], "raw": r}
-    return out
-
-
-def companion_levels(cfg: dict, cs, fn, grid_run: dict, progress=None) -> dict:
-    """The companion grid's ``sr, ft_ss, kn, kt`` (L,) of each level.
-
-    Parameters
-    ----------
-    cfg : dict
-    cs : BemSurface
-        The companion grid (:func:`companion_surface`).
-    fn : (L,) MPa, increasing.
-    grid_run : dict
-        The campaign grid's :func:`run_levels` output at the same levels.
-    progress : callable, optional
-        Called with 1 after each level.
-
-    Notes
-    -----
-    Per level the pressed contact only: the normal solve (warm-started from the previous
-    level), ``kn`` and the full-stick ``kt`` (:func:`meso_macro.meso.bem.campaign.
-    normal_stiffness`, :func:`meso_macro.meso.bem.tangential.stick_response`), a few normal
-    solves' cost.  The sliding path is not run: at ``u_max`` the contact slides fully
-    (``ft = tau Sr``, docs/model.md §6.3), so the companion's steady ft is the campaign's
-    times ``Sr_companion / Sr_grid``, and ft's grid error is Sr's.
-    """
-    from ..meso.bem import solve_normal
-    from ..meso.bem.campaign import normal_stiffness
-    from ..meso.bem.tangential import stick_response
-
-    tol = float(cfg["nft"]["bem"]["tol"])
-    L = len(fn)
-    out = {q: np.empty(L) for q in QUANTITIES}
-    p = None
-    for i, f in enumerate(np.asarray(fn, float)):
-        sol = solve_normal(cs, f, tol, p)
-        p = sol.pressure
-        out["sr"][i] = sol.sr
-        out["kn"][i] = normal_stiffness(cs, f, p, tol)
-        out["kt"][i] = stick_response(cs, p, tol)[0]
-        if progress is not None:
-            progress(1)
-    sr_g, ft_g = grid_run["sr"][:, -1], grid_run["ft"][:, -1]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        out["ft_ss"] = np.where(sr_g > 0, ft_g * out["sr"] / sr_g, ft_g)
     return out
 
 
@@ -357,7 +337,7 @@ def full_contact_warning(fn, full) -> list:
         return []
     lv = ", ".join(f"{f:g}" for f in np.asarray(fn)[on])
     return [f"full contact on the BEM at fn = {lv} MPa (every pixel touches): Sr = 1, "
-            "ft = tau, kn = kt = inf (a rigid interface; the fit caps them at fit.k_max)"]
+            "ft = tau, kn = kt = inf (a rigid interface; the fit gives them fit.k_max)"]
 
 
 def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=None,
@@ -396,7 +376,7 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=No
     """
     from ..meso.asperities import AsperityParams
     from ..meso.nft import NFTResult, check_levels, sliding_points
-    from ._grid_error import extrapolated, spots
+    from ._grid_error import companion_levels, extrapolated, spots
 
     c = cfg["nft"]
     grid = grid_of(cfg) if grid is None else grid
@@ -420,14 +400,14 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=No
     for j, k in enumerate(ks):
         bs, surf = bem_surface(cfg, k, grid)
         first = first or (bs, surf)
-        r = run_levels(cfg, bs, fn, u, progress, judged if k == 0 else None)
+        r = run_levels(cfg, bs, fn, u, progress, judged if k == 0 else None, realization=k)
         for n in ("ft", "sr", "kn", "kt", "d", "n_contact", "radius_px", "iterations",
                   "full_contact"):
             res[n][:, j] = r[n]
         res["delta_max"][:, j] = float(np.max(bs.heights)) - r["d"]
         seeds[j], counts[j] = (surf.seed, surf.realization), surf.z.size
         cs, ratio = companion_surface(cfg, surf, bs, grid)
-        for n, v in companion_levels(cfg, cs, fn, r, progress).items():
+        for n, v in companion_levels(cfg, cs, fn, r, progress, realization=k).items():
             comp[n][:, j] = v
         del cs
     bs, surf = first

@@ -13,6 +13,14 @@ from ..meso.bem.convergence import (MIN_SPOTS, QUANTITIES, estimate, fine_and_co
                                     richardson, scale_rise)
 
 
+def level_index(cfg: dict, fn: float):
+    """The index of the level ``fn`` (MPa) in ``nft.fn``, or None (a pressure that is not
+    one of them, e.g. ``fit.fn_ref`` judged by ``nft.model: auto``)."""
+    levels = np.asarray(cfg["nft"]["fn"], dtype=float).reshape(-1)
+    hit = np.flatnonzero(np.isclose(levels, float(fn), rtol=1e-12, atol=0.0))
+    return int(hit[0]) if hit.size else None
+
+
 def extrapolated(res: dict, comp: dict, u, ratio: float, extrapolate: bool,
                  n_spots=None) -> dict:
     """Each level's grid estimate, and the campaign's arrays carried to its values.
@@ -92,3 +100,65 @@ def spots(n_contact, radius) -> np.ndarray:
 def _mean(a) -> np.ndarray:
     """Realization mean (L,) of (L, K)."""
     return np.asarray(a, dtype=np.float64).mean(axis=1)
+
+
+def companion_levels(cfg: dict, cs, fn, grid_run: dict, progress=None,
+                     realization: int = 0) -> dict:
+    """The companion grid's ``sr, ft_ss, kn, kt`` (L,) of each level.
+
+    Parameters
+    ----------
+    cfg : dict
+    cs : BemSurface
+        The companion grid (:func:`companion_surface`).
+    fn : (L,) MPa, increasing.
+    grid_run : dict
+        The campaign grid's :func:`run_levels` output at the same levels.
+    progress : callable, optional
+        Called with 1 after each level.
+    realization : int
+        The surface's realization ``k``, named when a solve fails.
+
+    Raises
+    ------
+    meso_macro.meso.bem.campaign.SolveError
+        A solve failed: one line naming the level (its index in ``nft.fn``), ``fn``, the
+        realization, the companion grid and the solve (pressing, kn or kt).
+
+    Notes
+    -----
+    Per level the pressed contact only: the normal solve (warm-started from the previous
+    level), ``kn`` and the full-stick ``kt`` (:func:`meso_macro.meso.bem.campaign.
+    normal_stiffness`, :func:`meso_macro.meso.bem.tangential.stick_response`), a few normal
+    solves' cost.  The sliding path is not run: at ``u_max`` the contact slides fully
+    (``ft = tau Sr``, docs/model.md §6.3), so the companion's steady ft is the campaign's
+    times ``Sr_companion / Sr_grid``, and ft's grid error is Sr's.
+    """
+    from ..errors import NumericalError
+    from ..meso.bem import solve_normal
+    from ..meso.bem.campaign import SolveError, normal_stiffness
+    from ..meso.bem.tangential import stick_response
+
+    tol = float(cfg["nft"]["bem"]["tol"])
+    L = len(fn)
+    out = {q: np.empty(L) for q in QUANTITIES}
+    p = None
+    for i, f in enumerate(np.asarray(fn, float)):
+        where = "pressing"
+        try:
+            sol = solve_normal(cs, f, tol, p)
+            p = sol.pressure
+            out["sr"][i] = sol.sr
+            where = "kn"
+            out["kn"][i] = normal_stiffness(cs, f, p, tol)
+            where = "kt"
+            out["kt"][i] = stick_response(cs, p, tol)[0]
+        except NumericalError as e:
+            raise SolveError(level_index(cfg, f), f, where, str(e),
+                             (f"realization {int(realization)}", "companion grid")) from e
+        if progress is not None:
+            progress(1)
+    sr_g, ft_g = grid_run["sr"][:, -1], grid_run["ft"][:, -1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out["ft_ss"] = np.where(sr_g > 0, ft_g * out["sr"] / sr_g, ft_g)
+    return out

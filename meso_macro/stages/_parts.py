@@ -64,6 +64,10 @@ def _read_part(path, sha):
         data["seeds"] = f["seeds"][()]
         h = f["surface/heights"]
         data["heights"] = (h[()], float(h.attrs["dx"]), float(h.attrs["dy"]))
+        if "protocols" in f:
+            data["protocols"] = {n: tuple(f[f"protocols/{n}/{d}"][()] for d in
+                                          ("fn", "u", "ft", "sr_mean"))
+                                 for n in f["protocols"]}
         lk = (int(f.attrs["part_level"]), int(f.attrs["part_realization"]))
     return lk, data
 
@@ -135,4 +139,34 @@ def merge_parts(cfg: dict, paths):
                   params=AsperityParams.for_surface(cfg, surf), n=int(surf.n),
                   n_asperities=np.full(K, surf.z.size), surface=surf,
                   delta_over_beta=np.full((L, K), np.nan), **res)
+    if cfg["nft"].get("protocols"):
+        r.info["protocols"] = _merge_protocols(got, L, K)
     return r, extra
+
+
+def _merge_protocols(got: dict, L: int, K: int) -> dict:
+    """The parts' history protocols (``protocols/{name}/`` of each, L = K = 1) assembled into
+    the campaign's ``name -> ProtocolResult`` (:mod:`meso_macro.stages._bem_protocols`).
+
+    Raises
+    ------
+    InputError
+        A part without them (made before the BEM ran the protocols): naming ``--merge``.
+    """
+    from ..meso.protocols import PROTOCOLS, ProtocolResult
+
+    lacking = [lk for lk, data in got.items() if "protocols" not in data]
+    if lacking:
+        raise InputError(f"the part of (level, realization) {lacking[0]} has no protocols/ "
+                         "although nft.protocols is true: rerun its mmc nft --part",
+                         key="--merge")
+    out = {}
+    for name in (n for n in PROTOCOLS if n in got[(0, 0)]["protocols"]):
+        u = got[(0, 0)]["protocols"][name][1]
+        T = u.shape[0]
+        fn, ft, sr = np.empty((L, T)), np.empty((L, K, T, 2)), np.empty((L, K, T))
+        for (l, k), data in got.items():
+            f_p, _, ft_p, sr_p = data["protocols"][name]
+            fn[l], ft[l, k], sr[l, k] = f_p[0], ft_p[0, 0], sr_p[0]
+        out[name] = ProtocolResult(name, fn, u, ft, sr)
+    return out

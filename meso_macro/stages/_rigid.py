@@ -1,7 +1,7 @@
 """A BEM localization where the interface is rigid for the FE (docs/model.md §3.6, §6.5).
 
-Where the mesoscale's tangential stiffness exceeds the FE law's (its knots capped at
-``fit.k_max``), the FE's interface displacement is the penalty's, ``ft/alpha_t``, and a
+Where the mesoscale's tangential stiffness exceeds the FE law's (its knots in series
+with ``fit.k_max``), the FE's interface displacement is the penalty's, ``ft/alpha_t``, and a
 mesoscale driven by it overshoots; :func:`rigid_warning` says so for a point.
 """
 
@@ -34,7 +34,7 @@ def stiffness_ratio(upstream):
 
 def rigid_warning(name: str, fn_node, stiffer) -> str | None:
     """The line warning that point ``name``'s history enters levels where the mesoscale is
-    :data:`RIGID_RATIO` times stiffer than the FE law (its kt capped at ``fit.k_max``), or
+    :data:`RIGID_RATIO` times stiffer than the FE law (its kt in series with ``fit.k_max``), or
     None.  There the FE's interface displacement is the penalty's, ``ft/alpha_t``, and the
     mesoscale driven by it overshoots: a displacement-driven closure means nothing."""
     if stiffer is None:

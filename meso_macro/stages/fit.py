@@ -109,7 +109,8 @@ K_RIGID = 1000.0
 
 
 def k_max_of(cfg: dict) -> float:
-    """The rigid-interface cap of a resolved config, MPa/mm: ``fit.k_max`` or
+    """The rigid-interface stiffness of a resolved config (in series with the NFT's,
+    docs/model.md §3.6), MPa/mm: ``fit.k_max`` or
     ``K_RIGID material.E / fem.mesh.h_contact``."""
     k = cfg["fit"].get("k_max")
     if k is not None:

@@ -16,7 +16,10 @@ for information only: the paper's stand-in parameters already exceed 1 (Hertz wa
 Protocols.  With ``nft.protocols`` (default) the group ``protocols/{name}`` holds the history
 protocols of :mod:`meso_macro.meso.protocols` (``unload_reload``, ``fn_step_up``,
 ``fn_step_down``, ``turn_90``, ``fn_ramp_down_partial``; docs/model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,K,T,2),
-``ft_mean`` (L,T,2), ``sr_mean`` (L,T), run on the incremental kernel whatever ``nft.method``.
+``ft_mean`` (L,T,2), ``sr_mean`` (L,T), run on GW's incremental kernel whatever ``nft.method``
+or, for a BEM campaign, on the BEM surface by the incremental Tresca solver
+(:mod:`meso_macro.stages._bem_protocols`; a part of ``--part`` runs its own level and
+realization, ``--merge`` assembles them).
 
 Light levels.  With ``nft.light_contacts = n > 0`` (GW) the group ``light`` holds the same
 realizations tested at levels below ``min(nft.fn)`` down to the median load at which ``n``
@@ -235,8 +238,9 @@ def write_convergence(gb, conv: dict, grid) -> None:
 def write_protocols(out, protocols: dict) -> list[str]:
     """``protocols/{name}/`` of nft.h5 (docs/model.md §7); returns the protocol names written."""
     top = out.require_group("protocols")
-    top.attrs["doc"] = ("history protocols on the incremental kernel (meso_macro.meso.protocols):"
-                        " first +x to U1 u_max, then the protocol's leg")
+    top.attrs["doc"] = ("history protocols (meso_macro.meso.protocols) on GW's incremental kernel"
+                        " or the BEM's incremental Tresca solver: first +x to U1 u_max, then "
+                        "the protocol's leg")
     for name, r in protocols.items():
         g = top.require_group(name)
         write(g, "nft", "fn", r.fn)
@@ -298,6 +302,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
     elif part is not None:
         _bem_only(cfg, "--part")
         r, extra = _bem.campaign(cfg, levels=[part[0]], realizations=[part[1]])
+        _protocols_on_bem(cfg, r, extra, levels=[part[0]], realizations=[part[1]])
         out.attrs["part_level"], out.attrs["part_realization"] = int(part[0]), int(part[1])
         model = "bem"
     else:
@@ -313,12 +318,13 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
             with _bar(n_auto, progress, "nft auto (GW and BEM at the judged levels)") as bar:
                 auto = choose(cfg, progress=bar.update, grid=grid)
             model = auto["choice"]
-        per_test = _bem.tests_per_pair() if model == "bem" else \
-            1 + (len(PROTOCOL_NAMES) if c.get("protocols") else 0)
+        per_test = (_bem.tests_per_pair() if model == "bem" else 1) + \
+            (len(PROTOCOL_NAMES) if c.get("protocols") else 0)
         with _bar(len(c["fn"]) * int(c["realizations"]) * per_test, progress) as bar:
             if model == "bem":
                 r, extra = _bem.campaign(cfg, progress=bar.update, grid=grid,
                                          judged=None if auto is None else auto["bem"])
+                _protocols_on_bem(cfg, r, extra, progress=bar.update)
             else:
                 r = campaign_from_config(cfg, progress=bar.update)
     if auto is not None and model == "gw":
@@ -334,6 +340,16 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
         from ._auto import write_auto
         summary.setdefault("lines", []).append(write_auto(out, auto))
     return summary
+
+
+def _protocols_on_bem(cfg, r, extra, levels=None, realizations=None, progress=None) -> None:
+    """With ``nft.protocols``, the history protocols on the BEM campaign ``r`` into
+    ``r.info["protocols"]`` (:func:`meso_macro.stages._bem_protocols.run`)."""
+    if cfg["nft"].get("protocols"):
+        from . import _bem_protocols
+
+        r.info["protocols"] = _bem_protocols.run(cfg, r, extra, levels, realizations,
+                                                 progress)
 
 
 def _bem_only(cfg, option):

@@ -7,7 +7,7 @@ from typing import Callable
 
 import numpy as np
 
-from ...errors import InputError
+from ...errors import InputError, NumericalError
 from .normal import solve_normal
 from .surface import BemSurface
 from .tangential import initial_state, prime, step, stick_response
@@ -16,15 +16,76 @@ from .tangential import initial_state, prime, step, stick_response
 KN_EPS = 0.02
 
 
+class SolveError(NumericalError):
+    """A BEM solve of a friction test failed, and where.
+
+    Parameters
+    ----------
+    level : int or None
+        The level's index (into the levels of the campaign or, from the stage, into
+        ``nft.fn``; None: a pressure that is not one of them).
+    fn : float
+        Its mean pressure, MPa.
+    where : str
+        The solve: ``"pressing"``, ``"kn"``, ``"kt"`` or ``"sliding step j (u = ... mm)"``.
+    reason : str
+        The solver's message.
+    context : tuple of str
+        Further places between the level and the solve (``"realization 0"``,
+        ``"companion grid"``).
+
+    Notes
+    -----
+    ``str(err)`` is one line, ``BEM solve failed at level 3 (fn = 0.05 MPa), realization 0,
+    sliding step 12 (u = 0.003 mm): <reason>``; the solver's own error is the
+    ``__cause__``.
+    """
+
+    def __init__(self, level, fn: float, where: str, reason: str, context=()):
+        self.level, self.fn, self.where, self.reason = level, float(fn), where, str(reason)
+        self.context = tuple(context)
+        at = f"fn = {self.fn:g} MPa" if level is None else \
+            f"level {int(level)} (fn = {self.fn:g} MPa)"
+        super().__init__(", ".join(("BEM solve failed at " + at,) + self.context
+                                   + (where,)) + f": {self.reason}")
+
+    def placed(self, level, *context: str) -> "SolveError":
+        """The same failure at the level index ``level`` with ``context`` added (raise it
+        ``from`` this error's ``__cause__``)."""
+        return SolveError(level, self.fn, self.where, self.reason, self.context + context)
+
+
+def sliding_step(j: int, u: float) -> str:
+    """``"sliding step j (u = ... mm)"``: where a :class:`SolveError` of the slide is."""
+    return f"sliding step {int(j)} (u = {float(u):g} mm)"
+
+
 def normal_stiffness(surface: BemSurface, fn: float, pressure, tol: float) -> float:
     """``kn = -d fn / d gap_mean`` at ``fn``, MPa/mm, by the central difference of two
-    warm-started normal solves at ``fn (1 +- KN_EPS)``; ``inf`` on full contact (no gap
-    left: the mean gap does not change)."""
+    warm-started normal solves at ``fn (1 +- KN_EPS)``.
+
+    Returns
+    -------
+    float
+        ``inf`` on full contact (every pixel of the lower solve carries pressure: no gap is
+        left, the mean gap does not change; docs/model.md §6.5).
+
+    Raises
+    ------
+    NumericalError
+        A mean gap that does not close under the higher pressure without full contact (a
+        failure of the two solves, not a rigid interface), or a failed normal solve.
+    """
     lo = solve_normal(surface, fn * (1 - KN_EPS), tol, pressure)
     hi = solve_normal(surface, fn * (1 + KN_EPS), tol, lo.pressure)
     closing = lo.gap_mean - hi.gap_mean
-    if bool(np.all(lo.pressure > 0.0)) or not closing > 0.0:
+    if bool(np.all(lo.pressure > 0.0)):
         return float("inf")
+    if not closing > 0.0:
+        raise NumericalError(
+            f"normal stiffness: the mean gap does not close from fn = {fn * (1 - KN_EPS):g} "
+            f"to {fn * (1 + KN_EPS):g} MPa ({lo.gap_mean:.6g} -> {hi.gap_mean:.6g} mm) "
+            f"without full contact (Sr {float(np.mean(lo.pressure > 0.0)):.6g})")
     return 2.0 * KN_EPS * fn / closing
 
 
@@ -66,6 +127,11 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
     ------
     InputError
         A decreasing path ``nft.u``.
+    SolveError
+        A solve failed (:class:`~meso_macro.errors.NumericalError` of the normal or the
+        tangential solver, or of :func:`normal_stiffness`): one line naming the level (its
+        index in ``fn_levels``), its ``fn`` and the solve (pressing, kn, kt or the sliding
+        point and its ``u``); the solver's error is its ``__cause__``.
 
     Notes
     -----
@@ -104,24 +170,31 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
                     progress(0, j)
             continue
         t0 = time.perf_counter()
-        res, st = step(surface, initial_state(surface, warm), fn, 0.0, 0.0, tol,
-                       coupled=coupled)
-        p = res.pressure
-        out["full_contact"][i] = bool(np.all(p > 0.0))
-        warm = p
-        out["normal_iterations"][i] = res.normal_iterations
-        out["d"][i] = res.gap_mean
-        out["kn"][i] = normal_stiffness(surface, fn, p, tol)
-        out["kt"][i], unit = stick_response(surface, p, tol)
-        if not coupled:
-            st = prime(st, unit)
-        for j, uj in enumerate(u):
-            res, st = step(surface, st, fn, uj, 0.0, tol, coupled=coupled)
-            out["ft"][i, j], out["sr"][i, j] = res.ftx, res.sr
-            out["iterations"][i, j] = res.iterations
-            out["applies"][i, j] = res.applies
-            if progress is not None:
-                progress(i, j)
+        where = "pressing"
+        try:
+            res, st = step(surface, initial_state(surface, warm), fn, 0.0, 0.0, tol,
+                           coupled=coupled)
+            p = res.pressure
+            out["full_contact"][i] = bool(np.all(p > 0.0))
+            warm = p
+            out["normal_iterations"][i] = res.normal_iterations
+            out["d"][i] = res.gap_mean
+            where = "kn"
+            out["kn"][i] = normal_stiffness(surface, fn, p, tol)
+            where = "kt"
+            out["kt"][i], unit = stick_response(surface, p, tol)
+            if not coupled:
+                st = prime(st, unit)
+            for j, uj in enumerate(u):
+                where = sliding_step(j, uj)
+                res, st = step(surface, st, fn, uj, 0.0, tol, coupled=coupled)
+                out["ft"][i, j], out["sr"][i, j] = res.ftx, res.sr
+                out["iterations"][i, j] = res.iterations
+                out["applies"][i, j] = res.applies
+                if progress is not None:
+                    progress(i, j)
+        except NumericalError as e:
+            raise SolveError(i, fn, where, str(e)) from e
         out["pressure"][i] = res.pressure
         out["stick"][i] = res.stick
         out["mu_ss"][i] = out["ft"][i, -1] / fn
