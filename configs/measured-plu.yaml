@@ -39,6 +39,7 @@ nft:
   n_u: 41                # -      sliding points recorded from 0 to u_max
   method: exact          # -      exact | incremental (GW)
   model: auto            # -      gw | bem | auto (auto picks bem on this scan, above)
+  protocols: false       # -      the history protocols on the BEM cost about 5 x its campaign (docs/protocols.md); true runs them
   bem:
     tol: 1.0e-4          # -      BEM solver tolerance (the scan's own 768 x 576 pixels are solved)
 

@@ -26,6 +26,7 @@ nft:
   n_u: 41                # -      0.25 um steps (one BEM increment each), as GW's 0.02 mm in 81
   method: exact          # -      GW's path (used by nft.model auto's GW only)
   model: bem             # -      gw | bem | auto: boundary elements on the height map
+  protocols: false       # -      the history protocols on the BEM cost about 5 x its campaign (docs/protocols.md); true runs them
   bem:
     pixels: auto         # -      the grid for nft.bem.sr_tol (1 um on the 1 mm window: docs/bem.md)
     sr_tol: 0.02         # -      largest estimated relative error of the lowest level's Sr

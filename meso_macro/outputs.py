@@ -105,8 +105,9 @@ _BEM_MAP = "surface.source!=gaussian | nft.model!=gw"
 #: A BEM campaign (auto: only when it chose bem, the nft.h5 root attribute ``model``): the
 #: nft.h5 ``bem/`` group and the BEM maps of a point localization on it.
 _BEM_LOC = "nft.model!=gw"
-#: Light levels: a GW campaign whose lowest level lies above the load of nft.light_contacts.
-_LIGHT = "nft.light_contacts!=0 & nft.model!=bem"
+#: Light levels: a campaign (GW or BEM) with nft.light_contacts (Ll = 0 when its lowest level
+#: lies at or below the load of nft.light_contacts).
+_LIGHT = "nft.light_contacts!=0"
 
 
 # The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
@@ -195,7 +196,7 @@ NFT = (
     *(_o(*r) for r in history_rows.NFT),
     *(_o("light/" + n, u, sh, doc, optional_for=["fit"], when=_LIGHT) for n, u, sh, doc in (
         ("fn", "MPa", "(Ll,)", "light levels below min(nft.fn), increasing; Ll = 0 when the "
-         "levels reach that load (docs/model.md §1.7; auto: only when it chose gw)"),
+         "levels reach that load (docs/model.md §1.7; the BEM: its extrapolated values)"),
         ("ft_mean", "MPa", "(Ll, M)", "realization mean of ft at the light levels"),
         ("ft_std", "MPa", "(Ll, M)", "realization standard deviation of ft (ddof 1)"),
         ("sr", "-", "(Ll, K)", "real contact ratio at u_max (full sliding)"),

@@ -293,8 +293,8 @@ def test_the_progress_bar_of_a_bem_nft_counts_the_protocols_and_ends_full(tmp_pa
     seen = []
 
     class Bar:
-        def __init__(self, total):
-            self.total, self.n = total, 0
+        def __init__(self, total, desc):
+            self.total, self.n, self.desc = total, 0, desc
             seen.append(self)
 
         def update(self, k=1):
@@ -306,11 +306,13 @@ def test_the_progress_bar_of_a_bem_nft_counts_the_protocols_and_ends_full(tmp_pa
         def __exit__(self, *a):
             return False
 
-    monkeypatch.setattr(stage, "_bar", lambda total, progress, desc="nft": Bar(total))
+    monkeypatch.setattr(stage, "_bar", lambda total, progress, desc="nft": Bar(total, desc))
     for protocols, per in ((True, 2 + len(PROTOCOLS)), (False, 2)):
         cfg = scene(tmp_path / "c.yaml", LATTICE, fn=[0.05, 0.15], n_u=5, protocols=protocols)
         ok("nft", cfg, "-o", tmp_path / f"n{protocols}.h5", "-q")
-        assert seen[-1].total == 2 * 1 * per and seen[-1].n == seen[-1].total
+        bars = [b for b in seen if b.desc == "nft"]
+        assert bars[-1].total == 2 * 1 * per and bars[-1].n == bars[-1].total
+        assert all(b.n == b.total for b in seen)
 
 
 def test_a_campaign_merged_from_its_parts_holds_the_whole_campaigns_protocols(tmp_path):

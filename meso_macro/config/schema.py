@@ -115,11 +115,12 @@ SCHEMA: dict[str, dict] = {
         "method": Key("exact", "choice", "-",
                       "exact: sorted slip-onset path (no step error); incremental: the "
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
-        "light_contacts": _i(10, "-", "GW: also run light levels below min(fn), geometric "
+        "light_contacts": _i(10, "-", "also run light levels below min(fn), geometric "
                              "(ratio <= 2) down to the median load at which this many "
                              "asperities touch; the fit's T(fn), kt(fn) tables interpolate "
                              "there instead of extrapolating (nft.h5 light/; docs/model.md "
-                             "§7); 0: none; a BEM campaign runs none", 0, 1_000_000),
+                             "§7; on the BEM the same levels on its grid and companion); "
+                             "0: none", 0, 1_000_000),
         "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
                          "fn_step_up, fn_step_down, turn_90, fn_ramp_down_partial on the "
                          "mesoscale the campaign runs on: GW's incremental kernel or the BEM "

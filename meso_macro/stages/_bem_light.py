@@ -34,18 +34,19 @@ def light_fn(cfg: dict) -> np.ndarray:
     return np.asarray(light_levels(min(c["fn"]), loads), dtype=np.float64)
 
 
-def light_campaign(cfg: dict, grid=None, progress=None):
+def light_campaign(cfg: dict, grid=None, progress=None, fn=None):
     """The BEM campaign at the light levels of ``cfg``, or None when there are none.
 
     Returns
     -------
     meso_macro.meso.nft.NFTResult or None
-        As :func:`meso_macro.stages._bem.campaign` (its ``fn`` the light levels), which
-        :func:`meso_macro.stages.nft.write_light` writes into ``light/``.
+        As :func:`meso_macro.stages._bem.campaign` (its ``fn`` the light levels ``fn``,
+        default :func:`light_fn`), which :func:`meso_macro.stages.nft.write_light` writes
+        into ``light/``.
     """
     from ._bem import campaign
 
-    fn = light_fn(cfg)
+    fn = light_fn(cfg) if fn is None else np.asarray(fn, dtype=np.float64)
     if fn.size == 0:
         return None
     sub = copy.deepcopy(cfg)

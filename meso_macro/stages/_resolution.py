@@ -29,8 +29,8 @@ MAX_REFINE = 8
 #: A BEM level (press, kn, kt and the sliding path of ``nft.n_u`` increments) and its
 #: companion cost about ``COMPANION (LEVEL_COST_BASE + LEVEL_COST_PER_POINT n_u)`` cold normal
 #: solves of the lowest level on the campaign grid: 66 for the 8 levels of 41 points of
-#: ``mmc nft configs/paper-rz20-bem.yaml`` (1000^2 pixels), whose wall time this predicts
-#: within 10 %.
+#: ``mmc nft configs/paper-rz20-bem.yaml`` (1000^2 pixels), whose campaign's wall time this
+#: predicts within a factor 2 (the cold solve it is scaled from is one timing).
 LEVEL_COST_BASE = 4.0
 LEVEL_COST_PER_POINT = 1.2
 COMPANION = 1.25

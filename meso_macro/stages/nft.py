@@ -21,7 +21,7 @@ or, for a BEM campaign, on the BEM surface by the incremental Tresca solver
 (:mod:`meso_macro.stages._bem_protocols`; a part of ``--part`` runs its own level and
 realization, ``--merge`` assembles them).
 
-Light levels.  With ``nft.light_contacts = n > 0`` (GW) the group ``light`` holds the same
+Light levels.  With ``nft.light_contacts = n > 0`` the group ``light`` holds the same
 realizations tested at levels below ``min(nft.fn)`` down to the median load at which ``n``
 asperities touch (:mod:`meso_macro.meso.light`, docs/model.md §1.7): ``fn`` (Ll,),
 ``ft_mean``, ``ft_std`` (Ll, M), ``sr``, ``kn``, ``kt``, ``d``, ``n_contact`` (Ll, K); Ll = 0
@@ -299,6 +299,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
         _bem_only(cfg, "--merge")
         r, extra = merge_parts(cfg, merge)
         model = "bem"
+        _light_on_bem(cfg, r, None, progress)
     elif part is not None:
         _bem_only(cfg, "--part")
         r, extra = _bem.campaign(cfg, levels=[part[0]], realizations=[part[1]])
@@ -327,6 +328,8 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
                 _protocols_on_bem(cfg, r, extra, progress=bar.update)
             else:
                 r = campaign_from_config(cfg, progress=bar.update)
+        if model == "bem":
+            _light_on_bem(cfg, r, grid, progress)
     if auto is not None and model == "gw":
         extra = {"heights": auto["heights"], "dx": auto["dx"], "dy": auto["dy"], "warnings": []}
     out.attrs["model"] = model
@@ -340,6 +343,21 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
         from ._auto import write_auto
         summary.setdefault("lines", []).append(write_auto(out, auto))
     return summary
+
+
+def _light_on_bem(cfg, r, grid, progress: bool) -> None:
+    """With ``nft.light_contacts``, the BEM campaign at the light levels into
+    ``r.info["light"]`` (:mod:`meso_macro.stages._bem_light`; None: the configured levels
+    reach that load), with its own progress bar."""
+    from . import _bem
+    from ._bem_light import light_campaign, light_fn
+
+    fn = light_fn(cfg)
+    if int(cfg["nft"].get("light_contacts", 0)) <= 0:
+        return
+    total = fn.size * int(cfg["nft"]["realizations"]) * _bem.tests_per_pair()
+    with _bar(total, progress, "nft light levels (BEM)") as bar:
+        r.info["light"] = light_campaign(cfg, grid, bar.update, fn)
 
 
 def _protocols_on_bem(cfg, r, extra, levels=None, realizations=None, progress=None) -> None:
