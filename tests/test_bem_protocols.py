@@ -235,11 +235,11 @@ def test_driving_the_protocols_together_equals_driving_each_alone_and_unloads_by
     np.testing.assert_allclose(ft[past], np.interp(u[past], v, F), rtol=0, atol=tol_f)
 
 
-@pytest.mark.parametrize("memory", ["auto", "iwan"])
+@pytest.mark.parametrize("memory", ["auto", "none"])
 def test_mmc_fit_on_a_bem_nft_reports_and_writes_each_protocols_error(lattice, tmp_path,
                                                                        memory):
-    """mmc fit on a BEM NFT with protocols (fit.memory auto, which resolves to none for a
-    BEM NFT, and iwan): one printed line per protocol with its worst RMS, and fit.h5
+    """mmc fit on a BEM NFT with protocols (fit.memory auto, which resolves to iwan for a
+    BEM NFT, and none): one printed line per protocol with its worst RMS, and fit.h5
     protocols/{name}/rms_rel (L,), finite and non-negative, beside ft_meso (the NFT's
     ft_mean) and ft_macro (L, T, 2)."""
     cfg = lattice / "nft.h5.yaml"
@@ -249,7 +249,7 @@ def test_mmc_fit_on_a_bem_nft_reports_and_writes_each_protocols_error(lattice, t
         assert sum(f"protocol {name}" in ln and "worst rms" in ln
                    for ln in res.output.splitlines()) == 1, res.output
     with h5py.File(tmp_path / "fit.h5") as f, h5py.File(lattice / "nft.h5") as n:
-        assert f["params"].attrs["memory"] == ("none" if memory == "auto" else memory)
+        assert f["params"].attrs["memory"] == ("iwan" if memory == "auto" else memory)
         for name in PROTOCOLS:
             rms = f[f"protocols/{name}/rms_rel"][()]
             assert rms.shape == (3,) and np.all(np.isfinite(rms)) and np.all(rms >= 0)

@@ -172,7 +172,7 @@ SCHEMA: dict[str, dict] = {
                       "slip elements (Masing unloading and reloading, the asperities' turning); "
                       "asperity = height groups of the GW surface whose capacity and stiffness "
                       "follow the asperities' laws as fn changes (docs/protocols.md); auto = "
-                      "asperity for a GW NFT, none for a BEM NFT (fit.h5 params/memory)",
+                      "asperity for a GW NFT, iwan for a BEM NFT (fit.h5 params/memory)",
                       choices=("auto", "none", "iwan", "asperity")),
         "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
                             "the last steady_window*u_max of sliding (0: the value at u_max)",

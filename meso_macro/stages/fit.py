@@ -125,11 +125,16 @@ def _model(nft) -> str:
 
 def resolve_memory(memory: str, nft) -> str:
     """``fit.memory`` for this NFT: ``auto`` is ``asperity`` for a GW NFT holding ``d``,
-    ``delta_max`` and ``surface/beta`` (what the height groups read), ``none`` otherwise (a
-    BEM NFT); any other value as given."""
+    ``delta_max`` and ``surface/beta`` (what the height groups read), ``iwan`` for a BEM NFT
+    (no asperity heights to group; along the BEM's history protocols on
+    ``configs/paper-rz20-bem.yaml`` at 500 pixels its worst protocol error is 5.0 % against
+    the single surface's 9.9 %, docs/protocols.md), ``none`` for a GW NFT without the heights;
+    any other value as given."""
     if memory != "auto":
         return memory
-    gw = _model(nft) == "gw" and all(k in nft for k in ("d", "delta_max", "surface/beta"))
+    if _model(nft) == "bem":
+        return "iwan"
+    gw = all(k in nft for k in ("d", "delta_max", "surface/beta"))
     return "asperity" if gw else "none"
 
 
