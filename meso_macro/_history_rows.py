@@ -28,10 +28,13 @@ NFT = (
            when=_PROT, optional_for=["fit"]),
         _o(f"protocols/{n}/u", "mm", f"(T_{n}, 2)", f"{n}: displacement history of the flat",
            when=_PROT, optional_for=["fit"]),
-        _o(f"protocols/{n}/ft", "MPa", f"(L, K, T_{n}, 2)", f"{n}: friction stress of every "
-           "realization (GW's incremental kernel or the BEM's incremental Tresca solver)",
+        _o(f"protocols/{n}/ft", "MPa", f"(L, Kp, T_{n}, 2)", f"{n}: friction stress of each "
+           "realization it ran on (the first nft.protocol_realizations; GW's incremental "
+           "kernel or the BEM's incremental Tresca solver)",
            when=_PROT),
-        _o(f"protocols/{n}/ft_mean", "MPa", f"(L, T_{n}, 2)", f"{n}: realization mean of ft",
+        _o(f"protocols/{n}/ft_mean", "MPa", f"(L, T_{n}, 2)", f"{n}: realization mean of ft, carried "
+           "to all realizations by the monotone tests' steady-stress ratio when it ran on "
+           "fewer",
            when=_PROT, optional_for=["fit"]),
         _o(f"protocols/{n}/sr_mean", "-", f"(L, T_{n})", f"{n}: realization mean of Sr",
            when=_PROT))),

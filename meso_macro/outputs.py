@@ -23,7 +23,8 @@ the lattice side (``surface.n``), ``c'`` candidates that touch at some step, ``N
 of the surface (``s^2`` on the lattice, the summits of a height map), ``ny, nx`` pixels of a
 height map, ``P`` asperities a patch or the zone places, ``Q`` map times (A, B, C and
 ``localize.map_time`` if set), ``cy, cx`` cells of a patch/zone grid, ``B`` radial bins,
-``J`` the levels ``nft.model: auto`` judges.
+``J`` the levels ``nft.model: auto`` judges, ``Kp`` the realizations the history protocols
+ran on (``nft.protocol_realizations``).
 ``{point}`` in a name stands for each evaluation point of ``localize.points``, ``{form}`` for
 each fitted form of :data:`FORMS` (``<sliding>-<stiffness>``; a form the data refuse holds no
 datasets, only its attribute ``refused``).

@@ -114,12 +114,16 @@ def test_campaign_rejects_an_unsorted_level_list_even_without_the_config_loader(
 
 
 def test_progress_callback_counts_levels_times_realizations():
-    """progress receives L per realization for the test and L per realization and protocol
-    for each of the history protocols (nft.protocols): L*K*(1 + P) in total, L*K without them."""
+    """progress receives L per realization for the test and L per protocol for each of the
+    Kp realizations the history protocols run on (nft.protocols, nft.protocol_realizations,
+    default 1): L*K + L*Kp*P in total, L*K without them."""
     from meso_macro.meso.protocols import PROTOCOLS
 
     seen = []
     campaign(small(), progress=seen.append)
+    assert sum(seen) == 3 * 3 + 3 * 1 * len(PROTOCOLS)
+    seen = []
+    campaign(small(nft__protocol_realizations="all"), progress=seen.append)
     assert sum(seen) == 3 * 3 * (1 + len(PROTOCOLS))
     seen = []
     campaign(small(nft__protocols=False), progress=seen.append)
@@ -167,3 +171,26 @@ def test_the_library_campaign_takes_surfaces_parameters_and_levels_without_a_con
     half = library_campaign(realize, c["realizations"], np.asarray(c["fn"]) / 2.0, u)
     np.testing.assert_allclose(blunt.d, half.d, rtol=0, atol=1e-12 * cfg["surface"]["rz"])
     assert np.all(blunt.d > ref.d)
+
+
+def test_protocols_on_fewer_realizations_are_carried_to_the_mean_of_all(tmp_path):
+    """nft.protocol_realizations = 1 of K = 3: protocols/{name}/ft holds realization 0 only
+    (L, 1, T, 2), the group's attribute realizations is 1, and ft_mean is realization 0's
+    curve times mean_K ft_ss / ft_ss_0 per level (the monotone test as a control variate);
+    with all realizations ft_mean is their plain mean, and realization 0's curves are the same
+    in both runs bit for bit."""
+    one, every = tmp_path / "one.h5", tmp_path / "all.h5"
+    write(one, small())
+    write(every, small(nft__protocol_realizations="all"))
+    with open_artifact(one, "nft") as a, open_artifact(every, "nft") as b:
+        assert a["protocols"].attrs["realizations"] == 1
+        assert b["protocols"].attrs["realizations"] == 3
+        ss = a["ft"][:, :, -1]
+        scale = ss.mean(axis=1) / ss[:, 0]
+        for name in a["protocols"]:
+            fa, fb = a[f"protocols/{name}/ft"][()], b[f"protocols/{name}/ft"][()]
+            assert fa.shape[1] == 1 and fb.shape[1] == 3
+            np.testing.assert_array_equal(fa[:, 0], fb[:, 0])
+            np.testing.assert_allclose(a[f"protocols/{name}/ft_mean"][()],
+                                       fa[:, 0] * scale[:, None, None], rtol=1e-14)
+            np.testing.assert_array_equal(b[f"protocols/{name}/ft_mean"][()], fb.mean(axis=1))

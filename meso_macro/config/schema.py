@@ -121,6 +121,12 @@ SCHEMA: dict[str, dict] = {
                              "there instead of extrapolating (nft.h5 light/; docs/model.md "
                              "§7; on the BEM the same levels on its grid and companion); "
                              "0: none", 0, 1_000_000),
+        "protocol_realizations": Key(1, "int_or_all", "-", "the history protocols run on the "
+                                     "first this many realizations (all: every one); their "
+                                     "mean is carried to the mean of all realizations by the "
+                                     "ratio of the monotone tests' steady stresses (nft.h5 "
+                                     "protocols/ attribute realizations; docs/protocols.md)",
+                                     1, 100000),
         "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
                          "fn_step_up, fn_step_down, turn_90, fn_ramp_down_partial on the "
                          "mesoscale the campaign runs on: GW's incremental kernel or the BEM "

@@ -139,6 +139,14 @@ class ProtocolResult:
         return self.ft.mean(axis=1)
 
 
+def protocol_count(c: dict) -> int:
+    """Realizations the history protocols run on: the first ``nft.protocol_realizations``
+    (``all``: every one) of ``nft.realizations``."""
+    K = int(c["realizations"])
+    n = c.get("protocol_realizations", "all")
+    return K if n == "all" else max(1, min(int(n), K))
+
+
 def run_protocols(realize, K: int, fn, u_max: float, n_u: int, names=PROTOCOLS,
                   progress=None) -> dict:
     """Run the protocols on ``K`` realizations at every level.

@@ -86,7 +86,8 @@ def run(cfg: dict, r, extra: dict, levels=None, realizations=None, progress=None
     levels : sequence of int, optional
         The levels' indices into ``nft.fn`` (for messages; default ``0 .. L-1``).
     realizations : sequence of int, optional
-        The realizations ``k`` (default ``0 .. K-1``).
+        The realizations ``k`` (default ``0 .. K-1``): the first ``len(realizations)`` columns
+        of ``r`` are driven.
     progress : callable, optional
         Called with 1 after every (protocol, level, realization): ``P L K`` in all.
 
@@ -110,6 +111,7 @@ def run(cfg: dict, r, extra: dict, levels=None, realizations=None, progress=None
     L, K = r.kt.shape
     li = list(range(L)) if levels is None else [int(i) for i in levels]
     ks = list(range(K)) if realizations is None else [int(k) for k in realizations]
+    K = min(K, len(ks))
     hist = {n: history(n, c["u_max"], c["n_u"]) for n in PROTOCOLS}
     out = {n: ProtocolResult(n, fn[:, None] * s[None, :], u, np.empty((L, K, u.shape[0], 2)),
                              np.empty((L, K, u.shape[0]))) for n, (s, u) in hist.items()}

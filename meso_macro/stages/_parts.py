@@ -140,7 +140,11 @@ def merge_parts(cfg: dict, paths):
                   n_asperities=np.full(K, surf.z.size), surface=surf,
                   delta_over_beta=np.full((L, K), np.nan), **res)
     if cfg["nft"].get("protocols"):
-        r.info["protocols"] = _merge_protocols(got, L, K)
+        from ..meso.protocols import protocol_count
+
+        kp = protocol_count(cfg["nft"])
+        r.info["protocols"] = _merge_protocols({lk: d for lk, d in got.items() if lk[1] < kp},
+                                               L, kp)
     return r, extra
 
 

@@ -43,6 +43,7 @@ from ..artifacts import write
 from ..errors import InputError
 from ..meso.nft import campaign, sliding_points
 from ..meso.protocols import PROTOCOLS as PROTOCOL_NAMES
+from ..meso.protocols import protocol_count
 from ..resources import require_memory
 from ._surface import write_surface
 
@@ -132,8 +133,8 @@ def campaign_from_config(cfg: dict, progress=None):
     if c.get("protocols"):
         from ..meso.protocols import run_protocols
 
-        res.info["protocols"] = run_protocols(realize, K, res.fn, c["u_max"], c["n_u"],
-                                                progress=progress)
+        res.info["protocols"] = run_protocols(realize, protocol_count(c), res.fn, c["u_max"],
+                                              c["n_u"], progress=progress)
     return res
 
 
@@ -235,18 +236,43 @@ def write_convergence(gb, conv: dict, grid) -> None:
                     refine=int(grid.refine))
 
 
-def write_protocols(out, protocols: dict) -> list[str]:
-    """``protocols/{name}/`` of nft.h5 (docs/model.md §7); returns the protocol names written."""
+def protocol_scale(steady) -> np.ndarray:
+    """(L,) factors carrying a protocol's mean over its ``Kp`` realizations to the mean over
+    all ``K``: ``mean_K ft_ss / mean_Kp ft_ss`` of the monotone test's steady stress
+    ``steady`` (L, K), the first ``Kp`` columns those the protocols ran on (a control variate:
+    a realization's protocol curves deviate from the mean as its monotone curve does; 1 where
+    ``Kp = K`` or the sub-mean is 0)."""
+    return _scale_of(np.asarray(steady, dtype=np.float64))
+
+
+def _scale_of(steady, kp=None):
+    kp = steady.shape[1] if kp is None else kp
+    sub = steady[:, :kp].mean(axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = steady.mean(axis=1) / sub
+    return np.where((sub != 0) & np.isfinite(f), f, 1.0)
+
+
+def write_protocols(out, protocols: dict, steady=None) -> list[str]:
+    """``protocols/{name}/`` of nft.h5 (docs/model.md §7); returns the protocol names written.
+
+    ``steady`` (L, K): the monotone test's steady stress of every realization; with the
+    protocols run on fewer (``Kp``), ``ft_mean`` is their mean times :func:`protocol_scale`.
+    """
     top = out.require_group("protocols")
     top.attrs["doc"] = ("history protocols (meso_macro.meso.protocols) on GW's incremental kernel"
                         " or the BEM's incremental Tresca solver: first +x to U1 u_max, then "
                         "the protocol's leg")
     for name, r in protocols.items():
+        kp = r.ft.shape[1]
+        f = np.ones(r.ft.shape[0]) if steady is None or kp == np.shape(steady)[1] else \
+            _scale_of(np.asarray(steady, dtype=np.float64), kp)
+        top.attrs["realizations"] = int(kp)
         g = top.require_group(name)
         write(g, "nft", "fn", r.fn)
         write(g, "nft", "u", r.u)
         write(g, "nft", "ft", r.ft)
-        write(g, "nft", "ft_mean", r.ft_mean)
+        write(g, "nft", "ft_mean", r.ft_mean * f[:, None, None])
         write(g, "nft", "sr_mean", r.sr.mean(axis=1))
     return list(protocols)
 
@@ -319,9 +345,10 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
             with _bar(n_auto, progress, "nft auto (GW and BEM at the judged levels)") as bar:
                 auto = choose(cfg, progress=bar.update, grid=grid)
             model = auto["choice"]
-        per_test = (_bem.tests_per_pair() if model == "bem" else 1) + \
-            (len(PROTOCOL_NAMES) if c.get("protocols") else 0)
-        with _bar(len(c["fn"]) * int(c["realizations"]) * per_test, progress) as bar:
+        L, K = len(c["fn"]), int(c["realizations"])
+        total = L * K * (_bem.tests_per_pair() if model == "bem" else 1) + \
+            (L * protocol_count(c) * len(PROTOCOL_NAMES) if c.get("protocols") else 0)
+        with _bar(total, progress) as bar:
             if model == "bem":
                 r, extra = _bem.campaign(cfg, progress=bar.update, grid=grid,
                                          judged=None if auto is None else auto["bem"])
@@ -362,12 +389,19 @@ def _light_on_bem(cfg, r, grid, progress: bool) -> None:
 
 def _protocols_on_bem(cfg, r, extra, levels=None, realizations=None, progress=None) -> None:
     """With ``nft.protocols``, the history protocols on the BEM campaign ``r`` into
-    ``r.info["protocols"]`` (:func:`meso_macro.stages._bem_protocols.run`)."""
-    if cfg["nft"].get("protocols"):
-        from . import _bem_protocols
+    ``r.info["protocols"]`` (:func:`meso_macro.stages._bem_protocols.run`), on its first
+    :func:`protocol_count` realizations (a part of a later realization runs none)."""
+    c = cfg["nft"]
+    if not c.get("protocols"):
+        return
+    from . import _bem_protocols
 
-        r.info["protocols"] = _bem_protocols.run(cfg, r, extra, levels, realizations,
-                                                 progress)
+    kp = protocol_count(c)
+    if realizations is None:
+        realizations = list(range(kp))
+    elif not all(int(k) < kp for k in realizations):
+        return                      # a part beyond the protocols' realizations runs none
+    r.info["protocols"] = _bem_protocols.run(cfg, r, extra, levels, realizations, progress)
 
 
 def _bem_only(cfg, option):
@@ -411,7 +445,8 @@ def _write(out, cfg, r, extra: dict) -> dict:
                  "method": r.method}.items():
         g.attrs[k] = v
     g.attrs["units"] = ("E_star, G_star, tau: MPa; beta, rz, sigma: mm; area: mm^2")
-    prot = write_protocols(out, r.info["protocols"]) if "protocols" in r.info else []
+    prot = (write_protocols(out, r.info["protocols"], r.ft[:, :, -1]) if "protocols" in r.info
+            else [])
     n_light = (write_light(out, r.info["light"], K, r.u.size) if "light" in r.info else 0)
     rec, warnings = validity(r.fn, r.sr, r.delta_over_beta)
     hmap = (extra["heights"], extra["dx"], extra["dy"]) if "heights" in extra else None
