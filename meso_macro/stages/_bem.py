@@ -21,10 +21,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, NumericalError
+from ..errors import InputError
 from ..meso.bem.convergence import QUANTITIES
-from ._grid_error import level_index
 from ..resources import require_memory
+from ._grid_error import level_index
 
 #: A map with fewer pixels than this along a side is not a usable BEM surface (exit 2).
 MIN_SIDE_PX = 16
@@ -354,7 +354,7 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=No
         ``range(nft.realizations)``).
     progress : callable, optional
         Called with 1 after every (level, realization) pair of the campaign grid and of its
-        companion (:func:`tests_per_pair` calls per pair).
+        companion (:data:`TESTS_PER_PAIR` calls per pair).
     judged : dict, optional
         A :func:`run_levels` ``raw`` output of realization 0 starting at this campaign's first
         level (``nft.model: auto``'s judgement): that level is not solved again.
@@ -367,11 +367,13 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=No
     result : meso_macro.meso.nft.NFTResult
         ``method = "bem"``; ``delta_max`` the highest point of the map above ``d``.  With
         ``nft.bem.extrapolate`` ``sr``, ``ft``, ``kn``, ``kt`` and ``mu_ss`` are the
-        zero-pixel values (:func:`~meso_macro.stages._grid_error.extrapolated`), else the campaign grid's.
+        zero-pixel values (:func:`~meso_macro.stages._grid_error.extrapolated`), else the
+        campaign grid's.
     extra : dict
         ``radius_px, iterations, full_contact`` (L, K); ``heights`` (ny, nx), ``dx, dy`` of
         the first realization's map; ``grid`` (the :class:`Grid`); ``convergence`` (the
-        :func:`~meso_macro.stages._grid_error.extrapolated` record: the raw grid values, the companion's, the estimates);
+        :func:`~meso_macro.stages._grid_error.extrapolated` record: the raw grid values, the
+        companion's, the estimates);
         ``warnings`` (list of str).
     """
     from ..meso.asperities import AsperityParams
@@ -430,8 +432,3 @@ def campaign(cfg: dict, levels=None, realizations=None, progress=None, judged=No
 #: ``progress`` calls per (level, realization) pair of :func:`campaign`: the campaign grid
 #: and its companion.
 TESTS_PER_PAIR = 2
-
-
-def tests_per_pair() -> int:
-    """``progress`` calls of :func:`campaign` per (level, realization) pair."""
-    return TESTS_PER_PAIR

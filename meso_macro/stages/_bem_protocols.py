@@ -39,9 +39,11 @@ def carry_factors(r, extra: dict) -> dict:
 
     Notes
     -----
-    As :func:`meso_macro.meso.bem.convergence.scale_rise`: a zero or non-finite steady ft
-    leaves ``a = 1``; a non-finite or non-positive ``kt`` or ``ft`` leaves ``c = 1``.
+    ``a`` and ``c`` are :func:`meso_macro.meso.bem.convergence.rise_factors` of the grid's
+    and the campaign's ``kt`` and steady ``ft``.
     """
+    from ..meso.bem.convergence import rise_factors
+
     L, K = r.kt.shape
     one = np.ones((L, K))
     conv = extra.get("convergence")
@@ -49,13 +51,10 @@ def carry_factors(r, extra: dict) -> dict:
         return {"a": one, "b": one.copy(), "c": one.copy()}
     g = conv["grid"]
     ft_h, kt_h, sr_h = (np.asarray(g[q], float) for q in ("ft_ss", "kt", "sr"))
-    ft_0, kt_0, sr_0 = r.ft[:, :, -1], r.kt, r.sr[:, :, -1]
+    a, c = rise_factors(kt_h, r.kt, ft_h, r.ft[:, :, -1])
     with np.errstate(divide="ignore", invalid="ignore"):
-        a = np.where((ft_h != 0) & np.isfinite(ft_h) & np.isfinite(ft_0), ft_0 / ft_h, 1.0)
-        b = np.where(sr_h > 0, sr_0 / sr_h, 1.0)
-        c = (kt_0 / ft_0) / (kt_h / ft_h)
-    good = np.all([np.isfinite(v) & (v > 0) for v in (kt_h, kt_0, ft_h, ft_0)], axis=0)
-    return {"a": a, "b": b, "c": np.where(good & np.isfinite(c), c, 1.0)}
+        b = np.where(sr_h > 0, r.sr[:, :, -1] / sr_h, 1.0)
+    return {"a": a, "b": b, "c": c}
 
 
 def _surfaces(cfg: dict, extra: dict, ks):

@@ -52,7 +52,6 @@ def extrapolated(res: dict, comp: dict, u, ratio: float, extrapolate: bool,
     its shape in units of the slip onset ``ft_ss / kt`` is the grid's.  With a finer companion
     (``ratio < 1``) the companion is the fine grid of the pair.
     """
-
     grid = {"sr": res["sr"][:, :, -1].copy(), "ft_ss": res["ft"][:, :, -1].copy(),
             "kn": res["kn"].copy(), "kt": res["kt"].copy()}
     comp = {q: np.asarray(comp[q], dtype=np.float64) for q in QUANTITIES}

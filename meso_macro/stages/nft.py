@@ -15,7 +15,8 @@ for information only: the paper's stand-in parameters already exceed 1 (Hertz wa
 
 Protocols.  With ``nft.protocols`` (default) the group ``protocols/{name}`` holds the history
 protocols of :mod:`meso_macro.meso.protocols` (``unload_reload``, ``fn_step_up``,
-``fn_step_down``, ``turn_90``, ``fn_ramp_down_partial``; docs/model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,K,T,2),
+``fn_step_down``, ``turn_90``, ``fn_ramp_down_partial``; docs/model.md §7): ``fn`` (L,T), ``u`` (T,2), ``ft`` (L,Kp,T,2)
+on the first ``Kp = nft.protocol_realizations`` realizations (attribute ``realizations``),
 ``ft_mean`` (L,T,2), ``sr_mean`` (L,T), run on GW's incremental kernel whatever ``nft.method``
 or, for a BEM campaign, on the BEM surface by the incremental Tresca solver
 (:mod:`meso_macro.stages._bem_protocols`; a part of ``--part`` runs its own level and
@@ -236,17 +237,13 @@ def write_convergence(gb, conv: dict, grid) -> None:
                     refine=int(grid.refine))
 
 
-def protocol_scale(steady) -> np.ndarray:
-    """(L,) factors carrying a protocol's mean over its ``Kp`` realizations to the mean over
-    all ``K``: ``mean_K ft_ss / mean_Kp ft_ss`` of the monotone test's steady stress
-    ``steady`` (L, K), the first ``Kp`` columns those the protocols ran on (a control variate:
-    a realization's protocol curves deviate from the mean as its monotone curve does; 1 where
-    ``Kp = K`` or the sub-mean is 0)."""
-    return _scale_of(np.asarray(steady, dtype=np.float64))
-
-
-def _scale_of(steady, kp=None):
-    kp = steady.shape[1] if kp is None else kp
+def protocol_scale(steady, kp: int) -> np.ndarray:
+    """(L,) factors carrying a protocol's mean over its ``kp`` realizations to the mean over
+    all ``K``: ``mean_K ft_ss / mean_kp ft_ss`` of the monotone test's steady stress
+    ``steady`` (L, K), the first ``kp`` columns those the protocols ran on (a control variate:
+    a realization's protocol curves deviate from the mean as its monotone curve does; exactly
+    1 where ``kp = K``, and 1 where the sub-mean is 0)."""
+    steady = np.asarray(steady, dtype=np.float64)
     sub = steady[:, :kp].mean(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         f = steady.mean(axis=1) / sub
@@ -265,8 +262,7 @@ def write_protocols(out, protocols: dict, steady=None) -> list[str]:
                         "the protocol's leg")
     for name, r in protocols.items():
         kp = r.ft.shape[1]
-        f = np.ones(r.ft.shape[0]) if steady is None or kp == np.shape(steady)[1] else \
-            _scale_of(np.asarray(steady, dtype=np.float64), kp)
+        f = np.ones(r.ft.shape[0]) if steady is None else protocol_scale(steady, kp)
         top.attrs["realizations"] = int(kp)
         g = top.require_group(name)
         write(g, "nft", "fn", r.fn)
@@ -275,6 +271,7 @@ def write_protocols(out, protocols: dict, steady=None) -> list[str]:
         write(g, "nft", "ft_mean", r.ft_mean * f[:, None, None])
         write(g, "nft", "sr_mean", r.sr.mean(axis=1))
     return list(protocols)
+
 
 def note(text: str) -> None:
     """One line on stderr before long work starts (the grid ``nft.bem.pixels: auto`` chose)."""
@@ -341,12 +338,12 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
             grid = choice.grid
         if model == "auto":
             from ._auto import choose, judged_levels
-            n_auto = len(judged_levels(cfg)) * _bem.tests_per_pair()
+            n_auto = len(judged_levels(cfg)) * _bem.TESTS_PER_PAIR
             with _bar(n_auto, progress, "nft auto (GW and BEM at the judged levels)") as bar:
                 auto = choose(cfg, progress=bar.update, grid=grid)
             model = auto["choice"]
         L, K = len(c["fn"]), int(c["realizations"])
-        total = L * K * (_bem.tests_per_pair() if model == "bem" else 1) + \
+        total = L * K * (_bem.TESTS_PER_PAIR if model == "bem" else 1) + \
             (L * protocol_count(c) * len(PROTOCOL_NAMES) if c.get("protocols") else 0)
         with _bar(total, progress) as bar:
             if model == "bem":
@@ -379,10 +376,10 @@ def _light_on_bem(cfg, r, grid, progress: bool) -> None:
     from . import _bem
     from ._bem_light import light_campaign, light_fn
 
-    fn = light_fn(cfg)
     if int(cfg["nft"].get("light_contacts", 0)) <= 0:
         return
-    total = fn.size * int(cfg["nft"]["realizations"]) * _bem.tests_per_pair()
+    fn = light_fn(cfg)
+    total = fn.size * int(cfg["nft"]["realizations"]) * _bem.TESTS_PER_PAIR
     with _bar(total, progress, "nft light levels (BEM)") as bar:
         r.info["light"] = light_campaign(cfg, grid, bar.update, fn)
 

@@ -178,6 +178,27 @@ def estimate(name: str, grid, companion, ratio: float, extrapolate: bool,
                         "the pixel size; not extrapolated)")
 
 
+def rise_factors(kt_from, kt_to, ft_from, ft_to):
+    """``(a, s)``: the factors carrying a friction rise of initial slope ``kt_from`` and
+    plateau ``ft_from`` to ``kt_to``, ``ft_to`` (elementwise; :func:`scale_rise`).
+
+    Returns
+    -------
+    a : ndarray
+        ``ft_to / ft_from``, the values' scale; 1 where ``ft_from`` is 0 or either plateau is
+        not finite.
+    s : ndarray
+        ``(kt_to / ft_to) / (kt_from / ft_from)``, the displacement's scale; 1 where a ``kt``
+        or ``ft`` is infinite or not positive.
+    """
+    kf, kt, ff, ftt = (np.asarray(v, dtype=np.float64) for v in (kt_from, kt_to, ft_from, ft_to))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where((ff != 0.0) & np.isfinite(ftt) & np.isfinite(ff), ftt / ff, 1.0)
+        s = (kt / ftt) / (kf / ff)
+    good = np.all([np.isfinite(v) & (v > 0.0) for v in (kf, kt, ff, ftt)], axis=0)
+    return a, np.where(good & np.isfinite(s), s, 1.0)
+
+
 def scale_rise(u, ft, kt_from: float, kt_to: float, ft_from: float, ft_to: float) -> np.ndarray:
     """The friction rise ``ft(u)`` carried to another slope and plateau.
 
@@ -190,23 +211,17 @@ def scale_rise(u, ft, kt_from: float, kt_to: float, ft_from: float, ft_to: float
     Returns
     -------
     (M,) ndarray
-        ``ft_to / ft_from * ft(u * s)`` with ``s = (kt_to / ft_to) / (kt_from / ft_from)``,
-        linear in ``u`` between the path's points and constant past ``u_max``: the rise
-        keeps its shape in the units of its slip onset ``ft_ss / kt`` (Cattaneo-Mindlin's
-        shape depends on ``kt u / ft_ss`` alone), its initial slope becomes ``kt_to`` and
-        its plateau ``ft_to``.  An infinite or non-positive ``kt`` or ``ft`` scales the
-        values only.
+        ``a ft(u s)`` with the factors of :func:`rise_factors`, ``a = ft_to / ft_from``,
+        ``s = (kt_to / ft_to) / (kt_from / ft_from)``, linear in ``u`` between the path's
+        points and constant past ``u_max``: the rise keeps its shape in the units of its slip
+        onset ``ft_ss / kt`` (Cattaneo-Mindlin's shape depends on ``kt u / ft_ss`` alone), its
+        initial slope becomes ``kt_to`` and its plateau ``ft_to``.  An infinite or
+        non-positive ``kt`` or ``ft`` scales the values only.
     """
     u = np.asarray(u, dtype=np.float64).reshape(-1)
     ft = np.asarray(ft, dtype=np.float64).reshape(-1)
-    if not (ft_from != 0.0 and np.isfinite(ft_to) and np.isfinite(ft_from)):
-        return ft.copy()
-    a = ft_to / ft_from
-    ok = all(np.isfinite(v) and v > 0.0 for v in (kt_from, kt_to, ft_from, ft_to))
-    if not ok:
-        return a * ft
-    s = (kt_to / ft_to) / (kt_from / ft_from)
-    return a * np.interp(u * s, u, ft)
+    a, s = (float(x) for x in rise_factors(kt_from, kt_to, ft_from, ft_to))
+    return a * ft if s == 1.0 else a * np.interp(u * s, u, ft)
 
 
 def resample_map(h, shape) -> np.ndarray:
