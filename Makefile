@@ -6,13 +6,14 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.mmc-installed
 OUT    := results
 
-.PHONY: install sysdeps test demo bench bench-localize accuracy accuracy-doc paper sweep clean help
+.PHONY: install sysdeps test demo bench accuracy accuracy-doc paper sweep clean help
 
 help:
 	@echo "make demo      install, then run the whole loop on configs/quick.yaml into $(OUT)/demo"
 	@echo "make test      install, then run the test suite"
 	@echo "make bench     run the speed benchmarks in bench/ (tables + JSON in bench/out)"
 	@echo "make paper     the paper's study end to end into $(OUT)/paper"
+	@echo "make paper-rate  friction in time (configs/paper-rz20-rate.yaml) into $(OUT)/paper/rate (part of make paper)"
 	@echo "make accuracy  run the accuracy studies (bench/results/*.json), then make accuracy-doc"
 	@echo "make accuracy-doc  docs/accuracy.md + figures + meso_macro/presets.json from bench/results"
 	@echo "make sweep     SWEEP=configs/sweeps/quick.yaml CORES=2: a sweep with Snakemake + mmc report"
@@ -50,11 +51,8 @@ demo: $(STAMP)
 # bench/README.md: every script runs as a module from the repository root (python -m bench.X)
 bench: $(STAMP)
 	$(BIN)/python -m bench.nft
-	$(BIN)/python -m bench.law
 	$(BIN)/python -m bench.fem
-	$(BIN)/python -m bench.checkpoint
 	$(BIN)/python -m bench.sweep
-	$(BIN)/python -m bench.surface
 
 # the accuracy studies (bench/studies) -> bench/results/*.json, then the document from them.
 # STUDIES="meso fit": only those; ACCURACY_FLAGS=--quick: their shorter sweeps.
@@ -107,13 +105,13 @@ $(P)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-
 	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point i=0,0 --point ii=1.0,0 \
 	  --point iii=1.8,0 --all-nodes -o $@ -q
 
-# the whole contact zone tiled with the surface (localize.mode zone, issue 13): one real-contact
+# the whole contact zone tiled with the surface (localize.mode zone): one real-contact
 # image of the zone at A, B, C beside the FE pressure, and the zone force against the FE force
 $(P)/loc-%-zone.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*)).yaml $(P)/fem-%.h5 $(P)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
 	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 \
 	  --set localize.mode=zone -o $@ -q
 
-# The paper's study again on the BEM mesoscale (issue 19, docs/bem.md): both surfaces' NFTs on
+# The paper's study again on the BEM mesoscale (docs/bem.md): both surfaces' NFTs on
 # configs/paper-<rz>-bem.yaml, their fits, the same FE runs on the BEM-fitted laws and the
 # localizations on the BEM surface (point mode: the zone and the all-nodes field stay GW's), in
 # $(P)/bem/; the report's section 6 decides every tendency again on them.
@@ -145,15 +143,50 @@ $(PB)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*))-bem.yaml $(PB
 	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point i=0,0 --point ii=1.0,0 \
 	  --point iii=1.8,0 -o $@ -q
 
-$(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS) $(BEM_RUNS)
-	$(BIN)/python -m meso_macro.report $(P)
+# Friction in time (docs/rate.md): configs/paper-rz20-rate.yaml's NFT and fit once, the FE at
+# press $(RATE_PRESS) mm at the plate velocities $(RATE_V) mm/s (fem.dt = 0.01 mm / v: the same
+# 100 steps per mm of slide), one slide-hold-slide FE with holds of 1, 10, 100 and 1000 s at
+# the config's velocity, and the centre node localized in time under it; into $(P)/rate/, then
+# the report (its section 7).  Part of `make paper` (its wall time: docs/rate.md); no
+# displacement fields (fem.field_every 0).
+PR         := $(P)/rate
+RATE_CFG   := configs/paper-rz20-rate.yaml
+RATE_PRESS := 0.35
+RATE_V     := 0.01 0.1 1 10
+RATE_RUNS  := $(PR)/nft.h5 $(PR)/fit.h5 $(foreach v,$(RATE_V),$(PR)/fem-v$(v).h5) \
+              $(PR)/fem-shs.h5 $(PR)/loc-shs-center.h5
+
+.PHONY: paper-rate
+paper-rate: $(RATE_RUNS)
+	$(BIN)/python -m meso_macro.paper $(P)
+	@echo "report: $(P)/report.md (section 7: friction in time)"
+
+$(PR)/nft.h5: $(RATE_CFG) $(STAMP)
+	@mkdir -p $(PR)
+	$(MMC) nft $< -o $@ -q
+
+$(PR)/fit.h5: $(RATE_CFG) $(PR)/nft.h5
+	$(MMC) fit $< --nft $(PR)/nft.h5 -o $@ -q
+
+$(PR)/fem-v%.h5: $(RATE_CFG) $(PR)/fit.h5
+	$(MMC) fem $< --fit $(PR)/fit.h5 --set fem.press=$(RATE_PRESS) --set fem.velocity=$* \
+	  --set fem.dt=$$(awk 'BEGIN{print 0.01/$*}') --set fem.field_every=0 -o $@ -q --resume
+
+$(PR)/fem-shs.h5: $(RATE_CFG) $(PR)/fit.h5
+	$(MMC) fem $< --fit $(PR)/fit.h5 --set fem.press=$(RATE_PRESS) \
+	  --set fem.protocol=slide_hold_slide --set 'fem.holds=[1, 10, 100, 1000]' \
+	  --set fem.field_every=0 -o $@ -q --resume
+
+$(PR)/loc-shs-center.h5: $(RATE_CFG) $(PR)/fem-shs.h5 $(PR)/nft.h5
+	$(MMC) localize $< --fem $(PR)/fem-shs.h5 --nft $(PR)/nft.h5 --point center=0,0 -o $@ -q
+
+$(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS) $(BEM_RUNS) $(RATE_RUNS)
+	$(BIN)/python -m meso_macro.paper $(P)
 	@echo "report: $@"
 
-# the representative-area and law-forms studies of `make accuracy` and the speed bench of the
-# localize modes read the paper run at press 0.45 mm
+# the representative-area and law-forms studies of `make accuracy` read the paper run at
+# press 0.45 mm
 accuracy: $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5 $(P)/loc-rz20-p0.45-points.h5
-bench-localize: $(STAMP) $(P)/fem-rz20-p0.45.h5 $(P)/nft-rz20.h5
-	$(BIN)/python -m bench.localize --dir $(P)
 
 # ---------------------------------------------------------------------------------------------
 # A sweep (docs/sweeps.md): `make sweep SWEEP=configs/sweeps/paper.yaml CORES=2` runs the sweep

@@ -43,16 +43,14 @@ def header(res: dict) -> str:
     for name in STUDIES:
         r = res.get(name, {}).get("_run")
         if r is None:
-            rows.append([f"`{name}`", "no data", "–", "–", "–", "–"])
+            rows.append([f"`{name}`", "no data", "–", "–", "–"])
             continue
         m = r.get("machine", {})
         machines.setdefault((m.get("cpu"), m.get("nproc"), m.get("mem_gib"), m.get("python"),
                              m.get("numpy"), m.get("scipy"), m.get("numba")), m)
         rows.append([f"`{name}`", "quick" if r["quick"] else "full", f"`{r['command']}`",
-                     r["date"], sec(r["wall_s"]),
-                     ", ".join(f"{v:g}" for v in m.get("loadavg", []))])
-    L.append(table(["study", "data", "command", "date", "wall time",
-                    "load average at the end (1, 5, 15 min)"], rows))
+                     r["date"], sec(r["wall_s"])])
+    L.append(table(["study", "data", "command", "date", "wall time"], rows))
     quick = [n for n in STUDIES if res.get(n, {}).get("_run", {}).get("quick")]
     if quick:
         L.append("**Generated from quick data** for " + ", ".join(f"`{n}`" for n in quick)
@@ -63,8 +61,8 @@ def header(res: dict) -> str:
                  f"{m.get('os')}; Python {m.get('python')}, numpy {m.get('numpy')}, scipy "
                  f"{m.get('scipy')}, numba {m.get('numba')} ({m.get('numba_threads')} "
                  "threads).\n")
-    L.append("The machine may be shared with other work, so absolute times are noisy (the "
-             "load average is in the table): the tables also give times relative to the "
+    L.append("The machine may be shared with other work, so absolute times are noisy: the "
+             "tables also give times relative to the "
              "default setting, and memory is the growth of the resident high-water mark over "
              "the call (child processes: their peak resident set).\n")
     return "\n".join(L)

@@ -1,20 +1,8 @@
-"""The BEM solvers' restart rules side by side: the same problems, both rules, one run.
+"""The BEM solvers' cost on the paper lattice, and the plain against the preconditioned face CG.
 
     python -m bench.bem_solvers [--grids 250,500] [--scan] [--baseline REV]
-        [--sections normal,sliding,campaign,threads,precond] [--json bench/out/bem_solvers.json]
+        [--sections campaign,threads,precond] [--json bench/out/bem_solvers.json]
 
-* ``normal``: the Polonsky-Keer normal solve with its original rule (conjugate directions
-  reset whenever a point enters the contact, ``normal.RESET_ON_ENTRY = True``) and with the
-  rule mmc uses (no reset on entry; a restart only after ``normal.RESTART_AFTER`` iterations
-  without a new lowest error): iterations, time and the contact fraction of each, on the
-  paper lattice (configs/paper-rz20.yaml) at fn = 0.01, 0.1, 0.3 MPa on each grid and, with
-  ``--scan``, on data/topography/plu-1.plu at fn = 0.005 and 0.01 MPa.
-* ``sliding``: the incremental Tresca solve along 16 sliding increments to 4 um and three
-  increments turning toward +y at fn = 0.1 MPa, the classical active-set restart whenever a
-  point reaches its circle (``tresca.RESTART_ON_HIT = True``) against carrying the directions
-  over to the new face (mmc's): applications of the influence (4 real FFTs each; their mean
-  and largest per increment), time, and the largest difference of the mean tractions of the
-  two.
 * ``campaign``: the BEM NFT of configs/paper-rz20-bem.yaml (its levels and
   sliding path) on each grid: per level the pressing solve's iterations (warm from the level
   before), a cold normal solve's iterations at the level, the mean and the largest
@@ -24,17 +12,16 @@
 * ``threads``: that campaign in child processes with ``NUMBA_NUM_THREADS`` and
   ``MMC_BEM_WORKERS`` 1 and 2 (and on ``--baseline`` with 2), alternating: wall and CPU time
   and the largest relative differences of ft and Sr against the 2-thread run.
-* ``precond``: the campaign on each grid (and, with ``--scan``, the scan at 0.005, 0.01 and
-  0.05 MPa along configs/measured-plu.yaml's path) with the plain and the preconditioned face
-  CG (``tresca.PRECONDITION``) one after the other: wall and CPU time, applications per level
-  (the preconditioner's included) and the largest increment against a cold normal solve of
-  its level, and the largest differences of ft and Sr.
+* ``precond``: the campaign on each grid (and, with ``--scan``, the scan
+  data/topography/plu-1.plu at 0.005, 0.01 and 0.05 MPa along configs/measured-plu.yaml's
+  path) with the plain and the preconditioned face CG (``TrescaOptions(precondition=False)``
+  and the default, passed as ``BemOptions``) one after the other: wall and CPU time,
+  applications per level (the preconditioner's included) and the largest increment against
+  a cold normal solve of its level, and the largest differences of ft and Sr.
 * ``baseline`` (``--baseline REV``: a git revision, or a folder holding another
-  ``meso_macro`` and no ``bench``, as ``bench.fem.baseline_source`` takes it): the 16
-  sliding increments in child processes on that package and on this one, alternating: CPU
-  time (best of the warm runs) and applications.
-* ``full_stick`` (with ``sliding``): the stick stiffness ``kt`` (the full-stick solve) on each grid (and on the
-  scan at 0.005 MPa) with both rules.
+  ``meso_macro`` and no ``bench``, as ``bench.fem.baseline_source`` takes it): 16 sliding
+  increments to 4 um at fn = 0.1 MPa in child processes on that package and on this one,
+  alternating: CPU time (best of the warm runs) and applications.
 
 Same-run ratios hold on a loaded machine; the load average is recorded beside each row.
 """
@@ -61,26 +48,8 @@ def _scan_surface():
     return map_surface(hm.h, hm.dx, hm.dy, m["E"], m["nu"], m["tau"])
 
 
-def _normal(label, surf, fn, tol):
-    from meso_macro.meso.bem import normal
-    row = {"surface": label, "fn": fn}
-    for rule, reset in (("reset_on_entry", True), ("mmc", False)):
-        normal.RESET_ON_ENTRY = reset
-        t0 = time.perf_counter()
-        ns = normal.solve_normal(surf, fn, tol)
-        row[rule] = {"iterations": ns.iterations, "time_s": time.perf_counter() - t0,
-                     "sr": ns.sr}
-    normal.RESET_ON_ENTRY = False
-    row["iterations_ratio"] = row["reset_on_entry"]["iterations"] / row["mmc"]["iterations"]
-    row["sr_rel_diff"] = row["mmc"]["sr"] / row["reset_on_entry"]["sr"] - 1.0
-    row["load"] = os.getloadavg()[0]
-    return row
-
-
-#: The sliding path of the comparisons: 16 increments to 4 um along +x ...
+#: The sliding path of ``baseline``: 16 increments to 4 um along +x.
 SLIDE = [(float(u), 0.0) for u in np.linspace(0, 0.004, 17)[1:]]
-#: ... then three increments turning toward +y.
-TURN = [(0.004, uy) for uy in (0.0005, 0.001, 0.002)]
 
 
 def _slide(surf, pressure, fn, tol, moves):
@@ -96,36 +65,6 @@ def _slide(surf, pressure, fn, tol, moves):
         applies.append(r.applies)
         ft.append((r.ftx, r.fty))
     return applies, np.array(ft), time.perf_counter() - t0, time.process_time() - c0
-
-
-def _path(surf, fn, tol):
-    from meso_macro.meso.bem import solve_normal
-    ns = solve_normal(surf, fn, tol)
-    applies, ft, wall, _ = _slide(surf, ns.pressure, fn, tol, SLIDE + TURN)
-    return {"applies": sum(applies), "applies_mean": float(np.mean(applies)),
-            "applies_max": max(applies), "time_s": wall}, ft, ns
-
-
-def _sliding(label, surf, fn, tol):
-    from meso_macro.meso.bem import tresca
-    from meso_macro.meso.bem.tangential import stick_stiffness
-    row, kt = {"surface": label, "fn": fn}, {"surface": label, "fn": fn}
-    fts = {}
-    for rule, restart in (("restart_on_hit", True), ("mmc", False)):
-        tresca.RESTART_ON_HIT = restart
-        row[rule], fts[rule], ns = _path(surf, fn, tol)
-        t0 = time.perf_counter()
-        kt[rule] = {"kt": stick_stiffness(surf, ns.pressure, tol),
-                    "time_s": time.perf_counter() - t0}
-    tresca.RESTART_ON_HIT = False
-    row["applies_ratio"] = row["restart_on_hit"]["applies"] / row["mmc"]["applies"]
-    row["time_ratio"] = row["restart_on_hit"]["time_s"] / row["mmc"]["time_s"]
-    row["max_ft_diff_over_tau"] = float(np.abs(fts["mmc"] - fts["restart_on_hit"]).max()
-                                        / surf.tau)
-    kt["time_ratio"] = kt["restart_on_hit"]["time_s"] / kt["mmc"]["time_s"]
-    kt["kt_rel_diff"] = kt["mmc"]["kt"] / kt["restart_on_hit"]["kt"] - 1.0
-    row["load"] = kt["load"] = os.getloadavg()[0]
-    return row, kt
 
 
 def _path_cpu(px, fn, tol) -> dict:
@@ -146,10 +85,11 @@ def _bem_cfg():
     return yaml.safe_load((ROOT / "configs" / "paper-rz20-bem.yaml").read_text())["nft"]
 
 
-def _campaign_run(px, tol) -> dict:
+def _campaign_run(px, tol, options=None) -> dict:
     """The BEM NFT of configs/paper-rz20-bem.yaml on ``px``^2 (after a warm-up increment
-    that compiles): wall and CPU s, ``ft``, ``sr``, ``applies`` (L, n_u), ``normal_iterations``
-    (L,) (``--child-campaign``: with whatever ``meso_macro`` is first on the path)."""
+    that compiles) with the solvers' ``options`` (a ``BemOptions``; None: the defaults):
+    wall and CPU s, ``ft``, ``sr``, ``applies`` (L, n_u), ``normal_iterations`` (L,)
+    (``--child-campaign``: with whatever ``meso_macro`` is first on the path)."""
     from meso_macro.meso.bem import initial_state, step
     from meso_macro.meso.nft import sliding_points
     nft = _bem_cfg()
@@ -157,15 +97,15 @@ def _campaign_run(px, tol) -> dict:
     _, st = step(surf, initial_state(surf), 0.1, 0.0, 0.0, tol)
     step(surf, st, 0.1, 2e-4, 0.0, tol)
     return _timed_campaign(surf, nft["fn"], sliding_points(nft["u_max"], nft["n_u"]), tol,
-                           ("fn", "ft", "sr", "applies", "normal_iterations"))
+                           ("fn", "ft", "sr", "applies", "normal_iterations"), options)
 
 
-def _timed_campaign(surf, fns, u, tol, keys) -> dict:
-    """``run_campaign(surf, fns, u, tol)``: wall and CPU s, the load, and its ``keys`` as
-    lists."""
+def _timed_campaign(surf, fns, u, tol, keys, options=None) -> dict:
+    """``run_campaign(surf, fns, u, tol, options=options)``: wall and CPU s, the load, and its
+    ``keys`` as lists."""
     from meso_macro.meso.bem import run_campaign
     t0, c0 = time.perf_counter(), time.process_time()
-    out = run_campaign(surf, fns, u, tol)
+    out = run_campaign(surf, fns, u, tol, options=options)
     return {"wall_s": time.perf_counter() - t0, "cpu_s": time.process_time() - c0,
             "load": os.getloadavg()[0], **{k: np.asarray(out[k]).tolist() for k in keys}}
 
@@ -188,34 +128,30 @@ def _campaign(px, tol) -> dict:
             "load": run["load"], "levels": levels}
 
 
-def _with_precond(flag: bool, f, *a):
-    """``f(*a)`` with ``tresca.PRECONDITION = flag`` (restored after)."""
-    from meso_macro.meso.bem import tresca
-    old, tresca.PRECONDITION = tresca.PRECONDITION, flag
-    try:
-        return f(*a)
-    finally:
-        tresca.PRECONDITION = old
+def _tresca(precondition: bool):
+    """The solvers' options with the face CG preconditioned or plain (the rest default)."""
+    from meso_macro.meso.bem.options import BemOptions, TrescaOptions
+    return BemOptions(tresca=TrescaOptions(precondition=precondition))
 
 
-def _scan_run(tol) -> dict:
+def _scan_run(tol, options=None) -> dict:
     """The scan plu-1 at 0.005, 0.01 and 0.05 MPa along configs/measured-plu.yaml's path (41
-    points to 2 um) as one BEM campaign: wall and CPU s, ``ft``, ``sr``, ``applies`` (L,
-    n_u), ``fn``."""
+    points to 2 um) as one BEM campaign with ``options``: wall and CPU s, ``ft``, ``sr``,
+    ``applies`` (L, n_u), ``fn``."""
     from meso_macro.meso.nft import sliding_points
     return _timed_campaign(_scan_surface(), [0.005, 0.01, 0.05], sliding_points(0.002, 41),
-                           tol, ("fn", "ft", "sr", "applies"))
+                           tol, ("fn", "ft", "sr", "applies"), options)
 
 
 def _precond(label, run, surf, tol) -> dict:
-    """A campaign (``run()``) with the plain and the preconditioned face CG, one after the
-    other in this process: wall, CPU, applications per level (total and largest increment,
+    """A campaign (``run(options)``) with the plain and the preconditioned face CG, one after
+    the other in this process: wall, CPU, applications per level (total and largest increment,
     the preconditioner's included) against a cold normal solve of the level, and the
     largest differences of ft (relative) and Sr."""
     from meso_macro.meso.bem import solve_normal
     out = {"surface": label}
     for key, flag in (("plain", False), ("precond", True)):
-        out[key] = _with_precond(flag, run)
+        out[key] = run(_tresca(flag))
     cold = [solve_normal(surf, fn, tol).iterations for fn in out["plain"]["fn"]]
     out["levels"] = [{"fn": fn, "normal_cold": c,
                       **{f"{k}_applies": int(sum(out[k]["applies"][i])) for k in
@@ -297,8 +233,8 @@ def main():
     ap.add_argument("--baseline", metavar="REV",
                     help="a git revision (or a folder with its meso_macro) to compare with")
     ap.add_argument("--json", default=str(harness.OUT / "bem_solvers.json"))
-    ap.add_argument("--sections", default="normal,sliding",
-                    help="of normal, sliding, campaign, threads, precond (the docstring)")
+    ap.add_argument("--sections", default="campaign",
+                    help="of campaign, threads, precond (the docstring)")
     ap.add_argument("--child", nargs=4, metavar=("PX", "FN", "TOL", "JSON"),
                     help=argparse.SUPPRESS)
     ap.add_argument("--child-campaign", nargs=3, metavar=("PX", "TOL", "JSON"),
@@ -313,19 +249,9 @@ def main():
         harness.write_json(path, _campaign_run(int(px), float(tol)))
         return
     cfg = paper_cfg()
-    res = {"tol": a.tol, "normal": [], "sliding": [], "full_stick": [], "baseline": [],
-           "campaign": [], "threads": [], "precond": [], "machine": harness.machine()}
-    surfaces = [(f"lattice {px}²", lattice_surface(cfg, 0, int(px))[1])
-                for px in a.grids.split(",")] if {"normal", "sliding"} & set(a.sections.split(",")) else []
+    res = {"tol": a.tol, "baseline": [], "campaign": [], "threads": [], "precond": [],
+           "machine": harness.machine()}
     sections = a.sections.split(",")
-    for label, surf in surfaces:
-        if "normal" in sections:
-            for fn in (0.01, 0.1, 0.3):
-                res["normal"].append(_normal(label, surf, fn, a.tol))
-        if "sliding" in sections:
-            row, kt = _sliding(label, surf, 0.1, a.tol)
-            res["sliding"].append(row)
-            res["full_stick"].append(kt)
     if "campaign" in sections:
         res["campaign"] = [_campaign(int(px), a.tol) for px in a.grids.split(",")]
     import tempfile
@@ -347,34 +273,6 @@ def main():
         if a.scan:
             res["precond"].append(_precond("plu-1 576x768", partial(_scan_run, a.tol),
                                            _scan_surface(), a.tol))
-    if a.scan and {"normal", "sliding"} & set(sections):
-        scan = _scan_surface()
-        label = f"plu-1 {scan.shape[0]}x{scan.shape[1]}"
-        for fn in (0.005, 0.01):
-            res["normal"].append(_normal(label, scan, fn, a.tol))
-        row, kt = _sliding(label, scan, 0.005, a.tol)
-        res["sliding"].append(row)
-        res["full_stick"].append(kt)
-    print("| normal solve | fn | iterations reset / mmc | ratio | time reset / mmc (s) | "
-          "Sr mmc/reset - 1 |\n|---|---|---|---|---|---|")
-    for r in res["normal"]:
-        print(f"| {r['surface']} | {r['fn']:g} | {r['reset_on_entry']['iterations']} / "
-              f"{r['mmc']['iterations']} | {r['iterations_ratio']:.2f} | "
-              f"{r['reset_on_entry']['time_s']:.2f} / {r['mmc']['time_s']:.2f} | "
-              f"{r['sr_rel_diff']:.1e} |")
-    print("\n| sliding path | fn | applies restart / mmc | ratio | per increment mean / max "
-          "restart; mmc | time ratio | max |Δft|/τ |\n|---|---|---|---|---|---|---|")
-    for r in res["sliding"]:
-        rs, mm = r["restart_on_hit"], r["mmc"]
-        print(f"| {r['surface']} | {r['fn']:g} | {rs['applies']} / {mm['applies']} | "
-              f"{r['applies_ratio']:.2f} | {rs['applies_mean']:.1f} / {rs['applies_max']}; "
-              f"{mm['applies_mean']:.1f} / {mm['applies_max']} | {r['time_ratio']:.2f} | "
-              f"{r['max_ft_diff_over_tau']:.1e} |")
-    print("\n| full stick (kt) | fn | time restart / mmc (s) | ratio | kt mmc/restart - 1 |"
-          "\n|---|---|---|---|---|")
-    for r in res["full_stick"]:
-        print(f"| {r['surface']} | {r['fn']:g} | {r['restart_on_hit']['time_s']:.2f} / "
-              f"{r['mmc']['time_s']:.2f} | {r['time_ratio']:.2f} | {r['kt_rel_diff']:.1e} |")
     if res["baseline"]:
         print("\n| sliding path vs --baseline | fn | CPU baseline / this (s) | ratio | "
               "applies baseline / this |\n|---|---|---|---|---|")

@@ -5,7 +5,7 @@ Every dataset of an existing artifact (the paper scene's fem.h5: ``make paper``,
 ``open_artifact`` reads it (every chunk once):
 
 * ``plain``: h5py's own file driver, the datasets stored contiguous unless > 1 MB (chunked
-  along the first axis), no checksum -- the layout before checksums;
+  along the first axis), no checksum;
 * ``fletcher32``: h5py's driver, every non-empty dataset chunked with Fletcher32, v110 headers;
 * ``guarded``: as ``fletcher32``, written through :func:`meso_macro.diskio.h5_writing` (the
   file object that turns a full disk into a clean error) -- what ``mmc`` writes.
@@ -106,8 +106,7 @@ def main(argv=None):
                             "size_ratio": size[v] / size["plain"],
                             "write_ratio": med[v][0] / med["plain"][0],
                             "read_ratio": med[v][1] / med["plain"][1]} for v in variants}}
-    print(f"{a.artifact}: {len(data)} datasets, median of {a.repeat}, load "
-          f"{os.getloadavg()[0]:.2f}")
+    print(f"{a.artifact}: {len(data)} datasets, median of {a.repeat}")
     print(f"{'variant':<11} {'size MB':>9} {'x plain':>8} {'write s':>8} {'x plain':>8} "
           f"{'read s':>8} {'x plain':>8}")
     for v in variants:

@@ -1,4 +1,4 @@
-"""Loop closure at every contact node (issue 10 target).  Not a test.
+"""Loop closure at every contact node.  Not a test.
 
     python -m bench.closure FEM.h5 LOC.h5 [--window 0.2] [--json OUT.json]
 

@@ -1,4 +1,4 @@
-"""Benchmark of the FE stage (issues 4, 15): solver variants side by side.  Not a test.
+"""Benchmark of the FE stage: solver variants side by side.  Not a test.
 
     python -m bench.fem [--scenes quick,paper,peer,deep] [--variants condensed,refactor]
                                   [--baseline REV] [--threads N] [--refactor-steps 20] [--full]
@@ -26,13 +26,13 @@ Scenes:
            steps, 1 mm of sliding at 0.1 mm/s, dt 0.1 s (100 steps); subloading law.
 ``peer``   the same mesh, Coulomb μ = 0.5 (αn = αt = 100 E/h), press 0.25 mm in 10 increments,
            0.5 mm of sliding in 50 (dt 0.1 s).  FElupe 11.3 + pypardiso needed 596 s and 310
-           Newton iterations for it (recorded on this machine kind, issue 15; not rerun here).
+           Newton iterations for it (recorded once on this machine kind; not rerun here).
 ``deep``   the paper scene pressed 1.0 mm (about 3× the contact area), 0.3 mm of sliding: the
            time per Newton iteration against the contact-node count (observed exponent).
 ``fine``   a finer contact mesh (h_contact 0.11 mm within 3 mm of the pole: 164k free DOFs,
            c ≈ 2800 candidates) pressed 1.0 mm in 5 steps, 0.1 mm of sliding: the memory of
-           the compliance ``S`` (3c × 3b) and of its set-up when c is in the thousands
-           (issue 15); the line ``S stored`` gives S's size per variant.
+           the compliance ``S`` (3c × 3b) and of its set-up when c is in the thousands;
+           the line ``S stored`` gives S's size per variant.
 
 The refactorising runs of ``paper``, ``peer`` and ``deep`` are cut after the pressing phase and
 ``--refactor-steps`` sliding steps (``--full``: the whole history); the speed-up is measured on
@@ -40,9 +40,6 @@ exactly those steps.  Columns: nodes, free DOFs, candidates, most candidates in 
 Newton iterations, sparse factorisations, whole-process wall time, set-up (mesh + stiffness +
 solver), stepping, displacement fields, publishing + XDMF, stepping time per Newton iteration,
 peak RSS, candidates whose compliance columns are stored at the end (``Scols``, of ``cand``).
-Below each scene, the output's share (issue 15, item 2): the fields (back-solves and
-``fem.h5`` writes), the publishing (``xdmf`` minus the timed ``finalize``) and the XDMF side
-files, against the stage's wall time with its side files.
 """
 
 from __future__ import annotations
@@ -61,7 +58,7 @@ import yaml
 from bench import harness
 
 ROOT = harness.ROOT
-#: FElupe 11.3 + pypardiso on the peer scene, measured once on this machine kind (issue 15);
+#: FElupe 11.3 + pypardiso on the peer scene, measured once on this machine kind;
 #: recorded, not rerun by this benchmark.
 FELUPE_RECORDED_S = 596.0
 FELUPE_ITERATIONS = 310
@@ -110,8 +107,8 @@ def _child(scene, mode, slide, out_json, keep=None):
     """Run one scene in one mode (in this process) and dump its metrics to ``out_json``;
     copy the artifact to ``keep/<scene>-<mode>.h5`` when ``keep`` is given."""
     from meso_macro.runner import run_stage
+    from meso_macro.progress import QUIET
 
-    output = _time_output()
     data = json.loads(json.dumps(SCENES[scene]))
     data["fem"]["solver_mode"] = mode
     if slide is not None:
@@ -121,11 +118,9 @@ def _child(scene, mode, slide, out_json, keep=None):
         cfg_path, upstream = write_scene(tmp, data)
         out = tmp / "fem.h5"
         t0 = time.perf_counter()
-        summary = run_stage("fem", cfg_path, out, quiet=True, upstream=upstream)
+        summary = run_stage("fem", cfg_path, out, bars=QUIET, upstream=upstream)
         wall = time.perf_counter() - t0
         m = _metrics(out, wall, summary)
-        m["xdmf_s"], m["xdmf_cpu_s"] = output["finalize"]
-        m["write_fields_s"], m["write_fields_cpu_s"] = output["_write_fields"]
         if keep:
             import shutil
 
@@ -133,34 +128,6 @@ def _child(scene, mode, slide, out_json, keep=None):
             shutil.copy(out, Path(keep) / f"{scene}-{mode}.h5")
     m["peak_rss_mb"] = harness.peak_rss_mb()
     harness.write_json(out_json, m)
-
-
-def _time_output():
-    """Wrap the fem stage's ``_write_fields`` (back-solves + ``fem.h5`` writes) and
-    ``finalize`` (the XDMF side files) to time them; returns ``{name: [wall s, CPU s]}``
-    filled as they run (CPU: the process's, all threads; less sensitive to a loaded
-    machine than wall time)."""
-    import meso_macro.stages.fem as stage
-
-    spent = {}
-
-    def timed(name):
-        inner = getattr(stage, name)
-        spent[name] = [0.0, 0.0]
-
-        def wrapper(*args, **kwargs):
-            t0, c0 = time.perf_counter(), time.process_time()
-            try:
-                return inner(*args, **kwargs)
-            finally:
-                spent[name][0] += time.perf_counter() - t0
-                spent[name][1] += time.process_time() - c0
-
-        setattr(stage, name, wrapper)
-
-    timed("_write_fields")
-    timed("finalize")
-    return spent
 
 
 def _metrics(out, wall, summary):
@@ -186,8 +153,8 @@ def _metrics(out, wall, summary):
             "max_active": int(f["contact/n_contact"][()].max()),
             "mean_active": float(f["contact/n_contact"][()][1:].mean()),
             "stage_s": float(f.attrs["wall_time_s"]),
-            # candidates whose compliance columns are stored (all of them before issue 15's
-            # memory part, whose solvers do not record it)
+            # candidates whose compliance columns are stored (a baseline that does not
+            # record it stores all of them)
             "s_columns": int(st.get("s_columns", f["mesh"].attrs["n_candidates"])),
         }
     m["finalize_s"] = wall - m["stage_s"]          # publishing + XDMF side files
@@ -265,16 +232,6 @@ def _table(results, variants):
                          f"{t['fields']:6.2f} {m['finalize_s']:5.2f} "
                          f"{m['time_per_iteration_s']:7.4f} {m['peak_rss_mb']:7.0f} "
                          f"{m.get('s_columns', m['candidates']):5d}")
-        for v in variants:
-            m = r.get(v)
-            if m is not None and "xdmf_s" in m:
-                out = m["timings"]["fields"] + m["finalize_s"]
-                lines.append(f"{'':7} {v} output: fields {m['timings']['fields']:.3f} s, "
-                             f"publish {m['finalize_s'] - m['xdmf_s']:.3f} s, XDMF "
-                             f"{m['xdmf_s']:.3f} s: {out:.3f} s = "
-                             f"{100 * out / m['wall_s']:.1f} % of the stage with its side "
-                             f"files; CPU: displacement fields {m['write_fields_cpu_s']:.3f} s,"
-                             f" XDMF {m['xdmf_cpu_s']:.3f} s")
         c = r.get("comparison")
         if c:
             lines.append(f"{'':7} condensed over refactor on the {c['steps_compared']} steps "
@@ -371,8 +328,7 @@ def main(argv=None):
             if "condensed" in r and "refactor" in r:
                 r["comparison"] = _compare(r["condensed"], r["refactor"])
     main_variant = next(v for v in variants if v != "base")
-    report = {"machine": dict(machine0, loadavg_start=machine0["loadavg"],
-                              loadavg_end=harness.loadavg(), mmc_threads=a.threads),
+    report = {"machine": dict(machine0, mmc_threads=a.threads),
               "baseline": a.baseline, "variants": variants,
               "scenes": {k: v["fem"] for k, v in SCENES.items() if k in results},
               "subloading_parameters": SUBLOADING, "results": results,

@@ -39,7 +39,7 @@ OUT = ROOT / "bench" / "out"
 # ---------------------------------------------------------------- the machine
 def machine() -> dict:
     """The machine and software of this run: cores, CPU model, memory (GiB), OS, Python and
-    the numerics packages' versions, numba's thread count and the load average now."""
+    the numerics packages' versions and numba's thread count."""
     import numba
     import scipy
 
@@ -57,15 +57,7 @@ def machine() -> dict:
     return {"nproc": os.cpu_count(), "cpu": cpu, "mem_gib": mem, "host": platform.node(),
             "os": platform.platform(), "python": platform.python_version(),
             "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__,
-            "numba_threads": numba.get_num_threads(), "loadavg": loadavg()}
-
-
-def loadavg() -> list:
-    """The 1, 5 and 15 minute load averages (NaN where unavailable)."""
-    try:
-        return [round(v, 2) for v in os.getloadavg()]
-    except OSError:
-        return [float("nan")] * 3
+            "numba_threads": numba.get_num_threads()}
 
 
 def utc_now() -> str:
@@ -73,9 +65,56 @@ def utc_now() -> str:
 
 
 # ---------------------------------------------------------------- JSON
+#: Lines of a results file are packed up to this width (:func:`dumps`).
+WIDTH = 100
+
+
+def _one(v) -> str:
+    return json.dumps(v, ensure_ascii=False, default=_jsonable)
+
+
+def _pack(items, indent: int, open_: str, close: str) -> str:
+    """``items`` (JSON strings) packed into lines of at most :data:`WIDTH` characters."""
+    pad = " " * (indent + 1)
+    lines, cur = [], ""
+    for it in items:
+        cand = it if not cur else f"{cur}, {it}"
+        if cur and len(pad) + len(cand) + 2 > WIDTH:
+            lines.append(cur + ",")
+            cur = it
+        else:
+            cur = cand
+    lines.append(cur)
+    return open_ + ("\n" + pad).join(lines) + close
+
+
+def dumps(v, indent: int = 0) -> str:
+    """``v`` as JSON: what fits in :data:`WIDTH` on one line, lists and dicts of scalars
+    packed line by line, nested containers one item per line."""
+    v = _jsonable(v) if isinstance(v, (np.generic, np.ndarray, Path)) else v
+    if isinstance(v, tuple):
+        v = list(v)
+    one = _one(v)
+    if not isinstance(v, (dict, list)) or indent + len(one) <= WIDTH:
+        return one
+    flat = all(not isinstance(x, (dict, list, tuple, np.ndarray))
+               for x in (v.values() if isinstance(v, dict) else v))
+    if isinstance(v, dict):
+        if flat:
+            return _pack([f"{_one(str(k))}: {_one(x)}" for k, x in v.items()], indent, "{", "}")
+        pad = " " * (indent + 1)
+        return "{" + (",\n" + pad).join(
+            f"{_one(str(k))}: {dumps(x, indent + len(_one(str(k))) + 3)}"
+            for k, x in v.items()) + "}"
+    if flat:
+        return _pack([_one(x) for x in v], indent, "[", "]")
+    pad = " " * (indent + 1)
+    return "[" + (",\n" + pad).join(dumps(x, indent + 1) for x in v) + "]"
+
+
 def write_json(path, data) -> Path:
-    """``data`` as indented JSON at ``path``, written to a temporary file and renamed (a
-    reader never sees half a file).  NaN and infinity are written as JSON ``NaN``."""
+    """``data`` as JSON at ``path`` (:func:`dumps`), written to a temporary file and renamed
+    (a reader never sees half a file).  NaN and infinity are written as JSON ``NaN``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
@@ -83,8 +122,7 @@ def write_json(path, data) -> Path:
     os.umask(umask)
     os.fchmod(fd, 0o666 & ~umask)            # mkstemp's 0600 would outlive the rename
     with os.fdopen(fd, "w") as f:
-        json.dump(data, f, indent=1, default=_jsonable, ensure_ascii=False)
-        f.write("\n")
+        f.write(dumps(data) + "\n")
     os.replace(tmp, path)
     return path
 

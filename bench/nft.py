@@ -1,4 +1,4 @@
-"""Benchmark of the mesoscale model and the ``nft`` stage (issue 2).  Not a test.
+"""Benchmark of the mesoscale model and the ``nft`` stage.  Not a test.
 
     python -m bench.nft [--quick] [--no-cli] [--json bench/out/nft.json]
 
@@ -179,8 +179,7 @@ def main(argv=None):
     d = solve_d(z, 0.25, p)
     d_all = z.min() - 1e-3
     machine = harness.machine()
-    res = {"machine": dict(machine, numba_threads=threads, numba_threading_layer=None,
-                           loadavg_start=machine["loadavg"]),
+    res = {"machine": dict(machine, numba_threads=threads, numba_threading_layer=None),
            "N": N, "bytes_per_update": BYTES_UPDATE, "bytes_per_triad_element": BYTES_TRIAD}
     frac_on = float(np.mean(z > d))
     res["contact_fraction_at_0.25MPa"] = frac_on
@@ -301,11 +300,10 @@ def main(argv=None):
             resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     res["campaign"] = camp
     res["peak_rss_MiB"] = harness.peak_rss_mb()
-    res["machine"]["loadavg_end"] = harness.loadavg()
 
     # --- report
     print(f"mmc nft benchmark: N = {N} asperities, {threads} numba threads "
-          f"({res['machine']['numba_threading_layer']}), load {harness.loadavg()[0]:.2f}")
+          f"({res['machine']['numba_threading_layer']})")
     print(f"bytes per asperity update: {BYTES_UPDATE} B (z 8 B read, q 16 B read + 16 B "
           f"written); triad element 24 B; at 0.25 MPa {frac_on:.1%} of the asperities touch")
     print()

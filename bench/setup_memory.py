@@ -1,4 +1,4 @@
-"""Where the FE set-up's peak memory comes from (issue 15): stages in a fresh process.  Not a test.
+"""Where the FE set-up's peak memory comes from: stages in a fresh process.  Not a test.
 
     python -m bench.setup_memory [--scenes paper,deep,fine] [--baseline REV]
                                  [--json bench/out/setup_memory.json]

@@ -1,4 +1,4 @@
-"""Benchmark of ``mmc sweep`` (issue 14): 4 FE variants with --cores 2 vs one after another.
+"""Benchmark of ``mmc sweep``: 4 FE variants with --cores 2 vs one after another.
 
     python -m bench.sweep [--repeat 1] [--slide 0.5] [--json bench/out/sweep.json]
 
@@ -134,17 +134,15 @@ def main(argv=None):
     ratio1 = med["sweep"] / med["sequential-1t"]
     print(f"sweep / sequential = {ratio:.2f} (target <= 0.6: {'met' if ratio <= 0.6 else 'NOT met'})"
           f"; sweep / sequential-1t = {ratio1:.2f}")
-    load = harness.loadavg()
     try:
         autogroup = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip()
     except OSError:
         autogroup = "unknown"
     res = {"rows": rows, "median_wall_s": med, "ratio": ratio, "ratio_1thread": ratio1,
            "presses": PRESSES, "slide_mm": a.slide, "machine": harness.machine(),
-           "loadavg_after": load, "sched_autogroup_enabled": autogroup}
+           "sched_autogroup_enabled": autogroup}
     harness.write_json(a.json, res)
-    print(f"load average after the run: {load[0]:.1f} {load[1]:.1f} {load[2]:.1f} "
-          f"({os.cpu_count()} cores); sched_autogroup_enabled = {autogroup} (1: the kernel "
+    print(f"{os.cpu_count()} cores; sched_autogroup_enabled = {autogroup} (1: the kernel "
           f"shares CPU between sessions, so on a loaded machine two jobs of one session get "
           f"no more CPU than one); wrote {a.json}")
     return 0

@@ -1,4 +1,4 @@
-# A scene outside the paper's (issue #22): smoother and softer (Rz 10 um, E 0.8 MPa, tau 0.6 MPa, fn 0.005-0.3 MPa).
+# A scene outside the paper's: smoother and softer (Rz 10 um, E 0.8 MPa, tau 0.6 MPa, fn 0.005-0.3 MPa).
 # It checks the fitted law on the NFT's history protocols (unload_reload, fn_step_up,
 # fn_step_down, turn_90, fn_ramp_down_partial) and the per-node loop closure with localize.realization: all.
 # Units: mm, N, s, MPa.  None of these values is the paper's.

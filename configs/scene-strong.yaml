@@ -1,4 +1,4 @@
-# A scene outside the paper's (issue #22): a stronger interface (Rz 20 um, beta 15 um, E 1.0 MPa, tau 1.2 MPa, fn 0.01-0.6 MPa).
+# A scene outside the paper's: a stronger interface (Rz 20 um, beta 15 um, E 1.0 MPa, tau 1.2 MPa, fn 0.01-0.6 MPa).
 # It checks the fitted law on the NFT's history protocols (unload_reload, fn_step_up,
 # fn_step_down, turn_90, fn_ramp_down_partial) and the per-node loop closure with localize.realization: all.
 # Units: mm, N, s, MPa.  None of these values is the paper's.

@@ -1,4 +1,4 @@
-# A scene outside the paper's (issue #22): the widest fn range, 400x (Rz 30 um, beta 20 um, E 2.0 MPa, tau 0.5 MPa, fn 0.002-0.8 MPa).
+# A scene outside the paper's: the widest fn range, 400x (Rz 30 um, beta 20 um, E 2.0 MPa, tau 0.5 MPa, fn 0.002-0.8 MPa).
 # It checks the fitted law on the NFT's history protocols (unload_reload, fn_step_up,
 # fn_step_down, turn_90, fn_ramp_down_partial) and the per-node loop closure with localize.realization: all.
 # Units: mm, N, s, MPa.  None of these values is the paper's.

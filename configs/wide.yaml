@@ -1,4 +1,4 @@
-# A scene outside the paper's (issue #10): rougher (Rz = 40 um), blunter tips (beta = 25 um),
+# A scene outside the paper's: rougher (Rz = 40 um), blunter tips (beta = 25 um),
 # a stiffer rubber (E = 3 MPa, nu = 0.45), a higher shear strength (tau = 0.8 MPa) and a wide
 # pressure range fn = 0.01-0.5 MPa.  It checks that the fitted macro law follows the NFT at every
 # level on a scene the defaults were not tuned on.

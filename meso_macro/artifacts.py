@@ -30,6 +30,7 @@ from . import __version__
 from .diskio import (atomic_path, deferred_interrupts, h5_writing,  # noqa: F401 (re-exported)
                      raise_if_failed)
 from .errors import ArtifactError
+from .integrity import checksummed, storage  # noqa: F401 (checksummed re-exported)
 from .nested import first_difference
 
 #: Current schema major version of every stage's artifact.
@@ -68,10 +69,7 @@ def put(group, name: str, data, units: str, **attrs):
     it).  No compression (it rarely pays for float data).
     """
     arr = np.asarray(data)
-    kw = checksummed(arr.shape, arr.dtype)
-    if "chunks" in kw and arr.nbytes > (1 << 20) and arr.shape[0] > 1:
-        row = max(1, arr.nbytes // arr.shape[0])
-        kw["chunks"] = (max(1, min(arr.shape[0], (1 << 20) // row)),) + arr.shape[1:]
+    kw = storage(arr)
     if name in group:
         del group[name]
     ds = group.create_dataset(name, data=arr, **kw)
@@ -80,16 +78,6 @@ def put(group, name: str, data, units: str, **attrs):
         ds.attrs[k] = v
     raise_if_failed(group)
     return ds
-
-
-def checksummed(shape, dtype=None) -> dict:
-    """``create_dataset`` keywords of a checksummed dataset of ``shape``: ``chunks`` (one
-    chunk) and ``fletcher32``; ``{}`` for a scalar, an empty array or a variable-length
-    string (not chunkable or not worth it)."""
-    shape = tuple(shape)
-    if not shape or 0 in shape or (dtype is not None and np.dtype(dtype).kind == "O"):
-        return {}
-    return {"chunks": shape, "fletcher32": True}
 
 
 def write(group, stage: str, name: str, data, **attrs):
@@ -287,10 +275,27 @@ def check_required(f, stage: str, reader: str, path=None) -> None:
 
 
 def artifact_config(f) -> dict:
-    """The resolved config recorded in an open artifact, as a dict."""
+    """The resolved config recorded in an open artifact, as a dict.
+
+    A key the recorded config lacks (the artifact was made before the key existed) takes its
+    default, the value that reproduces what that run computed.
+    """
     import yaml
 
-    return yaml.safe_load(str(f.attrs["config"]))
+    from .config.walk import default_config
+
+    return _with_defaults(yaml.safe_load(str(f.attrs["config"])), default_config())
+
+
+def _with_defaults(cfg: dict, defaults: dict) -> dict:
+    """``cfg`` with every key of ``defaults`` it lacks added (nested, ``cfg`` wins)."""
+    out = dict(cfg)
+    for k, v in defaults.items():
+        if k not in out:
+            out[k] = v
+        elif isinstance(v, dict) and isinstance(out[k], dict):
+            out[k] = _with_defaults(out[k], v)
+    return out
 
 
 #: Config sections every stage of one scene must share with its upstream artifacts.

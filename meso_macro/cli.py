@@ -1,12 +1,14 @@
 """``mmc``: the command line.  Thin click handlers over the library (a stage runs through
-:func:`meso_macro.runner.run_stage`, re-exported here for older callers).
+:func:`meso_macro.runner.run_stage`).
 
 Every stage command reads a YAML config (``mmc keys`` documents every key), applies
 ``--preset`` and ``--set section.key=value`` overrides, runs the stage and writes one HDF5
 artifact atomically.  Exit codes: 0 success; 2 bad input (config, artifact, option) with a
 one-line message naming the file and key; 1 a numerical failure that survived cut-back;
 130 interrupted.  Progress bars go to stderr (``-q`` silences them); the one-line summary to
-stdout.
+stdout.  A caller embedding :func:`main` may pass a progress-bar factory
+(:class:`meso_macro.progress.Bars`) as click's context object, ``main(args, obj=bars)``: every
+stage then makes its bars with it (:mod:`meso_macro.testing` does, to pause a stage).
 """
 
 from __future__ import annotations
@@ -21,8 +23,8 @@ import click
 
 from . import __version__
 from .diskio import DISK_ERRNOS, disk_errno, ignore_sigxfsz
+from . import runner
 from .errors import InputError, NumericalError, WriteError
-from .runner import run_stage  # noqa: F401  (also the library entry point: meso_macro.runner)
 
 _PRESET_HELP = ("accuracy/speed preset fast | default | fine: sets its knobs over the config "
                 "file's values (--set still wins); measured error and cost below and in "
@@ -86,6 +88,15 @@ def _stage_options(fn):
                            "(YAML-parsed; repeatable)")(fn)
     fn = click.argument("config", type=click.Path(dir_okay=False))(fn)
     return fn
+
+
+def _run(stage, config, out, sets, preset, quiet, upstream=None, options=None) -> dict:
+    """:func:`meso_macro.runner.run_stage` with the bars of click's context object, if any."""
+    from .progress import TqdmBars
+
+    bars = click.get_current_context().obj
+    return runner.run_stage(stage, config, out, sets, preset, upstream, options,
+                            bars=TqdmBars(shown=not quiet) if bars is None else bars)
 
 
 def _report(stage, out, summary):
@@ -154,7 +165,7 @@ def nft(config, sets, preset, quiet, out, part, merge):
         opts["part"] = parse_part(part)
     if merge:
         opts["merge"] = list(merge)
-    _report("nft", out, run_stage("nft", config, out, sets, preset, quiet, options=opts))
+    _report("nft", out, _run("nft", config, out, sets, preset, quiet, options=opts))
 
 
 @main.command(epilog=_preset_epilog("fit"))
@@ -172,7 +183,7 @@ def fit(config, sets, preset, quiet, nft_path, out):
     curves at all levels.  Every form (fit.sliding x fit.stiffness) is fitted; one line per
     level and per form compares them.
     """
-    _report("fit", out, run_stage("fit", config, out, sets, preset, quiet, {"nft": nft_path}))
+    _report("fit", out, _run("fit", config, out, sets, preset, quiet, {"nft": nft_path}))
 
 
 @main.command(epilog=_preset_epilog("fem"))
@@ -209,8 +220,8 @@ def fem(config, sets, preset, quiet, fit_path, law, out, resume):
     if cfg["fem"]["law"]["type"] == "subloading" and not fit_path:
         raise InputError("the subloading law needs --fit fit.h5 (or use --law coulomb)",
                          path=config, key="fem.law.type")
-    _report("fem", out, run_stage("fem", config, out, sets, preset, quiet, up,
-                                  options={"output": out, "resume": resume}))
+    _report("fem", out, _run("fem", config, out, sets, preset, quiet, up,
+                             options={"output": out, "resume": resume}))
 
 
 @main.command(epilog=_preset_epilog("localize"))
@@ -223,17 +234,20 @@ def fem(config, sets, preset, quiet, fit_path, law, out, resume):
               help="evaluation point on the undeformed contact surface (mm); repeatable; "
                    "replaces localize.points")
 @click.option("--all-nodes", is_flag=True, help="localize every contact node (Sr field)")
+@click.option("--merge", multiple=True, type=click.Path(dir_okay=False), metavar="PART.h5",
+              help="BEM all_nodes: assemble field/ from the localize.node_group parts "
+                   "(repeatable; every group once; docs/bem.md)")
 @click.option("-o", "--output", "out", default="loc.h5", show_default=True,
               type=click.Path(dir_okay=False), help="artifact to write")
 @_guarded
-def localize(config, sets, preset, quiet, fem_path, nft_path, points, all_nodes, out):
+def localize(config, fem_path, nft_path, points, all_nodes, merge, out, **stage):
     """Drive the mesoscale model with FE contact-node histories fn(t), u(t).
 
     At each FE step: solve d for the node's fn(t), apply the increment of u(t) to every
     asperity (stick/slip), record the mesoscale friction stress, Sr and contact-area maps at the
     characteristic times, and the loop-closure error against the FE's own friction stress.
     """
-    sets = list(sets)
+    sets = list(stage.pop("sets"))
     if points:
         pts = {}
         for p in points:
@@ -249,7 +263,8 @@ def localize(config, sets, preset, quiet, fem_path, nft_path, points, all_nodes,
     up = {"fem": fem_path}
     if nft_path:
         up["nft"] = nft_path
-    _report("localize", out, run_stage("localize", config, out, sets, preset, quiet, up))
+    _report("localize", out, _run("localize", config, out, sets, stage["preset"],
+                                  stage["quiet"], up, {"merge": list(merge)} if merge else None))
 
 
 @main.command()

@@ -1,25 +1,29 @@
-"""Deterministic interrupts of a stage, for the tests and the benchmarks (not used by mmc).
+"""Deterministic interrupts and pauses of a stage, for the tests and the benchmarks (not used
+by mmc).
 
-A stage reports progress through its module's ``_bar(total, progress)``: a context manager
-whose ``update(dt)`` is called after each unit of work (an NFT test, a converged FE step),
-outside any block that holds signals.  Replacing ``_bar`` gives two deterministic interrupts:
+A stage makes its progress bars with the :class:`~meso_macro.progress.Bars` factory the runner
+hands it; each bar's ``update(n)`` is called after a unit of work (an NFT test, a converged FE
+step, a fit phase, a localized point), outside any block that holds signals.  The factories
+here count those updates over every bar of the run, or record them:
 
-* :class:`StopAfter` raises ``KeyboardInterrupt`` (Ctrl-C) after ``n`` updates, in process;
+* :class:`StopAfter` raises ``KeyboardInterrupt`` (Ctrl-C) after ``n`` updates, in process
+  (``run_stage(..., bars=StopAfter(n))``, or ``main(args, obj=StopAfter(n))`` for the CLI);
+* :class:`Tally` records every bar (its total and the sum of its updates);
 * :class:`PauseAfter` creates a *ready* file after ``n`` updates and waits there, so a test
-  can send a real signal to a real process at a known point: it waits for the file (the
-  handshake) instead of sleeping, and the signal can neither arrive too early (before the
-  artifact is open) nor too late (after the run finished).
+  can act on a real process at a known point: it waits for the file (the handshake) instead
+  of sleeping, then sends a signal, which can neither arrive too early (before the artifact
+  is open) nor too late (after the run finished), or creates the *go* file, and the stage
+  continues from where it paused.
 
-``python -m meso_macro.testing --ready FILE [--after N] [--timeout S] -- <mmc arguments>``
-runs ``mmc`` with the pausing bar in the stage named by the first mmc argument;
-:func:`paused_command` builds that command line and :func:`wait_for_ready` is the parent's
-side of the handshake.
+``python -m meso_macro.testing --ready FILE [--go FILE] [--after N] [--timeout S] -- <mmc
+arguments>`` runs ``mmc`` with :class:`PauseAfter` as its bars (click's context object,
+:mod:`meso_macro.cli`); :func:`paused_command` builds that command line and
+:func:`wait_for_ready` is the parent's side of the handshake.
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib
 import signal
 import sys
 import time
@@ -29,17 +33,11 @@ from pathlib import Path
 TIMEOUT = 300.0
 
 
-class StopAfter:
-    """Progress-bar stand-in raising ``KeyboardInterrupt`` after ``n`` updates.
+class _Bar:
+    """A bar of a counting factory: its updates are the factory's ticks."""
 
-    Parameters
-    ----------
-    n : int
-        Updates allowed; the ``n + 1``-th raises.
-    """
-
-    def __init__(self, n: int):
-        self.n = n
+    def __init__(self, owner):
+        self.owner = owner
 
     def __enter__(self):
         return self
@@ -47,14 +45,35 @@ class StopAfter:
     def __exit__(self, *exc):
         return False
 
-    def update(self, dt=1):
+    def update(self, n=1):
+        self.owner.tick()
+
+
+class StopAfter:
+    """Progress-bar factory raising ``KeyboardInterrupt`` after ``n`` updates of its bars.
+
+    Parameters
+    ----------
+    n : int
+        Updates allowed, over every bar it made; the ``n + 1``-th raises.
+    """
+
+    shown = False
+
+    def __init__(self, n: int):
+        self.n = n
+
+    def __call__(self, total, desc, unit="test"):
+        return _Bar(self)
+
+    def tick(self) -> None:
         self.n -= 1
         if self.n < 0:
             raise KeyboardInterrupt
 
 
 class PauseAfter(StopAfter):
-    """Progress-bar stand-in that, after ``n`` updates, touches ``ready`` and waits for a signal.
+    """Progress-bar factory that, after ``n`` updates, touches ``ready`` and waits.
 
     Parameters
     ----------
@@ -63,7 +82,9 @@ class PauseAfter(StopAfter):
     ready : path-like
         Created when the pause begins (the handshake file).
     timeout : float
-        Last guard (s): without a signal by then the process exits with status 3.
+        Last guard (s): without a signal (or ``go``) by then the process exits with status 3.
+    go : path-like, optional
+        When this file appears the pause ends and the stage continues (it pauses once).
 
     Notes
     -----
@@ -72,24 +93,60 @@ class PauseAfter(StopAfter):
     stage handles the interrupt exactly as it would one that arrived while it worked.
     """
 
-    def __init__(self, n: int, ready, timeout: float = TIMEOUT):
+    def __init__(self, n: int, ready, timeout: float = TIMEOUT, go=None):
         super().__init__(n)
         self.ready, self.timeout = Path(ready), float(timeout)
+        self.go = None if go is None else Path(go)
 
-    def update(self, dt=1):
+    def tick(self) -> None:
         self.n -= 1
-        if self.n >= 0:
+        if self.n != -1:
             return
         self.ready.touch()
         t0 = time.monotonic()
         while time.monotonic() - t0 < self.timeout:
+            if self.go is not None and self.go.exists():
+                return
             time.sleep(0.01)
         sys.stderr.write(f"meso_macro.testing: no signal within {self.timeout:g} s of "
                          f"{self.ready}\n")
         sys.exit(3)
 
 
-def paused_command(mmc_args, ready, after: int = 0, timeout: float = TIMEOUT) -> list[str]:
+class TalliedBar:
+    """A bar of :class:`Tally`: its ``desc``, ``total``, ``unit``, the sum ``n`` of its updates
+    and their count ``updates``."""
+
+    def __init__(self, total, desc, unit):
+        self.total, self.desc, self.unit = total, desc, unit
+        self.n, self.updates = 0, 0
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def update(self, n=1):
+        self.n += n
+        self.updates += 1
+
+
+class Tally:
+    """Progress-bar factory recording every bar it makes, in order, in ``bars``."""
+
+    shown = False
+
+    def __init__(self):
+        self.bars: list[TalliedBar] = []
+
+    def __call__(self, total, desc, unit="test"):
+        self.bars.append(TalliedBar(total, desc, unit))
+        return self.bars[-1]
+
+
+def paused_command(mmc_args, ready, after: int = 0, timeout: float = TIMEOUT,
+                   go=None) -> list[str]:
     """The command line running ``mmc *mmc_args`` that pauses after ``after`` bar updates.
 
     Parameters
@@ -102,9 +159,12 @@ def paused_command(mmc_args, ready, after: int = 0, timeout: float = TIMEOUT) ->
         Progress updates before the pause.
     timeout : float
         The child's own last guard (s).
+    go : path-like, optional
+        The file whose creation lets the paused child continue.
     """
-    return [sys.executable, "-m", "meso_macro.testing", "--ready", str(ready), "--after",
-            str(int(after)), "--timeout", str(timeout), "--", *map(str, mmc_args)]
+    extra = [] if go is None else ["--go", str(go)]
+    return [sys.executable, "-m", "meso_macro.testing", "--ready", str(ready), *extra,
+            "--after", str(int(after)), "--timeout", str(timeout), "--", *map(str, mmc_args)]
 
 
 def wait_for_ready(ready, proc, timeout: float = TIMEOUT) -> bool:
@@ -125,9 +185,10 @@ def wait_for_ready(ready, proc, timeout: float = TIMEOUT) -> bool:
 
 
 def main(argv=None) -> None:
-    """``python -m meso_macro.testing``: run mmc with :class:`PauseAfter` as the stage's bar."""
+    """``python -m meso_macro.testing``: run mmc with :class:`PauseAfter` as its bars."""
     ap = argparse.ArgumentParser(prog="python -m meso_macro.testing")
     ap.add_argument("--ready", required=True)
+    ap.add_argument("--go", default=None)
     ap.add_argument("--after", type=int, default=0)
     ap.add_argument("--timeout", type=float, default=TIMEOUT)
     ap.add_argument("mmc", nargs=argparse.REMAINDER)
@@ -137,96 +198,10 @@ def main(argv=None) -> None:
     # so the tests' signal reaches the stage however the suite itself was launched.
     signal.signal(signal.SIGINT, signal.default_int_handler)
     args = a.mmc[1:] if a.mmc[:1] == ["--"] else a.mmc
-    stage = importlib.import_module(f"meso_macro.stages.{args[0]}")
-    stage._bar = lambda total, progress: PauseAfter(a.after, a.ready, a.timeout)
     from .cli import main as mmc
 
-    mmc(args=args, prog_name="mmc")
+    mmc(args=args, prog_name="mmc", obj=PauseAfter(a.after, a.ready, a.timeout, a.go))
 
 
 if __name__ == "__main__":  # pragma: no cover
     main()
-
-
-def fd_tangent(law, p, du, state, scale_u, rel=1e-6):
-    """Central differences of ``(ft_x, ft_y, fn)`` w.r.t. ``(Δu_x, Δu_y, p)`` at one point.
-
-    Parameters
-    ----------
-    law : meso_macro.friction.laws.Law
-    p : float
-        Penetration (mm).
-    du : (2,) increment of u (mm).   state : (n_state,) ``[ft_x, ft_y, R, …]``.
-    scale_u : float
-        Smallest step scale of the Δu columns (mm); the step is ``rel`` times
-        ``max(|Δu_x|, |Δu_y|, scale_u)`` for Δu and ``rel |p|`` for p.
-
-    Returns
-    -------
-    C : ndarray, shape (3, 3)
-        The tangent the law's consistent tangent is checked against.
-    """
-    import numpy as np
-
-    x0 = np.array([du[0], du[1], p], float)
-    scale = np.array([max(abs(du[0]), abs(du[1]), scale_u)] * 2 + [abs(p)])
-    st = np.asarray(state, float).reshape(1, -1)
-
-    def f(x):
-        fn, ft, _, _ = law.update(np.array([x[2]]), x[:2].reshape(1, 2), st, tangent=False)
-        return np.array([ft[0, 0], ft[0, 1], fn[0]])
-
-    C = np.empty((3, 3))
-    for j in range(3):
-        h = rel * scale[j]
-        e = np.zeros(3)
-        e[j] = h
-        C[:, j] = (f(x0 + e) - f(x0 - e)) / (2 * h)
-    return C
-
-
-def dataset_units(path) -> dict[str, str]:
-    """``{name: units}`` of every dataset of the HDF5 file ``path`` (its ``units`` attribute,
-    ``""`` where it has none): what the tests compare with :func:`meso_macro.outputs.expected`."""
-    import h5py
-
-    out = {}
-    with h5py.File(path) as f:
-        f.visititems(lambda n, o: out.__setitem__(n, str(o.attrs.get("units", "")))
-                     if isinstance(o, h5py.Dataset) else None)
-    return out
-
-
-def gw_asperity_law(z, p, fn_levels, **base):
-    """The ``memory="asperity"`` law whose height groups are the asperities ``z`` themselves.
-
-    Parameters
-    ----------
-    z : (N,) heights, mm.   p : meso_macro.meso.asperities.AsperityParams (uniform ``β``).
-    fn_levels : (L,) MPa.   base : the subloading scalars (``alpha_n``, ``alpha_t``, ...).
-
-    Returns
-    -------
-    (law, d) : the law (``C_j = τπβ/Aa``, ``γ = πτ sqrt(β)/(8G*)``, ``T_l = τ Sr(d_l)``,
-        ``kt_l = Σ 8G* a_i/Aa``,
-        ``e_l = max z − d_l``) and the flat positions ``d`` (L,) of the levels (mm).
-    """
-    import math
-
-    import numpy as np
-
-    from .friction.laws import make_law
-    from .meso.normal import solve_d
-
-    z = np.asarray(z, dtype=np.float64)
-    fn = np.asarray(fn_levels, dtype=np.float64)
-    d = np.array([solve_d(z, float(f), p) for f in fn])
-    C = np.full(z.size, p.tau * math.pi * p.beta / p.area)
-    T = [float(np.sum(C * np.maximum(z - x, 0.0))) for x in d]
-    kt = [float(np.sum(8.0 * p.G_star * np.sqrt(p.beta * np.maximum(z - x, 0.0))) / p.area)
-          for x in d]
-    law = make_law("subloading", **base, sliding="table", fn_levels=fn.tolist(), T_levels=T,
-                   memory="asperity", e_levels=(z.max() - d).tolist(), kt_levels=kt,
-                   h_elements=(z.max() - z).tolist(), c_elements=C.tolist(),
-                   gamma=math.pi * p.tau * math.sqrt(p.beta) / (8.0 * p.G_star))
-    return law, d

@@ -167,6 +167,7 @@ def counts(outcomes) -> dict:
 def quick_artifacts(work: Path) -> tuple[dict, Path]:
     """nft.h5, fit.h5 and fem.h5 of configs/quick.yaml (fem: 0.25 mm of sliding) in ``work``."""
     from meso_macro.runner import run_stage
+    from meso_macro.progress import QUIET
 
     work.mkdir(parents=True, exist_ok=True)
     cfg = work / "quick.yaml"
@@ -174,9 +175,9 @@ def quick_artifacts(work: Path) -> tuple[dict, Path]:
     data["fem"]["slide"] = 0.25
     cfg.write_text(yaml.safe_dump(data))
     a = {s: work / f"{s}.h5" for s in ("nft", "fit", "fem")}
-    run_stage("nft", cfg, a["nft"], quiet=True)
-    run_stage("fit", cfg, a["fit"], quiet=True, upstream={"nft": a["nft"]})
-    run_stage("fem", cfg, a["fem"], quiet=True, upstream={"fit": a["fit"]})
+    run_stage("nft", cfg, a["nft"], bars=QUIET)
+    run_stage("fit", cfg, a["fit"], bars=QUIET, upstream={"nft": a["nft"]})
+    run_stage("fem", cfg, a["fem"], bars=QUIET, upstream={"fit": a["fit"]})
     return a, cfg
 
 

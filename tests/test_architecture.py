@@ -26,13 +26,7 @@ PKG = Path(__file__).resolve().parents[1] / "meso_macro"
 MAX_LINES, MAX_PARAMS = 60, 8
 
 #: Today's exceptions to the function rules: "module:qualname" -> reason.
-ALLOWED_LONG = {
-    "meso_macro.cli:localize":
-        "a click handler takes one keyword per command-line option (9 options)",
-    "meso_macro.stages.localize:_all_nodes":
-        "the all-nodes pass takes the stage's artifact, surface, law, times, history and map "
-        "steps (9 parameters)",
-}
+ALLOWED_LONG: dict[str, str] = {}
 
 
 def _module_name(path: Path) -> str:
@@ -212,9 +206,7 @@ NUMERICS = ("meso", "friction", "fit", "fem", "localization")
 FORBIDDEN = ("meso_macro.artifacts", "meso_macro.config", "click")
 MAX_MODULE_LINES = 500
 #: Modules over MAX_MODULE_LINES: "module" -> reason.
-ALLOWED_LONG_MODULES = {
-    "meso_macro.outputs": "the dataset table: data, one row per dataset of every artifact",
-}
+ALLOWED_LONG_MODULES: dict[str, str] = {}
 #: Imports of FORBIDDEN by numerics modules: "module -> import" -> reason.
 ALLOWED_NUMERICS_IMPORTS: dict[str, str] = {}
 
@@ -312,3 +304,155 @@ def test_fem_modules_import_only_from_their_own_or_lower_layers():
     assert sorted(present - listed) == [], "fem modules missing from LAYERS"
     assert sorted(listed - present) == [], "LAYERS names modules that do not exist"
     assert layer_violations(import_graph(), layers) == []
+
+
+# ---------------------------------------------------------------- no module state set from outside
+#: The packages whose module globals no caller may set (their tuning is a frozen options
+#: dataclass passed in: meso_macro.fem.options, meso_macro.meso.bem.options).
+STATELESS = ("meso_macro.meso", "meso_macro.fem")
+#: Folders of the repository whose code is searched for such assignments.
+SEARCHED = ("meso_macro", "tests", "bench")
+#: Allowed assignments "file:line mod.NAME" -> reason (none in meso/ and fem/).
+ALLOWED_MODULE_ASSIGNMENTS: dict[str, str] = {}
+
+
+def _is_constant_name(name: str) -> bool:
+    """An UPPERCASE module global (``MAX_ITER``, ``_CHUNK``)."""
+    core = name.lstrip("_")
+    return bool(core) and core[0].isalpha() and core.upper() == core
+
+
+def _module_aliases(tree, module: str | None, is_pkg: bool, modules) -> dict[str, str]:
+    """``{local name: dotted module}`` of the imports in ``tree`` that bind a module of
+    ``meso_macro`` (``import a.b as m``, ``from a import b`` with ``a.b`` a module, relative
+    imports resolved against ``module``); ``import a.b`` binds ``a``."""
+    out = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                out[a.asname] = a.name if a.asname else None
+                if not a.asname:
+                    out[a.name.split(".")[0]] = a.name.split(".")[0]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level and module:
+                parts = module.split(".")
+                parts = parts[:len(parts) - node.level + (1 if is_pkg else 0)]
+                base = ".".join(parts + ([node.module] if node.module else []))
+            for a in node.names:
+                if f"{base}.{a.name}" in modules:
+                    out[a.asname or a.name] = f"{base}.{a.name}"
+    return {k: v for k, v in out.items() if k and v and v.split(".")[0] == "meso_macro"}
+
+
+def _dotted(node, aliases) -> str | None:
+    """The dotted module an expression names (``bem.tresca`` -> ``meso_macro.meso.bem.tresca``),
+    else None."""
+    if isinstance(node, ast.Name):
+        return aliases.get(node.id)
+    if isinstance(node, ast.Attribute):
+        base = _dotted(node.value, aliases)
+        return None if base is None else f"{base}.{node.attr}"
+    return None
+
+
+def _stateless(dotted: str | None, modules) -> bool:
+    return (dotted is not None and dotted in modules
+            and any(dotted == p or dotted.startswith(p + ".") for p in STATELESS))
+
+
+def module_assignments(source: str, module: str | None = None, is_pkg: bool = False,
+                       modules=None) -> list[tuple[int, str]]:
+    """``(line, "module.NAME")`` for every assignment, in ``source``, to an UPPERCASE global of
+    a module of meso_macro.meso or meso_macro.fem: ``mod.NAME = ...`` (also augmented, annotated
+    and inside tuples), ``setattr(mod, "NAME", ...)``, ``monkeypatch.setattr(mod, "NAME", ...)``
+    and ``monkeypatch.setattr("meso_macro.fem.x.NAME", ...)``; ``module`` names the source's
+    own module for its relative imports."""
+    modules = set(_modules()) if modules is None else modules
+    tree = ast.parse(source)
+    aliases = _module_aliases(tree, module, is_pkg, modules)
+    found = []
+
+    def target(t, line):
+        if isinstance(t, (ast.Tuple, ast.List)):
+            for e in t.elts:
+                target(e, line)
+        elif isinstance(t, ast.Starred):
+            target(t.value, line)
+        elif isinstance(t, ast.Attribute) and _is_constant_name(t.attr):
+            mod = _dotted(t.value, aliases)
+            if _stateless(mod, modules):
+                found.append((line, f"{mod}.{t.attr}"))
+
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Assign):
+            for t in node.targets:
+                target(t, node.lineno)
+        elif isinstance(node, (ast.AugAssign, ast.AnnAssign)):
+            target(node.target, node.lineno)
+        elif isinstance(node, ast.Call) and node.args:
+            f = node.func
+            name = f.id if isinstance(f, ast.Name) else getattr(f, "attr", None)
+            if name != "setattr":
+                continue
+            first = node.args[0]
+            if isinstance(first, ast.Constant) and isinstance(first.value, str):
+                mod, _, attr = first.value.rpartition(".")
+            elif len(node.args) > 1 and isinstance(node.args[1], ast.Constant) \
+                    and isinstance(node.args[1].value, str):
+                mod, attr = _dotted(first, aliases), node.args[1].value
+            else:
+                continue
+            if _is_constant_name(attr) and _stateless(mod, modules):
+                found.append((node.lineno, f"{mod}.{attr}"))
+    return sorted(found)
+
+
+def test_the_module_state_check_finds_every_planted_form():
+    """The checker itself: on a planted source, ``tresca.MAX_ITER = 1``, a tuple target, an
+    augmented one, ``setattr``, ``monkeypatch.setattr`` with a module and with a dotted
+    string, and a relative import are each found once; a lowercase name (a function
+    patched), a module outside meso/fem and a local variable are not."""
+    mods = {"meso_macro.meso.bem.tresca", "meso_macro.fem.linalg", "meso_macro.stages.fem",
+            "meso_macro.meso.bem.face", "meso_macro.meso.bem"}
+    src = ("import meso_macro.fem.linalg as la\n"
+           "from meso_macro.meso.bem import tresca\n"
+           "from meso_macro.stages import fem\n"
+           "from . import face\n"
+           "tresca.MAX_ITER = 1\n"
+           "old, tresca.DEFER = 1, 2\n"
+           "la.SPLU_WARN_DOFS += 1\n"
+           "setattr(tresca, 'INNER', 0.5)\n"
+           "def t(monkeypatch):\n"
+           "    monkeypatch.setattr(la, 'SPLU_WARN_DOFS', 10)\n"
+           "    monkeypatch.setattr('meso_macro.fem.linalg.SPLU_WARN_DOFS', 10)\n"
+           "    monkeypatch.setattr(tresca, '_cg', None)\n"
+           "    face._CHUNK = 5\n"
+           "    fem.MAX = 3\n"
+           "    MAX_ITER = 2\n")
+    found = module_assignments(src, "meso_macro.meso.bem.normal", False, mods)
+    assert found == [(5, "meso_macro.meso.bem.tresca.MAX_ITER"),
+                     (6, "meso_macro.meso.bem.tresca.DEFER"),
+                     (7, "meso_macro.fem.linalg.SPLU_WARN_DOFS"),
+                     (8, "meso_macro.meso.bem.tresca.INNER"),
+                     (10, "meso_macro.fem.linalg.SPLU_WARN_DOFS"),
+                     (11, "meso_macro.fem.linalg.SPLU_WARN_DOFS"),
+                     (13, "meso_macro.meso.bem.face._CHUNK")]
+
+
+def test_no_code_sets_a_module_global_of_meso_or_fem():
+    """No file of meso_macro/, tests/ or bench/ assigns an UPPERCASE global of a module of
+    meso_macro.meso or meso_macro.fem (``mod.NAME = ...``, ``setattr``,
+    ``monkeypatch.setattr``): solver tuning is a frozen options dataclass passed in
+    (docs/model.md §6.2, §6.3), never module state a caller changes.  Allowed: none."""
+    root, modules = PKG.parent, set(_modules())
+    found = []
+    for folder in SEARCHED:
+        for path in sorted((root / folder).rglob("*.py")):
+            rel = path.relative_to(root)
+            own = _module_name(path) if folder == "meso_macro" else None
+            for line, name in module_assignments(path.read_text(), own,
+                                                 path.name == "__init__.py", modules):
+                found.append(f"{rel}:{line} {name}")
+    unlisted = [f for f in found if f not in ALLOWED_MODULE_ASSIGNMENTS]
+    assert unlisted == [], f"module globals of meso/fem set from outside: {unlisted}"

@@ -125,3 +125,27 @@ def test_published_artifacts_have_ordinary_permissions(tmp_path):
     finally:
         os.umask(old)
     assert p.stat().st_mode & 0o777 == 0o644
+
+
+def test_a_recorded_config_without_a_newer_key_reads_as_its_default(tmp_path):
+    """An artifact made before a key existed computed what the key's default computes, so
+    ``artifact_config`` fills every key the recorded config lacks with the schema's default
+    (and keeps every recorded value)."""
+    import h5py
+    import yaml
+
+    from meso_macro.artifacts import artifact_config
+    from meso_macro.config.walk import default_config
+
+    full = default_config()
+    old = yaml.safe_load(yaml.safe_dump(full))
+    del old["material"]["junction"]
+    del old["material"]["rate_state"]
+    old["material"]["E"] = 2.5
+    with h5py.File(tmp_path / "a.h5", "w") as f:
+        f.attrs["config"] = yaml.safe_dump(old)
+        got = artifact_config(f)
+    assert got["material"]["junction"] == full["material"]["junction"]
+    assert got["material"]["rate_state"] == full["material"]["rate_state"]
+    assert got["material"]["E"] == 2.5
+    assert set(got) == set(full)

@@ -2,11 +2,12 @@
 gives ``inf`` on full contact only, and every solve failure of an NFT campaign exits 1 with
 one line naming the level, the realization and the solve (docs/model.md §6.5).
 
-The failures are made by wrapping the solvers with an iteration limit of 1 (a test-only
-monkeypatch); the scene is the small lattice of tests/test_bem_loop.py.
+The failures are made by wrapping the solvers with an iteration limit of 1 in their options (a
+test-only monkeypatch); the scene is the small lattice of tests/test_bem_loop.py.
 """
 
 import re
+from dataclasses import replace
 from functools import wraps
 
 import numpy as np
@@ -19,6 +20,7 @@ from meso_macro.errors import NumericalError
 from meso_macro.meso import bem
 from meso_macro.meso.bem import campaign, tangential
 from meso_macro.meso.bem.normal import NormalSolution
+from meso_macro.meso.bem.options import NormalOptions, TrescaOptions
 
 #: tests/test_bem_loop.py's lattice (8 x 8 caps, 64^2 pixels), 6 sliding points.
 SCENE = {
@@ -29,12 +31,14 @@ SCENE = {
 
 
 def _limited(solver, when=lambda *a, **k: True):
-    """``solver`` with ``max_iter = 1`` on the calls where ``when(*args, **kwargs)``."""
+    """``solver`` with its options' ``max_iter = 1`` on the calls where
+    ``when(*args, **kwargs)``."""
+    default = TrescaOptions() if solver.__name__ == "solve_tresca" else NormalOptions()
 
     @wraps(solver)
     def wrapper(*args, **kwargs):
         if when(*args, **kwargs):
-            kwargs["max_iter"] = 1
+            kwargs["options"] = replace(kwargs.get("options") or default, max_iter=1)
         return solver(*args, **kwargs)
 
     return wrapper

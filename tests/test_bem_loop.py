@@ -1,4 +1,4 @@
-"""The boundary-element mesoscale through the loop (issue 19): nft.model bem | auto, the
+"""The boundary-element mesoscale through the loop: nft.model bem | auto, the
 BEM NFT read by fit, fem and localize, point localization on the BEM surface, bad input, and
 a BEM campaign split into sweep jobs.
 
@@ -18,7 +18,7 @@ from click.testing import CliRunner
 
 from meso_macro.cli import main
 from meso_macro.config import load_config
-from meso_macro.testing import dataset_units
+from oracles import dataset_units
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -355,18 +355,3 @@ def test_the_sweep_dry_run_lists_one_job_per_level_and_realization_with_resource
     merge = [b for b in text.split("\nrule ")[1:] if b.startswith("nft:")]
     assert len(merge) == 1 and merge[0].count("--merge") == 6
     assert not list((tmp_path / "out").glob("**/*.h5"))
-
-
-def test_a_point_reaching_levels_stiffer_than_the_law_is_flagged_as_no_closure_test():
-    """Where the mesoscale's kt is more than RIGID_RATIO times the law's alpha_t (the law
-    capped at fit.k_max: a rigid interface for the FE) the FE's interface displacement is the
-    penalty's ft/alpha_t, and the mesoscale driven by it overshoots: a point whose fn reaches
-    such a level gets one warning line naming the level; below it, none."""
-    from meso_macro.stages._rigid import RIGID_RATIO, rigid_warning
-
-    fn = np.array([0.005, 0.01, 0.02, 0.2])
-    ratio = np.array([0.5, 6.0, 2 * RIGID_RATIO, np.inf])
-    assert rigid_warning("c", [0.001, 0.015], (fn, ratio)) is None
-    line = rigid_warning("c", [0.001, 0.19], (fn, ratio))
-    assert line.startswith("c: its fn reaches 0.19 MPa, beyond 0.02 MPa") and "fit.k_max" in line
-    assert rigid_warning("c", [0.3], None) is None

@@ -10,15 +10,17 @@ from meso_macro.meso.bem.influence import LATTICE_C
 E, NU, TAU, R = 1.5, 0.49, 0.4, 5.0
 
 
-def _cap(n, apx, L=1.0):
-    """A paraboloid h = -r^2/(2R) centred on a pixel of an n^2 periodic cell of side L, loaded
-    so that Hertz's contact radius is ``apx`` pixels."""
+def _cap(n, apx, L=1.0, off=(0.0, 0.0)):
+    """A paraboloid h = -r^2/(2R) centred on a pixel of an n^2 periodic cell of side L (moved
+    by ``off`` pixels along x and y), loaded so that Hertz's contact radius is ``apx``
+    pixels."""
     dx = L / n
     a = apx * dx
     es = E / (1 - NU ** 2)
     P = 4 * es * a ** 3 / (3 * R)
-    x = (np.arange(n) - n // 2) * dx
-    X, Y = np.meshgrid(x, x)
+    x = (np.arange(n) - n // 2 - off[0]) * dx
+    y = (np.arange(n) - n // 2 - off[1]) * dx
+    X, Y = np.meshgrid(x, y)
     return BemSurface(-(X ** 2 + Y ** 2) / (2 * R), dx, dx, E, NU, TAU), X, Y, a, P, es
 
 
@@ -47,12 +49,30 @@ def test_a_paraboloid_cap_gives_hertz_radius_approach_and_pressure_within_one_pe
     assert ep < 0.01
 
 
-def test_the_rms_pressure_error_converges_with_pixels_per_radius_at_order_near_one():
-    """The rms error of p against Hertz at 8, 16, 32 px/radius decays as (px)^-m with the
-    fitted m in [0.5, 2] (the edge's square-root profile limits the order)."""
-    errs = [_hertz_errors(n, apx)[2] for n, apx in ((128, 8), (256, 16), (512, 32))]
+def _rms_pressure_error(n, apx, off, tol=1e-8):
+    """rms of ``p - p_Hertz`` over Hertz's contact disc, relative to ``p0``, of the cap on
+    ``n^2`` pixels with its centre moved by ``off`` pixels."""
+    s, X, Y, a, P, es = _cap(n, apx, off=off)
+    p = solve_normal(s, P / s.area, tol).pressure
+    p0 = 3 * P / (2 * np.pi * a * a)
+    ph = p0 * np.sqrt(np.maximum(1 - (X ** 2 + Y ** 2) / a ** 2, 0))
+    return float(np.sqrt(np.mean((p - ph)[ph > 0] ** 2))) / p0
+
+
+def test_the_rms_pressure_error_converges_at_first_order_in_the_pixel_size():
+    """The rms error of p against Hertz (a = 1/16 of the cell) at 8, 16, 32 px/radius decays
+    as (px)^-m with m = 1 +- 0.15: first order in the pixel size h (docs/model.md §6.6),
+    since the error lives in a band of about one pixel at the edge, where the square-root
+    profile is off by ~p0 sqrt(h/a), so rms ~ h/a.  Which pixels the edge crosses scatters a
+    single cap's error by several per cent from one grid to the next (the pairwise order of
+    one centred cap wanders by +-0.15), so the error is averaged over 4 sub-pixel positions
+    of the cap's centre, the same fractions of a pixel on every grid; this test's m is
+    0.95."""
+    offs = np.random.default_rng(0).random((4, 2))
+    errs = [np.mean([_rms_pressure_error(16 * apx, apx, o) for o in offs])
+            for apx in (8, 16, 32)]
     m = -np.polyfit(np.log([8, 16, 32]), np.log(errs), 1)[0]
-    assert 0.5 <= m <= 2.0
+    assert abs(m - 1.0) <= 0.15
 
 
 def test_the_full_stick_tangential_stiffness_of_one_contact_is_mindlins_8_g_star_a():

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from meso_macro.meso.bem import BemSurface, initial_state, solve_normal, step, tresca
+from meso_macro.meso.bem.options import BemOptions, TrescaOptions
 from meso_macro.meso.bem.tangential import prime, stick_response
 
 E, NU, TAU = 1.5, 0.49, 0.4
@@ -84,7 +85,7 @@ def test_the_preconditioner_is_symmetric_positive_definite_on_the_face(near_full
 
 
 def test_preconditioning_leaves_the_solution_and_cuts_the_near_full_contact_iterations(
-        near_full, monkeypatch):
+        near_full):
     """Full stick near full contact (Sr 0.974), where the uniform mode on the contact set is
     stiff (1_I . K 1_I = 1_I' . K 1_I' over the few holes): kt = mean q_x of K_t q = (1, 0) on
     I is the same with and without the preconditioner (to 1e-8) and a partial-slip increment
@@ -94,10 +95,10 @@ def test_preconditioning_leaves_the_solution_and_cuts_the_near_full_contact_iter
     s, p = near_full
     out = {}
     for flag in (False, True):
-        monkeypatch.setattr(tresca, "PRECONDITION", flag)
-        kt, unit = stick_response(s, p, 1e-10)
-        _, st = step(s, initial_state(s, p), FN, 0.0, 0.0, 1e-10)
-        r, _ = step(s, st, FN, 2e-4, 0.0, 1e-10)
+        opt = BemOptions(tresca=TrescaOptions(precondition=flag))
+        kt, unit = stick_response(s, p, 1e-10, opt)
+        _, st = step(s, initial_state(s, p), FN, 0.0, 0.0, 1e-10, options=opt)
+        r, _ = step(s, st, FN, 2e-4, 0.0, 1e-10, options=opt)
         out[flag] = kt, unit.iterations, r
     (kt0, it0, r0), (kt1, it1, r1) = out[False], out[True]
     assert kt1 == pytest.approx(kt0, rel=1e-8)
@@ -165,13 +166,13 @@ def test_a_turn_in_full_sliding_falls_back_to_plain_cg_and_gives_its_traction(mo
     monkeypatch.setattr(tresca, "_cg", counted)
     ends = {}
     for flag in (False, True):
-        monkeypatch.setattr(tresca, "PRECONDITION", flag)
+        opt = BemOptions(tresca=TrescaOptions(precondition=flag))
         calls.clear()
-        _, st = step(s, initial_state(s), fn, 0.0, 0.0, 1e-9)
+        _, st = step(s, initial_state(s), fn, 0.0, 0.0, 1e-9, options=opt)
         for ux in np.linspace(0, 3 * us, 7)[1:]:
-            r, st = step(s, st, fn, ux, 0.0, 1e-9)
+            r, st = step(s, st, fn, ux, 0.0, 1e-9, options=opt)
         assert not r.stick.any()
-        r, st = step(s, st, fn, 3 * us, 0.5 * us, 1e-9)
+        r, st = step(s, st, fn, 3 * us, 0.5 * us, 1e-9, options=opt)
         ends[flag] = r, any(calls)
     (r0, fell0), (r1, fell1) = ends[False], ends[True]
     assert not fell0 and fell1

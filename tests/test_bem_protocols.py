@@ -16,7 +16,7 @@ from click.testing import CliRunner
 from meso_macro.cli import main
 from meso_macro.config import load_config
 from meso_macro.meso.protocols import DU, PROTOCOLS, U1, history
-from meso_macro.testing import dataset_units
+from oracles import dataset_units
 
 #: Four equal caps 40 um apart on 0.08 mm at one level (Hertz radius about 6 um).  256
 #: pixels at tol 1e-5: the grid's contact fraction is then within 1.4 % of Hertz's at every
@@ -48,8 +48,8 @@ def scene(path, base, **nft):
     return path
 
 
-def ok(*args):
-    res = CliRunner().invoke(main, [str(a) for a in args])
+def ok(*args, bars=None):
+    res = CliRunner().invoke(main, [str(a) for a in args], obj=bars)
     assert res.exit_code == 0, res.output
     return res
 
@@ -238,8 +238,9 @@ def test_driving_the_protocols_together_equals_driving_each_alone_and_unloads_by
 @pytest.mark.parametrize("memory", ["auto", "none"])
 def test_mmc_fit_on_a_bem_nft_reports_and_writes_each_protocols_error(lattice, tmp_path,
                                                                        memory):
-    """mmc fit on a BEM NFT with protocols (fit.memory auto, which resolves to iwan for a
-    BEM NFT, and none): one printed line per protocol with its worst RMS, and fit.h5
+    """mmc fit on a BEM NFT with protocols (fit.memory auto, which resolves to curve for a
+    BEM NFT, the iwan elements' law, and none): one printed line per protocol with its worst
+    RMS, and fit.h5
     protocols/{name}/rms_rel (L,), finite and non-negative, beside ft_meso (the NFT's
     ft_mean) and ft_macro (L, T, 2)."""
     cfg = lattice / "nft.h5.yaml"
@@ -250,6 +251,7 @@ def test_mmc_fit_on_a_bem_nft_reports_and_writes_each_protocols_error(lattice, t
                    for ln in res.output.splitlines()) == 1, res.output
     with h5py.File(tmp_path / "fit.h5") as f, h5py.File(lattice / "nft.h5") as n:
         assert f["params"].attrs["memory"] == ("iwan" if memory == "auto" else memory)
+        assert f["params"].attrs.get("fit_memory") == ("curve" if memory == "auto" else None)
         for name in PROTOCOLS:
             rms = f[f"protocols/{name}/rms_rel"][()]
             assert rms.shape == (3,) and np.all(np.isfinite(rms)) and np.all(rms >= 0)
@@ -284,32 +286,16 @@ def test_a_failing_bem_protocol_step_exits_1_naming_the_protocol_level_and_step(
     assert not (tmp_path / "n.h5").exists()
 
 
-def test_the_progress_bar_of_a_bem_nft_counts_the_protocols_and_ends_full(tmp_path,
-                                                                       monkeypatch):
+def test_the_progress_bar_of_a_bem_nft_counts_the_protocols_and_ends_full(tmp_path):
     """The bar's total is L K (2 + P) for a BEM NFT with protocols (campaign grid, companion
     and one tick per protocol) and its updates add up to it exactly; L K 2 without them."""
-    from meso_macro.stages import nft as stage
+    from meso_macro.testing import Tally
 
-    seen = []
-
-    class Bar:
-        def __init__(self, total, desc):
-            self.total, self.n, self.desc = total, 0, desc
-            seen.append(self)
-
-        def update(self, k=1):
-            self.n += k
-
-        def __enter__(self):
-            return self
-
-        def __exit__(self, *a):
-            return False
-
-    monkeypatch.setattr(stage, "_bar", lambda total, progress, desc="nft": Bar(total, desc))
+    tally = Tally()
+    seen = tally.bars
     for protocols, per in ((True, 2 + len(PROTOCOLS)), (False, 2)):
         cfg = scene(tmp_path / "c.yaml", LATTICE, fn=[0.05, 0.15], n_u=5, protocols=protocols)
-        ok("nft", cfg, "-o", tmp_path / f"n{protocols}.h5", "-q")
+        ok("nft", cfg, "-o", tmp_path / f"n{protocols}.h5", "-q", bars=tally)
         bars = [b for b in seen if b.desc == "nft"]
         assert bars[-1].total == 2 * 1 * per and bars[-1].n == bars[-1].total
         assert all(b.n == b.total for b in seen)

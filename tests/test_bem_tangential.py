@@ -161,7 +161,7 @@ def test_the_coupled_step_converges_and_its_effect_scales_with_beta_tau_over_p()
     with a few edge pixels exchanged), full sliding still carries ft = tau Sr (to 1e-3:
     pixels entering on the last exchange enter sticking, unloaded).  The shear traction's
     normal displacement is beta tau / p of the pressure's (beta = (1 - 2 nu) / (2 (1 - nu))
-    = 0.0098, p = fn / Sr the mean contact pressure), so the change of Sr is below
+    = 0.0196, p = fn / Sr the mean contact pressure), so the change of Sr is below
     beta tau / p, and grows with tau."""
     beta = (1 - 2 * 0.49) / (2 * (1 - 0.49))
     effect = []
@@ -175,14 +175,15 @@ def test_the_coupled_step_converges_and_its_effect_scales_with_beta_tau_over_p()
 
 
 def test_a_single_precision_solve_meets_its_tolerance_in_double_precision(cap):
-    """At tol >= tresca.SINGLE_TOL the transforms run in single precision: the returned q,
+    """At tol >= TrescaOptions().single_tol the transforms run in single precision: the returned q,
     with u recomputed in double, has the complementarity error below tol, and its ft agrees
     with the double-precision solve at 1e-9 within that tolerance."""
     from meso_macro.meso.bem import tresca
+    from meso_macro.meso.bem.options import TrescaOptions
 
     s, fn, st0, us = cap
     tol = 1e-5
-    assert tol >= tresca.SINGLE_TOL
+    assert tol >= TrescaOptions().single_tol
     on = st0.contact
     b = np.zeros((2,) + s.shape)
     b[0] = np.where(on, 0.5 * us, 0.0)

@@ -150,17 +150,25 @@ def test_every_stage_help_quotes_the_measured_preset_rows(runner, stage):
 
 
 def test_cli_holds_the_click_handlers_and_run_stage_lives_in_the_runner():
-    """run_stage is defined in meso_macro/runner.py (the library entry point); cli.py only
-    re-exports it and defines no stage logic of its own."""
+    """run_stage is defined in meso_macro/runner.py (the library entry point); cli.py neither
+    defines nor re-exports it, and the runner finds a stage in the STAGES registry of typed
+    Stage records (no import by name, no hasattr)."""
     import ast
     from pathlib import Path
 
     from meso_macro import cli, runner
+    from meso_macro.stages import STAGES
+    from meso_macro.stages.contract import Stage
 
-    assert cli.run_stage is runner.run_stage
+    assert not hasattr(cli, "run_stage")
     tree = ast.parse(Path(cli.__file__).read_text())
     defined = {n.name for n in tree.body if isinstance(n, ast.FunctionDef)}
     assert "run_stage" not in defined and "_check_output" not in defined
+    source = Path(runner.__file__).read_text()
+    assert "importlib" not in source and "hasattr" not in source
+    assert list(STAGES) == ["nft", "fit", "fem", "localize"]
+    assert all(isinstance(s, Stage) and s.name == n for n, s in STAGES.items())
+    assert [STAGES[n].finalize is not None for n in STAGES] == [False, False, True, True]
 
 
 def test_a_paused_child_that_gets_no_signal_gives_up_after_its_timeout(tmp_path):

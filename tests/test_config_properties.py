@@ -60,6 +60,9 @@ def valid_value(k):
     if k.kind == "times":
         return st.just("auto") | st.lists(st.floats(0, 100), min_size=3, max_size=3,
                                           unique=True).map(sorted)
+    if k.kind == "pairs":
+        return st.lists(st.tuples(st.floats(1e-3, 1e3), st.floats(1e-3, 1e3)), max_size=3,
+                        unique_by=lambda xy: xy[1]).map(lambda v: [list(xy) for xy in v])
     raise AssertionError(k.kind)
 
 
@@ -86,6 +89,9 @@ def invalid_value(k):
         return st.sampled_from([[1, 2], {"x": 1}, 3.0, "", True])
     if k.kind == "times":
         return st.sampled_from(["never", [1.0, 2.0], [3.0, 2.0, 1.0], [-1.0, 0.0, 1.0]])
+    if k.kind == "pairs":
+        return st.sampled_from(["x", [1.0], [[1.0]], [[0.0, 1.0]], [[1.0, -1.0]],
+                                [[1.0, 1.0], [2.0, 1.0]], [["a", 1.0]]])
     raise AssertionError(k.kind)
 
 

@@ -1,4 +1,4 @@
-"""Every stage at its extremes (issue 6): sane results, clear errors or graceful degradation.
+"""Every stage at its extremes: sane results, clear errors or graceful degradation.
 
 Each test runs one stage (or its library function) at an extreme of a knob and checks a closed
 form, an invariant or a clear refusal:
@@ -41,6 +41,7 @@ from meso_macro.meso.nft import friction_curve
 from meso_macro.meso.normal import normal_stress, solve_d
 from meso_macro.meso.surface import heights
 from meso_macro.runner import run_stage
+from meso_macro.progress import QUIET
 
 from conftest import synthetic_fem
 
@@ -239,7 +240,7 @@ def test_nft_stage_with_one_asperity_has_identical_realizations_and_the_hertz_mu
     cfg = write_cfg(tmp_path, {"surface": {"n": 1, "side": 0.01},
                                "nft": {"fn": fn, "realizations": 3, "n_u": 21}})
     out = tmp_path / "nft.h5"
-    run_stage("nft", cfg, out, quiet=True)
+    run_stage("nft", cfg, out, bars=QUIET)
     assert nonfinite_datasets(out) == []
     p = params(side=0.01)
     with h5py.File(out) as f:
@@ -260,7 +261,7 @@ def test_nft_stage_on_a_flat_surface_matches_the_identical_asperity_closed_forms
     cfg = write_cfg(tmp_path, {"surface": {"n": 10, "rz": 0.0, "side": 0.1},
                                "nft": {"fn": fn, "realizations": 2, "n_u": 21}})
     out = tmp_path / "nft.h5"
-    run_stage("nft", cfg, out, quiet=True)
+    run_stage("nft", cfg, out, bars=QUIET)
     p = params(side=0.1)
     with h5py.File(out) as f:
         assert np.all(f["ft_std"][()] == 0.0) and np.all(f["sr_std"][()] == 0.0)
@@ -299,7 +300,7 @@ def test_nft_within_the_model_records_validity_without_a_warning(tmp_path):
     """At the quick scene's loads Sr < 1: no warning, sr_limit_fn = -1."""
     cfg = write_cfg(tmp_path, {"surface": {"n": 10, "side": 0.1},
                                "nft": {"fn": [0.05, 0.3], "realizations": 1, "n_u": 5}})
-    s = run_stage("nft", cfg, tmp_path / "nft.h5", quiet=True)
+    s = run_stage("nft", cfg, tmp_path / "nft.h5", bars=QUIET)
     assert "warnings" not in s
     with h5py.File(tmp_path / "nft.h5") as f:
         assert f["validity"].attrs["sr_limit_fn"] == -1.0
@@ -446,7 +447,7 @@ def test_the_law_at_1e_6_and_10_mpa_slides_at_its_strength(fn):
 def nft_then_fit(tmp_path, data, tag="x"):
     cfg = write_cfg(tmp_path, data, f"{tag}.yaml")
     nft, fit = tmp_path / f"{tag}_nft.h5", tmp_path / f"{tag}_fit.h5"
-    run_stage("nft", cfg, nft, quiet=True)
+    run_stage("nft", cfg, nft, bars=QUIET)
     return cfg, nft, fit
 
 
@@ -485,11 +486,11 @@ def test_fit_at_vanishing_tau_keeps_b_and_refuses_the_unresolvable_rise(tmp_path
             u, ft = f["u"][()], f["ft_mean"][()]
             bs[tau] = fit_b(f["fn"][()], ft[:, steady_mask(u, 0.1)].mean(axis=1), tau)[0]
         if tau == 0.4:
-            run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+            run_stage("fit", cfg, fit, bars=QUIET, upstream={"nft": nft})
             assert nonfinite_datasets(fit) == []
         else:
             with pytest.raises(InputError, match="nft.n_u"):
-                run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+                run_stage("fit", cfg, fit, bars=QUIET, upstream={"nft": nft})
             assert not fit.exists()
     assert bs[1e-9] == pytest.approx(bs[0.4], rel=1e-6)
 
@@ -502,7 +503,7 @@ def test_fit_of_identical_asperities_lands_on_the_coulomb_limit(tmp_path):
     cfg, nft, fit = nft_then_fit(tmp_path, {"surface": {"n": 10, "rz": 0.0, "side": 0.1},
                                             "nft": {"fn": [0.05, 0.1, 0.25, 0.3],
                                                     "n_u": 41, "realizations": 1}})
-    s = run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+    s = run_stage("fit", cfg, fit, bars=QUIET, upstream={"nft": nft})
     assert nonfinite_datasets(fit) == []
     prm = s["params"]
     T = prm["tau"] * -math.expm1(-prm["b"] * 0.25)
@@ -516,7 +517,7 @@ def test_fit_of_the_roughest_allowed_surface_completes_with_finite_parameters(tm
     cfg, nft, fit = nft_then_fit(tmp_path, {"surface": {"n": 10, "rz": 10.0, "side": 0.1},
                                             "nft": {"fn": [0.05, 0.1, 0.25, 0.3], "n_u": 21,
                                                     "realizations": 2}})
-    s = run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+    s = run_stage("fit", cfg, fit, bars=QUIET, upstream={"nft": nft})
     assert nonfinite_datasets(fit) == []
     assert all(s["params"][k] > 0 for k in ("alpha_n", "alpha_t", "r", "b"))
 
@@ -531,7 +532,7 @@ def test_fit_over_seven_decades_of_fn_reports_its_misfit_instead_of_hiding_it(tm
                                             "nft": {"fn": [1e-6, 0.25, 10.0], "n_u": 41,
                                                     "realizations": 1},
                                             "fit": {"sliding": "exp", "stiffness": "constant"}})
-    s = run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+    s = run_stage("fit", cfg, fit, bars=QUIET, upstream={"nft": nft})
     assert nonfinite_datasets(fit) == []
     assert s["residuals"]["rms_ss_rel"] > 0.1
     with h5py.File(fit) as f:
@@ -561,7 +562,7 @@ def test_localize_through_contact_lost_mid_slide_releases_everything_and_closes_
     cfg = write_cfg(tmp_path, dict(LOC_SCENE, localize={"points": {"c": [0.0, 0.0]}}))
     fem = synthetic_fem(tmp_path / "fem.h5", fn, u, ft=ftm, plate_x=x, cfg=resolve(LOC_SCENE))
     out = tmp_path / "loc.h5"
-    run_stage("localize", cfg, out, upstream={"fem": fem}, quiet=True)
+    run_stage("localize", cfg, out, upstream={"fem": fem}, bars=QUIET)
     assert nonfinite_datasets(out) == []
     with h5py.File(out) as f:
         g = f["points/c"]
@@ -599,7 +600,7 @@ def test_localize_at_1e_6_and_10_mpa_slides_at_tau_sr_at_both_nodes(tmp_path):
     cfg = write_cfg(tmp_path, dict(LOC_SCENE, localize={"points": pts}))
     fem = synthetic_fem(tmp_path / "fem.h5", fn, u, plate_x=x, cfg=resolve(LOC_SCENE))
     out = tmp_path / "loc.h5"
-    run_stage("localize", cfg, out, upstream={"fem": fem}, quiet=True)
+    run_stage("localize", cfg, out, upstream={"fem": fem}, bars=QUIET)
     with h5py.File(out) as f:
         for name in pts:
             g = f[f"points/{name}"]
@@ -625,7 +626,7 @@ def fem_cfg(material=None, **fem):
 def run_fem(tmp_path, data, name="fem.h5"):
     cfg = write_cfg(tmp_path, data, name.replace(".h5", ".yaml"))
     out = tmp_path / name
-    summary = run_stage("fem", cfg, out, quiet=True)
+    summary = run_stage("fem", cfg, out, bars=QUIET)
     with h5py.File(out) as f:
         h = {k: f[k][()] for k in ("time", "press", "plate_x", "force", "contact/fn",
                                    "contact/ft", "contact/R", "contact/n_contact",

@@ -46,7 +46,7 @@ def _iwan_law():
 def _asperity_law():
     """The subloading law with memory: asperity (40 GW asperities as the height groups)."""
     from meso_macro.meso.asperities import AsperityParams
-    from meso_macro.testing import gw_asperity_law
+    from oracles import gw_asperity_law
 
     z = np.random.default_rng(3).normal(0.0, 0.003, 40)
     p = AsperityParams.from_material(1.0, 0.48, 0.01, 0.4, 1.0)
@@ -160,8 +160,9 @@ def _write(tmp_path, data=SCENE, name="fem.yaml"):
     return p
 
 
-def _mmc(*args):
-    return CliRunner().invoke(main, [str(a) for a in args])
+def _mmc(*args, bars=None):
+    """``mmc *args`` in process; ``bars``: the progress-bar factory (click's context object)."""
+    return CliRunner().invoke(main, [str(a) for a in args], obj=bars)
 
 
 def _same_artifacts(a, b):
@@ -185,17 +186,15 @@ def reference(tmp_path_factory):
 
 
 def test_ctrl_c_writes_a_checkpoint_and_resume_completes_the_same_artifact(
-        tmp_path, reference, monkeypatch):
+        tmp_path, reference):
     """Ctrl-C after step 9 is committed (mid-slide; pressing is steps 1-3): exit 130, no
     artifact, the message says how to continue; `--resume` continues from step 9, writes the artifact equal to the uninterrupted one and
     removes the checkpoint."""
     cfg, out = _write(tmp_path), tmp_path / "fem.h5"
-    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: StopAfter(8))
-    r = _mmc("fem", cfg, "-o", out, "-q", "--set", "fem.checkpoint_every=0")
+    r = _mmc("fem", cfg, "-o", out, "-q", "--set", "fem.checkpoint_every=0", bars=StopAfter(8))
     assert r.exit_code == 130
     assert "--resume" in r.stderr and "step 9 is checkpointed" in r.stderr
     assert not out.exists() and (tmp_path / "fem.ckpt.h5").exists()
-    monkeypatch.undo()
     r = _mmc("fem", cfg, "-o", out, "-q", "--resume")
     assert r.exit_code == 0, r.stderr
     assert "resuming from step 9" in r.stderr and "resumed_from_step=9" in r.stdout
@@ -224,18 +223,16 @@ def test_an_interrupt_while_writing_the_artifact_checkpoints_the_finished_steppi
     _same_artifacts(reference, out)
 
 
-def _interrupted(tmp_path, monkeypatch, cfg):
-    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: StopAfter(6))
-    r = _mmc("fem", cfg, "-o", tmp_path / "fem.h5", "-q")
-    monkeypatch.undo()
+def _interrupted(tmp_path, cfg):
+    r = _mmc("fem", cfg, "-o", tmp_path / "fem.h5", "-q", bars=StopAfter(6))
     assert r.exit_code == 130 and (tmp_path / "fem.ckpt.h5").exists()
     return tmp_path / "fem.ckpt.h5"
 
 
-def test_resume_refuses_a_checkpoint_of_another_config_naming_the_key(tmp_path, monkeypatch):
+def test_resume_refuses_a_checkpoint_of_another_config_naming_the_key(tmp_path):
     """A physical key changed since the checkpoint (fem.press): exit 2, one line naming the
     key and both values; the checkpoint is kept."""
-    ckpt = _interrupted(tmp_path, monkeypatch, _write(tmp_path))
+    ckpt = _interrupted(tmp_path, _write(tmp_path))
     before = ckpt.read_bytes()
     r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q", "--resume",
              "--set", "fem.press=0.3")
@@ -244,9 +241,9 @@ def test_resume_refuses_a_checkpoint_of_another_config_naming_the_key(tmp_path, 
     assert ckpt.read_bytes() == before and not (tmp_path / "fem.h5").exists()
 
 
-def test_resume_accepts_changes_of_output_only_keys(tmp_path, monkeypatch):
+def test_resume_accepts_changes_of_output_only_keys(tmp_path):
     """fem.field_every, fem.xdmf and fem.checkpoint_every only shape the output: allowed."""
-    _interrupted(tmp_path, monkeypatch, _write(tmp_path))
+    _interrupted(tmp_path, _write(tmp_path))
     r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q", "--resume",
              "--set", "fem.field_every=2", "--set", "fem.checkpoint_every=5")
     assert r.exit_code == 0, r.stderr
@@ -280,7 +277,7 @@ def _fit_artifact(path, cfg, r):
     return path
 
 
-def test_the_cli_refuses_to_resume_with_another_fit_artifact(tmp_path, monkeypatch):
+def test_the_cli_refuses_to_resume_with_another_fit_artifact(tmp_path):
     """Subloading run interrupted with fit A; `--resume --fit B` exits 2 naming --fit; with
     fit A it resumes."""
     data = yaml.safe_load(yaml.safe_dump(SCENE))
@@ -288,9 +285,8 @@ def test_the_cli_refuses_to_resume_with_another_fit_artifact(tmp_path, monkeypat
     cfg_file = _write(tmp_path, data)
     fit_a = _fit_artifact(tmp_path / "fit_a.h5", resolve(data), 400.0)
     fit_b = _fit_artifact(tmp_path / "fit_b.h5", resolve(data), 500.0)
-    monkeypatch.setattr("meso_macro.stages.fem._bar", lambda total, progress: StopAfter(6))
-    r = _mmc("fem", cfg_file, "--fit", fit_a, "-o", tmp_path / "fem.h5", "-q")
-    monkeypatch.undo()
+    r = _mmc("fem", cfg_file, "--fit", fit_a, "-o", tmp_path / "fem.h5", "-q",
+             bars=StopAfter(6))
     assert r.exit_code == 130 and (tmp_path / "fem.ckpt.h5").exists()
     r = _mmc("fem", cfg_file, "--fit", fit_b, "-o", tmp_path / "fem.h5", "-q", "--resume")
     assert r.exit_code == 2 and "--fit" in r.stderr and "Traceback" not in r.stderr
@@ -311,8 +307,8 @@ def test_resume_without_a_checkpoint_starts_from_step_0_and_says_so(tmp_path, re
     _same_artifacts(reference, tmp_path / "fem.h5")
 
 
-def test_a_run_without_resume_ignores_and_replaces_an_old_checkpoint(tmp_path, monkeypatch):
-    _interrupted(tmp_path, monkeypatch, _write(tmp_path))
+def test_a_run_without_resume_ignores_and_replaces_an_old_checkpoint(tmp_path):
+    _interrupted(tmp_path, _write(tmp_path))
     r = _mmc("fem", _write(tmp_path), "-o", tmp_path / "fem.h5", "-q")
     assert r.exit_code == 0 and "ignoring the checkpoint" in r.stderr
     assert not (tmp_path / "fem.ckpt.h5").exists()

@@ -104,16 +104,48 @@ def test_tangent_matrix_scatters_the_node_blocks_and_skips_non_dofs():
     assert M.sum() == k[0].sum() + k[1][np.ix_([0, 2], [0, 2])].sum()
 
 
+def _shadow(nodes, quads):
+    """Projected (x, y) area of each quad by the shoelace formula: a bilinear quad has straight
+    edges, so its shadow on the plate is the planar quadrilateral of its projected corners."""
+    x, y = nodes[quads, 0], nodes[quads, 1]
+    return 0.5 * np.abs(np.sum(x * np.roll(y, -1, axis=1) - np.roll(x, -1, axis=1) * y, axis=1))
+
+
 def test_candidates_of_the_half_hemisphere_cover_the_projected_disc():
-    """Candidates: curved-surface nodes with sqrt(x² + y²) ≤ r_c; their projected areas sum to
-    about half the disc π r_c² (one ring of tributary area more or less), the symmetry-plane
-    nodes have u_y fixed."""
-    mesh = hemisphere_mesh(11.0, 0.5, 2.5, 3.0)
-    cs = candidate_set(mesh, 2.0)
-    assert np.all(cs.r <= 2.0) and np.all(np.diff(cs.r) >= 0)
-    assert np.all(np.isin(cs.nodes, mesh.surface))
-    half_disc = 0.5 * np.pi * 2.0 ** 2
-    assert abs(cs.area.sum() - half_disc) < 0.5 * np.pi * 2.0 * 0.5
+    """R = 11, h_contact = 0.5, r_c = 2.
+
+    Set: the candidates are exactly the curved-surface nodes with sqrt(x² + y²) ≤ r_c (none
+    outside), all on the sphere |X − (0, 0, R)| = R and below the cap height R − sqrt(R² −
+    r_c²).  Area, exact: the areas are ∫ φ |n_z| dA with φ = Σ_candidates N_i, the bilinear
+    interpolant of the candidates' indicator (0 ≤ φ ≤ 1, 1 on a quad whose four corners are
+    candidates), so their sum lies between the shadows of those quads and of the quads with at
+    least one candidate corner.  Area vs the half disc: φ falls from 1 to 0 across the ring
+    between the outermost candidate (r_max) and the nearest excluded node sharing a quad with
+    one (r_out), so the sum is the half disc π ρ²/2 of a ρ in [r_max, r_out]; that ring is
+    narrower than h_contact (here 1.96 to 2.09 mm: the sum, 6.42 mm², within 7 % of π r_c²/2
+    either way)."""
+    R, r_c, h = 11.0, 2.0, 0.5
+    mesh = hemisphere_mesh(R, h, 2.5, 3.0)
+    cs = candidate_set(mesh, r_c)
+    surf = np.asarray(mesh.surface)
+    r_surf = np.hypot(mesh.nodes[surf, 0], mesh.nodes[surf, 1])
+    assert set(cs.nodes.tolist()) == set(surf[r_surf <= r_c].tolist())
+    assert cs.nodes.size == np.unique(cs.nodes).size and np.all(np.diff(cs.r) >= 0)
+    np.testing.assert_allclose(np.linalg.norm(cs.xyz - [0.0, 0.0, R], axis=1), R, rtol=1e-12)
+    assert np.all(cs.xyz[:, 2] <= R - np.sqrt(R ** 2 - r_c ** 2) + 1e-12)
+
+    quads = np.asarray(mesh.surface_quads)
+    corner = np.isin(quads, cs.nodes)
+    shadow = _shadow(mesh.nodes, quads)
+    total = cs.area.sum()
+    assert shadow[corner.all(axis=1)].sum() <= total <= shadow[corner.any(axis=1)].sum()
+
+    r_max = float(cs.r.max())
+    ring = np.setdiff1d(quads[corner.any(axis=1)], cs.nodes)
+    r_out = float(np.hypot(mesh.nodes[ring, 0], mesh.nodes[ring, 1]).min())
+    assert r_max <= r_c < r_out and r_out - r_max < h
+    assert 0.5 * np.pi * r_max ** 2 <= total <= 0.5 * np.pi * r_out ** 2
+
     on_sym = np.isin(cs.nodes, mesh.symmetry)
     assert on_sym.any()
     np.testing.assert_array_equal(cs.free[:, 1], ~on_sym)

@@ -174,12 +174,11 @@ def test_free_body_has_exactly_six_zero_energy_modes(formulation):
     assert np.all(np.abs(energy) < 1e-12 * w[-1] * np.einsum("ik,ik->k", modes, modes))
 
 
-def test_assembly_in_chunks_equals_assembly_in_one_piece(monkeypatch):
+def test_assembly_in_chunks_equals_assembly_in_one_piece():
     """The chunked assembly gives the same matrix as a single chunk."""
     mesh = box_mesh(3, 2, 2, 1.0, 1.0, 1.0, distort=0.2)
     K1 = hex8.stiffness(mesh.nodes, mesh.cells, E, 0.45)
-    monkeypatch.setattr(hex8, "_CHUNK", 5)
-    K2 = hex8.stiffness(mesh.nodes, mesh.cells, E, 0.45)
+    K2 = hex8.stiffness(mesh.nodes, mesh.cells, E, 0.45, chunk=5)
     assert abs(K1 - K2).max() <= 1e-14 * abs(K1).max()
 
 

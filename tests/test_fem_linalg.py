@@ -65,11 +65,10 @@ def test_auto_picks_the_first_importable_of_cholmod_pardiso_splu_and_solves_like
     np.testing.assert_allclose(fac.solve(b), ref, rtol=0, atol=1e-12 * np.abs(ref).max())
 
 
-def test_splu_warns_on_large_systems(system, monkeypatch):
-    """SuperLU above SPLU_WARN_DOFS unknowns raises a SlowSolverWarning (threshold lowered)."""
-    monkeypatch.setattr(linalg, "SPLU_WARN_DOFS", 10)
+def test_splu_warns_on_large_systems(system):
+    """SuperLU above ``warn_dofs`` unknowns raises a SlowSolverWarning (threshold lowered)."""
     with pytest.warns(linalg.SlowSolverWarning):
-        linalg.factorize(system[0], "splu")
+        linalg.factorize(system[0], "splu", warn_dofs=10)
 
 
 @pytest.mark.skipif(not HAVE_CHOLMOD, reason="no scikit-sparse")

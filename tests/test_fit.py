@@ -19,6 +19,7 @@ from meso_macro.errors import ArtifactError, InputError
 from meso_macro.fit import FitOptions, LevelData, check_levels, fit_b, identify, macro_curves
 from meso_macro.stages.law import law_from_fit
 from meso_macro.stages import fit as fit_stage
+from meso_macro.progress import TqdmBars
 
 FN = np.array([0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3])
 
@@ -130,7 +131,7 @@ def run_fit(tmp_path, nft_path, cfg, name="fit.h5"):
     out = tmp_path / name
     with open_artifact(nft_path, "nft") as nft:
         with atomic_artifact(out, "fit", dump_config(cfg), inputs=[nft_path]) as f:
-            summary = fit_stage.run(cfg, f, {"nft": nft}, progress=False)
+            summary = fit_stage.run(cfg, f, {"nft": nft}, TqdmBars(shown=False))
     return out, summary
 
 
@@ -192,7 +193,7 @@ def test_fit_refuses_an_incomplete_nft_artifact(tmp_path):
         put(f, "u", np.linspace(0, 0.02, 11), "mm")
     with open_artifact(p, "nft") as nft:
         with pytest.raises(ArtifactError, match="ft_mean"):
-            fit_stage.run(cfg, None, {"nft": nft}, progress=False)
+            fit_stage.run(cfg, None, {"nft": nft}, TqdmBars(shown=False))
 
 
 def _drawn_lines(monkeypatch):

@@ -14,7 +14,7 @@ from meso_macro.friction.tables import evaluate
 from meso_macro.meso import kernel as K
 from meso_macro.meso.asperities import AsperityParams
 from meso_macro.meso.protocols import history
-from meso_macro.testing import fd_tangent, gw_asperity_law
+from oracles import fd_tangent, gw_asperity_law
 
 BASE = dict(alpha_n=10.0, alpha_t=40.0, tau=0.6, b=1.0, r=100.0)
 P = AsperityParams.from_material(1.0, 0.48, 0.01, 0.6, 1.0)

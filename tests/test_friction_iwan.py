@@ -8,7 +8,7 @@ from meso_macro.friction.closed_forms import closed_form_u
 from meso_macro.friction.driver import drive
 from meso_macro.friction.iwan import fractions, r_nodes
 from meso_macro.friction.laws import make_law
-from meso_macro.testing import fd_tangent
+from oracles import fd_tangent
 
 BASE = dict(alpha_n=50.0, alpha_t=40.0, tau=0.4, b=6.0, r=400.0)
 LEVELS = [0.05, 0.1, 0.3]

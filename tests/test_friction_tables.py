@@ -19,7 +19,7 @@ from meso_macro.friction import subloading as sub
 from meso_macro.friction import tables
 from meso_macro.friction.driver import drive
 from meso_macro.friction.laws import REGISTRY, make_law
-from meso_macro.testing import fd_tangent
+from oracles import fd_tangent
 
 LEVELS = np.array([0.02, 0.05, 0.1, 0.2, 0.3, 0.5])
 T_LEV = 0.8 * (0.13 * LEVELS ** 0.93)                 # GW-like concave T(fn) (MPa)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from meso_macro.friction.laws import make_law
-from meso_macro.testing import fd_tangent as _fd_tangent
+from oracles import fd_tangent as _fd_tangent
 
 AN, AT, TAU, B, R_ = 60.0, 35.0, 0.4, 4.0, 400.0
 P0 = 0.004                                # fn = 0.24 MPa
@@ -26,8 +26,8 @@ def law_of(kind):
 
 
 def fd_tangent(law, p, du, state, rel=1e-6):
-    """Central differences at one point (:func:`meso_macro.testing.fd_tangent`), with the Δu
-    step scale floored at 1e-3 of the slip onset."""
+    """Central differences at one point (``fd_tangent`` of tests/oracles.py), with the Δu step
+    scale floored at 1e-3 of the slip onset."""
     return _fd_tangent(law, p, du, state, 1e-3 * ONSET, rel)
 
 
@@ -37,7 +37,7 @@ def state_at(R, direction=(1.0, 0.0), T=T0):
     return [R * T * d[0], R * T * d[1], R]
 
 
-# (name, p, du, state): the states the issue lists, away from the elastic/plastic switch
+# (name, p, du, state): one state of each regime, away from the elastic/plastic switch
 SUBLOADING_CASES = [
     ("elastic (unloading inside the surface)", P0, (-0.2 * ONSET, 0.05 * ONSET),
      state_at(0.6)),

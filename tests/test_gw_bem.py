@@ -1,6 +1,7 @@
 """The BEM (Tamaas, an oracle only: skipped without it) as the judge of the GW summit model on
 the same height map: agreement at light load, GW's known under-estimate of the contact area as
-the asperities start to interact."""
+the asperities start to interact.  The judge is first checked against Hertz beside mmc's own
+BEM (``meso_macro.meso.bem.solve_normal``) on the same paraboloid."""
 
 import numpy as np
 import pytest
@@ -8,6 +9,7 @@ import pytest
 from meso_macro.config import resolve
 from meso_macro.meso import topography
 from meso_macro.meso.asperities import AsperityParams, totals
+from meso_macro.meso.bem import BemSurface, solve_normal
 from meso_macro.meso.normal import solve_d
 from meso_macro.meso.surface import surface_from_map
 
@@ -30,16 +32,23 @@ def _bem(h, lx, ly, fns):
     return out
 
 
-def test_the_bem_oracle_reproduces_hertz_for_a_paraboloid():
-    """Tamaas on z = -r^2/(2R): contact radius a = (3 F R / (4 E*))^(1/3) within 3 %
-    (pixel counting), so its contact fractions can judge GW."""
+def test_mmcs_bem_gives_hertz_for_a_paraboloid_on_the_oracles_contact_pixels():
+    """mmc's normal solve and Tamaas on z = -r^2/(2R) at mean pressure P on 128^2 pixels:
+    mmc's contact radius by pixel counting, a = sqrt(Sr L^2 / pi), is Hertz's
+    a = (3 F R / (4 E*))^(1/3) (F = P L^2; 15.9 px) within 3 % (half a pixel of the radius,
+    the resolution of pixel counting), and mmc's contact set has the oracle's pixel count to
+    one pixel (both solve the same periodic discrete problem, to 1e-10), so the oracle's
+    contact fractions can judge GW."""
     n, L, R, P = 128, 1.0, 5.0, 1e-3
     x = (np.arange(n) + 0.5) / n * L - L / 2
     X, Y = np.meshgrid(x, x)
-    (frac, _), = _bem(-(X ** 2 + Y ** 2) / (2 * R), L, L, [P])
-    a = np.sqrt(frac * L * L / np.pi)
+    h = -(X ** 2 + Y ** 2) / (2 * R)
+    (frac, _), = _bem(h, L, L, [P])
+    ns = solve_normal(BemSurface(h, L / n, L / n, E, NU, 0.4), P, 1e-10)
+    a = np.sqrt(ns.sr * L * L / np.pi)
     a_h = (3 * P * L * L * R / (4 * E / (1 - NU ** 2))) ** (1 / 3)
     assert a == pytest.approx(a_h, rel=0.03)
+    assert abs(ns.sr - frac) * n * n <= 1.0
 
 
 def test_gw_agrees_with_the_bem_at_light_load_and_underestimates_interacting_contact():

@@ -1,4 +1,4 @@
-"""Hostile inputs and failing disks: the five holes of issue 21, each closed with one line.
+"""Hostile inputs and failing disks: five kinds of bad input, each refused with one line.
 
 1. a duplicated YAML key (config or sweep file) exits 2 naming the key and both lines;
 2. a corrupt, truncated, oversized, constant or all-missing instrument file exits 2 with the
@@ -25,6 +25,7 @@ from click.testing import CliRunner
 from meso_macro.cli import main
 from meso_macro.errors import ConfigError
 from meso_macro.runner import run_stage
+from meso_macro.progress import QUIET
 
 ROOT = Path(__file__).resolve().parents[1]
 SCANS = ROOT / "data" / "topography"
@@ -54,7 +55,7 @@ def small_nft(tmp_path_factory):
     d = tmp_path_factory.mktemp("nft")
     cfg = d / "small.yaml"
     cfg.write_text(yaml.safe_dump(SMALL))
-    run_stage("nft", cfg, d / "nft.h5", quiet=True)
+    run_stage("nft", cfg, d / "nft.h5", bars=QUIET)
     return cfg, d / "nft.h5"
 
 
@@ -297,13 +298,13 @@ def test_an_atomic_write_failing_on_disk_keeps_the_old_file(tmp_path, code):
 
 def test_a_write_error_from_a_stage_exits_1_with_its_one_line(tmp_path, monkeypatch):
     """The CLI prints WriteError as one line and exits 1 (a full disk is not bad input)."""
-    from meso_macro import cli
+    from meso_macro import runner
     from meso_macro.errors import WriteError
 
     def full(*a, **k):
         raise WriteError(tmp_path / "nft.h5", "no space left on device")
 
-    monkeypatch.setattr(cli, "run_stage", full)
+    monkeypatch.setattr(runner, "run_stage", full)
     (tmp_path / "c.yaml").write_text("{}")
     code, lines = mmc("nft", tmp_path / "c.yaml", "-o", tmp_path / "nft.h5", "-q")
     assert one_line(code, lines, 1) == (f"mmc: error: could not write {tmp_path / 'nft.h5'}: "
@@ -389,8 +390,8 @@ def test_a_nan_in_the_fitted_law_makes_fem_exit_2_naming_the_attribute(tmp_path,
                                                                       small_cfg_file):
     """/params alpha_t (required) and T_levels (read when the form uses it) must be finite."""
     cfg, nft, fit = small_cfg_file, tmp_path / "nft.h5", tmp_path / "fit.h5"
-    run_stage("nft", cfg, nft, quiet=True)
-    run_stage("fit", cfg, fit, quiet=True, upstream={"nft": nft})
+    run_stage("nft", cfg, nft, bars=QUIET)
+    run_stage("fit", cfg, fit, bars=QUIET, upstream={"nft": nft})
     for name in ("alpha_t", "T_levels"):
         bad = tmp_path / f"{name}.h5"
         bad.write_bytes(fit.read_bytes())

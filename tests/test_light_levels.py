@@ -14,6 +14,7 @@ from meso_macro.meso.light import LIGHT_RATIO, contact_load, light_levels
 from meso_macro.meso.normal import solve_d
 from meso_macro.meso.surface import surface_from_config
 from meso_macro.stages import nft as stage
+from meso_macro.progress import TqdmBars
 from meso_macro.stages._nft_levels import read_nft
 
 SMALL = {"surface": {"n": 30, "rz": 0.02, "side": 0.3},
@@ -27,7 +28,7 @@ def light_nft(tmp_path_factory):
     cfg = resolve({k: dict(v) for k, v in SMALL.items()})
     path = tmp_path_factory.mktemp("light") / "nft.h5"
     with atomic_artifact(path, "nft", dump_config(cfg)) as f:
-        stage.run(cfg, f, {}, False)
+        stage.run(cfg, f, {}, TqdmBars(shown=False))
     return cfg, path
 
 

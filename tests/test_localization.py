@@ -9,7 +9,9 @@ import yaml
 from click.testing import CliRunner
 
 from meso_macro.artifacts import atomic_artifact, put
-from meso_macro.cli import main, run_stage
+from meso_macro.cli import main
+from meso_macro.runner import run_stage
+from meso_macro.progress import QUIET
 from meso_macro.config import dump_config, resolve
 from meso_macro.localization.cells import place_patch, place_zone
 from meso_macro.localization.faces import contact_faces, locate
@@ -134,7 +136,7 @@ def test_a_uniform_fe_field_makes_patch_equal_point_to_round_off(tmp_path):
                    lambda k, x, y: np.c_[np.full(x.size, ux[k]), np.full(x.size, 0.3 * ux[k])],
                    T=T, plate_x=ux)
     run_stage("localize", _patch_cfg(tmp_path, "patch"), tmp_path / "loc.h5",
-              upstream={"fem": fem}, quiet=True)
+              upstream={"fem": fem}, bars=QUIET)
     with h5py.File(tmp_path / "loc.h5") as f:
         pt, pa = f["points/c"], f["patch/c"]
         assert pa.attrs["n_cells"] == 9 and pa.attrs["n_asperities"] == 900
@@ -269,7 +271,7 @@ def quick_fem(tmp_path_factory):
 def _zone_run(d, cell, name):
     out = d / f"{name}.h5"
     run_stage("localize", QUICK, out, sets=["localize.mode=zone", f"localize.cell={cell}"],
-              upstream={"fem": d / "fem.h5", "nft": d / "nft.h5"}, quiet=True)
+              upstream={"fem": d / "fem.h5", "nft": d / "nft.h5"}, bars=QUIET)
     with h5py.File(out) as f:
         return f["zone/force_meso"][()], f["zone/force_fem"][()], f["zone/map_times"][()]
 
@@ -311,7 +313,7 @@ def test_the_quick_scene_zone_friction_follows_the_per_node_sum_over_the_whole_h
     normal force within 0.5 % of the FE's at every loaded step."""
     out = quick_fem / "zone_nodes.h5"
     run_stage("localize", QUICK, out, sets=["localize.mode=zone", "localize.all_nodes=true"],
-              upstream={"fem": quick_fem / "fem.h5", "nft": quick_fem / "nft.h5"}, quiet=True)
+              upstream={"fem": quick_fem / "fem.h5", "nft": quick_fem / "nft.h5"}, bars=QUIET)
     with h5py.File(out) as f, h5py.File(quick_fem / "fem.h5") as e:
         fz = f["zone/force_meso_history"][()]
         ffe = f["zone/force_fem_history"][()]
@@ -368,7 +370,7 @@ def test_zone_and_patch_write_their_datasets_and_figures(quick_fem, tmp_path):
         out = tmp_path / f"loc_{mode}.h5"
         run_stage("localize", QUICK, out, sets=[f"localize.mode={mode}",
                                                 "localize.map_time=5.0"],
-                  upstream={"fem": d / "fem.h5", "nft": d / "nft.h5"}, quiet=True)
+                  upstream={"fem": d / "fem.h5", "nft": d / "nft.h5"}, bars=QUIET)
         r = CliRunner().invoke(main, ["plot", str(out), "-d", str(tmp_path / "fig")])
         assert r.exit_code == 0, r.output
     with h5py.File(tmp_path / "loc_zone.h5") as f:

@@ -6,7 +6,9 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from meso_macro.cli import main, run_stage
+from meso_macro.cli import main
+from meso_macro.runner import run_stage
+from meso_macro.progress import QUIET
 from meso_macro.config import resolve
 from meso_macro.meso.asperities import AsperityParams
 from meso_macro.meso.exact import exact_path
@@ -41,7 +43,7 @@ def test_constant_fn_and_monotone_u_reproduce_the_nft_curve_exactly(tmp_path):
     u = np.zeros((T, 1, 2))
     u[:, 0, 0] = np.linspace(0.0, 0.02, T)
     fem = synthetic_fem(tmp_path / "fem.h5", np.full((T, 1), 0.2), u)
-    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, quiet=True)
+    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, bars=QUIET)
     surf = surface_from_config(cfg, 0)
     p = AsperityParams.from_config(cfg)
     ref = exact_path(surf.z, solve_d(surf.z, 0.2, p), u[:, 0, 0], p)
@@ -64,7 +66,7 @@ def test_gross_sliding_under_a_pressing_then_sliding_history_gives_tau_sr(tmp_pa
     u[:, 0, 1] = 0.3 * ux
     plate_x = np.r_[np.zeros(n_p), np.linspace(0.0, 0.1, n_s)]
     fem = synthetic_fem(tmp_path / "fem.h5", fn, u, plate_x=plate_x)
-    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, quiet=True)
+    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, bars=QUIET)
     with h5py.File(tmp_path / "loc.h5") as f:
         ft = f["points/c/ft_meso"][-1]
         sr = f["points/c/sr"][-1]
@@ -84,7 +86,7 @@ def test_a_point_in_contact_for_part_of_the_history_unloads_its_asperities(tmp_p
     u = np.zeros((T, 1, 2))
     u[:, 0, 0] = np.linspace(0.0, 0.03, T)
     fem = synthetic_fem(tmp_path / "fem.h5", fn, u)
-    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, quiet=True)
+    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, bars=QUIET)
     with h5py.File(tmp_path / "loc.h5") as f:
         ft = f["points/c/ft_meso"][()]
         sr = f["points/c/sr"][()]
@@ -129,7 +131,7 @@ def test_all_nodes_writes_the_nft_sr_at_each_nodes_fn_and_an_xdmf(tmp_path):
     nftp = tmp_path / "nft.yaml"
     nftp.write_text(yaml.safe_dump(dict(SCENE, nft={"fn": levels, "realizations": 1,
                                                     "n_u": 11})))
-    run_stage("nft", nftp, tmp_path / "nft.h5", quiet=True)
+    run_stage("nft", nftp, tmp_path / "nft.h5", bars=QUIET)
     with h5py.File(tmp_path / "nft.h5") as f:
         sr_levels = f["sr"][:, 0, -1]
     cfgp = _cfg_file(tmp_path, localize={"points": {"c": [0.0, 0.0]}, "all_nodes": True})
@@ -148,7 +150,7 @@ def test_all_nodes_writes_the_nft_sr_at_each_nodes_fn_and_an_xdmf(tmp_path):
                           [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], float)
         f["mesh/nodes"] = nodes
         f["mesh/cells"] = np.arange(8)[None, :]
-    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, quiet=True)
+    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, bars=QUIET)
     with h5py.File(tmp_path / "loc.h5") as f:
         assert list(f["field/candidates"][()]) == [0, 1, 2]
         expected = np.interp(fn[:, :3], levels, sr_levels)
@@ -163,7 +165,7 @@ def test_plot_writes_the_friction_and_map_figures(tmp_path):
     u[:, 0, 0] = np.linspace(0.0, 0.02, T)
     fem = synthetic_fem(tmp_path / "fem.h5", np.full((T, 1), 0.2), u,
                         plate_x=np.r_[0.0, np.linspace(0.001, 0.02, T - 1)])
-    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, quiet=True)
+    run_stage("localize", cfgp, tmp_path / "loc.h5", upstream={"fem": fem}, bars=QUIET)
     r = CliRunner().invoke(main, ["plot", str(tmp_path / "loc.h5"), "-d", str(tmp_path / "fig")])
     assert r.exit_code == 0, r.output
     pngs = sorted(p.name for p in (tmp_path / "fig").glob("*.png"))
@@ -198,7 +200,7 @@ def test_subsampling_across_contact_onset_adds_no_spurious_friction(tmp_path):
         cfgp = _cfg_file(tmp_path)
         out = tmp_path / f"loc{k}.h5"
         run_stage("localize", cfgp, out, sets=[f"localize.subsample={k}"],
-                  upstream={"fem": fem}, quiet=True)
+                  upstream={"fem": fem}, bars=QUIET)
         with h5py.File(out) as f:
             res[k] = (f["time"][()], f["points/c/ft_meso"][()])
     t1, f1 = res[1]

@@ -15,7 +15,7 @@ import pytest
 from click.testing import CliRunner
 
 from meso_macro.cli import main
-from meso_macro.testing import dataset_units
+from oracles import dataset_units
 
 QUICK = Path(__file__).resolve().parents[1] / "configs" / "quick.yaml"
 
@@ -95,7 +95,7 @@ def test_the_fem_force_of_the_quick_loop_slides_at_the_macro_law_limit(loop):
 
 
 def test_the_quick_loop_artifacts_hold_exactly_the_datasets_of_the_output_table(loop):
-    """meso_macro/outputs.py lists every dataset each stage writes (docs/outputs.md): the
+    """meso_macro/outputs/ lists every dataset each stage writes (docs/outputs.md): the
     four artifacts of the quick scene, and localize runs with --all-nodes (the field/*
     datasets), localize.mode=patch (patch/<point>/*) and localize.mode=zone (zone/*), hold
     exactly those names, each with the table's units, and every attribute the table lists

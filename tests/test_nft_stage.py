@@ -8,6 +8,7 @@ from meso_macro.config import dump_config, resolve
 from meso_macro.errors import InputError
 from meso_macro.stages.nft import campaign_from_config as campaign
 from meso_macro.stages import nft as stage
+from meso_macro.progress import TqdmBars
 
 SMALL = {"surface": {"n": 20, "rz": 0.02}, "nft": {"fn": [0.05, 0.1, 0.25],
          "realizations": 3, "n_u": 41}}
@@ -26,7 +27,7 @@ def small(**over):
 
 def write(path, cfg):
     with atomic_artifact(path, "nft", dump_config(cfg)) as f:
-        summary = stage.run(cfg, f, {}, False)
+        summary = stage.run(cfg, f, {}, TqdmBars(shown=False))
     return summary
 
 

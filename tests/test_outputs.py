@@ -1,4 +1,4 @@
-"""The declarative output table (meso_macro/outputs.py): documented, and enforced on read.
+"""The declarative output table (meso_macro/outputs/): documented, and enforced on read.
 
 The quick-scene check that the artifacts hold exactly the table's datasets is in test_loop.py
 (it reuses that module's run of the whole loop).
@@ -16,8 +16,9 @@ from meso_macro.artifacts import atomic_artifact, check_required, open_artifact,
 from meso_macro.cli import main
 from meso_macro.config import dump_config, resolve
 from meso_macro.errors import ArtifactError
-from meso_macro.outputs import OUTPUTS, expected, outputs_markdown, required
+from meso_macro.outputs import FORMS, OUTPUTS, expected, outputs_markdown, required
 from meso_macro.runner import run_stage
+from meso_macro.progress import QUIET
 
 #: The datasets docs/outputs.md says every stage must write (the contract with other people's
 #: scripts); the table must list each with the interface's shape.
@@ -39,7 +40,8 @@ INTERFACE = {
 
 
 def test_docs_outputs_md_is_the_table():
-    """docs/outputs.md's tables are generated from meso_macro/outputs.py; they must not drift."""
+    """docs/outputs.md's tables are generated from meso_macro/outputs/tables.py; they must
+    not drift."""
     text = (Path(__file__).resolve().parents[1] / "docs" / "outputs.md").read_text()
     table = text.split("<!-- outputs:begin -->\n", 1)[1].split("<!-- outputs:end -->", 1)[0]
     assert table == outputs_markdown(), "run: python tools/docs_outputs.py"
@@ -82,7 +84,7 @@ def test_fit_refuses_an_nft_artifact_missing_a_dataset_it_reads_before_running(t
     cfg_file.write_text("{}\n")
     nft = _partial_nft(tmp_path / "nft.h5", resolve({}), drop)
     with pytest.raises(ArtifactError, match=rf"nft\.h5: {drop}: missing dataset '{drop}'"):
-        run_stage("fit", cfg_file, tmp_path / "fit.h5", quiet=True, upstream={"nft": nft})
+        run_stage("fit", cfg_file, tmp_path / "fit.h5", bars=QUIET, upstream={"nft": nft})
     assert not (tmp_path / "fit.h5").exists()
 
 
@@ -111,12 +113,64 @@ def test_a_complete_upstream_artifact_passes_the_check(tmp_path):
         check_required(f, "nft", "localize")        # localize reads only the nft's config
 
 
-def test_the_tables_forms_are_the_forms_mmc_fit_fits():
-    """outputs.FORMS names fit.h5's forms/<sliding>-<stiffness>: identify.FORMS, in order."""
-    from meso_macro.fit.identify import FORMS as FIT_FORMS, form_name
-    from meso_macro.outputs import FORMS
+def test_the_tables_forms_are_every_choice_of_fit_sliding_and_fit_stiffness():
+    """outputs.FORMS (fit.h5 forms/<sliding>-<stiffness>) is the product of the schema's
+    choices of fit.sliding and fit.stiffness (docs/model.md §2.3: sliding x stiffness), each
+    once, the schema's default first."""
+    from meso_macro.config import SCHEMA
 
-    assert FORMS == tuple(form_name(sl, st) for sl, st in FIT_FORMS)
+    sliding, stiffness = SCHEMA["fit"]["sliding"], SCHEMA["fit"]["stiffness"]
+    assert len(FORMS) == len(set(FORMS))
+    assert set(FORMS) == {f"{a}-{b}" for a in sliding.choices for b in stiffness.choices}
+    assert FORMS[0] == f"{sliding.default}-{stiffness.default}"
+
+
+#: The known law of each half of a form name (docs/model.md §2.3), on the levels below:
+#: sliding T(fn) and the law's keywords; stiffness alpha_t(fn) and the law's keywords.
+_FN = np.array([0.01, 0.025, 0.05, 0.1, 0.2, 0.3])
+_KT = 240.0 * _FN ** 0.8
+_TAU, _B, _C, _ALPHA_T, _R = 0.4, 4.0, 1.09, 35.0, 1500.0
+_T_TABLE = 0.24 * _FN ** 0.9
+_SLIDING = {"table": (_T_TABLE, {"sliding": "table", "T_levels": list(_T_TABLE)}),
+            "exp": (-_TAU * np.expm1(-_B * _FN), {"sliding": "exp"})}
+_STIFFNESS = {"kt": {"stiffness": "table", "alpha_t_levels": list(_C * _KT)},
+              "constant": {"stiffness": "constant"}}
+
+
+@pytest.mark.parametrize("form", FORMS)
+def test_every_form_the_table_names_is_fitted_back_from_curves_of_its_own_law(form):
+    """For each name <sliding>-<stiffness> of outputs.FORMS, the subloading law of that form
+    with known parameters (T = 0.24 fn^0.9 or tau (1 - exp(-b fn)), b = 4 /MPa; alpha_t =
+    c kt(fn), c = 1.09, kt = 240 fn^0.8, or alpha_t = 35 MPa/mm; r = 1500 /mm, cot) driven on
+    4001 points of u with 50 substeps and sampled at 201 is fitted by fit.identify with that
+    form and 40 substeps (no inverse crime): c or alpha_t within 0.5 %, r within 1 %, b within
+    1 % (exp) and T(fn) of the law within 1 % at the levels.  The error of r is the fit's
+    backward Euler: first order, it halves from 20 to 40 substeps (order 1 +- 0.15; measured
+    0.3-1.2 % at 20 substeps over the four forms, table-constant the largest)."""
+    from meso_macro.fit import FitOptions, LevelData, identify
+    from meso_macro.friction.driver import drive
+    from meso_macro.friction.laws import make_law
+
+    sl, st = form.split("-")
+    T, sliding_kw = _SLIDING[sl]
+    law = make_law("subloading", alpha_n=50.0, alpha_t=_ALPHA_T, tau=_TAU, b=_B, r=_R,
+                   evolution="cot", fn_levels=list(_FN), **sliding_kw, **_STIFFNESS[st])
+    u = np.linspace(0.0, 0.02, 4001)
+    U = np.zeros((u.size, _FN.size, 2))
+    U[:, :, 0] = u[:, None]
+    ft = drive(law, U, fn=_FN[None, :], substeps=50).ft[::20, :, 0].T
+    data = LevelData(_FN, u[::20], ft, kn=np.full(_FN.size, 50.0), kt=_KT, tau=_TAU,
+                     T_full=_T_TABLE)
+    coarse, res = (identify(data, FitOptions.from_section(resolve({"fit": {
+        "fn_ref": 0.1, "substeps": n, "sliding": sl, "stiffness": st}})["fit"])) for n in (20, 40))
+    assert (res.sliding, res.stiffness) == (sl, st)
+    order = np.log2(abs(coarse.r / _R - 1) / abs(res.r / _R - 1))
+    assert abs(order - 1) < 0.15, (form, order)
+    scale = res.alpha_t_scale / _C if st == "kt" else res.alpha_t / _ALPHA_T
+    assert abs(scale - 1) < 0.005, (form, scale)
+    assert abs(res.r / _R - 1) < 0.01, (form, res.r)
+    assert sl != "exp" or abs(res.b / _B - 1) < 0.01, (form, res.b)
+    np.testing.assert_allclose(res.ft_ss_macro, T, rtol=0.01)
 
 
 def _all_rows():
@@ -159,8 +213,6 @@ def test_when_conditions_compare_flags_counts_and_choice_values():
 def test_localize_modes_and_height_maps_select_their_rows():
     """mode patch adds patch/<point>/* only, zone adds zone/* only; a height-map source adds
     nft surface/heights, surface/filled and loc asperity_xy; {form} expands over the forms."""
-    from meso_macro.outputs import FORMS
-
     base = expected("localize", resolve({}))
     patch = expected("localize", resolve({"localize": {"mode": "patch"}}))
     zone = expected("localize", resolve({"localize": {"mode": "zone"}}))
@@ -191,12 +243,12 @@ def test_a_height_map_nft_and_its_localization_hold_exactly_the_tables_datasets(
     cfg_file = tmp_path / "c.yaml"
     cfg_file.write_text(yaml.safe_dump(data))
     cfg = load_config(cfg_file)
-    run_stage("nft", cfg_file, tmp_path / "nft.h5", quiet=True)
+    run_stage("nft", cfg_file, tmp_path / "nft.h5", bars=QUIET)
     T = 6
     u = np.zeros((T, 2, 2))
     u[:, :, 0] = np.linspace(0.0, 0.02, T)[:, None]
     synthetic_fem(tmp_path / "fem.h5", np.full((T, 2), 0.1), u, cfg=cfg)
-    run_stage("localize", cfg_file, tmp_path / "loc.h5", quiet=True,
+    run_stage("localize", cfg_file, tmp_path / "loc.h5", bars=QUIET,
               upstream={"fem": tmp_path / "fem.h5", "nft": tmp_path / "nft.h5"})
     from meso_macro.outputs import expected_attributes
 

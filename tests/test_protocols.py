@@ -7,7 +7,9 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from meso_macro.cli import main, run_stage
+from meso_macro.cli import main
+from meso_macro.runner import run_stage
+from meso_macro.progress import QUIET
 from meso_macro.config import resolve
 from meso_macro.fit.protocols import macro_along
 from meso_macro.friction.driver import drive as law_drive
@@ -17,7 +19,6 @@ from meso_macro.meso.exact import exact_path
 from meso_macro.meso.kernel import drive, new_state
 from meso_macro.meso.protocols import DU, FN_RAMP, FN_STEP, PROTOCOLS, U1, UP, history
 from meso_macro.meso.surface import surface_from_config
-from meso_macro.outputs import PROTOCOLS as OUT_PROTOCOLS
 
 from conftest import synthetic_fem
 
@@ -36,11 +37,6 @@ def _run(name):
     sc, u = history(name, U_MAX, N_U)
     ft, sr, d = drive(new_state(s.z.size), s.z, FN * sc, u, p)
     return s, p, sc, u, ft, d
-
-
-def test_the_protocol_names_are_the_output_tables():
-    """outputs.PROTOCOLS (the artifact contract) equals meso.protocols.PROTOCOLS."""
-    assert OUT_PROTOCOLS == PROTOCOLS
 
 
 def test_the_ramp_protocol_slides_on_while_fn_falls_linearly_from_partial_slip():
@@ -200,7 +196,7 @@ def test_localize_realization_all_reports_the_mean_its_std_and_the_closure_split
     for k in (*range(K), "all"):
         out = tmp_path / f"loc{k}.h5"
         run_stage("localize", cfgp, out, [f"localize.realization={k}"],
-                  upstream={"fem": fem}, quiet=True)
+                  upstream={"fem": fem}, bars=QUIET)
         outs.append(h5py.File(out))
     per = np.stack([o["points/c/ft_meso"][()] for o in outs[:K]])
     a = outs[K]
@@ -246,7 +242,7 @@ def test_the_paper_report_tabulates_the_node_closure_and_names_the_worst_nodes(t
     """report._closure_section: one row per loc artifact with a field (p50, p95, worst of
     field/closure; the sampling part's p95) and a line naming the worst nodes with the
     protocol their FE history over the window resembles (here a uniform slide: monotone)."""
-    from meso_macro.report import Study, _closure_section
+    from meso_macro.paper.report import Study, _closure_section
 
     T = 30
     data = {**SCENE, "nft": {"realizations": 2},
@@ -261,7 +257,7 @@ def test_the_paper_report_tabulates_the_node_closure_and_names_the_worst_nodes(t
                         plate_x=np.linspace(0.0, 1.0, T), cfg=resolve(data))
     with h5py.File(fem, "r+") as f:
         f["contact/R"][...] = 1.0                       # full sliding in the FE
-    run_stage("localize", cfgp, tmp_path / "loc-x.h5", upstream={"fem": fem}, quiet=True)
+    run_stage("localize", cfgp, tmp_path / "loc-x.h5", upstream={"fem": fem}, bars=QUIET)
     lines = []
     _closure_section(Study(tmp_path), lines)
     with h5py.File(tmp_path / "loc-x.h5") as f:

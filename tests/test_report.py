@@ -1,11 +1,11 @@
-"""The paper's report (meso_macro.report): mesoscale figures with their estimated errors, and
-the verdicts of the tendencies with their margins, rendered from a synthetic study folder."""
+"""The paper's report (meso_macro.paper.report): mesoscale figures with their estimated errors,
+and the verdicts of the tendencies with their margins, rendered from a synthetic study folder."""
 
 import h5py
 import numpy as np
 import pytest
 
-from meso_macro import report
+from meso_macro.paper import report
 from meso_macro.artifacts import atomic_artifact, put
 from meso_macro.config import dump_config, resolve
 

@@ -10,7 +10,9 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from meso_macro.cli import main, run_stage
+from meso_macro.cli import main
+from meso_macro.runner import run_stage
+from meso_macro.progress import QUIET
 from meso_macro.config import resolve
 from meso_macro.errors import InputError
 from meso_macro.meso import topography
@@ -279,12 +281,12 @@ def test_real_scans_read_level_and_run_nft_fit_fem_localize(tmp_path, name):
     scene["localize"]["points"] = {"center": [0.0, 0.0]}
     cfg = tmp_path / "c.yaml"
     cfg.write_text(yaml.safe_dump(scene))
-    s = run_stage("nft", cfg, tmp_path / "nft.h5", quiet=True)
+    s = run_stage("nft", cfg, tmp_path / "nft.h5", bars=QUIET)
     assert s["summits"] >= 10 and any("levelled" in r for r in s["repairs"])
-    run_stage("fit", cfg, tmp_path / "fit.h5", quiet=True, upstream={"nft": tmp_path / "nft.h5"})
-    run_stage("fem", cfg, tmp_path / "fem.h5", quiet=True, upstream={"fit": tmp_path / "fit.h5"},
+    run_stage("fit", cfg, tmp_path / "fit.h5", bars=QUIET, upstream={"nft": tmp_path / "nft.h5"})
+    run_stage("fem", cfg, tmp_path / "fem.h5", bars=QUIET, upstream={"fit": tmp_path / "fit.h5"},
               options={"output": tmp_path / "fem.h5", "resume": False})
-    run_stage("localize", cfg, tmp_path / "loc.h5", quiet=True,
+    run_stage("localize", cfg, tmp_path / "loc.h5", bars=QUIET,
               upstream={"fem": tmp_path / "fem.h5", "nft": tmp_path / "nft.h5"})
     with h5py.File(tmp_path / "loc.h5") as h:
         assert np.all(np.isfinite(h["points/center/ft_meso"][()]))

@@ -1,4 +1,4 @@
-"""The paper's tendencies decided from a study folder (meso_macro.tendencies)."""
+"""The paper's tendencies decided from a study folder (meso_macro.paper.tendencies)."""
 
 from pathlib import Path
 
@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from meso_macro.artifacts import put
-from meso_macro.tendencies import COUNT, Margin, Verdict, decide, evaluate, gross_sliding_time
+from meso_macro.paper.tendencies import (COUNT, Margin, Verdict, decide, evaluate,
+                                         gross_sliding_time)
 
 
 class Folder:

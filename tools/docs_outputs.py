@@ -1,4 +1,4 @@
-"""Regenerate the dataset tables of docs/outputs.md from meso_macro/outputs.py
+"""Regenerate the dataset tables of docs/outputs.md from meso_macro/outputs/tables.py
 (python tools/docs_outputs.py)."""
 from pathlib import Path
 

@@ -35,6 +35,7 @@ STUDIES = (
     "bem",
     "bem_grid",
     "protocols",
+    "bem_protocols",
 )
 
 

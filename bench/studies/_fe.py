@@ -1,5 +1,6 @@
 """The FE runs of the accuracy studies: the hemisphere scene, cached models and runs, a
-wall-time budget per run, and the Hertz measures of a frictionless pressing.  Not a test."""
+wall-time budget per run, and the Hertz measures of a frictionless pressing
+(:mod:`meso_macro.fem.hertz`).  Not a test."""
 
 from __future__ import annotations
 
@@ -11,11 +12,9 @@ import time
 import numpy as np
 
 from bench import harness
+from meso_macro.fem.hertz import PEER_FORCE, hertz_measure
 
-PEER_P = {0.10: 0.297, 0.25: 1.231}        # N, full sphere, frictionless (FElupe, CalculiX)
 E_MAT, NU_MAT, R_SPHERE = 1.5, 0.49, 11.0
-#: The pressure profile is compared for r < PROFILE_INNER a, ring means over PROFILE_RING a.
-PROFILE_INNER, PROFILE_RING = 0.8, 0.1
 FAST_MESH = {"h_contact": 0.4, "r_refine": 2.5, "h_far": 2.5}
 MODELS = {}
 
@@ -106,34 +105,17 @@ def _fe_run(mesh, law, press, n_press, slide, dt, tol, max_iter, half, budget):
 
 
 def hertz_at(hist, model, press):
-    """FE force, contact radius (pressure moment) and profile error at the step nearest press."""
+    """FE force, contact radii and profile errors at the step nearest ``press``
+    (:func:`meso_macro.fem.hertz.hertz_measure`), with the force against the peer codes."""
     i = int(np.argmin(np.abs(hist["press"] - press)))
     P = float(hist["force"][i, 2])
     cs = model.contact
-    F = hist["fn"][i] * cs.area
-    r = cs.r
-    a_mom = math.sqrt(2.5 * np.sum(r ** 2 * F) / np.sum(F))     # int r^2 p dA = (2/5) a^2 P
-    Es = E_MAT / (1 - NU_MAT ** 2)
-    a_h = (3 * P * R_SPHERE / (4 * Es)) ** (1 / 3)
+    h = hertz_measure(hist["fn"][i], cs.area, cs.r, P, R_SPHERE, E_MAT, NU_MAT)
     a_area = math.sqrt(hist["contact_area"][i] / math.pi)
-    p0 = 3 * P / (2 * math.pi * a_h ** 2)
-    inner = r < PROFILE_INNER * a_h
-    prof = np.sqrt(np.clip(1 - (r[inner] / a_h) ** 2, 0, None)) * p0
-    prof_err = float(np.max(np.abs(hist["fn"][i][inner] - prof)) / p0) if inner.any() else \
-        float("nan")
-    # ring means (width 0.1 a): the smooth part of the profile error, without the node-to-node
-    # scatter of fn = force / tributary area
-    ring = []
-    for lo in np.arange(0.0, PROFILE_INNER, PROFILE_RING):
-        m = (r >= lo * a_h) & (r < (lo + PROFILE_RING) * a_h)
-        if m.any():
-            ring.append(abs(float(np.mean(hist["fn"][i][m] - np.sqrt(np.clip(
-                1 - (r[m] / a_h) ** 2, 0, None)) * p0))) / p0)
-    ring_err = max(ring) if ring else float("nan")
-    return {"P": P, "a_moment": a_mom, "a_area": a_area, "a_hertz": a_h,
-            "a_err": a_mom / a_h - 1, "a_area_err": a_area / a_h - 1, "profile_err": prof_err,
-            "profile_ring_err": ring_err,
-            "P_err_peer": P / PEER_P.get(round(press, 2), float("nan")) - 1}
+    return {"P": P, "a_moment": h.a_moment, "a_area": a_area, "a_hertz": h.a_hertz,
+            "a_err": h.a_err, "a_area_err": a_area / h.a_hertz - 1,
+            "profile_err": h.profile_err, "profile_ring_err": h.profile_ring_err,
+            "P_err_peer": P / PEER_FORCE.get(round(press, 2), float("nan")) - 1}
 
 
 #: Sliding distance of the dt-reference run (mm), shared with the localize study.

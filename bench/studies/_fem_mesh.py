@@ -10,8 +10,9 @@ import math
 import numpy as np
 
 from bench import harness
-from bench.studies._fe import PROFILE_INNER, PROFILE_RING, coulomb, fe_run, hertz_at
+from bench.studies._fe import coulomb, fe_run, hertz_at
 from bench.studies._scene import config
+from meso_macro.fem.hertz import PROFILE_INNER, PROFILE_RING
 
 PRESET_NAMES = ("fast", "default", "fine")
 #: The mesh of the h_contact study, h_contact varied.

@@ -5,11 +5,11 @@ cost of two forms.  Not a test.
     python -m bench.studies.law_forms [--quick]      # writes bench/results/law_forms.json
 
 For each scene config: ``mmc nft`` and ``mmc fit`` (every form under ``forms/``), then per
-form and level the steady error and the curve RMS (bench/law_targets.py).  The extrapolation:
+form and level the steady error and the curve RMS (:func:`level_errors`).  The extrapolation:
 extra NFT levels of the Rz 20 µm surface against the fitted tables.  The closure: every contact
 node of the paper run at press 0.45 mm (``fem-rz20-p0.45.h5`` and ``loc-rz20-p0.45-points.h5``,
 ``--all-nodes``, in ``$MMC_BENCH_PAPER_DIR``, default ``results/paper``; bench/closure.py).
-The FE cost: ``mmc fit`` + ``mmc fem`` of two forms alternating in child processes, and one
+The FE cost: ``mmc fit`` + ``mmc fem`` of two forms in this process after a warm-up, and one
 ``law.update`` of each fitted law interleaved in this process (bench/law_forms.py).
 ``quick``: no FE cost runs.
 """
@@ -54,12 +54,22 @@ def _load(path):
     return load_config(path)
 
 
+def level_errors(g, u, ft_meso, ft_ss, window):
+    """(steady error (L,), curve rms relative (L,)) of the macro curves ``g["ft_macro"]``: the
+    mean over the steady window ``u >= (1 - window) u_max`` over the NFT's steady stress,
+    minus 1, and ``rms_u(ft_macro - ft_meso)`` over the NFT's steady stress."""
+    m = u >= (1.0 - window) * u[-1]
+    m[-1] = True
+    ftM = g["ft_macro"][()]
+    ss = ftM[:, m].mean(axis=1) / ft_ss - 1.0
+    rms = np.sqrt(np.mean((ftM - ft_meso) ** 2, axis=1)) / ft_ss
+    return ss, rms
+
+
 def forms_of(name):
     """nft + fit of ``configs/<name>.yaml``; per form and level the steady error and curve
     RMS, the fitted parameters of the artifact's own form."""
     import h5py
-
-    from bench.law_targets import level_errors
 
     cfg = harness.ROOT / "configs" / f"{name}.yaml"
     nft, fit = WORK / f"nft-{name}.h5", WORK / f"fit-{name}.h5"
@@ -125,8 +135,8 @@ def closure():
 
 
 def fe_cost(config="paper-rz20", press=0.45):
-    """``mmc fit`` + ``mmc fem`` of exp-constant and table-kt alternating in child processes
-    (bench/law_forms.py), and one ``law.update`` of each fitted law interleaved."""
+    """``mmc fit`` + ``mmc fem`` of exp-constant and table-kt in this process, after a warm-up
+    of the first (bench/law_forms.py), and one ``law.update`` of each fitted law interleaved."""
     from bench import law_forms as lf
 
     cfg = harness.ROOT / "configs" / f"{config}.yaml"
@@ -134,12 +144,11 @@ def fe_cost(config="paper-rz20", press=0.45):
                 "table-kt": ["fit.sliding=table", "fit.stiffness=kt"]}
     with tempfile.TemporaryDirectory() as tmp:
         nft = WORK / f"nft-{config}.h5"
-        rows = {k: lf._run(harness.ROOT, cfg, nft, tmp, k, press, v) for k, v in variants.items()}
+        lf._run(cfg, nft, tmp, "warm-up", press, variants["exp-constant"])
+        rows = {k: lf._run(cfg, nft, tmp, k, press, v) for k, v in variants.items()}
         kt = lf.kernel_times({k: Path(tmp) / f"fit-{k}.h5" for k in variants})
-    for r in rows.values():
-        r.pop("package", None)
     return {"config": config, "press": press, "rows": rows, "law_update_us": kt,
-            "reference": "exp-constant", "loadavg": harness.loadavg()}
+            "reference": "exp-constant"}
 
 
 def run(quick: bool = False) -> dict:
@@ -248,12 +257,10 @@ def _cost_text(fc):
     tab = [[n, sec(r["wall_s"]), f"{r['wall_s'] / rows[ref]['wall_s']:.3f}", sec(r["cpu_s"]),
             f"{r['cpu_s'] / rows[ref]['cpu_s']:.3f}", r["newton_iterations"], r["steps"],
             f"{kt[n]:.1f} µs", f"{kt[n] / kt[ref]:.3f}"] for n, r in rows.items()]
-    la = fc.get("loadavg", [])
     return [f"**FE cost** (`configs/{fc['config']}.yaml`, press {fc['press']:g} mm: one NFT, "
-            "then `mmc fit` + `mmc fem` of each form in alternating child processes, "
+            "then `mmc fit` + `mmc fem` of each form in one process after a warm-up, "
             "bench/law_forms.py; one `law.update` with tangent over the paper mesh's contact "
-            "candidates, interleaved in one process; load average at the end "
-            f"{', '.join(f'{v:g}' for v in la)}):", "",
+            "candidates, interleaved in one process):", "",
             table(["form", "fem wall", f"wall / {ref}", "fem CPU", "CPU ratio",
                    "Newton iterations", "steps", "law.update", "ratio"], tab)]
 

@@ -21,9 +21,9 @@ from pathlib import Path
 import numpy as np
 
 from bench import harness
-from bench.studies._fe import PEER_P
 from bench.studies._format import mb, sec, table
 from bench.studies._scene import BASE_N, FIT_KEYS, identify, params
+from meso_macro.fem.hertz import PEER_FORCE
 
 TITLE = "## Choose a preset"
 NEEDS = ("meso", "fem")
@@ -208,7 +208,7 @@ def measure_fem(quick, fem):
         P = float(r["force"][i, 2])
         sl = r["plate_x"] > 0
         e = res[pr]
-        e.update(P=P, P_err_peer=P / PEER_P[0.25] - 1, dt=preset_cfg(pr, quick)["fem"]["dt"])
+        e.update(P=P, P_err_peer=P / PEER_FORCE[0.25] - 1, dt=preset_cfg(pr, quick)["fem"]["dt"])
         e["dt_err"] = _dt_error(fem, e["dt"])
         if pr in glob:
             e["P_err_refined"] = glob[pr]["P_err_ref@0.25"]

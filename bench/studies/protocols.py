@@ -25,11 +25,13 @@ MEMORIES = ("none", "iwan", "asperity")
 def _fit(cfg, tmp, name, sets, memory):
     import h5py
 
-    from meso_macro.cli import run_stage
+    from meso_macro.runner import run_stage
+
+    from meso_macro.progress import QUIET
     from meso_macro.meso.protocols import PROTOCOLS
 
     out = tmp / f"fit-{name}-{memory}.h5"
-    run_stage("fit", cfg, out, sets + [f"fit.memory={memory}"], quiet=True,
+    run_stage("fit", cfg, out, sets + [f"fit.memory={memory}"], bars=QUIET,
               upstream={"nft": tmp / f"nft-{name}.h5"})
     with h5py.File(out) as f:
         return {"curve_rms_rel": [float(x) for x in f["rms_rel"][()]],
@@ -39,11 +41,12 @@ def _fit(cfg, tmp, name, sets, memory):
 
 
 def _scene(name: str, tmp: Path, quick: bool) -> dict:
-    from meso_macro.cli import run_stage
+    from meso_macro.runner import run_stage
+    from meso_macro.progress import QUIET
 
     cfg = ROOT / "configs" / f"{name}.yaml"
     sets = ["nft.protocols=true"] + (["nft.realizations=3", "surface.n=40"] if quick else [])
-    run_stage("nft", cfg, tmp / f"nft-{name}.h5", sets, quiet=True)
+    run_stage("nft", cfg, tmp / f"nft-{name}.h5", sets, bars=QUIET)
     out = {}
     for memory in MEMORIES:
         out[memory], fn = _fit(cfg, tmp, name, sets, memory)

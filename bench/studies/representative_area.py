@@ -1,4 +1,4 @@
-"""Representative-area study: how large may the mesoscale patch be? (issue 13).  Not a test.
+"""Representative-area study: how large may the mesoscale patch be?  Not a test.
 
     python -m bench.studies.representative_area   # writes bench/results/representative_area.json
 

@@ -20,7 +20,8 @@ _TYPE_NAMES = {"float": "a number", "int": "an integer", "bool": "true or false"
                "str": "a string", "floats": "a list of numbers",
                "points": "a mapping NAME: [x, y]", "times": "auto or a list [t_A, t_B, t_C]",
                "float_or_null": "a number or null", "path": "a file path or null",
-               "int_or_all": "an integer or all", "int_or_auto": "an integer or auto"}
+               "int_or_all": "an integer or all", "int_or_auto": "an integer or auto",
+               "pairs": "a list of [x, y] pairs of numbers"}
 
 #: Numbers YAML 1.1 (PyYAML) reads as strings: an exponent without a decimal point, ``1e-3``.
 _EXP_NUMBER = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
@@ -115,6 +116,8 @@ def _str(v, k: Key, where, key):
 
 
 def _choice(v, k: Key, where, key):
+    if isinstance(v, bool) and "on" in k.choices and "off" in k.choices:
+        v = "on" if v else "off"          # YAML 1.1 reads a bare on/off as a boolean
     if v not in k.choices:
         raise ConfigError(f"{v!r} is not allowed: choose one of "
                           + ", ".join(map(str, k.choices)), path=where, key=key)
@@ -159,11 +162,25 @@ def _times(v, k: Key, where, key):
     return _floats(list(v), item, where, key)
 
 
+def _pairs(v, k: Key, where, key):
+    """A list of ``[x, y]`` pairs of numbers in the key's bounds (``material.viscoelastic``:
+    ``[[E_k, t_k], ...]``), the second items distinct."""
+    if not isinstance(v, (list, tuple)) or not all(
+            isinstance(x, (list, tuple)) and len(x) == 2 for x in v):
+        raise ConfigError(f"{v!r} is not {type_name(k)} ({k.unit})", path=where, key=key)
+    item = _float_key(k, "")
+    out = [[check_number(x, item, where, f"{key}[{i}]") for x in xy] for i, xy in enumerate(v)]
+    second = [xy[1] for xy in out]
+    if len(set(second)) != len(second):
+        raise ConfigError(f"the second items {second} must be distinct", path=where, key=key)
+    return out
+
+
 #: kind -> checker ``(value, key, where, name) -> normalised value``.
 CHECKERS = {"float": check_number, "int": check_number, "float_or_null": _float_or_null,
             "path": _path, "bool": _bool, "str": _str, "choice": _choice, "floats": _floats,
             "points": _points, "times": _times, "int_or_all": _int_or_word("all"),
-            "int_or_auto": _int_or_word("auto")}
+            "int_or_auto": _int_or_word("auto"), "pairs": _pairs}
 
 
 def check_value(v, k: Key, where=None, key=None):

@@ -12,7 +12,7 @@ _ALLOWED = {"bool": "true \\| false", "times": "auto \\| [t_A, t_B, t_C]"}
 def _allowed_markdown(k) -> str:
     if k.kind == "choice":
         return " \\| ".join(map(str, k.choices))
-    if k.kind in ("float", "int", "floats", "float_or_null"):
+    if k.kind in ("float", "int", "floats", "float_or_null", "pairs"):
         return range_text(k)
     if k.kind in ("int_or_all", "int_or_auto"):
         return range_text(k) + " \\| " + k.kind.rsplit("_", 1)[1]

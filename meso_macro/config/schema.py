@@ -18,7 +18,7 @@ class Key:
     """One config key.
 
     kind : "float" | "int" | "bool" | "str" | "choice" | "floats" | "points" | "times"
-        | "float_or_null" | "path" | "int_or_all" | "int_or_auto"  (each has its checker in
+        | "float_or_null" | "path" | "int_or_all" | "int_or_auto" | "pairs" (each has its checker in
         :data:`meso_macro.config.check.CHECKERS`)
     """
 
@@ -104,6 +104,29 @@ SCHEMA: dict[str, dict] = {
         "nu": _f(0.49, "-", "Poisson's ratio; must be < 0.5", 0.0, 0.5, hi_open=True),
         "tau": _f(0.4, "MPa", "interfacial shear strength of an asperity contact (stand-in)",
                   0.0, 1e4),
+        # ---- friction in time (docs/model.md §8) ----
+        "viscoelastic": Key([], "pairs", "MPa, s", "Prony terms [[E_k, t_k], ...] of the "
+                            "relaxation modulus E(t) = E + sum E_k exp(-t/t_k) (E the relaxed "
+                            "modulus), each E_k > 0 MPa, t_k > 0 s, the t_k distinct; []: "
+                            "elastic. Non-empty: the NFT also runs the time protocols on GW "
+                            "(docs/model.md §8.8)", lo=0.0, lo_open=True),
+        "junction": Key("tresca", "choice", "-", "shear strength of an asperity junction: "
+                        "tresca = tau; rate_state = tau0 + a ln(v/v0) + b ln(v0 theta/dc) "
+                        "(arcsinh-regularized, ageing law; material.rate_state; docs/model.md "
+                        "§8.2, §8.8)", choices=("tresca", "rate_state")),
+        "rate_state": {
+            "tau0": Key(None, "float_or_null", "MPa", "junction: rate_state: steady strength "
+                        "at the slip speed v0 (required with it)", lo=0.0, lo_open=True),
+            "a": Key(None, "float_or_null", "MPa", "junction: rate_state: direct effect "
+                     "(required with it)", lo=0.0, lo_open=True),
+            "b": Key(None, "float_or_null", "MPa", "junction: rate_state: evolution (ageing) "
+                     "effect (required with it)", lo=0.0),
+            "v0": Key(None, "float_or_null", "mm/s", "junction: rate_state: reference slip "
+                      "speed (required with it)", lo=0.0, lo_open=True),
+            "dc": Key(None, "float_or_null", "mm", "junction: rate_state: critical slip "
+                      "distance D_c over which a contact's age is renewed (required with it)",
+                      lo=0.0, lo_open=True),
+        },
     },
     "nft": {
         "fn": Key([0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3], "floats", "MPa",
@@ -127,6 +150,11 @@ SCHEMA: dict[str, dict] = {
                                      "ratio of the monotone tests' steady stresses (nft.h5 "
                                      "protocols/ attribute realizations; docs/protocols.md)",
                                      1, 100000),
+        "velocity": Key(None, "float_or_null", "mm/s", "sliding speed of the time protocols "
+                        "(velocity_step, slide_hold_slide, the steady speeds rate/v), run when "
+                        "material.viscoelastic or material.junction: rate_state puts rate "
+                        "effects on; null: fem.velocity (docs/protocols.md)", lo=0.0,
+                        lo_open=True),
         "protocols": Key(True, "bool", "-", "also run the history protocols unload_reload, "
                          "fn_step_up, fn_step_down, turn_90, fn_ramp_down_partial on the "
                          "mesoscale the campaign runs on: GW's incremental kernel or the BEM "
@@ -177,9 +205,11 @@ SCHEMA: dict[str, dict] = {
                       "subloading surface; iwan = the fitted skeleton carried by 16 parallel "
                       "slip elements (Masing unloading and reloading, the asperities' turning); "
                       "asperity = height groups of the GW surface whose capacity and stiffness "
-                      "follow the asperities' laws as fn changes (docs/protocols.md); auto = "
-                      "asperity for a GW NFT, iwan for a BEM NFT (fit.h5 params/memory)",
-                      choices=("auto", "none", "iwan", "asperity")),
+                      "follow the asperities' laws as fn changes (docs/protocols.md); curve = "
+                      "iwan's elements on the NFT's own mean curve at each level; auto = "
+                      "asperity for a GW NFT, curve for a BEM NFT (fit.h5 params/memory; "
+                      "params/fit_memory for curve, whose kernel is iwan)",
+                      choices=("auto", "none", "iwan", "asperity", "curve")),
         "steady_window": _f(0.1, "-", "steady friction stress = mean of the NFT mean curve over "
                             "the last steady_window*u_max of sliding (0: the value at u_max)",
                             0.0, 1.0, hi_open=True),
@@ -197,12 +227,25 @@ SCHEMA: dict[str, dict] = {
                      "k_max. null: 1000 material.E / fem.mesh.h_contact (the interface "
                      "compliance then 0.1 % of a contact element's)",
                      lo=0.0, lo_open=True),
+        "rate": Key("auto", "choice", "-", "the law's rate and state terms (kappa, xi, F_s, "
+                    "F_k and the direct rate term rate_c, docs/model.md §8.3-8.4) identified "
+                    "from the NFT's protocols/velocity_step, protocols/slide_hold_slide and "
+                    "rate/ft_ss: on, off, or auto = on when the nft.h5 has them",
+                    choices=("auto", "on", "off")),
     },
     "fem": {
         "radius": _f(11.0, "mm", "hemisphere radius", 0.0, 1e4, lo_open=True),
         "press": _f(0.25, "mm", "pressing displacement of the top face", 0.0, 1e3),
         "velocity": _f(0.1, "mm/s", "plate sliding velocity (+x)", 0.0, 1e6, lo_open=True),
         "slide": _f(1.0, "mm", "plate sliding distance", 0.0, 1e4),
+        "protocol": Key("slide", "choice", "-", "load history after pressing: slide = slide "
+                        "fem.slide at fem.velocity; slide_hold_slide = slide fem.slide, then "
+                        "for each of fem.holds hold the plate at rest that long (16 steps, no "
+                        "plate motion) and slide fem.slide again (docs/model.md §8.5)",
+                        choices=("slide", "slide_hold_slide")),
+        "holds": Key([1.0, 10.0, 100.0, 1000.0], "floats", "s", "hold times of "
+                     "fem.protocol = slide_hold_slide, increasing, held in that order",
+                     lo=0.0, lo_open=True, min_len=1, sorted_strict=True),
         "dt": _f(0.1, "s", "initial sliding time step (adaptive: cut back / grown)",
                  0.0, 1e6, lo_open=True),
         "n_press": _i(10, "-", "pressing increments (plate at rest)", 1, 100000),
@@ -271,6 +314,15 @@ SCHEMA: dict[str, dict] = {
                          "real-contact-ratio field Sr at the characteristic times"),
         "subsample": _i(1, "-", "use every k-th FE step of the history (1: all steps)", 1,
                         100000),
+        "node_groups": _i(1, "-", "all_nodes on a BEM NFT: split the touching contact nodes "
+                          "into this many contiguous groups, one process (mmc sweep job) each, "
+                          "assembled by mmc localize --merge; ignored on GW", 1, 100000),
+        "node_group": _i(0, "-", "all_nodes on a BEM NFT: the group (0 .. node_groups - 1) "
+                         "this process drives; with node_groups > 1 the artifact is that "
+                         "group's part", 0, 99999),
+        "bem_max_nodes": _i(100, "-", "all_nodes on a BEM NFT: most contact nodes one process "
+                            "drives (each a whole-surface BEM drive, docs/bem.md); more exit 2 "
+                            "before anything runs", 1, 1000000),
         "mode": Key("point", "choice", "-", "point: one node's fn(t), u(t) drive the whole "
                     "surface (the paper); patch: the surface's L x L patch around each point, "
                     "every asperity driven by the FE fields interpolated at its own position; "

@@ -18,7 +18,7 @@ Layers, lowest first: a module imports only from its own layer or those listed b
     stepping                             Schedule, the stepper and its observers, run()
     checkpoint                           snapshots on disk (an observer) and resuming
     analysis                             build_model(), the displacement fields
-    output                               XDMF for ParaView
+    output, hertz                        XDMF for ParaView; the Hertz measure of a pressing
 
 ``from meso_macro.fem import build_model, Schedule, run`` works for every public name below;
 the submodule is imported on first use (so importing one layer does not import them all).
@@ -40,7 +40,7 @@ LAYERS = (
     ("stepping",),
     ("checkpoint",),
     ("analysis",),
-    ("output",),
+    ("output", "hertz"),
 )
 
 #: Public name → submodule that defines it.
@@ -61,6 +61,7 @@ _EXPORTS = {
     "Model": "analysis", "build_model": "analysis", "make_solver": "analysis",
     "displacement_fields": "analysis", "field_steps": "analysis",
     "write_xdmf": "output", "OnNodes": "output",
+    "hertz_measure": "hertz", "HertzMeasure": "hertz",
     "thread_count": "threads", "limit_threads": "threads",
 }
 

@@ -43,6 +43,7 @@ _CORNERS = np.array([[-1, -1, -1], [1, -1, -1], [1, 1, -1], [-1, 1, -1],
 GAUSS_POINTS = _G * _CORNERS
 #: Voigt index pairs of (xx, yy, zz, xy, yz, xz).
 _VOIGT = ((0, 0), (1, 1), (2, 2), (0, 1), (1, 2), (0, 2))
+#: Elements per compiled chunk of :func:`stiffness` (its default ``chunk``).
 _CHUNK = 16384
 
 
@@ -279,7 +280,7 @@ def _block_pattern(cells, n):
     return indptr, uniq - rows * n, slot.reshape(cells.shape[0], 64)
 
 
-def stiffness(nodes, cells, E, nu, formulation="bbar"):
+def stiffness(nodes, cells, E, nu, formulation="bbar", chunk: int = _CHUNK):
     """Global stiffness matrix.
 
     Parameters
@@ -294,6 +295,8 @@ def stiffness(nodes, cells, E, nu, formulation="bbar"):
         Poisson's ratio (< 1/2; B-bar stays accurate as ``nu -> 1/2``).
     formulation : {"bbar", "full"}, optional
         B-bar / mean dilatation (default, locking-free) or full 2x2x2 integration.
+    chunk : int, optional
+        Elements per compiled chunk (the matrix is the same for any chunk).
 
     Returns
     -------
@@ -320,9 +323,9 @@ def stiffness(nodes, cells, E, nu, formulation="bbar"):
     indptr, indices, slot = _block_pattern(cells, n)
     nb = indices.shape[0]
     data = np.zeros((nb, 3, 3))
-    for start in range(0, cells.shape[0], _CHUNK):
-        ke = _element_matrices(nodes, cells[start:start + _CHUNK], E, nu, formulation)
-        _scatter_blocks(ke, slot[start:start + _CHUNK], data)
+    for start in range(0, cells.shape[0], chunk):
+        ke = _element_matrices(nodes, cells[start:start + chunk], E, nu, formulation)
+        _scatter_blocks(ke, slot[start:start + chunk], data)
     K = sp.bsr_matrix((data, indices, indptr), shape=(3 * n, 3 * n)).tocsr()
     K.sort_indices()
     return K

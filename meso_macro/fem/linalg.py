@@ -36,7 +36,7 @@ __all__ = ["BACKENDS", "Factor", "SlowSolverWarning", "available_backends", "fac
            "cholmod_analysis"]
 
 BACKENDS = ("cholmod", "pardiso", "splu")
-#: Above this many unknowns SuperLU is warned against.
+#: Above this many unknowns SuperLU is warned against (the default ``warn_dofs``).
 SPLU_WARN_DOFS = 30_000
 
 
@@ -238,7 +238,7 @@ def cholmod_analysis(A):
 
 
 
-def factorize(K, backend="auto"):
+def factorize(K, backend="auto", warn_dofs: int = SPLU_WARN_DOFS):
     """Factorise a sparse symmetric positive-definite matrix.
 
     Parameters
@@ -249,6 +249,8 @@ def factorize(K, backend="auto"):
         symmetrised there; SuperLU would solve it as given.
     backend : {"auto", "cholmod", "pardiso", "splu"}, optional
         ``"auto"`` picks the first importable of cholmod, pardiso, splu.
+    warn_dofs : int, optional
+        SuperLU on more unknowns than this warns.
 
     Returns
     -------
@@ -266,7 +268,7 @@ def factorize(K, backend="auto"):
     Warns
     -----
     SlowSolverWarning
-        When SuperLU is used for more than ``SPLU_WARN_DOFS`` unknowns.
+        When SuperLU is used for more than ``warn_dofs`` unknowns.
     """
     if K.ndim != 2 or K.shape[0] != K.shape[1]:
         raise ValueError(f"matrix of shape {K.shape} is not square")
@@ -278,8 +280,8 @@ def factorize(K, backend="auto"):
         raise ImportError(f"linear-solver backend {backend!r} is not importable here "
                           f"(available: {', '.join(available_backends())})")
     n = K.shape[0]
-    if backend == "splu" and n > SPLU_WARN_DOFS:
-        warnings.warn(f"SciPy SuperLU on {n} unknowns (more than {SPLU_WARN_DOFS}) is slow and "
+    if backend == "splu" and n > warn_dofs:
+        warnings.warn(f"SciPy SuperLU on {n} unknowns (more than {warn_dofs}) is slow and "
                       "memory hungry; install scikit-sparse 0.4.16 for CHOLMOD",
                       SlowSolverWarning, stacklevel=2)
     make = {"cholmod": _factor_cholmod, "pardiso": _factor_pardiso, "splu": _factor_splu}

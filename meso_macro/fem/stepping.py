@@ -4,7 +4,9 @@ observers.
 :class:`Schedule`
     The load history: pressing from 0 to ``press`` over the pseudo-time ``[0, t_press]`` in
     ``n_press`` steps with the plate at rest, then sliding the plate along +x at ``velocity``
-    for ``slide`` mm, initial step ``dt``: ``X(t) = velocity (t − t_press)``.
+    for ``slide`` mm, initial step ``dt``: ``X(t) = velocity (t − t_press)``; with
+    ``protocol = "slide_hold_slide"`` holds (plate at rest) and further slides follow.  The
+    time is real time: a law with rate terms is integrated over each step's ``Δt``.
 :func:`run`
     The stepping loop.  Each step is one :func:`~meso_macro.fem.newton.newton` solve from the
     last converged state; on failure the step is halved (cut-back) until ``dt_min``, after
@@ -43,6 +45,9 @@ __all__ = ["Schedule", "Phase", "Stepper", "run", "FORCE_FLOOR"]
 
 #: Force scale (in units of ``E R²``) below which the Newton reference does not fall.
 FORCE_FLOOR = 1e-6
+#: Steps of a hold (plate at rest): the backward-Euler recovery of the law's ``F`` over
+#: ``t_h/16`` steps is within 1.7 % of ``F_s − F_0`` of the exponential (docs/model.md §8.5).
+HOLD_STEPS = 16
 
 
 # ---------------------------------------------------------------- schedule
@@ -80,6 +85,12 @@ class Schedule:
         Smallest step before giving up (s).
     dt_max : float
         Largest sliding step (s).
+    protocol : {"slide", "slide_hold_slide"}
+        ``slide``: one sliding phase.  ``slide_hold_slide``: after it, for each hold
+        ``t_h`` of ``holds``, a hold phase (plate at rest for ``t_h``, nominal step
+        ``t_h/HOLD_STEPS``) and another sliding phase of ``slide`` mm.
+    holds : tuple of float
+        Hold times (s) of ``slide_hold_slide``.
     """
 
     press: float
@@ -90,35 +101,74 @@ class Schedule:
     dt: float
     dt_min: float
     dt_max: float
+    protocol: str = "slide"
+    holds: tuple = ()
 
     @classmethod
     def from_config(cls, fem: dict) -> "Schedule":
         """From the resolved ``fem`` config section (every key present: the defaults live in
         the schema, :mod:`meso_macro.config`); ``dt_max`` null means ``dt``."""
         dt_max = fem["dt_max"]
+        protocol = fem.get("protocol", "slide")
         return cls(press=fem["press"], n_press=fem["n_press"], t_press=fem["t_press"],
                    velocity=fem["velocity"], slide=fem["slide"], dt=fem["dt"],
                    dt_min=fem["dt_min"],
-                   dt_max=fem["dt"] if dt_max is None else max(dt_max, fem["dt"]))
+                   dt_max=fem["dt"] if dt_max is None else max(dt_max, fem["dt"]),
+                   protocol=protocol,
+                   holds=tuple(float(h) for h in fem.get("holds", ()))
+                   if protocol == "slide_hold_slide" else ())
 
     @property
     def t_end(self) -> float:
         """End of the history (s)."""
-        return self.t_press + self.slide / self.velocity
+        if self.protocol == "slide":
+            return self.t_press + self.slide / self.velocity
+        return self.t_press + (1 + len(self.holds)) * self.slide / self.velocity \
+            + sum(self.holds)
 
     def phases(self):
-        """``(name, t0, t1, nominal step, largest step)`` of the pressing and sliding phases
-        (:func:`run` numbers them into :class:`Phase`)."""
+        """``(name, t0, t1, nominal step, largest step)`` of the pressing, sliding and hold
+        phases (:func:`run` numbers them into :class:`Phase`)."""
         h = self.t_press / self.n_press
         yield "press", 0.0, self.t_press, h, h
-        if self.slide > 0.0:
-            yield "slide", self.t_press, self.t_end, self.dt, self.dt_max
+        if self.protocol == "slide":
+            if self.slide > 0.0:
+                yield "slide", self.t_press, self.t_end, self.dt, self.dt_max
+            return
+        t, ts = self.t_press, self.slide / self.velocity
+        yield "slide", t, t + ts, self.dt, self.dt_max
+        t += ts
+        for th in self.holds:
+            yield "hold", t, t + th, th / HOLD_STEPS, th / HOLD_STEPS
+            t += th
+            yield "slide", t, t + ts, self.dt, self.dt_max
+            t += ts
+
+    def phase_codes(self, t) -> np.ndarray:
+        """Phase of each recorded time ``t`` (s): 0 press (and step 0), 1 slide, 2 hold; a
+        time on a phase boundary belongs to the phase that ends there."""
+        t = np.asarray(t, dtype=np.float64)
+        out = np.zeros(t.shape, dtype=np.int8)
+        for name, t0, t1, _, _ in self.phases():
+            if name != "press":
+                out[(t > t0 + 1e-12 * max(1.0, t0)) & (t <= t1 + 1e-9 * max(1.0, t1))] = \
+                    2 if name == "hold" else 1
+        return out
 
     def at(self, t):
         """``(press, plate_x)`` at time ``t``."""
         if t <= self.t_press:
             return self.press * t / self.t_press, 0.0
-        return self.press, min(self.velocity * (t - self.t_press), self.slide)
+        if self.protocol == "slide":
+            return self.press, min(self.velocity * (t - self.t_press), self.slide)
+        x, t0 = 0.0, self.t_press
+        for name, a, b, _, _ in list(self.phases())[1:]:
+            if t <= b:
+                return self.press, x + (0.0 if name == "hold" else
+                                        min(self.velocity * (t - a), self.slide))
+            if name == "slide":
+                x += self.slide
+        return self.press, x
 
 
 # ---------------------------------------------------------------- stepper
@@ -183,19 +233,24 @@ class Stepper:
     observers: tuple = ()
     progress: object = None
 
-    def attempt(self, committed, point, previous=None):
+    def attempt(self, committed, point, previous=None, dt=0.0, hold=False):
         """Predictor + Newton for one step to ``point``; raises NewtonError.
 
         With ``previous`` (the state before ``committed``, in the sliding phase) the first
         iterate is the linear extrapolation ``x_n + w (x_n − x_{n−1})``,
-        ``w = ΔX / ΔX_prev``; otherwise the tangent predictor.
+        ``w = ΔX / ΔX_prev``; in a hold the committed unknowns; otherwise the tangent
+        predictor.  A law with rate terms is evaluated over the step ``dt`` (s)
+        (:meth:`~meso_macro.friction.laws.Law.at_step`; a rate-free law ignores it).
         """
+        law = self.law.at_step(dt)
         if previous is not None and committed.plate_x > previous.plate_x:
             w = (point.plate_x - committed.plate_x) / (committed.plate_x - previous.plate_x)
             x0 = committed.x + w * (committed.x - previous.x)
+        elif hold:
+            x0 = committed.x
         else:
-            x0 = _predict(self.solver, self.law, point, committed)
-        problem = self.solver.problem(self.law, point.press, point.plate_x, committed)
+            x0 = _predict(self.solver, law, point, committed)
+        problem = self.solver.problem(law, point.press, point.plate_x, committed)
         return newton(problem, x0, tol=self.tol, max_iter=self.max_iter, floor=self.floor)
 
     def _trial(self, phase, cur, hist):
@@ -208,7 +263,8 @@ class Stepper:
             point = LoadPoint(t_new, *self.schedule.at(t_new))
             try:
                 return point, self.attempt(cur.committed, point,
-                                           cur.previous if phase.name == "slide" else None)
+                                           cur.previous if phase.name == "slide" else None,
+                                           dt=h_try, hold=phase.name == "hold")
             except NewtonError as err:
                 cur.cut += 1
                 cur.h = 0.5 * h_try

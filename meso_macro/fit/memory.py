@@ -1,28 +1,33 @@
 """The law's memory form (``fit.memory``): the fitted skeleton carried by slip elements.
 
 ``none`` keeps the paper's single subloading surface (``auto`` is resolved by the fit
-stage: ``asperity`` for a GW NFT, ``none`` for a BEM NFT).  ``asperity``
+stage, :func:`meso_macro.stages.fit.resolve_memory`: ``asperity`` for a GW NFT, ``curve``
+for a BEM NFT).  ``asperity``
 (:mod:`meso_macro.friction.asperity`, docs/model.md §7) carries the law by height groups of the
 GW surface identified from the NFT's curves (:mod:`meso_macro.fit.asperity_fit`): their
 capacities and stiffnesses follow the asperities' laws as ``fn`` changes.  ``iwan``
 (:mod:`meso_macro.friction.iwan`, docs/model.md §7) takes the fitted law's monotone curve at each
 level, ``T(fn_l) R(u)`` with ``αt(fn_l)`` and ``r``, as the skeleton and discretises it into
 ``M`` parallel elastic–perfectly-plastic elements (fractions ``w_l, f_l``), which gives the
-law the Masing memory and the turning of the mesoscale's asperities.  The curves and
-residuals of the fit are recomputed with the element law.
+law the Masing memory and the turning of the mesoscale's asperities.  ``curve`` is the same
+element law (``make_law(memory="iwan")``) with the skeleton taken from the NFT's own mean
+curve at each level and light level (:func:`meso_macro.friction.iwan.curve_fractions`): the
+plastic part of the curve is the mesoscale's, not the fitted ``λ(R)/r`` shared by the levels,
+and the initial stiffness is the NFT's ``kt`` (:func:`use_kt`).
+The curves and residuals of the fit are recomputed with the element law.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..friction.iwan import N_ELEMENTS, fractions
+from ..friction.iwan import N_ELEMENTS, curve_fractions, fractions
 from ..friction.laws import make_law
 from .asperity_fit import identify_heights
 from .identify import macro_curves
 
 #: The memory forms ``fit.memory`` accepts.
-MEMORIES = ("asperity", "iwan", "none")
+MEMORIES = ("asperity", "curve", "iwan", "none")
 
 
 def memory_params(params: dict, fn, m: int = N_ELEMENTS) -> dict:
@@ -48,6 +53,56 @@ def memory_params(params: dict, fn, m: int = N_ELEMENTS) -> dict:
           for t, a in zip(T, at)]
     return {"memory": "iwan", "fn_levels": [float(x) for x in fn],
             "w_levels": [w.tolist() for w, _ in wf], "f_levels": [f.tolist() for _, f in wf]}
+
+
+def curve_params(res, m: int = N_ELEMENTS) -> dict:
+    """The ``make_law`` keywords of ``memory="curve"`` for the fit ``res``: the element law
+    with the skeleton of each level from its NFT mean curve.
+
+    Parameters
+    ----------
+    res : FitResult
+        Its law (``params``: ``T``, ``αt`` at the knots, ``r``), ``u`` (M_u,), ``ft_meso``
+        (L, M_u) and the ``light`` levels' ``ft`` (Ll, M_u), in the order of the knots.
+    m : int
+        Elements.
+
+    Returns
+    -------
+    dict
+        ``memory="iwan"``, ``fn_levels`` (Ll + L), ``w_levels``, ``f_levels`` (Ll + L, m)
+        (:func:`meso_macro.friction.iwan.curve_fractions`).
+    """
+    p = {k: v for k, v in res.params.items() if k not in ("memory", "w_levels", "f_levels")}
+    fn = np.asarray(p.get("fn_levels", res.fn), dtype=np.float64)
+    curves = np.asarray(res.ft_meso, dtype=np.float64)
+    if res.light is not None and fn.size == res.light["ft"].shape[0] + curves.shape[0]:
+        curves = np.vstack([res.light["ft"], curves])
+    if curves.shape[0] != fn.size:
+        raise ValueError(f"memory curve needs one NFT curve per knot: {curves.shape[0]} curves, "
+                         f"{fn.size} knots")
+    law = make_law("subloading", **p)
+    T, at = law.parameters.strength(fn), law.parameters.stiffness_at(fn)
+    wf = [curve_fractions(res.u, c, float(t), float(a), float(p["r"]),
+                          p.get("evolution", "cot"), m) for t, a, c in zip(T, at, curves)]
+    return {"memory": "iwan", "fn_levels": [float(x) for x in fn],
+            "w_levels": [w.tolist() for w, _ in wf], "f_levels": [f.tolist() for _, f in wf]}
+
+
+def use_kt(res):
+    """``αt(fn)`` of the kt form set to the NFT's ``kt`` itself (in series with ``k_max``) at
+    every level and light level, in place: the initial stiffness of ``memory: curve`` is the
+    mesoscale's (docs/model.md §7), not the subloading fit's ``αt = c kt``, whose ``c``
+    compensates the shape of one ``λ(R)/r`` for all levels.  The constant form is kept."""
+    if res.stiffness != "kt":
+        return
+    res.alpha_t_levels = np.asarray(res.kt, dtype=np.float64).copy()
+    res.alpha_t_scale = 1.0
+    if res.light is not None:
+        res.light = res.light | {"alpha_t": np.asarray(res.light["kt"], np.float64).copy()}
+    law = make_law("subloading", **{k: v for k, v in res.params.items()
+                                    if k not in ("memory", "w_levels", "f_levels")})
+    res.alpha_t = float(law.parameters.stiffness_at(res.fn_ref))
 
 
 def asperity_params(res, meso: dict) -> dict:
@@ -96,6 +151,9 @@ def apply_memory(res, memory: str, m: int = N_ELEMENTS, meso: dict | None = None
         if meso is None:
             raise ValueError("memory asperity needs the NFT's d, z_top and gamma (meso)")
         res.memory_params = asperity_params(res, meso)
+    elif memory == "curve":
+        use_kt(res)
+        res.memory_params = curve_params(res, m)
     else:
         res.memory_params = memory_params(res.params, res.params.get("fn_levels", res.fn), m)
     res.ft_macro, _ = macro_curves(res.params, res.fn, res.u, res.substeps)

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from scipy.interpolate import PchipInterpolator
 
 from .closed_forms import plastic_slip
 from .elements import commit, element, release
@@ -72,12 +73,83 @@ def fractions(T: float, alpha_t: float, r: float, evolution: str = "cot",
         yield displacement ``y_j``.
     """
     R = r_nodes(int(m))
-    y = T * R / alpha_t + plastic_slip(R, evolution) / r
-    F = T * np.r_[R[:-1], 1.0]
+    return node_fractions(T, R, T * R / alpha_t + plastic_slip(R, evolution) / r)
+
+
+#: Smallest element stiffness of ``memory: curve``, relative to the largest: no element is
+#: exactly absent, so that the fractions interpolated between two knots stay > 0.
+K_FLOOR = 1e-9
+
+
+def node_fractions(T: float, R, y, floor: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """``(w, f)`` (m,) of the skeleton through the nodes ``(y_j, T R_j)`` closed by ``T``
+    at ``y_m`` (module Notes): slopes ``s_j`` of the interpolant,
+    ``k_j = max(s_j − s_{j+1}, floor · max k)``, ``w = k/Σk``, ``f = k y/Σ k y``.  ``y`` (m,)
+    strictly increasing, mm."""
+    F = T * np.r_[np.asarray(R, np.float64)[:-1], 1.0]
+    y = np.asarray(y, np.float64)
     s = np.diff(np.r_[0.0, F]) / np.diff(np.r_[0.0, y])
     k = s - np.r_[s[1:], 0.0]
-    k = np.maximum(k, 0.0)
+    k = np.maximum(k, float(floor) * max(float(k.max()), 0.0))
     return k / k.sum(), k * y / np.sum(k * y)
+
+
+def curve_fractions(u, ft, T: float, alpha_t: float, r: float, evolution: str = "cot",
+                    m: int = N_ELEMENTS) -> tuple[np.ndarray, np.ndarray]:
+    r"""``(w, f)`` (m,) of the skeleton of one level taken from a measured monotone curve
+    (``memory: curve``, docs/model.md §7), the law's ``T`` and ``αt`` at the level.
+
+    Parameters
+    ----------
+    u : (M_u,) mm, from 0, increasing.
+    ft : (M_u,) MPa, the mesoscale's mean curve at the level (``ft[0] = 0``).
+    T, alpha_t : float
+        The law's ``T(fn)`` (MPa) and ``αt(fn)`` (MPa/mm) at the level.
+    r : float
+        The fitted ``r`` (1/mm): the tail beyond the curve's last value.
+    evolution : {"cot", "log"}
+    m : int
+
+    Returns
+    -------
+    w, f : ndarray, shape (m,)
+        As :func:`fractions`, each summing to 1.
+
+    Notes
+    -----
+    The subloading skeleton is ``u(R) = T R/αt + λ(R)/r``; here its plastic part is the
+    curve's own, ``p(g) = u − T g/αt`` at the points ``g = ft/T`` (both made non-decreasing
+    by their running maxima, ``g ≤ 1``, ``p ≥ 0``):
+
+        y_j = T R_j/αt + p(R_j),    p(R) = p_1 (R/g_1)²                for R < g_1,
+                                    p(R) PCHIP through the points      for g_1 ≤ R ≤ g_end,
+                                    p_end + (λ(R) − λ(g_end)) r⁻¹       for R > g_end,
+
+    at the nodes ``R_j`` of :func:`r_nodes`: the initial stiffness is ``αt``, the element
+    law's monotone curve passes through the measured one wherever the nodes fall (the PCHIP,
+    monotone with continuous slopes, keeps the fractions ``f_j`` smooth in ``j``, so that
+    their interpolation between the levels does not move one element's capacity by much more
+    than its neighbours': linear interpolation of ``p`` puts the slope changes at the points
+    and the capacity into the elements whose nodes straddle one), and a
+    curve that has not reached ``T`` by ``u_max`` is continued by the fitted law's tail
+    (``λ`` of :func:`~meso_macro.friction.closed_forms.plastic_slip`).  Then
+    :func:`node_fractions` with the floor :data:`K_FLOOR`.
+    """
+    u = np.asarray(u, np.float64)
+    g = np.minimum(np.maximum.accumulate(np.maximum(np.asarray(ft, np.float64) / T, 0.0)),
+                   1.0)
+    p = np.maximum.accumulate(np.maximum(u - T * g / alpha_t, 0.0))
+    keep = np.r_[True, np.diff(g) > 0.0]
+    gk, pk = g[keep], p[keep]
+    R = r_nodes(int(m))
+    if gk.size < 2:              # no rise on the path: the fitted law's skeleton
+        return fractions(T, alpha_t, r, evolution, m)
+    g1, p1, ge, pe = gk[1], pk[1], gk[-1], pk[-1]
+    tail = pe + (plastic_slip(np.clip(R, ge, R_LAST), evolution)
+                 - plastic_slip(min(ge, R_LAST), evolution)) / r
+    mid = PchipInterpolator(gk, pk)(np.clip(R, gk[0], ge))
+    pR = np.where(R < g1, p1 * (R / g1) ** 2, np.where(R <= ge, mid, tail))
+    return node_fractions(T, R, T * R / alpha_t + pR, K_FLOOR)
 
 
 @njit(cache=True, inline="always")
@@ -114,6 +186,8 @@ def point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent):
     for j in range(m):
         w, wp = _lerp(el, 1 + j, an * p)
         f, fp = _lerp(el, 1 + m + j, an * p)
+        if f <= 0.0:                 # an element absent at both knots: no round-off below 0
+            f, fp = 0.0, 0.0
         qx, qy, acc = element(so, sn, j, w * at, wp * at + w * atp, f * T, fp * T + f * Tp,
                               dux, duy, an, acc, tangent)
         fx += qx

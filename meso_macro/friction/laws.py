@@ -27,15 +27,17 @@ Conventions (docs/model.md §2.1, shared by both scales)
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from types import ModuleType
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from . import coulomb as _coul
+from . import rate_subloading as _rsub
 from . import state as _st
 from . import subloading as _sub
+from .params import RATE_KEYS, RATE_MODES, RateParams
 
 #: Tolerance of the slip classification: slip when ``R ≥ 1 − SLIP_TOL``.
 SLIP_TOL = 1e-9
@@ -93,12 +95,21 @@ class Law:
     kind : {"subloading", "coulomb"}
     parameters : SubloadingParams or CoulombParams
     n_state : int
-        Number of state variables per point (3).
+        Number of state variables per point (3; 3 + J with the rate terms of J modes).
+    rate : RateParams or None
+        The rate and state terms, None when they do not act.
+    rprm : ndarray or None
+        Their kernel array ``[F_s, F_k, κ, ξ, c, V_0, V_r]``.
+    dt : float
+        The time step (s) of :meth:`update` with the rate terms (:meth:`at_step`).
     """
 
     kind: str
     parameters: Any
     n_state: int = _st.N_STATE
+    rate: RateParams | None = None
+    rprm: np.ndarray | None = field(default=None, compare=False)
+    dt: float = 0.0
 
     @property
     def type(self) -> LawType:
@@ -107,8 +118,24 @@ class Law:
 
     @property
     def params(self) -> dict:
-        """The parameters as a plain dict (JSON-able; tables as lists)."""
-        return self.parameters.as_dict()
+        """The parameters as a plain dict (JSON-able; tables as lists; the rate terms'
+        keywords only when they act)."""
+        d = self.parameters.as_dict()
+        if self.rate is not None:
+            d.update(self.rate.as_dict())
+        return d
+
+    @property
+    def timed(self) -> bool:
+        """True when the law's state depends on the time step (the rate terms act)."""
+        return self.rate is not None
+
+    def at_step(self, dt: float) -> "Law":
+        """This law over a step of ``dt`` seconds: a copy carrying ``dt`` when the rate
+        terms act, the law itself otherwise (a rate-free law ignores time)."""
+        if self.rate is None:
+            return self
+        return Law(self.kind, self.parameters, self.n_state, self.rate, self.rprm, float(dt))
 
     @property
     def fn_range(self) -> tuple | None:
@@ -118,14 +145,25 @@ class Law:
     def initial_state(self, n: int) -> np.ndarray:
         """Virgin state of ``n`` points, ``(n, n_state)`` zeros (3 columns, more for a law
         with memory)."""
+        if self.rate is not None:
+            s = np.zeros((n, self.n_state))
+            s[:, 3] = self.rate.F_s          # a contact forms at the static strength
+            for j, m in enumerate(self.rate.rate_modes):
+                s[:, 4 + j] = m[0]
+            return s
         return _st.initial_state(n, getattr(self.parameters, "n_state", _st.N_STATE))
 
     def strength(self, fn):
         """Steady-sliding friction stress at normal stress ``fn``: ``T(fn)`` or ``μ fn``."""
         return self.parameters.strength(fn)
 
-    def update(self, p, du, state, tangent: bool = True) -> LawResult:
+    def update(self, p, du, state, tangent: bool = True, dt: float | None = None) -> LawResult:
         """Return mapping over ``n`` points (pure).
+
+        With the rate terms (:attr:`timed`) this is
+        :func:`~meso_macro.friction.rate_subloading.update` over the step ``dt`` (default
+        :attr:`dt`, set by :meth:`at_step`) with the state ``[ft_x, ft_y, R, F]``; otherwise
+        the rate-off kernel, which ignores ``dt``.
 
         Parameters
         ----------
@@ -143,6 +181,9 @@ class Law:
         LawResult
             ``(fn, ft, C, state)``.
         """
+        if self.rate is not None:
+            return LawResult(*_rsub.update(p, du, self.dt if dt is None else dt, state,
+                                           self.parameters, self.rprm, tangent))
         return LawResult(*self.type.module.update(p, du, state, self.parameters, tangent))
 
     def kernels(self):
@@ -152,6 +193,9 @@ class Law:
         C-contiguous float64 arrays (``args`` as given); without the tangent ``C`` has shape
         ``(0, 3, 3)``.
         """
+        if self.rate is not None:
+            raise NotImplementedError("the rate and state law has no fixed-argument kernel: "
+                                      "call update with the step's dt")
         mod = self.type.module
         return mod.kernel(True), mod.kernel(False), self.parameters.kernel_args()
 
@@ -171,7 +215,11 @@ def make_law(kind: str, **params) -> Law:
         subloading: ``alpha_n, alpha_t, tau, b, r`` and optional ``evolution`` ("cot" or
         "log"), ``sliding`` ("exp" or "table"), ``stiffness`` ("constant" or "table"),
         ``fn_levels``, ``T_levels``, ``alpha_t_levels``
-        (:class:`~meso_macro.friction.subloading.SubloadingParams`); coulomb:
+        (:class:`~meso_macro.friction.subloading.SubloadingParams`) and the rate and state
+        terms ``kappa, xi, F_s, F_k, rate_c, rate_v0, rate_vreg`` and ``rate_modes``
+        (:class:`~meso_macro.friction.params.RateParams`: the law dispatches to
+        :mod:`~meso_macro.friction.rate_subloading` only when ``kappa``, ``xi`` or ``rate_c``
+        is nonzero, otherwise it is today's law with its kernels, bit for bit); coulomb:
         ``mu, alpha_n, alpha_t``.
 
     Returns
@@ -186,11 +234,25 @@ def make_law(kind: str, **params) -> Law:
     entry = REGISTRY.get(kind)
     if entry is None:
         raise ValueError(f"unknown friction law {kind!r}: choose one of {', '.join(KINDS)}")
+    rkw = {k: params.pop(k) for k in RATE_KEYS + (RATE_MODES,) if k in params}
     try:
         prm = entry.params(**params)
     except TypeError as e:
         raise ValueError(f"{kind} law parameters: {e}") from None
-    return Law(kind, prm)
+    if not rkw:
+        return Law(kind, prm)
+    if kind != "subloading" or prm.memory != "none":
+        raise ValueError("the rate and state terms need the subloading law without memory")
+    try:
+        rate = RateParams(**rkw)
+    except TypeError as e:
+        raise ValueError(f"rate and state parameters: {e}") from None
+    if not rate.on:
+        return Law(kind, prm)
+    fr = prm.fn_range
+    fn_max = 2.0 * fr[1] if fr else (5.0 / prm.b if prm.b > 0.0 else 1.0)
+    rprm = _rsub.check_softening(prm, rate, fn_max)
+    return Law(kind, prm, 4 + len(rate.rate_modes), rate, _rsub.rate_array(rprm))
 
 
 def stick_slip(state, fn=None, tol: float = SLIP_TOL) -> np.ndarray:

@@ -258,6 +258,71 @@ class SubloadingParams:
         return d
 
 
+#: Keywords of the law's rate and state terms (:class:`RateParams`), as ``make_law`` and
+#: fit.h5 ``/params`` name them.
+RATE_KEYS = ("kappa", "xi", "F_s", "F_k", "rate_c", "rate_v0", "rate_vreg")
+#: The rate keyword holding a table: the further modes, (J − 1, 4).
+RATE_MODES = "rate_modes"
+
+
+@dataclass(frozen=True)
+class RateParams:
+    """The rate and state terms of the subloading law (docs/model.md §8.3, §8.4).
+
+    Parameters
+    ----------
+    kappa : float
+        Softening per unit plastic slip κ, MPa/mm, >= 0.
+    xi : float
+        Recovery rate at rest ξ, MPa/s, >= 0.
+    F_s, F_k : float
+        Static and kinetic strengths, MPa, > 0 (in the units of ``τ``: ``T = g F φ(fn)``,
+        ``φ = T_0(fn)/τ``).
+    rate_c : float
+        Direct rate coefficient ``c`` of ``g(V) = 1 + c ln((V + V_r)/V_0)``, >= 0.
+    rate_v0 : float
+        Reference speed ``V_0``, mm/s, > 0.
+    rate_vreg : float
+        Regularizing speed ``V_r``, mm/s, > 0 (``g(0) = 1 + c ln(V_r/V_0)``).
+    rate_modes : sequence of (F_s, F_k, κ, ξ), optional
+        Further modes of the strength ``F = Σ_j F_j`` (docs/model.md §8.6), each evolving
+        like the first; empty: the single mode.
+    """
+
+    kappa: float
+    xi: float
+    F_s: float
+    F_k: float
+    rate_c: float = 0.0
+    rate_v0: float = 1.0
+    rate_vreg: float = 1e-3
+    rate_modes: tuple = ()
+
+    def __post_init__(self):
+        for k in RATE_KEYS:
+            object.__setattr__(self, k, float(getattr(self, k)))
+        modes = np.asarray([] if self.rate_modes is None else self.rate_modes,
+                           np.float64).reshape(-1, 4)
+        object.__setattr__(self, "rate_modes", tuple(tuple(m) for m in modes.tolist()))
+
+    @property
+    def static(self) -> float:
+        """The static strength of all modes, ``Σ_j F_sj`` (MPa)."""
+        return self.F_s + sum(m[0] for m in self.rate_modes)
+
+    @property
+    def on(self) -> bool:
+        """True when a rate or state term acts (``κ``, ``ξ`` or ``c`` nonzero)."""
+        return self.kappa != 0.0 or self.xi != 0.0 or self.rate_c != 0.0
+
+    def as_dict(self) -> dict:
+        """The parameters as a plain dict (``make_law`` keywords; ``rate_modes`` only when
+        there are further modes)."""
+        d = {k: getattr(self, k) for k in RATE_KEYS}
+        if self.rate_modes:
+            d["rate_modes"] = [list(m) for m in self.rate_modes]
+        return d
+
 
 def element_table(fn_levels, w, f) -> np.ndarray:
     """The kernels' ``el`` (L, 1 + 2M) of ``memory="iwan"``: knots, then ``w`` (L, M), then

@@ -14,9 +14,9 @@ knot the function continues as the power law tangent to it in log–log coordina
 
 C¹ at the knot, → 0 as ``x → 0`` (for ``γ_1 > 0``), and exact for a power law: the
 Greenwood–Williamson ``Sr(fn)`` and ``kt(fn)`` are close to power laws of ``fn`` outside the
-levels (measured on the paper's Rz 20 µm surface: T within 1.5 % at 0.3× the first level
-and 0.5 % at 1.7× the last, where the PCHIP segment to the origin and the end tangent line
-are off by 4.3 % and 2 %).  A single knot extrapolates proportionally (``γ = 1``).
+levels (on the paper's Rz 20 µm surface T is within 1.5 % of the NFT at 0.3× the first level
+and 0.5 % at 1.7× the last: docs/accuracy.md, "Extrapolation", ``python -m bench.studies
+law_forms``).  A single knot extrapolates proportionally (``γ = 1``).
 
 Layout: a C-contiguous float64 array ``tab`` of shape ``(L, 1 + 2 m)`` for ``m`` functions
 sharing the knots: column 0 the knots, then ``(y, d)`` pairs (columns ``1 + 2 j`` and

@@ -1,15 +1,22 @@
 """Point localization on the boundary-element surface (docs/model.md §5, §6).
 
-One contact node's FE history ``fn(t)``, ``u(t)`` (2-D) drives the whole BEM surface through
-the incremental Tresca solver (:func:`meso_macro.meso.bem.step`): each step starts from the
-last one's tangential state, stuck points follow the flat, slipped points keep their slip, and
-the contact area follows ``fn(t)``.  Where the node is out of contact (``fn <= 0``) the
-surface is unloaded and its tangential memory cleared; when it touches again the slide is
-counted from where the flat is then (the same rule as GW's kernel, whose freshly touching
-asperities start unloaded).  An increment whose solve fails is split into halves (linear in
-fn and the slide) up to :data:`meso_macro.meso.bem.history.MAX_CUTS` times before the failure
-is raised (:func:`meso_macro.meso.bem.history.step_cut`).  Pure functions of arrays:
-:mod:`meso_macro.stages.localize` reads and writes.
+One contact node's FE history ``fn(t)`` and, step by step, either its ``u(t)`` (2-D) or its
+``ft(t)`` (2-D) drives the whole BEM surface through the incremental Tresca solver
+(:func:`meso_macro.meso.bem.step`): each step starts from the last one's tangential state,
+stuck points follow the flat, slipped points keep their slip, and the contact area follows
+``fn(t)``.  A *displacement* step moves the flat by the node's increment of ``u``; a
+*traction* step (where the interface is rigid for the FE, docs/model.md §6.8) finds the
+flat's slide that carries the node's ``ft`` (:func:`meso_macro.meso.bem.traction.step_traction`),
+and the displacement steps after it continue from the flat's position it found (relative
+offsets).  Where the node is out of contact (``fn <= 0``) the surface is unloaded and its
+tangential memory cleared; when it touches again the slide is counted from where the flat is
+then (the same rule as GW's kernel, whose freshly touching asperities start unloaded).  An
+increment whose solve fails is split into halves (linear in fn and the slide) up to
+:data:`meso_macro.meso.bem.history.MAX_CUTS` times before the failure is raised
+(:func:`meso_macro.meso.bem.history.step_cut`).  With a
+:class:`~meso_macro.localization.bem_carry.Carry` (an extrapolated NFT, docs/model.md §6.8)
+the drive's ``ft`` and ``Sr`` are carried to the NFT's zero-pixel values.  Pure functions of
+arrays: :mod:`meso_macro.stages.localize` reads and writes.
 """
 
 from __future__ import annotations
@@ -42,6 +49,17 @@ class BemDrive:
         float32 pressure at the map steps (or every kept step: ``snap_steps``), MPa.
     state : ndarray, shape (Q, ny, nx) or None
         int8: 0 open, 1 stick, 2 slip.
+    traction : ndarray of bool, shape (T,) or None
+        The step was traction-driven (else displacement-driven; out of contact: False).
+    u_meso : ndarray, shape (T, 2) or None
+        The flat's position in the node's frame, mm: the node's ``u`` at the first step of
+        contact plus the slide since; out of contact the node's ``u``.
+    capped : ndarray of bool, shape (T,) or None
+        A traction step whose ``ft`` reached the capacity ``tau Sr`` (full slip, the
+        smallest slide to it).
+    carry_ft, carry_sr : ndarray, shape (T,) or None
+        The ratios ``ft`` and ``sr`` were multiplied by (the zero-pixel values over the
+        grid's at the step's ``fn``); None: not carried.
     """
 
     ft: np.ndarray
@@ -49,6 +67,38 @@ class BemDrive:
     gap: np.ndarray
     pressure: np.ndarray | None = None
     state: np.ndarray | None = None
+    traction: np.ndarray | None = None
+    u_meso: np.ndarray | None = None
+    capped: np.ndarray | None = None
+    carry_ft: np.ndarray | None = None
+    carry_sr: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class NodeHistory:
+    """One contact node's FE history, the drive's input.
+
+    Attributes
+    ----------
+    fn : ndarray, shape (T_full,)
+        The node's normal stress at every FE step, MPa.
+    u : ndarray, shape (T_full, 2)
+        Its tangential displacement (plate relative to the node), mm.
+    idx : ndarray of int, shape (T,)
+        The kept steps.
+    ft : ndarray, shape (T_full, 2), optional
+        Its friction stress at every FE step (MPa, the sign of ``ft_meso``): the target of
+        the steps in ``rigid``.
+    rigid : ndarray of bool, shape (T_full,), optional
+        The FE steps to drive by ``ft`` (the interface rigid for the FE there); None (or
+        ``ft`` None): every step displacement-driven.
+    """
+
+    fn: np.ndarray
+    u: np.ndarray
+    idx: np.ndarray
+    ft: np.ndarray | None = None
+    rigid: np.ndarray | None = None
 
 
 def _snapshot(res, shape):
@@ -58,14 +108,18 @@ def _snapshot(res, shape):
     return p, st
 
 
-def _run(surface, fn, u, tol, keep, progress=None):
-    """Drive along ``fn`` (S,), ``u`` (S, 2); snapshots at the step positions ``keep``;
-    ``progress(done, S)`` after every step."""
+def _run(surface, fn, u, tol, keep, progress=None, ft_fe=None, traction=None):
+    """Drive along ``fn`` (S,), ``u`` (S, 2), and ``ft_fe`` (S, 2) at the steps where
+    ``traction`` (S,) is True; snapshots at the step positions ``keep``; ``progress(done, S)``
+    after every step.  Returns ``ft, sr, gap, snaps, u_meso, capped``."""
     from ..meso import bem
     from ..meso.bem.history import step_cut
+    from ..meso.bem.traction import step_traction
 
     S = fn.size
+    traction = np.zeros(S, bool) if traction is None else np.asarray(traction, bool)
     ft, sr, gap = np.zeros((S, 2)), np.zeros(S), np.zeros(S)
+    u_meso, capped = np.array(u, dtype=float), np.zeros(S, bool)
     shape = surface.heights.shape
     snaps = {}
     state, origin = None, None
@@ -78,46 +132,52 @@ def _run(surface, fn, u, tol, keep, progress=None):
             continue
         if state is None:
             state, origin = bem.initial_state(surface), u[i].copy()
-            last = (float(fn[i]), np.zeros(2))
-        target = (float(fn[i]), u[i] - origin)
-        res, state = step_cut(surface, state, last, target, tol)
-        last = target
+            last, offset = (float(fn[i]), np.zeros(2)), np.zeros(2)
+        if traction[i]:
+            t = step_traction(surface, state, last, float(fn[i]), ft_fe[i], tol)
+            res, state, s, capped[i] = t.result, t.state, t.s, t.capped
+            offset = s - (u[i] - origin)
+        else:
+            s = u[i] - origin + offset
+            res, state = step_cut(surface, state, last, (float(fn[i]), s), tol)
+        last = (float(fn[i]), s)
+        u_meso[i] = origin + s
         ft[i] = (res.ftx, res.fty)
         sr[i], gap[i] = res.sr, res.gap_mean
         if i in keep:
             snaps[i] = _snapshot(res, shape)
         if progress is not None:
             progress(i + 1, S)
-    return ft, sr, gap, snaps
+    return ft, sr, gap, snaps, u_meso, capped
 
 
-def drive_bem(surface, fn_full, u_full, idx, tol, map_at=None, pick=None,
-              progress=None) -> tuple:
+def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=None,
+              carry=None) -> tuple:
     """Drive the BEM surface by one node's history; record the maps at A, B, C.
 
     Parameters
     ----------
     surface : meso_macro.meso.bem.BemSurface
-    fn_full : ndarray, shape (T_full,)
-        The node's normal stress at every FE step, MPa.
-    u_full : ndarray, shape (T_full, 2)
-        Its tangential displacement (plate relative to the node), mm.
-    idx : ndarray of int, shape (T,)
-        The kept steps.
+    node : NodeHistory
+        The node's ``fn``, ``u`` at every FE step, the kept steps and, for a traction drive,
+        its ``ft`` and the rigid steps.
     tol : float
         Solver tolerance (``nft.bem.tol``).
     map_at : sequence of 3 int, optional
         Positions among the kept steps of the maps, when known before the drive.
     pick : callable, optional
         ``pick(ft (T, 2)) -> (iA, iB, iC)``: the map positions from the drive's own friction
-        stress (characteristic times), used when ``map_at`` is None.
+        stress (characteristic times, carried), used when ``map_at`` is None.
     progress : callable, optional
         ``progress(done, total)`` after every driving step (and again for a repeated drive).
+    carry : meso_macro.localization.bem_carry.Carry, optional
+        The level ratios of the zero-pixel values over the grid's; None: the grid's values.
 
     Returns
     -------
     drive : BemDrive
-        ``pressure`` and ``state`` (3, ny, nx) at the map steps.
+        ``pressure`` and ``state`` (3, ny, nx) at the map steps; ``traction``, ``u_meso``,
+        ``capped`` (and with ``carry`` the ratios) at the kept steps.
     map_at : tuple of int
         The three positions among the kept steps.
 
@@ -127,25 +187,48 @@ def drive_bem(surface, fn_full, u_full, idx, tol, map_at=None, pick=None,
     and both sides of every contact change).  With ``map_at`` unknown, every kept step is
     snapshotted if ``T ny nx`` float32 + int8 fit in :data:`SNAPSHOT_BYTES`, else the drive is
     repeated up to C with the three snapshots (the solver is deterministic: the same steps
-    give the same states).
+    give the same states).  A step in ``node.rigid`` (and in contact) finds the slide whose
+    mean traction is the node's ``ft`` (:func:`~meso_macro.meso.bem.traction.step_traction`);
+    a displacement step after it moves the flat by the node's increment of ``u`` from there.
+
+    Carried (docs/model.md §6.8): with ``r_ft``, ``r_sr`` the carry's ratios at each driving
+    step's ``fn`` the drive reports ``r_ft ft_h`` and ``r_sr Sr_h`` of the grid's ``ft_h``,
+    ``Sr_h``; a traction step drives the grid to ``ft / r_ft``, so that its reported ``ft`` is
+    the node's again (and its capacity ``r_ft tau Sr_h``).  The pressure and stick maps, the
+    gap and the slide are the grid's.
     """
-    steps, pos = node_steps(fn_full, idx)
-    fn, u = fn_full[steps], np.asarray(u_full[steps], dtype=float)
+    steps, pos = node_steps(node.fn, node.idx)
+    fn, u = node.fn[steps], np.asarray(node.u[steps], dtype=float)
+    r_ft = r_sr = None
+    if carry is not None:
+        r_ft, r_sr = carry.at(fn)
+    trac = ftf = None
+    if node.ft is not None and node.rigid is not None:
+        ftf = np.asarray(node.ft, dtype=float)[steps]
+        if r_ft is not None:
+            ftf = ftf / r_ft[:, None]
+        trac = np.asarray(node.rigid, bool)[steps] & (fn > 0.0)
     ny, nx = surface.heights.shape
     if map_at is not None:
         keep = {int(pos[i]) for i in map_at}
-    elif idx.size * ny * nx * 5 <= SNAPSHOT_BYTES:
+    elif node.idx.size * ny * nx * 5 <= SNAPSHOT_BYTES:
         keep = {int(p) for p in pos}
     else:
         keep = set()
-    ft, sr, gap, snaps = _run(surface, fn, u, tol, keep, progress)
-    ft, sr, gap = ft[pos], sr[pos], gap[pos]
+    ft, sr, gap, snaps, u_meso, capped = _run(surface, fn, u, tol, keep, progress, ftf, trac)
+    if r_ft is not None:
+        ft, sr = ft * r_ft[:, None], sr * r_sr
+        r_ft, r_sr = r_ft[pos], r_sr[pos]
+    ft, sr, gap, u_meso, capped = ft[pos], sr[pos], gap[pos], u_meso[pos], capped[pos]
+    traction = np.zeros(pos.size, bool) if trac is None else trac[pos]
     if map_at is None:
         map_at = tuple(int(i) for i in pick(ft))
     at = [int(pos[i]) for i in map_at]
     if not all(a in snaps for a in at):
         last = max(at) + 1
-        _, _, _, snaps = _run(surface, fn[:last], u[:last], tol, set(at), progress)
+        _, _, _, snaps, _, _ = _run(surface, fn[:last], u[:last], tol, set(at), progress,
+                                    None if ftf is None else ftf[:last],
+                                    None if trac is None else trac[:last])
     p = np.stack([snaps[a][0] for a in at])
     st = np.stack([snaps[a][1] for a in at])
-    return BemDrive(ft, sr, gap, p, st), tuple(map_at)
+    return BemDrive(ft, sr, gap, p, st, traction, u_meso, capped, r_ft, r_sr), tuple(map_at)

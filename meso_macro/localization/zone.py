@@ -249,8 +249,7 @@ def drive_cells(pl, tile, fn, u, params, map_steps=(), exact=False, parallel=Fal
         Polish every cell's ``d`` to the exact root of the tile relation (cost O(N_tile) per
         cell and step; the table alone is within ~1e-5 of ``fn`` at low stress).
     parallel : bool
-        ``prange`` over cells.  Off by default (bench/localize.py times both side by side);
-        bit-identical either way.
+        ``prange`` over cells.  Off by default; bit-identical either way.
 
     Returns
     -------

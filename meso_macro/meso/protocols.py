@@ -31,7 +31,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .kernel import drive, new_state
 
 #: The protocols, in the order of every table (fixed names: fit.h5 ``protocols/{name}``).
 PROTOCOLS = ("unload_reload", "fn_step_up", "fn_step_down", "turn_90", "fn_ramp_down_partial")
@@ -178,6 +177,8 @@ def run_protocols(realize, K: int, fn, u_max: float, n_u: int, names=PROTOCOLS,
     solves ``fn(d_t) = fn(t)``, then trial ``q* = q + k_i(δ) Δu``, check ``|q*| ≤ τ A_i``,
     radial return (docs/model.md §1).
     """
+    from .kernel import drive, new_state        # numba: loaded when a protocol runs
+
     fn = np.asarray(fn, dtype=float).reshape(-1)
     hist = {n: history(n, u_max, n_u) for n in names}
     out = {n: ProtocolResult(n, fn[:, None] * s[None, :], u,

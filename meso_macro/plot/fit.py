@@ -44,7 +44,7 @@ def _load(path):
 
 
 def _error(f, name: str, L: int) -> tuple[np.ndarray, str]:
-    """fit.h5 ``errors/<name>`` (L,) and its ``method``; NaN and why for an older fit.h5."""
+    """fit.h5 ``errors/<name>`` (L,) and its ``method``; NaN and why for a fit.h5 without them."""
     key = f"errors/{name}"
     if key not in f:
         return np.full(L, np.nan), "not estimated (the fit artifact has no errors/)"

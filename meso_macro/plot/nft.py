@@ -23,7 +23,7 @@ from .style import error_bars, error_caption, save, shared_name, start, surface_
 from ..artifacts import artifact_config, open_artifact
 
 
-#: The method of an error an nft artifact older than ``error/`` does not hold.
+#: The method of an error an nft artifact without ``error/`` does not hold.
 NOT_ESTIMATED = "not estimated (the nft artifact has no error/)"
 
 

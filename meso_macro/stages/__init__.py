@@ -1,20 +1,22 @@
-"""Stage drivers: one module per ``mmc`` subcommand.
+"""Stage drivers: one module per ``mmc`` subcommand, each publishing its
+:class:`~meso_macro.stages.contract.Stage` record as ``STAGE`` (the contract the runner calls:
+:mod:`meso_macro.stages.contract`).
 
-Contract (the CLI relies on it)::
-
-    run(cfg: dict, out: h5py.File, upstream: dict[str, h5py.File], progress: bool,
-        **options) -> dict
-
-``cfg`` is the resolved config (:func:`meso_macro.config.load_config`), ``out`` the open
-temporary artifact (root attributes already written; write datasets with
-:func:`meso_macro.artifacts.put`), ``upstream`` the open upstream artifacts by stage name
-(``"nft"``, ``"fit"``, ``"fem"``), ``progress`` whether to show tqdm bars on stderr.  The
-returned dict is a short JSON-able summary the CLI prints.  Bad input raises
-:class:`meso_macro.errors.InputError`; numerical failure :class:`~meso_macro.errors.NumericalError`.
-``options`` are stage-specific keywords from the CLI (``fem``: ``output``, the final artifact
-path, and ``resume``).  An optional ``finalize(out_path, cfg)`` runs after the artifact is published (side files such as
-XDMF).
+``STAGES`` maps each stage's name to its record (``{"nft": nft.STAGE, "fit": fit.STAGE,
+"fem": fem.STAGE, "localize": localize.STAGE}``); it is built on first use, so importing this
+package imports no stage's numerics.
 
 :mod:`.law` is not a subcommand: it builds the FE's contact law from the fit artifact and the
 config (the friction package itself takes parameters only).
 """
+
+
+def __getattr__(name):
+    """``STAGES``, built from the four stage modules when first asked for."""
+    if name == "STAGES":
+        from . import fem, fit, localize, nft
+
+        stages = {s.name: s for s in (nft.STAGE, fit.STAGE, fem.STAGE, localize.STAGE)}
+        globals()["STAGES"] = stages
+        return stages
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

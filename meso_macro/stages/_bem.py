@@ -202,8 +202,12 @@ def solve_surface(cfg: dict, surf, grid: Grid | None = None, heights=None):
     flat's height above it."""
     from ..meso import bem
 
-    h, dx, dy = map_of(cfg, surf, grid) if heights is None else heights
     m = cfg["material"]
+    if m.get("viscoelastic"):           # docs/model.md §8.7: the BEM friction test is elastic
+        raise InputError(f"{len(m['viscoelastic'])} Prony terms: the BEM friction test has no "
+                         "viscoelastic campaign; allowed with nft.model bem or auto: [] "
+                         "(elastic), or nft.model gw", key="material.viscoelastic")
+    h, dx, dy = map_of(cfg, surf, grid) if heights is None else heights
     return bem.map_surface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"]))
 
 

@@ -64,7 +64,7 @@ class Estimated:
     method: str
 
 
-#: The method of an error the nft artifact does not hold (an artifact older than ``error/``).
+#: The method of an error the nft artifact does not hold (an artifact without ``error/``).
 NOT_ESTIMATED = "not estimated (the nft artifact has no error/)"
 
 

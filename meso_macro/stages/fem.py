@@ -26,17 +26,11 @@ import numpy as np
 from ..artifacts import create, write
 from ..errors import InputError, Interrupted
 from ..outputs import OUTPUTS
+from ..progress import Bars
+from .contract import Stage
 
 #: Datasets every fem artifact carries: the table's unconditional rows (docs/outputs.md).
 REQUIRED = tuple(o.name for o in OUTPUTS["fem"] if not o.when)
-
-
-def _bar(total, progress):
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc="fem", unit="s", file=sys.stderr, disable=not progress,
-                leave=False, dynamic_ncols=True,
-                bar_format="{l_bar}{bar}| t = {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
 
 
 def build_law(cfg, upstream):
@@ -131,7 +125,7 @@ def _stderr_note(text):
     print(text, file=sys.stderr)
 
 
-def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=False,
+def run(cfg: dict, out, upstream: dict, bars: Bars, output=None, resume=False,
         note=None) -> dict:
     """Run the FE analysis of ``cfg`` and write its datasets into the open artifact ``out``.
 
@@ -143,8 +137,9 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
         The open temporary artifact.
     upstream : dict
         ``{"fit": h5py.File}`` for the subloading law; nothing for ``fem.law.type=coulomb``.
-    progress : bool
-        tqdm bar on stderr over the simulated time.
+    bars : meso_macro.progress.Bars
+        Progress-bar factory: one bar ``"fem"`` over the simulated time (unit ``"s"``),
+        updated after each converged step by its time step.
     output : path-like, optional
         The artifact's final path; its checkpoint is ``<stem>.ckpt.h5`` beside it
         (:func:`meso_macro.fem.checkpoint.checkpoint_path`).  None: no checkpointing.
@@ -180,7 +175,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
     except ValueError as err:
         raise InputError(str(err), key="MMC_THREADS") from None
     with limit_threads(threads):
-        hist, mesh, model, ckpt, snap, st, timings = _analyse(cfg, out, upstream, progress,
+        hist, mesh, model, ckpt, snap, st, timings = _analyse(cfg, out, upstream, bars,
                                                               output, resume,
                                                               note or _stderr_note)
     out["solver"].attrs["threads"] = threads
@@ -197,7 +192,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, output=None, resume=Fals
         | _checkpoint_summary(ckpt, snap)
 
 
-def _analyse(cfg, out, upstream, progress, output, resume, note):
+def _analyse(cfg, out, upstream, bars, output, resume, note):
     """Build, step and write the datasets (the body of :func:`run`, inside its thread
     limit); returns the history, mesh, model, checkpointer, resumed snapshot, solver
     statistics and timings."""
@@ -211,7 +206,7 @@ def _analyse(cfg, out, upstream, progress, output, resume, note):
     schedule = Schedule.from_config(fem)
     ckpt, snap = _checkpointing(cfg, out, output, resume, model, note)
     with _checkpoint_on_interrupt(ckpt):
-        with _bar(schedule.t_end, progress) as bar:
+        with bars(schedule.t_end, "fem", "s") as bar:
             if snap is not None:
                 bar.update(snap.t)
             hist = run_analysis(model, law, schedule, tol=fem["newton"]["tol"],
@@ -221,6 +216,9 @@ def _analyse(cfg, out, upstream, progress, output, resume, note):
         t_run = time.perf_counter()
         _write_mesh(out, mesh, model, rc)
         _write_history(out, hist, model)
+        if schedule.protocol != "slide":
+            write(out, "fem", "phase", schedule.phase_codes(hist["time"]))
+            write(out, "fem", "holds", np.asarray(schedule.holds, dtype=np.float64))
         _write_fields(out, model, hist, fem["field_every"])
         t_end = time.perf_counter()
         timings = dict(model.timings, mesh=mesh_time, steps=t_run - t0 - mesh_time
@@ -405,3 +403,6 @@ def finalize(out_path, cfg):
                           f["time"][()][steps],
                           {"displacement": f["displacement"], "fn": OnNodes(cn, fn),
                            "ft": OnNodes(cn, ft), "R": OnNodes(cn, R)})
+
+
+STAGE = Stage("fem", run, upstream=("fit",), finalize=finalize)

@@ -26,18 +26,25 @@ from ..errors import ArtifactError
 from ..fit import FitOptions, form_lines, identify_forms, macro_curves
 from ._nft_levels import read_nft
 from ..fit.memory import apply_memory
+from ..progress import Bars
+from ._fit_rate import write_rate
+from .contract import Stage
+
+#: Steps of the fit's progress bar: the forms identified, the memory applied, the rest written.
+PHASES = 3
 
 #: Units of the /params attributes.
 PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MPa",
                "tau": "MPa", "fn_ref": "MPa", "evolution": "-", "substeps": "-",
                "steady_window": "-", "sliding": "-", "stiffness": "-", "form": "-",
                "fn_levels": "MPa", "T_levels": "MPa", "alpha_t_levels": "MPa/mm",
-               "alpha_t_scale": "-", "memory": "-", "w_levels": "-", "f_levels": "-",
+               "alpha_t_scale": "-", "memory": "-", "fit_memory": "-", "w_levels": "-",
+               "f_levels": "-",
                "e_levels": "mm", "kt_levels": "MPa/mm", "h_elements": "mm", "c_elements": "MPa/mm",
                "gamma": "mm^0.5"}
 
 
-def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
+def run(cfg: dict, out, upstream: dict, bars: Bars) -> dict:
     """Identify the macro law from ``upstream["nft"]`` and write ``fit.h5`` into ``out``.
 
     Parameters
@@ -50,8 +57,9 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         The open temporary artifact.
     upstream : dict
         ``{"nft": h5py.File}``, the open nft artifact.
-    progress : bool
-        Unused (the fit takes a few seconds).
+    bars : meso_macro.progress.Bars
+        Progress-bar factory: one bar ``"fit"`` of :data:`PHASES` steps (every form
+        identified; the memory applied; the curves, forms, protocols and errors written).
 
     Returns
     -------
@@ -73,17 +81,25 @@ def run(cfg: dict, out, upstream: dict, progress: bool) -> dict:
         raise ArtifactError("fit needs the nft artifact (--nft nft.h5)", key="nft")
     opts = FitOptions.from_section(cfg["fit"] | {"k_max": k_max_of(cfg)})
     src = read_nft(nft, opts)
-    res, forms = identify_forms(src.levels, opts, src.path)
-    memory = resolve_memory(cfg["fit"]["memory"], nft)
-    apply_memory(res, memory,
-                 meso=_meso_heights(nft, src.path) if memory == "asperity" else None)
-    _write_params(out, res, opts.steady_window)
-    out["params"].attrs["memory"] = memory
-    out["params"].attrs["k_max"] = res.k_max
-    rr = _write_curves(out, res, src)
-    _write_forms(out, forms)
-    plines = _write_protocols(out, nft, res)
-    elines = _write_errors(out, src)
+    with bars(PHASES, "fit", "phase") as bar:
+        res, forms = identify_forms(src.levels, opts, src.path)
+        bar.update(1)
+        memory = resolve_memory(cfg["fit"]["memory"], nft)
+        apply_memory(res, memory,
+                     meso=_meso_heights(nft, src.path) if memory == "asperity" else None)
+        bar.update(1)
+        _write_params(out, res, opts.steady_window)
+        kernel = res.params.get("memory", memory)     # curve: the iwan kernel
+        out["params"].attrs["memory"] = kernel
+        if kernel != memory:
+            out["params"].attrs["fit_memory"] = memory
+        out["params"].attrs["k_max"] = res.k_max
+        rr = _write_curves(out, res, src)
+        _write_forms(out, forms)
+        plines = _write_protocols(out, nft, res)
+        plines += write_rate(out, nft, res, cfg["fit"]["rate"], min(res.substeps, 4))
+        elines = _write_errors(out, src)
+        bar.update(1)
     go = out.require_group("optimizer")
     for part, solve in (("b", res.b_solve), ("alpha_t_r", res.alpha_t_r_solve)):
         for k, v in asdict(solve).items():
@@ -125,15 +141,14 @@ def _model(nft) -> str:
 
 def resolve_memory(memory: str, nft) -> str:
     """``fit.memory`` for this NFT: ``auto`` is ``asperity`` for a GW NFT holding ``d``,
-    ``delta_max`` and ``surface/beta`` (what the height groups read), ``iwan`` for a BEM NFT
-    (no asperity heights to group; along the BEM's history protocols on
-    ``configs/paper-rz20-bem.yaml`` at 500 pixels its worst protocol error is 5.0 % against
-    the single surface's 9.9 %, docs/protocols.md), ``none`` for a GW NFT without the heights;
-    any other value as given."""
+    ``delta_max`` and ``surface/beta`` (what the height groups read), ``curve`` for a BEM NFT
+    (no asperity heights to group: the Masing elements on the BEM's own curves, the memory
+    with the smallest protocol errors on the BEM, docs/accuracy.md "History protocols on the
+    BEM"), ``none`` for a GW NFT without the heights; any other value as given."""
     if memory != "auto":
         return memory
     if _model(nft) == "bem":
-        return "iwan"
+        return "curve"
     gw = all(k in nft for k in ("d", "delta_max", "surface/beta"))
     return "asperity" if gw else "none"
 
@@ -277,3 +292,6 @@ def _write_forms(out, forms):
         write(g, "fit", "ft_ss_macro", r.ft_ss_macro)
         write(g, "fit", "rms", r.rms)
         _put_levels(g, r)
+
+
+STAGE = Stage("fit", run, upstream=("nft",))

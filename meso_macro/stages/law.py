@@ -13,12 +13,17 @@ import numpy as np
 
 from ..errors import ArtifactError, ConfigError
 from ..friction.laws import Law, make_law
+from ..friction.params import RATE_KEYS, RATE_MODES
 
 #: The scalar parameters every fit artifact's /params carries.
 FIT_KEYS = ("alpha_n", "alpha_t", "tau", "b", "r")
 #: The optional form keys and tables (absent in artifacts of the exp/constant form).
 FORM_KEYS = ("sliding", "stiffness", "fn_levels", "T_levels", "alpha_t_levels", "memory",
              "w_levels", "f_levels", "e_levels", "kt_levels", "h_elements", "c_elements", "gamma")
+
+#: The memory form's keys, left out when the fit carries the rate terms.
+MEMORY_KEYS = ("memory", "w_levels", "f_levels", "e_levels", "kt_levels", "h_elements",
+               "c_elements", "gamma")
 
 
 def _attr(v):
@@ -88,6 +93,11 @@ def law_from_fit(src, evolution: str | None = None, alpha_n: float | None = None
                             f"with fit.evolution={evolution}", path=path, key="fit.evolution")
     prm = {k: float(attrs[k]) for k in FIT_KEYS}
     prm.update({k: attrs[k] for k in FORM_KEYS if k in attrs})
+    rate = {k: float(attrs[k]) for k in RATE_KEYS if k in attrs}
+    if rate and RATE_MODES in attrs:
+        rate[RATE_MODES] = np.asarray(attrs[RATE_MODES], float).reshape(-1, 4).tolist()
+    if rate:   # the rate and state terms carry the single surface (docs/model.md §8.6)
+        prm = {k: v for k, v in prm.items() if k not in MEMORY_KEYS} | rate
     if alpha_n is not None:
         prm["alpha_n"] = float(alpha_n)
     if alpha_t is not None:

@@ -30,9 +30,14 @@ from ..errors import InputError
 from ..localization.history import (CLOSURE_WINDOW, STEADY_TOL,  # noqa: F401
                                     characteristic_times, closure, drive_node, nearest_node,
                                     node_steps, window_start)
+from ..progress import Bars
 from ..resources import require_memory
-from ._rigid import rigid_warning, stiffness_ratio
+from ._localize_time import time_drive
+from ._rigid import carry_of, rigid_steps, stiffness_ratio, write_carry
 from ..localization.realizations import closure_split, drive_all
+from ._gw_nodes import gw_field
+from ._localize_context import LocalizeContext
+from .contract import Stage
 
 
 def _fem_history(fem):
@@ -62,15 +67,17 @@ def _surface_config(cfg, upstream):
     return {"surface": cfg["surface"], "material": cfg["material"]}, "config"
 
 
-def run(cfg, out, upstream, progress):
+def run(cfg, out, upstream, bars: Bars, merge=None):
     """Localize the FE solution at the evaluation points (and every contact node on request).
 
     See the module docstring; writes ``points/<name>/*`` and, with ``localize.all_nodes``,
     ``field/*`` (``nodes`` (c'), ``sr`` (T, c'), ``ft_meso`` (T, c', 2), ``closure`` (c'))
-    over the contact nodes ``c'`` that touch at some step.
+    over the contact nodes ``c'`` that touch at some step.  ``bars``
+    (:class:`meso_macro.progress.Bars`) makes the bar ``"localize"``, one update per point.
+    On a BEM NFT ``field/`` is :func:`._bem_nodes.bem_field`'s: one BEM drive per node, of
+    node group ``localize.node_group``, or with ``merge`` (part artifacts, ``mmc localize
+    --merge``) every group assembled.
     """
-    from tqdm.auto import tqdm
-
     from ..meso.asperities import AsperityParams
     from ..meso.surface import surface_from_config
 
@@ -101,30 +108,34 @@ def run(cfg, out, upstream, progress):
         write(out, "localize", "asperity_xy", np.column_stack(surface.xy()))
 
     extra = [] if loc["map_time"] is None else [loc["map_time"]]
-    ctx = {"hist": hist, "idx": idx, "time": time, "plate_x": plate_x, "surface": surface,
-           "params": params, "beta": beta, "beta0": float(scfg["surface"]["beta"]),
-           "cell": loc["cell"], "extra": extra,
-           "times": loc["times"], "fn": fn_all, "u": u_all, "ftm": ftm_all,
-           "ensemble": ens if every else None, "progress": progress}
-    if model == "bem":
-        ctx["bem"] = _bem_surface(scfg, cfg, upstream, int(loc["realization"]))
+    bem = _bem_surface(scfg, cfg, upstream, int(loc["realization"])) if model == "bem" else None
+    ctx = LocalizeContext(hist=hist, idx=idx, time=time, plate_x=plate_x, fn=fn_all, u=u_all,
+                          ftm=ftm_all, surface=surface, params=params, members=ens,
+                          every=every, beta=beta, beta0=float(scfg["surface"]["beta"]),
+                          cell=loc["cell"], extra=extra, times=loc["times"],
+                          progress=bars.shown, bem=bem,
+                          **time_drive(scfg, loc, model, upstream, _point))
     out.attrs["model"] = model
     summary, point_steps = {}, {}
     points = out.create_group("points")
-    bar = tqdm(loc["points"].items(), desc="localize", unit="point", disable=not progress)
-    for name, xy in bar:
-        summary[name], point_steps[name] = _point(points, ctx, name, xy)
+    with bars(len(loc["points"]), "localize", "point") as bar:
+        for name, xy in loc["points"].items():
+            summary[name], point_steps[name] = ctx.point(points, ctx, name, xy)
+            bar.update(1)
     common_idx = next(iter(point_steps.values()))
-    if loc["all_nodes"]:
-        _all_nodes(out, ens, time, idx, ftm_all, hist, common_idx, progress, every)
     result = {"points": summary}
+    if merge or (loc["all_nodes"] and model == "bem"):
+        from ._bem_nodes import bem_field
+        result["field"] = bem_field(out, ctx, loc, common_idx, merge, bars, model)
+    elif loc["all_nodes"]:
+        gw_field(out, ctx, common_idx)
     if loc["mode"] == "patch":
-        grp = out.create_group("patch")
+        grp, tile = out.create_group("patch"), _tile(ctx)
         for name in loc["points"]:
             centre = hist["nodes"][summary[name]["node"], :2]     # the point's own node
-            summary[name]["patch"] = _patch(grp, ctx, name, centre, point_steps[name])
+            summary[name]["patch"] = _patch(grp, ctx, tile, name, centre, point_steps[name])
     elif loc["mode"] == "zone":
-        result["zone"] = _zone(out, ctx)
+        result["zone"] = _zone(out, ctx, _tile(ctx))
     return result
 
 
@@ -151,7 +162,8 @@ def refuse_bem(loc, upstream):
 
     ``patch`` and ``zone`` place GW asperities at their own positions, each with its own
     separation cell; the BEM surface is one elastic body with no asperities to place.
-    ``all_nodes`` would run one BEM drive per contact node.
+    ``all_nodes`` runs one BEM drive per contact node: refused beyond
+    ``localize.bem_max_nodes`` nodes in one process (:func:`._bem_nodes.check_nodes`).
     """
     where = upstream["nft"].filename if "nft" in upstream else None
     if loc["mode"] != "point":
@@ -164,54 +176,51 @@ def refuse_bem(loc, upstream):
                          "a BEM NFT is localized on one map (nft.h5 surface/heights): give "
                          "an integer", path=where, key="localize.realization")
     if loc["all_nodes"]:
-        raise InputError("localize.all_nodes would drive one BEM surface per contact node; "
-                         "with a BEM NFT localize the points (localize.points) only",
-                         path=where, key="localize.all_nodes")
+        from ._bem_nodes import check_nodes
+        check_nodes(loc, upstream)
 
 
 def _bem_surface(scfg, cfg, upstream, k):
-    """The BEM surface of realization ``k`` of the NFT's surface (its nft.bem pixels/tol)."""
+    """The BEM surface of realization ``k`` of the NFT's surface (nft.bem pixels/tol), carry."""
     from ..artifacts import artifact_config
     from ._bem import bem_surface, grid_in
 
-    full = dict(cfg)
-    full.update(scfg)
-    grid = None
+    full, grid, carry = {**cfg, **scfg}, None, None
     if "nft" in upstream:
         full["nft"] = artifact_config(upstream["nft"])["nft"]
-        grid = grid_in(upstream["nft"], full)
+        grid, carry = grid_in(upstream["nft"], full), carry_of(upstream["nft"], k)
     bs, _ = bem_surface(full, k, grid)
     return {"surface": bs, "tol": float(full["nft"]["bem"]["tol"]),
-            "stiffer": stiffness_ratio(upstream)}
+            "stiffer": stiffness_ratio(upstream), "carry": carry}
 
 
 def _times(ctx, ft):
     """Map steps (iA, iB, iC), steady flag and how they were chosen."""
-    time = ctx["time"]
-    if ctx["times"] == "auto":
-        abc, steady = characteristic_times(time, ctx["plate_x"], np.linalg.norm(ft, axis=1))
+    time = ctx.time
+    if ctx.times == "auto":
+        abc, steady = characteristic_times(time, ctx.plate_x, np.linalg.norm(ft, axis=1))
         return abc, steady, "auto"
-    return tuple(int(np.argmin(np.abs(time - t))) for t in ctx["times"]), True, "config"
+    return tuple(int(np.argmin(np.abs(time - t))) for t in ctx.times), True, "config"
 
 
 def _point(points, ctx, name, xy):
     """The paper's point localization at ``xy``: writes ``points/<name>/``; returns its summary
     and the map steps (iA, iB, iC)."""
-    hist, time, surface, beta = ctx["hist"], ctx["time"], ctx["surface"], ctx["beta"]
+    hist, time, surface, beta = ctx.hist, ctx.time, ctx.surface, ctx.beta
     j, dist = nearest_node(hist, xy, name)
     ens = bem_run = None
-    if "bem" in ctx:
+    if ctx.bem is not None:
         bem_run, (iA, iB, iC), steady, how = _drive_bem(ctx, j)
         ft, sr, d = bem_run.ft, bem_run.sr, bem_run.gap
     else:
-        if ctx["ensemble"] is not None:
-            ens = drive_all(ctx["ensemble"], hist["fn"][:, j], hist["u"][:, j], ctx["idx"])
+        if ctx.ensemble is not None:
+            ens = drive_all(ctx.ensemble, hist["fn"][:, j], hist["u"][:, j], ctx.idx)
             ft, sr, d = ens.ft_mean, ens.sr_mean, ens.d[0]
         else:
-            ft, sr, d = drive_node(surface, ctx["params"], hist["fn"][:, j], hist["u"][:, j],
-                                   ctx["idx"])
+            ft, sr, d = ctx.drive(surface, ctx.params, hist["fn"][:, j], hist["u"][:, j],
+                                     ctx.idx)
         (iA, iB, iC), steady, how = _times(ctx, ft)
-    ftm = ctx["ftm"][:, j]
+    ftm = ctx.ftm[:, j]
     c_ss, c_hist = closure(ft, ftm, iC)
     g = points.create_group(name)
     node = int(hist["contact_nodes"][j])
@@ -220,8 +229,8 @@ def _point(points, ctx, name, xy):
                    closure_history=c_hist, steady_reached=bool(steady), times_method=how,
                    map_labels=np.array(["A", "B", "C"], dtype="S1"))
     write(g, "localize", "time", time)
-    write(g, "localize", "fn", ctx["fn"][:, j])
-    write(g, "localize", "u", ctx["u"][:, j])
+    write(g, "localize", "fn", ctx.fn[:, j])
+    write(g, "localize", "u", ctx.u[:, j])
     write(g, "localize", "ft_meso", ft)
     write(g, "localize", "ft_macro", ftm)
     write(g, "localize", "sr", sr)
@@ -236,11 +245,12 @@ def _point(points, ctx, name, xy):
     write(g, "localize", "map_times", time[mi])
     write(g, "localize", "map_steps", mi)
     if bem_run is not None:
-        _write_bem_maps(g, ctx["bem"]["surface"], bem_run)
-        res = {"closure": c_ss, "node": node, "distance_mm": dist}
-        note = rigid_warning(name, ctx["fn"][:, j], ctx["bem"]["stiffer"])
-        if note:
-            res["warning"] = note
+        _write_bem_maps(g, ctx.bem["surface"], bem_run)
+        n_trac = int(bem_run.traction.sum())
+        res = {"closure": c_ss, "node": node, "distance_mm": dist,
+               "traction_steps": f"{n_trac} of {bem_run.traction.size}"}
+        if bem_run.capped.any():
+            res["traction_capped"] = int(bem_run.capped.sum())
         return res, (iA, iB, iC)
     delta = np.maximum(surface.z[None, :] - d[mi, None], 0.0)
     if surface.is_lattice:
@@ -251,27 +261,32 @@ def _point(points, ctx, name, xy):
 
 
 def _drive_bem(ctx, j):
-    """Drive the BEM surface by candidate ``j``'s history; (drive, abc, steady, how)."""
-    from ..localization.bem_point import drive_bem
+    """Drive the BEM surface by candidate ``j``'s history; (drive, abc, steady, how).
 
-    b, hist = ctx["bem"], ctx["hist"]
+    The steps at which the interface is rigid for the FE (:func:`._rigid.rigid_steps`) are
+    driven by the node's ``ft``, the others by its ``u``, carried (docs/model.md §6.8)."""
+    from ..localization.bem_point import NodeHistory, drive_bem
+
+    b, hist = ctx.bem, ctx.hist
     info = {}
 
     def pick(ft):
         abc, info["steady"], info["how"] = _times(ctx, ft)
         return abc
 
-    fixed = None if ctx["times"] == "auto" else _times(ctx, None)[0]
+    fixed = None if ctx.times == "auto" else _times(ctx, None)[0]
     from tqdm.auto import tqdm
 
     with tqdm(desc="localize on the BEM", unit="step", leave=False,
-              disable=not ctx.get("progress")) as bar:
+              disable=not ctx.progress) as bar:
         def advance(done, total):
             bar.total, bar.n = total, done
             bar.refresh()
 
-        run, abc = drive_bem(b["surface"], hist["fn"][:, j], hist["u"][:, j], ctx["idx"],
-                             b["tol"], map_at=fixed, pick=pick, progress=advance)
+        node = NodeHistory(hist["fn"][:, j], hist["u"][:, j], ctx.idx, hist["ft"][:, j],
+                           rigid_steps(hist["fn"][:, j], b["stiffer"]))
+        run, abc = drive_bem(b["surface"], node, b["tol"], map_at=fixed, pick=pick,
+                             progress=advance, carry=b.get("carry"))
     if fixed is not None:
         info.update(steady=True, how="config")
     return run, abc, info["steady"], info["how"]
@@ -279,33 +294,43 @@ def _drive_bem(ctx, j):
 
 def _write_bem_maps(g, bs, run):
     """``maps`` (3, ny, nx): 1 on the BEM pressure support, 0 elsewhere; ``pressure``,
-    ``state`` at A, B, C."""
+    ``state`` at A, B, C; per kept step the ``drive`` (``displacement`` | ``traction``) and
+    the flat's position ``u_meso``; the carry (:func:`._rigid.write_carry`)."""
     px = dict(dx=float(bs.dx), dy=float(bs.dy))
     write(g, "localize", "maps", (run.pressure > 0).astype(np.float64), **px)
     write(g, "localize", "pressure", run.pressure, **px)
     write(g, "localize", "state", run.state)
+    write(g, "localize", "drive", np.where(run.traction, b"traction", b"displacement"))
+    write(g, "localize", "u_meso", run.u_meso)
+    g.attrs["traction_capped"] = int(run.capped.sum())
+    write_carry(g, run.carry_ft, run.carry_sr, run.sr.shape)
 
 
 def _map_steps(ctx, abc):
     """Map steps: A, B, C then ``localize.map_time`` (nearest kept step); their labels."""
-    time = ctx["time"]
-    extra = [int(np.argmin(np.abs(time - t))) for t in ctx["extra"]]
+    time = ctx.time
+    extra = [int(np.argmin(np.abs(time - t))) for t in ctx.extra]
     labels = ["A", "B", "C"] + [f"t={time[i]:.4g}s" for i in extra]
     return np.array(list(abc) + extra, dtype=np.int64), labels
 
 
-def _drive(ctx, pl, map_idx, exact):
+def _tile(ctx):
+    """The surface's tile relation (:func:`~meso_macro.localization.zone.tile_relation`)
+    over the FE's range of fn, for the placements of patch and zone."""
+    from ..localization.zone import tile_relation
+
+    return tile_relation(ctx.surface, ctx.beta0, ctx.params, ctx.hist["fn"].max())
+
+
+def _drive(ctx, tile, pl, map_idx, exact):
     """Drive a placement over the kept steps plus every contact change of its nodes.
 
     Returns the :class:`~meso_macro.localization.zone.CellRun` and the positions of the kept
     steps among the driving steps.
     """
-    from ..localization.zone import drive_cells, tile_relation
+    from ..localization.zone import drive_cells
 
-    hist, idx = ctx["hist"], ctx["idx"]
-    if "tile" not in ctx:
-        ctx["tile"] = tile_relation(ctx["surface"], ctx["beta0"], ctx["params"],
-                                    hist["fn"].max())
+    hist, idx = ctx.hist, ctx.idx
     q = len(map_idx)
     require_memory(pl.n * (160 + 9 * q) + pl.n_cells * q * 48, f"localizing {pl.n} asperities "
                    f"in {pl.n_cells} cells at {q} map times", "surface.n (fewer asperities per "
@@ -315,7 +340,7 @@ def _drive(ctx, pl, map_idx, exact):
     change = np.flatnonzero(np.any(touching[1:] != touching[:-1], axis=1))
     steps = np.unique(np.r_[idx, change, change + 1])
     pos = np.searchsorted(steps, idx)
-    res = drive_cells(pl, ctx["tile"], hist["fn"][steps], hist["u"][steps], ctx["params"],
+    res = drive_cells(pl, tile, hist["fn"][steps], hist["u"][steps], ctx.params,
                       pos[map_idx], exact=exact)
     return res, pos
 
@@ -324,7 +349,7 @@ def _write_placement(g, ctx, pl, res, pos, map_idx, labels):
     """Datasets shared by patch and zone: asperities, map states, cell maps, profiles."""
     from ..localization.maps import cell_grids, radial_profiles
 
-    time = ctx["time"]
+    time = ctx.time
     g.attrs.update(n_asperities=pl.n, n_cells=pl.n_cells, cell=pl.h,
                    asperities_per_cell=pl.n / max(pl.n_cells, 1), area_per_asperity=pl.aper,
                    map_labels=np.array(labels, dtype="S16"))
@@ -351,44 +376,44 @@ def _write_placement(g, ctx, pl, res, pos, map_idx, labels):
     return tot
 
 
-def _patch(grp, ctx, name, xy, abc):
+def _patch(grp, ctx, tile, name, xy, abc):
     """``patch/<name>/``: the L x L patch centred on ``xy`` (the node that drives the point
     localization, so that patch and point differ by the resolved gradient only)."""
     from ..localization.cells import place_patch
 
-    hist, surface = ctx["hist"], ctx["surface"]
-    pl = place_patch(hist, surface, ctx["beta0"], xy, ctx["cell"], hist["half"])
+    hist, surface = ctx.hist, ctx.surface
+    pl = place_patch(hist, surface, ctx.beta0, xy, ctx.cell, hist["half"])
     map_idx, labels = _map_steps(ctx, abc)
-    res, pos = _drive(ctx, pl, map_idx, exact=True)
+    res, pos = _drive(ctx, tile, pl, map_idx, exact=True)
     g = grp.create_group(name)
     g.attrs["centre"] = np.asarray(xy, float)
     tot = _write_placement(g, ctx, pl, res, pos, map_idx, labels)
     area = surface.area
-    write(g, "localize", "time", ctx["time"])
+    write(g, "localize", "time", ctx.time)
     write(g, "localize", "sr", tot[:, 3] / area)
     write(g, "localize", "ft_meso", tot[:, :2] / area)
     write(g, "localize", "fn_meso", tot[:, 2] / area)
     write(g, "localize", "force_meso", tot[:, [0, 1, 2]])
     w, ws = pl.interp.nodal_weights(hist["fn"].shape[1], pl.aper)
-    ffe = np.c_[ctx["ftm"][..., 0] @ w, ctx["ftm"][..., 1] @ ws, ctx["fn"] @ w]
+    ffe = np.c_[ctx.ftm[..., 0] @ w, ctx.ftm[..., 1] @ ws, ctx.fn @ w]
     write(g, "localize", "force_fem", ffe)
     iC = int(map_idx[2])
     return {"sr_C": float(tot[iC, 3] / area), "n_asperities": pl.n, "n_cells": pl.n_cells}
 
 
-def _zone(out, ctx):
+def _zone(out, ctx, tile):
     """``zone/``: the surface tiled over the whole contact zone, one real-contact image."""
     from ..localization.cells import place_zone
 
-    hist, surface, time = ctx["hist"], ctx["surface"], ctx["time"]
-    pl = place_zone(hist, surface, ctx["beta0"], ctx["cell"], hist["half"])
-    F = hist["force"][ctx["idx"]]
-    if ctx["times"] == "auto":
-        abc, _ = characteristic_times(time, ctx["plate_x"], np.hypot(F[:, 0], F[:, 1]))
+    hist, surface, time = ctx.hist, ctx.surface, ctx.time
+    pl = place_zone(hist, surface, ctx.beta0, ctx.cell, hist["half"])
+    F = hist["force"][ctx.idx]
+    if ctx.times == "auto":
+        abc, _ = characteristic_times(time, ctx.plate_x, np.hypot(F[:, 0], F[:, 1]))
     else:
-        abc = [int(np.argmin(np.abs(time - t))) for t in ctx["times"]]
+        abc = [int(np.argmin(np.abs(time - t))) for t in ctx.times]
     map_idx, labels = _map_steps(ctx, abc)
-    res, pos = _drive(ctx, pl, map_idx, exact=False)
+    res, pos = _drive(ctx, tile, pl, map_idx, exact=False)
     g = out.create_group("zone")
     g.attrs["half_mirrored"] = bool(hist["half"])
     tot = _write_placement(g, ctx, pl, res, pos, map_idx, labels)
@@ -397,59 +422,14 @@ def _zone(out, ctx):
     write(g, "localize", "force_fem", F[map_idx])
     write(g, "localize", "force_meso_history", fm)
     write(g, "localize", "force_fem_history", F)
-    touch = np.flatnonzero(np.any(ctx["fn"] > 0.0, axis=0))
+    touch = np.flatnonzero(np.any(ctx.fn > 0.0, axis=0))
     write(g, "localize", "fem_xy", hist["nodes"][hist["contact_nodes"][touch], :2])
-    write(g, "localize", "fem_fn", ctx["fn"][map_idx][:, touch])
+    write(g, "localize", "fem_fn", ctx.fn[map_idx][:, touch])
     err = np.abs(fm[map_idx] - F[map_idx])
     scale = np.maximum(np.abs(F[map_idx]).max(axis=0), 1e-300)
     return {"n_asperities": pl.n, "n_cells": pl.n_cells, "cell_mm": pl.h,
             "normal_force_error": float(err[:, 2].max() / scale[2]),
             "friction_force_error": float(err[:, 0].max() / scale[0])}
-
-
-def _all_nodes(out, ens, time, idx, ftm_all, hist, map_idx, progress, every=False):
-    """Every contact node that ever touches: Sr(t), ft_meso(t) and closure per node.
-
-    ``ens`` holds the realizations ``(surface, params)`` to drive (one, or all of them with
-    ``localize.realization: all``: the fields are then their means, with the std and the
-    closure split beside them).
-    """
-    from tqdm.auto import tqdm
-
-    touch = np.flatnonzero(np.any(hist["fn"][idx] > 0.0, axis=0))
-    T, K, C = time.size, len(ens), touch.size
-    require_memory(4 * 8 * 3 * T * C, f"the Sr and ft fields (mean and std) of {C} nodes "
-                   f"over {T} steps", "the steps used (raise localize.subsample)")
-    sr, sr_s = np.zeros((T, C)), np.zeros((T, C))
-    ftm, ftm_s = np.zeros((T, C, 2)), np.zeros((T, C, 2))
-    clo = np.zeros(C)
-    i_w = window_start(hist["plate_x"][idx])
-    held = np.all(hist["fn"][idx][i_w:] > 0.0, axis=0)
-    clo_w, spread, signed = np.full(C, np.nan), np.full(C, np.nan), np.full(C, np.nan)
-    per = np.full((K, C), np.nan)
-    for k, j in enumerate(tqdm(touch, desc="all nodes", unit="node", disable=not progress)):
-        e = drive_all(ens, hist["fn"][:, j], hist["u"][:, j], idx)
-        sr[:, k], ftm[:, k], sr_s[:, k], ftm_s[:, k] = e.sr_mean, e.ft_mean, e.sr_std, e.ft_std
-        clo[k] = closure(e.ft_mean, ftm_all[:, j], map_idx[2])[1]
-        if held[j]:
-            sp = closure_split(e, ftm_all[:, j], i_w)
-            clo_w[k], spread[k], signed[k], per[:, k] = (sp.law, sp.spread, sp.signed,
-                                                         sp.per_realization)
-    g = out.create_group("field")
-    write(g, "localize", "candidates", touch)
-    write(g, "localize", "nodes", hist["contact_nodes"][touch])
-    write(g, "localize", "xy", hist["nodes"][hist["contact_nodes"][touch], :2])
-    write(g, "localize", "sr", sr)
-    write(g, "localize", "ft_meso", ftm)
-    write(g, "localize", "closure_history", clo)
-    write(g, "localize", "closure", clo_w)
-    write(g, "localize", "map_steps", np.asarray(map_idx))
-    if every:
-        write(g, "localize", "sr_std", sr_s)
-        write(g, "localize", "ft_meso_std", ftm_s)
-        write(g, "localize", "closure_spread", spread)
-        write(g, "localize", "closure_signed", signed)
-        write(g, "localize", "closure_realizations", per)
 
 
 def finalize(out_path, cfg):
@@ -476,3 +456,6 @@ def finalize(out_path, cfg):
     # NAME_sr.xdmf + NAME_sr.h5: never the artifact's own NAME.h5
     target = Path(out_path).with_name(Path(out_path).stem + "_sr.xdmf")
     return write_xdmf(target, nodes, cells, time, {"Sr": field})
+
+
+STAGE = Stage("localize", run, upstream=("fem", "nft"), finalize=finalize)

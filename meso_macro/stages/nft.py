@@ -22,6 +22,13 @@ or, for a BEM campaign, on the BEM surface by the incremental Tresca solver
 (:mod:`meso_macro.stages._bem_protocols`; a part of ``--part`` runs its own level and
 realization, ``--merge`` assembles them).
 
+Time protocols.  With rate effects on (``material.viscoelastic`` non-empty or
+``material.junction: rate_state``) a GW campaign also runs ``velocity_step``,
+``slide_hold_slide`` and steady sliding at 7 speeds on GW's asperities in time, on the same
+``Kp`` realizations (:mod:`meso_macro.stages._nft_time`, docs/model.md §8.8): the groups
+``protocols/velocity_step``, ``protocols/slide_hold_slide``, ``rate`` and the root attribute
+``velocity``.  Without them nothing of it runs and every dataset is the rate-free one.
+
 Light levels.  With ``nft.light_contacts = n > 0`` the group ``light`` holds the same
 realizations tested at levels below ``min(nft.fn)`` down to the median load at which ``n``
 asperities touch (:mod:`meso_macro.meso.light`, docs/model.md §1.7): ``fn`` (Ll,),
@@ -45,7 +52,10 @@ from ..errors import InputError
 from ..meso.nft import campaign, sliding_points
 from ..meso.protocols import PROTOCOLS as PROTOCOL_NAMES
 from ..meso.protocols import protocol_count
+from ..progress import Bars
 from ..resources import require_memory
+from .contract import Stage
+from ._nft_time import TIME_RUNS, time_material, velocity, write_time_protocols
 from ._surface import write_surface
 
 #: float64 (L, K, M) arrays alive at the NFT's peak: ft and sr, their reductions' temporaries
@@ -79,14 +89,6 @@ def validity(fn, sr, delta_over_beta) -> tuple[dict, list[str]]:
         warnings.append(f"Sr = {sr_l.max():.3g} > 1 from fn = {fn[bad[0]]:g} MPa: the asperity "
                         "contacts overlap, outside the Greenwood-Williamson model")
     return rec, warnings
-
-
-def _bar(total, progress, desc="nft"):
-    from tqdm import tqdm
-
-    return tqdm(total=total, desc=desc, unit="test", file=sys.stderr, disable=not progress,
-                leave=False, dynamic_ncols=True)
-
 
 
 def campaign_from_config(cfg: dict, progress=None):
@@ -127,6 +129,7 @@ def campaign_from_config(cfg: dict, progress=None):
             seen.append(pair)
         return pair
 
+    tmat = time_material(cfg)
     u = sliding_points(c["u_max"], c["n_u"])
     res = campaign(realize, K, c["fn"], u, c["method"], progress)
     if c.get("light_contacts", 0) > 0:
@@ -136,6 +139,11 @@ def campaign_from_config(cfg: dict, progress=None):
 
         res.info["protocols"] = run_protocols(realize, protocol_count(c), res.fn, c["u_max"],
                                               c["n_u"], progress=progress)
+    if tmat is not None:
+        from ..meso.protocols_time import run_time_protocols
+
+        res.info["time"] = run_time_protocols(realize, protocol_count(c), res.fn, c["u_max"],
+                                              c["n_u"], velocity(cfg), tmat, progress)
     return res
 
 
@@ -278,7 +286,7 @@ def note(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -> dict:
+def run(cfg: dict, out, upstream: dict, bars: Bars, part=None, merge=None) -> dict:
     """Run the NFT campaign of ``cfg`` and write its datasets into the open artifact ``out``.
 
     Parameters
@@ -289,8 +297,13 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
         The open temporary artifact (root attributes already written).
     upstream : dict
         Unused (``nft`` has no upstream artifact).
-    progress : bool
-        tqdm bar on stderr over levels x realizations.
+    bars : meso_macro.progress.Bars
+        Progress-bar factory.  The bar ``"nft"`` counts the campaign's tests: ``L K`` (GW;
+        ``L K`` times the BEM's ticks per pair), plus ``P L Kp`` for the ``P`` protocols on
+        ``Kp`` realizations (and ``3 L Kp`` for the time protocols with rate effects on);
+        ``nft.model: auto`` first makes a bar over its judged levels' tests, and a BEM
+        campaign with light levels one over theirs.  Each bar's updates add
+        up to its total.
     part : (int, int), optional
         BEM only: run the one (level, realization) ``(l, k)`` (a sweep job; ``mmc nft
         --part``), an artifact with L = K = 1 and the root attributes ``part_level``,
@@ -316,13 +329,14 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
     from . import _bem
 
     c = cfg["nft"]
+    time_material(cfg)              # rate effects' keys validated before anything runs
     model, extra, auto, choice = c["model"], {}, None, None
     if merge:
         from ._parts import merge_parts
         _bem_only(cfg, "--merge")
         r, extra = merge_parts(cfg, merge)
         model = "bem"
-        _light_on_bem(cfg, r, None, progress)
+        _light_on_bem(cfg, r, None, bars)
     elif part is not None:
         _bem_only(cfg, "--part")
         r, extra = _bem.campaign(cfg, levels=[part[0]], realizations=[part[1]])
@@ -339,13 +353,15 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
         if model == "auto":
             from ._auto import choose, judged_levels
             n_auto = len(judged_levels(cfg)) * _bem.TESTS_PER_PAIR
-            with _bar(n_auto, progress, "nft auto (GW and BEM at the judged levels)") as bar:
+            with bars(n_auto, "nft auto (GW and BEM at the judged levels)") as bar:
                 auto = choose(cfg, progress=bar.update, grid=grid)
             model = auto["choice"]
         L, K = len(c["fn"]), int(c["realizations"])
         total = L * K * (_bem.TESTS_PER_PAIR if model == "bem" else 1) + \
             (L * protocol_count(c) * len(PROTOCOL_NAMES) if c.get("protocols") else 0)
-        with _bar(total, progress) as bar:
+        if model == "gw" and time_material(cfg) is not None:
+            total += L * protocol_count(c) * TIME_RUNS
+        with bars(total, "nft") as bar:
             if model == "bem":
                 r, extra = _bem.campaign(cfg, progress=bar.update, grid=grid,
                                          judged=None if auto is None else auto["bem"])
@@ -353,7 +369,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
             else:
                 r = campaign_from_config(cfg, progress=bar.update)
         if model == "bem":
-            _light_on_bem(cfg, r, grid, progress)
+            _light_on_bem(cfg, r, grid, bars)
     if auto is not None and model == "gw":
         extra = {"heights": auto["heights"], "dx": auto["dx"], "dy": auto["dy"], "warnings": []}
     out.attrs["model"] = model
@@ -369,7 +385,7 @@ def run(cfg: dict, out, upstream: dict, progress: bool, part=None, merge=None) -
     return summary
 
 
-def _light_on_bem(cfg, r, grid, progress: bool) -> None:
+def _light_on_bem(cfg, r, grid, bars: Bars) -> None:
     """With ``nft.light_contacts``, the BEM campaign at the light levels into
     ``r.info["light"]`` (:mod:`meso_macro.stages._bem_light`; None: the configured levels
     reach that load), with its own progress bar."""
@@ -380,7 +396,7 @@ def _light_on_bem(cfg, r, grid, progress: bool) -> None:
         return
     fn = light_fn(cfg)
     total = fn.size * int(cfg["nft"]["realizations"]) * _bem.TESTS_PER_PAIR
-    with _bar(total, progress, "nft light levels (BEM)") as bar:
+    with bars(total, "nft light levels (BEM)") as bar:
         r.info["light"] = light_campaign(cfg, grid, bar.update, fn)
 
 
@@ -444,6 +460,10 @@ def _write(out, cfg, r, extra: dict) -> dict:
     g.attrs["units"] = ("E_star, G_star, tau: MPa; beta, rz, sigma: mm; area: mm^2")
     prot = (write_protocols(out, r.info["protocols"], r.ft[:, :, -1]) if "protocols" in r.info
             else [])
+    if "time" in r.info:
+        kp = protocol_count(cfg["nft"])
+        prot += write_time_protocols(out, *r.info["time"], velocity(cfg),
+                                     protocol_scale(r.ft[:, :, -1], kp))
     n_light = (write_light(out, r.info["light"], K, r.u.size) if "light" in r.info else 0)
     rec, warnings = validity(r.fn, r.sr, r.delta_over_beta)
     hmap = (extra["heights"], extra["dx"], extra["dy"]) if "heights" in extra else None
@@ -466,3 +486,6 @@ def _write(out, cfg, r, extra: dict) -> dict:
     if warnings:
         summary["warnings"] = warnings
     return summary
+
+
+STAGE = Stage("nft", run)

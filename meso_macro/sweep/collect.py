@@ -40,7 +40,7 @@ def _fem_numbers(f) -> dict:
     -----
     The end of pressing is the last step with the plate at ``x <= 0``; ``force`` is
     ``(n_steps, 3)`` in N, ``plate_x`` ``(n_steps,)`` in mm (the definitions of the paper
-    report, :mod:`meso_macro.report`).
+    report, :mod:`meso_macro.paper.report`).
     """
     import numpy as np
 
@@ -53,7 +53,19 @@ def _fem_numbers(f) -> dict:
 
 
 def _loc_numbers(f) -> dict:
-    return {f"closure@{pt}": float(f["points"][pt].attrs["closure"]) for pt in f["points"]}
+    """The points' closure; with ``field/`` (``localize.all_nodes``) its node count and the
+    95th percentile and largest of ``field/closure`` over the nodes where it is defined."""
+    import numpy as np
+
+    out = {f"closure@{pt}": float(f["points"][pt].attrs["closure"]) for pt in f["points"]}
+    if "field/closure" in f:
+        c = f["field/closure"][()]
+        c = c[np.isfinite(c)]
+        out["field_nodes"] = int(f["field/nodes"].shape[0])
+        if c.size:
+            out.update(field_closure_p95=float(np.percentile(c, 95)),
+                       field_closure_worst=float(c.max()))
+    return out
 
 
 _READERS = {"nft": _nft_numbers, "fit": _fit_numbers, "fem": _fem_numbers,
@@ -124,7 +136,7 @@ def collect(directory) -> tuple[list[str], list[dict]]:
 
     Columns: ``variant``, the swept keys (their values as given), ``status`` (ok | failed | missing), the headline
     numbers (``mu_ss@fn=...``, fitted parameters and residuals, ``fem_*``, ``closure@<point>``,
-    then ``wall_<stage>_s``) in order of first appearance, then ``failed_stage`` and ``error``.
+    ``field_*`` with ``localize.all_nodes``, then ``wall_<stage>_s``) in order of first appearance, then ``failed_stage`` and ``error``.
     """
     from ..config import load_config
 

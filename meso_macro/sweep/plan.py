@@ -62,6 +62,9 @@ def build_plan(sweep: Sweep, mmc: str, directory) -> dict:
             if s == "nft":
                 jobs[s][names[s]].update(nft_parts(sweep.scene, jobs[s][names[s]]["sets"],
                                                    names[s]))
+            if s == "localize":
+                jobs[s][names[s]].update(node_parts(sweep.scene, jobs[s][names[s]]["sets"],
+                                                    names[s]))
         variants.append({"name": v.name, "values": v.values,
                          "artifacts": {s: artifact(s, names[s]) for s in STAGES}})
     scene = os.path.relpath(sweep.scene, Path(directory).resolve())
@@ -87,11 +90,10 @@ def nft_parts(scene, sets, name) -> dict:
         when the job's resolved config has ``nft.model: bem``; ``auto`` decides while it runs,
         so it stays one job.
     """
-    from ..config import load_config
     from ..stages._parts import part_names
 
-    cfg = load_config(scene, [s for s in sets])
-    if cfg["nft"]["model"] != "bem":
+    cfg = _job_config(scene, sets)
+    if cfg is None or cfg["nft"]["model"] != "bem":
         return {}
     from ..meso.bem import grid_bytes
 
@@ -101,6 +103,56 @@ def nft_parts(scene, sets, name) -> dict:
              for l, k in part_names(cfg)]
     return {"parts": parts, "part_threads": PART_THREADS, "part_mem_mb": int(mem),
             "part_runtime": 60, "grid": [ny, nx]}
+
+
+#: Runtime (minutes) declared by a job that drives BEM contact nodes (a node group, or every
+#: node in one job); change it with the profile's ``set-resources``.
+NODE_RUNTIME = 240
+
+
+def node_parts(scene, sets, name) -> dict:
+    """A BEM localization's resources and, for ``localize.all_nodes`` split into
+    ``localize.node_groups`` > 1, its node-group jobs (docs/sweeps.md); ``{}`` for GW.
+
+    Returns
+    -------
+    dict
+        With ``nft.model: bem`` in the job's resolved config: ``threads``
+        (:data:`PART_THREADS`, the FFT workers) and ``mem_mb`` (:data:`PART_BASE_MB` plus
+        :func:`meso_macro.meso.bem.grid_bytes` of the grid: one BEM surface per process),
+        ``runtime`` (:data:`NODE_RUNTIME` with ``localize.all_nodes``, else 30); with
+        ``localize.all_nodes`` and ``localize.node_groups`` G > 1 also ``node_parts`` (list
+        of ``{"path", "group"}``, ``loc/<name>.nodes/g<i>.h5``, one job each with the same
+        resources) that the localize job merges.  ``auto`` decides in the NFT, so its
+        localization stays one job with the default resources.
+    """
+    cfg = _job_config(scene, sets)
+    if cfg is None or cfg["nft"]["model"] != "bem":
+        return {}
+    from ..meso.bem import grid_bytes
+
+    loc = cfg["localize"]
+    ny, nx = grid_shape(cfg)
+    out = {"threads": PART_THREADS,
+           "mem_mb": int(PART_BASE_MB + -(-grid_bytes(ny, nx) // 2 ** 20)),
+           "runtime": NODE_RUNTIME if loc["all_nodes"] else 30, "grid": [ny, nx]}
+    G = int(loc["node_groups"])
+    if loc["all_nodes"] and G > 1:
+        out["node_parts"] = [{"path": f"loc/{name}.nodes/g{g}.h5", "group": g}
+                             for g in range(G)]
+    return out
+
+
+def _job_config(scene, sets) -> dict | None:
+    """The job's resolved config, or None when a swept value is invalid: that job then fails
+    with its own one-line message while the others run (``--keep-going``)."""
+    from ..config import load_config
+    from ..errors import InputError
+
+    try:
+        return load_config(scene, list(sets))
+    except InputError:
+        return None
 
 
 def grid_shape(cfg) -> tuple[int, int]:

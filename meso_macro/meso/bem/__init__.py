@@ -5,11 +5,13 @@ friction (the ``tau`` of the GW junctions) solved incrementally with stick/slip 
 Public API::
 
     BemSurface, NormalSolution, TangentialState, StepResult,
-    lattice_map, grid_bytes, solve_normal, initial_state, step, run_campaign
+    lattice_map, grid_bytes, solve_normal, initial_state, step, run_campaign,
+    BemOptions, NormalOptions, TrescaOptions (the solvers' tuning, passed as ``options=``)
 """
 
 from .surface import BemSurface
 from .grid import contact_radius_pixels, grid_bytes, lattice_map, map_surface
+from .options import BemOptions, NormalOptions, TrescaOptions
 from .normal import NormalSolution, solve_normal
 from .tangential import StepResult, TangentialState, initial_state, step, stick_stiffness
 from .campaign import run_campaign
@@ -17,4 +19,4 @@ from .campaign import run_campaign
 __all__ = ["BemSurface", "contact_radius_pixels", "NormalSolution", "TangentialState",
            "StepResult", "lattice_map",
            "grid_bytes", "map_surface", "solve_normal", "initial_state", "step",
-           "stick_stiffness", "run_campaign"]
+           "stick_stiffness", "run_campaign", "BemOptions", "NormalOptions", "TrescaOptions"]

@@ -9,11 +9,9 @@ import numpy as np
 
 from ...errors import InputError, NumericalError
 from .normal import solve_normal
+from .options import BemOptions
 from .surface import BemSurface
 from .tangential import initial_state, prime, step, stick_response
-
-#: Relative pressure perturbation of the kn estimate.
-KN_EPS = 0.02
 
 
 class SolveError(NumericalError):
@@ -60,9 +58,11 @@ def sliding_step(j: int, u: float) -> str:
     return f"sliding step {int(j)} (u = {float(u):g} mm)"
 
 
-def normal_stiffness(surface: BemSurface, fn: float, pressure, tol: float) -> float:
+def normal_stiffness(surface: BemSurface, fn: float, pressure, tol: float,
+                     options: BemOptions | None = None) -> float:
     """``kn = -d fn / d gap_mean`` at ``fn``, MPa/mm, by the central difference of two
-    warm-started normal solves at ``fn (1 +- KN_EPS)``.
+    warm-started normal solves at ``fn (1 +- eps)``, ``eps = options.kn_eps`` (``options``
+    a :class:`~.options.BemOptions`, None: the defaults).
 
     Returns
     -------
@@ -76,22 +76,25 @@ def normal_stiffness(surface: BemSurface, fn: float, pressure, tol: float) -> fl
         A mean gap that does not close under the higher pressure without full contact (a
         failure of the two solves, not a rigid interface), or a failed normal solve.
     """
-    lo = solve_normal(surface, fn * (1 - KN_EPS), tol, pressure)
-    hi = solve_normal(surface, fn * (1 + KN_EPS), tol, lo.pressure)
+    opt = BemOptions() if options is None else options
+    eps = opt.kn_eps
+    lo = solve_normal(surface, fn * (1 - eps), tol, pressure, options=opt.normal)
+    hi = solve_normal(surface, fn * (1 + eps), tol, lo.pressure, options=opt.normal)
     closing = lo.gap_mean - hi.gap_mean
     if bool(np.all(lo.pressure > 0.0)):
         return float("inf")
     if not closing > 0.0:
         raise NumericalError(
-            f"normal stiffness: the mean gap does not close from fn = {fn * (1 - KN_EPS):g} "
-            f"to {fn * (1 + KN_EPS):g} MPa ({lo.gap_mean:.6g} -> {hi.gap_mean:.6g} mm) "
+            f"normal stiffness: the mean gap does not close from fn = {fn * (1 - eps):g} "
+            f"to {fn * (1 + eps):g} MPa ({lo.gap_mean:.6g} -> {hi.gap_mean:.6g} mm) "
             f"without full contact (Sr {float(np.mean(lo.pressure > 0.0)):.6g})")
-    return 2.0 * KN_EPS * fn / closing
+    return 2.0 * eps * fn / closing
 
 
 def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
                  progress: Callable[[int, int], None] | None = None,
-                 coupled: bool = False, first: dict | None = None) -> dict:
+                 coupled: bool = False, first: dict | None = None,
+                 options: BemOptions | None = None) -> dict:
     """Press to each level and slide monotonically along +x.
 
     Parameters
@@ -111,6 +114,8 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         This function's output on the same surface, path and options for levels starting
         with ``fn_levels[0]`` (the first level starts cold either way): its first row is
         taken instead of solved again.
+    options : BemOptions, optional
+        The solvers' tuning (None: the defaults).
 
     Returns
     -------
@@ -173,21 +178,22 @@ def run_campaign(surface: BemSurface, fn_levels, u, tol: float = 1e-8,
         where = "pressing"
         try:
             res, st = step(surface, initial_state(surface, warm), fn, 0.0, 0.0, tol,
-                           coupled=coupled)
+                           coupled=coupled, options=options)
             p = res.pressure
             out["full_contact"][i] = bool(np.all(p > 0.0))
             warm = p
             out["normal_iterations"][i] = res.normal_iterations
             out["d"][i] = res.gap_mean
             where = "kn"
-            out["kn"][i] = normal_stiffness(surface, fn, p, tol)
+            out["kn"][i] = normal_stiffness(surface, fn, p, tol, options)
             where = "kt"
-            out["kt"][i], unit = stick_response(surface, p, tol)
+            out["kt"][i], unit = stick_response(surface, p, tol, options)
             if not coupled:
                 st = prime(st, unit)
             for j, uj in enumerate(u):
                 where = sliding_step(j, uj)
-                res, st = step(surface, st, fn, uj, 0.0, tol, coupled=coupled)
+                res, st = step(surface, st, fn, uj, 0.0, tol, coupled=coupled,
+                               options=options)
                 out["ft"][i, j], out["sr"][i, j] = res.ftx, res.sr
                 out["iterations"][i, j] = res.iterations
                 out["applies"][i, j] = res.applies

@@ -16,7 +16,7 @@ discrete wave vector and ``|k| = sqrt(k_x^2 + k_y^2)``::
 ``u_x = Q / (2 pi G) ((1 - nu) / r + nu x^2 / r^3)`` and the cross terms
 ``u_r = -(1 - 2 nu) P / (4 pi G r)``, ``w = (1 - 2 nu) Q x / (4 pi G r^2)``: pressure pulls the
 surface towards the load, a shear traction lowers the surface ahead of it).  The ratio of the
-coupling to the normal compliance is ``(1 - 2 nu) / (2 (1 - nu))`` (0.0098 at nu = 0.49).
+coupling to the normal compliance is ``(1 - 2 nu) / (2 (1 - nu))`` (0.0196 at nu = 0.49).
 
 Convention: the continuous half-space kernel sampled at the grid's wave vectors (spectral, the
 Stanley-Kato / Tamaas convention: the pixel values are samples of a band-limited field), the

@@ -8,18 +8,8 @@ import numpy as np
 from numba import njit, prange
 
 from ...errors import InputError, NumericalError
+from .options import NormalOptions
 from .surface import BemSurface
-
-#: Iteration limit of one normal solve.
-MAX_ITER = 5000
-#: Iterations without a new lowest error after which the conjugate directions restart.
-RESTART_AFTER = 20
-#: Tolerances at or above this are reached with single-precision transforms (relative
-#: rounding ~1e-7), verified by one double-precision evaluation (docs/model.md §6.2).
-SINGLE_TOL = 1e-6
-#: Polonsky & Keer's original rule, a restart whenever a point enters the contact (kept for
-#: the side-by-side comparison of ``bench/bem_solvers.py``).
-RESET_ON_ENTRY = False
 
 
 class NormalSolution(NamedTuple):
@@ -41,7 +31,8 @@ class NormalSolution(NamedTuple):
 
 
 def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
-                 max_iter: int = MAX_ITER, w_extra=None) -> NormalSolution:
+                 max_iter: int | None = None, w_extra=None,
+                 options: NormalOptions | None = None) -> NormalSolution:
     """The pressure field carrying the mean pressure ``fn`` under the rigid flat.
 
     Parameters
@@ -53,9 +44,12 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
         Convergence tolerance on the error ``eps`` (Notes).
     p0 : ndarray (ny, nx), optional
         Warm start (a previous pressure field); rescaled to mean ``fn``.  None: uniform ``fn``.
-    max_iter : int
+    max_iter : int, optional
+        Iteration limit (None: ``options.max_iter``).
     w_extra : ndarray (ny, nx), optional
         A displacement added to ``w`` (the coupling term of a shear traction), mm.
+    options : NormalOptions, optional
+        The solver's tuning (None: the defaults).
 
     Returns
     -------
@@ -75,12 +69,15 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
     ``I``, step ``a = sum_I g t / sum_I r t``, ``p <- max(p - a t, 0)``; points out of contact
     with ``g < 0`` enter with ``p = -a g``; ``p`` is rescaled to mean ``fn``.  Unlike
     Polonsky & Keer, points entering do not reset the conjugacy: on fragmented contact some
-    point enters at almost every iteration, and the reset makes the method steepest descent
-    (11x more iterations on the measured scan plu-1 near full contact, 2.5-3.8x on the paper
-    lattice; ``python -m bench.bem_solvers``).  The directions restart (``delta = 0``) only
-    after :data:`RESTART_AFTER` iterations without a new lowest ``eps``.  Error ``eps = sum p |g| / (sum p * (max h - min h))
-    + max(0, -min g) / (max h - min h)``.  Two FFT pairs per iteration.
+    point enters at almost every iteration, and the reset makes the method steepest descent.
+    The directions restart (``delta = 0``) only after ``options.restart_after`` iterations
+    without a new lowest ``eps`` (docs/model.md §6.2).  Error
+    ``eps = sum p |g| / (sum p * (max h - min h)) + max(0, -min g) / (max h - min h)``.  Two
+    FFT pairs per iteration; at ``tol >= options.single_tol`` the transforms run in single
+    precision until ``eps < tol``, then one double-precision evaluation verifies it.
     """
+    opt = NormalOptions() if options is None else options
+    max_iter = opt.max_iter if max_iter is None else max_iter
     fn = float(fn)
     if not (np.isfinite(fn) and fn > 0.0):
         raise InputError(f"{fn!r} must be a finite mean pressure > 0 (MPa)", key="nft.fn")
@@ -96,7 +93,7 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
     t = np.zeros_like(p)
     g_old, delta, err = 1.0, 0.0, np.inf
     best, since = np.inf, 0
-    single = tol >= SINGLE_TOL
+    single = tol >= opt.single_tol
     for it in range(1, max_iter + 1):
         raw, g, m, s_pg, s_p, g_min, G = _gap(ops.normal_raw(p, single), h, p)
         err = s_pg / (s_p * scale) + max(0.0, -g_min) / scale
@@ -109,14 +106,12 @@ def solve_normal(surface: BemSurface, fn: float, tol: float = 1e-8, p0=None,
             single = False                          # verify in double precision
             continue
         best, since = (err, 0) if err < best else (best, since + 1)
-        if since >= RESTART_AFTER:
+        if since >= opt.restart_after:
             delta, best, since = 0.0, err, 0
         _direction(t, g, p, delta * G / g_old)
         g_old, delta = G, 1.0
         a = _step(ops.normal_raw(t, single), g, t, p)
-        entered, s_p = _update(p, t, g, a)
-        if entered:
-            delta = 0.0 if RESET_ON_ENTRY else delta
+        s_p = _update(p, t, g, a)
         p *= fn * p.size / s_p
     else:
         raise NumericalError(f"normal BEM solve: error {err:.3g} > tol {tol:g} after "
@@ -193,16 +188,14 @@ def _step(r, g, t, p):
 @njit(cache=True, nogil=True, parallel=True)
 def _update(p, t, g, a):
     """``p <- max(p - a t, 0)``, then the points at zero with ``g < 0`` enter with
-    ``p = -a g`` (in place); returns ``(entered, sum p)``."""
+    ``p = -a g`` (in place); returns ``sum p``."""
     ny, nx = p.shape
-    entered = 0
     s = 0.0
     for i in prange(ny):
         for j in range(nx):
             v = max(p[i, j] - a * t[i, j], 0.0)
             if v == 0.0 and g[i, j] < 0.0:
                 v -= a * g[i, j]
-                entered += 1
             p[i, j] = v
             s += v
-    return entered, s
+    return s

@@ -9,22 +9,16 @@ slip memory: it changes only where the point slips), the traction ``q`` and ``u 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import partial
 from typing import NamedTuple
 
 import numpy as np
 
 from ...errors import NumericalError
 from .normal import NormalSolution, solve_normal
+from .options import BemOptions
 from .surface import BemSurface
 from .tresca import TrescaSolution, solve_tresca
-
-#: Fixed-point rounds of the coupled (normal <-> tangential) solve.
-COUPLED_MAX_ROUNDS = 30
-#: The coupled fixed point is accepted when the contact set changes by at most this share of
-#: its pixels (at least 2) between rounds, or when it returns to a set of an earlier round (on
-#: a grid the alternation can cycle between sets a few edge pixels apart); the tangential
-#: solve is then redone on the final set.
-COUPLED_EDGE_SHARE = 1e-3
 
 
 @dataclass(frozen=True, eq=False)
@@ -129,7 +123,7 @@ def _warm(state: TangentialState, on, s, q_w, coupled: bool):
 
 
 def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: float,
-         tol: float = 1e-8, coupled: bool = False, normal_tol: float | None = None):
+         tol: float = 1e-8, coupled: bool = False, options: BemOptions | None = None):
     """Move the flat to ``s = (sx, sy)`` at mean pressure ``fn``: one increment with memory.
 
     Parameters
@@ -142,16 +136,18 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
     sx, sy : float
         The flat's total tangential displacement, mm.
     tol : float
-        Tolerance of the tangential solve (and of the normal one unless ``normal_tol``).
+        Tolerance of the tangential and the normal solve.
     coupled : bool
         False (default): the normal and tangential problems are solved independently
-        (the coupling ``(1 - 2 nu) / (2 (1 - nu))`` is 0.0098 at nu = 0.49).  True: the
+        (the coupling ``(1 - 2 nu) / (2 (1 - nu))`` is 0.0196 at nu = 0.49).  True: the
         pressure's tangential displacement and the traction's normal displacement are
-        included and the two solves alternate to a fixed point (under-relaxed while far
-        off).  On a grid that fixed point can cycle between contact sets a few edge pixels
-        apart; the step then raises NumericalError.  Measured effect of the coupling at
-        full sliding on the paper lattice: docs/model.md §6.4 (-0.03 % in Sr and ft).
-    normal_tol : float, optional
+        included and the two solves alternate to a fixed point, accepted also when the
+        contact set returns to an earlier round's (on a grid the alternation can cycle
+        between sets a few edge pixels apart; docs/model.md §6.4); none after
+        ``options.coupled_max_rounds`` rounds raises NumericalError.  The coupling's effect
+        along a friction test: ``python -m bench.bem`` (section ``coupling``).
+    options : BemOptions, optional
+        The solvers' tuning (None: the defaults).
 
     Returns
     -------
@@ -167,9 +163,11 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
        from the old ``q``; ``rel = s - u`` on ``I`` afterwards.
     Coupled: ``u_p = K_tp p`` (pressure's tangential displacement), the normal solve sees
     ``w_extra = K_nt q``; rounds until the relative change of ``p`` and ``q`` is below
-    ``tol`` (at most :data:`COUPLED_MAX_ROUNDS`).
+    ``tol`` (at most ``options.coupled_max_rounds``).
     """
-    ntol = tol if normal_tol is None else normal_tol
+    opt = BemOptions() if options is None else options
+    normal = partial(solve_normal, surface, fn, tol, options=opt.normal)
+    tresca = partial(solve_tresca, surface.ops, tol=tol, options=opt.tresca)
     s = np.array([float(sx), float(sy)])
     ops = surface.ops
     prev = state.normal
@@ -178,24 +176,23 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
             and float(fn) == state.fn):
         ns, n_it = prev, 0
     else:
-        ns = solve_normal(surface, fn, ntol, None if prev is None else prev.pressure,
-                          w_extra=ops.normal_from_shear(q_w[0], q_w[1]) if coupled else None)
+        ns = normal(None if prev is None else prev.pressure,
+                    w_extra=ops.normal_from_shear(q_w[0], q_w[1]) if coupled else None)
         n_it = ns.iterations
     on_w, seen = state.contact, set()
-    for _ in range(COUPLED_MAX_ROUNDS if coupled else 1):
+    for _ in range(opt.coupled_max_rounds if coupled else 1):
         on = ns.pressure > 0.0
         up = np.stack(ops.shear_from_pressure(ns.pressure)) if coupled else 0.0
         b = s[:, None, None] - _memory(state, on) - up
         q0, u0 = _warm(state, on, s, q_w, coupled)
-        ts = solve_tresca(ops, b, on, surface.tau, q0, u0, tol)
+        ts = tresca(b, on, surface.tau, q0, u0)
         if not coupled:
             break
         common = on & on_w                          # the points of both rounds' sets
         dq = float(np.linalg.norm((ts.q - q_w)[:, common])) / max(
             float(np.linalg.norm(ts.q[:, common])), surface.tau * 1e-12)
         q_w, on_w = ts.q, on
-        ns_new = solve_normal(surface, fn, ntol, ns.pressure,
-                              w_extra=ops.normal_from_shear(q_w[0], q_w[1]))
+        ns_new = normal(ns.pressure, w_extra=ops.normal_from_shear(q_w[0], q_w[1]))
         n_it += ns_new.iterations
         dp = float(np.linalg.norm(ns_new.pressure - ns.pressure)) / float(
             np.linalg.norm(ns.pressure))
@@ -204,16 +201,16 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
         key = np.packbits(ns.pressure > 0.0).tobytes()
         cycle, seen = changed > 0 and key in seen, seen | {key}   # back to an earlier set
         if cycle or (max(dq, dp) < tol ** 0.5
-                     and changed <= max(2, COUPLED_EDGE_SHARE * on.sum())):
+                     and changed <= max(2, opt.coupled_edge_share * on.sum())):
             if changed:                             # the last pixels: q on the final set
                 on = ns.pressure > 0.0
                 up = np.stack(ops.shear_from_pressure(ns.pressure))
                 b = s[:, None, None] - _memory(state, on) - up
-                ts = solve_tresca(ops, b, on, surface.tau, np.where(on, ts.q, 0.0), None, tol)
+                ts = tresca(b, on, surface.tau, np.where(on, ts.q, 0.0), None)
             break
     else:
-        raise NumericalError(f"coupled BEM step: no fixed point after {COUPLED_MAX_ROUNDS} "
-                             f"rounds (fn = {fn:g} MPa)")
+        raise NumericalError(f"coupled BEM step: no fixed point after "
+                             f"{opt.coupled_max_rounds} rounds (fn = {fn:g} MPa)")
     u = ts.u + up
     rel = np.where(on, s[:, None, None] - u, 0.0)
     q = ts.q
@@ -229,7 +226,8 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
     return res, new
 
 
-def stick_stiffness(surface: BemSurface, pressure, tol: float = 1e-8) -> float:
+def stick_stiffness(surface: BemSurface, pressure, tol: float = 1e-8,
+                    options: BemOptions | None = None) -> float:
     """Initial tangential stiffness ``kt = d ft / d s_x`` at ``s = 0``, MPa/mm.
 
     Notes
@@ -239,19 +237,22 @@ def stick_stiffness(surface: BemSurface, pressure, tol: float = 1e-8) -> float:
     counterpart of GW's ``sum 8 G* a_i / Aa``.  On full contact (every pixel in ``I``) the
     uniform shear moves the flat without any mean-free displacement: ``kt = inf``.
     """
-    return stick_response(surface, pressure, tol)[0]
+    return stick_response(surface, pressure, tol, options)[0]
 
 
-def stick_response(surface: BemSurface, pressure, tol: float = 1e-8):
+def stick_response(surface: BemSurface, pressure, tol: float = 1e-8,
+                   options: BemOptions | None = None):
     """``(kt, unit)``: :func:`stick_stiffness` and the full-stick traction field of a unit
-    slide along x (a :class:`~.tresca.TrescaSolution`; None on full contact)."""
+    slide along x (a :class:`~.tresca.TrescaSolution`; None on full contact); ``options``
+    (:class:`~.options.BemOptions`, None: the defaults) tune the solve."""
     on = np.asarray(pressure) > 0.0
     if bool(on.all()):
         return float("inf"), None
     ny, nx = surface.shape
     b = np.zeros((2, ny, nx))
     b[0] = 1.0
-    ts = solve_tresca(surface.ops, b, on, np.inf, None, None, tol)
+    ts = solve_tresca(surface.ops, b, on, np.inf, None, None, tol,
+                      options=None if options is None else options.tresca)
     return float(ts.q[0].mean()), ts
 
 

@@ -18,42 +18,7 @@ import numpy as np
 
 from ...errors import NumericalError
 from . import face
-
-#: Iteration limit of one tangential solve.
-MAX_ITER = 5000
-#: CG iterations per face before the sliding points' curvature terms are refreshed.
-FACE_ITER = 40
-#: Try the whole CG step, projected, before the feasible (cut) step when it lowers f.
-EXPAND = True
-#: Tolerances at or above this are reached with single-precision transforms, then ``u`` is
-#: recomputed in double precision and the error checked again (docs/model.md §6.3).
-SINGLE_TOL = 1e-6
-#: Restart the conjugate directions whenever a point reaches its circle (the classical
-#: active-set CG; kept for the side-by-side comparison of ``bench/bem_solvers.py``).  False:
-#: the point joins the sliding set and the directions carry on, reduced to the new face.
-RESTART_ON_HIT = False
-#: After a face change, and after any step with sliding points (their tangents turn), the
-#: carried direction ``t`` must keep ``r . t > DESCENT r . z`` (downhill), else it restarts
-#: from the (preconditioned) residual ``z``.
-DESCENT = 0.1
-#: Each outer round's CG runs to ``max(tol / 2, INNER eps) |b_I|`` of the reduced residual.
-INNER = 0.1
-#: A sliding point is released when its slip increment along the traction is below
-#: ``-RELEASE |r|`` (a clear reversal; a slip turning sideways keeps sliding).
-RELEASE = 0.05
-#: Precondition the face CG with the whole grid's inverse compliance (:class:`Precond`);
-#: False: plain CG (kept for the side-by-side comparison of ``bench/bem_solvers.py``).
-PRECONDITION = True
-#: The preconditioner's mean terms are recomputed when the free set has changed by more than
-#: this share of its points since they were last computed.
-PRECOND_REFRESH = 0.02
-#: The displacement ``K_t dq`` of the retraction onto the circles is deferred to a later
-#: application while ``|K_t| |dq|`` (summed) stays below this share of the face CG's target
-#: residual (:func:`_retracted`); 0: applied at every step.
-DEFER = 0.1
-#: The preconditioner's transforms in single precision (it only shapes the directions; the
-#: residual and the error are computed from ``K_t q`` as before).
-PREC_SINGLE = True
+from .options import TrescaOptions
 
 
 class Precond:
@@ -68,11 +33,15 @@ class Precond:
     ``1_F . K 1_F = 1_F' . K 1_F'`` (``F'`` the rest of the grid) vanishes with the holes;
     unpreconditioned CG then needs hundreds of iterations where this one needs tens.
     A round in which a step goes uphill gives it up (:func:`solve_tresca`).
-    ``m0`` is refreshed when ``|F|`` has changed by more than :data:`PRECOND_REFRESH`.
+    ``m0`` is refreshed when ``|F|`` has changed by more than ``refresh`` of its points
+    (:attr:`~.options.TrescaOptions.precond_refresh`).  Its transforms run in single
+    precision (``single``; the solver always does: it only shapes the directions, the
+    residual and the error are computed from ``K_t q``).
     """
 
-    def __init__(self, ops, on, single: bool):
-        self.ops, self.on, self.single = ops, on, single
+    def __init__(self, ops, on, refresh: float = TrescaOptions.precond_refresh,
+                 single: bool = True):
+        self.ops, self.on, self.refresh, self.single = ops, on, refresh, single
         self.n_free, self.m0 = -1, (0.0, 0.0)
         self.calls = 0                              # FFT pairs of the size of one K_t q
 
@@ -80,7 +49,7 @@ class Precond:
         """``(z, r . z)``: ``z`` (2, ny, nx) the preconditioned face residual of ``r``."""
         self.calls += 1
         nf = int(np.count_nonzero(free))
-        if abs(nf - self.n_free) > PRECOND_REFRESH * max(self.n_free, 1):
+        if abs(nf - self.n_free) > self.refresh * max(self.n_free, 1):
             mask = free if nf else self.on
             n = float(np.count_nonzero(mask))
             e = self.ops.mean_compliance(mask)
@@ -127,7 +96,7 @@ def _project(q, on, tau):
 
 
 def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
-                 max_iter: int = MAX_ITER) -> TrescaSolution:
+                 options: TrescaOptions | None = None) -> TrescaSolution:
     """Tractions of one increment of the Tresca problem on the contact set ``on``.
 
     Parameters
@@ -144,8 +113,9 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
         Warm start and its displacement ``K_t q0`` (saves one application).
     tol : float
         On ``eps`` (Notes).
-    max_iter : int
-        Limit on the inner CG iterations summed over the outer ones.
+    options : TrescaOptions, optional
+        The solver's tuning (None: the defaults); ``options.max_iter`` limits the inner CG
+        iterations summed over the outer ones.
 
     Returns
     -------
@@ -170,21 +140,27 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
        their circle after each step; a step that would take free points out of their discs
        is taken whole and projected onto the discs when that lowers
        ``f = 1/2 q.K_t q - b.q``, else cut to the largest feasible one; the points put on
-       their circle join ``S`` (restart);
-    3. at the face's minimum, points of ``S`` with ``lambda_i <= 0`` (slip increment against
-       the traction) are released to ``F``.
+       their circle join ``S`` and the conjugate directions carry on, reduced to the new
+       face; after a face change or a step with sliding points they restart from the
+       (preconditioned) residual ``z`` when no longer downhill, ``r . t <= descent r . z``
+       (``options.descent``);
+    3. at the face's minimum, points of ``S`` with ``lambda_i <= -release |r_i|`` (a slip
+       increment clearly against the traction; ``options.release``) are released to ``F``.
 
     Error ``eps = |q - P(q + c r)| / (c |b_I|)`` (``P`` the projection onto the discs,
     ``c = 1 / K_t,ii`` the inverse self-compliance of a pixel): zero exactly at the
     solution, in units of displacement relative to ``b``.  The inner CG runs to
-    ``max(tol/2, eps/10) |b_I|``.  The CG is preconditioned (:class:`Precond`, not on full
-    contact); a preconditioned step that raises ``f`` (the retraction onto the circles
+    ``max(tol/2, inner eps) |b_I|`` (``inner`` = ``options.inner``).  The CG is
+    preconditioned (:class:`Precond`, not on full contact; ``options.precondition``); a
+    preconditioned step that raises ``f`` (the retraction onto the circles
     outgrowing its first-order model, seen where all points slide and turn) ends the round,
     and the solve goes on with plain CG.  A step turns a sliding point by at most 45
     degrees.  Cost: one application of ``K_t`` and one of the preconditioner per CG
     iteration, plus one per step whose retraction onto the circles is not deferred
     (:func:`_retracted`).
     """
+    opt = TrescaOptions() if options is None else options
+    max_iter = opt.max_iter
     q = np.zeros_like(b) if q0 is None else np.where(on, q0, 0.0)
     q_in = q.copy()
     moved = _project(q, on, tau)
@@ -200,8 +176,9 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
     nq = np.sqrt(q[0] ** 2 + q[1] ** 2)
     slide = on & (nq >= tau * (1.0 - 1e-12))        # the sliding points of this solve
     inner, err, face_done = 0, np.inf, False
-    single = tol >= SINGLE_TOL
-    prec = Precond(ops, on, PREC_SINGLE) if PRECONDITION and not bool(on.all()) else None
+    single = tol >= opt.single_tol
+    prec = (Precond(ops, on, opt.precond_refresh) if opt.precondition and not bool(on.all())
+            else None)
     counted = prec                                  # its applications, after any fallback
     while True:
         r, e2 = face.kkt_residual(q, u, b, on, c, tau)
@@ -221,14 +198,12 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
         if face_done:                               # at the face's minimum: release the
             lam = (r[0] * q[0] + r[1] * q[1]) / tau  # sliding points whose slip increment
             nr = np.sqrt(r[0] ** 2 + r[1] ** 2)     # clearly opposes their traction stick
-            slide = slide & (lam > -RELEASE * nr)
+            slide = slide & (lam > -opt.release * nr)
         free = on & ~slide
-        cap = FACE_ITER if (slide.any() and RESTART_ON_HIT) else max_iter - inner
         lin = _Linear(partial(_apply, ops, single=single), prec,
-                      ops.tangential_norm if DEFER > 0.0 else None)
+                      ops.tangential_norm if opt.defer > 0.0 else None, opt)
         k, u, q, hit, face_done = _cg(lin, b, (free, slide, on), q, u, tau,
-                                      max(0.5 * tol, INNER * err) * bn,
-                                      min(cap, max_iter - inner))
+                                      max(0.5 * tol, opt.inner * err) * bn, max_iter - inner)
         if face_done is None:                       # uphill under the preconditioner:
             prec, face_done = None, False           # plain CG for the rest of the solve
         slide = slide | hit
@@ -240,12 +215,14 @@ def solve_tresca(ops, b, on, tau: float, q0=None, u0=None, tol: float = 1e-8,
 
 class _Linear(NamedTuple):
     """The face CG's linear algebra: ``apply(t) = K_t t`` (2, ny, nx), the preconditioner
-    ``prec(r, q, free, slide) -> (z, r . z)`` (:class:`Precond`; None: ``z = r``) and
-    ``sigma = |K_t|_2`` for the deferred retractions (None: none deferred)."""
+    ``prec(r, q, free, slide) -> (z, r . z)`` (:class:`Precond`; None: ``z = r``),
+    ``sigma = |K_t|_2`` for the deferred retractions (None: none deferred) and the tuning
+    (``descent``, ``defer``)."""
 
     apply: Callable
     prec: Callable | None
     sigma: float | None
+    opts: TrescaOptions
 
 
 def _cg(lin: _Linear, b, sets, q, u, tau, atol: float, max_iter: int):
@@ -256,14 +233,16 @@ def _cg(lin: _Linear, b, sets, q, u, tau, atol: float, max_iter: int):
     After each step the sliding points are put back on their circle.  A step that would take
     free points out of their discs is taken whole and projected when that lowers ``f``, else
     cut at the first disc; the points put on their circle join the sliding set and the
-    directions carry on, reduced to the new face (:data:`RESTART_ON_HIT`: return instead).
+    directions carry on, reduced to the new face, restarting from ``z`` when the carried
+    direction is no longer downhill (``r . t <= descent r . z``).
     Stops at ``|r| <= atol`` (reduced residual) or after ``max_iter`` applications.
     Returns ``(applications, u, q, joined, solved)`` with ``u = K_t q`` (new arrays once a
     step is taken; the inputs are not modified),
     ``joined`` the free points put on their circle and ``solved`` whether the face's
     residual reached ``atol`` (None: a preconditioned step raised ``f``; the round stops).
     ``lin``: :class:`_Linear`; ``sets = (free, slide, on)`` (ny, nx) bool."""
-    apply, prec, sigma = lin
+    apply, prec, sigma, opts = lin
+    lim = opts.defer * atol                     # the deferred retractions' bound
     free, slide, on = sets
     free, slide = free.copy(), slide.copy()
     joined = np.zeros(free.shape, bool)
@@ -288,23 +267,20 @@ def _cg(lin: _Linear, b, sets, q, u, tau, atol: float, max_iter: int):
         if not np.isfinite(a_f):
             break
         whole = False
-        if n_hit and EXPAND and not flat:           # try the whole step, projected
+        if n_hit and not flat:                      # try the whole step, projected
             qa, ua, dq, hita, moved = face.advance(q, u, t, ct, a, free, slide, tau)
             pend_a = pend
             if moved:
-                ua, pend_a, k = _retracted(apply, ua, dq, pend, sigma, atol, k)
+                ua, pend_a, k = _retracted(apply, ua, dq, pend, sigma, lim, k)
             if face.energy(qa, ua, b) <= f_q:
                 q, u, hit, n_hit, whole = qa, ua, hita, int(np.count_nonzero(hita)), True
                 pend = pend_a
         if not whole:
             q, u, dq, _, moved = face.advance(q, u, t, ct, a_f, hit, slide | hit, tau)
             if moved:
-                u, pend, k = _retracted(apply, u, dq, pend, sigma, atol, k)
+                u, pend, k = _retracted(apply, u, dq, pend, sigma, lim, k)
         new_face = n_hit > 0
         if new_face:
-            if RESTART_ON_HIT:
-                u, k = _settle(apply, u, pend, k)
-                return k, u, q, hit, False
             free &= ~hit
             slide |= hit
             joined |= hit
@@ -318,20 +294,21 @@ def _cg(lin: _Linear, b, sets, q, u, tau, atol: float, max_iter: int):
                          else (r_new, rr_new))
         t, rt_new = face.direction(z_new, rz_new / rz if rz > 0.0 else 0.0, t, q, free,
                                    slide, r_new)
-        if (new_face or slide.any()) and not rt_new > DESCENT * rz_new:
+        if (new_face or slide.any()) and not rt_new > opts.descent * rz_new:
             t = z_new                               # carried direction not downhill: restart
         r, rr, rz = r_new, rr_new, rz_new
     u, k = _settle(apply, u, pend, k)
     return k, u, q, joined, rr <= atol * atol
 
 
-def _retracted(apply, u, dq, pend, sigma, atol, k):
+def _retracted(apply, u, dq, pend, sigma, lim, k):
     """``(u, pend, k)`` after a retraction ``dq`` of ``q`` onto the circles: ``u += K_t
-    (pend + dq)`` (one application), or, while ``sigma |pend + dq| <= DEFER atol`` (``sigma``
-    the norm of ``K_t``, so the residual it leaves out is below ``DEFER`` of the CG's target),
-    ``pend + dq`` carried to a later application; ``sigma`` None: always at once."""
+    (pend + dq)`` (one application), or, while ``sigma |pend + dq| <= lim`` (``sigma`` the
+    norm of ``K_t``, ``lim = defer atol``, so the residual it leaves out is below ``defer`` of
+    the CG's target ``atol``), ``pend + dq`` carried to a later application; ``sigma`` None:
+    always at once."""
     acc = dq if pend is None else pend + dq
-    if sigma is not None and sigma * float(np.sqrt(np.sum(acc * acc))) <= DEFER * atol:
+    if sigma is not None and sigma * float(np.sqrt(np.sum(acc * acc))) <= lim:
         return u, acc, k
     u += apply(acc)
     return u, None, k + 1

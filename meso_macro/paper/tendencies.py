@@ -10,7 +10,7 @@ Each tendency is an ordering or a trend: a set of differences that must all be p
 (:class:`Verdict`): it **fails** when a difference is not positive; it **holds** when every
 difference is positive and none is smaller than its combined estimated error
 ``sqrt(e1² + e2²)`` (the errors of the two figures compared, nft.h5 ``error/``:
-:mod:`meso_macro._nft_figures`); it is **within error** when the ordering is present in the
+:mod:`meso_macro.paper.nft_figures`); it is **within error** when the ordering is present in the
 values but a difference that decides it is smaller than its combined error.  A difference
 whose error is not estimated (NaN: an artifact without ``error/``, a localization) or that
 rests on FE numbers only (no mesoscale error) decides holds or fails on its value alone.
@@ -23,7 +23,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from ._nft_figures import LevelFigures, pm, read_levels
+from .nft_figures import LevelFigures, pm, read_levels
 
 
 class Verdict(StrEnum):
@@ -156,7 +156,7 @@ def gross_sliding_time(g) -> float:
 
 def nft_levels(study) -> dict[str, LevelFigures]:
     """``{name: LevelFigures}`` of every NFT of the study: the per-level figures and their
-    relative estimated errors (:func:`meso_macro._nft_figures.read_levels`)."""
+    relative estimated errors (:func:`meso_macro.paper.nft_figures.read_levels`)."""
     out = {}
     for n in study.names("nft"):
         with study.open(n, "nft") as f:
@@ -290,6 +290,6 @@ COUNT = 7
 def evaluate(study) -> list[Tendency]:
     """Every tendency whose runs the study holds, in the paper's order.
 
-    ``study`` has ``names(kind)`` and ``open(name, stage)`` (``meso_macro.report.Study``).
+    ``study`` has ``names(kind)`` and ``open(name, stage)`` (``meso_macro.paper.report.Study``).
     """
     return _nft(nft_levels(study)) + _fem(fem_steady(study)) + _loc(loc_points(study))

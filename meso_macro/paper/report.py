@@ -1,4 +1,4 @@
-"""``python -m meso_macro.report DIR``: the paper's study as one Markdown report.
+"""``python -m meso_macro.paper DIR``: the paper's study as one Markdown report.
 
 Reads the artifacts ``make paper`` writes into DIR (``nft-rz20.h5``, ``fit-rz56.h5``,
 ``fem-rz20-p0.45.h5``, ``loc-rz20-p0.45-points.h5`` ...), draws every figure with the stages'
@@ -7,8 +7,8 @@ paper's Figs. 3, 4, 6-11, 13, 14), every level's mesoscale figures (μ_ss, Sr, T
 their estimated errors (nft.h5 ``error/``, printed ``0.412 ± 0.006``; none for an artifact
 without ``error/``), the fitted parameters, the FE forces, the loop-closure table, the run
 times, and one sentence per figure with the verdict on the paper's stated tendency (holds,
-within error or fails, :mod:`meso_macro.tendencies`) and its margin, decided from the numbers
-(not asserted).
+within error or fails, :mod:`meso_macro.paper.tendencies`) and its margin, decided from the
+numbers (not asserted).
 """
 
 from __future__ import annotations
@@ -22,10 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from ._nft_figures import QUANTITIES, errors_sentence, pm
-from .artifacts import open_artifact
-from .diskio import atomic_path
+from .. import __version__
+from ..artifacts import open_artifact
+from ..diskio import atomic_path
+from .nft_figures import QUANTITIES, errors_sentence, pm
+from .rate import rate_section
 from .tendencies import COUNT, Verdict, evaluate, loc_points, nft_levels
 
 
@@ -44,7 +45,7 @@ def _holds(ok: bool) -> str:
 
 def _is_artifact(path) -> bool:
     """mmc artifacts only (not the XDMF side files' heavy-data .h5)."""
-    from .errors import ArtifactError
+    from ..errors import ArtifactError
 
     try:
         open_artifact(path, None).close()
@@ -232,8 +233,8 @@ def _closure_section(study, lines, worst_n=5):
     import h5py
     import numpy as np
 
-    from .localization.history import window_start
-    from .localization.resemble import resemble
+    from ..localization.history import window_start
+    from ..localization.resemble import resemble
 
     rows = []
     for n in study.names("loc"):
@@ -300,7 +301,7 @@ def _bem_figures(folder: Path, bem: Study, gw: Study) -> list[Path]:
     out = folder / "figures" / "bem"
     pngs = []
     if gw.has("nft-rz20") and bem.has("nft-rz20"):
-        from .plot.bem import plot_models
+        from ..plot.bem import plot_models
         pngs += plot_models({"GW": gw.paths["nft-rz20"], "BEM": bem.paths["nft-rz20"]}, out)
     for name, stage in (("fit-rz20", "fit"), ("fem-rz20-p0.45", "fem"),
                         ("loc-rz20-p0.45-center", "localize")):
@@ -470,6 +471,8 @@ def write_report(folder) -> Path:
     _times_section(study, L)
     L += ["## 6. The boundary-element mesoscale (docs/bem.md)", ""]
     _bem_section(study, bem, L, tends)
+    L += ["## 7. Friction in time (docs/rate.md)", ""]
+    rate_section(folder / "rate", L, folder)
     out = folder / "report.md"
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(L) + "\n")
@@ -479,7 +482,7 @@ def write_report(folder) -> Path:
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
-        print("usage: python -m meso_macro.report DIR", file=sys.stderr)
+        print("usage: python -m meso_macro.paper DIR", file=sys.stderr)
         return 2
     print(write_report(argv[0]))
     return 0

@@ -11,8 +11,8 @@ sliding, the one the fit tabulates (docs/model.md §3.2), carries that of ``sr``
 
 :func:`read_levels` reads one artifact's figures (:class:`LevelFigures`), :func:`pm` prints
 a value with its error (``0.412 ± 0.006``) and :func:`errors_sentence` says how the errors of
-a set of artifacts were estimated; the report (:mod:`meso_macro.report`) and the tendencies
-(:mod:`meso_macro.tendencies`) read them from here.
+a set of artifacts were estimated; the report (:mod:`meso_macro.paper.report`) and the
+tendencies (:mod:`meso_macro.paper.tendencies`) read them from here.
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .artifacts import artifact_config
-from .errors import ArtifactError
+from ..artifacts import artifact_config
+from ..errors import ArtifactError
 
 #: The mesoscale figures of a level, in the report's order.
 QUANTITIES = ("mu_ss", "sr", "T", "kn", "kt")

@@ -1,19 +1,6 @@
-"""Declarative outputs: every dataset of every stage's artifact, in one table.
-
-Each row names a dataset (its path inside the HDF5 artifact), its ``units`` attribute, its
-shape in the symbols below and what it holds, plus the downstream stages that read it
-(``required_by``) and, for a dataset written only under a config switch, that switch
-(``when``).  The table is the contract the artifacts honour:
-
-* a downstream stage refuses an upstream artifact that lacks a dataset it requires, before it
-  runs (:func:`required` via :func:`meso_macro.artifacts.check_required`);
-* ``docs/outputs.md`` is generated from it (:func:`outputs_markdown`; a test keeps it in sync);
-* a test runs the quick scene and checks that each artifact holds exactly the datasets listed
-  for its config, with these units.
-
-Every stage's writer creates its datasets through :func:`meso_macro.artifacts.write` (or
-:func:`meso_macro.artifacts.create` for a field filled step by step), which takes each
-dataset's ``units`` and ``doc`` from its row (:func:`row`).
+"""The output table: every dataset and attribute of every stage's artifact
+(:mod:`meso_macro.outputs`; the row types in :mod:`.rows`, the ``when`` conditions in
+:mod:`.conditions`, the protocol and ensemble rows in :mod:`.history`).
 
 Shape symbols: ``L`` normal-stress levels, ``K`` realizations, ``M`` sliding points, ``T``
 steps (FE steps; in ``loc.h5`` those used after ``localize.subsample``), ``n`` mesh nodes,
@@ -29,77 +16,19 @@ ran on (``nft.protocol_realizations``).
 each fitted form of :data:`FORMS` (``<sliding>-<stiffness>``; a form the data refuse holds no
 datasets, only its attribute ``refused``).
 
-A row's ``when`` is one condition on the resolved config, or several joined by `` | `` (any;
-`` & `` binds tighter: all): ``"key"`` (a flag true or a count > 0), ``"key=value"`` or
-``"key!=value"`` (the value compared as text, e.g. ``"localize.mode=zone"``,
-``"surface.source!=gaussian"``).  Localize takes its surface from the nft artifact's config
-when ``--nft`` is given (the loop checks it equals this config's).
+Localize takes its surface from the nft artifact's config when ``--nft`` is given (the loop
+checks it equals this config's).
 """
 
 from __future__ import annotations
 
-import functools
-import re
-from dataclasses import dataclass
-
-from . import _history_rows as history_rows
-
-
-@dataclass(frozen=True)
-class Output:
-    """One dataset of a stage's artifact.
-
-    Attributes
-    ----------
-    name : str
-        Path inside the artifact (``{point}``: one per evaluation point).
-    units : str
-        Its ``units`` attribute (``"-"``: dimensionless or an index).
-    shape : str
-        In the module's shape symbols, e.g. ``"(L, K, M)"``; ``"()"`` for a scalar.
-    doc : str
-        What it holds.
-    required_by : tuple of str
-        Downstream stages that refuse the artifact without it.
-    when : str
-        The config condition under which it is written (module docstring); ``""``: always.
-    optional_for : tuple of str
-        Downstream stages that read it when present (and do without it).
-    dtype : str
-        ``"int"``: integers (node numbers); ``"inf"``: reals that may be ``+inf`` (the
-        stiffness of a rigid interface, BEM full contact); ``"nan"``: reals that may be NaN
-        (an error that is not estimated); ``""``: any finite real.
-    """
-
-    name: str
-    units: str
-    shape: str
-    doc: str
-    required_by: tuple[str, ...] = ()
-    when: str = ""
-    optional_for: tuple[str, ...] = ()
-    dtype: str = ""
-
-
-@dataclass(frozen=True)
-class Attribute:
-    """An attribute of a group or dataset (``group`` ``"/"``: the root) that a downstream
-    stage reads or the artifact documents; ``when``, ``optional_for`` as in :class:`Output`."""
-
-    group: str
-    name: str
-    units: str
-    doc: str
-    required_by: tuple[str, ...] = ()
-    when: str = ""
-    optional_for: tuple[str, ...] = ()
-
+from . import history
+from .rows import Attribute, Output, _o
 
 #: The forms ``mmc fit`` fits side by side, as named in ``fit.h5`` ``forms/``; the one list
 #: (:data:`meso_macro.fit.identify.FORMS` is derived from it).
 FORMS = ("table-kt", "table-constant", "exp-kt", "exp-constant")
 
-PROTOCOLS = history_rows.PROTOCOLS  #: the history protocols, nft.h5/fit.h5 protocols/{name}
 _HEIGHT_MAP = "surface.source!=gaussian"
 #: The BEM solved a map (nft.model bem, or auto, which judges with a BEM on realization 0).
 _BEM_MAP = "surface.source!=gaussian | nft.model!=gw"
@@ -109,12 +38,13 @@ _BEM_LOC = "nft.model!=gw"
 #: Light levels: a campaign (GW or BEM) with nft.light_contacts (Ll = 0 when its lowest level
 #: lies at or below the load of nft.light_contacts).
 _LIGHT = "nft.light_contacts!=0"
-
-
-# The tables below are data, one _o(...) row per dataset: rows alike in shape are not code.
-def _o(name, units, shape, doc, required_by=(), when="", optional_for=(), dtype=""):
-    return Output(name, units, shape, doc, tuple(required_by), when, tuple(optional_for), dtype)
-
+#: The law's rate terms fitted: fit.rate on (with auto also when the nft.h5 has the rate
+#: protocols, which the config alone does not tell).
+_RATE = "fit.rate=on"
+#: A GW point localization on a surface with rate effects: driven in time
+#: (:mod:`meso_macro.localization.time_point`).
+_TIME_LOC = ("material.viscoelastic & nft.model=gw | material.junction=rate_state & "
+             "nft.model=gw")
 
 NFT = (
     _o("fn", "MPa", "(L,)", "normal stress levels", ["fit"]),
@@ -194,7 +124,8 @@ NFT = (
     *(_o(f"bem/grid_error/{n}", "-", "(L,)", f"BEM: estimated relative error of the campaign "
          f"grid's raw {n} (realization mean; NaN: not estimated)", when=_BEM_LOC, dtype="nan")
       for n in ("sr", "ft_ss", "kn", "kt")),
-    *(_o(*r) for r in history_rows.NFT),
+    *history.NFT,
+    *history.NFT_TIME,
     *(_o("light/" + n, u, sh, doc, optional_for=["fit"], when=_LIGHT) for n, u, sh, doc in (
         ("fn", "MPa", "(Ll,)", "light levels below min(nft.fn), increasing; Ll = 0 when the "
          "levels reach that load (docs/model.md §1.7; the BEM: its extrapolated values)"),
@@ -265,7 +196,26 @@ FIT = (
     *(_fit_row(n, "forms/{form}/") for n in ("rms", "rms_rel", "steady_err", "slope_ratio")),
     _o("forms/{form}/alpha_t_levels", "MPa/mm", "(L,)",
        "tangential stiffness alpha_t(fn) of this form at the levels"),
-    *(_o(*r) for r in history_rows.FIT),
+    *history.FIT,
+    *(_o("rate/" + n, u, sh, d, when=_RATE) for n, u, sh, d in (
+        ("v", "mm/s", "(V,)", "steady sliding speeds of the NFT (nft.h5 rate/v)"),
+        ("ft_ss_meso", "MPa", "(L, V)", "the NFT's steady friction stress (rate/ft_ss)"),
+        ("ft_ss_macro", "MPa", "(L, V)", "the fitted law's steady stress g(V) F_ss(V) "
+         "T(fn)/tau (docs/model.md §8.4)"),
+        ("t_hold", "s", "(H,)", "hold times of the NFT's slide_hold_slide"),
+        ("peak_meso", "MPa", "(L, H)", "the NFT's static peak after each hold"),
+        ("peak_macro", "MPa", "(L, H)", "the fitted law's peak along the same history"),
+        ("step_peak_meso", "MPa", "(L,)", "the NFT's peak |ft| after the velocity step up"),
+        ("step_peak_macro", "MPa", "(L,)", "the fitted law's, along the same history"),
+        ("step_length_meso", "mm", "(L,)", "the NFT's decay length after the step up: slip "
+         "from the peak to where |ft| - ft(10 v) falls to 1/e of its peak value"),
+        ("step_length_macro", "mm", "(L,)", "the fitted law's decay length"))),
+    _o("errors/rate_mu_ss", "-", "(L,)", "largest |macro/meso - 1| of the steady stress over "
+       "the NFT's speeds (target 2 %)", when=_RATE),
+    _o("errors/rate_peak", "-", "(L,)", "largest |macro/meso - 1| of the peak after a hold "
+       "over the hold times (target 3 %)", when=_RATE),
+    _o("errors/rate_step", "-", "(L, 2)", "|macro/meso - 1| of the velocity-step peak and of "
+       "its decay length (target 5 %)", when=_RATE),
 )
 
 FEM = (
@@ -302,6 +252,11 @@ FEM = (
     _o("newton/history_offsets", "-", "(T + 1,)", "step k: history[offsets[k]:offsets[k+1]]"),
     _o("newton/cutbacks", "-", "(T,)", "failed attempts before the step"),
     _o("newton/wall", "s", "(T,)", "wall time of the step"),
+    _o("phase", "-", "(T,)", "phase of each step: 0 press (and step 0), 1 slide, 2 hold "
+       "(plate at rest, no plate motion; the law's F recovers over the real time step)",
+       when="fem.protocol=slide_hold_slide"),
+    _o("holds", "s", "(H,)", "the hold times fem.holds, in the order held",
+       when="fem.protocol=slide_hold_slide"),
     _o("displacement", "mm", "(F, n, 3)", "nodal displacements at the steps displacement_steps",
        when="fem.field_every"),
     _o("displacement_steps", "-", "(F,)", "step numbers of the displacement fields",
@@ -343,7 +298,8 @@ LOCALIZE = (
     _o("points/{point}/fn", "MPa", "(T,)", "FE normal stress at the point's node"),
     _o("points/{point}/u", "mm", "(T, 2)", "FE tangential displacement at the node"),
     _o("points/{point}/ft_meso", "MPa", "(T, 2)",
-       "mesoscale friction stress of the asperities driven by fn(t), u(t)"),
+       "mesoscale friction stress of the asperities driven by fn(t), u(t) (a BEM NFT: u(t) "
+       "or ft(t) per step, drive)"),
     _o("points/{point}/ft_macro", "MPa", "(T, 2)", "the FE's own friction stress at the node"),
     _o("points/{point}/sr", "-", "(T,)", "real contact ratio of the driven surface"),
     _o("points/{point}/d", "mm", "(T,)", "flat position solving fn(d) = fn(t)"),
@@ -357,6 +313,30 @@ LOCALIZE = (
        "at A, B, C (attributes dx, dy); written when the nft.h5 model is bem", when=_BEM_LOC),
     _o("points/{point}/state", "-", "(3, ny, nx)", "BEM NFT: 0 open, 1 stick, 2 slip per pixel "
        "at A, B, C", when=_BEM_LOC),
+    _o("points/{point}/drive", "-", "(T,)", "BEM NFT: what drove the surface at each step, "
+       "b'displacement' (the node's u) or b'traction' (the node's ft, the flat's slide the "
+       "unknown: where the interface is rigid for the FE, kt_meso > 10 alpha_t; docs/model.md "
+       "§6.8); out of contact b'displacement'", when=_BEM_LOC),
+    _o("points/{point}/u_meso", "mm", "(T, 2)", "BEM NFT: the flat's position in the node's "
+       "frame (u at the first step of contact plus the slide since; equal to u while "
+       "displacement-driven from contact on; out of contact u)", when=_BEM_LOC),
+    _o("points/{point}/carry_ft", "-", "(T,)", "BEM NFT: the ratio ft_meso was carried by to "
+       "the NFT's zero-pixel values, ft_ss / bem/grid/ft_ss of nft.h5 at the step's fn "
+       "(docs/model.md §6.8); ones when not carried (attribute carried)", when=_BEM_LOC),
+    _o("points/{point}/carry_sr", "-", "(T,)", "BEM NFT: the ratio sr was carried by, Sr / "
+       "bem/grid/sr at the step's fn; ones when not carried", when=_BEM_LOC),
+    *(_o(f"points/{{point}}/{n}", u, sh, d, when=_TIME_LOC) for n, u, sh, d in (
+        ("hold_steps", "-", "(H,)", "rate effects on (driven in time): the step of the static "
+         "peak max |ft_meso| over the sliding after each hold (fem.h5 phase; H = 0 without "
+         "holds)"),
+        ("hold_times", "s", "(H,)", "their times"),
+        ("peak_meso", "MPa", "(H,)", "|ft_meso| at those steps"),
+        ("peak_macro", "MPa", "(H,)", "|ft_macro| (the FE's) at those steps"),
+        ("map_state", "-", "(3 + H, s, s)", "0 open, 1 stick, 2 slip per asperity at A, B, C "
+         "and the peaks after each hold (slip: its force grew by less than half its relaxed "
+         "elastic increment 8 G* a |du| over the step; height maps: (3 + H, N))"),
+        ("hold_maps", "-", "(H, s, s)", "delta_i / beta at the peaks after each hold, as maps "
+         "(height maps: (H, N))"))),
     _o("field/candidates", "-", "(c',)", "candidate indices of the nodes that touch",
        when="localize.all_nodes"),
     _o("field/nodes", "-", "(c',)", "their node numbers", when="localize.all_nodes"),
@@ -373,7 +353,12 @@ LOCALIZE = (
        when="localize.all_nodes"),
     _o("field/map_steps", "-", "(3,)", "step indices of the characteristic times",
        when="localize.all_nodes"),
-    *(_o(*r) for r in history_rows.LOCALIZE),
+    _o("field/carry_ft", "-", "(T, c')", "BEM NFT: the ratio each node's ft_meso was carried "
+       "by (as points/{point}/carry_ft); ones when not carried",
+       when="localize.all_nodes & " + _BEM_LOC),
+    _o("field/carry_sr", "-", "(T, c')", "BEM NFT: the ratio each node's sr was carried by; "
+       "ones when not carried", when="localize.all_nodes & " + _BEM_LOC),
+    *history.LOCALIZE,
     *_placement("patch/{point}/", _PATCH),
     _o("patch/{point}/time", "s", "(T,)", "the step times", when=_PATCH),
     _o("patch/{point}/sr", "-", "(T,)", "real contact ratio of the patch sum A_i / L^2",
@@ -403,7 +388,8 @@ OUTPUTS: dict[str, tuple[Output, ...]] = {"nft": NFT, "fit": FIT, "fem": FEM,
 #: Attributes of groups/datasets: those downstream stages read (the fitted law: docs/model.md §2's
 #: parameters) and a few the artifacts document (the range honesty of fem, the surface).
 ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
-    "nft": (Attribute("/", "model", "-", "the mesoscale model the campaign ran on: gw | bem",
+    "nft": (*history.NFT_TIME_ATTRIBUTES,
+            Attribute("/", "model", "-", "the mesoscale model the campaign ran on: gw | bem",
                       optional_for=("localize",)),
             Attribute("surface", "source", "-", "surface.source of the NFT"),
             Attribute("surface", "count", "-", "asperities N of realization 0"),
@@ -432,7 +418,20 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
            Attribute("params", "alpha_t_scale", "-", "alpha_t_levels / kt",
                      when="fit.stiffness=kt"),
            Attribute("params", "k_max", "MPa/mm", "rigid-interface stiffness in series "
-                     "with kn and kt (fit.k_max)")),
+                     "with kn and kt (fit.k_max)"))
+        + tuple(Attribute("params", k, u, d, when=_RATE, optional_for=("fem",))
+                for k, u, d in (
+            ("kappa", "MPa/mm", "rate terms (docs/model.md §8.3): softening of F per unit "
+             "plastic slip"),
+            ("xi", "MPa/s", "recovery rate of F at rest"),
+            ("F_s", "MPa", "static strength (T = g F T_0(fn)/tau)"),
+            ("F_k", "MPa", "kinetic strength"),
+            ("rate_c", "-", "direct rate coefficient c of g(V) = 1 + c ln((V + V_r)/V_0), "
+             "V the plastic sliding speed (§8.4)"),
+            ("rate_v0", "mm/s", "reference speed V_0 of g (the NFT's velocity)"),
+            ("rate_vreg", "mm/s", "regularizing speed V_r of g (1e-3 V_0)"),
+            ("rate_modes", "MPa, MPa, MPa/mm, MPa/s", "(J - 1, 4): [F_s, F_k, kappa, xi] of "
+             "each ageing mode (§8.6), one per NFT hold time; absent: the single mode"))),
     "fem": (Attribute("law", "n_outside_nft_range", "-", "contact node-steps with fn outside "
                       "the NFT's levels (the law extrapolated there)"),
             Attribute("law", "nft_range", "MPa", "(fn_1, fn_L) of fit.h5 fn (NaN: coulomb)"),
@@ -443,8 +442,14 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
                            "loop-closure error in steady sliding (meso vs macro; "
                            "localize.realization: all: of the realization mean)"),
                  Attribute("points/{point}", "closure_spread", "-", "std over the "
-                           "realizations of their signed closure", when=history_rows.ALL),
+                           "realizations of their signed closure", when=history.ALL),
                  Attribute("points/{point}", "node", "-", "the FE node of the point"),
+                 Attribute("points/{point}", "carried", "-", "BEM NFT: the drive's ft and Sr "
+                           "were carried to the NFT's zero-pixel values (nft.bem.extrapolate "
+                           "and nft.h5 bem/grid/; docs/model.md §6.8)", when=_BEM_LOC),
+                 Attribute("field", "carried", "-", "BEM NFT: the nodes' drives were "
+                           "carried (as points/{point})",
+                           when="localize.all_nodes & " + _BEM_LOC),
                  Attribute("points/{point}", "xy", "mm", "the requested position"),
                  Attribute("patch/{point}", "n_asperities", "-", "P of the patch",
                            when=_PATCH),
@@ -452,158 +457,3 @@ ATTRIBUTES: dict[str, tuple[Attribute, ...]] = {
                  Attribute("zone", "half_mirrored", "-", "half model mirrored to y < 0",
                            when=_ZONE)),
 }
-
-
-def _reads(r, reader, optional) -> bool:
-    return reader in r.required_by + (r.optional_for if optional else ())
-
-
-def read_by(stage: str, reader: str, optional: bool = True) -> tuple[Output, ...]:
-    """Rows of ``stage`` that ``reader`` reads: required, and optional ones if ``optional``."""
-    return tuple(o for o in OUTPUTS[stage] if _reads(o, reader, optional))
-
-
-def required(stage: str, reader: str) -> tuple[str, ...]:
-    """Names of the datasets of ``stage``'s artifact that ``reader`` needs."""
-    return tuple(o.name for o in read_by(stage, reader, optional=False))
-
-
-def required_attributes(stage: str, reader: str, optional: bool = False):
-    """``(group, attribute)`` of ``stage`` that ``reader`` needs (and may read: ``optional``)."""
-    return tuple((a.group, a.name) for a in ATTRIBUTES.get(stage, ())
-                 if _reads(a, reader, optional))
-
-
-@functools.lru_cache(maxsize=None)
-def _patterns(stage: str) -> tuple:
-    return tuple((re.compile(re.escape(o.name).replace(r"\{point\}", "[^/]+")
-                             .replace(r"\{form\}", "[^/]+")), o) for o in OUTPUTS[stage])
-
-
-def row(stage: str, path: str) -> Output:
-    """The row of ``stage`` whose name matches the dataset ``path`` (placeholders: any one
-    path component).
-
-    Raises
-    ------
-    KeyError
-        No row matches.
-    """
-    for pattern, o in _patterns(stage):
-        if pattern.fullmatch(path):
-            return o
-    raise KeyError(f"{stage}: dataset {path!r} is not in the output table "
-                   "(meso_macro/outputs.py)")
-
-
-def conditions(when: str) -> list[tuple[str, str, str | None]]:
-    """``when`` split into ``(key, op, value)``: op ``"="``, ``"!="`` or ``"on"`` (value None).
-
-    Notes
-    -----
-    ``"a.b=v | c.d"`` -> ``[("a.b", "=", "v"), ("c.d", "on", None)]``; ``""`` -> ``[]``.
-    """
-    out = []
-    for part in filter(None, (p.strip() for p in re.split(r"[|&]", when))):
-        if "!=" in part:
-            k, v = part.split("!=", 1)
-            out.append((k.strip(), "!=", v.strip()))
-        elif "=" in part:
-            k, v = part.split("=", 1)
-            out.append((k.strip(), "=", v.strip()))
-        else:
-            out.append((part, "on", None))
-    return out
-
-
-def _value(cfg: dict, key: str):
-    v = cfg
-    for part in key.split("."):
-        v = v[part]
-    return v
-
-
-def enabled(cfg: dict, when: str) -> bool:
-    """Whether a row with condition ``when`` (module docstring) is written under ``cfg``.
-
-    Notes
-    -----
-    Any of the ``|``-joined conditions holds: ``key`` -- the value is true and, if a number,
-    > 0; ``key=v`` / ``key!=v`` -- ``str(value) == v`` / ``!=``.  ``""`` always holds.
-    """
-    return any(all(_holds(cfg, *c) for c in conditions(part)) for part in when.split("|"))
-
-
-def _holds(cfg, key, op, want) -> bool:
-    v = _value(cfg, key)
-    if op == "on":
-        return bool(v) and not (isinstance(v, (int, float)) and v <= 0)
-    return (str(v) == want) == (op == "=")
-
-
-def _expand(name: str, points, forms) -> list[str]:
-    names = [name.format(point=p, form="{form}") for p in points] if "{point}" in name \
-        else [name]
-    return [n.format(form=f) for n in names for f in forms] if "{form}" in name else names
-
-
-def expected(stage: str, cfg: dict, points=(), forms=FORMS) -> dict[str, str]:
-    """``{dataset name: units}`` a ``stage`` artifact written with ``cfg`` holds.
-
-    Parameters
-    ----------
-    stage : str
-    cfg : dict
-        The resolved config the artifact was written with.
-    points : iterable of str
-        Evaluation point names substituted for ``{point}`` (default: ``localize.points``).
-    forms : iterable of str
-        Forms substituted for ``{form}``: the fitted ones (default: all of :data:`FORMS`;
-        leave out those the data refused).
-    """
-    points = list(points) or list(cfg.get("localize", {}).get("points", {}))
-    out = {}
-    for o in OUTPUTS[stage]:
-        if enabled(cfg, o.when):
-            out.update(dict.fromkeys(_expand(o.name, points, forms), o.units))
-    return out
-
-
-def expected_attributes(stage: str, cfg: dict, points=()) -> dict[tuple[str, str], str]:
-    """``{(group, attribute): units}`` of the table a ``stage`` artifact of ``cfg`` holds."""
-    points = list(points) or list(cfg.get("localize", {}).get("points", {}))
-    return {(g, a.name): a.units for a in ATTRIBUTES.get(stage, ()) if enabled(cfg, a.when)
-            for g in _expand(a.group, points, FORMS)}
-
-
-def _readers(row) -> str:
-    r = list(row.required_by) + [f"{s} (if present)" for s in row.optional_for]
-    return ", ".join(r) or "-"
-
-
-def _when(row) -> str:
-    return f" (only when `{row.when}`)" if row.when else ""
-
-
-def outputs_markdown() -> str:
-    """The Markdown section listing every dataset of every stage (``docs/outputs.md``)."""
-    lines = []
-    for stage, rows in OUTPUTS.items():
-        lines += [f"### `{stage}`", "", "| dataset | units | shape | read by | meaning |",
-                  "|---|---|---|---|---|"]
-        for o in rows:
-            shape = f"{o.shape} {o.dtype}".rstrip()
-            lines.append(f"| `{o.name}` | {o.units} | {shape} | {_readers(o)} | "
-                         f"{o.doc}{_when(o)} |")
-        attrs = ATTRIBUTES.get(stage, ())
-        if attrs:
-            lines += ["", "| attribute | units | read by | meaning |", "|---|---|---|---|"]
-            for a in attrs:
-                lines.append(f"| `/{a.group.strip('/')}` `{a.name}` | {a.units} | {_readers(a)} | "
-                             f"{a.doc}{_when(a)} |")
-        lines.append("")
-    return "\n".join(lines)
-
-
-if __name__ == "__main__":  # pragma: no cover
-    print(outputs_markdown(), end="")
