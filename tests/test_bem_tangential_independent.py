@@ -14,8 +14,9 @@ minimises the complementary energy
 by accelerated projected gradient (FISTA with O'Donoghue-Candes gradient restart, step
 ``1 / L``, ``L`` the largest eigenvalue of ``C``).  From rest every contact point enters
 sticking at ``rel_0 = 0``, so one increment of ``meso.bem.tangential.step`` to ``s`` solves
-exactly this problem.  The grid is odd (65^2): the symbol then has no Nyquist line, where a
-real field's FFT leaves the sign of the odd cross term ``k_x k_y`` a convention.
+exactly this problem.  The grids are odd (65^2), with no Nyquist line, and even (64^2): on
+a Nyquist line the sign of the cross term ``k_x k_y`` is undefined, and both mmc's symbol and
+the reference's set it to zero on both lines.
 """
 
 import numpy as np
@@ -49,7 +50,11 @@ def cerruti_symbol(n, dx):
     k2[0, 0] = 1.0
     g = 1.0 / (G * np.sqrt(k2))
     g[0, 0] = 0.0
-    return g * (1 - NU * kx * kx / k2), g * (1 - NU * ky * ky / k2), -g * NU * kx * ky / k2
+    cxy = -g * NU * kx * ky / k2
+    if n % 2 == 0:      # the sign of k on a Nyquist line is undefined: the odd term is zero
+        cxy[n // 2, :] = 0.0
+        cxy[:, n // 2] = 0.0
+    return g * (1 - NU * kx * kx / k2), g * (1 - NU * ky * ky / k2), cxy
 
 
 def compliance(c, q):
@@ -89,11 +94,12 @@ def tresca_reference(c, on, s, tau, step_tol=1e-13, max_iter=100_000):
     raise AssertionError(f"the reference did not converge in {max_iter} iterations")
 
 
-@pytest.fixture(scope="module")
-def pressed():
+@pytest.fixture(scope="module", params=[N, 64], ids=["odd", "even"])
+def pressed(request):
     """The rough map pressed to FN (mmc's normal solve): ``(surface, contact set)``."""
-    h = _rough()
-    s = BemSurface(h, 1.0 / N, 1.0 / N, E, NU, TAU)
+    n = request.param
+    h = _rough(n)
+    s = BemSurface(h, 1.0 / n, 1.0 / n, E, NU, TAU)
     res, _ = step(s, initial_state(s), FN, 0.0, 0.0, 1e-10)
     return s, res.pressure > 0
 
@@ -111,12 +117,14 @@ def test_the_tangential_step_equals_an_independent_projected_gradient_solve(pres
     ``C`` (k_max / k_min ~ 45 on this grid, times 1 / (1 - nu) ~ 2 between the symbol's two
     eigenvalues), ~1e-8 tau, so 1e-7 tau leaves a factor 10.  The slides span partial to
     nearly full slip: ft / (tau Sr) is 0.2-0.4, 0.6-0.85 and above 0.98 in the reference,
-    with both stick and slip points at each."""
+    with both stick and slip points at the first two (the even map slides fully at the
+    third)."""
     surf, on = pressed
     s = slide * np.array([np.cos(ANGLE), np.sin(ANGLE)])
     res, _ = step(surf, initial_state(surf), FN, s[0], s[1], 1e-10)
     assert np.array_equal(res.pressure > 0, on)
-    q_ref, _ = tresca_reference(cerruti_symbol(N, 1.0 / N), on, s, TAU)
+    n = on.shape[0]
+    q_ref, _ = tresca_reference(cerruti_symbol(n, 1.0 / n), on, s, TAU)
     f_ref = np.array([q_ref[0].mean(), q_ref[1].mean()])
     regime = float(np.hypot(*f_ref)) / (TAU * on.mean())
     lo, hi = {SLIDES[0]: (0.2, 0.4), SLIDES[1]: (0.6, 0.85), SLIDES[2]: (0.98, 1.0)}[slide]
@@ -127,4 +135,20 @@ def test_the_tangential_step_equals_an_independent_projected_gradient_solve(pres
     stick_ref = on & (n_ref < TAU * (1 - 1e-9))
     edge = on & (np.abs(n_ref - TAU) <= 1e-6 * TAU) & (n_ref < TAU * (1 - 1e-12))
     assert np.all((res.stick == stick_ref) | edge)
-    assert stick_ref.any() and (on & ~stick_ref).any()          # stick and slip both
+    assert (on & ~stick_ref).any()                                # slip at every slide,
+    assert stick_ref.any() or slide == SLIDES[-1]                 # stick below full slip
+
+
+@pytest.mark.parametrize("n", [64, 65])
+def test_the_tangential_compliance_is_symmetric_under_swapping_x_and_y(n):
+    """The half-space is isotropic: mirroring a traction field in the diagonal (q_x(x, y),
+    q_y(x, y)) -> (q_y(y, x), q_x(y, x)) mirrors its displacement the same way, on even
+    grids too (the odd cross term is zero on both Nyquist lines), to round-off."""
+    from meso_macro.meso.bem.influence import Influence
+
+    rng = np.random.default_rng(7)
+    q = rng.normal(size=(2, n, n))
+    K = Influence((n, n), 1.0 / n, 1.0 / n, E, NU)
+    u = K.tangential_stack(q)
+    u_m = K.tangential_stack(np.stack([q[1].T, q[0].T]))
+    np.testing.assert_allclose(u_m, np.stack([u[1].T, u[0].T]), atol=1e-12 * np.abs(u).max())

@@ -90,8 +90,12 @@ class Influence:
         self.cxx = g * (1.0 - nu * kx * kx / k2)
         self.cyy = g * (1.0 - nu * ky * ky / k2)
         self.cxy = -g * nu * kx * ky / k2
-        if nx % 2 == 0:                 # odd in k_y on the self-conjugate Nyquist column:
-            self.cxy[:, -1] = 0.0       # the inverse real FFT drops it anyway
+        # odd in k_x and in k_y: zero on both self-conjugate Nyquist lines, where the sign of
+        # the wavenumber is undefined (the operator stays symmetric under x <-> y)
+        if nx % 2 == 0:
+            self.cxy[:, -1] = 0.0
+        if ny % 2 == 0:
+            self.cxy[ny // 2, :] = 0.0
         c = (1.0 - 2.0 * nu) / (2.0 * self.G)
         self.cpx = np.broadcast_to(c * kx / k2, k2.shape).copy()
         self.cpy = np.broadcast_to(c * ky / k2, k2.shape).copy()
