@@ -90,3 +90,24 @@ def gw_asperity_law(z, p, fn_levels, **base):
                    h_elements=(z.max() - z).tolist(), c_elements=C.tolist(),
                    gamma=math.pi * p.tau * math.sqrt(p.beta) / (8.0 * p.G_star))
     return law, d
+
+
+def fd_point(update, p, du, h=1e-8):
+    """Central differences, step ``h``, of ``(ft_x, ft_y, fn)`` w.r.t. ``(Δu_x, Δu_y, p)``.
+
+    ``update(p, du) -> (fn (1,), ft (1, 2))`` is one point's step of a law (any signature of
+    its own bound in the closure).  Returns the (3, 3) tangent.
+    """
+    import numpy as np
+
+    du = np.asarray(du, float)
+    C = np.zeros((3, 3))
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = h
+        out = []
+        for sgn in (1, -1):
+            fn, ft = update(p + sgn * e[2], du + sgn * e[:2])
+            out.append(np.r_[ft[0], fn[0]])
+        C[:, j] = (out[0] - out[1]) / (2 * h)
+    return C

@@ -7,6 +7,7 @@ import pytest
 from meso_macro.errors import InputError
 from meso_macro.friction import rate_subloading as rs
 from meso_macro.friction.laws import make_law
+from oracles import fd_point
 
 BASE = dict(alpha_n=200.0, alpha_t=150.0, tau=0.6, b=3.0, r=60.0)
 TABLE = dict(BASE, sliding="table", stiffness="table", fn_levels=[0.05, 0.2, 0.5],
@@ -86,17 +87,11 @@ def test_a_velocity_step_jumps_by_the_direct_factor_then_decays_to_the_new_stead
 
 
 def _fd(law, p, du, dt, st, h=1e-8):
-    C = np.zeros((3, 3))
-    for j in range(3):
-        e = np.zeros(3)
-        e[j] = h
-        out = []
-        for sgn in (1, -1):
-            fn, ft, _, _ = law.update([p + sgn * e[2]], [du + sgn * e[:2]], st, tangent=False,
-                                      dt=dt)
-            out.append(np.r_[ft[0], fn[0]])
-        C[:, j] = (out[0] - out[1]) / (2 * h)
-    return C
+    def update(pp, dd):
+        fn, ft, _, _ = law.update([pp], [dd], st, tangent=False, dt=dt)
+        return fn, ft
+
+    return fd_point(update, p, du, h)
 
 
 @pytest.mark.parametrize("kw", [BASE, TABLE], ids=["exp", "table"])

@@ -8,6 +8,7 @@ import pytest
 
 from meso_macro.errors import InputError
 from meso_macro.friction import rate_subloading as rs
+from oracles import fd_point
 from meso_macro.friction import subloading
 from meso_macro.friction.params import RateParams, SubloadingParams
 from meso_macro.friction.rate_state import steady_strength
@@ -72,18 +73,11 @@ def test_at_rest_the_strength_recovers_to_static_exponentially():
 
 
 def _fd_tangent(p, du, dt, st, law, h=1e-8):
-    C = np.zeros((3, 3))
-    for j in range(3):
-        e = np.zeros(3)
-        e[j] = h
-        out = []
-        for sgn in (1, -1):
-            dd = du + sgn * e[:2]
-            pp = p + sgn * e[2]
-            fn, ft, _, _ = rs.update([pp], [dd], dt, st, law, RATE, tangent=False)
-            out.append(np.r_[ft[0], fn[0]])
-        C[:, j] = (out[0] - out[1]) / (2 * h)
-    return C
+    def update(pp, dd):
+        fn, ft, _, _ = rs.update([pp], [dd], dt, st, law, RATE, tangent=False)
+        return fn, ft
+
+    return fd_point(update, p, du, h)
 
 
 @pytest.mark.parametrize("law", [LAW, TABLE], ids=["exp", "table"])
