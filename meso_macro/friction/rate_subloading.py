@@ -140,6 +140,22 @@ def _modes_at(Fx, dlam, dt, rp, out, kap_on):
                               rp[b + 2] if kap_on else 0.0, rp[b + 3])
 
 
+@njit(cache=True, inline="always")
+def _bracketed_step(x, f, df, lo, hi):
+    """One Newton step on a decreasing residual ``f(x)`` (slope ``df``) safeguarded by
+    bisection of the bracket ``[lo, hi]``: ``(x_next, lo, hi, done)``."""
+    if f > 0.0:
+        lo = x
+    else:
+        hi = x
+    if f == 0.0 or hi - lo <= 4e-16 * (hi + 1e-300):
+        return x, lo, hi, True
+    xn = x - f / df if df < 0.0 else 0.5 * (lo + hi)
+    if not (xn > lo and xn < hi):
+        xn = 0.5 * (lo + hi)
+    return xn, lo, hi, abs(xn - x) <= 1e-15 * (x + 1e-300)
+
+
 @njit(cache=True)
 def _at_ratio_rate(cr, s, a, phi, Fn, Fx, dt, rp):
     """The slip ``Δλ ∈ [0, s/a]`` at which ``(s − aΔλ) = cr φ G(Δλ)`` with the direct rate
@@ -152,20 +168,9 @@ def _at_ratio_rate(cr, s, a, phi, Fn, Fx, dt, rp):
     for _ in range(_MAX_ITER):
         G, Gp, _ = _yield(Fn, Fx, x, dt, rp)
         f = s - a * x - cr * phi * G
-        if f > 0.0:
-            lo = x
-        else:
-            hi = x
-        if f == 0.0 or hi - lo <= 4e-16 * (hi + 1e-300):
+        x, lo, hi, done = _bracketed_step(x, f, -a - cr * phi * Gp, lo, hi)
+        if done:
             break
-        df = -a - cr * phi * Gp
-        xn = x - f / df if df < 0.0 else 0.5 * (lo + hi)
-        if not (xn > lo and xn < hi):
-            xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= 1e-15 * (x + 1e-300):
-            x = xn
-            break
-        x = xn
     return x
 
 
@@ -268,19 +273,9 @@ def point(p, dux, duy, ftx, fty, Rn, Fn, dt, prm, codes, tab, rprm, Ci, tangent,
             hv = R - Rn - U * x
             Rl = -(a * T + m * phi * Fp) / (T * T)
             dh = Rl * (1.0 - Up * x) - U
-        if hv > 0.0:
-            lo = x
-        else:
-            hi = x
-        if hv == 0.0 or hi - lo <= 4e-16 * (hi + 1e-300):
+        x, lo, hi, done = _bracketed_step(x, hv, dh, lo, hi)
+        if done:
             break
-        xn = x - hv / dh if dh < 0.0 else 0.5 * (lo + hi)
-        if not (xn > lo and xn < hi):
-            xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= 1e-15 * (x + 1e-300):
-            x = xn
-            break
-        x = xn
     F, Fp, Fst = _yield(Fn, Fx, x, dt, rprm)      # F, Fp: the yield G, G'; Fst the state F_1
     _modes_at(Fx, x, dt, rprm, Fxo, True)
     T = F * phi
