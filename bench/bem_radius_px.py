@@ -10,12 +10,12 @@ below about 15 %; docs/bem.md quotes the table.
 """
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
 
 from bench import harness
+from bench.studies._format import table
 from meso_macro.meso import bem
 
 E, NU, BETA, L, A = 1.5, 0.49, 0.01, 0.04, 0.001
@@ -39,14 +39,12 @@ def run(radii=(1, 2, 3, 4, 6, 8)) -> list[dict]:
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--json", default=str(harness.OUT / "bem_radius_px.json"))
+    a = harness.parser(__doc__, "bem_radius_px").parse_args()
     rows = run()
-    print("| pixels per radius | grid | area / Hertz | time (s) |\n|---|---|---|---|")
-    for r in rows:
-        print(f"| {r['px_per_radius']} | {r['pixels']}^2 | {r['area_over_hertz']:.3f} | "
-              f"{r['time_s']:.2f} |")
-    harness.write_json(ap.parse_args().json, {"rows": rows, "machine": harness.machine()})
+    print(table(["pixels per radius", "grid", "area / Hertz", "time (s)"],
+                [[r["px_per_radius"], f"{r['pixels']}^2", f"{r['area_over_hertz']:.3f}",
+                  f"{r['time_s']:.2f}"] for r in rows]), end="")
+    harness.write_json(a.json, {"rows": rows, "machine": harness.machine()})
 
 
 if __name__ == "__main__":

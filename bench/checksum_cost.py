@@ -17,8 +17,6 @@ Prints a table (size, median write and read time over ``--repeat`` alternating r
 
 from __future__ import annotations
 
-import argparse
-import os
 import tempfile
 import time
 from pathlib import Path
@@ -83,9 +81,8 @@ def read(path):
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = harness.parser(__doc__, repeat=5)
     ap.add_argument("--artifact", required=True)
-    ap.add_argument("--repeat", type=int, default=5)
     a = ap.parse_args(argv)
     data = load(a.artifact)
     variants = ("plain", "fletcher32", "guarded")

@@ -8,14 +8,11 @@
 mesoscale friction stress under the node's FE history, ``field/ft_meso``; ``ft_macro`` the FE's
 own, ``contact/ft``).  Prints the count, median, 95th percentile and worst, the worst node's
 position and normal-stress range, and how many of the window's node-steps had fn outside the
-NFT range (``law/nft_range`` of the fem artifact when recorded).  Works on artifacts without
-``field/closure`` too (it is recomputed here from ``field/ft_meso``; when present the two are
-compared).  Targets: 95th percentile ≤ 2 %, worst ≤ 5 %.
+NFT range (``law/nft_range`` of the fem artifact when recorded).  The closure is computed
+here from ``field/ft_meso``.  Targets: 95th percentile ≤ 2 %, worst ≤ 5 %.
 """
 
 from __future__ import annotations
-
-import argparse
 
 import h5py
 import numpy as np
@@ -29,7 +26,6 @@ def node_closure(fem_path, loc_path, window=0.2) -> dict:
         cand = g["field/candidates"][()]
         ftm = g["field/ft_meso"][()]
         t_loc = g["time"][()]
-        stored = g["field/closure"][()] if "field/closure" in g else None
     with h5py.File(fem_path, "r") as f:
         t = f["time"][()]
         steps = np.searchsorted(t, t_loc)
@@ -55,16 +51,13 @@ def node_closure(fem_path, loc_path, window=0.2) -> dict:
         out["window_node_steps_outside_nft"] = int(np.count_nonzero((w < rng[0]) |
                                                                     (w > rng[1])))
         out["window_node_steps"] = int(w.size)
-    if stored is not None:
-        out["stored_matches"] = bool(np.allclose(stored, c, rtol=1e-9, equal_nan=True))
     return out
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = harness.parser(__doc__, window=0.2)
     ap.add_argument("fem")
     ap.add_argument("loc")
-    ap.add_argument("--window", type=float, default=0.2)
     ap.add_argument("--json", default=None)
     a = ap.parse_args(argv)
     r = node_closure(a.fem, a.loc, a.window)
@@ -76,8 +69,6 @@ def main(argv=None):
     if "window_node_steps_outside_nft" in r:
         print(f"window node-steps outside the NFT range: {r['window_node_steps_outside_nft']} of "
               f"{r['window_node_steps']}")
-    if "stored_matches" in r:
-        print(f"loc.h5 field/closure matches: {r['stored_matches']}")
     if a.json:
         harness.write_json(a.json, r)
 

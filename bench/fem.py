@@ -1,8 +1,7 @@
 """Benchmark of the FE stage: solver variants side by side.  Not a test.
 
-    python -m bench.fem [--scenes quick,paper,peer,deep] [--variants condensed,refactor]
-                                  [--baseline REV] [--threads N] [--refactor-steps 20] [--full]
-                                  [--keep DIR] [--json bench/out/fem.json]
+    python -m bench.fem [--scenes quick,paper,peer] [--variants condensed,refactor]
+                        [--baseline REV] [--threads N] [--json bench/out/fem.json]
 
 For each scene, in one run on the same machine, ``mmc fem`` (the library entry point
 ``run_stage``, artifact, fields and XDMF side files included) is run in a child process per
@@ -34,19 +33,18 @@ Scenes:
            the compliance ``S`` (3c × 3b) and of its set-up when c is in the thousands;
            the line ``S stored`` gives S's size per variant.
 
-The refactorising runs of ``paper``, ``peer`` and ``deep`` are cut after the pressing phase and
-``--refactor-steps`` sliding steps (``--full``: the whole history); the speed-up is measured on
-exactly those steps.  Columns: nodes, free DOFs, candidates, most candidates in contact, steps,
-Newton iterations, sparse factorisations, whole-process wall time, set-up (mesh + stiffness +
-solver), stepping, displacement fields, publishing + XDMF, stepping time per Newton iteration,
-peak RSS, candidates whose compliance columns are stored at the end (``Scols``, of ``cand``).
+The refactorising runs of every scene but ``quick`` are cut after the pressing phase and
+:data:`REFACTOR_STEPS` sliding steps; the speed-up is measured on exactly those steps.
+Columns: nodes, free DOFs, candidates, most candidates in contact, steps, Newton iterations,
+sparse factorisations, whole-process wall time, set-up (mesh + stiffness + solver), stepping,
+displacement fields, publishing + XDMF, stepping time per Newton iteration, peak RSS,
+candidates whose compliance columns are stored at the end (``Scols``, of ``cand``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import os
 import subprocess
 import tempfile
 import time
@@ -62,6 +60,8 @@ ROOT = harness.ROOT
 #: recorded, not rerun by this benchmark.
 FELUPE_RECORDED_S = 596.0
 FELUPE_ITERATIONS = 310
+#: Sliding steps of the refactorising runs (but on ``quick``).
+REFACTOR_STEPS = 20
 
 #: Subloading parameters of the quick loop's fit (configs/quick.yaml, fit.h5), stand-ins.
 SUBLOADING = {"alpha_n": 104.367, "alpha_t": 76.1989, "tau": 0.4, "b": 2.57516, "r": 1802.46,
@@ -103,9 +103,8 @@ def write_scene(tmp, data):
     return cfg_path, upstream
 
 
-def _child(scene, mode, slide, out_json, keep=None):
-    """Run one scene in one mode (in this process) and dump its metrics to ``out_json``;
-    copy the artifact to ``keep/<scene>-<mode>.h5`` when ``keep`` is given."""
+def _child(scene, mode, slide, out_json):
+    """Run one scene in one mode (in this process) and dump its metrics to ``out_json``."""
     from meso_macro.runner import run_stage
     from meso_macro.progress import QUIET
 
@@ -121,11 +120,6 @@ def _child(scene, mode, slide, out_json, keep=None):
         summary = run_stage("fem", cfg_path, out, bars=QUIET, upstream=upstream)
         wall = time.perf_counter() - t0
         m = _metrics(out, wall, summary)
-        if keep:
-            import shutil
-
-            Path(keep).mkdir(parents=True, exist_ok=True)
-            shutil.copy(out, Path(keep) / f"{scene}-{mode}.h5")
     m["peak_rss_mb"] = harness.peak_rss_mb()
     harness.write_json(out_json, m)
 
@@ -179,38 +173,26 @@ def baseline_source(rev, into):
     return str(into)
 
 
-def _run_case(scene, variant, slide=None, keep=None, src=None, threads=None):
+def _run_case(scene, variant, slide=None, src=None, threads=None):
     """One child process: ``variant`` is a solver mode, or ``base`` (the condensed mode of
     the baseline source ``src``)."""
-    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
-        out_json = tf.name
-    mode = "condensed" if variant == "base" else variant
-    cmd = harness.child_argv("bench.fem", "--child", scene, mode, slide, out_json, keep)
-    if variant == "base":
-        cmd[-1] = str(keep) + "/base" if keep else "None"
-    env = harness.child_env(src if variant == "base" else None,
-                            **({"MMC_THREADS": threads} if threads else {}))
+    base = variant == "base"
     t0 = time.perf_counter()
-    subprocess.run(cmd, check=True, cwd=harness.child_cwd(), env=env)
-    m = json.loads(Path(out_json).read_text())
-    os.unlink(out_json)
+    m = harness.child_json("bench.fem", "--child", scene, "condensed" if base else variant,
+                           slide, src=src if base else None,
+                           **({"MMC_THREADS": threads} if threads else {}))
     m["process_s"] = time.perf_counter() - t0
     m["variant"] = variant
     return m
 
 
 def _compare(cond, ref):
-    """Speed-up of condensed over refactor on the steps both ran (and extrapolated)."""
+    """Speed-up of condensed over refactor on the steps both ran, and per iteration."""
     n = ref["steps"]
     cond_same = cond["setup_s"] + float(np.sum(cond["step_wall_s"][1:n + 1]))
     ref_same = ref["setup_s"] + float(np.sum(ref["step_wall_s"][1:]))
-    ref_full = ref["setup_s"] + ref["time_per_step_s"] * cond["steps"]
     return {"steps_compared": n, "condensed_s": cond_same, "refactor_s": ref_same,
-            "speedup": ref_same / cond_same,
-            "refactor_full_extrapolated_s": ref_full,
-            "speedup_full_extrapolated": ref_full / (cond["setup_s"]
-                                                     + float(np.sum(cond["step_wall_s"][1:]))),
-            "speedup_per_iteration": ref["time_per_iteration_s"]
+            "speedup": ref_same / cond_same, "speedup_per_iteration": ref["time_per_iteration_s"]
             / max(cond["time_per_iteration_s"], 1e-12)}
 
 
@@ -221,9 +203,7 @@ def _table(results, variants):
     lines = [head, "-" * len(head)]
     for scene, r in results.items():
         for v in variants:
-            m = r.get(v)
-            if m is None:
-                continue
+            m = r[v]
             t = m["timings"]
             lines.append(f"{scene:7} {v:10} {m['nodes']:6d} {m['dofs']:6d} "
                          f"{m['candidates']:5d} {m['max_active']:5d} {m['steps']:5d} "
@@ -231,31 +211,26 @@ def _table(results, variants):
                          f"{m['process_s']:7.2f} {m['setup_s']:7.2f} {t['steps']:7.2f} "
                          f"{t['fields']:6.2f} {m['finalize_s']:5.2f} "
                          f"{m['time_per_iteration_s']:7.4f} {m['peak_rss_mb']:7.0f} "
-                         f"{m.get('s_columns', m['candidates']):5d}")
+                         f"{m['s_columns']:5d}")
         c = r.get("comparison")
         if c:
             lines.append(f"{'':7} condensed over refactor on the {c['steps_compared']} steps "
                          f"both ran: {c['speedup']:.1f}x ({c['condensed_s']:.1f} s vs "
-                         f"{c['refactor_s']:.1f} s); full history (refactor extrapolated "
-                         f"{c['refactor_full_extrapolated_s']:.0f} s): "
-                         f"{c['speedup_full_extrapolated']:.1f}x; per iteration "
+                         f"{c['refactor_s']:.1f} s); per iteration "
                          f"{c['speedup_per_iteration']:.1f}x")
         if "base" in r:
-            for v in variants:
-                if v != "base" and v in r:
-                    lines.append(f"{'':7} {v} / base: whole process "
-                                 f"{r[v]['process_s'] / r['base']['process_s']:.3f}, stage "
-                                 f"{r[v]['stage_s'] / r['base']['stage_s']:.3f}, stepping "
-                                 f"{r[v]['timings']['steps'] / r['base']['timings']['steps']:.3f}")
+            for v in variants[1:]:
+                lines.append(f"{'':7} {v} / base: whole process "
+                             f"{r[v]['process_s'] / r['base']['process_s']:.3f}, stage "
+                             f"{r[v]['stage_s'] / r['base']['stage_s']:.3f}, stepping "
+                             f"{r[v]['timings']['steps'] / r['base']['timings']['steps']:.3f}")
     return "\n".join(lines)
 
 
 def _scaling(results, variant):
     """Observed exponent of time per Newton iteration against the mean touching-node count,
     paper (press 0.45) → deep (press 1.0)."""
-    a, b = results["paper"].get(variant), results["deep"].get(variant)
-    if a is None or b is None:
-        return None
+    a, b = results["paper"][variant], results["deep"][variant]
     ratio_t = b["time_per_iteration_s"] / a["time_per_iteration_s"]
     ratio_n = b["mean_active"] / a["mean_active"]
     return {"variant": variant, "contact_nodes": [a["mean_active"], b["mean_active"]],
@@ -265,7 +240,7 @@ def _scaling(results, variant):
 
 def _targets(results, main_variant):
     out = {}
-    if "peer" in results and main_variant in results["peer"]:
+    if "peer" in results:
         m = results["peer"][main_variant]
         out["peer_whole_process"] = {
             "process_s": m["process_s"], "target_s": 6.0, "met": m["process_s"] <= 6.0,
@@ -273,43 +248,25 @@ def _targets(results, main_variant):
             "ratio_vs_felupe_recorded": FELUPE_RECORDED_S / m["process_s"],
             "newton_iterations": m["newton_iterations"],
             "felupe_recorded_iterations": FELUPE_ITERATIONS}
-    if "paper" in results and main_variant in results["paper"]:
-        m = results["paper"][main_variant]
-        out["paper_alone"] = {"process_s": m["process_s"], "stage_s": m["stage_s"],
-                              "target_s": 15.0, "met": m["process_s"] <= 15.0,
-                              "peak_rss_mb": m["peak_rss_mb"], "rss_target_mb": 830.0,
-                              "output_share": (m["timings"]["fields"] + m["finalize_s"])
-                              / m["process_s"]}
     if "paper" in results and "deep" in results:
         out["scaling"] = _scaling(results, main_variant)
-    sp = {s: r["comparison"]["speedup_full_extrapolated"] for s, r in results.items()
-          if "comparison" in r}
-    if sp:
-        out["condensed_vs_refactor"] = {"speedup_full": sp}
     return out
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--scenes", default="quick,paper,peer")
+    p = harness.parser(__doc__, "fem", scenes="quick,paper,peer")
     p.add_argument("--variants", default="condensed,refactor",
                    help="solver modes to run side by side (fem.solver_mode values)")
     p.add_argument("--baseline", default=None, metavar="REV",
                    help="also run the condensed mode of git revision REV (or of a folder "
                         "holding meso_macro) as variant 'base'")
     p.add_argument("--threads", type=int, default=None, help="MMC_THREADS of the children")
-    p.add_argument("--refactor-steps", type=int, default=20,
-                   help="sliding steps of the refactorising runs of paper and peer")
-    p.add_argument("--full", action="store_true", help="refactorising runs over the whole history")
-    p.add_argument("--keep", default=None, help="copy every run's fem.h5 into this folder")
-    p.add_argument("--json", default=str(harness.OUT / "fem.json"))
-    p.add_argument("--child", nargs=5, metavar=("SCENE", "MODE", "SLIDE", "OUT", "KEEP"),
+    p.add_argument("--child", nargs=4, metavar=("SCENE", "MODE", "SLIDE", "OUT"),
                    help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.child:
-        scene, mode, slide, out, keep = a.child
-        _child(scene, mode, None if slide == "None" else float(slide), out,
-               None if keep == "None" else keep)
+        scene, mode, slide, out = a.child
+        _child(scene, mode, None if slide == "None" else float(slide), out)
         return
     variants = (["base"] if a.baseline else []) + a.variants.split(",")
     results = {}
@@ -320,11 +277,11 @@ def main(argv=None):
             r = results[scene] = {}
             for v in variants:
                 slide = None
-                if v == "refactor" and scene != "quick" and not a.full:
-                    slide = a.refactor_steps * SCENES[scene]["fem"]["dt"] * 0.1   # 0.1 mm/s
+                if v == "refactor" and scene != "quick":
+                    slide = REFACTOR_STEPS * SCENES[scene]["fem"]["dt"] * 0.1   # 0.1 mm/s
                 print(f"[{scene}] {v}{'' if slide is None else f' (slide {slide:g} mm)'} ...",
                       flush=True)
-                r[v] = _run_case(scene, v, slide, a.keep, src, a.threads)
+                r[v] = _run_case(scene, v, slide, src, a.threads)
             if "condensed" in r and "refactor" in r:
                 r["comparison"] = _compare(r["condensed"], r["refactor"])
     main_variant = next(v for v in variants if v != "base")

@@ -1,5 +1,5 @@
 """What every bench script shares: the machine's description, JSON output, process memory,
-timing, medians and same-run A/B comparisons.  Not a test.
+timing, medians, child processes and command lines.  Not a test.
 
 Every script in ``bench/`` imports it as ``from bench import harness`` and is run as a module
 from the repository root (``python -m bench.<script>``, bench/README.md).
@@ -10,12 +10,13 @@ Costs.  Wall time with ``time.perf_counter``.  Peak memory of a call is the grow
 process's resident-set high-water mark over it (Linux: writing 5 to ``/proc/self/clear_refs``
 resets ``VmHWM``; then ``VmHWM − VmRSS(before)``), which sees numpy, numba and CHOLMOD
 allocations alike; a child process's peak resident set comes from ``os.wait4``
-(``ru_maxrss``).  The machine may be shared: :func:`ab` interleaves the variants of a
+(``ru_maxrss``).  The machine may be shared: the scripts interleave the variants of a
 comparison in one run so that their ratio, not their absolute time, is the result.
 """
 
 from __future__ import annotations
 
+import argparse
 import datetime as _dt
 import json
 import os
@@ -73,47 +74,82 @@ def _one(v) -> str:
     return json.dumps(v, ensure_ascii=False, default=_jsonable)
 
 
-def _pack(items, indent: int, open_: str, close: str) -> str:
-    """``items`` (JSON strings) packed into lines of at most :data:`WIDTH` characters."""
+def _pack(items, indent: int, col: int, open_: str, close: str) -> str:
+    """``items`` (JSON strings) packed into lines of at most :data:`WIDTH` characters, the
+    first line from column ``col``, the others indented by ``indent + 1``."""
     pad = " " * (indent + 1)
-    lines, cur = [], ""
+    lines, cur, start = [], "", col + 1
     for it in items:
         cand = it if not cur else f"{cur}, {it}"
-        if cur and len(pad) + len(cand) + 2 > WIDTH:
+        if cur and start + len(cand) + 2 > WIDTH:
             lines.append(cur + ",")
-            cur = it
+            cur, start = it, len(pad)
         else:
             cur = cand
     lines.append(cur)
     return open_ + ("\n" + pad).join(lines) + close
 
 
-def dumps(v, indent: int = 0) -> str:
-    """``v`` as JSON: what fits in :data:`WIDTH` on one line, lists and dicts of scalars
-    packed line by line, nested containers one item per line."""
+def dumps(v, indent: int = 0, col: int | None = None) -> str:
+    """``v`` as JSON, starting at column ``col`` (default ``indent``), its further lines
+    indented by ``indent + 1``: what fits in :data:`WIDTH` on one line; lists and dicts whose
+    items each fit on a line packed line by line, the others one item per line (a dict's
+    values one more step in)."""
+    col = indent if col is None else col
     v = _jsonable(v) if isinstance(v, (np.generic, np.ndarray, Path)) else v
     if isinstance(v, tuple):
         v = list(v)
     one = _one(v)
-    if not isinstance(v, (dict, list)) or indent + len(one) <= WIDTH:
+    if not isinstance(v, (dict, list)) or col + len(one) <= WIDTH:
         return one
-    flat = all(not isinstance(x, (dict, list, tuple, np.ndarray))
-               for x in (v.values() if isinstance(v, dict) else v))
+    d = isinstance(v, dict)
+    vals = list(v.values()) if d else v
+    items = [f"{_one(str(k))}: {_one(x)}" for k, x in v.items()] if d else [_one(x) for x in v]
+    if all(not isinstance(x, (dict, list, tuple, np.ndarray)) or indent + 3 + len(it) <= WIDTH
+           for x, it in zip(vals, items)):
+        return _pack(items, indent, col, *("{}" if d else "[]"))
+    pad = ",\n" + " " * (indent + 1)
+    if d:
+        keys = [f"{_one(str(k))}: " for k in v]
+        return "{" + pad.join(k + dumps(x, indent + 2, (col if i == 0 else indent) + 1 + len(k))
+                              for i, (k, x) in enumerate(zip(keys, vals))) + "}"
+    return "[" + pad.join(dumps(x, indent + 1, (col if i == 0 else indent) + 1)
+                          for i, x in enumerate(v)) + "]"
+
+
+#: Significant digits of a float in a results file (:func:`write_json`).
+DIGITS = 6
+
+
+def rounded(v):
+    """``v`` with every finite non-zero float (numpy's too) rounded to :data:`DIGITS`
+    significant digits (:func:`_round`), through dicts, lists and tuples; ints, bools,
+    strings, NaN and infinity as they are."""
     if isinstance(v, dict):
-        if flat:
-            return _pack([f"{_one(str(k))}: {_one(x)}" for k, x in v.items()], indent, "{", "}")
-        pad = " " * (indent + 1)
-        return "{" + (",\n" + pad).join(
-            f"{_one(str(k))}: {dumps(x, indent + len(_one(str(k))) + 3)}"
-            for k, x in v.items()) + "}"
-    if flat:
-        return _pack([_one(x) for x in v], indent, "[", "]")
-    pad = " " * (indent + 1)
-    return "[" + (",\n" + pad).join(dumps(x, indent + 1) for x in v) + "]"
+        return {k: rounded(x) for k, x in v.items()}
+    if isinstance(v, np.ndarray):
+        return rounded(v.tolist())
+    if isinstance(v, (list, tuple)):
+        return [rounded(x) for x in v]
+    if isinstance(v, (float, np.floating)) and np.isfinite(v) and v != 0:
+        return _round(float(v))
+    return v
+
+
+def _round(x: float) -> float:
+    """``x`` at :data:`DIGITS` significant digits, or at more while the rounded mantissa ends
+    in a 5: a table that rounds that 5 away would meet a tie where ``x`` has none."""
+    for d in range(DIGITS, 18):
+        s = f"{x:.{d}g}"
+        if float(s) == x or not s.split("e")[0].rstrip("0").endswith("5"):
+            break
+    return float(s)
 
 
 def write_json(path, data) -> Path:
-    """``data`` as JSON at ``path`` (:func:`dumps`), written to a temporary file and renamed
+    """``data`` as JSON at ``path`` (:func:`dumps`), every finite non-zero float rounded to
+    :data:`DIGITS` significant digits, the measurements' precision (:func:`rounded`; more
+    where the rounded mantissa would end in a 5), written to a temporary file and renamed
     (a reader never sees half a file).  NaN and infinity are written as JSON ``NaN``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -122,7 +158,7 @@ def write_json(path, data) -> Path:
     os.umask(umask)
     os.fchmod(fd, 0o666 & ~umask)            # mkstemp's 0600 would outlive the rename
     with os.fdopen(fd, "w") as f:
-        f.write(dumps(data) + "\n")
+        f.write(dumps(rounded(data)) + "\n")
     os.replace(tmp, path)
     return path
 
@@ -242,23 +278,6 @@ def median(values) -> float:
     return statistics.median(v) if v else float("nan")
 
 
-def ab(variants: dict, repeat: int = 3) -> dict:
-    """Same-run A/B: call every ``variants[name]()`` once per round, interleaved, for
-    ``repeat`` rounds; return ``{name: {"times_s", "median_s", "best_s", "ratio"}}`` with
-    ``ratio`` the median over the first variant's median."""
-    times = {k: [] for k in variants}
-    for _ in range(repeat):
-        for k, fn in variants.items():
-            t0 = time.perf_counter()
-            fn()
-            times[k].append(time.perf_counter() - t0)
-    first = next(iter(times))
-    base = median(times[first])
-    return {k: {"times_s": v, "median_s": median(v), "best_s": min(v),
-                "ratio": median(v) / base if base else float("nan")} for k, v in times.items()}
-
-
-# ---------------------------------------------------------------- fits
 def slope(x, y) -> float:
     """Least-squares slope of log y against log x over the finite positive points."""
     x = np.asarray(x, float)
@@ -295,3 +314,36 @@ def child_cwd() -> Path:
     """A working directory without a ``meso_macro`` of its own (bench/out)."""
     OUT.mkdir(parents=True, exist_ok=True)
     return OUT
+
+
+def child_json(module: str, *args, src=None, **env):
+    """Run ``python -m <module> <args> <out.json>`` (:func:`child_argv`, :func:`child_env`
+    with ``src`` and ``env``, in :func:`child_cwd`) and return the JSON it wrote there."""
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "out.json"
+        subprocess.run(child_argv(module, *args, out), check=True, cwd=child_cwd(),
+                       env=child_env(src, **env))
+        return read_json(out)
+
+
+def mmc(*argv, timeout=None):
+    """One ``mmc <argv> -q`` process of this interpreter's environment: ``(wall s, peak RSS
+    MB)`` (:func:`run_process`); a failure raises RuntimeError with the output's tail."""
+    rc, wall, rss, log = run_process(
+        [str(Path(sys.executable).with_name("mmc")), *map(str, argv), "-q"], timeout=timeout)
+    if rc != 0:
+        raise RuntimeError(f"mmc {' '.join(map(str, argv))} exited {rc}: {log[-300:]}")
+    return wall, rss
+
+
+# ---------------------------------------------------------------- command lines
+def parser(doc: str, json: str | None = None, **options) -> argparse.ArgumentParser:
+    """A script's argument parser: described by the first line of ``doc``, ``--json``
+    defaulting to bench/out/<json>.json when ``json`` is given, and one ``--<option>`` (``_``
+    as ``-``) per keyword, typed as its default."""
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    for k, v in options.items():
+        ap.add_argument("--" + k.replace("_", "-"), type=type(v), default=v)
+    if json:
+        ap.add_argument("--json", default=str(OUT / f"{json}.json"))
+    return ap

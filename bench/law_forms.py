@@ -1,10 +1,9 @@
 """Side-by-side FE cost of two friction-law forms.  Not a test.
 
-    python -m bench.law_forms [--config configs/paper-rz20.yaml] [--press 0.45]
-        [--repeat 1] [--json bench/out/law_forms.json]
+    python -m bench.law_forms [--repeat 1] [--json bench/out/law_forms.json]
 
-One NFT artifact of the config is made, then, alternating in this process, ``mmc fit`` +
-``mmc fem`` (library entry point ``run_stage``) for:
+One NFT artifact of configs/paper-rz20.yaml is made, then, alternating in this process,
+``mmc fit`` + ``mmc fem`` at press 0.45 mm (library entry point ``run_stage``) for:
 
 * ``exp-constant``: ``fit.sliding=exp fit.stiffness=constant`` (the paper's form);
 * ``table-kt``: the default (PCHIP T(fn), αt = c kt(fn)).
@@ -18,21 +17,19 @@ count) for each fitted law, interleaved.
 
 from __future__ import annotations
 
-import argparse
 import tempfile
 import time
 from pathlib import Path
 
-from bench import harness
+import numpy as np
 
-ROOT = harness.ROOT
+from bench import harness
+from meso_macro.progress import QUIET
+from meso_macro.runner import run_stage
 
 
 def _run(cfg, nft, tmp, tag, press, sets):
     """``mmc fit`` then a timed ``mmc fem`` of one form; the fem's figures."""
-    from meso_macro.progress import QUIET
-    from meso_macro.runner import run_stage
-
     fit, fem = Path(tmp) / f"fit-{tag}.h5", Path(tmp) / f"fem-{tag}.h5"
     run_stage("fit", cfg, fit, sets, upstream={"nft": nft}, bars=QUIET)
     t0, c0 = time.perf_counter(), time.process_time()
@@ -43,13 +40,22 @@ def _run(cfg, nft, tmp, tag, press, sets):
             "steps": s["steps"], "mu_final": s["mu_final"]}
 
 
+def best_update(laws, p, du, states, calls=200, rounds=30, unit=1e6) -> dict:
+    """Best time of one ``law.update(p, du, states[k])`` (with tangent) of each law, the laws
+    interleaved: ``rounds`` rounds of ``calls`` calls, in seconds / ``unit``."""
+    best = {k: np.inf for k in laws}
+    for _ in range(rounds):
+        for k, law in laws.items():
+            t0 = time.perf_counter()
+            for _ in range(calls):
+                law.update(p, du, states[k])
+            best[k] = min(best[k], (time.perf_counter() - t0) / calls * unit)
+    return best
+
+
 def kernel_times(fits: dict, n=826, calls=200, rounds=30) -> dict:
     """Best time of one ``law.update`` (with tangent) over ``n`` random contact states for the
     law of each fit artifact, interleaved in this process (µs)."""
-    import time
-
-    import numpy as np
-
     from meso_macro.stages.law import law_from_fit
 
     laws = {k: law_from_fit(v) for k, v in fits.items()}
@@ -59,38 +65,24 @@ def kernel_times(fits: dict, n=826, calls=200, rounds=30) -> dict:
     st = np.zeros((n, 3))
     st[:, 0] = rng.uniform(0.0, 0.05, n)
     st[:, 2] = rng.uniform(0.0, 1.0, n)
-    best = {k: np.inf for k in laws}
     for law in laws.values():
         law.update(p, du, st)
-    for _ in range(rounds):
-        for k, law in laws.items():
-            t0 = time.perf_counter()
-            for _ in range(calls):
-                law.update(p, du, st)
-            best[k] = min(best[k], (time.perf_counter() - t0) / calls * 1e6)
-    return best
+    return best_update(laws, p, du, {k: st for k in laws}, calls, rounds)
 
 
 def main(argv=None):
-    from meso_macro.progress import QUIET
-    from meso_macro.runner import run_stage
-
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", default=str(ROOT / "configs" / "paper-rz20.yaml"))
-    ap.add_argument("--press", type=float, default=0.45)
-    ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--json", default=str(harness.OUT / "law_forms.json"))
-    a = ap.parse_args(argv)
+    a = harness.parser(__doc__, "law_forms", repeat=1).parse_args(argv)
+    config, press = str(harness.ROOT / "configs" / "paper-rz20.yaml"), 0.45
     variants = [("exp-constant", ["fit.sliding=exp", "fit.stiffness=constant"]),
                 ("table-kt", [])]
     rows = {name: [] for name, _ in variants}
     with tempfile.TemporaryDirectory() as tmp:
         nft = Path(tmp) / "nft.h5"
-        run_stage("nft", a.config, nft, bars=QUIET)
-        _run(a.config, nft, tmp, "warm-up", a.press, variants[0][1])
+        run_stage("nft", config, nft, bars=QUIET)
+        _run(config, nft, tmp, "warm-up", press, variants[0][1])
         for k in range(a.repeat):
             for name, sets in variants:
-                r = _run(a.config, nft, tmp, f"{name}-{k}", a.press, sets)
+                r = _run(config, nft, tmp, f"{name}-{k}", press, sets)
                 rows[name].append(r)
                 print(f"{name:13s} run {k}: fem {r['wall_s']:.1f} s wall, {r['cpu_s']:.1f} s CPU, "
                       f"{r['steps']} steps, {r['newton_iterations']} Newton iterations, "
@@ -107,8 +99,8 @@ def main(argv=None):
     for n, v in rows.items():
         print(f"| {n} | {best[n]:.1f} | {best[n] / best[ref]:.3f} | {cpu[n]:.1f} | "
               f"{cpu[n] / cpu[ref]:.3f} | {v[0]['newton_iterations']} |")
-    harness.write_json(a.json, {"machine": harness.machine(), "config": a.config,
-                                "press": a.press, "rows": rows,
+    harness.write_json(a.json, {"machine": harness.machine(), "config": config,
+                                "press": press, "rows": rows,
                                 "ratio": {n: best[n] / best[ref] for n in best},
                                 "cpu_ratio": {n: cpu[n] / cpu[ref] for n in cpu},
                                 "law_update_us": kt, "reference": ref})

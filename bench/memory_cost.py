@@ -1,12 +1,12 @@
 """FE cost of the friction memories ``none`` and ``asperity`` on the paper scene.  Not a test.
 
-    python -m bench.memory_cost [--config configs/paper-rz20.yaml] [--press 0.45]
-                                [--repeat 2] [--json bench/out/memory_cost.json]
+    python -m bench.memory_cost [--repeat 2] [--json bench/out/memory_cost.json]
 
 The price of the memory in docs/protocols.md (the stage times, Newton iterations, final Fx and
-the law kernel alone).  One ``mmc nft`` of the config and one ``mmc fit --set fit.memory=M`` per
-memory; then ``mmc fem --set fem.press=P`` on each fit, the memories alternated for
-``--repeat`` rounds, each a whole process (wall time; peak resident set from ``os.wait4``).
+the law kernel alone).  One ``mmc nft`` of configs/paper-rz20.yaml and one ``mmc fit --set
+fit.memory=M`` per memory; then ``mmc fem --set fem.press=0.45`` on each fit, the memories
+alternated for ``--repeat`` rounds, each a whole process (wall time; peak resident set from
+``os.wait4``).
 From each ``fem.h5``: Newton iterations (``newton/iterations``), the final friction force
 ``force[-1, 0]`` and the nodes in contact at the last step.  Then the law alone: one
 ``law.update`` with tangent over that many contact states (each law's own state, driven by 20
@@ -16,27 +16,17 @@ random increments from its virgin state), the two laws interleaved, the best of 
 
 from __future__ import annotations
 
-import argparse
-import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
 
 from bench import harness
+from bench.law_forms import best_update
 
-ROOT = harness.ROOT
 MEMORIES = ("none", "asperity")
-
-
-def _mmc(*argv):
-    """One ``mmc`` process: (wall s, peak RSS MB)."""
-    rc, wall, rss, tail = harness.run_process(
-        [str(Path(sys.executable).with_name("mmc")), *map(str, argv), "-q"])
-    if rc != 0:
-        raise RuntimeError(f"mmc {' '.join(map(str, argv))} exited {rc}:\n{tail}")
-    return wall, rss
+CONFIG = harness.ROOT / "configs" / "paper-rz20.yaml"
+PRESS = 0.45
 
 
 def _fem_figures(path) -> dict:
@@ -61,36 +51,24 @@ def law_times(fits: dict, n: int, calls=200, rounds=30) -> dict:
         for _ in range(20):
             st = law.update(p, rng.normal(0.0, 2e-4, (n, 2)), st, tangent=False).state
         states[k] = st
-    du = rng.normal(0.0, 2e-4, (n, 2))
-    best = {k: np.inf for k in laws}
-    for _ in range(rounds):
-        for k, law in laws.items():
-            t0 = time.perf_counter()
-            for _ in range(calls):
-                law.update(p, du, states[k])
-            best[k] = min(best[k], (time.perf_counter() - t0) / calls * 1e3)
+    best = best_update(laws, p, rng.normal(0.0, 2e-4, (n, 2)), states, calls, rounds, 1e3)
     return {k: {"ms": best[k], "n_state": int(states[k].shape[1])} for k in laws}
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--config", default=str(ROOT / "configs" / "paper-rz20.yaml"))
-    ap.add_argument("--press", type=float, default=0.45)
-    ap.add_argument("--repeat", type=int, default=2)
-    ap.add_argument("--json", default=str(harness.OUT / "memory_cost.json"))
-    a = ap.parse_args(argv)
-    cfg = Path(a.config).resolve()
+    a = harness.parser(__doc__, "memory_cost", repeat=2).parse_args(argv)
+    cfg = CONFIG
     rows = {m: [] for m in MEMORIES}
     with tempfile.TemporaryDirectory(prefix="memory_cost-") as tmp:
         tmp = Path(tmp)
-        _mmc("nft", cfg, "-o", tmp / "nft.h5")
+        harness.mmc("nft", cfg, "-o", tmp / "nft.h5")
         fits = {m: tmp / f"fit-{m}.h5" for m in MEMORIES}
         for m, fit in fits.items():
-            _mmc("fit", cfg, "--nft", tmp / "nft.h5", "--set", f"fit.memory={m}", "-o", fit)
+            harness.mmc("fit", cfg, "--nft", tmp / "nft.h5", "--set", f"fit.memory={m}", "-o", fit)
         for k in range(a.repeat):
             for m, fit in fits.items():
                 fem = tmp / f"fem-{m}-{k}.h5"
-                wall, rss = _mmc("fem", cfg, "--fit", fit, "--set", f"fem.press={a.press}",
+                wall, rss = harness.mmc("fem", cfg, "--fit", fit, "--set", f"fem.press={PRESS}",
                                  "-o", fem)
                 rows[m].append({"wall_s": wall, "peak_rss_mb": rss, **_fem_figures(fem)})
                 print(f"{m:9s} round {k}: {wall:.2f} s, {rows[m][-1]}", flush=True)
@@ -105,7 +83,7 @@ def main(argv=None):
               f"{best[m] / best['none']:.3f} | {v[0]['newton_iterations']} | "
               f"{v[0]['fx_N']:.4f} | {law[m]['n_state']} | {law[m]['ms']:.3f} |")
     harness.write_json(a.json, {"machine": harness.machine(), "config": str(cfg),
-                                "press": a.press, "rows": rows, "law_update": law,
+                                "press": PRESS, "rows": rows, "law_update": law,
                                 "ratio": {m: best[m] / best["none"] for m in best}})
 
 

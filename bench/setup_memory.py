@@ -17,10 +17,8 @@ hence ``/proc``.  One thread per child (``MMC_THREADS=1``) unless set.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import re
-import subprocess
 import tempfile
 import time
 from pathlib import Path
@@ -92,16 +90,10 @@ def _child(scene, out_json):
         "time_setup_s": float(st.time_setup)})
 
 
-def _run(scene, variant, src):
-    with tempfile.NamedTemporaryFile(suffix=".json", delete=False) as tf:
-        out = tf.name
-    env = harness.child_env(None if src == str(ROOT) else src)
-    env.setdefault("MMC_THREADS", "1")
-    subprocess.run(harness.child_argv("bench.setup_memory", "--child", scene, out), check=True,
-                   env=env, cwd=harness.child_cwd())
-    r = json.loads(Path(out).read_text())
-    os.unlink(out)
-    return r
+def _run(scene, src):
+    one = {} if "MMC_THREADS" in os.environ else {"MMC_THREADS": "1"}
+    return harness.child_json("bench.setup_memory", "--child", scene,
+                              src=None if src == str(ROOT) else src, **one)
 
 
 def _report(scene, variant, r):
@@ -119,10 +111,8 @@ def _report(scene, variant, r):
 
 
 def main(argv=None):
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--scenes", default="paper,deep,fine")
+    p = harness.parser(__doc__, "setup_memory", scenes="paper,deep,fine")
     p.add_argument("--baseline", default=None, metavar="REV")
-    p.add_argument("--json", default=str(harness.OUT / "setup_memory.json"))
     p.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.child:
@@ -135,7 +125,7 @@ def main(argv=None):
             srcs = {"base": bench_fem.baseline_source(a.baseline, tmp), **srcs}
         for scene in a.scenes.split(","):
             for variant, src in srcs.items():
-                r = results.setdefault(scene, {})[variant] = _run(scene, variant, src)
+                r = results.setdefault(scene, {})[variant] = _run(scene, src)
                 print(_report(scene, variant, r), flush=True)
     harness.write_json(a.json, {"machine": harness.machine(), "baseline": a.baseline,
                                 "results": results})

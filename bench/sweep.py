@@ -1,11 +1,11 @@
 """Benchmark of ``mmc sweep``: 4 FE variants with --cores 2 vs one after another.
 
-    python -m bench.sweep [--repeat 1] [--slide 0.5] [--json bench/out/sweep.json]
+    python -m bench.sweep [--json bench/out/sweep.json]
 
 Scene: configs/quick.yaml's surface and law with the paper's FE mesh (h_contact 0.2 mm within
-3 mm of the pole, h_far 1.5 mm: 13k nodes), dt 0.1 s, ``--slide`` mm of sliding, no field
-output; one evaluation point.  Sweep: ``fem.press`` in 0.25, 0.3, 0.35, 0.4 mm.  The shared NFT
-and fit are made first (by Snakemake, on the same plan) and are not timed; then, on the same
+3 mm of the pole, h_far 1.5 mm: 13k nodes), dt 0.1 s, 0.5 mm of sliding, no field output;
+one evaluation point.  Sweep: ``fem.press`` in 0.25, 0.3, 0.35, 0.4 mm.  The shared NFT and
+fit are made first (by Snakemake, on the same plan) and are not timed; then, on the same
 machine in one run, alternating:
 
 * ``sequential``: ``mmc fem`` + ``mmc localize`` of each variant one after another, as a user
@@ -20,7 +20,6 @@ ratio sweep / sequential.  Target: ratio <= 0.6.  The machine is shared: compare
 """
 from __future__ import annotations
 
-import argparse
 import os
 import resource
 import shutil
@@ -36,6 +35,7 @@ from bench import harness
 
 ROOT = harness.ROOT
 PRESSES = [0.25, 0.3, 0.35, 0.4]
+SLIDE = 0.5
 ONE_THREAD = {k: "1" for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                                "NUMBA_NUM_THREADS", "MMC_THREADS")}
 
@@ -102,44 +102,36 @@ def sweep_cmds(sweep: Path, out: Path) -> list:
     return [[*mmc_argv(), "sweep", str(sweep), "-d", str(out), "--cores", "2"]]
 
 
-def run(repeat: int, slide: float) -> dict:
-    rows = {"sequential": [], "sequential-1t": [], "sweep": []}
+def run() -> dict:
     with tempfile.TemporaryDirectory(prefix="mmc-bench-sweep-") as t:
         tmp = Path(t)
-        sweep = write_inputs(tmp, slide)
+        sweep = write_inputs(tmp, SLIDE)
         out = prepare(tmp, sweep)
-        one = dict(os.environ, **ONE_THREAD)
-        for _ in range(repeat):
-            rows["sequential"].append(timed(sequential_cmds(tmp, out)))
-            rows["sweep"].append(timed(sweep_cmds(sweep, out)))
-            rows["sequential-1t"].append(timed(sequential_cmds(tmp, out), env=one))
+        rows = {"sequential": timed(sequential_cmds(tmp, out)),
+                "sweep": timed(sweep_cmds(sweep, out)),
+                "sequential-1t": timed(sequential_cmds(tmp, out),
+                                       env=dict(os.environ, **ONE_THREAD))}
         if len(list((out / "fem").glob("*.h5"))) != len(PRESSES):
             raise SystemExit("bench/sweep.py: the sweep did not make every FE artifact")
     return rows
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--repeat", type=int, default=1)
-    ap.add_argument("--slide", type=float, default=0.5)
-    ap.add_argument("--json", default=str(harness.OUT / "sweep.json"))
-    a = ap.parse_args(argv)
-    rows = run(a.repeat, a.slide)
-    med = {k: harness.median(r["wall_s"] for r in v) for k, v in rows.items()}
+    a = harness.parser(__doc__, "sweep").parse_args(argv)
+    rows = run()
     print(f"{'arm':<15} {'wall (s)':>9} {'CPU (s)':>8} {'cores used':>11}")
-    for k, v in rows.items():
-        for r in v:
-            print(f"{k:<15} {r['wall_s']:9.1f} {r['cpu_s']:8.1f} {r['cores_used']:11.2f}")
-    ratio = med["sweep"] / med["sequential"]
-    ratio1 = med["sweep"] / med["sequential-1t"]
+    for k, r in rows.items():
+        print(f"{k:<15} {r['wall_s']:9.1f} {r['cpu_s']:8.1f} {r['cores_used']:11.2f}")
+    ratio = rows["sweep"]["wall_s"] / rows["sequential"]["wall_s"]
+    ratio1 = rows["sweep"]["wall_s"] / rows["sequential-1t"]["wall_s"]
     print(f"sweep / sequential = {ratio:.2f} (target <= 0.6: {'met' if ratio <= 0.6 else 'NOT met'})"
           f"; sweep / sequential-1t = {ratio1:.2f}")
     try:
         autogroup = Path("/proc/sys/kernel/sched_autogroup_enabled").read_text().strip()
     except OSError:
         autogroup = "unknown"
-    res = {"rows": rows, "median_wall_s": med, "ratio": ratio, "ratio_1thread": ratio1,
-           "presses": PRESSES, "slide_mm": a.slide, "machine": harness.machine(),
+    res = {"rows": rows, "ratio": ratio, "ratio_1thread": ratio1,
+           "presses": PRESSES, "slide_mm": SLIDE, "machine": harness.machine(),
            "sched_autogroup_enabled": autogroup}
     harness.write_json(a.json, res)
     print(f"{os.cpu_count()} cores; sched_autogroup_enabled = {autogroup} (1: the kernel "

@@ -91,3 +91,10 @@ def main(argv=None) -> int:
     if failed:
         print(f"failed: {', '.join(failed)} (their results are unchanged)", file=sys.stderr)
     return 1 if failed else 0
+
+
+def run_module(path: str) -> int:
+    """``python -m bench.studies.<name> [--quick]`` (the study of file ``path``)."""
+    from pathlib import Path
+
+    return main([Path(path).stem, *sys.argv[1:]])

@@ -19,14 +19,6 @@ FAST_MESH = {"h_contact": 0.4, "r_refine": 2.5, "h_far": 2.5}
 MODELS = {}
 
 
-def fe_ready():
-    try:
-        import meso_macro.fem.analysis  # noqa: F401
-        return True
-    except Exception:
-        return False
-
-
 def model_of(h_contact, r_refine, h_far, half=True, press=0.25):
     """Mesh + stiffness + solver, cached (the costly, law-independent part)."""
     from meso_macro.fem.analysis import build_model

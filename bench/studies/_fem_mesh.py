@@ -46,25 +46,25 @@ def fem_mesh(quick):
     for row in rows:
         for d in (0.10, 0.25):
             row[f"P_err_finest@{d:g}"] = row[f"P@{d:g}"] / ref[f"P@{d:g}"] - 1
-    coarse = rows[:-1]
+    hs = [r["h_contact"] for r in rows]
+    orders = [harness.order(f"P(Δ = {d:g} mm) against the finest mesh", hs[:-1],
+                            [abs(r[f"P_err_finest@{d:g}"]) for r in rows[:-1]], 2.0,
+                            "trilinear hexahedra: energy-norm O(h), force O(h^2) at best",
+                            "h_contact") for d in (0.10, 0.25)]
+    orders += [harness.order(name, hs, [abs(r[key]) for r in rows], 1.0, why, "h_contact")
+               for name, key, why in (
+                   ("contact radius a (pressure moment) against a^3 = 3PR/4E*", "a_err@0.25",
+                    "the contact edge is resolved to one element: O(h)"),
+                   ("pressure profile, max nodal error for r < 0.8a", "profile_err@0.25",
+                    "nodal tractions, O(h)"),
+                   ("pressure profile, ring-mean error for r < 0.8a", "profile_ring_err@0.25",
+                    "nodal tractions, O(h)"))]
     out["h_contact"] = {"rows": rows, "fixed": H_STUDY_MESH,
-                        "profile": {"inner": PROFILE_INNER, "ring": PROFILE_RING}, "orders": [
-        harness.order(f"P(Δ = {d:g} mm) against the finest mesh", [r["h_contact"] for r in coarse],
-              [abs(r[f"P_err_finest@{d:g}"]) for r in coarse], 2.0,
-              "trilinear hexahedra: energy-norm O(h), force O(h^2) at best", "h_contact")
-        for d in (0.10, 0.25)] + [
-        harness.order("contact radius a (pressure moment) against a^3 = 3PR/4E*",
-              [r["h_contact"] for r in rows], [abs(r["a_err@0.25"]) for r in rows], 1.0,
-              "the contact edge is resolved to one element: O(h)", "h_contact"),
-        harness.order("pressure profile, max nodal error for r < 0.8a", [r["h_contact"] for r in rows],
-              [r["profile_err@0.25"] for r in rows], 1.0, "nodal tractions, O(h)",
-              "h_contact"),
-        harness.order("pressure profile, ring-mean error for r < 0.8a", [r["h_contact"] for r in rows],
-              [r["profile_ring_err@0.25"] for r in rows], 1.0, "nodal tractions, O(h)",
-              "h_contact")],
-        "reference": "peer P (FElupe/CalculiX, full sphere) 0.297 N at 0.10 mm, 1.231 N at "
-                     "0.25 mm; Hertz a^3 = 3PR/(4E*) with the FE's own P; orders against "
-                     "the finest mesh"}
+                        "profile": {"inner": PROFILE_INNER, "ring": PROFILE_RING},
+                        "orders": orders,
+                        "reference": "peer P (FElupe/CalculiX, full sphere) 0.297 N at 0.10 mm, "
+                                     "1.231 N at 0.25 mm; Hertz a^3 = 3PR/(4E*) with the FE's "
+                                     "own P; orders against the finest mesh"}
     # uniform refinement: every size scaled together (r_refine fixed)
     scales = [2.0, 2 ** 0.5] + ([1.0] if quick else [1.0, 2 ** -0.5])
     rows = []

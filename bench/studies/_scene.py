@@ -78,8 +78,6 @@ def fit_orders(knob, rows, xkey, expected, why, ekey="move"):
             for k in ("alpha_t", "r")]
 
 
-
-
 _FIT_LAW = {}
 
 

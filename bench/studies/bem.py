@@ -15,6 +15,8 @@ import time
 
 import numpy as np
 
+from bench.studies._format import table
+
 FN = 0.1
 U_MAX = 0.004
 STEPS = 5
@@ -76,12 +78,9 @@ def render(data: dict) -> str:
              "differences between grids, not errors against the surface.", ""]
     for key, title in (("pixels", "pixel size"), ("tolerance", "tolerance (1 um pixels)"),
                        ("window", "window (2 um pixels; vs the largest window)")):
-        lines += [f"**{title}**", "",
-                  "| window (mm) | pixel (um) | tol | Sr | err Sr | ft (MPa) | err ft | "
-                  "time (s) |", "|---|---|---|---|---|---|---|---|"]
-        for r in data[key]:
-            lines.append(f"| {r['side_mm']:g} | {r['dx_um']:g} | {r['tol']:g} | "
-                         f"{r['sr']:.4f} | {100 * r['err_sr']:+.2f} % | {r['ft']:.4f} | "
-                         f"{100 * r['err_ft']:+.2f} % | {r['time_s']:.1f} |")
-        lines.append("")
+        lines += [f"**{title}**", "", table(
+            ["window (mm)", "pixel (um)", "tol", "Sr", "err Sr", "ft (MPa)", "err ft", "time (s)"],
+            [[f"{r['side_mm']:g}", f"{r['dx_um']:g}", f"{r['tol']:g}", f"{r['sr']:.4f}",
+              f"{100 * r['err_sr']:+.2f} %", f"{r['ft']:.4f}", f"{100 * r['err_ft']:+.2f} %",
+              f"{r['time_s']:.1f}"] for r in data[key]])]
     return "\n".join(lines)

@@ -15,7 +15,6 @@ docs/bem.md quote its tables.
 
 from __future__ import annotations
 
-import argparse
 import time
 
 import numpy as np
@@ -33,19 +32,24 @@ FN = (0.01, 0.025, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)
 TOL = 1e-5
 
 
+def pressed(bs, fns, tol) -> np.ndarray:
+    """(L, 4): Sr, kn, kt and the spots of the contact of ``bs`` pressed to each level in
+    turn (each normal solve warm from the level before)."""
+    p, rows = None, []
+    for f in fns:
+        sol = bem.solve_normal(bs, f, tol, p)
+        p = sol.pressure
+        kt, _ = stick_response(bs, p, tol)
+        rows.append((sol.sr, normal_stiffness(bs, f, p, tol), kt,
+                     spots(np.count_nonzero(p > 0), radius_px(p))))
+    return np.array(rows)
+
+
 def solve_grid(surf, side: float, px: int) -> dict:
     """Sr, kn, kt and the spots of every level on ``px`` pixels per side."""
     t0 = time.perf_counter()
     h, dx = bem.lattice_map(surf.z, surf.xy(), 0.01, side, px)
-    bs = bem.map_surface(h, dx, dx, 1.5, 0.49, 0.4)
-    p, rows = None, []
-    for f in FN:
-        sol = bem.solve_normal(bs, f, TOL, p)
-        p = sol.pressure
-        kt, _ = stick_response(bs, p, TOL)
-        n = spots(np.count_nonzero(p > 0), radius_px(p))
-        rows.append((sol.sr, normal_stiffness(bs, f, p, TOL), kt, n))
-    a = np.array(rows)
+    a = pressed(bem.map_surface(h, dx, dx, 1.5, 0.49, 0.4), FN, TOL)
     return {"pixels": px, "dx_um": 1e3 * side / px, "sr": a[:, 0].tolist(),
             "kn": a[:, 1].tolist(), "kt": a[:, 2].tolist(), "spots": a[:, 3].tolist(),
             "time_s": time.perf_counter() - t0}
@@ -82,9 +86,9 @@ def study(side: float, pixels, reference: int) -> dict:
 
 
 def gw_against(cfg, surf, ref) -> dict:
-    """GW on the same caps at the levels (realization 0, the config's path): Sr, kn, kt, the
-    cell-carried kn, kt (:func:`meso_macro.stages._auto.cell_stiffness`) and their ratios to
-    the converged BEM ``ref``, with the compliance differences ``1/k_GW - 1/k_BEM``."""
+    """GW on the same caps at the levels (realization 0, the config's path): the ratios of its
+    Sr, kn, kt and cell-carried kn, kt (:func:`meso_macro.stages._auto.cell_stiffness`) to the
+    converged BEM ``ref``, with the compliance differences ``1/k_GW - 1/k_BEM``."""
     from meso_macro.meso.asperities import AsperityParams
     from meso_macro.meso.nft import run_realization, sliding_points
     from meso_macro.stages._auto import cell_stiffness
@@ -92,15 +96,12 @@ def gw_against(cfg, surf, ref) -> dict:
     u = sliding_points(cfg["nft"]["u_max"], cfg["nft"]["n_u"])
     g = run_realization(surf.z, np.asarray(FN), u, AsperityParams.for_surface(cfg, surf),
                         "exact")
-    out = {"sr": g["sr"][:, -1].tolist(), "kn": g["kn"].tolist(), "kt": g["kt"].tolist(),
-           "n_contact": g["n_contact"].tolist()}
+    val, out = {"sr": g["sr"][:, -1], "kn": g["kn"], "kt": g["kt"]}, {}
     for q, normal in (("kn", True), ("kt", False)):
-        out[q + "_cell"] = cell_stiffness(g[q], g["n_contact"], surf.area, 1.5, 0.49,
-                                          normal).tolist()
+        val[q + "_cell"] = cell_stiffness(g[q], g["n_contact"], surf.area, 1.5, 0.49, normal)
         out[q + "_compliance_diff"] = (1 / g[q] - 1 / np.asarray(ref[q])).tolist()
     for q in ("sr", "kn", "kt", "kn_cell", "kt_cell"):
-        base = q.split("_")[0]
-        out[q + "_ratio"] = (np.asarray(out[q]) / np.asarray(ref[base])).tolist()
+        out[q + "_ratio"] = (np.asarray(val[q]) / np.asarray(ref[q.split("_")[0]])).tolist()
     return out
 
 
@@ -115,35 +116,22 @@ def maps_against(quick: bool) -> list:
     (:func:`meso_macro.stages._bem.companion_map`: half the pixels for the band-limited
     self-affine maps, twice for the scan), extrapolated, with the estimated errors."""
     from bench.studies import gw_vs_bem as gvb
-    from meso_macro.config import resolve
-    from meso_macro.meso.asperities import AsperityParams, totals
+    from meso_macro.meso.asperities import totals
     from meso_macro.meso.normal import solve_d
-    from meso_macro.meso.surface import surface_from_map
     from meso_macro.stages._auto import cell_stiffness
     from meso_macro.stages._bem import Grid, companion_map
 
     out = []
-    cfg = resolve({"material": {"E": 1.5, "nu": 0.49}})
     for name, hm in gvb.maps(quick):
         t0 = time.perf_counter()
-        surf = surface_from_map(hm, cfg["surface"], 0, 0)
-        p = AsperityParams.for_surface(cfg, surf)
-        fns = _levels_for(surf, p, MAP_SR_TARGETS)
+        surf, p = gvb.gw_surface(hm)
+        fns = gvb.fn_for_sr(surf, p, MAP_SR_TARGETS)
         gw = [totals(surf.z, solve_d(surf.z, f, p), p) for f in fns]
         bs = bem.map_surface(hm.h, hm.dx, hm.dy, 1.5, 0.49, 0.4)
         hc, dxc, dyc, ratio = companion_map({"surface": {}}, surf, bs.heights, bs.dx, bs.dy,
                                             Grid(None, 1))
         cs = bem.map_surface(hc, dxc, dyc, 1.5, 0.49, 0.4)
-        rows = {"grid": [], "companion": []}
-        for key, sfc in (("grid", bs), ("companion", cs)):
-            pr = None
-            for f in fns:
-                sol = bem.solve_normal(sfc, f, 1e-4, pr)
-                pr = sol.pressure
-                kt, _ = stick_response(sfc, pr, 1e-4)
-                n = spots(np.count_nonzero(pr > 0), radius_px(pr))
-                rows[key].append((sol.sr, normal_stiffness(sfc, f, pr, 1e-4), kt, n))
-        g, c = np.array(rows["grid"]), np.array(rows["companion"])
+        g, c = pressed(bs, fns, 1e-4), pressed(cs, fns, 1e-4)
         fine_spots = g[:, 3] if ratio >= 1 else c[:, 3]
         est = {q: estimate(q, g[:, i], c[:, i], ratio, True, fine_spots)
                for i, q in ((0, "sr"), (1, "kn"), (2, "kt"))}
@@ -161,22 +149,6 @@ def maps_against(quick: bool) -> list:
                                 "kt": cell_stiffness(gkt, ncon, surf.area, 1.5, 0.49,
                                                      False).tolist()},
                     "time_s": time.perf_counter() - t0})
-    return out
-
-
-def _levels_for(surf, p, targets) -> list:
-    """fn (MPa) at which GW's Sr is each of ``targets`` (bisection in log fn)."""
-    from meso_macro.meso.asperities import totals
-    from meso_macro.meso.normal import solve_d
-
-    out = []
-    for target in targets:
-        a, b = 1e-7, 10.0
-        for _ in range(60):
-            mid = np.sqrt(a * b)
-            a, b = (mid, b) if totals(surf.z, solve_d(surf.z, mid, p), p).sr < target \
-                else (a, mid)
-        out.append(float(np.sqrt(a * b)))
     return out
 
 
@@ -261,8 +233,5 @@ def ref_sr(data) -> list:
 
 
 if __name__ == "__main__":
-    import sys
-
-    from bench.studies import main
-
-    main(["bem_grid", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)

@@ -5,10 +5,10 @@ fit's identification (:func:`meso_macro.fit.identify_forms`), the memory
 (:func:`meso_macro.fit.memory.apply_memory`) and the protocol errors
 (:func:`meso_macro.fit.protocols.protocol_errors`), the functions ``mmc fit`` calls, for each
 candidate of :data:`CANDIDATES` (the memory, and ``fit.k_max`` as configured or infinite).
-Besides the per-level ``rms_rel`` it keeps what explains the misses: the steady stress at
-the end of ``fn_step_up`` (macro over meso), and at the turn of ``turn_90`` the meso's
-``ft_x/ft_ss`` and its y-stiffness ``Δft_y/Δu_y`` over the law's.  ``quick`` runs the paper
-scene on 250 pixels and the self-affine one on 128 (a smoke run).
+Besides the per-level ``rms_rel`` it keeps, for ``curve``, what explains its misses: the
+steady stress at the end of ``fn_step_up`` (macro over meso), and at the turn of ``turn_90``
+the meso's ``ft_x/ft_ss`` and its y-stiffness ``Δft_y/Δu_y`` over the law's.  ``quick`` runs
+the paper scene on 250 pixels and the self-affine one on 128 (a smoke run).
 
 Run: ``python -m bench.studies bem_protocols [--quick]`` writes
 ``bench/results/bem_protocols.json``.
@@ -22,10 +22,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
 TARGET = 0.02
-#: Scenes: the config and its ``--set`` overrides (the self-affine map: H 0.8, short cutoff
+#: Scenes: the config and its ``--set`` overrides (the paper lattice on the grid its
+#: ``nft.bem.pixels: auto`` picks, 1000² of 1 µm; the self-affine map: H 0.8, short cutoff
 #: 8 pixels on 256² over 1 mm², its six levels from Sr ≈ 0.016 to 0.21).
 SCENES = {
-    "paper-rz20-bem": ("paper-rz20-bem.yaml", ["nft.bem.pixels=500", "nft.protocols=true"]),
+    "paper-rz20-bem": ("paper-rz20-bem.yaml", ["nft.protocols=true"]),
     "self-affine": ("paper-rz20-bem.yaml", [
         "surface.source=self_affine", "surface.n=256", "surface.side=1.0",
         "surface.hurst=0.8", "surface.short_cutoff=0.03125", "nft.bem.pixels=256",
@@ -68,18 +69,20 @@ def fits(cfg_path, sets, nft_path) -> dict:
             res, _ = identify_forms(src.levels, opts, src.path)
             apply_memory(res, memory)
             errs = protocol_errors(res.params, nft["protocols"], res.ft_ss_meso, res.substeps)
-            up, turn = errs["fn_step_up"], errs["turn_90"]
-            i = int(np.argmax(turn.u[:, 1] > 0))
-            du = float(turn.u[i, 1])
             out[name] = {
                 "fn": [float(x) for x in res.fn],
-                "k_max": float(res.k_max),
                 "curve_rms_rel": [float(x) for x in res.rms / res.ft_ss_meso],
-                "protocols": {p: [float(x) for x in e.rms_rel] for p, e in errs.items()},
-                "step_up_end": [float(x) for x in up.ft_macro[:, -1, 0] / up.ft_meso[:, -1, 0]],
-                "turn_R": [float(x) for x in turn.ft_meso[:, i - 1, 0] / res.ft_ss_meso],
-                "turn_ky": [float(x) for x in turn.ft_meso[:, i, 1] / turn.ft_macro[:, i, 1]],
-                "turn_du_mm": du}
+                "protocols": {p: [float(x) for x in e.rms_rel] for p, e in errs.items()}}
+            if name == "curve":
+                up, turn = errs["fn_step_up"], errs["turn_90"]
+                i = int(np.argmax(turn.u[:, 1] > 0))
+                out[name].update({
+                    "step_up_end": [float(x) for x in
+                                    up.ft_macro[:, -1, 0] / up.ft_meso[:, -1, 0]],
+                    "turn_R": [float(x) for x in turn.ft_meso[:, i - 1, 0] / res.ft_ss_meso],
+                    "turn_ky": [float(x) for x in
+                                turn.ft_meso[:, i, 1] / turn.ft_macro[:, i, 1]],
+                    "turn_du_mm": float(turn.u[i, 1])})
     return out
 
 

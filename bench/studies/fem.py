@@ -9,13 +9,11 @@ Newton tolerance, the penalty stiffness and the half model against the full one.
 from __future__ import annotations
 
 import math
-import sys
-import time
 
 import numpy as np
 
 from bench import harness
-from bench.studies._fe import (E_MAT, FAST_MESH, MODELS, NU_MAT, SLIDE_REF, coulomb, fe_ready,
+from bench.studies._fe import (E_MAT, FAST_MESH, MODELS, NU_MAT, SLIDE_REF, coulomb,
                                fe_run, hertz_at)
 from bench.studies._fem_mesh import fem_mesh
 from bench.studies._format import (fig_link, g, guide, loglog, mb, orders_table, pct,
@@ -97,7 +95,7 @@ def fem_dt(quick):
     slide = SLIDE_REF[quick]
     ref_dt = 0.1 / 8
     dts = [0.4, 0.2, 0.1, 0.05] + ([] if quick else [0.025])
-    href, _, cref = fe_run(None, law, n_press=5, slide=slide, dt=ref_dt, keep=True)
+    href, _, _ = fe_run(None, law, n_press=5, slide=slide, dt=ref_dt, keep=True)
     tr, Fr = href["time"], href["force"][:, 0]
     scale = float(np.max(np.abs(Fr)))
     rows = []
@@ -118,12 +116,11 @@ def fem_dt(quick):
         r["time_ratio"] = r["time_run_s"] / t_def
     print(f"  fem dt: err at 0.1 s = "
           f"{next((r['err_max'] for r in ok if r['dt'] == 0.1), float('nan')):.2e}", flush=True)
-    return {"rows": rows, "ref": {"dt": ref_dt, **cref}, "orders": [harness.order(
+    return {"rows": rows, "orders": [harness.order(
         "friction force history, max error", [r["dt"] for r in ok],
         [r["err_max"] for r in ok], 1.0, "backward Euler: first order in dt", "dt")],
         "reference": f"dt = {ref_dt} s (8x finer than the default 0.1 s), fitted subloading "
-                     f"law, fast mesh, press 0.25 mm, slide {slide} mm",
-        "history": {"time": tr.tolist(), "Fx": Fr.tolist()}}
+                     f"law, fast mesh, press 0.25 mm, slide {slide} mm"}
 
 
 def fem_newton(quick):
@@ -235,19 +232,15 @@ def fem_half(quick):
 
 def run(quick: bool = False) -> dict:
     """Every FE sub-study; one that fails is recorded as failed, the others still run."""
-    if not fe_ready():
-        return {"skipped": "meso_macro.fem.analysis is not importable"}
     out = {}
     for name, fn in (("mesh", fem_mesh), ("cattaneo", fem_cattaneo), ("dt", fem_dt),
                      ("newton", fem_newton), ("alpha_n", fem_alpha_n), ("half", fem_half)):
-        t0 = time.perf_counter()
         try:
             out[name] = fn(quick)
         except Exception as e:            # keep the other studies
             import traceback
             traceback.print_exc()
             out[name] = {"failed": f"{type(e).__name__}: {e}"}
-        out[name]["_wall_s"] = time.perf_counter() - t0
     MODELS.clear()
     return out
 
@@ -255,8 +248,6 @@ def run(quick: bool = False) -> dict:
 def render(data: dict) -> str:
     """The section: one table per sub-study (and figure), then the fitted orders."""
     fe = data
-    if "skipped" in fe:
-        return f"{TITLE}\n\nSkipped: {fe['skipped']}.\n"
     L = [TITLE, ""]
     ms = fe.get("mesh", {})
     if "h_contact" in ms:
@@ -417,6 +408,5 @@ def figures(data: dict, figs) -> list:
 
 
 if __name__ == "__main__":
-    from bench.studies import main
-
-    main(["fem", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)

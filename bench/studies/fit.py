@@ -6,8 +6,6 @@ backward-Euler substeps.  Not a test.
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 
 from bench import harness
@@ -141,6 +139,5 @@ def figures(data: dict, figs) -> list:
 
 
 if __name__ == "__main__":
-    from bench.studies import main
-
-    main(["fit", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)

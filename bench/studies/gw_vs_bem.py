@@ -68,13 +68,16 @@ def maps(quick: bool):
     return out
 
 
+def gw_surface(hm):
+    """The summits of ``hm`` (:func:`surface_from_map`) and their asperity parameters."""
+    surf = surface_from_map(hm, resolve({})["surface"], 0, 0)
+    return surf, AsperityParams.for_surface(resolve({"material": {"E": E, "nu": NU}}), surf)
+
+
 def gw(hm, fns):
     """GW on the summits of ``hm``: rows of (Sr, mean gap, time)."""
     t0 = time.perf_counter()
-    s = resolve({})["surface"]
-    surf = surface_from_map(hm, s, 0, 0)
-    cfg = resolve({"material": {"E": E, "nu": NU}})
-    p = AsperityParams.for_surface(cfg, surf)
+    surf, p = gw_surface(hm)
     rows = []
     for f in fns:
         d = solve_d(surf.z, f, p)
@@ -106,15 +109,12 @@ def bem(hm, fns, tol=1e-10):
     return rows, time.perf_counter() - t0
 
 
-def levels(hm):
-    """fn levels spanning GW contact fractions of ~0.2 % to ~50 % (MPa)."""
-    s = resolve({})["surface"]
-    surf = surface_from_map(hm, s, 0, 0)
-    p = AsperityParams.for_surface(resolve({"material": {"E": E, "nu": NU}}), surf)
-    lo, hi = 1e-7, 10.0
+def fn_for_sr(surf, p, targets=SR_TARGETS) -> list:
+    """fn (MPa) at which GW's Sr is each of ``targets`` (bisection in log fn): by default
+    levels spanning GW contact fractions of ~0.2 % to ~50 %."""
     out = []
-    for target in SR_TARGETS:
-        a, b = lo, hi
+    for target in targets:
+        a, b = 1e-7, 10.0
         for _ in range(60):
             mid = np.sqrt(a * b)
             a, b = (mid, b) if totals(surf.z, solve_d(surf.z, mid, p), p).sr < target else (a, mid)
@@ -128,7 +128,7 @@ def run(quick: bool = False) -> dict:
 
     results = []
     for name, hm in maps(quick):
-        fns = levels(hm)
+        fns = fn_for_sr(*gw_surface(hm))
         g, tg, n = gw(hm, fns)
         b, tb = bem(hm, fns)
         m0, m2, m4 = summits.profile_moments(hm.h, hm.dx, hm.dy, hm.periodic)
@@ -246,6 +246,5 @@ def render(data: dict) -> str:
 
 
 if __name__ == "__main__":
-    from bench.studies import main
-
-    main(["gw_vs_bem", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)

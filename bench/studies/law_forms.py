@@ -17,7 +17,6 @@ The FE cost: ``mmc fit`` + ``mmc fem`` of two forms in this process after a warm
 from __future__ import annotations
 
 import json
-import sys
 import tempfile
 from pathlib import Path
 
@@ -25,6 +24,7 @@ import numpy as np
 
 from bench import harness
 from bench.studies._format import fig_link, pct, sec, table
+from meso_macro.config import load_config
 
 TITLE = ("## Law forms (`fit.sliding`, `fit.stiffness`): the macro law against the NFT at "
          "every level")
@@ -39,19 +39,6 @@ CLOSURE_TARGETS = {"p95": 0.02, "worst": 0.05}
 FIGURE_CONFIG = "wide"
 WORK = harness.OUT / "law_forms"
 DEFAULT_FORM = "table-kt"
-
-
-def _mmc(*argv):
-    rc, wall, mem, log = harness.run_process(
-        [str(Path(sys.executable).with_name("mmc")), *map(str, argv), "-q"])
-    if rc != 0:
-        raise RuntimeError(f"mmc {' '.join(map(str, argv))} exited {rc}: {log[-300:]}")
-    return wall
-
-
-def _load(path):
-    from meso_macro.config import load_config
-    return load_config(path)
 
 
 def level_errors(g, u, ft_meso, ft_ss, window):
@@ -74,9 +61,9 @@ def forms_of(name):
     cfg = harness.ROOT / "configs" / f"{name}.yaml"
     nft, fit = WORK / f"nft-{name}.h5", WORK / f"fit-{name}.h5"
     WORK.mkdir(parents=True, exist_ok=True)
-    _mmc("nft", cfg, "-o", nft)
-    _mmc("fit", cfg, "--nft", nft, "-o", fit)
-    c = _load(cfg)
+    harness.mmc("nft", cfg, "-o", nft)
+    harness.mmc("fit", cfg, "--nft", nft, "-o", fit)
+    c = load_config(cfg)
     with h5py.File(fit, "r") as f:
         u, fn = f["u"][()], f["fn"][()]
         ft_meso, ft_ss = f["ft_meso"][()], f["ft_ss_meso"][()]
@@ -105,7 +92,7 @@ def extrapolation(name="paper-rz20"):
     from meso_macro.stages.law import law_from_fit
     from meso_macro.stages.nft import campaign_from_config as campaign
 
-    cfg = _load(harness.ROOT / "configs" / f"{name}.yaml")
+    cfg = load_config(harness.ROOT / "configs" / f"{name}.yaml")
     law = law_from_fit(WORK / f"fit-{name}.h5")
     c = json.loads(json.dumps(cfg))
     c["nft"]["fn"] = list(EXTRA_FN)
@@ -125,8 +112,9 @@ def closure():
     """Per-node loop closure of the paper run (bench/closure.py), or None without it."""
     from bench.closure import node_closure
 
-    d = Path(__import__("os").environ.get("MMC_BENCH_PAPER_DIR",
-                                          harness.ROOT / "results" / "paper"))
+    from bench.studies.representative_area import paper_dir
+
+    d = paper_dir()
     fem, loc = d / "fem-rz20-p0.45.h5", d / "loc-rz20-p0.45-points.h5"
     if not (fem.exists() and loc.exists()):
         return None
@@ -280,6 +268,5 @@ def figures(data: dict, figs) -> list:
 
 
 if __name__ == "__main__":
-    from bench.studies import main
-
-    main(["law_forms", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)

@@ -6,12 +6,10 @@ against the full one.  Not a test.
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 
 from bench import harness
-from bench.studies._fe import SLIDE_REF, fe_ready, fe_run
+from bench.studies._fe import SLIDE_REF, fe_run
 from bench.studies._format import fig_link, g, loglog, orders_table, pct, sec, table
 from bench.studies._scene import config, fitted_law
 
@@ -20,14 +18,12 @@ TITLE = "## Localization (`localize`): sub-sampling the FE history"
 
 def run(quick: bool = False) -> dict:
     """Time-step sub-sampling of the FE history (localize.subsample) against the full one."""
-    if not fe_ready():
-        return {"skipped": "meso_macro.fem.analysis is not importable"}
     from meso_macro.meso.asperities import AsperityParams
     from meso_macro.meso.kernel import drive, new_state
     from meso_macro.meso.surface import surface_from_config
     law = fitted_law()
     slide = SLIDE_REF[quick]
-    hist, model, c = fe_run(None, law, n_press=5, slide=slide, dt=0.1 / 8, keep=True)
+    hist, model, _ = fe_run(None, law, n_press=5, slide=slide, dt=0.1 / 8, keep=True)
     cfg = config()
     surf = surface_from_config(cfg, 0)
     prm = AsperityParams.from_config(cfg)
@@ -75,7 +71,7 @@ def run(quick: bool = False) -> dict:
                             "k"))
     print("  localize: err at k=8: " + ", ".join(
         f"{r_['point']} {r_['err_max']:.1e}" for r_ in rows if r_["subsample"] == 8), flush=True)
-    out = {"rows": rows, "orders": orders, "fem": c,
+    out = {"rows": rows, "orders": orders,
            "reference": f"the full FE history (dt = {0.1 / 8:g} s, {T} steps; fitted subloading "
                         f"law, fast mesh, press 0.25 mm, slide {slide} mm), N = 1e4 surface"}
     return out
@@ -84,8 +80,6 @@ def run(quick: bool = False) -> dict:
 def render(data: dict) -> str:
     """The section: the sub-sampling table, its figure and the fitted orders."""
     lo = data
-    if "skipped" in lo:
-        return f"{TITLE}\n\nSkipped: {lo['skipped']}.\n"
     L = [TITLE, "",
          f"Reference: {lo['reference']}. `localize.subsample = k` keeps every k-th FE step "
          "(and the last), as stages/localize.py does; error: max over the kept steps of "
@@ -120,6 +114,5 @@ def figures(data: dict, figs) -> list:
 
 
 if __name__ == "__main__":
-    from bench.studies import main
-
-    main(["localize", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)

@@ -6,7 +6,6 @@ path against the incremental kernel, each against a stated reference.  Not a tes
 
 from __future__ import annotations
 
-import sys
 
 import math
 
@@ -22,6 +21,8 @@ TITLE = "## Mesoscale (`nft`)"
 FIXED_K = 4
 #: Side of the fixed-side comparison (mm).
 FIXED_SIDE = 1.0
+#: The (quantity, level) error series against N: the fitted orders and docs/accuracy/meso_N.png.
+SERIES = ("sr@0.25", "kn@0.25", "mu_ss@0.25", "sr@0.01", "mu_ss@0.01")
 
 
 def meso_N(quick):
@@ -41,12 +42,10 @@ def meso_N(quick):
                 v = getattr(r, q)[li]
                 e = (v - ref[q]) / ref[q]
                 key = f"{q}@{f:g}"
-                series.setdefault(key, {"N": [], "rms1": [], "bias": [], "se": []})
-                s = series[key]
-                s["N"].append(n * n)
-                s["rms1"].append(float(np.sqrt(np.mean(e ** 2))))
-                s["bias"].append(float(abs(e.mean())))
-                s["se"].append(float(e.std(ddof=1) / math.sqrt(K)))
+                if key in SERIES:
+                    s = series.setdefault(key, {"N": [], "rms1": []})
+                    s["N"].append(n * n)
+                    s["rms1"].append(float(np.sqrt(np.mean(e ** 2))))
                 if f in LEVELS_SHOW:
                     row[f"{q}_mean@{f:g}"] = float(v.mean())
                     row[f"{q}_gw@{f:g}"] = ref[q]
@@ -60,7 +59,7 @@ def meso_N(quick):
     for r_ in rows:
         r_["time_ratio"] = r_["time_per_realization_s"] / t_def if t_def else float("nan")
     orders = []
-    for key in ("sr@0.25", "kn@0.25", "mu_ss@0.25", "sr@0.01", "mu_ss@0.01"):
+    for key in SERIES:
         s = series[key]
         orders.append(harness.order(f"one realization's |error| vs GW, {key} MPa", s["N"],
                                     s["rms1"], -0.5,
@@ -85,7 +84,7 @@ def meso_N(quick):
 def meso_K(quick):
     """Realizations K: error of the K-realization mean of mu_ss against a large pool."""
     P = 64 if quick else 256
-    (cfg, r), t, mem = harness.measure(campaign, BASE_N, P)
+    (cfg, r), t, _ = harness.measure(campaign, BASE_N, P)
     gw = GW(cfg)
     Ks = [1, 2, 4, 8, 16] + ([] if quick else [32, 64])
     rows, orders = [], []
@@ -115,8 +114,7 @@ def meso_K(quick):
                for li, f in enumerate(r.fn)}
     print(f"  meso K: pool {P} realizations in {t:.2f} s; K=10-like error at 0.25: "
           f"{rows[3]['err@0.25']:.2e}", flush=True)
-    return {"rows": rows, "orders": orders, "pool": P, "pool_time_s": t, "pool_mem_mb": mem,
-            "mu_pool": pool.tolist(), "mu_gw": cont.tolist(), "fn": r.fn.tolist(),
+    return {"rows": rows, "orders": orders, "pool": P, "fn": r.fn.tolist(),
             "sigma_rel": (mu.std(axis=1, ddof=1) / pool).tolist(),
             "bias_vs_gw": bias, "se_pool": se_pool,
             "reference": f"mean of a pool of {P} realizations (N = 1e4); the pool's own "
@@ -305,6 +303,5 @@ def figures(data: dict, figs) -> list:
 
 
 if __name__ == "__main__":
-    from bench.studies import main
-
-    main(["meso", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)

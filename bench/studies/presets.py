@@ -91,16 +91,6 @@ def best_of_two(name, preset, quick, *extra):
     return out, min(wall, wall2), mem
 
 
-def settings(cfg, keys):
-    out = {}
-    for k in keys:
-        v = cfg
-        for part in k.split("."):
-            v = v[part]
-        out[k] = v
-    return out
-
-
 def upstream(name, preset, quick):
     """The preset's nft (name "nft") or fit artifact, made if missing."""
     nft = _artifact("nft", preset, quick)
@@ -133,9 +123,8 @@ def measure_nft(quick, meso):
             rse = np.asarray(k["sigma_rel"]) / math.sqrt(K)
         else:
             rse = mu.std(axis=1, ddof=1) / math.sqrt(K) / mu.mean(axis=1)
-        res[pr] = {"K": K, "fn": fn.tolist(), "rel_se": rse.tolist(), "sigma_from_pool": pooled,
-                   "time_s": wall, "mem_mb": mem,
-                   "settings": settings(cfg, ("surface.n", "nft.realizations", "nft.n_u"))}
+        res[pr] = {"K": K, "fn": fn.tolist(), "rel_se": rse.tolist(), "time_s": wall,
+                   "mem_mb": mem}
         print(f"  preset nft {pr}: {wall:.1f} s, {mem:.0f} MB", flush=True)
     return res
 
@@ -161,8 +150,7 @@ def measure_fit(quick):
         fine = params(identify(r, substeps=4 * ss))
         step = {k: (P[-1][k] - fine[k]) / fine[k] * 4 / 3 for k in FIT_KEYS}
         res[pr] = {"seeds": SEEDS[quick], "spread": spread, "step_bias": step, "time_s": wall,
-                   "mem_mb": mem, "settings": settings(
-                       cfg, ("surface.n", "nft.realizations", "nft.n_u", "fit.substeps"))}
+                   "mem_mb": mem}
         print(f"  preset fit {pr}: {wall:.1f} s, {mem:.0f} MB", flush=True)
     return res
 
@@ -208,8 +196,8 @@ def measure_fem(quick, fem):
         P = float(r["force"][i, 2])
         sl = r["plate_x"] > 0
         e = res[pr]
-        e.update(P=P, P_err_peer=P / PEER_FORCE[0.25] - 1, dt=preset_cfg(pr, quick)["fem"]["dt"])
-        e["dt_err"] = _dt_error(fem, e["dt"])
+        e["P_err_peer"] = P / PEER_FORCE[0.25] - 1
+        e["dt_err"] = _dt_error(fem, preset_cfg(pr, quick)["fem"]["dt"])
         if pr in glob:
             e["P_err_refined"] = glob[pr]["P_err_ref@0.25"]
         if pr != ref_name:
@@ -333,6 +321,5 @@ def render(data: dict) -> str:
 
 
 if __name__ == "__main__":
-    from bench.studies import main
-
-    main(["presets", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)

@@ -14,6 +14,10 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
+from meso_macro.meso.protocols import PROTOCOLS
+from meso_macro.progress import QUIET
+from meso_macro.runner import run_stage
+
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ("paper-rz20", "wide", "scene-smooth-soft", "scene-strong", "scene-wide-fn")
 TARGET = 0.02
@@ -25,25 +29,16 @@ MEMORIES = ("none", "iwan", "asperity")
 def _fit(cfg, tmp, name, sets, memory):
     import h5py
 
-    from meso_macro.runner import run_stage
-
-    from meso_macro.progress import QUIET
-    from meso_macro.meso.protocols import PROTOCOLS
-
     out = tmp / f"fit-{name}-{memory}.h5"
     run_stage("fit", cfg, out, sets + [f"fit.memory={memory}"], bars=QUIET,
               upstream={"nft": tmp / f"nft-{name}.h5"})
     with h5py.File(out) as f:
         return {"curve_rms_rel": [float(x) for x in f["rms_rel"][()]],
-                "steady_err": [float(x) for x in f["steady_err"][()]],
                 "protocols": {p: [float(x) for x in f[f"protocols/{p}/rms_rel"][()]]
                               for p in PROTOCOLS}}, [float(x) for x in f["fn"][()]]
 
 
 def _scene(name: str, tmp: Path, quick: bool) -> dict:
-    from meso_macro.runner import run_stage
-    from meso_macro.progress import QUIET
-
     cfg = ROOT / "configs" / f"{name}.yaml"
     sets = ["nft.protocols=true"] + (["nft.realizations=3", "surface.n=40"] if quick else [])
     run_stage("nft", cfg, tmp / f"nft-{name}.h5", sets, bars=QUIET)
@@ -62,8 +57,6 @@ def run(quick: bool = False) -> dict:
 
 def render(data: dict) -> str:
     """``## History protocols``: the worst level per scene, protocol and ``fit.memory``."""
-    from meso_macro.meso.protocols import PROTOCOLS
-
     t = data["target"]
     L = ["## History protocols", "",
          "The fitted law along the NFT's history protocols (docs/model.md §7): the worst level's "

@@ -28,13 +28,13 @@ observed order; and the zone's force against the FE force for h = 0.3, 0.1, 0.05
 from __future__ import annotations
 
 import os
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
 from bench import harness
+from bench.studies._format import table
 from meso_macro.artifacts import artifact_config
 from meso_macro.localization.cells import place_patch, place_zone
 from meso_macro.localization.history import characteristic_times, drive_node, nearest_node
@@ -104,13 +104,12 @@ def patch_run(h, cfg, side, centre, cell, steps):
 
 
 def area_study(h, cfg):
-    rows, times = [], {}
+    rows = []
     for name, xy in POINTS.items():
         j, _ = nearest_node(h, xy, name)
         centre = h["nodes"][h["contact_nodes"][j], :2]
         sr1, ft1 = point_run(h, cfg, TIMES_L, j)
         abc, _ = characteristic_times(h["time"], h["plate_x"], np.linalg.norm(ft1, axis=1))
-        times[name] = [float(h["time"][i]) for i in abc]
         for L in SIDES:
             t0 = time.perf_counter()
             sr_pt, ft_pt = point_run(h, cfg, L, j)
@@ -124,7 +123,7 @@ def area_study(h, cfg):
                          "time_s": time.perf_counter() - t0})
             print(f"{name} L={L}: dSr {np.round(np.array(dsr) * 100, 3)} %, dft "
                   f"{np.round(np.array(dft) * 100, 3)} %", flush=True)
-    return rows, times
+    return rows
 
 
 def recommend(rows):
@@ -185,7 +184,6 @@ def zone_study(h, cfg):
     return rows
 
 
-
 def paper_dir() -> Path:
     return Path(os.environ.get("MMC_BENCH_PAPER_DIR", harness.ROOT / "results" / "paper"))
 
@@ -194,18 +192,22 @@ def run(quick: bool = False) -> dict:
     """The patch sides, the cell sizes and the zone's force on the paper artifacts."""
     d = paper_dir()
     h, cfg = load(d)
-    area, times = area_study(h, cfg)
+    area = area_study(h, cfg)
     cells, order = cell_study(h, cfg)
     s = cfg["surface"]
     return {"points": {k: list(v) for k, v in POINTS.items()}, "tol": TOL,
             "spacing_mm": s["side"] / s["n"], "rz_mm": s["rz"], "press_mm": PRESS,
-            "area": area, "map_times": times, "recommend": recommend(area), "cells": cells,
-            "cell_ref_mm": CELL_REF, "cell_side_mm": CELL_L, "times_side_mm": TIMES_L,
+            "area": area, "recommend": recommend(area), "cells": cells,
+            "cell_ref_mm": CELL_REF, "cell_side_mm": CELL_L,
             "cell_order": order, "zone": zone_study(h, cfg)}
 
 
 def _pct(v):
     return f"{100 * v:+.2f} %"
+
+
+def _abc(*quantities):
+    return [f"{q} {t}" for q in quantities for t in LABELS]
 
 
 def render(data: dict) -> str:
@@ -222,15 +224,12 @@ def render(data: dict) -> str:
          f"{data['press_mm']:g} mm, nodes {pts} mm; surface of side L at the paper's density "
          f"(spacing {data['spacing_mm']:g} mm). ΔSr = (Sr_patch − Sr_point) / Sr_point; "
          "Δft = (ft_patch − ft_point) / |ft_point(C)| (x components).", ""]
-    L.append(f"| point | x node (mm) | L (mm) | asperities | cells | ΔSr A | ΔSr B | ΔSr C | "
-             f"Δft A | Δft B | Δft C | within {tol} |")
-    L.append("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for r in data["area"]:
-        ok = max(map(abs, r["dsr"] + r["dft"])) <= data["tol"]
-        L.append(f"| {r['point']} | {r['x_node']:.2f} | {r['L']:g} | {r['n']} | {r['cells']} | "
-                 + " | ".join(_pct(v) for v in r["dsr"] + r["dft"])
-                 + f" | {'yes' if ok else 'no'} |")
-    L.append("")
+    L.append(table(["point", "x node (mm)", "L (mm)", "asperities", "cells"]
+                   + _abc("ΔSr", "Δft") + [f"within {tol}"],
+                   [[r["point"], f"{r['x_node']:.2f}", f"{r['L']:g}", r["n"], r["cells"]]
+                    + [_pct(v) for v in r["dsr"] + r["dft"]]
+                    + ["yes" if max(map(abs, r["dsr"] + r["dft"])) <= data["tol"] else "no"]
+                    for r in data["area"]]))
     rec = ", ".join(f"({k}) {('L = %g mm' % v) if v else 'none of the sides'}"
                     for k, v in data["recommend"].items())
     L.append(f"**Recommendation** (largest L for which the uniform assumption holds to {tol} "
@@ -243,22 +242,17 @@ def render(data: dict) -> str:
              "|ΔSr| / Sr and |Δft| / |ft(C)| at A, B, C. Observed order (log fit of the "
              f"largest error): **{data['cell_order']:.2f}**.")
     L.append("")
-    L.append("| h (mm) | asperities per cell | Sr A | Sr B | Sr C | ft A | ft B | ft C |")
-    L.append("|---|---|---|---|---|---|---|---|")
-    for r in data["cells"]:
-        L.append(f"| {r['cell']:g} | {r['per_cell']:.0f} | "
-                 + " | ".join(f"{100 * v:.3f} %" for v in r["esr"] + r["eft"]) + " |")
-    L.append("")
+    L.append(table(["h (mm)", "asperities per cell"] + _abc("Sr", "ft"),
+                   [[f"{r['cell']:g}", f"{r['per_cell']:.0f}"]
+                    + [f"{100 * v:.3f} %" for v in r["esr"] + r["eft"]] for r in data["cells"]]))
     L.append("**Zone force against the FE force** (whole contact zone, mirrored half model, "
              f"press {data['press_mm']:g} mm): (F_meso − F_FE) / F_FE for the normal force, "
              "/ max |F_x,FE| for the friction force.")
     L.append("")
-    L.append("| h (mm) | asperities | cells | Fz A | Fz B | Fz C | Fx A | Fx B | Fx C | time |")
-    L.append("|---|---|---|---|---|---|---|---|---|---|")
-    for r in data["zone"]:
-        L.append(f"| {r['cell']:g} | {r['n']} | {r['cells']} | "
-                 + " | ".join(_pct(v) for v in r["ez"] + r["ex"]) + f" | {r['time_s']:.1f} s |")
-    L.append("")
+    L.append(table(["h (mm)", "asperities", "cells"] + _abc("Fz", "Fx") + ["time"],
+                   [[f"{r['cell']:g}", r["n"], r["cells"]]
+                    + [_pct(v) for v in r["ez"] + r["ex"]] + [f"{r['time_s']:.1f} s"]
+                    for r in data["zone"]]))
     L.append("**Slip of the tributary node.** Each asperity takes the slip increment of the "
              "face corner whose quadrant holds it (the FE's nodal contact quadrature: the law "
              "is evaluated at the nodes, each over its tributary area), or, when that node is "
@@ -335,6 +329,5 @@ def figures(data: dict, figs) -> list:
 
 
 if __name__ == "__main__":
-    from bench.studies import main
-
-    main(["representative_area", *sys.argv[1:]])
+    from bench.studies import run_module
+    run_module(__file__)
