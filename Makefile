@@ -13,7 +13,7 @@ help:
 	@echo "make test      install, then run the test suite"
 	@echo "make bench     run the speed benchmarks in bench/ (tables + JSON in bench/out)"
 	@echo "make paper     the paper's study end to end into $(OUT)/paper"
-	@echo "make paper-rate  friction in time (configs/paper-rz20-rate.yaml) into $(OUT)/paper/rate (part of make paper)"
+	@echo "make paper-rate  friction in time (configs/paper-rz*-rate.yaml) into $(OUT)/paper/rate (part of make paper)"
 	@echo "make accuracy  run the accuracy studies (bench/results/*.json), then make accuracy-doc"
 	@echo "make accuracy-doc  docs/accuracy.md + figures + meso_macro/presets.json from bench/results"
 	@echo "make sweep     SWEEP=configs/sweeps/quick.yaml CORES=2: a sweep with Snakemake + mmc report"
@@ -153,8 +153,19 @@ PR         := $(P)/rate
 RATE_CFG   := configs/paper-rz20-rate.yaml
 RATE_PRESS := 0.35
 RATE_V     := 0.01 0.1 1 10
+# The paper's seven tendencies again with rate effects on, at the paper's velocity: both
+# surfaces (configs/paper-<rz>-rate.yaml), the FE and localization runs the tendencies read,
+# named as in $(P)/, in $(PR)/tend/ (the smoother surface's NFT and fit are copies of
+# $(PR)/nft.h5 and fit.h5: the same config).
+PT         := $(PR)/tend
+RATE_TEND  := $(PT)/nft-rz20.h5 $(PT)/nft-rz56.h5 $(PT)/fit-rz20.h5 $(PT)/fit-rz56.h5 \
+              $(PT)/fem-rz20-p0.25.h5 $(PT)/fem-rz20-p0.35.h5 $(PT)/fem-rz20-p0.45.h5 \
+              $(PT)/fem-rz56-p0.25.h5 $(PT)/fem-rz56-p0.35.h5 \
+              $(PT)/loc-rz20-p0.25-center.h5 $(PT)/loc-rz20-p0.45-center.h5 \
+              $(PT)/loc-rz20-p0.35-center.h5 $(PT)/loc-rz56-p0.35-center.h5 \
+              $(PT)/loc-rz20-p0.45-points.h5
 RATE_RUNS  := $(PR)/nft.h5 $(PR)/fit.h5 $(foreach v,$(RATE_V),$(PR)/fem-v$(v).h5) \
-              $(PR)/fem-shs.h5 $(PR)/loc-shs-center.h5
+              $(PR)/fem-shs.h5 $(PR)/loc-shs-center.h5 $(RATE_TEND)
 
 .PHONY: paper-rate
 paper-rate: $(RATE_RUNS)
@@ -179,6 +190,32 @@ $(PR)/fem-shs.h5: $(RATE_CFG) $(PR)/fit.h5
 
 $(PR)/loc-shs-center.h5: $(RATE_CFG) $(PR)/fem-shs.h5 $(PR)/nft.h5
 	$(MMC) localize $< --fem $(PR)/fem-shs.h5 --nft $(PR)/nft.h5 --point center=0,0 -o $@ -q
+
+$(PT)/nft-rz20.h5: $(PR)/nft.h5
+	@mkdir -p $(PT)
+	cp $< $@
+
+$(PT)/fit-rz20.h5: $(PR)/fit.h5
+	@mkdir -p $(PT)
+	cp $< $@
+
+$(PT)/nft-rz56.h5: configs/paper-rz56-rate.yaml $(STAMP)
+	@mkdir -p $(PT)
+	$(MMC) nft $< -o $@ -q
+
+$(PT)/fit-rz56.h5: configs/paper-rz56-rate.yaml $(PT)/nft-rz56.h5
+	$(MMC) fit $< --nft $(PT)/nft-rz56.h5 -o $@ -q
+
+$(PT)/fem-%.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*))-rate.yaml $(PT)/fit-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) fem $< --fit $(word 2,$^) --set fem.press=$(word 2,$(subst -p, ,$*)) \
+	  --set fem.field_every=0 -o $@ -q --resume
+
+$(PT)/loc-%-center.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*))-rate.yaml $(PT)/fem-%.h5 $(PT)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point center=0,0 -o $@ -q
+
+$(PT)/loc-%-points.h5: configs/paper-$$(word 1,$$(subst -p, ,$$*))-rate.yaml $(PT)/fem-%.h5 $(PT)/nft-$$(word 1,$$(subst -p, ,$$*)).h5
+	$(MMC) localize $< --fem $(word 2,$^) --nft $(word 3,$^) --point i=0,0 --point ii=1.0,0 \
+	  --point iii=1.8,0 -o $@ -q
 
 $(P)/report.md: $(addprefix $(P)/nft-,$(addsuffix .h5,$(RZ))) $(addprefix $(P)/fit-,$(addsuffix .h5,$(RZ))) $(FEM_RUNS) $(LOC_RUNS) $(BEM_RUNS) $(RATE_RUNS)
 	$(BIN)/python -m meso_macro.paper $(P)

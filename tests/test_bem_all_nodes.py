@@ -101,7 +101,7 @@ def test_all_nodes_on_a_bem_nft_writes_gws_field_layout_within_the_tresca_bound(
             h5py.File(d / "fem.h5") as fem:
         assert b.attrs["model"] == "bem" and g.attrs["model"] == "gw"
         assert set(g["field"]) == set(FIELD)
-        assert set(b["field"]) == set(FIELD) | {"carry_ft", "carry_sr"}
+        assert set(b["field"]) == set(FIELD) | {"carry_ft", "carry_sr", "carry_u"}
         for k in FIELD:
             assert b["field"][k].shape == g["field"][k].shape, k
             assert b["field"][k].attrs["units"] == g["field"][k].attrs["units"], k

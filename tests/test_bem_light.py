@@ -44,9 +44,13 @@ def test_a_bem_nft_tests_the_light_levels_gw_would_below_its_lowest_level(light)
 def test_the_bem_light_levels_are_bem_levels_like_the_configured_ones(light):
     """Each light level is a BEM level: its Sr, kn, kt and steady ft equal those of a BEM NFT
     configured at the light levels (the same grid, companion and extrapolation), bit for bit,
-    and Sr grows with fn."""
+    their raw grid values (light/grid/, what the localization's carry reads) those of its
+    bem/grid/, and Sr grows with fn."""
     with h5py.File(light / "bem.h5") as b, h5py.File(light / "direct.h5") as d:
         np.testing.assert_array_equal(b["light/sr"][()], d["sr"][:, :, -1])
+        for q in ("sr", "ft_ss", "kn", "kt"):
+            np.testing.assert_array_equal(b[f"light/grid/{q}"][()], d[f"bem/grid/{q}"][()],
+                                          err_msg=q)
         for q in ("kn", "kt", "d"):
             np.testing.assert_array_equal(b[f"light/{q}"][()], d[q][()], err_msg=q)
         np.testing.assert_array_equal(b["light/ft_mean"][()], d["ft_mean"][()])

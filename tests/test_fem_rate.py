@@ -85,3 +85,36 @@ def test_with_the_rate_terms_zero_the_fe_history_is_the_rate_off_one_bit_for_bit
     for k, v in off.items():
         if k not in ("wall", "residuals"):
             assert np.array_equal(v, zero[k]), k
+
+
+def _hold_ends(sch, h):
+    """Per hold: (|Fx| before it, |Fx| at its end, its steps)."""
+    ph = sch.phase_codes(h["time"])
+    fx = np.abs(h["force"][:, 0])
+    a = [i for i in range(1, len(ph)) if ph[i] == 2 and ph[i - 1] == 1]
+    b = [i for i in range(1, len(ph)) if ph[i] == 1 and ph[i - 1] == 2]
+    return [(fx[i - 1], fx[j - 1], j - i) for i, j in zip(a, b)]
+
+
+def test_the_relaxation_in_a_hold_under_the_direct_rate_term_is_resolved_from_its_start(scene):
+    """With the direct term (c = 0.02, V_r = 1e-3 V_0) the friction force relaxes at rest by
+    creep slip, logarithmically in time, until F's ageing takes over.  Holds of 2 and 2000 s:
+    the force at each hold's end is that of a 100 x finer first step and 16 x more steps
+    within 5 % of the relaxation (measured 0.3 % and 1.9 %), and the 2000 s hold relaxes more
+    than the 2 s one.  Uniform steps of t_h/16 (the first step 125 s) stop the relaxation in
+    the first step and miss 69 % of it on the long hold."""
+    model, sch = scene
+    sch = dataclasses.replace(sch, holds=(2.0, 2000.0))
+    law = make_law("subloading", **LAW, **RATE, rate_c=0.02, rate_v0=0.1, rate_vreg=1e-4)
+    fine = _hold_ends(sch, run_analysis(model, law, dataclasses.replace(
+        sch, hold_steps=256, hold_first=sch.dt / 100)).arrays())
+    ends = _hold_ends(sch, run_analysis(model, law, sch).arrays())
+    uniform = _hold_ends(sch, run_analysis(model, law, dataclasses.replace(
+        sch, hold_first=2000.0)).arrays())
+    for (f0, f1, n), (g0, g1, _) in zip(ends, fine):
+        assert f0 == pytest.approx(g0, rel=1e-6) and g1 < g0
+        assert abs((f0 - f1) - (g0 - g1)) <= 0.05 * (g0 - g1)
+        assert n <= 32
+    assert (ends[1][0] - ends[1][1]) / ends[1][0] > (ends[0][0] - ends[0][1]) / ends[0][0]
+    g0, g1, _ = fine[1]
+    assert abs((uniform[1][0] - uniform[1][1]) - (g0 - g1)) > 0.5 * (g0 - g1)

@@ -63,6 +63,20 @@ def test_light_levels_are_geometric_from_the_median_load_up_to_below_fn_1():
     assert light_levels(0.01, [0.006]).size == 0
 
 
+def test_nft_light_ratio_bounds_the_ratio_of_neighbouring_light_levels(tmp_path):
+    """nft.light_ratio 1.41 over the 50-fold span from fn_min = 2e-4 to fn_1 = 0.01: the
+    fewest equal ratios ≤ 1.41, m = ceil(ln 50 / ln 1.41) = 12 levels, ratio 50^(1/12) =
+    1.3853; the config key reaches the function (schema default 2: 6 levels)."""
+    from meso_macro.config import resolve
+
+    lv = light_levels(0.01, [2e-4], 1.41)
+    r = np.r_[lv, 0.01]
+    np.testing.assert_allclose(r[1:] / r[:-1], 50 ** (1 / 12), rtol=1e-12)
+    assert lv.size == 12
+    assert light_levels(0.01, [2e-4]).size == 6
+    assert resolve({})["nft"]["light_ratio"] == LIGHT_RATIO
+
+
 def test_light_levels_reproduce_gw_full_sliding_stress_and_the_law_interpolates_it(light_nft):
     """At each light level τ Sr (nft.h5 light/sr) is GW's exact τ Σ πβδ_i/Aa at d(fn); the
     fitted T(fn) is that knot, and halfway (geometrically) between two light levels it is

@@ -66,6 +66,33 @@ def test_the_measures_of_the_synthetic_protocols_show_a_step_peak_and_ageing():
     assert np.all(np.diff(d.shs["peak"], axis=1) > 0)
 
 
+def _step_lengths(L, s_r, A):
+    """Decay lengths of ``1 + A (1 − e^{−s/s_r}) e^{−s/L}`` after a step, sampled at spacings
+    0.5 %, 2.5 % and 5 % of L, each grid shifted by 0, 1/4, 1/2, 3/4 of a spacing."""
+    out = []
+    for h in (0.005 * L, 0.025 * L, 0.05 * L):
+        for shift in (0.0, 0.25, 0.5, 0.75):
+            s = np.r_[0.0, np.arange(1.0 + shift, 1.0 + 40 * L / h) * h]
+            u = np.c_[np.r_[-2 * h, -h, s], np.zeros(s.size + 2)]
+            v = np.r_[1.0, 1.0, np.full(s.size, 10.0)]
+            tail = 1.0 + A * (1.0 - np.exp(-s / s_r)) * np.exp(-s / L)
+            out.append(rf.step_measures(np.r_[1.0, 1.0, tail][None, :], u, v)[1][0])
+    return np.asarray(out)
+
+
+def test_the_decay_length_does_not_jump_with_the_sample_that_holds_the_peak(monkeypatch):
+    """A step response ``1 + A (1 − e^{−s/s_r}) e^{−s/L}`` (a rise over s_r = L/10, then the
+    decay; a flat top) sampled at spacings up to 5 % of L on shifted grids (the NFT's first
+    spacing after its step is 5 % of its decay length): with the peak's slip at the vertex of
+    the parabola through the largest sample and its neighbours the measured length varies by
+    at most 1 % of L (measured 0.53 %); with the largest sample's slip it varies by more than
+    2 % (3.6 %), as much as a spacing."""
+    L = 2e-3
+    assert np.ptp(_step_lengths(L, 0.1 * L, 0.06)) <= 0.01 * L
+    monkeypatch.setattr(rf, "_vertex", lambda x, y, j: float(x[j]))
+    assert np.ptp(_step_lengths(L, 0.1 * L, 0.06)) > 0.02 * L
+
+
 @pytest.mark.parametrize("start", ["data", "off"])
 def test_the_fit_recovers_the_rate_parameters_of_data_made_by_the_law(start):
     """From the starts read off the data, or from starts off by factors 1.2-3 (F_s x 1.2,

@@ -199,3 +199,30 @@ def test_decide_gives_the_verdict_and_the_deciding_comparison():
     assert decide([], [])[0] is Verdict.HOLDS
     assert str(Margin(0.01, 0.0168, "", "x")) == "Δ = +0.01 at x against a combined error of 0.017"
     assert str(Margin(0.01, np.nan)) == "Δ = +0.01, error not estimated"
+
+
+def test_the_report_sets_the_tendencies_of_a_second_study_beside_the_first(tmp_path):
+    """The report's table of the rate-on (or BEM) tendencies beside the main ones
+    (meso_macro.paper.report._tendencies_beside): one row per claim in the paper's order, the
+    verdicts of both, and the count of the second study: with the rough surface's μ rising
+    (two tendencies broken), 7 evaluated, 5 hold, 0 within error, 2 fail."""
+    from meso_macro.paper.report import _tendencies_beside
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    base = evaluate(_study(tmp_path / "a"))
+    other = _study(tmp_path / "b", mu56=(0.6, 0.7, 0.8))
+    lines = []
+    _tendencies_beside(other, base, lines, "rate on", "rate effects", "rate/tend/",
+                       "the numbers with rate on")
+    rows = [[c.strip() for c in ln.split("|")[1:-1]] for ln in lines if ln.startswith("| ")]
+    assert rows[0][:6] == ["tendency", "GW", "GW margin", "rate on", "rate on margin",
+                           "the numbers with rate on"]
+    body = {r[0]: r for r in rows[1:]}
+    assert list(body) == [t.claim for t in base]
+    assert body["μ falls with fn (Fig. 4)"][1] == "**holds**"
+    assert body["μ falls with fn (Fig. 4)"][3] == "**fails**"
+    assert body["Normal stress falls toward the edge (Fig. 13)"][3] == "**holds**"
+    assert lines[-2] == ("Under rate effects 7 of the paper's 7 tendencies were evaluated (the "
+                         "runs `make paper` writes into rate/tend/): 5 hold, 0 within error, "
+                         "2 fail.")

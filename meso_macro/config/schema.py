@@ -139,11 +139,15 @@ SCHEMA: dict[str, dict] = {
                       "exact: sorted slip-onset path (no step error); incremental: the "
                       "time-stepped stick/slip kernel", choices=("exact", "incremental")),
         "light_contacts": _i(10, "-", "also run light levels below min(fn), geometric "
-                             "(ratio <= 2) down to the median load at which this many "
+                             "(ratio <= nft.light_ratio) down to the median load at which this many "
                              "asperities touch; the fit's T(fn), kt(fn) tables interpolate "
                              "there instead of extrapolating (nft.h5 light/; docs/model.md "
                              "§7; on the BEM the same levels on its grid and companion); "
                              "0: none", 0, 1_000_000),
+        "light_ratio": _f(2.0, "-", "largest ratio of neighbouring light levels (and of the "
+                          "highest one to min(fn)); lower it where few asperities touch, "
+                          "whose Sr(fn) the table's knots must follow (docs/model.md §7)",
+                          1.0, 100.0, lo_open=True),
         "protocol_realizations": Key(1, "int_or_all", "-", "the history protocols run on the "
                                      "first this many realizations (all: every one); their "
                                      "mean is carried to the mean of all realizations by the "

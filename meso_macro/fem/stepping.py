@@ -47,13 +47,17 @@ __all__ = ["Schedule", "Phase", "Stepper", "run", "FORCE_FLOOR"]
 FORCE_FLOOR = 1e-6
 #: Steps of a hold (plate at rest): the backward-Euler recovery of the law's ``F`` over
 #: ``t_h/16`` steps is within 1.7 % of ``F_s − F_0`` of the exponential (docs/model.md §8.5).
+#: The step is at most ``t_h/HOLD_STEPS``; the first is the sliding step (``Schedule.dt``) and
+#: the steps double from there, so the relaxation under the direct rate term, logarithmic in
+#: time, is resolved from its start.
 HOLD_STEPS = 16
 
 
 # ---------------------------------------------------------------- schedule
 @dataclass(frozen=True)
 class Phase:
-    """One phase of the load history: number, name, time span, nominal and largest step (s)."""
+    """One phase of the load history: number, name, time span, nominal, largest and first
+    step (s; ``h_first`` None: the nominal one)."""
 
     index: int
     name: str
@@ -61,6 +65,7 @@ class Phase:
     t1: float
     h_nom: float
     h_max: float
+    h_first: float | None = None
 
 
 @dataclass(frozen=True)
@@ -91,6 +96,11 @@ class Schedule:
         ``t_h/HOLD_STEPS``) and another sliding phase of ``slide`` mm.
     holds : tuple of float
         Hold times (s) of ``slide_hold_slide``.
+    hold_steps : int
+        A hold's largest step is ``t_h/hold_steps`` (default :data:`HOLD_STEPS`).
+    hold_first : float or None
+        A hold's first step (s); None: ``min(dt, t_h/hold_steps)``.  The steps grow from it
+        as the sliding steps do (doubled after an easy step).
     """
 
     press: float
@@ -103,6 +113,8 @@ class Schedule:
     dt_max: float
     protocol: str = "slide"
     holds: tuple = ()
+    hold_steps: int = HOLD_STEPS
+    hold_first: float | None = None
 
     @classmethod
     def from_config(cls, fem: dict) -> "Schedule":
@@ -127,21 +139,24 @@ class Schedule:
             + sum(self.holds)
 
     def phases(self):
-        """``(name, t0, t1, nominal step, largest step)`` of the pressing, sliding and hold
-        phases (:func:`run` numbers them into :class:`Phase`)."""
+        """``(name, t0, t1, nominal step, largest step, first step)`` of the pressing, sliding
+        and hold phases (:func:`run` numbers them into :class:`Phase`; first step None: the
+        nominal one)."""
         h = self.t_press / self.n_press
-        yield "press", 0.0, self.t_press, h, h
+        yield "press", 0.0, self.t_press, h, h, None
         if self.protocol == "slide":
             if self.slide > 0.0:
-                yield "slide", self.t_press, self.t_end, self.dt, self.dt_max
+                yield "slide", self.t_press, self.t_end, self.dt, self.dt_max, None
             return
         t, ts = self.t_press, self.slide / self.velocity
-        yield "slide", t, t + ts, self.dt, self.dt_max
+        yield "slide", t, t + ts, self.dt, self.dt_max, None
         t += ts
         for th in self.holds:
-            yield "hold", t, t + th, th / HOLD_STEPS, th / HOLD_STEPS
+            hm = th / self.hold_steps
+            first = min(self.dt, hm) if self.hold_first is None else min(self.hold_first, hm)
+            yield "hold", t, t + th, hm, hm, first
             t += th
-            yield "slide", t, t + ts, self.dt, self.dt_max
+            yield "slide", t, t + ts, self.dt, self.dt_max, None
             t += ts
 
     def phase_codes(self, t) -> np.ndarray:
@@ -149,7 +164,7 @@ class Schedule:
         time on a phase boundary belongs to the phase that ends there."""
         t = np.asarray(t, dtype=np.float64)
         out = np.zeros(t.shape, dtype=np.int8)
-        for name, t0, t1, _, _ in self.phases():
+        for name, t0, t1, *_ in self.phases():
             if name != "press":
                 out[(t > t0 + 1e-12 * max(1.0, t0)) & (t <= t1 + 1e-9 * max(1.0, t1))] = \
                     2 if name == "hold" else 1
@@ -162,7 +177,7 @@ class Schedule:
         if self.protocol == "slide":
             return self.press, min(self.velocity * (t - self.t_press), self.slide)
         x, t0 = 0.0, self.t_press
-        for name, a, b, _, _ in list(self.phases())[1:]:
+        for name, a, b, *_ in list(self.phases())[1:]:
             if t <= b:
                 return self.press, x + (0.0 if name == "hold" else
                                         min(self.velocity * (t - a), self.slide))
@@ -404,7 +419,8 @@ def run(model, law, schedule: Schedule, tol=1e-8, max_iter=25, progress=None, ob
             if phase.index < first:
                 continue
             if resume is None or phase.index > first:
-                cur = _Cursor(t=phase.t0, h=phase.h_nom,
+                cur = _Cursor(t=phase.t0, h=phase.h_nom if phase.h_first is None
+                              else phase.h_first,
                               committed=cur.committed, previous=None, wall_s=cur.wall_s)
             cur = stepper.phase(hist, phase, cur)
     return hist

@@ -116,6 +116,9 @@ def step_measures(ft, u, v) -> tuple[np.ndarray, np.ndarray]:
     length : (L,) mm
         Slip from the peak to where ``|ft| − ft_2`` first falls to ``(peak − ft_2)/e``,
         ``ft_2`` the stress before the step down (linear interpolation; NaN without a peak).
+        The peak's slip is the vertex of the parabola through the largest point and its two
+        neighbours (:func:`_vertex`): the top after a step is flat, and its largest sample
+        jumps by a whole sample spacing between nearly equal neighbours.
     """
     v = np.asarray(v, float)
     up = int(np.flatnonzero(v > 3.0 * v[1])[0])
@@ -136,8 +139,23 @@ def step_measures(ft, u, v) -> tuple[np.ndarray, np.ndarray]:
         if row[k] > target or k == j:
             continue
         x0, x1, y0, y1 = sw[k - 1], sw[k], row[k - 1], row[k]
-        length[i] = x0 + (target - y0) * (x1 - x0) / (y1 - y0) - sw[j]
+        length[i] = x0 + (target - y0) * (x1 - x0) / (y1 - y0) - _vertex(sw, row, j)
     return peak, length
+
+
+def _vertex(x, y, j: int) -> float:
+    """Abscissa of the vertex of the parabola through points ``j − 1, j, j + 1`` of ``(x, y)``
+    (``y[j]`` the largest), kept within ``[x[j−1], x[j+1]]``; ``x[j]`` at an end of the
+    window."""
+    if j == 0 or j == len(x) - 1:
+        return float(x[j])
+    a, b = x[j] - x[j - 1], x[j] - x[j + 1]
+    fa, fb = y[j] - y[j - 1], y[j] - y[j + 1]
+    den = a * fb - b * fa
+    if den == 0.0:
+        return float(x[j])
+    xv = x[j] - 0.5 * (a * a * fb - b * b * fa) / den
+    return float(min(max(xv, x[j - 1]), x[j + 1]))
 
 
 def hold_peaks(ft, u, time) -> np.ndarray:
@@ -313,7 +331,9 @@ def fit_rate(base: dict, data: RateData, substeps: int = 4, x0=None,
     """Identify ``F_s, F_k, κ, ξ, c`` of the law ``base`` from ``data`` (module Notes).
 
     ``modes``: ``"one"`` the single mode; ``"ageing"`` also one ageing mode per hold time
-    of ``data.shs`` (:func:`ageing_modes`, their amplitudes fitted, docs/model.md §8.6);
+    of ``data.shs`` (:func:`ageing_modes`, their amplitudes fitted, docs/model.md §8.6),
+    from two starts, the single mode's fit and the single mode's start, each with the
+    amplitudes' start (the lower cost wins);
     ``"auto"`` the ageing modes only when the single mode misses the 3 % target of
     ``peak(t_hold)`` and they lower the cost.
 
@@ -348,8 +368,12 @@ def fit_rate(base: dict, data: RateData, substeps: int = 4, x0=None,
 
     x = _start(base, data, meso, tau) if x0 is None else np.asarray(x0, float)
     if modes == "ageing" and len(x) == 5:
-        x = np.r_[_lsq(fun, x, least_squares).x, _ageing_start(base, data, meso, tau)]
-    sol = _lsq(fun, x, least_squares)
+        amp = _ageing_start(base, data, meso, tau)
+        sols = [_lsq(fun, np.r_[y, amp], least_squares)
+                for y in (_lsq(fun, x, least_squares).x, x)]
+        sol = min(sols, key=lambda r: r.cost)
+    else:
+        sol = _lsq(fun, x, least_squares)
     if modes == "auto" and data.shs is not None and len(x) == 5:
         err = np.abs(law_measures(base, _unpack(sol.x, data.v0), data, substeps)["peak"]
                      / meso["peak"] - 1.0).max()

@@ -4,8 +4,10 @@ With ``nft.bem.extrapolate`` the NFT reports each level's steady ``ft`` and ``Sr
 pixel size (the Richardson limit of the campaign grid and its companion), and the law is
 fitted on those; a BEM localization drives the campaign grid, whose steady values are the raw
 ones (nft.h5 ``bem/grid/``).  :class:`Carry` holds the level ratios ``ft_0 / ft_h`` and
-``Sr_0 / Sr_h`` that carry a drive's ``ft`` and ``Sr`` to the zero-pixel values, as the
-protocols are carried (:mod:`meso_macro.stages._bem_protocols`).
+``Sr_0 / Sr_h`` that carry a drive's ``ft`` and ``Sr`` to the zero-pixel values, and the
+slide's scale ``(kt_0 / ft_0,ss) / (kt_h / ft_h,ss)`` that keeps the NFT's initial stiffness
+``kt_0`` (:func:`meso_macro.meso.bem.convergence.rise_factors`), as the protocols are carried
+(:mod:`meso_macro.stages._bem_protocols`).
 """
 
 from __future__ import annotations
@@ -35,20 +37,32 @@ class Carry:
         ``ft_0,ss / ft_h,ss`` at each level (1 where the level kept its grid value).
     sr : ndarray, shape (L,)
         ``Sr_0 / Sr_h`` (at ``u_max``).
+    u : ndarray, shape (L,)
+        ``(kt_0 / ft_0,ss) / (kt_h / ft_h,ss)``, the factor on the grid's slide increments
+        (1 where a value is not finite or not positive, or without the ``kt``).
     """
 
     fn: np.ndarray
     ft: np.ndarray
     sr: np.ndarray
+    u: np.ndarray | None = None
 
     @classmethod
-    def of_levels(cls, fn, ft_0, ft_h, sr_0, sr_h) -> "Carry":
-        """The carry of levels ``fn`` (L,) with zero-pixel ``ft_0``, ``sr_0`` and grid
-        ``ft_h``, ``sr_h`` (each (L,)); the ratio is 1 where a grid value is not positive or
-        a value is not finite (full contact keeps its grid value)."""
+    def of_levels(cls, fn, ft_0, ft_h, sr_0, sr_h, kt_0=None, kt_h=None) -> "Carry":
+        """The carry of levels ``fn`` (L,) with zero-pixel ``ft_0``, ``sr_0``, ``kt_0`` and
+        grid ``ft_h``, ``sr_h``, ``kt_h`` (each (L,)); a ratio is 1 where a grid value is not
+        positive or a value is not finite (full contact keeps its grid value); without the
+        ``kt`` the slide is not scaled."""
+        from ..meso.bem.convergence import rise_factors
+
         fn = np.asarray(fn, dtype=np.float64).reshape(-1)
         o = np.argsort(fn)
-        return cls(fn[o], _ratio(ft_0, ft_h)[o], _ratio(sr_0, sr_h)[o])
+        if kt_0 is None or kt_h is None:
+            u = np.ones(fn.size)
+        else:
+            u = rise_factors(*(np.asarray(v, dtype=np.float64).reshape(-1)
+                               for v in (kt_h, kt_0, ft_h, ft_0)))[1]
+        return cls(fn[o], _ratio(ft_0, ft_h)[o], _ratio(sr_0, sr_h)[o], u[o])
 
     def at(self, fn) -> tuple[np.ndarray, np.ndarray]:
         """``(r_ft, r_sr)`` at the normal stresses ``fn`` (any shape), MPa.
@@ -62,6 +76,12 @@ class Carry:
         x = np.log(np.maximum(np.asarray(fn, dtype=np.float64), self.fn[0]))
         lv = np.log(self.fn)
         return np.interp(x, lv, self.ft), np.interp(x, lv, self.sr)
+
+    def slide_at(self, fn) -> np.ndarray:
+        """The slide's scale at ``fn`` (any shape), interpolated as :meth:`at`."""
+        x = np.log(np.maximum(np.asarray(fn, dtype=np.float64), self.fn[0]))
+        u = np.ones(self.fn.size) if self.u is None else self.u
+        return np.interp(x, np.log(self.fn), u)
 
 
 def carry_from(nft, k: int) -> Carry | None:
@@ -80,14 +100,29 @@ def carry_from(nft, k: int) -> Carry | None:
     Carry or None
         None unless ``bem/grid/`` exists and ``nft.bem.extrapolate`` was true: then the
         ratios of the top-level ``ft`` and ``sr`` at ``u_max`` (the campaign's values) over
-        ``bem/grid/ft_ss`` and ``bem/grid/sr``.  The light levels (``light/``) hold no grid
-        values: below the lowest configured level the ratio is that level's.
+        ``bem/grid/ft_ss`` and ``bem/grid/sr``, and, where nft.h5 holds ``light/grid/``, the
+        light levels' below the lowest configured level (``light/ft_mean`` at ``u_max`` over
+        the realization mean of ``light/grid/ft_ss``: ``light/`` keeps the mean ``ft`` only;
+        ``Sr`` per realization).  Without ``light/grid/`` the lowest configured level's
+        ratio holds below it.  The slide's scale takes ``kt`` and ``bem/grid/kt`` (and
+        ``light/kt``, ``light/grid/kt``).
     """
     if "bem" not in nft or "grid" not in nft["bem"]:
         return None
     if not bool(nft["bem"].attrs.get("extrapolate", False)):
         return None
     g = nft["bem"]["grid"]
-    return Carry.of_levels(np.asarray(nft["fn"][()]), np.asarray(nft["ft"][()])[:, k, -1],
-                           np.asarray(g["ft_ss"][()])[:, k], np.asarray(nft["sr"][()])[:, k, -1],
-                           np.asarray(g["sr"][()])[:, k])
+    fn, ft_0 = np.asarray(nft["fn"][()]), np.asarray(nft["ft"][()])[:, k, -1]
+    ft_h, sr_0 = np.asarray(g["ft_ss"][()])[:, k], np.asarray(nft["sr"][()])[:, k, -1]
+    sr_h = np.asarray(g["sr"][()])[:, k]
+    kt_0, kt_h = np.asarray(nft["kt"][()])[:, k], np.asarray(g["kt"][()])[:, k]
+    if "light" in nft and "grid" in nft["light"] and nft["light"]["fn"].shape[0] > 0:
+        lg, lt = nft["light"]["grid"], nft["light"]
+        fn = np.concatenate([np.asarray(lt["fn"][()]), fn])
+        ft_0 = np.concatenate([np.asarray(lt["ft_mean"][()])[:, -1], ft_0])
+        ft_h = np.concatenate([np.asarray(lg["ft_ss"][()]).mean(axis=1), ft_h])
+        sr_0 = np.concatenate([np.asarray(lt["sr"][()])[:, k], sr_0])
+        sr_h = np.concatenate([np.asarray(lg["sr"][()])[:, k], sr_h])
+        kt_0 = np.concatenate([np.asarray(lt["kt"][()])[:, k], kt_0])
+        kt_h = np.concatenate([np.asarray(lg["kt"][()])[:, k], kt_h])
+    return Carry.of_levels(fn, ft_0, ft_h, sr_0, sr_h, kt_0, kt_h)

@@ -53,13 +53,17 @@ class BemDrive:
         The step was traction-driven (else displacement-driven; out of contact: False).
     u_meso : ndarray, shape (T, 2) or None
         The flat's position in the node's frame, mm: the node's ``u`` at the first step of
-        contact plus the slide since; out of contact the node's ``u``.
+        contact plus the slide since (carried: the grid's slide over ``carry_u``); out of
+        contact the node's ``u``.
     capped : ndarray of bool, shape (T,) or None
         A traction step whose ``ft`` reached the capacity ``tau Sr`` (full slip, the
         smallest slide to it).
     carry_ft, carry_sr : ndarray, shape (T,) or None
         The ratios ``ft`` and ``sr`` were multiplied by (the zero-pixel values over the
         grid's at the step's ``fn``); None: not carried.
+    carry_u : ndarray, shape (T,) or None
+        The factor the grid's slide increments were multiplied by (the NFT's ``kt/ft_ss``
+        over the grid's at the step's ``fn``); None: not carried.
     """
 
     ft: np.ndarray
@@ -72,6 +76,7 @@ class BemDrive:
     capped: np.ndarray | None = None
     carry_ft: np.ndarray | None = None
     carry_sr: np.ndarray | None = None
+    carry_u: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -108,16 +113,34 @@ def _snapshot(res, shape):
     return p, st
 
 
-def _run(surface, fn, u, tol, keep, progress=None, ft_fe=None, traction=None):
-    """Drive along ``fn`` (S,), ``u`` (S, 2), and ``ft_fe`` (S, 2) at the steps where
-    ``traction`` (S,) is True; snapshots at the step positions ``keep``; ``progress(done, S)``
-    after every step.  Returns ``ft, sr, gap, snaps, u_meso, capped``."""
+@dataclass(frozen=True)
+class _Targets:
+    """What a drive follows besides ``fn`` and ``u``: the FE's ``ft`` (S, 2) at the steps where
+    ``traction`` (S,) is True, and the slide's ``scale`` (S,) (None: unscaled)."""
+
+    ft_fe: np.ndarray | None = None
+    traction: np.ndarray | None = None
+    scale: np.ndarray | None = None
+
+    def upto(self, n: int) -> "_Targets":
+        return _Targets(*(None if a is None else a[:n]
+                          for a in (self.ft_fe, self.traction, self.scale)))
+
+
+def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets()):
+    """Drive along ``fn`` (S,), ``u`` (S, 2), and the FE's ``ft`` at the traction steps of
+    ``targets``; snapshots at the step positions ``keep``; ``progress(done, S)`` after every
+    step.  With ``targets.scale`` (S,) a displacement step slides the grid by
+    ``scale_i (u_i - u_{i-1})`` and ``u_meso`` advances by the grid's slide over ``scale_i``.
+    Returns ``ft, sr, gap, snaps, u_meso, capped``."""
     from ..meso import bem
     from ..meso.bem.history import step_cut
     from ..meso.bem.traction import step_traction
 
     S = fn.size
-    traction = np.zeros(S, bool) if traction is None else np.asarray(traction, bool)
+    ft_fe, scale = targets.ft_fe, targets.scale
+    traction = np.zeros(S, bool) if targets.traction is None \
+        else np.asarray(targets.traction, bool)
     ft, sr, gap = np.zeros((S, 2)), np.zeros(S), np.zeros(S)
     u_meso, capped = np.array(u, dtype=float), np.zeros(S, bool)
     shape = surface.heights.shape
@@ -130,7 +153,8 @@ def _run(surface, fn, u, tol, keep, progress=None, ft_fe=None, traction=None):
             if i in keep:
                 snaps[i] = zero
             continue
-        if state is None:
+        fresh = state is None
+        if fresh:
             state, origin = bem.initial_state(surface), u[i].copy()
             last, offset = (float(fn[i]), np.zeros(2)), np.zeros(2)
         if traction[i]:
@@ -138,10 +162,16 @@ def _run(surface, fn, u, tol, keep, progress=None, ft_fe=None, traction=None):
             res, state, s, capped[i] = t.result, t.state, t.s, t.capped
             offset = s - (u[i] - origin)
         else:
-            s = u[i] - origin + offset
+            if scale is None:
+                s = u[i] - origin + offset
+            else:
+                s = last[1] + (0.0 if fresh else scale[i]) * (u[i] - u[i - 1])
             res, state = step_cut(surface, state, last, (float(fn[i]), s), tol)
+        if scale is None:
+            u_meso[i] = origin + s
+        else:
+            u_meso[i] = (u[i] if fresh else u_meso[i - 1]) + (s - last[1]) / scale[i]
         last = (float(fn[i]), s)
-        u_meso[i] = origin + s
         ft[i] = (res.ftx, res.fty)
         sr[i], gap[i] = res.sr, res.gap_mean
         if i in keep:
@@ -191,17 +221,21 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
     mean traction is the node's ``ft`` (:func:`~meso_macro.meso.bem.traction.step_traction`);
     a displacement step after it moves the flat by the node's increment of ``u`` from there.
 
-    Carried (docs/model.md §6.8): with ``r_ft``, ``r_sr`` the carry's ratios at each driving
-    step's ``fn`` the drive reports ``r_ft ft_h`` and ``r_sr Sr_h`` of the grid's ``ft_h``,
-    ``Sr_h``; a traction step drives the grid to ``ft / r_ft``, so that its reported ``ft`` is
-    the node's again (and its capacity ``r_ft tau Sr_h``).  The pressure and stick maps, the
-    gap and the slide are the grid's.
+    Carried (docs/model.md §6.8): with ``r_ft``, ``r_sr``, ``r_u`` the carry's factors at each
+    driving step's ``fn`` the drive reports ``r_ft ft_h`` and ``r_sr Sr_h`` of the grid's
+    ``ft_h``, ``Sr_h``, and a displacement step slides the grid by ``r_u`` times the node's
+    increment of ``u``, so that a monotone drive at a level reproduces the NFT's carried
+    curve, its initial slope ``kt`` and its plateau (the protocols' carry,
+    :mod:`meso_macro.stages._bem_protocols`).  A traction step drives the grid to
+    ``ft / r_ft``, so that its reported ``ft`` is the node's again (and its capacity
+    ``r_ft tau Sr_h``).  The pressure and stick maps and the gap are the grid's.
     """
     steps, pos = node_steps(node.fn, node.idx)
     fn, u = node.fn[steps], np.asarray(node.u[steps], dtype=float)
-    r_ft = r_sr = None
+    r_ft = r_sr = r_u = None
     if carry is not None:
         r_ft, r_sr = carry.at(fn)
+        r_u = carry.slide_at(fn)
     trac = ftf = None
     if node.ft is not None and node.rigid is not None:
         ftf = np.asarray(node.ft, dtype=float)[steps]
@@ -215,10 +249,11 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
         keep = {int(p) for p in pos}
     else:
         keep = set()
-    ft, sr, gap, snaps, u_meso, capped = _run(surface, fn, u, tol, keep, progress, ftf, trac)
+    targets = _Targets(ftf, trac, r_u)
+    ft, sr, gap, snaps, u_meso, capped = _run(surface, fn, u, tol, keep, progress, targets)
     if r_ft is not None:
         ft, sr = ft * r_ft[:, None], sr * r_sr
-        r_ft, r_sr = r_ft[pos], r_sr[pos]
+        r_ft, r_sr, r_u = r_ft[pos], r_sr[pos], r_u[pos]
     ft, sr, gap, u_meso, capped = ft[pos], sr[pos], gap[pos], u_meso[pos], capped[pos]
     traction = np.zeros(pos.size, bool) if trac is None else trac[pos]
     if map_at is None:
@@ -227,8 +262,8 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
     if not all(a in snaps for a in at):
         last = max(at) + 1
         _, _, _, snaps, _, _ = _run(surface, fn[:last], u[:last], tol, set(at), progress,
-                                    None if ftf is None else ftf[:last],
-                                    None if trac is None else trac[:last])
+                                    targets.upto(last))
     p = np.stack([snaps[a][0] for a in at])
     st = np.stack([snaps[a][1] for a in at])
-    return BemDrive(ft, sr, gap, p, st, traction, u_meso, capped, r_ft, r_sr), tuple(map_at)
+    return (BemDrive(ft, sr, gap, p, st, traction, u_meso, capped, r_ft, r_sr, r_u),
+            tuple(map_at))

@@ -136,6 +136,11 @@ NFT = (
         ("kt", "MPa/mm", "(Ll, K)", "tangential contact stiffness"),
         ("d", "mm", "(Ll, K)", "flat position"),
         ("n_contact", "-", "(Ll, K)", "asperities in contact"))),
+    *(_o("light/grid/" + n, u, "(Ll, K)", f"BEM: {what} at the light levels, the campaign "
+         "grid's raw value (light/ holds the extrapolated ones when nft.bem.extrapolate)",
+         optional_for=["fit", "localize"], when=f"{_LIGHT} & {_BEM_LOC}", dtype=dt)
+      for n, u, what, dt in (("sr", "-", "Sr at u_max", ""), ("ft_ss", "MPa", "ft at u_max", ""),
+                             ("kn", "MPa/mm", "kn", "inf"), ("kt", "MPa/mm", "kt", "inf"))),
 )
 
 #: Measures of a fit written both for the selected form (top level) and per form (forms/).
@@ -325,6 +330,9 @@ LOCALIZE = (
        "(docs/model.md §6.8); ones when not carried (attribute carried)", when=_BEM_LOC),
     _o("points/{point}/carry_sr", "-", "(T,)", "BEM NFT: the ratio sr was carried by, Sr / "
        "bem/grid/sr at the step's fn; ones when not carried", when=_BEM_LOC),
+    _o("points/{point}/carry_u", "-", "(T,)", "BEM NFT: the factor on the grid's slide "
+       "increments, (kt / ft_ss) / (bem/grid/kt / bem/grid/ft_ss) at the step's fn (the NFT's "
+       "initial stiffness kept; docs/model.md §6.8); ones when not carried", when=_BEM_LOC),
     *(_o(f"points/{{point}}/{n}", u, sh, d, when=_TIME_LOC) for n, u, sh, d in (
         ("hold_steps", "-", "(H,)", "rate effects on (driven in time): the step of the static "
          "peak max |ft_meso| over the sliding after each hold (fem.h5 phase; H = 0 without "
@@ -358,6 +366,9 @@ LOCALIZE = (
        when="localize.all_nodes & " + _BEM_LOC),
     _o("field/carry_sr", "-", "(T, c')", "BEM NFT: the ratio each node's sr was carried by; "
        "ones when not carried", when="localize.all_nodes & " + _BEM_LOC),
+    _o("field/carry_u", "-", "(T, c')", "BEM NFT: the factor on each node's slide increments "
+       "(as points/{point}/carry_u); ones when not carried",
+       when="localize.all_nodes & " + _BEM_LOC),
     *history.LOCALIZE,
     *_placement("patch/{point}/", _PATCH),
     _o("patch/{point}/time", "s", "(T,)", "the step times", when=_PATCH),

@@ -348,20 +348,23 @@ def _cells(t) -> str:
     return f"{_verdict(t.verdict)} | {t.margin}" if t else "not run | –"
 
 
-def _bem_tendencies(bem: Study, gw_tends, lines) -> None:
-    """Every tendency of the paper decided on both folders: one row each, with the verdict
-    and the margin (the deciding difference against its combined error) of each."""
-    t_b = {t.claim: t for t in evaluate(bem)}
+def _tendencies_beside(other: Study, gw_tends, lines, label: str, under: str,
+                       folder: str, numbers: str) -> None:
+    """Every tendency of the paper decided on the main runs (``gw_tends``, column ``GW``) and
+    on the folder of ``other`` (column ``label``): one row each, with the verdict and the
+    margin (the deciding difference against its combined error) of each; then the count
+    ("Under ``under`` ... the runs `make paper` writes into ``folder``")."""
+    t_b = {t.claim: t for t in evaluate(other)}
     t_g = {t.claim: t for t in gw_tends}
     claims = list(t_g) + [c for c in t_b if c not in t_g]
-    lines += ["", "| tendency | GW | GW margin | BEM | BEM margin | the BEM's numbers |",
+    lines += ["", f"| tendency | GW | GW margin | {label} | {label} margin | {numbers} |",
               "|---|---|---|---|---|---|"]
     for c in claims:
         g, b = t_g.get(c), t_b.get(c)
         lines.append(f"| {c} | {_cells(g)} | {_cells(b)} | {b.detail if b else '–'} |")
     n = {v: sum(t.verdict == v for t in t_b.values()) for v in Verdict}
-    lines += ["", f"Under the BEM {len(t_b)} of the paper's {COUNT} tendencies were evaluated "
-              f"(the runs `make paper` writes into bem/): {n[Verdict.HOLDS]} hold, "
+    lines += ["", f"Under {under} {len(t_b)} of the paper's {COUNT} tendencies were evaluated "
+              f"(the runs `make paper` writes into {folder}): {n[Verdict.HOLDS]} hold, "
               f"{n[Verdict.WITHIN_ERROR]} within error, {n[Verdict.FAILS]} fail.", ""]
 
 
@@ -377,7 +380,7 @@ def _bem_section(gw: Study, bem: Study, lines, gw_tends) -> None:
     _bem_mu_table(bem, gw, lines)
     _bem_fits(bem, gw, lines)
     _bem_fem_loc(bem, gw, lines)
-    _bem_tendencies(bem, gw_tends, lines)
+    _tendencies_beside(bem, gw_tends, lines, "BEM", "the BEM", "bem/", "the BEM's numbers")
     for p in _bem_figures(folder, bem, gw):
         lines.append(_img(p, folder))
     lines.append("")
@@ -473,6 +476,10 @@ def write_report(folder) -> Path:
     _bem_section(study, bem, L, tends)
     L += ["## 7. Friction in time (docs/rate.md)", ""]
     rate_section(folder / "rate", L, folder)
+    L += ["The paper's tendencies with rate effects on (configs/paper-<rz>-rate.yaml at the "
+          "paper's velocity, rate/tend/), beside the rate-free ones of sections 1–4:"]
+    _tendencies_beside(Study(folder / "rate" / "tend"), tends, L, "rate on", "rate effects",
+                       "rate/tend/", "the numbers with rate on")
     out = folder / "report.md"
     with atomic_path(out) as tmp:
         tmp.write_text("\n".join(L) + "\n")

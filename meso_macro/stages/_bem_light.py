@@ -7,7 +7,9 @@ are its highest points; each light level is then a BEM level like the configured
 campaign grid, its companion and, with ``nft.bem.extrapolate``, the zero-pixel values
 (:func:`meso_macro.stages._bem.campaign`).  At the lightest levels the contact spots are the
 smallest of the campaign, and their grid error the largest: the campaign's ``error/`` does
-not cover them, and nft.h5 ``light/`` holds their values only.
+not cover them.  nft.h5 ``light/`` holds their values and, under ``light/grid/``, the campaign
+grid's raw ones (what a localization's carry to the zero-pixel values reads below the lowest
+configured level, :mod:`meso_macro.localization.bem_carry`).
 """
 
 from __future__ import annotations
@@ -31,7 +33,8 @@ def light_fn(cfg: dict) -> np.ndarray:
     for k in range(int(c["realizations"])):
         surf = realization(cfg, k)
         loads.append(contact_load(surf.z, AsperityParams.for_surface(cfg, surf), n))
-    return np.asarray(light_levels(min(c["fn"]), loads), dtype=np.float64)
+    return np.asarray(light_levels(min(c["fn"]), loads, float(c.get("light_ratio", 2.0))),
+                      dtype=np.float64)
 
 
 def light_campaign(cfg: dict, grid=None, progress=None, fn=None):
@@ -42,7 +45,8 @@ def light_campaign(cfg: dict, grid=None, progress=None, fn=None):
     meso_macro.meso.nft.NFTResult or None
         As :func:`meso_macro.stages._bem.campaign` (its ``fn`` the light levels ``fn``,
         default :func:`light_fn`), which :func:`meso_macro.stages.nft.write_light` writes
-        into ``light/``.
+        into ``light/``; ``info["grid"]`` the campaign grid's raw ``sr, ft_ss, kn, kt``
+        (Ll, K).
     """
     from ._bem import campaign
 
@@ -51,5 +55,7 @@ def light_campaign(cfg: dict, grid=None, progress=None, fn=None):
         return None
     sub = copy.deepcopy(cfg)
     sub["nft"]["fn"] = [float(f) for f in fn]
-    r, _ = campaign(sub, progress=progress, grid=grid)
+    r, extra = campaign(sub, progress=progress, grid=grid)
+    r.info["grid"] = {q: np.asarray(v, dtype=np.float64)
+                      for q, v in extra["convergence"]["grid"].items()}
     return r

@@ -128,7 +128,7 @@ def drive_nodes(bs, tol, h: Histories, cand, i_c, progress=None, carry=None) -> 
     dict
         ``sr`` (T, n), ``ft_meso`` (T, n, 2), ``closure_history`` (n,), ``closure`` (n,):
         GW's ``field/`` arrays of one realization (:func:`meso_macro.stages.localize._all_nodes`);
-        ``carry_ft``, ``carry_sr`` (T, n) the ratios the drives were carried by.
+        ``carry_ft``, ``carry_sr``, ``carry_u`` (T, n) the factors the drives were carried by.
 
     Notes
     -----
@@ -146,7 +146,7 @@ def drive_nodes(bs, tol, h: Histories, cand, i_c, progress=None, carry=None) -> 
 
     T, n = h.idx.size, len(cand)
     sr, ft = np.zeros((T, n)), np.zeros((T, n, 2))
-    r_ft, r_sr = np.ones((T, n)), np.ones((T, n))
+    r_ft, r_sr, r_u = np.ones((T, n)), np.ones((T, n)), np.ones((T, n))
     clo_h, clo = np.zeros(n), np.full(n, np.nan)
     i_w = window_start(h.plate_x)
     held = np.all(h.fn[h.idx][i_w:] > 0.0, axis=0)
@@ -158,14 +158,14 @@ def drive_nodes(bs, tol, h: Histories, cand, i_c, progress=None, carry=None) -> 
         run, _ = drive_bem(bs, node, tol, map_at=_NO_MAPS, carry=carry)
         sr[:, k], ft[:, k] = run.sr, run.ft
         if run.carry_ft is not None:
-            r_ft[:, k], r_sr[:, k] = run.carry_ft, run.carry_sr
+            r_ft[:, k], r_sr[:, k], r_u[:, k] = run.carry_ft, run.carry_sr, run.carry_u
         clo_h[k] = closure(run.ft, h.ftm[:, j], i_c)[1]
         if held[j]:
             clo[k] = closure(run.ft, h.ftm[:, j], i_w)[0]
         if progress is not None:
             progress(k + 1, _time.perf_counter() - t0)
     return {"sr": sr, "ft_meso": ft, "closure_history": clo_h, "closure": clo,
-            "carry_ft": r_ft, "carry_sr": r_sr}
+            "carry_ft": r_ft, "carry_sr": r_sr, "carry_u": r_u}
 
 
 def _write_field(out, hist, cand, arrays, map_idx, carried) -> None:
@@ -182,8 +182,8 @@ def _write_field(out, hist, cand, arrays, map_idx, carried) -> None:
     write(g, "localize", "closure", arrays["closure"])
     write(g, "localize", "map_steps", np.asarray(map_idx))
     shape = arrays["sr"].shape
-    write_carry(g, arrays["carry_ft"] if carried else None,
-                arrays["carry_sr"] if carried else None, shape)
+    write_carry(g, *(arrays[k] if carried else None for k in ("carry_ft", "carry_sr",
+                                                               "carry_u")), shape)
 
 
 def _note(text: str) -> None:
@@ -353,7 +353,8 @@ def merge_groups(out, paths, G, touch, map_idx):
                                     f"localize.node_groups is {G} here"), path=p, key="--merge")
             fg = f["field"]
             got[g] = {k: fg[k][()] for k in ("candidates", "sr", "ft_meso", "closure_history",
-                                             "closure", "map_steps", "carry_ft", "carry_sr")}
+                                             "closure", "map_steps", "carry_ft", "carry_sr",
+                                             "carry_u")}
             a, b = group_bounds(touch.size, G, g)
             if not np.array_equal(got[g]["map_steps"], np.asarray(map_idx)):
                 raise InputError(f"group {g} has other map steps than this localization's "
@@ -372,5 +373,6 @@ def merge_groups(out, paths, G, touch, map_idx):
               "closure_history": np.concatenate([p["closure_history"] for p in parts]),
               "closure": np.concatenate([p["closure"] for p in parts]),
               **{k: np.concatenate([p[k] for p in parts], axis=1) for k in ("carry_ft",
-                                                                             "carry_sr")}}
+                                                                             "carry_sr",
+                                                                             "carry_u")}}
     return arrays, touch

@@ -79,11 +79,12 @@ def carry_of(nft, k: int):
     return carry_from(nft, k)
 
 
-def write_carry(g, carry_ft, carry_sr, shape) -> None:
-    """``carry_ft``, ``carry_sr`` of ``shape`` in ``g`` (points/{point} or field, docs/outputs.md)
-    and the attribute ``carried``: ones and False when the drive was not carried (None)."""
+def write_carry(g, carry_ft, carry_sr, carry_u, shape) -> None:
+    """``carry_ft``, ``carry_sr``, ``carry_u`` of ``shape`` in ``g`` (points/{point} or field,
+    docs/outputs.md) and the attribute ``carried``: ones and False when the drive was not
+    carried (None)."""
     from ..artifacts import write
 
     g.attrs["carried"] = carry_ft is not None
-    for name, r in (("carry_ft", carry_ft), ("carry_sr", carry_sr)):
+    for name, r in (("carry_ft", carry_ft), ("carry_sr", carry_sr), ("carry_u", carry_u)):
         write(g, "localize", name, np.ones(shape) if r is None else np.asarray(r, float))

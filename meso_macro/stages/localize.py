@@ -303,7 +303,7 @@ def _write_bem_maps(g, bs, run):
     write(g, "localize", "drive", np.where(run.traction, b"traction", b"displacement"))
     write(g, "localize", "u_meso", run.u_meso)
     g.attrs["traction_capped"] = int(run.capped.sum())
-    write_carry(g, run.carry_ft, run.carry_sr, run.sr.shape)
+    write_carry(g, run.carry_ft, run.carry_sr, run.carry_u, run.sr.shape)
 
 
 def _map_steps(ctx, abc):

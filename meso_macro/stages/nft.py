@@ -153,16 +153,18 @@ def _light(seen, K, c, u):
     from ..meso.light import contact_load, light_levels
 
     loads = [contact_load(s.z, p, int(c["light_contacts"])) for s, p in seen]
-    fn = light_levels(min(c["fn"]), loads)
+    fn = light_levels(min(c["fn"]), loads, float(c.get("light_ratio", 2.0)))
     if fn.size == 0:
         return None
     return campaign(lambda k: seen[k], K, fn, u, c["method"])
 
 
-def write_light(out, r, K: int, M: int) -> int:
+def write_light(out, r, K: int, M: int, method: str = "exact") -> int:
     """``light/`` of nft.h5 (docs/model.md §7): the light levels' ``fn`` (Ll,), ``ft_mean``,
     ``ft_std`` (Ll, M), ``sr``, ``kn``, ``kt``, ``d``, ``n_contact`` (Ll, K) (``sr`` at
-    ``u_max``); ``r`` None: Ll = 0 (the configured levels reach that load).  Returns Ll."""
+    ``u_max``); ``r`` None: Ll = 0 (the configured levels reach that load).  A BEM campaign
+    (``method`` "bem") also writes ``light/grid/`` (Ll, K), its grid's raw ``sr, ft_ss, kn, kt``
+    (:func:`meso_macro.stages._bem_light.light_campaign`).  Returns Ll."""
     g = out.require_group("light")
     g.attrs["doc"] = ("light levels below min(nft.fn) down to the load at which "
                       "nft.light_contacts asperities touch (meso_macro.meso.light)")
@@ -176,6 +178,12 @@ def write_light(out, r, K: int, M: int) -> int:
                 ("n_contact", r.n_contact))
     for name, data in rows:
         write(g, "nft", name, data)
+    if method == "bem":
+        sub = g.require_group("grid")
+        grid = {q: np.zeros((0, K)) for q in ("sr", "ft_ss", "kn", "kt")} if r is None \
+            else r.info["grid"]
+        for q, v in grid.items():
+            write(sub, "nft", q, v)
     return 0 if r is None else int(r.fn.size)
 
 
@@ -464,7 +472,7 @@ def _write(out, cfg, r, extra: dict) -> dict:
         kp = protocol_count(cfg["nft"])
         prot += write_time_protocols(out, *r.info["time"], velocity(cfg),
                                      protocol_scale(r.ft[:, :, -1], kp))
-    n_light = (write_light(out, r.info["light"], K, r.u.size) if "light" in r.info else 0)
+    n_light = write_light(out, r.info["light"], K, r.u.size, r.method) if "light" in r.info else 0
     rec, warnings = validity(r.fn, r.sr, r.delta_over_beta)
     hmap = (extra["heights"], extra["dx"], extra["dy"]) if "heights" in extra else None
     sinfo = write_surface(out.require_group("surface"), r.surface, cfg, heights=hmap)
