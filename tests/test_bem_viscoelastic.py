@@ -240,15 +240,79 @@ def test_sliding_while_the_contact_creeps_the_tresca_solve_takes_the_contact_of_
     assert np.all(np.diff(sr) > 0) and sr[-1] > 1.5 * sr[0]
 
 
-def test_the_bem_nft_refuses_a_viscoelastic_rubber_naming_the_key():
-    """The BEM friction test is elastic: a config with Prony terms cannot build its surface
-    (InputError, exit 2, naming material.viscoelastic); with none it builds as before."""
-    from meso_macro.config import resolve
-    from meso_macro.stages._bem import solve_surface
+def test_the_bem_nft_refuses_a_rate_state_junction_and_parts_in_time_naming_the_key(tmp_path):
+    """The BEM's contact points are Tresca's: material.junction rate_state on a BEM NFT exits
+    2 naming material.junction; a viscoelastic BEM campaign runs its time protocols in one
+    process, so --part exits 2 naming --part; nothing is written."""
+    import yaml
+    from click.testing import CliRunner
 
-    cfg = resolve({})
-    h = _self_affine(16, 0.5)
-    assert solve_surface(cfg, None, heights=(h, 0.5 / 16, 0.5 / 16)).shape == (16, 16)
-    cfg["material"]["viscoelastic"] = TERMS
-    with pytest.raises(InputError, match=r"^material\.viscoelastic: 3 Prony terms.*\[\]"):
-        solve_surface(cfg, None, heights=(h, 0.5 / 16, 0.5 / 16))
+    from meso_macro.cli import main
+    from test_bem_protocols import SPARSE
+
+    raw = yaml.safe_load(yaml.safe_dump(SPARSE))
+    raw["material"] = {"viscoelastic": TERMS}
+    for extra, args, key in (({"junction": "rate_state"}, [], "material.junction"),
+                             ({}, ["--part", "0,0"], "--part")):
+        r = yaml.safe_load(yaml.safe_dump(raw))
+        r["material"].update(extra)
+        cfg = tmp_path / "scene.yaml"
+        cfg.write_text(yaml.safe_dump(r))
+        res = CliRunner().invoke(main, ["nft", str(cfg), "-o", str(tmp_path / "nft.h5"), "-q",
+                                        *args])
+        assert res.exit_code == 2 and key in res.output, res.output
+        assert "Traceback" not in res.output and not (tmp_path / "nft.h5").exists()
+
+
+@pytest.fixture(scope="module")
+def creeping_caps(tmp_path_factory):
+    """Four caps far apart (tests/test_bem_protocols.py's SPARSE, 256 pixels) with the
+    module's Prony terms: the BEM NFT and its GW twin, both with the time protocols."""
+    import yaml
+    from click.testing import CliRunner
+
+    from meso_macro.cli import main
+    from test_bem_protocols import SPARSE
+
+    d = tmp_path_factory.mktemp("creep")
+    out = {}
+    for model in ("bem", "gw"):
+        raw = yaml.safe_load(yaml.safe_dump(SPARSE))
+        raw["material"] = {"viscoelastic": TERMS}
+        raw["nft"].update(model=model, protocols=False)
+        cfg = d / f"{model}.yaml"
+        cfg.write_text(yaml.safe_dump(raw))
+        res = CliRunner().invoke(main, ["nft", str(cfg), "-o", str(d / f"{model}.h5"), "-q"])
+        assert res.exit_code == 0, res.output
+        out[model] = d / f"{model}.h5"
+    return out
+
+
+def test_the_bem_time_protocols_follow_gws_lee_radok_creep_on_caps_far_apart(creeping_caps):
+    """Caps far apart, where GW (each asperity a Lee–Radok contact, docs/model.md §8.8) is the
+    BEM's sparse limit: pressed at t = 0 (glassy) and slid in full sliding, the friction
+    stress tau Sr(t) creeps with the contact area, by 1.77 x from the first increment to the
+    end of the first leg; along velocity_step the BEM (the viscoelastic normal step and the
+    Tresca solve on the contact of the moment) follows GW past the first increment within
+    3.5 % at every point and 2 % on average (measured 3.1 % and 1.5 %: the grid's spots,
+    19 pixels in radius, grow by whole pixel rings), its slide-hold-slide peaks and
+    rate/mu_ss within 2 % (1.1 %)."""
+    import h5py
+
+    with h5py.File(creeping_caps["bem"]) as b, h5py.File(creeping_caps["gw"]) as g:
+        assert b.attrs["model"] == "bem" and g.attrs["model"] == "gw"
+        fb = np.linalg.norm(b["protocols/velocity_step/ft_mean"][0], axis=-1)
+        fg = np.linalg.norm(g["protocols/velocity_step/ft_mean"][0], axis=-1)
+        np.testing.assert_array_equal(b["protocols/velocity_step/time"][()],
+                                      g["protocols/velocity_step/time"][()])
+        peaks = (b["protocols/slide_hold_slide/peak"][()],
+                 g["protocols/slide_hold_slide/peak"][()])
+        mus = b["rate/mu_ss"][()], g["rate/mu_ss"][()]
+        v = g["protocols/velocity_step/v"][()]
+    end = int(np.flatnonzero(v > 3.0 * v[1])[0]) - 1          # the first leg's last point
+    assert fg[end] / fg[1] > 1.7
+    dev = fb[2:] / fg[2:] - 1.0
+    assert np.abs(dev).max() <= 0.035 and np.abs(dev).mean() <= 0.02   # 3.1 %, 1.5 %
+    np.testing.assert_allclose(*peaks, rtol=0.02)
+    np.testing.assert_allclose(*mus, rtol=0.02)
+

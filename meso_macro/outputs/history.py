@@ -39,10 +39,9 @@ NFT = (
            when=_PROT))),
 )
 
-#: Rate effects on a GW campaign: the time protocols and the steady speeds (docs/model.md §8.8,
-#: docs/protocols.md).
-_TIME = ("material.viscoelastic & nft.model=gw | material.junction=rate_state & "
-         "nft.model=gw")
+#: Rate effects: the time protocols and the steady speeds of a GW campaign, or of a BEM one
+#: with a viscoelastic rubber (docs/model.md §8.7, §8.8, docs/protocols.md).
+_TIME = "material.viscoelastic | material.junction=rate_state & nft.model=gw"
 
 #: The time protocols (:mod:`meso_macro.meso.protocols_time`): the layout of the protocols
 #: above plus their clock; ``H`` the holds, ``V`` the steady speeds.
@@ -55,7 +54,7 @@ NFT_TIME = (
         _o(f"protocols/{n}/time", "s", f"(T_{n},)", f"{n}: time of each point (0: the level "
            "applied at once)", when=_TIME),
         _o(f"protocols/{n}/ft", "MPa", f"(L, Kp, T_{n}, 2)", f"{n}: friction stress of each "
-           "realization it ran on (GW's asperities in time)", when=_TIME),
+           "realization it ran on (GW's asperities or the BEM surface in time)", when=_TIME),
         _o(f"protocols/{n}/ft_mean", "MPa", f"(L, T_{n}, 2)", f"{n}: realization mean of ft, "
            "carried to all realizations by the monotone tests' steady-stress ratio when it ran "
            "on fewer", when=_TIME),

@@ -198,15 +198,12 @@ def realization(cfg: dict, k: int):
 def solve_surface(cfg: dict, surf, grid: Grid | None = None, heights=None):
     """The :class:`meso_macro.meso.bem.BemSurface` of the realization ``surf`` on ``grid``
     (the map of :func:`map_of`, or ``heights = (h, dx, dy)`` given), with ``material.E, nu,
-    tau``, shifted to zero mean (:func:`meso_macro.meso.bem.map_surface`): ``d`` is the
+    tau`` (``E`` the relaxed modulus of a viscoelastic rubber: the campaign is elastic, its
+    time protocols relax from it, :mod:`meso_macro.stages._bem_time`), shifted to zero mean (:func:`meso_macro.meso.bem.map_surface`): ``d`` is the
     flat's height above it."""
     from ..meso import bem
 
     m = cfg["material"]
-    if m.get("viscoelastic"):           # docs/model.md §8.7: the BEM friction test is elastic
-        raise InputError(f"{len(m['viscoelastic'])} Prony terms: the BEM friction test has no "
-                         "viscoelastic campaign; allowed with nft.model bem or auto: [] "
-                         "(elastic), or nft.model gw", key="material.viscoelastic")
     h, dx, dy = map_of(cfg, surf, grid) if heights is None else heights
     return bem.map_surface(h, dx, dy, float(m["E"]), float(m["nu"]), float(m["tau"]))
 

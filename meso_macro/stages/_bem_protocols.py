@@ -129,3 +129,4 @@ def run(cfg: dict, r, extra: dict, levels=None, realizations=None, progress=None
                 out[n].sr[i, j] = f["b"][i, j] * sr
         del bs
     return out
+

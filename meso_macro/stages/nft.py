@@ -334,10 +334,11 @@ def run(cfg: dict, out, upstream: dict, bars: Bars, part=None, merge=None) -> di
     datasets: ``ft_mean = mean_k ft[:, k]``, ``ft_std = std_k ft[:, k]`` (ddof 1) and the
     extras; the root attribute ``model`` is the model the campaign ran on.
     """
-    from . import _bem
+    from . import _bem, _bem_time
 
     c = cfg["nft"]
     time_material(cfg)              # rate effects' keys validated before anything runs
+    _bem_time.check(cfg, part or merge)
     model, extra, auto, choice = c["model"], {}, None, None
     if merge:
         from ._parts import merge_parts
@@ -367,7 +368,7 @@ def run(cfg: dict, out, upstream: dict, bars: Bars, part=None, merge=None) -> di
         L, K = len(c["fn"]), int(c["realizations"])
         total = L * K * (_bem.TESTS_PER_PAIR if model == "bem" else 1) + \
             (L * protocol_count(c) * len(PROTOCOL_NAMES) if c.get("protocols") else 0)
-        if model == "gw" and time_material(cfg) is not None:
+        if time_material(cfg) is not None:
             total += L * protocol_count(c) * TIME_RUNS
         with bars(total, "nft") as bar:
             if model == "bem":
@@ -409,20 +410,12 @@ def _light_on_bem(cfg, r, grid, bars: Bars) -> None:
 
 
 def _protocols_on_bem(cfg, r, extra, levels=None, realizations=None, progress=None) -> None:
-    """With ``nft.protocols``, the history protocols on the BEM campaign ``r`` into
-    ``r.info["protocols"]`` (:func:`meso_macro.stages._bem_protocols.run`), on its first
-    :func:`protocol_count` realizations (a part of a later realization runs none)."""
-    c = cfg["nft"]
-    if not c.get("protocols"):
-        return
-    from . import _bem_protocols
+    """The protocols on the BEM campaign ``r``: with ``nft.protocols`` the history protocols
+    into ``r.info["protocols"]``, with a viscoelastic rubber the time protocols into
+    ``r.info["time"]`` (:func:`meso_macro.stages._bem_time.on_campaign`)."""
+    from ._bem_time import on_campaign
 
-    kp = protocol_count(c)
-    if realizations is None:
-        realizations = list(range(kp))
-    elif not all(int(k) < kp for k in realizations):
-        return                      # a part beyond the protocols' realizations runs none
-    r.info["protocols"] = _bem_protocols.run(cfg, r, extra, levels, realizations, progress)
+    on_campaign(cfg, r, extra, levels, realizations, progress)
 
 
 def _bem_only(cfg, option):

@@ -1,0 +1,176 @@
+"""The time protocols on the BEM surface of a campaign: a viscoelastic rubber with Tresca
+junctions (docs/model.md §8.7, docs/protocols.md).
+
+With ``material.viscoelastic`` and ``nft.model: bem`` (or ``auto`` choosing it) the BEM
+campaign runs GW's time protocols (:mod:`meso_macro.meso.protocols_time`: ``velocity_step``,
+``slide_hold_slide`` and the steady speeds of ``rate/``) on the campaign grid's surface of
+the first ``nft.protocol_realizations`` realizations.  Each history presses the surface to
+``fn_l`` at ``t = 0`` (glassy) and holds it; at every point the normal step carries the
+Prony internal fields over its ``Δt`` (:func:`meso_macro.meso.bem.viscoelastic.step_normal`)
+and the Tresca increment runs on the contact of the moment
+(:func:`meso_macro.meso.bem.viscoelastic.slide_on`).  The monotone campaign itself stays the
+elastic solve at the relaxed modulus ``material.E`` (as GW's monotone test, §8.8).
+
+Carried as the rate-free protocols are (:func:`meso_macro.stages._bem_protocols
+.carry_factors`): the grid is driven along ``c u(t)``, its ``ft`` scaled by ``a`` and ``sr``
+by ``b``, the factors of the level.  The junction is Tresca's: ``material.junction:
+rate_state`` on the BEM exits 2 (:func:`check`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InputError, NumericalError
+
+
+def check(cfg: dict, part=None, model=None) -> None:
+    """Refuse what the BEM in time does not run (InputError, exit 2): a rate-and-state junction
+    on a BEM campaign (``model``, default ``nft.model``; ``part`` given: a BEM part or merge),
+    and a part or merge with a viscoelastic rubber (its time protocols run in one process)."""
+    m = cfg["material"]
+    bem = (model or cfg["nft"]["model"]) == "bem" or bool(part)
+    if bem and m.get("junction", "tresca") != "tresca":
+        raise InputError(f"{m['junction']} junctions on the BEM: its contact points are "
+                         "Tresca's (q <= tau); allowed with nft.model bem: tresca, or "
+                         "nft.model gw", key="material.junction")
+    if part and m.get("viscoelastic"):
+        raise InputError("a part of a BEM campaign with a viscoelastic rubber: its time "
+                         "protocols run in one process; run mmc nft without --part",
+                         key="--part")
+
+
+def drive_time(bs, prony, fn: float, u, time, tol: float, cap: float):
+    """One time history on the BEM surface ``bs``: ``fn`` held from ``t = 0``.
+
+    Parameters
+    ----------
+    bs : meso_macro.meso.bem.BemSurface
+        The campaign grid's surface (modulus ``E_inf``).
+    prony : meso_macro.meso.viscoelastic.Prony
+    fn : float
+        MPa.
+    u : (T, 2) mm
+        The flat's slide at each point (``u[0] = 0`` at ``t = 0``).
+    time : (T,) s
+        Non-decreasing, ``time[0] = 0``.
+    tol : float
+        ``nft.bem.tol``.
+    cap : float
+        The largest slide of one Tresca increment, mm: a longer increment of ``u`` slides the
+        grid by ``cap`` along it (Notes).
+
+    Returns
+    -------
+    ft : (T, 2) MPa    sr : (T,) -
+
+    Raises
+    ------
+    NumericalError
+        A step's solve failed: its index, time and slide named.
+
+    Notes
+    -----
+    The legs of the time protocols slide millimetres in increments growing to millimetres,
+    hundreds of times the distance ``u_max`` over which the surface reaches full sliding.
+    Past it the Tresca state does not depend on how far the flat went (every point of the
+    contact slides at ``τ`` along the increment), while the solver's error is relative to
+    the increment: an increment of 10 mm would meet the tolerance with the points that
+    entered the contact still unloaded.  So each increment slides the grid by at most
+    ``cap`` (``u_max`` times the carry's ``c``), in its direction; shorter ones exactly.
+    """
+    from ..meso.bem.tangential import initial_state as tangential_initial
+    from ..meso.bem.viscoelastic import initial_state, slide_on, step_normal
+
+    T = len(time)
+    ft, sr = np.zeros((T, 2)), np.zeros(T)
+    vs, ts = initial_state(bs, prony), tangential_initial(bs)
+    s = np.zeros(2)
+    for i in range(T):
+        dt = float(time[i] - time[i - 1]) if i else 0.0
+        du = np.asarray(u[i], float) - (np.asarray(u[i - 1], float) if i else 0.0)
+        n = float(np.hypot(du[0], du[1]))
+        s = s + (du if n <= cap else du * (cap / n))
+        try:
+            ns, vs = step_normal(bs, prony, vs, float(fn), dt, tol)
+            res, ts = slide_on(bs, ts, ns, float(fn), float(s[0]), float(s[1]), tol)
+        except NumericalError as e:
+            raise NumericalError(f"step {i} of {T} (t = {time[i]:.4g} s, u = "
+                                 f"{u[i, 0]:.4g} mm): {e}") from e
+        ft[i] = (res.ftx, res.fty)
+        sr[i] = res.sr
+    return ft, sr
+
+
+def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
+    """The time protocols on the first ``Kp`` realizations of the BEM campaign ``r`` (module
+    docstring); ``progress`` called with 3 after each (realization, level).
+
+    Returns
+    -------
+    protocols : dict
+        ``name -> TimeProtocolResult`` of :data:`meso_macro.meso.protocols_time
+        .TIME_PROTOCOLS`, ``ft`` (L, Kp, T, 2), ``sr`` (L, Kp, T).
+    rates : meso_macro.meso.protocols_time.SteadyRates
+    """
+    from ..meso.protocols_time import (TIME_PROTOCOLS, SteadyRates, TimeProtocolResult, history,
+                                       speeds)
+    from ._bem_protocols import _surfaces, carry_factors
+    from ._nft_time import velocity
+
+    c = cfg["nft"]
+    tol, v = float(c["bem"]["tol"]), velocity(cfg)
+    fn = np.asarray(r.fn, float)
+    L = fn.size
+    hist = {n: history(n, v, c["u_max"], c["n_u"], mat) for n in TIME_PROTOCOLS}
+    out = {n: TimeProtocolResult(n, np.repeat(fn[:, None], h.u.shape[0], axis=1), h.u,
+                                 np.empty((L, Kp, h.u.shape[0], 2)),
+                                 np.empty((L, Kp, h.u.shape[0])), h.time, h.v, h.t_hold,
+                                 h.reslide) for n, h in hist.items()}
+    steady = history("steady", v, c["u_max"], c["n_u"], mat)
+    rates = SteadyRates(speeds(v), np.empty((L, Kp, speeds(v).size, 2)))
+    f = carry_factors(r, extra)
+    for j, bs in enumerate(_surfaces(cfg, extra, range(Kp))):
+        for i in range(L):
+            a, b, cu = f["a"][i, j], f["b"][i, j], f["c"][i, j]
+            try:
+                cap = cu * float(c["u_max"])
+                for name, h in hist.items():
+                    ft, sr = drive_time(bs, mat.prony, fn[i], cu * h.u, h.time, tol, cap)
+                    out[name].ft[i, j], out[name].sr[i, j] = a * ft, b * sr
+                ft, _ = drive_time(bs, mat.prony, fn[i], cu * steady.u, steady.time, tol, cap)
+            except NumericalError as e:
+                raise NumericalError(f"BEM time protocol failed at level {i} (fn = "
+                                     f"{fn[i]:g} MPa), realization {j}, {e}") from e
+            rates.ft[i, j] = a * ft[steady.ends]
+            if progress is not None:
+                progress(len(out) + 1)
+        del bs
+    return out, rates
+
+
+def on_campaign(cfg: dict, r, extra: dict, levels=None, realizations=None,
+                progress=None) -> None:
+    """The protocols on the BEM campaign ``r`` of ``cfg``, in place: with ``nft.protocols``
+    the history protocols (:func:`meso_macro.stages._bem_protocols.run`) into
+    ``r.info["protocols"]``, on its first ``nft.protocol_realizations`` (a part of a later
+    realization runs none); with a viscoelastic rubber the time protocols (:func:`run`; a
+    whole campaign only) into ``r.info["time"]``."""
+    from ..meso.protocols import protocol_count
+    from ._bem_protocols import run as run_protocols
+    from ._nft_time import time_material
+
+    c = cfg["nft"]
+    kp = protocol_count(c)
+    check(cfg, model="bem")
+    mat = time_material(cfg)
+    if mat is not None and mat.prony is not None and levels is None:
+        ks = list(range(kp)) if realizations is None else [int(k) for k in realizations]
+        r.info["time"] = run(cfg, r, extra, mat, len(ks), progress)
+    if not c.get("protocols"):
+        return
+    if realizations is None:
+        realizations = list(range(kp))
+    elif not all(int(k) < kp for k in realizations):
+        return                      # a part beyond the protocols' realizations runs none
+    r.info["protocols"] = run_protocols(cfg, r, extra, levels, realizations, progress)
