@@ -58,7 +58,9 @@ def drive_time(bs, prony, fn: float, u, time, tol: float, cap: float):
         ``nft.bem.tol``.
     cap : float
         The largest slide of one Tresca increment, mm: a longer increment of ``u`` slides the
-        grid by ``cap`` along it (Notes).
+        grid by ``cap`` along it (Notes).  An increment whose solve fails is split into halves
+        (the normal solution of the moment kept) up to
+        :data:`meso_macro.meso.bem.history.MAX_CUTS` times.
 
     Returns
     -------
@@ -77,10 +79,11 @@ def drive_time(bs, prony, fn: float, u, time, tol: float, cap: float):
     contact slides at ``τ`` along the increment), while the solver's error is relative to
     the increment: an increment of 10 mm would meet the tolerance with the points that
     entered the contact still unloaded.  So each increment slides the grid by at most
-    ``cap`` (``u_max`` times the carry's ``c``), in its direction; shorter ones exactly.
+    ``cap`` (:func:`run`: four of the NFT's increments ``u_max/(n_u − 1)``, times the carry's
+    ``c``), in its direction; shorter ones exactly.
     """
     from ..meso.bem.tangential import initial_state as tangential_initial
-    from ..meso.bem.viscoelastic import initial_state, slide_on, step_normal
+    from ..meso.bem.viscoelastic import initial_state, step_normal
 
     T = len(time)
     ft, sr = np.zeros((T, 2)), np.zeros(T)
@@ -93,13 +96,28 @@ def drive_time(bs, prony, fn: float, u, time, tol: float, cap: float):
         s = s + (du if n <= cap else du * (cap / n))
         try:
             ns, vs = step_normal(bs, prony, vs, float(fn), dt, tol)
-            res, ts = slide_on(bs, ts, ns, float(fn), float(s[0]), float(s[1]), tol)
+            res, ts = _slide(bs, ts, ns, float(fn), s, tol)
         except NumericalError as e:
             raise NumericalError(f"step {i} of {T} (t = {time[i]:.4g} s, u = "
                                  f"{u[i, 0]:.4g} mm): {e}") from e
         ft[i] = (res.ftx, res.fty)
         sr[i] = res.sr
     return ft, sr
+
+
+def _slide(bs, ts, ns, fn: float, s, tol: float, cuts: int = 0):
+    """``slide_on`` to ``s``, split into halves from the last slide ``ts.s`` when it fails."""
+    from ..meso.bem.history import MAX_CUTS
+    from ..meso.bem.viscoelastic import slide_on
+
+    try:
+        return slide_on(bs, ts, ns, fn, float(s[0]), float(s[1]), tol)
+    except NumericalError:
+        if cuts >= MAX_CUTS:
+            raise
+    mid = 0.5 * (np.asarray(ts.s, float) + np.asarray(s, float))
+    _, ts = _slide(bs, ts, ns, fn, mid, tol, cuts + 1)
+    return _slide(bs, ts, ns, fn, s, tol, cuts + 1)
 
 
 def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
@@ -134,7 +152,7 @@ def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
         for i in range(L):
             a, b, cu = f["a"][i, j], f["b"][i, j], f["c"][i, j]
             try:
-                cap = cu * float(c["u_max"])
+                cap = cu * 4.0 * float(c["u_max"]) / (int(c["n_u"]) - 1)
                 for name, h in hist.items():
                     ft, sr = drive_time(bs, mat.prony, fn[i], cu * h.u, h.time, tol, cap)
                     out[name].ft[i, j], out[name].sr[i, j] = a * ft, b * sr
