@@ -141,3 +141,15 @@ def test_with_ageing_modes_the_fit_recovers_their_amplitudes_too():
         assert fit.params[k] == pytest.approx(TRUE[k], rel=1e-3), k
     got = np.asarray(fit.params["rate_modes"])
     assert np.allclose(got[:, 0], np.asarray(true["rate_modes"])[:, 0], rtol=1e-3)
+
+
+def test_a_target_the_mesoscale_does_not_show_leaves_the_residuals_finite():
+    """A velocity step without a peak (the mesoscale's decay length NaN, as on a Tresca BEM
+    surface whose friction does not depend on the speed) contributes 0 to the residuals, a
+    law that lacks a feature the mesoscale shows contributes 1 (over its tolerance): the
+    least-squares start is finite (a non-finite residual stops scipy's least_squares)."""
+    meso = {"step_peak": np.array([1.0, 1.0]), "step_length": np.array([np.nan, 2e-3])}
+    macro = {"step_peak": np.array([1.0, 1.0]), "step_length": np.array([1e-3, np.nan])}
+    r = rf._residuals(meso, macro)
+    assert np.all(np.isfinite(r))
+    np.testing.assert_allclose(r, [0.0, 0.0, 0.0, 1.0 / rf.TARGETS["step"]])

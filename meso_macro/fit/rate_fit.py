@@ -287,12 +287,16 @@ def ageing_modes(amplitudes, times, F_k, kappa) -> list:
 
 
 def _residuals(meso, macro) -> np.ndarray:
+    """Each target's ``macro/meso − 1`` over its tolerance; 0 where the mesoscale shows no
+    such feature (a decay length without a peak after the step: NaN), 1 where only the law
+    lacks it."""
     r = []
     for k, tgt in (("ft_ss", TARGETS["mu_ss"]), ("peak", TARGETS["peak"]),
                    ("step_peak", TARGETS["step"]), ("step_length", TARGETS["step"])):
         if k in meso:
             a, b = np.asarray(macro[k], float), np.asarray(meso[k], float)
-            e = np.where(np.isfinite(a), a / b - 1.0, 1.0)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                e = np.where(~np.isfinite(b), 0.0, np.where(np.isfinite(a), a / b - 1.0, 1.0))
             r.append(np.ravel(e) / tgt)
     return np.concatenate(r)
 
