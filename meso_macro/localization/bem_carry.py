@@ -73,15 +73,15 @@ class Carry:
         beyond the ends, the lowest level's also out of contact (``fn <= 0``: there ``ft``
         and ``Sr`` are 0 and the ratio multiplies nothing).
         """
-        x = np.log(np.maximum(np.asarray(fn, dtype=np.float64), self.fn[0]))
-        lv = np.log(self.fn)
-        return np.interp(x, lv, self.ft), np.interp(x, lv, self.sr)
+        return self._interp(self.ft, fn), self._interp(self.sr, fn)
 
     def slide_at(self, fn) -> np.ndarray:
         """The slide's scale at ``fn`` (any shape), interpolated as :meth:`at`."""
+        return self._interp(np.ones(self.fn.size) if self.u is None else self.u, fn)
+
+    def _interp(self, values, fn) -> np.ndarray:
         x = np.log(np.maximum(np.asarray(fn, dtype=np.float64), self.fn[0]))
-        u = np.ones(self.fn.size) if self.u is None else self.u
-        return np.interp(x, np.log(self.fn), u)
+        return np.interp(x, np.log(self.fn), values)
 
 
 def carry_from(nft, k: int) -> Carry | None:

@@ -187,6 +187,24 @@ class SteadyRates:
         return m if scale is None else m * np.asarray(scale)[:, None]
 
 
+def layout(fn, K: int, v: float, u_max: float, n_u: int, mat: TimeMaterial):
+    """The empty results of the time protocols at the levels ``fn`` (L,) on ``K``
+    realizations: ``(protocols, steady, rates)``, ``name -> TimeProtocolResult`` of
+    :data:`TIME_PROTOCOLS` (``ft`` (L, K, T, 2), ``sr`` (L, K, T) to fill), the ``steady``
+    :class:`TimeHistory` and its :class:`SteadyRates` (``ft`` (L, K, V, 2) to fill)."""
+    fn = np.asarray(fn, dtype=float).reshape(-1)
+    L = fn.size
+    hist = {n: history(n, v, u_max, n_u, mat) for n in TIME_PROTOCOLS}
+    out = {n: TimeProtocolResult(n, np.repeat(fn[:, None], h.u.shape[0], axis=1), h.u,
+                                 np.empty((L, int(K), h.u.shape[0], 2)),
+                                 np.empty((L, int(K), h.u.shape[0])), h.time, h.v, h.t_hold,
+                                 h.reslide)
+           for n, h in hist.items()}
+    vs = speeds(v)
+    steady = history("steady", v, u_max, n_u, mat)
+    return out, steady, SteadyRates(vs, np.empty((L, int(K), vs.size, 2)))
+
+
 def run_time_protocols(realize, K: int, fn, u_max: float, n_u: int, v: float,
                        mat: TimeMaterial, progress=None) -> tuple[dict, SteadyRates]:
     """Run the time protocols and the steady speeds on ``K`` realizations at every level.
@@ -221,15 +239,7 @@ def run_time_protocols(realize, K: int, fn, u_max: float, n_u: int, v: float,
     """
     fn = np.asarray(fn, dtype=float).reshape(-1)
     L = fn.size
-    hist = {n: history(n, v, u_max, n_u, mat) for n in TIME_PROTOCOLS}
-    out = {n: TimeProtocolResult(n, np.repeat(fn[:, None], h.u.shape[0], axis=1), h.u,
-                                 np.empty((L, int(K), h.u.shape[0], 2)),
-                                 np.empty((L, int(K), h.u.shape[0])), h.time, h.v, h.t_hold,
-                                 h.reslide)
-           for n, h in hist.items()}
-    vs = speeds(v)
-    steady = history("steady", v, u_max, n_u, mat)
-    rates = SteadyRates(vs, np.empty((L, int(K), vs.size, 2)))
+    out, steady, rates = layout(fn, K, v, u_max, n_u, mat)
     for k in range(int(K)):
         surf, p = realize(k)
         for l in range(L):

@@ -33,7 +33,7 @@ def light_fn(cfg: dict) -> np.ndarray:
     for k in range(int(c["realizations"])):
         surf = realization(cfg, k)
         loads.append(contact_load(surf.z, AsperityParams.for_surface(cfg, surf), n))
-    return np.asarray(light_levels(min(c["fn"]), loads, float(c.get("light_ratio", 2.0))),
+    return np.asarray(light_levels(min(c["fn"]), loads, float(c["light_ratio"])),
                       dtype=np.float64)
 
 

@@ -131,8 +131,7 @@ def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
         .TIME_PROTOCOLS`, ``ft`` (L, Kp, T, 2), ``sr`` (L, Kp, T).
     rates : meso_macro.meso.protocols_time.SteadyRates
     """
-    from ..meso.protocols_time import (TIME_PROTOCOLS, SteadyRates, TimeProtocolResult, history,
-                                       speeds)
+    from ..meso.protocols_time import layout
     from ._bem_protocols import _surfaces, carry_factors
     from ._nft_time import velocity
 
@@ -140,22 +139,16 @@ def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
     tol, v = float(c["bem"]["tol"]), velocity(cfg)
     fn = np.asarray(r.fn, float)
     L = fn.size
-    hist = {n: history(n, v, c["u_max"], c["n_u"], mat) for n in TIME_PROTOCOLS}
-    out = {n: TimeProtocolResult(n, np.repeat(fn[:, None], h.u.shape[0], axis=1), h.u,
-                                 np.empty((L, Kp, h.u.shape[0], 2)),
-                                 np.empty((L, Kp, h.u.shape[0])), h.time, h.v, h.t_hold,
-                                 h.reslide) for n, h in hist.items()}
-    steady = history("steady", v, c["u_max"], c["n_u"], mat)
-    rates = SteadyRates(speeds(v), np.empty((L, Kp, speeds(v).size, 2)))
+    out, steady, rates = layout(fn, Kp, v, c["u_max"], c["n_u"], mat)
     f = carry_factors(r, extra)
     for j, bs in enumerate(_surfaces(cfg, extra, range(Kp))):
         for i in range(L):
             a, b, cu = f["a"][i, j], f["b"][i, j], f["c"][i, j]
             try:
                 cap = cu * 4.0 * float(c["u_max"]) / (int(c["n_u"]) - 1)
-                for name, h in hist.items():
-                    ft, sr = drive_time(bs, mat.prony, fn[i], cu * h.u, h.time, tol, cap)
-                    out[name].ft[i, j], out[name].sr[i, j] = a * ft, b * sr
+                for res in out.values():
+                    ft, sr = drive_time(bs, mat.prony, fn[i], cu * res.u, res.time, tol, cap)
+                    res.ft[i, j], res.sr[i, j] = a * ft, b * sr
                 ft, _ = drive_time(bs, mat.prony, fn[i], cu * steady.u, steady.time, tol, cap)
             except NumericalError as e:
                 raise NumericalError(f"BEM time protocol failed at level {i} (fn = "

@@ -153,7 +153,7 @@ def _light(seen, K, c, u):
     from ..meso.light import contact_load, light_levels
 
     loads = [contact_load(s.z, p, int(c["light_contacts"])) for s, p in seen]
-    fn = light_levels(min(c["fn"]), loads, float(c.get("light_ratio", 2.0)))
+    fn = light_levels(min(c["fn"]), loads, float(c["light_ratio"]))
     if fn.size == 0:
         return None
     return campaign(lambda k: seen[k], K, fn, u, c["method"])
