@@ -240,30 +240,6 @@ def test_sliding_while_the_contact_creeps_the_tresca_solve_takes_the_contact_of_
     assert np.all(np.diff(sr) > 0) and sr[-1] > 1.5 * sr[0]
 
 
-def test_the_bem_nft_refuses_a_rate_state_junction_and_parts_in_time_naming_the_key(tmp_path):
-    """The BEM's contact points are Tresca's: material.junction rate_state on a BEM NFT exits
-    2 naming material.junction; a viscoelastic BEM campaign runs its time protocols in one
-    process, so --part exits 2 naming --part; nothing is written."""
-    import yaml
-    from click.testing import CliRunner
-
-    from meso_macro.cli import main
-    from test_bem_protocols import SPARSE
-
-    raw = yaml.safe_load(yaml.safe_dump(SPARSE))
-    raw["material"] = {"viscoelastic": TERMS}
-    for extra, args, key in (({"junction": "rate_state"}, [], "material.junction"),
-                             ({}, ["--part", "0,0"], "--part")):
-        r = yaml.safe_load(yaml.safe_dump(raw))
-        r["material"].update(extra)
-        cfg = tmp_path / "scene.yaml"
-        cfg.write_text(yaml.safe_dump(r))
-        res = CliRunner().invoke(main, ["nft", str(cfg), "-o", str(tmp_path / "nft.h5"), "-q",
-                                        *args])
-        assert res.exit_code == 2 and key in res.output, res.output
-        assert "Traceback" not in res.output and not (tmp_path / "nft.h5").exists()
-
-
 @pytest.fixture(scope="module")
 def creeping_caps(tmp_path_factory):
     """Four caps far apart (tests/test_bem_protocols.py's SPARSE, 256 pixels) with the
@@ -316,3 +292,25 @@ def test_the_bem_time_protocols_follow_gws_lee_radok_creep_on_caps_far_apart(cre
     np.testing.assert_allclose(*peaks, rtol=0.02)
     np.testing.assert_allclose(*mus, rtol=0.02)
 
+
+
+def test_a_bem_node_localized_in_time_creeps_as_gws_on_caps_far_apart(creeping_caps,
+                                                                     tmp_path):
+    """The BEM localization in time with Prony terms and Tresca junctions (docs/model.md
+    §8.10) against GW's Lee–Radok asperities (§8.9) on the caps far apart: one node pressed
+    at once and slid at 0.1 mm/s with holds of 1 and 100 s.  The contact area creeps (GW's
+    Sr grows 2.74 x along the history) and the BEM's Sr follows GW's within 3.5 % at every
+    step in contact past the first (measured 2.8 %, 1.5 % on average: its spots grow by
+    whole pixel rings, as in the NFT test above); in sliding ft = tau Sr on both."""
+    from test_bem_rate_state import _localize_shs
+
+    b, ph = _localize_shs(tmp_path, creeping_caps["bem"], n_slide=10)
+    g, _ = _localize_shs(tmp_path, creeping_caps["gw"], n_slide=10)
+    on = (b["fn"] > 0) & (g["sr"] > 0)
+    on[np.flatnonzero(on)[0]] = False
+    assert g["sr"][on][-1] > 2.5 * g["sr"][on][0]
+    np.testing.assert_allclose(b["sr"][on], g["sr"][on], rtol=0.035)
+    slide_end = np.flatnonzero((ph[:-1] == 1) & (ph[1:] != 1))
+    for r in (b, g):
+        np.testing.assert_allclose(np.linalg.norm(r["ft_meso"][slide_end], axis=1),
+                                   TAU * r["sr"][slide_end], rtol=1e-6)

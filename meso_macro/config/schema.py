@@ -108,12 +108,13 @@ SCHEMA: dict[str, dict] = {
         "viscoelastic": Key([], "pairs", "MPa, s", "Prony terms [[E_k, t_k], ...] of the "
                             "relaxation modulus E(t) = E + sum E_k exp(-t/t_k) (E the relaxed "
                             "modulus), each E_k > 0 MPa, t_k > 0 s, the t_k distinct; []: "
-                            "elastic. Non-empty: the NFT also runs the time protocols on GW "
-                            "(docs/model.md §8.8)", lo=0.0, lo_open=True),
+                            "elastic. Non-empty: the NFT also runs the time protocols, on GW or "
+                            "the BEM (docs/model.md §8.7, §8.8)", lo=0.0, lo_open=True),
         "junction": Key("tresca", "choice", "-", "shear strength of an asperity junction: "
                         "tresca = tau; rate_state = tau0 + a ln(v/v0) + b ln(v0 theta/dc) "
                         "(arcsinh-regularized, ageing law; material.rate_state; docs/model.md "
-                        "§8.2, §8.8)", choices=("tresca", "rate_state")),
+                        "§8.2, §8.8 on GW, §8.10 per BEM contact point)",
+                        choices=("tresca", "rate_state")),
         "rate_state": {
             "tau0": Key(None, "float_or_null", "MPa", "junction: rate_state: steady strength "
                         "at the slip speed v0 (required with it)", lo=0.0, lo_open=True),

@@ -15,8 +15,10 @@ increment whose solve fails is split into halves (linear in fn and the slide) up
 :data:`meso_macro.meso.bem.history.MAX_CUTS` times before the failure is raised
 (:func:`meso_macro.meso.bem.history.step_cut`).  With a
 :class:`~meso_macro.localization.bem_carry.Carry` (an extrapolated NFT, docs/model.md §6.8)
-the drive's ``ft`` and ``Sr`` are carried to the NFT's zero-pixel values.  Pure functions of
-arrays: :mod:`meso_macro.stages.localize` reads and writes.
+the drive's ``ft`` and ``Sr`` are carried to the NFT's zero-pixel values.  When the surface
+has rate effects the drive runs in time on the FE's clock (:class:`_Clock`, docs/model.md
+§8.10): the viscoelastic normal step of the moment and Tresca's or rate-and-state junctions.
+Pure functions of arrays: :mod:`meso_macro.stages.localize` reads and writes.
 """
 
 from __future__ import annotations
@@ -127,11 +129,59 @@ class _Targets:
                           for a in (self.ft_fe, self.traction, self.scale)))
 
 
-def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets()):
+class _Clock:
+    """A drive in time (docs/model.md §8.10): the steps' FE times and the surface's
+    :class:`~meso_macro.meso.kernel_time.TimeMaterial`; per contact, the Prony history of the
+    normal solve, the ages of the junctions and the last normal solution."""
+
+    def __init__(self, time, mat):
+        self.time, self.mat = np.asarray(time, float), mat
+        self.visco = self.theta = self.normal = None
+
+    def touch(self, surface):
+        """A fresh contact: the rubber at rest, every junction fresh."""
+        from ..meso.bem.viscoelastic import initial_state
+
+        p, rs = self.mat.prony, self.mat.rate_state
+        self.visco = None if p is None else initial_state(surface, p)
+        self.theta = None if rs is None else np.full(surface.shape, rs.dc / rs.v0)
+        self.normal = None
+
+    def step(self, surface, state, i, fresh, fn, s, scale, tol):
+        """Step ``i`` to ``(fn, s)``: the normal solve of the moment over its ``Δt`` (0 at a
+        fresh contact), then the tangential increment on its contact set
+        (:func:`~meso_macro.meso.bem.history.slide_cut`; a junction's ``D_c`` and ``v0``
+        times the carry's ``scale``).  Returns ``(StepResult, TangentialState)``."""
+        from dataclasses import replace
+
+        from ..meso.bem.history import slide_cut
+        from ..meso.bem.normal import solve_normal
+        from ..meso.bem.rate_state import JunctionStep
+        from ..meso.bem.viscoelastic import step_normal
+
+        dt = 0.0 if fresh else float(self.time[i] - self.time[i - 1])
+        p, rs = self.mat.prony, self.mat.rate_state
+        if p is not None:
+            self.normal, self.visco = step_normal(surface, p, self.visco, fn, dt, tol)
+        elif self.normal is None or state.fn != fn:
+            warm = None if self.normal is None else self.normal.pressure
+            self.normal = solve_normal(surface, fn, tol, p0=warm)
+        junction = None
+        if rs is not None:
+            if scale != 1.0:
+                rs = replace(rs, v0=rs.v0 * scale, dc=rs.dc * scale)
+            junction = JunctionStep(rs, self.theta, dt)
+        res, state, self.theta = slide_cut(surface, state, self.normal, fn, s, tol, junction)
+        return res, state
+
+
+def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(),
+         clock=None):
     """Drive along ``fn`` (S,), ``u`` (S, 2), and the FE's ``ft`` at the traction steps of
     ``targets``; snapshots at the step positions ``keep``; ``progress(done, S)`` after every
     step.  With ``targets.scale`` (S,) a displacement step slides the grid by
     ``scale_i (u_i - u_{i-1})`` and ``u_meso`` advances by the grid's slide over ``scale_i``.
+    With a ``clock`` (:class:`_Clock`, the steps' times) every step is a step in time.
     Returns ``ft, sr, gap, snaps, u_meso, capped``."""
     from ..meso import bem
     from ..meso.bem.history import step_cut
@@ -157,6 +207,8 @@ def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(
         if fresh:
             state, origin = bem.initial_state(surface), u[i].copy()
             last, offset = (float(fn[i]), np.zeros(2)), np.zeros(2)
+            if clock is not None:
+                clock.touch(surface)
         if traction[i]:
             t = step_traction(surface, state, last, float(fn[i]), ft_fe[i], tol)
             res, state, s, capped[i] = t.result, t.state, t.s, t.capped
@@ -166,7 +218,11 @@ def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(
                 s = u[i] - origin + offset
             else:
                 s = last[1] + (0.0 if fresh else scale[i]) * (u[i] - u[i - 1])
-            res, state = step_cut(surface, state, last, (float(fn[i]), s), tol)
+            if clock is None:
+                res, state = step_cut(surface, state, last, (float(fn[i]), s), tol)
+            else:
+                res, state = clock.step(surface, state, i, fresh, float(fn[i]), s,
+                                        1.0 if scale is None else float(scale[i]), tol)
         if scale is None:
             u_meso[i] = origin + s
         else:
@@ -182,7 +238,7 @@ def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(
 
 
 def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=None,
-              carry=None) -> tuple:
+              carry=None, clock=None) -> tuple:
     """Drive the BEM surface by one node's history; record the maps at A, B, C.
 
     Parameters
@@ -202,6 +258,10 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
         ``progress(done, total)`` after every driving step (and again for a repeated drive).
     carry : meso_macro.localization.bem_carry.Carry, optional
         The level ratios of the zero-pixel values over the grid's; None: the grid's values.
+    clock : tuple, optional
+        ``(time, mat)``: the FE's time at every step (T_full,) s and the surface's
+        :class:`~meso_macro.meso.kernel_time.TimeMaterial` (rate effects on): the drive in
+        time (Notes); None: the elastic, rate-free drive.
 
     Returns
     -------
@@ -229,6 +289,13 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
     :mod:`meso_macro.stages._bem_protocols`).  A traction step drives the grid to
     ``ft / r_ft``, so that its reported ``ft`` is the node's again (and its capacity
     ``r_ft tau Sr_h``).  The pressure and stick maps and the gap are the grid's.
+
+    In time (``clock``, docs/model.md §8.10) each driving step has its FE time: the normal
+    step of the moment carries the Prony fields over its ``Δt`` (one elastic solve per
+    ``fn`` without them) and the tangential increment runs on its contact set, Tresca's or
+    every point a rate-and-state junction at its own slip rate and age; a fresh contact
+    starts at rest, its junctions fresh.  Traction steps are not driven in time: a node with
+    rigid steps raises InputError.
     """
     steps, pos = node_steps(node.fn, node.idx)
     fn, u = node.fn[steps], np.asarray(node.u[steps], dtype=float)
@@ -250,7 +317,17 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
     else:
         keep = set()
     targets = _Targets(ftf, trac, r_u)
-    ft, sr, gap, snaps, u_meso, capped = _run(surface, fn, u, tol, keep, progress, targets)
+    timed = None
+    if clock is not None:
+        if trac is not None and trac.any():
+            from ..errors import InputError
+            raise InputError(f"{int(trac.sum())} steps where the interface is rigid for the FE "
+                             "would be driven by the node's traction, which the drive in time "
+                             "does not do; localize a node off the rigid zone, or without rate "
+                             "effects", key="localize.points")
+        timed = (np.asarray(clock[0], float)[steps], clock[1])   # a fresh _Clock per drive
+    ft, sr, gap, snaps, u_meso, capped = _run(surface, fn, u, tol, keep, progress, targets,
+                                              None if timed is None else _Clock(*timed))
     if r_ft is not None:
         ft, sr = ft * r_ft[:, None], sr * r_sr
         r_ft, r_sr, r_u = r_ft[pos], r_sr[pos], r_u[pos]
@@ -262,7 +339,8 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
     if not all(a in snaps for a in at):
         last = max(at) + 1
         _, _, _, snaps, _, _ = _run(surface, fn[:last], u[:last], tol, set(at), progress,
-                                    targets.upto(last))
+                                    targets.upto(last),
+                                    None if timed is None else _Clock(*timed))
     p = np.stack([snaps[a][0] for a in at])
     st = np.stack([snaps[a][1] for a in at])
     return (BemDrive(ft, sr, gap, p, st, traction, u_meso, capped, r_ft, r_sr, r_u),

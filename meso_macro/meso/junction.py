@@ -53,11 +53,21 @@ def slip_step(qn, ke, A, dt, theta, du, tau0, a, b, v0, dc):
     ``(Δs, τ, θ_new)``.
     """
     c2 = math.log(2.0 * v0 * dt)
-    yhi = math.log(qn / ke)
-    ylo = yhi - 100.0
     y = c2 + _lnsinh(qn / A / a) - (tau0 + b * math.log(v0 * theta / dc)) / a
     if du > 0.0:
         y = min(y, math.log(du))
+    return slip_root(y, qn, ke, A, dt, theta, tau0, a, b, v0, dc)
+
+
+@njit(cache=True, error_model="numpy")
+def slip_root(y, qn, ke, A, dt, theta, tau0, a, b, v0, dc):
+    """:func:`slip_step`'s root from the first guess ``y = ln Δs`` (any value: one outside the
+    bracket ``(ln(qn/ke) - 100, ln(qn/ke))`` starts at ``ln(qn/ke) - 0.7``); returns
+    ``(Δs, τ, θ_new)``.  The BEM's junction field (:mod:`meso_macro.meso.bem.rate_state`)
+    starts it from the point's last slip."""
+    c2 = math.log(2.0 * v0 * dt)
+    yhi = math.log(qn / ke)
+    ylo = yhi - 100.0
     if not ylo < y < yhi:
         y = yhi - 0.7
     for _ in range(JUNCTION_ITER):

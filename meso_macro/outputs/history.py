@@ -39,9 +39,10 @@ NFT = (
            when=_PROT))),
 )
 
-#: Rate effects: the time protocols and the steady speeds of a GW campaign, or of a BEM one
-#: with a viscoelastic rubber (docs/model.md §8.7, §8.8, docs/protocols.md).
-_TIME = "material.viscoelastic | material.junction=rate_state & nft.model=gw"
+#: Rate effects: the time protocols and the steady speeds of a GW or a BEM campaign with a
+#: viscoelastic rubber or rate-and-state junctions (docs/model.md §8.7, §8.8, §8.10,
+#: docs/protocols.md).
+_TIME = "material.viscoelastic | material.junction=rate_state"
 
 #: The time protocols (:mod:`meso_macro.meso.protocols_time`): the layout of the protocols
 #: above plus their clock; ``H`` the holds, ``V`` the steady speeds.

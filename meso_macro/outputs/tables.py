@@ -45,6 +45,9 @@ _RATE = "fit.rate=on"
 #: (:mod:`meso_macro.localization.time_point`).
 _TIME_LOC = ("material.viscoelastic & nft.model=gw | material.junction=rate_state & "
              "nft.model=gw")
+#: A point localization (GW or BEM) on a surface with rate effects: driven in time
+#: (docs/model.md §8.9, §8.10).
+_TIME_PEAKS = "material.viscoelastic | material.junction=rate_state"
 
 NFT = (
     _o("fn", "MPa", "(L,)", "normal stress levels", ["fit"]),
@@ -333,13 +336,14 @@ LOCALIZE = (
     _o("points/{point}/carry_u", "-", "(T,)", "BEM NFT: the factor on the grid's slide "
        "increments, (kt / ft_ss) / (bem/grid/kt / bem/grid/ft_ss) at the step's fn (the NFT's "
        "initial stiffness kept; docs/model.md §6.8); ones when not carried", when=_BEM_LOC),
-    *(_o(f"points/{{point}}/{n}", u, sh, d, when=_TIME_LOC) for n, u, sh, d in (
-        ("hold_steps", "-", "(H,)", "rate effects on (driven in time): the step of the static "
-         "peak max |ft_meso| over the sliding after each hold (fem.h5 phase; H = 0 without "
-         "holds)"),
+    *(_o(f"points/{{point}}/{n}", u, sh, d, when=_TIME_PEAKS) for n, u, sh, d in (
+        ("hold_steps", "-", "(H,)", "rate effects on (driven in time, GW or BEM): the step of "
+         "the static peak max |ft_meso| over the sliding after each hold (fem.h5 phase; H = 0 "
+         "without holds)"),
         ("hold_times", "s", "(H,)", "their times"),
         ("peak_meso", "MPa", "(H,)", "|ft_meso| at those steps"),
-        ("peak_macro", "MPa", "(H,)", "|ft_macro| (the FE's) at those steps"),
+        ("peak_macro", "MPa", "(H,)", "|ft_macro| (the FE's) at those steps"))),
+    *(_o(f"points/{{point}}/{n}", u, sh, d, when=_TIME_LOC) for n, u, sh, d in (
         ("map_state", "-", "(3 + H, s, s)", "0 open, 1 stick, 2 slip per asperity at A, B, C "
          "and the peaks after each hold (slip: its force grew by less than half its relaxed "
          "elastic increment 8 G* a |du| over the step; height maps: (3 + H, N))"),

@@ -1,20 +1,25 @@
-"""The time protocols on the BEM surface of a campaign: a viscoelastic rubber with Tresca
-junctions (docs/model.md §8.7, docs/protocols.md).
+"""The time protocols on the BEM surface of a campaign: a viscoelastic rubber, Tresca or
+rate-and-state junctions (docs/model.md §8.7, §8.8, docs/protocols.md).
 
-With ``material.viscoelastic`` and ``nft.model: bem`` (or ``auto`` choosing it) the BEM
-campaign runs GW's time protocols (:mod:`meso_macro.meso.protocols_time`: ``velocity_step``,
-``slide_hold_slide`` and the steady speeds of ``rate/``) on the campaign grid's surface of
-the first ``nft.protocol_realizations`` realizations.  Each history presses the surface to
-``fn_l`` at ``t = 0`` (glassy) and holds it; at every point the normal step carries the
-Prony internal fields over its ``Δt`` (:func:`meso_macro.meso.bem.viscoelastic.step_normal`)
-and the Tresca increment runs on the contact of the moment
-(:func:`meso_macro.meso.bem.viscoelastic.slide_on`).  The monotone campaign itself stays the
-elastic solve at the relaxed modulus ``material.E`` (as GW's monotone test, §8.8).
+With rate effects (``material.viscoelastic`` or ``material.junction: rate_state``) and
+``nft.model: bem`` (or ``auto`` choosing it) the BEM campaign runs GW's time protocols
+(:mod:`meso_macro.meso.protocols_time`: ``velocity_step``, ``slide_hold_slide`` and the
+steady speeds of ``rate/``) on the campaign grid's surface of the first
+``nft.protocol_realizations`` realizations.  Each history presses the surface to ``fn_l`` at
+``t = 0`` (glassy) and holds it; with Prony terms the normal step carries their internal
+fields over its ``Δt`` (:func:`meso_macro.meso.bem.viscoelastic.step_normal`), without them
+one elastic solve serves the history.  The tangential increment runs on the contact of the
+moment: Tresca's (:func:`meso_macro.meso.bem.viscoelastic.slide_on`) or, with
+``rate_state``, every contact point a junction at its own slip rate and age
+(:func:`meso_macro.meso.bem.rate_state.slide_junction`).  The monotone campaign itself
+stays the elastic Tresca solve at the relaxed modulus ``material.E`` (as GW's monotone test,
+§8.8).
 
 Carried as the rate-free protocols are (:func:`meso_macro.stages._bem_protocols
 .carry_factors`): the grid is driven along ``c u(t)``, its ``ft`` scaled by ``a`` and ``sr``
-by ``b``, the factors of the level.  The junction is Tresca's: ``material.junction:
-rate_state`` on the BEM exits 2 (:func:`check`).
+by ``b``, the factors of the level; a rate-and-state junction's ``D_c`` and ``v0`` are
+scaled by ``c`` with it (:func:`_carried`).  A part or merge with rate effects exits 2
+(:func:`check`).
 """
 
 from __future__ import annotations
@@ -24,30 +29,28 @@ import numpy as np
 from ..errors import InputError, NumericalError
 
 
-def check(cfg: dict, part=None, model=None) -> None:
-    """Refuse what the BEM in time does not run (InputError, exit 2): a rate-and-state junction
-    on a BEM campaign (``model``, default ``nft.model``; ``part`` given: a BEM part or merge),
-    and a part or merge with a viscoelastic rubber (its time protocols run in one process)."""
-    m = cfg["material"]
-    bem = (model or cfg["nft"]["model"]) == "bem" or bool(part)
-    if bem and m.get("junction", "tresca") != "tresca":
-        raise InputError(f"{m['junction']} junctions on the BEM: its contact points are "
-                         "Tresca's (q <= tau); allowed with nft.model bem: tresca, or "
-                         "nft.model gw", key="material.junction")
-    if part and m.get("viscoelastic"):
-        raise InputError("a part of a BEM campaign with a viscoelastic rubber: its time "
-                         "protocols run in one process; run mmc nft without --part",
-                         key="--part")
+def check(cfg: dict, part=None) -> None:
+    """Refuse what the BEM in time does not run (InputError, exit 2): a part or merge of a
+    BEM campaign (``part`` given) with rate effects (a viscoelastic rubber or a rate-and-state
+    junction: its time protocols run in one process)."""
+    from ..meso.kernel_time import rate_on
+
+    if part and rate_on(cfg):
+        raise InputError("a part of a BEM campaign with rate effects (material.viscoelastic "
+                         "or junction rate_state): its time protocols run in one process; "
+                         "run mmc nft without --part", key="--part")
 
 
-def drive_time(bs, prony, fn: float, u, time, tol: float, cap: float):
+def drive_time(bs, mat, fn: float, u, time, tol: float, cap: float):
     """One time history on the BEM surface ``bs``: ``fn`` held from ``t = 0``.
 
     Parameters
     ----------
     bs : meso_macro.meso.bem.BemSurface
         The campaign grid's surface (modulus ``E_inf``).
-    prony : meso_macro.meso.viscoelastic.Prony
+    mat : meso_macro.meso.kernel_time.TimeMaterial
+        Its Prony series (None: elastic, one normal solve) and junction (``rate_state``
+        None: Tresca's ``bs.tau``).
     fn : float
         MPa.
     u : (T, 2) mm
@@ -57,10 +60,10 @@ def drive_time(bs, prony, fn: float, u, time, tol: float, cap: float):
     tol : float
         ``nft.bem.tol``.
     cap : float
-        The largest slide of one Tresca increment, mm: a longer increment of ``u`` slides the
-        grid by ``cap`` along it (Notes).  An increment whose solve fails is split into halves
-        (the normal solution of the moment kept) up to
-        :data:`meso_macro.meso.bem.history.MAX_CUTS` times.
+        The largest slide of one tangential increment, mm: a longer increment of ``u`` slides
+        the grid by ``cap`` along it (Notes).  An increment whose solve fails is split into
+        halves (the normal solution of the moment kept, :func:`meso_macro.meso.bem.history
+        .slide_cut`).
 
     Returns
     -------
@@ -80,23 +83,38 @@ def drive_time(bs, prony, fn: float, u, time, tol: float, cap: float):
     the increment: an increment of 10 mm would meet the tolerance with the points that
     entered the contact still unloaded.  So each increment slides the grid by at most
     ``cap`` (:func:`run`: four of the NFT's increments ``u_max/(n_u − 1)``, times the carry's
-    ``c``), in its direction; shorter ones exactly.
+    ``c``), in its direction; shorter ones exactly.  With a rate-and-state junction the
+    capped slide runs over the share ``cap/|Δu|`` of the step, at the flat's speed, and the
+    contact points age over the rest of the step at the slip rate they had
+    (:func:`meso_macro.meso.bem.history.slide_cut`): in full sliding, the ageing law
+    over the whole slide.
     """
+    from ..meso.bem.history import slide_cut
+    from ..meso.bem.normal import solve_normal
+    from ..meso.bem.rate_state import JunctionStep
     from ..meso.bem.tangential import initial_state as tangential_initial
     from ..meso.bem.viscoelastic import initial_state, step_normal
 
     T = len(time)
     ft, sr = np.zeros((T, 2)), np.zeros(T)
-    vs, ts = initial_state(bs, prony), tangential_initial(bs)
+    prony, rs = mat.prony, mat.rate_state
+    vs = None if prony is None else initial_state(bs, prony)
+    ns = None if prony is not None else solve_normal(bs, float(fn), tol)
+    ts = tangential_initial(bs)
+    theta = None if rs is None else np.full(bs.shape, rs.dc / rs.v0)
     s = np.zeros(2)
     for i in range(T):
         dt = float(time[i] - time[i - 1]) if i else 0.0
         du = np.asarray(u[i], float) - (np.asarray(u[i - 1], float) if i else 0.0)
         n = float(np.hypot(du[0], du[1]))
-        s = s + (du if n <= cap else du * (cap / n))
+        share = 1.0 if n <= cap else cap / n
+        s = s + du * share
         try:
-            ns, vs = step_normal(bs, prony, vs, float(fn), dt, tol)
-            res, ts = _slide(bs, ts, ns, float(fn), s, tol)
+            if prony is not None:
+                ns, vs = step_normal(bs, prony, vs, float(fn), dt, tol)
+            junction = None if rs is None else JunctionStep(rs, theta, dt * share,
+                                                            dt * (1.0 - share))
+            res, ts, theta = slide_cut(bs, ts, ns, float(fn), s, tol, junction)
         except NumericalError as e:
             raise NumericalError(f"step {i} of {T} (t = {time[i]:.4g} s, u = "
                                  f"{u[i, 0]:.4g} mm): {e}") from e
@@ -105,19 +123,17 @@ def drive_time(bs, prony, fn: float, u, time, tol: float, cap: float):
     return ft, sr
 
 
-def _slide(bs, ts, ns, fn: float, s, tol: float, cuts: int = 0):
-    """``slide_on`` to ``s``, split into halves from the last slide ``ts.s`` when it fails."""
-    from ..meso.bem.history import MAX_CUTS
-    from ..meso.bem.viscoelastic import slide_on
+def _carried(mat, c: float):
+    """``mat`` for a grid slid along ``c u(t)``: a rate-and-state junction's lengths and speeds
+    (``D_c``, ``v0``) times ``c``, so that its strength, a function of ``v/v0`` and
+    ``v0 θ/D_c``, is the one of the physical slide ``u(t)``; Tresca and the Prony terms as
+    they are."""
+    from dataclasses import replace
 
-    try:
-        return slide_on(bs, ts, ns, fn, float(s[0]), float(s[1]), tol)
-    except NumericalError:
-        if cuts >= MAX_CUTS:
-            raise
-    mid = 0.5 * (np.asarray(ts.s, float) + np.asarray(s, float))
-    _, ts = _slide(bs, ts, ns, fn, mid, tol, cuts + 1)
-    return _slide(bs, ts, ns, fn, s, tol, cuts + 1)
+    rs = mat.rate_state
+    if rs is None or c == 1.0:
+        return mat
+    return replace(mat, rate_state=replace(rs, v0=rs.v0 * c, dc=rs.dc * c))
 
 
 def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
@@ -144,12 +160,13 @@ def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
     for j, bs in enumerate(_surfaces(cfg, extra, range(Kp))):
         for i in range(L):
             a, b, cu = f["a"][i, j], f["b"][i, j], f["c"][i, j]
+            gm = _carried(mat, cu)
             try:
                 cap = cu * 4.0 * float(c["u_max"]) / (int(c["n_u"]) - 1)
                 for res in out.values():
-                    ft, sr = drive_time(bs, mat.prony, fn[i], cu * res.u, res.time, tol, cap)
+                    ft, sr = drive_time(bs, gm, fn[i], cu * res.u, res.time, tol, cap)
                     res.ft[i, j], res.sr[i, j] = a * ft, b * sr
-                ft, _ = drive_time(bs, mat.prony, fn[i], cu * steady.u, steady.time, tol, cap)
+                ft, _ = drive_time(bs, gm, fn[i], cu * steady.u, steady.time, tol, cap)
             except NumericalError as e:
                 raise NumericalError(f"BEM time protocol failed at level {i} (fn = "
                                      f"{fn[i]:g} MPa), realization {j}, {e}") from e
@@ -165,17 +182,17 @@ def on_campaign(cfg: dict, r, extra: dict, levels=None, realizations=None,
     """The protocols on the BEM campaign ``r`` of ``cfg``, in place: with ``nft.protocols``
     the history protocols (:func:`meso_macro.stages._bem_protocols.run`) into
     ``r.info["protocols"]``, on its first ``nft.protocol_realizations`` (a part of a later
-    realization runs none); with a viscoelastic rubber the time protocols (:func:`run`; a
-    whole campaign only) into ``r.info["time"]``."""
+    realization runs none); with rate effects (a viscoelastic rubber, a rate-and-state
+    junction) the time protocols (:func:`run`; a whole campaign only) into
+    ``r.info["time"]``."""
     from ..meso.protocols import protocol_count
     from ._bem_protocols import run as run_protocols
     from ._nft_time import time_material
 
     c = cfg["nft"]
     kp = protocol_count(c)
-    check(cfg, model="bem")
     mat = time_material(cfg)
-    if mat is not None and mat.prony is not None and levels is None:
+    if mat is not None and levels is None:
         ks = list(range(kp)) if realizations is None else [int(k) for k in realizations]
         r.info["time"] = run(cfg, r, extra, mat, len(ks), progress)
     if not c.get("protocols"):

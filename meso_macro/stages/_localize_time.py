@@ -18,7 +18,9 @@ def time_drive(scfg, loc, model, upstream, point):
 
     With rate effects on a GW NFT (:func:`time_material`) ``drive`` is
     :func:`meso_macro.localization.time_point.drive_node_time` on the FE's ``time`` and
-    ``point`` writes :func:`time_maps` after ``point``.
+    ``point`` writes :func:`time_maps` after ``point``.  On a BEM NFT the point's BEM drive
+    reads ``clock`` (:func:`meso_macro.localization.bem_point.drive_bem` in time) and
+    ``point`` writes the hold peaks (:func:`hold_record`) after it.
     """
     mat = time_material(scfg, loc, model, upstream)
     if mat is None:
@@ -28,6 +30,13 @@ def time_drive(scfg, loc, model, upstream, point):
     fem = upstream["fem"]
     clock = {"mat": mat, "time": fem["time"][()],
              "phase": fem["phase"][()] if "phase" in fem else None}
+    if model == "bem":
+        def bem_point(points, ctx, name, xy):
+            res = point(points, ctx, name, xy)
+            hold_record(points[name], ctx)
+            return res
+
+        return {"drive": drive_node, "point": bem_point, "clock": clock}
 
     def drive(surface, params, fn, u, idx):
         run = drive_node_time(surface, params, mat, fn, u, clock["time"], idx)
@@ -42,8 +51,9 @@ def time_drive(scfg, loc, model, upstream, point):
 
 
 def time_material(scfg, loc, model, upstream):
-    """The :class:`~meso_macro.meso.kernel_time.TimeMaterial` to drive GW points in time
-    with when the surface's material has rate effects, else None (the elastic kernel).
+    """The :class:`~meso_macro.meso.kernel_time.TimeMaterial` to drive points in time with
+    (GW's asperities or the BEM surface, ``model``) when the surface's material has rate
+    effects, else None (the elastic drive).
 
     Raises
     ------
@@ -53,7 +63,7 @@ def time_material(scfg, loc, model, upstream):
     """
     from ..meso.kernel_time import TimeMaterial, rate_on
 
-    if model != "gw" or not rate_on(scfg):
+    if not rate_on(scfg):
         return None
     where = upstream["nft"].filename if "nft" in upstream else None
     for key, bad in (("localize.mode", loc["mode"] != "point"),
@@ -67,21 +77,31 @@ def time_material(scfg, loc, model, upstream):
     return TimeMaterial.from_config(scfg, where)
 
 
-def time_maps(g, ctx):
-    """The time drive's extras of point group ``g`` (written by the point localization): the
-    static peaks after each hold (meso and FE), and the stick/slip state and indentation maps
-    at A, B, C and those peaks."""
-    from ..localization.time_point import hold_peaks, map_states
+def hold_record(g, ctx):
+    """The static peaks after each hold of point group ``g`` (meso and FE): ``hold_steps``,
+    ``hold_times``, ``peak_meso``, ``peak_macro``; returns the steps."""
+    from ..localization.time_point import hold_peaks
 
-    hist, surface, time, clock = ctx.hist, ctx.surface, ctx.time, ctx.clock
-    j = int(g.attrs["candidate"])
+    clock = ctx.clock
     mag = np.linalg.norm(g["ft_meso"][()], axis=1)
     peaks = (np.zeros(0, np.int64) if clock["phase"] is None else
              hold_peaks(clock["phase"][ctx.idx], mag))
     write(g, "localize", "hold_steps", peaks)
-    write(g, "localize", "hold_times", time[peaks])
+    write(g, "localize", "hold_times", ctx.time[peaks])
     write(g, "localize", "peak_meso", mag[peaks])
     write(g, "localize", "peak_macro", np.linalg.norm(g["ft_macro"][()], axis=1)[peaks])
+    return peaks
+
+
+def time_maps(g, ctx):
+    """The time drive's extras of point group ``g`` (written by the point localization): the
+    static peaks after each hold (meso and FE), and the stick/slip state and indentation maps
+    at A, B, C and those peaks."""
+    from ..localization.time_point import map_states
+
+    hist, surface, clock = ctx.hist, ctx.surface, ctx.clock
+    j = int(g.attrs["candidate"])
+    peaks = hold_record(g, ctx)
     at = np.r_[g["map_steps"][()], peaks].astype(np.int64)
     states, delta = map_states(surface, ctx.params, clock["mat"], hist["fn"][:, j],
                                hist["u"][:, j], clock["time"], ctx.idx, at)

@@ -285,8 +285,9 @@ def _drive_bem(ctx, j):
 
         node = NodeHistory(hist["fn"][:, j], hist["u"][:, j], ctx.idx, hist["ft"][:, j],
                            rigid_steps(hist["fn"][:, j], b["stiffer"]))
+        clock = None if ctx.clock is None else (ctx.clock["time"], ctx.clock["mat"])
         run, abc = drive_bem(b["surface"], node, b["tol"], map_at=fixed, pick=pick,
-                             progress=advance, carry=b.get("carry"))
+                             progress=advance, carry=b.get("carry"), clock=clock)
     if fixed is not None:
         info.update(steady=True, how="config")
     return run, abc, info["steady"], info["how"]

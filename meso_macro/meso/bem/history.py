@@ -6,7 +6,8 @@ tangential displacement (mm).  Each point is one increment of the incremental Tr
 follow the flat, slipped points keep their slip, the contact area follows ``fn_t``.  An
 increment whose solve fails is split into halves (linear in ``fn`` and ``u``) up to
 :data:`MAX_CUTS` times (:func:`step_cut`, which ``mmc localize`` drives a node's history by
-too).
+too; :func:`slide_cut` the same for a tangential increment on the normal solution of the
+moment, the drives in time).
 
 :func:`drive_histories` runs several histories on one surface.  Histories that begin with the
 same points (the history protocols share their first leg, :mod:`meso_macro.meso.protocols`)
@@ -69,6 +70,54 @@ def step_cut(surface: BemSurface, state, prev, target, tol: float, cuts: int = M
     mid = (0.5 * (prev[0] + fn), 0.5 * (np.asarray(prev[1]) + np.asarray(s)))
     _, half = step_cut(surface, state, prev, mid, tol, cuts - 1)
     return step_cut(surface, half, mid, target, tol, cuts - 1)
+
+
+def slide_cut(surface: BemSurface, state, normal, fn: float, s, tol: float, junction=None,
+              cuts: int = MAX_CUTS):
+    """The tangential increment to the slide ``s`` (2,) on the contact set of ``normal`` (the
+    normal solution of the moment at ``fn``), cut back on failure.
+
+    Parameters
+    ----------
+    surface, state, normal, fn, s, tol
+        As :func:`~.viscoelastic.slide_on`.
+    junction : meso_macro.meso.bem.rate_state.JunctionStep, optional
+        Rate-and-state junctions (:func:`~.rate_state.slide_junction`) with their ages, the
+        step ``dt`` and the ``rest`` of ageing after it; None: Tresca's ``surface.tau``.
+    cuts : int
+        Halvings left.
+
+    Returns
+    -------
+    (StepResult, TangentialState, theta)
+        ``theta`` the ages at the step's end; None with Tresca.
+
+    Notes
+    -----
+    A failing increment is split into halves from the last slide ``state.s`` (of the slide
+    and of ``dt``, the ``rest`` after the second; the normal solution kept), recursively;
+    the state is pure.
+    """
+    from .rate_state import slide_junction
+    from .viscoelastic import slide_on
+
+    try:
+        if junction is None:
+            return (*slide_on(surface, state, normal, fn, float(s[0]), float(s[1]), tol),
+                    None)
+        return slide_junction(surface, state, normal, fn, s, junction, tol)
+    except NumericalError:
+        if cuts <= 0:
+            raise
+    mid = 0.5 * (np.asarray(state.s, float) + np.asarray(s, float))
+    first = second = None
+    if junction is not None:
+        first = junction._replace(dt=0.5 * junction.dt, rest=0.0)
+        second = junction._replace(dt=0.5 * junction.dt)
+    _, half, theta = slide_cut(surface, state, normal, fn, mid, tol, first, cuts - 1)
+    if second is not None:
+        second = second._replace(theta=theta)
+    return slide_cut(surface, half, normal, fn, s, tol, second, cuts - 1)
 
 
 def shared_prefixes(histories) -> list[tuple[int, int]]:

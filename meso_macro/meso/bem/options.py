@@ -1,7 +1,8 @@
 r"""The tuning of the BEM solvers, as frozen values passed in (docs/model.md §6.2, §6.3).
 
 :class:`NormalOptions` tunes the Polonsky-Keer normal solve (:mod:`.normal`),
-:class:`TrescaOptions` the face CG of the Tresca problem (:mod:`.tresca`), and
+:class:`TrescaOptions` the face CG of the Tresca problem (:mod:`.tresca`),
+:class:`JunctionOptions` the rate-and-state increment (:mod:`.rate_state`), and
 :class:`BemOptions` holds both with the increment's coupled fixed point (:mod:`.tangential`)
 and the ``kn`` difference (:mod:`.campaign`).  The defaults are the values every stage runs
 with; none of the numbers changes a converged solution beyond the solver's tolerance, they
@@ -78,6 +79,23 @@ class TrescaOptions:
     precondition: bool = True
     precond_refresh: float = 0.02
     defer: float = 0.1
+
+
+@dataclass(frozen=True)
+class JunctionOptions:
+    """Tuning of the rate-and-state increment (:func:`~.rate_state.solve_junction`).
+
+    Attributes
+    ----------
+    max_iter : int
+        Most FISTA iterations (each one application of ``K_t``); beyond them the solve
+        raises NumericalError.
+    power_iterations : int
+        Applications of the power iteration that estimates ``|K_t|`` on a new contact set.
+    """
+
+    max_iter: int = 20000
+    power_iterations: int = 12
 
 
 @dataclass(frozen=True)

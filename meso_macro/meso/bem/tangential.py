@@ -48,6 +48,10 @@ class TangentialState:
         full-stick response to ``ds`` (:func:`prime`).
     ds : ndarray (2,) or None
         That increment of ``s``, mm.
+    norm : float or None
+        The largest eigenvalue of ``K_t`` on the contact set as the last rate-and-state solve
+        found it (mm/MPa; :func:`~.rate_state.solve_junction`'s first estimate for the next
+        increment on the same set; not memory).
     """
 
     s: np.ndarray
@@ -60,6 +64,7 @@ class TangentialState:
     dq: np.ndarray | None = None
     du: np.ndarray | None = None
     ds: np.ndarray | None = None
+    norm: float | None = None
 
 
 class StepResult(NamedTuple):
@@ -211,18 +216,28 @@ def step(surface: BemSurface, state: TangentialState, fn: float, sx: float, sy: 
     else:
         raise NumericalError(f"coupled BEM step: no fixed point after "
                              f"{opt.coupled_max_rounds} rounds (fn = {fn:g} MPa)")
-    u = ts.u + up
-    rel = np.where(on, s[:, None, None] - u, 0.0)
     q = ts.q
     stick = on & (np.hypot(q[0], q[1]) < surface.tau * (1.0 - 1e-9))
+    return commit(state, s, ns, float(fn), q, ts.u + up, stick,
+                  (ts.iterations, ts.error, ts.applies, n_it))
+
+
+def commit(state: TangentialState, s, ns: NormalSolution, fn: float, q, u, stick, counts):
+    """The increment's ``(StepResult, TangentialState)`` from its solution: the flat at ``s``
+    (2,), the normal solution ``ns`` at ``fn``, the traction ``q`` and displacement ``u``
+    (2, ny, nx) on the contact set ``ns.pressure > 0``, the ``stick`` map and ``counts =
+    (iterations, error, applies, normal_iterations)``; ``rel = s - u`` on the set, the
+    predictor of the next warm start from the change since ``state``."""
+    on = ns.pressure > 0.0
+    rel = np.where(on, s[:, None, None] - u, 0.0)
     same = np.array_equal(on, state.contact)
     if same and not (s - state.s).any():            # no motion: the predictor carries on
         pred = (state.dq, state.du, state.ds)
     else:
         pred = (q - state.q, u - state.u, s - state.s) if same else (None, None, s - state.s)
-    new = TangentialState(s, q, u, rel, on, ns, float(fn), *pred)
+    new = TangentialState(s, q, u, rel, on, ns, fn, *pred)
     res = StepResult(float(q[0].mean()), float(q[1].mean()), float(on.mean()), ns.gap_mean,
-                     ns.pressure, q, stick, ts.iterations, ts.error, ts.applies, n_it)
+                     ns.pressure, q, stick, *counts)
     return res, new
 
 
