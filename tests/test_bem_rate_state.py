@@ -29,11 +29,17 @@ def _pressed(n=64, side=0.064, fn=0.1):
     return s, solve_normal(s, fn, 1e-10)
 
 
-def test_each_contact_point_carries_the_strength_of_its_own_slip_rate_and_age():
+@pytest.mark.parametrize("visco", [False, True], ids=["elastic", "hereditary"])
+def test_each_contact_point_carries_the_strength_of_its_own_slip_rate_and_age(visco):
     """The discrete equations, checked independently of the solver on a rough map slid from
-    partial to gross slip.  After each increment the slip increment ds_i = b_i - (K_t q)_i is
-    recomputed from q, and theta_i is the ageing law at the constant rate |ds_i|/dt (numpy's
-    closed forms, meso_macro.friction.rate_state).
+    partial to gross slip.  After each increment the slip increment ds_i = b_i - u_i is
+    recomputed from q: u = K_t q, or with a viscoelastic rubber (tests/test_bem_viscoelastic
+    .py's Prony terms) the step's hereditary displacement u = K_t q/rho + shift
+    (meso_macro.meso.bem.viscoelastic.shear_step); theta_i is the ageing law at the constant
+    rate |ds_i|/dt (numpy's closed forms, meso_macro.friction.rate_state).
+
+    The first increment slips 14 % of the points (elastic) and 69 % (hereditary: the glassy
+    step is stiffer); from the third on, all of them.
 
     - Points that slip (|ds_i| > 1 % of the flat's increment): ds_i is parallel to q_i and
       |q_i| = a asinh(|ds_i|/(2 v0 dt) exp(psi/a)), psi = tau0 + b ln(v0 theta_i/D_c),
@@ -43,11 +49,16 @@ def test_each_contact_point_carries_the_strength_of_its_own_slip_rate_and_age():
       over the contact; the creeping points' slip is known to the solver's tolerance only,
       so their strength, logarithmic in it, is not tested pointwise); q = 0 off the
       contact."""
+    from meso_macro.meso.bem import viscoelastic as ve
+    from test_bem_viscoelastic import prony
+
     s, ns = _pressed()
     on = ns.pressure > 0.0
     ts = replace(initial_state(s), normal=ns, fn=0.1)
     theta = np.full(s.shape, P.dc / P.v0)
     V, worst, shares = 0.1, [], []
+    pr = prony() if visco else None
+    sh = ve.shear_initial(s, pr) if visco else None
     for k, x in enumerate((0.0005, 0.001, 0.002, 0.004, 0.008)):
         dt = (x - ts.s[0]) / V
         keep = on & ts.contact
@@ -55,10 +66,17 @@ def test_each_contact_point_carries_the_strength_of_its_own_slip_rate_and_age():
                                                       - ts.u, 0.0)
         b = np.where(on, x * np.array([1.0, 0.0])[:, None, None] - rel0, 0.0)
         th0 = np.where(keep, theta, P.dc / P.v0)
+        comp = ve.shear_step(s, pr, sh, dt) if visco else None
         res, ts, theta = bem_rs.slide_junction(s, ts, ns, 0.1, (x, 0.0),
-                                               bem_rs.JunctionStep(P, theta, dt), 1e-7)
+                                               bem_rs.JunctionStep(P, theta, dt, 0.0, comp),
+                                               1e-7)
         q = ts.q
-        ds = np.where(on, b - s.ops.tangential_stack(q, False), 0.0)
+        if visco:
+            sh = ve.shear_advance(sh, ts.u, comp)
+            u = s.ops.tangential_stack(q / comp.rho, False) + comp.shift
+        else:
+            u = s.ops.tangential_stack(q, False)
+        ds = np.where(on, b - u, 0.0)
         m = np.hypot(ds[0], ds[1])
         qn = np.hypot(q[0], q[1])
         th = age(P, th0, m / dt, dt)
@@ -80,7 +98,7 @@ def test_each_contact_point_carries_the_strength_of_its_own_slip_rate_and_age():
               f"displacement-form miss {miss:.2e}")
         assert miss < 1e-6
     assert max(worst) < 1e-5
-    assert shares[0] < 0.5 and shares[-1] > 0.99        # partial slip, then gross slip
+    assert shares[0] < 0.75 and shares[-1] > 0.99       # partial slip, then gross slip
 
 
 def test_a_junction_solve_out_of_iterations_raises_instead_of_returning():

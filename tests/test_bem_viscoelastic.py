@@ -314,3 +314,39 @@ def test_a_bem_node_localized_in_time_creeps_as_gws_on_caps_far_apart(creeping_c
     for r in (b, g):
         np.testing.assert_allclose(np.linalg.norm(r["ft_meso"][slide_end], axis=1),
                                    TAU * r["sr"][slide_end], rtol=1e-6)
+
+
+def test_a_held_stuck_slide_relaxes_the_traction_with_the_relaxation_modulus():
+    """The hereditary tangential compliance (docs/model.md §8.7): a rough contact (a fixed
+    contact set, every point stuck: tau very large) slid at once by s and held.  The
+    displacement on the contact is then held, so by the correspondence principle the
+    traction field keeps its glassy shape and relaxes as E(t)/E(0):
+    q(t) = q(0+) E(t)/E(0), to 1e-8 at every point over five decades (the exponential
+    scheme is exact for a displacement constant in each step)."""
+    from dataclasses import replace
+
+    from meso_macro.meso.bem.tangential import initial_state as tangential_initial
+    from meso_macro.meso.bem.viscoelastic import (shear_advance, shear_initial, shear_step,
+                                                  slide_hereditary)
+
+    p = prony()
+    n, side = 64, 0.064
+    s = BemSurface(_self_affine(n, side), side / n, side / n, p.E_inf, NU, 1e6)
+    ns = solve_normal(s, 0.1, 1e-10)
+    ts = replace(tangential_initial(s), normal=ns, fn=0.1)
+    sh = shear_initial(s, p)
+    t = np.r_[0.0, np.geomspace(1e-3, 1e2, 26)]
+    q0 = None
+    worst = 0.0
+    for k in range(t.size):
+        comp = shear_step(s, p, sh, t[k] - (t[k - 1] if k else 0.0))
+        res, ts = slide_hereditary(s, ts, ns, 0.1, (1e-3, 0.0), comp, 1e-12)
+        sh = shear_advance(sh, ts.u, comp)
+        if q0 is None:
+            q0 = ts.q.copy()
+            continue
+        ratio = float(p.relaxation(t[k]) / p.relaxation(0.0))
+        worst = max(worst, float(np.max(np.abs(ts.q - ratio * q0))) / float(np.abs(q0).max()))
+        assert res.stick[ns.pressure > 0].all()
+    print(f"\nheld stuck slide: worst |q - q0 E(t)/E(0)| / max|q0| = {worst:.2e}")
+    assert worst < 1e-8

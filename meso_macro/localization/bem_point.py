@@ -16,8 +16,9 @@ increment whose solve fails is split into halves (linear in fn and the slide) up
 (:func:`meso_macro.meso.bem.history.step_cut`).  With a
 :class:`~meso_macro.localization.bem_carry.Carry` (an extrapolated NFT, docs/model.md §6.8)
 the drive's ``ft`` and ``Sr`` are carried to the NFT's zero-pixel values.  When the surface
-has rate effects the drive runs in time on the FE's clock (:class:`_Clock`, docs/model.md
-§8.10): the viscoelastic normal step of the moment and Tresca's or rate-and-state junctions.
+has rate effects the drive runs in time on the FE's clock
+(:class:`~meso_macro.meso.bem.clock.SurfaceClock`, docs/model.md §8.10): the viscoelastic
+normal step of the moment and Tresca's or rate-and-state junctions.
 Pure functions of arrays: :mod:`meso_macro.stages.localize` reads and writes.
 """
 
@@ -129,50 +130,12 @@ class _Targets:
                           for a in (self.ft_fe, self.traction, self.scale)))
 
 
-class _Clock:
-    """A drive in time (docs/model.md §8.10): the steps' FE times and the surface's
-    :class:`~meso_macro.meso.kernel_time.TimeMaterial`; per contact, the Prony history of the
-    normal solve, the ages of the junctions and the last normal solution."""
-
-    def __init__(self, time, mat):
-        self.time, self.mat = np.asarray(time, float), mat
-        self.visco = self.theta = self.normal = None
-
-    def touch(self, surface):
-        """A fresh contact: the rubber at rest, every junction fresh."""
-        from ..meso.bem.viscoelastic import initial_state
-
-        p, rs = self.mat.prony, self.mat.rate_state
-        self.visco = None if p is None else initial_state(surface, p)
-        self.theta = None if rs is None else np.full(surface.shape, rs.dc / rs.v0)
-        self.normal = None
-
-    def step(self, surface, state, i, fresh, fn, s, scale, tol):
-        """Step ``i`` to ``(fn, s)``: the normal solve of the moment over its ``Δt`` (0 at a
-        fresh contact), then the tangential increment on its contact set
-        (:func:`~meso_macro.meso.bem.history.slide_cut`; a junction's ``D_c`` and ``v0``
-        times the carry's ``scale``).  Returns ``(StepResult, TangentialState)``."""
-        from dataclasses import replace
-
-        from ..meso.bem.history import slide_cut
-        from ..meso.bem.normal import solve_normal
-        from ..meso.bem.rate_state import JunctionStep
-        from ..meso.bem.viscoelastic import step_normal
-
-        dt = 0.0 if fresh else float(self.time[i] - self.time[i - 1])
-        p, rs = self.mat.prony, self.mat.rate_state
-        if p is not None:
-            self.normal, self.visco = step_normal(surface, p, self.visco, fn, dt, tol)
-        elif self.normal is None or state.fn != fn:
-            warm = None if self.normal is None else self.normal.pressure
-            self.normal = solve_normal(surface, fn, tol, p0=warm)
-        junction = None
-        if rs is not None:
-            if scale != 1.0:
-                rs = replace(rs, v0=rs.v0 * scale, dc=rs.dc * scale)
-            junction = JunctionStep(rs, self.theta, dt)
-        res, state, self.theta = slide_cut(surface, state, self.normal, fn, s, tol, junction)
-        return res, state
+def _clock(surface, times, clock):
+    """``(times, SurfaceClock)`` for a drive in time (a fresh clock per drive), or None."""
+    if clock is None:
+        return None
+    from ..meso.bem.clock import SurfaceClock
+    return times, SurfaceClock(surface, clock[1])
 
 
 def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(),
@@ -181,7 +144,8 @@ def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(
     ``targets``; snapshots at the step positions ``keep``; ``progress(done, S)`` after every
     step.  With ``targets.scale`` (S,) a displacement step slides the grid by
     ``scale_i (u_i - u_{i-1})`` and ``u_meso`` advances by the grid's slide over ``scale_i``.
-    With a ``clock`` (:class:`_Clock`, the steps' times) every step is a step in time.
+    With ``clock = (times (S,), SurfaceClock)`` every step is a step in time
+    (:class:`~meso_macro.meso.bem.clock.SurfaceClock`, reset at each fresh contact).
     Returns ``ft, sr, gap, snaps, u_meso, capped``."""
     from ..meso import bem
     from ..meso.bem.history import step_cut
@@ -189,6 +153,7 @@ def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(
 
     S = fn.size
     ft_fe, scale = targets.ft_fe, targets.scale
+    times, clock = (None, None) if clock is None else clock
     traction = np.zeros(S, bool) if targets.traction is None \
         else np.asarray(targets.traction, bool)
     ft, sr, gap = np.zeros((S, 2)), np.zeros(S), np.zeros(S)
@@ -208,7 +173,7 @@ def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(
             state, origin = bem.initial_state(surface), u[i].copy()
             last, offset = (float(fn[i]), np.zeros(2)), np.zeros(2)
             if clock is not None:
-                clock.touch(surface)
+                clock.reset()
         if traction[i]:
             t = step_traction(surface, state, last, float(fn[i]), ft_fe[i], tol)
             res, state, s, capped[i] = t.result, t.state, t.s, t.capped
@@ -221,8 +186,9 @@ def _run(surface, fn, u, tol, keep, progress=None, targets: _Targets = _Targets(
             if clock is None:
                 res, state = step_cut(surface, state, last, (float(fn[i]), s), tol)
             else:
-                res, state = clock.step(surface, state, i, fresh, float(fn[i]), s,
-                                        1.0 if scale is None else float(scale[i]), tol)
+                dt = 0.0 if fresh else float(times[i] - times[i - 1])
+                res, state = clock.step(state, float(fn[i]), s, dt, tol,
+                                        scale=1.0 if scale is None else float(scale[i]))
         if scale is None:
             u_meso[i] = origin + s
         else:
@@ -325,9 +291,9 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
                              "would be driven by the node's traction, which the drive in time "
                              "does not do; localize a node off the rigid zone, or without rate "
                              "effects", key="localize.points")
-        timed = (np.asarray(clock[0], float)[steps], clock[1])   # a fresh _Clock per drive
+        timed = np.asarray(clock[0], float)[steps]
     ft, sr, gap, snaps, u_meso, capped = _run(surface, fn, u, tol, keep, progress, targets,
-                                              None if timed is None else _Clock(*timed))
+                                              _clock(surface, timed, clock))
     if r_ft is not None:
         ft, sr = ft * r_ft[:, None], sr * r_sr
         r_ft, r_sr, r_u = r_ft[pos], r_sr[pos], r_u[pos]
@@ -339,8 +305,7 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
     if not all(a in snaps for a in at):
         last = max(at) + 1
         _, _, _, snaps, _, _ = _run(surface, fn[:last], u[:last], tol, set(at), progress,
-                                    targets.upto(last),
-                                    None if timed is None else _Clock(*timed))
+                                    targets.upto(last), _clock(surface, timed, clock))
     p = np.stack([snaps[a][0] for a in at])
     st = np.stack([snaps[a][1] for a in at])
     return (BemDrive(ft, sr, gap, p, st, traction, u_meso, capped, r_ft, r_sr, r_u),

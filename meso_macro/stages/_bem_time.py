@@ -9,9 +9,11 @@ steady speeds of ``rate/``) on the campaign grid's surface of the first
 ``t = 0`` (glassy) and holds it; with Prony terms the normal step carries their internal
 fields over its ``Δt`` (:func:`meso_macro.meso.bem.viscoelastic.step_normal`), without them
 one elastic solve serves the history.  The tangential increment runs on the contact of the
-moment: Tresca's (:func:`meso_macro.meso.bem.viscoelastic.slide_on`) or, with
-``rate_state``, every contact point a junction at its own slip rate and age
-(:func:`meso_macro.meso.bem.rate_state.slide_junction`).  The monotone campaign itself
+moment, on the step's hereditary compliance with Prony terms: Tresca's
+(:func:`meso_macro.meso.bem.viscoelastic.slide_hereditary`, ``slide_on`` without them) or,
+with ``rate_state``, every contact point a junction at its own slip rate and age
+(:func:`meso_macro.meso.bem.rate_state.slide_junction`); the histories are carried by
+:class:`meso_macro.meso.bem.clock.SurfaceClock`.  The monotone campaign itself
 stays the elastic Tresca solve at the relaxed modulus ``material.E`` (as GW's monotone test,
 §8.8).
 
@@ -89,19 +91,12 @@ def drive_time(bs, mat, fn: float, u, time, tol: float, cap: float):
     (:func:`meso_macro.meso.bem.history.slide_cut`): in full sliding, the ageing law
     over the whole slide.
     """
-    from ..meso.bem.history import slide_cut
-    from ..meso.bem.normal import solve_normal
-    from ..meso.bem.rate_state import JunctionStep
+    from ..meso.bem.clock import SurfaceClock
     from ..meso.bem.tangential import initial_state as tangential_initial
-    from ..meso.bem.viscoelastic import initial_state, step_normal
 
     T = len(time)
     ft, sr = np.zeros((T, 2)), np.zeros(T)
-    prony, rs = mat.prony, mat.rate_state
-    vs = None if prony is None else initial_state(bs, prony)
-    ns = None if prony is not None else solve_normal(bs, float(fn), tol)
-    ts = tangential_initial(bs)
-    theta = None if rs is None else np.full(bs.shape, rs.dc / rs.v0)
+    clock, ts = SurfaceClock(bs, mat), tangential_initial(bs)
     s = np.zeros(2)
     for i in range(T):
         dt = float(time[i] - time[i - 1]) if i else 0.0
@@ -110,11 +105,7 @@ def drive_time(bs, mat, fn: float, u, time, tol: float, cap: float):
         share = 1.0 if n <= cap else cap / n
         s = s + du * share
         try:
-            if prony is not None:
-                ns, vs = step_normal(bs, prony, vs, float(fn), dt, tol)
-            junction = None if rs is None else JunctionStep(rs, theta, dt * share,
-                                                            dt * (1.0 - share))
-            res, ts, theta = slide_cut(bs, ts, ns, float(fn), s, tol, junction)
+            res, ts = clock.step(ts, float(fn), s, dt, tol, share)
         except NumericalError as e:
             raise NumericalError(f"step {i} of {T} (t = {time[i]:.4g} s, u = "
                                  f"{u[i, 0]:.4g} mm): {e}") from e

@@ -72,7 +72,7 @@ def step_cut(surface: BemSurface, state, prev, target, tol: float, cuts: int = M
     return step_cut(surface, half, mid, target, tol, cuts - 1)
 
 
-def slide_cut(surface: BemSurface, state, normal, fn: float, s, tol: float, junction=None,
+def slide_cut(surface: BemSurface, state, normal, fn: float, s, tol: float, law=None,
               cuts: int = MAX_CUTS):
     """The tangential increment to the slide ``s`` (2,) on the contact set of ``normal`` (the
     normal solution of the moment at ``fn``), cut back on failure.
@@ -81,41 +81,47 @@ def slide_cut(surface: BemSurface, state, normal, fn: float, s, tol: float, junc
     ----------
     surface, state, normal, fn, s, tol
         As :func:`~.viscoelastic.slide_on`.
-    junction : meso_macro.meso.bem.rate_state.JunctionStep, optional
-        Rate-and-state junctions (:func:`~.rate_state.slide_junction`) with their ages, the
-        step ``dt`` and the ``rest`` of ageing after it; None: Tresca's ``surface.tau``.
+    law : optional
+        None: Tresca's ``surface.tau`` on the surface's elastic compliance
+        (:func:`~.viscoelastic.slide_on`); a :class:`~.viscoelastic.Compliance`: Tresca on
+        the step's hereditary compliance (:func:`~.viscoelastic.slide_hereditary`); a
+        :class:`~.rate_state.JunctionStep`: rate-and-state junctions with their ages, the
+        step ``dt``, the ``rest`` of ageing after it and its compliance
+        (:func:`~.rate_state.slide_junction`).
     cuts : int
         Halvings left.
 
     Returns
     -------
     (StepResult, TangentialState, theta)
-        ``theta`` the ages at the step's end; None with Tresca.
+        ``theta`` the junctions' ages at the step's end; None with Tresca.
 
     Notes
     -----
-    A failing increment is split into halves from the last slide ``state.s`` (of the slide
-    and of ``dt``, the ``rest`` after the second; the normal solution kept), recursively;
-    the state is pure.
+    A failing increment is split into halves from the last slide ``state.s`` (a junction's
+    ``dt`` too, the ``rest`` after the second half; the normal solution and the compliance of
+    the step kept), recursively; the state is pure.
     """
-    from .rate_state import slide_junction
-    from .viscoelastic import slide_on
+    from .rate_state import JunctionStep, slide_junction
+    from .viscoelastic import slide_hereditary, slide_on
 
     try:
-        if junction is None:
+        if law is None:
             return (*slide_on(surface, state, normal, fn, float(s[0]), float(s[1]), tol),
                     None)
-        return slide_junction(surface, state, normal, fn, s, junction, tol)
+        if not isinstance(law, JunctionStep):
+            return (*slide_hereditary(surface, state, normal, fn, s, law, tol), None)
+        return slide_junction(surface, state, normal, fn, s, law, tol)
     except NumericalError:
         if cuts <= 0:
             raise
     mid = 0.5 * (np.asarray(state.s, float) + np.asarray(s, float))
-    first = second = None
-    if junction is not None:
-        first = junction._replace(dt=0.5 * junction.dt, rest=0.0)
-        second = junction._replace(dt=0.5 * junction.dt)
+    first = second = law
+    if isinstance(law, JunctionStep):
+        first = law._replace(dt=0.5 * law.dt, rest=0.0)
+        second = law._replace(dt=0.5 * law.dt)
     _, half, theta = slide_cut(surface, state, normal, fn, mid, tol, first, cuts - 1)
-    if second is not None:
+    if isinstance(law, JunctionStep):
         second = second._replace(theta=theta)
     return slide_cut(surface, half, normal, fn, s, tol, second, cuts - 1)
 

@@ -53,13 +53,16 @@ STICK_RATE = 1e-2
 class JunctionStep(NamedTuple):
     """The junctions' side of one increment: ``rs`` the :class:`RateState`, ``theta``
     (ny, nx) the ages at the step's start (s, > 0 on the contact set), ``dt`` the step (s;
-    0: instantaneous, no slip) and ``rest`` seconds of further ageing after it at the slip
-    rate of the step (a capped slide, :func:`~.history.slide_cut`; 0: none)."""
+    0: instantaneous, no slip), ``rest`` seconds of further ageing after it at the slip
+    rate of the step (a capped slide, :func:`~.history.slide_cut`; 0: none) and
+    ``compliance`` the step's hereditary tangential compliance
+    (:class:`~.viscoelastic.Compliance`; None: the surface's elastic one)."""
 
     rs: RateState
     theta: np.ndarray
     dt: float
     rest: float = 0.0
+    compliance: object = None
 
 
 class JunctionSolution(NamedTuple):
@@ -79,10 +82,11 @@ class JunctionSolution(NamedTuple):
 
 
 @njit(cache=True, nogil=True, parallel=True, error_model="numpy")
-def _prox(z, on, ke, dt, theta, ylog, tau0, a, b, v0, dc):
+def _prox(z, on, ke, A, dt, theta, ylog, tau0, a, b, v0, dc):
     """The proximal step of the junction potentials at ``z`` (2, ny, nx): per contact point
-    ``|x| = |z| - ke Δs = τ(Δs/dt, θ_new(Δs))``, ``x ∥ z``.  Returns ``(x, Δs, θ_new)``;
-    ``ylog`` (ny, nx), the points' last ``ln Δs`` (their Newton's first guess), is updated."""
+    ``|x| = |z| - ke Δs = A τ(Δs/dt, θ_new(Δs))``, ``x ∥ z`` (``A``: the strength's factor in
+    the solved traction's units).  Returns ``(x, Δs, θ_new)``; ``ylog`` (ny, nx), the
+    points' last ``ln Δs`` (their Newton's first guess), is updated."""
     ny, nx = on.shape
     x = np.zeros_like(z)
     ds = np.zeros(on.shape)
@@ -95,10 +99,9 @@ def _prox(z, on, ke, dt, theta, ylog, tau0, a, b, v0, dc):
             if not n > 0.0:
                 th[i, j] = theta[i, j] + dt
                 continue
-            s, tau, t = slip_root(ylog[i, j], n, ke, 1.0, dt, theta[i, j], tau0, a, b, v0,
-                                  dc)
+            s, tau, t = slip_root(ylog[i, j], n, ke, A, dt, theta[i, j], tau0, a, b, v0, dc)
             ylog[i, j] = np.log(s)
-            f = tau / n
+            f = A * tau / n
             x[0, i, j], x[1, i, j] = z[0, i, j] * f, z[1, i, j] * f
             ds[i, j], th[i, j] = s, t
     return x, ds, th
@@ -135,7 +138,9 @@ def solve_junction(ops, b, on, step: JunctionStep, warm=None, tol: float = 1e-8,
     on : ndarray (ny, nx) of bool
     step : JunctionStep
         The junctions, their ages and the step ``dt`` (``0``: an instantaneous step, no slip:
-        the stick solve); ``rest`` is not read here.
+        the stick solve); ``rest`` is not read here.  With a ``compliance`` the solve is in
+        the scaled traction ``q/rho`` of the surface's compliance (``b`` already shifted,
+        :func:`slide_junction`), the strength scaled by ``1/rho``.
     warm : tuple, optional
         ``(q0, u0)`` (2, ny, nx): a warm start and ``K_t q0`` (``u0`` None: computed).
     tol : float
@@ -188,6 +193,7 @@ def solve_junction(ops, b, on, step: JunctionStep, warm=None, tol: float = 1e-8,
                                 np.asarray(step.theta, float).copy(), ts.iterations, ts.error,
                                 ts.applies)
     max_iter = int(opt.max_iter)
+    A = 1.0 if step.compliance is None else 1.0 / float(step.compliance.rho)
     theta = np.ascontiguousarray(np.where(on, step.theta, 1.0), dtype=np.float64)
     par = (rs.tau0, rs.a, rs.b, rs.v0, rs.dc)
     bn = float(np.sqrt(np.sum(b[:, on] ** 2)))
@@ -212,7 +218,7 @@ def solve_junction(ops, b, on, step: JunctionStep, warm=None, tol: float = 1e-8,
         uy = ux + beta * (ux - up)
         while True:
             z = np.ascontiguousarray(np.where(on, y + (b - uy) / L, 0.0))
-            xn, _, _ = _prox(z, on, 1.0 / L, dt, theta, ylog, *par)
+            xn, _, _ = _prox(z, on, 1.0 / L, A, dt, theta, ylog, *par)
             un = ops.tangential_stack(xn, False)
             applies += 1
             d = xn - y
@@ -227,7 +233,7 @@ def solve_junction(ops, b, on, step: JunctionStep, warm=None, tol: float = 1e-8,
         t = 1.0 if restart else tn
         if L * np.sqrt(dd) / bn < tol:                  # the step's gradient map is small:
             z = np.ascontiguousarray(np.where(on, x + (b - ux) / L, 0.0))   # check at x
-            xc, slip, th = _prox(z, on, 1.0 / L, dt, theta, ylog, *par)
+            xc, slip, th = _prox(z, on, 1.0 / L, A, dt, theta, ylog, *par)
             err = L * float(np.sqrt(np.sum((x - xc) ** 2))) / bn
             if err < tol:
                 return JunctionSolution(x, ux, slip, np.where(on, th, theta), k, err, applies,
@@ -271,6 +277,9 @@ def slide_junction(surface: BemSurface, tstate: TangentialState, normal: NormalS
     The memory rules are the Tresca increment's (docs/model.md §6.3,
     :func:`~.tangential.step`): points that stay keep ``rel_0`` and their age, points that
     enter stick where they are and start at ``θ = D_c/v0``, points that leave release ``q``.
+    With ``step.compliance`` (a viscoelastic rubber) the increment is solved in ``q/rho``
+    on ``b - shift`` (:func:`~.viscoelastic.slide_hereditary`'s scaling) and
+    ``TangentialState.u`` is the whole tangential displacement ``K_eff q + shift``.
     """
     rs, dt = step.rs, float(step.dt)
     s = np.asarray(s, float).reshape(2)
@@ -278,13 +287,19 @@ def slide_junction(surface: BemSurface, tstate: TangentialState, normal: NormalS
     fresh = rs.dc / rs.v0
     th0 = np.where(on & tstate.contact, step.theta, fresh)
     b = s[:, None, None] - _memory(tstate, on)
-    warm = _warm(tstate, on, s, tstate.q, False)
+    comp = step.compliance
+    if comp is None:
+        warm, rho, shift = _warm(tstate, on, s, tstate.q, False), 1.0, 0.0
+    else:
+        rho, shift = float(comp.rho), comp.shift
+        warm, b = (_warm(tstate, on, s, tstate.q, False)[0] / rho, None), b - shift
     norm = tstate.norm if np.array_equal(on, tstate.contact) else None
     sol = solve_junction(surface.ops, b, on, step._replace(theta=th0), warm, tol,
                          options=options, norm=norm)
     ds = float(np.hypot(*(s - tstate.s)))
     stick = on & ((sol.slip <= STICK_RATE * ds) if ds > 0.0 else True)
-    res, new = commit(tstate, s, normal, float(fn), sol.q, sol.u, stick,
+    q, u = (sol.q, sol.u) if comp is None else (rho * sol.q, sol.u + shift)
+    res, new = commit(tstate, s, normal, float(fn), q, u, stick,
                       (sol.iterations, sol.error, sol.applies, normal.iterations))
     new = replace(new, norm=sol.norm if sol.norm is not None else norm)
     th = sol.theta

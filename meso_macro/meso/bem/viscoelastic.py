@@ -13,8 +13,16 @@ and the pressure ``p`` obey
 step is then an elastic contact problem of modulus ``E_eff`` with the history as a shift of
 the displacement (:func:`step_normal`), solved by :func:`~.normal.solve_normal`.
 
+The tangential traction obeys the same hereditary law, ``K_1 q(t) = ∫ E(t-s) du_t(s)``
+with ``u_t`` the surface's tangential displacement (:class:`ShearState`): a step's tangential
+problem is the elastic one of modulus ``E_eff`` with the history's displacement added
+(:func:`shear_step`, :class:`Compliance`), solved on the contact of the moment by
+:func:`slide_hereditary` (Tresca) or :func:`~.rate_state.slide_junction`.
+
 Public API: :class:`ViscoState`, :func:`initial_state`, :func:`effective_modulus`,
-:func:`step_normal`, :func:`slide_on`, :data:`SCHEMES`.
+:func:`step_normal`, :func:`slide_on`, :class:`ShearState`, :class:`Compliance`,
+:func:`shear_initial`, :func:`shear_step`, :func:`shear_advance`, :func:`slide_hereditary`,
+:data:`SCHEMES`.
 """
 
 from __future__ import annotations
@@ -29,11 +37,13 @@ from ..viscoelastic import Prony
 from .normal import NormalSolution, solve_normal
 from .options import BemOptions, NormalOptions
 from .surface import BemSurface
-from .tangential import StepResult, TangentialState
+from .tangential import StepResult, TangentialState, _memory, _warm, commit
 from .tangential import step as tangential_step
+from .tresca import solve_tresca
 
 __all__ = ["SCHEMES", "ViscoState", "initial_state", "effective_modulus", "step_normal",
-           "slide_on"]
+           "slide_on", "ShearState", "Compliance", "shear_initial", "shear_step",
+           "shear_advance", "slide_hereditary"]
 
 #: The time integrations of the Maxwell branches: ``exponential`` (the default: exact for
 #: ``w`` linear in the step, second order; the scheme of
@@ -186,9 +196,99 @@ def slide_on(surface: BemSurface, tstate: TangentialState, normal: NormalSolutio
     which it then takes as it is (an uncoupled increment at an unchanged mean pressure solves
     no normal problem): the Tresca problem runs on the contact set of the moment, with the
     memory rules of docs/model.md §6.3 for points that enter or leave it.  Its compliance is
-    the surface's (the relaxed modulus ``E_inf``): the tangential traction has no
-    hereditary term (docs/model.md §8.7).
+    the surface's, elastic; with a history of the tangential traction the increment is
+    :func:`slide_hereditary` (docs/model.md §8.7).
     """
     res, tnew = tangential_step(surface, replace(tstate, normal=normal, fn=float(fn)), fn, sx,
                                 sy, tol, options=options)
     return res._replace(normal_iterations=normal.iterations), tnew
+
+
+class ShearState(NamedTuple):
+    """The tangential history of a viscoelastic surface: ``w`` (2, ny, nx) mm, the surface's
+    tangential displacement (mean 0 per component); ``h`` (K, 2, ny, nx) mm, the internal
+    variables ``h_k = ∫ exp(-(t-s)/t_k) dw(s)``."""
+
+    w: np.ndarray
+    h: np.ndarray
+
+
+class Compliance(NamedTuple):
+    """The tangential compliance of one step: ``K_eff = K_s / rho`` (``K_s`` the surface's,
+    modulus ``E_s``; ``rho = E_eff/E_s``) and the history's displacement ``shift``
+    (2, ny, nx) mm, so that ``u_t = K_eff q + shift`` (:func:`shear_step`); ``coefficients``
+    the step's ``(a_k, b_k)`` (:func:`shear_advance`)."""
+
+    rho: float
+    shift: np.ndarray
+    coefficients: tuple
+
+
+def shear_initial(surface: BemSurface, prony: Prony) -> ShearState:
+    """No tangential displacement, no history."""
+    ny, nx = surface.shape
+    return ShearState(np.zeros((2, ny, nx)), np.zeros((prony.E.size, 2, ny, nx)))
+
+
+def shear_step(surface: BemSurface, prony: Prony, shear: ShearState, dt: float,
+               scheme: str = "exponential") -> Compliance:
+    """The tangential compliance of a step ``dt`` (s) from the history ``shear``.
+
+    Notes
+    -----
+    As :func:`step_normal`: ``h_k' = a_k h_k + b_k (w' - w)`` gives ``K_1 q' = E_eff w' + r``,
+    ``r = Σ_k E_k (a_k h_k - b_k w)``, so ``w' = K_{E_eff} q' + shift`` with
+    ``shift = -(r - mean r)/E_eff`` (the mean only moves the flat) and
+    ``K_{E_eff} = K_s E_s/E_eff``.  At ``dt = 0`` the step is glassy (``E_eff = E_0``).
+    """
+    a, b = _coefficients(prony, float(dt), scheme)
+    E_eff = float(prony.E_inf + np.dot(prony.E, b))
+    r = np.tensordot(prony.E * a, shear.h, axes=1) - float(np.dot(prony.E, b)) * shear.w
+    shift = -(r - r.mean(axis=(1, 2), keepdims=True)) / E_eff
+    return Compliance(E_eff / surface.E, shift, (a, b))
+
+
+def shear_advance(shear: ShearState, w_new, comp: Compliance) -> ShearState:
+    """The history after the step of ``comp`` that ended at the displacement ``w_new``
+    (2, ny, nx) mm: ``h_k' = a_k h_k + b_k (w' - w)``."""
+    a, b = comp.coefficients
+    w_new = np.asarray(w_new, float)
+    h = a[:, None, None, None] * shear.h + b[:, None, None, None] * (w_new - shear.w)[None]
+    return ShearState(w_new.copy(), h)
+
+
+def slide_hereditary(surface: BemSurface, tstate: TangentialState, normal: NormalSolution,
+                     fn: float, s, comp: Compliance, tol: float = 1e-8,
+                     options: BemOptions | None = None):
+    """The Tresca increment to the slide ``s`` (2,) mm on the contact set of ``normal``, with
+    the step's hereditary compliance ``comp`` (:func:`shear_step`).
+
+    Returns
+    -------
+    (StepResult, TangentialState)
+        ``TangentialState.u`` is the surface's whole tangential displacement
+        ``K_eff q + shift`` (the next :func:`shear_advance`'s ``w_new``).
+
+    Notes
+    -----
+    With ``q~ = q/rho`` the step is the elastic Tresca problem of the surface's compliance:
+    ``K_s q~ = b - shift`` on the contact (``b = s - rel_0``, the memory rules of
+    :func:`~.tangential.step`), ``|q~| <= tau/rho``; then ``q = rho q~`` and
+    ``u = K_s q~ + shift``.  Warm-started from the last traction and the secant predictor of
+    :func:`~.tangential.step`, over ``rho``.  The face CG runs without its preconditioner:
+    on the first sliding step after a hold it stalls (on four caps far apart 2100 iterations
+    against 8 plain; on an 8 × 8 lattice at Sr 0.5 it misses the tolerance after 5000),
+    while plain CG takes 470 and 873 iterations over the whole slide-hold-slide.
+    """
+    opt = BemOptions() if options is None else options
+    s = np.asarray(s, float).reshape(2)
+    on = normal.pressure > 0.0
+    b = s[:, None, None] - _memory(tstate, on) - comp.shift
+    rho = float(comp.rho)
+    q0, _ = _warm(tstate, on, s, tstate.q, False)
+    ts = solve_tresca(surface.ops, b, on, surface.tau / rho, q0 / rho, None, tol,
+                      options=replace(opt.tresca, precondition=False))
+    q = rho * ts.q
+    stick = on & (np.hypot(q[0], q[1]) < surface.tau * (1.0 - 1e-9))
+    return commit(tstate, s, normal, float(fn), q, ts.u + comp.shift, stick,
+                  (ts.iterations, ts.error, ts.applies, normal.iterations))
