@@ -256,7 +256,8 @@ def test_a_bem_node_localized_in_time_follows_gws_under_a_slide_hold_slide(junct
     BEM's below: its caps slip from the edge in) and above the steady value by the ageing of
     the hold; along the holds, where the junctions creep and the traction relaxes, within 2 %
     (measured 1.2 %, the BEM's caps relaxing as a continuum, GW's asperities as one spring
-    each).  The BEM records the hold peaks as GW does, and its stick map at C."""
+    each).  The BEM records the hold peaks as GW does, its stick map at C and its pressure
+    and stick maps at the peaks, where every contact point slips."""
     b, ph = _localize_shs(tmp_path, junction_caps["bem"])
     g, _ = _localize_shs(tmp_path, junction_caps["gw"])
     tau = {k: np.linalg.norm(r["ft_meso"], axis=1) / np.maximum(r["sr"], 1e-300)
@@ -272,3 +273,8 @@ def test_a_bem_node_localized_in_time_follows_gws_under_a_slide_hold_slide(junct
     hold = ph == 2
     np.testing.assert_allclose(tau["bem"][hold], tau["gw"][hold], rtol=2e-2)
     assert b["state"].shape[0] == 3 and np.any(b["state"][2] == 2)
+    # the maps at the peaks: the surface slides there (every contact point slipping)
+    hs, hp = b["hold_state"], b["hold_pressure"]
+    assert hs.shape == (2,) + b["state"].shape[1:] and hp.shape == hs.shape
+    on = hp > 0
+    assert np.array_equal(on, hs > 0) and np.all(hs[on] == 2)

@@ -67,6 +67,9 @@ class BemDrive:
     carry_u : ndarray, shape (T,) or None
         The factor the grid's slide increments were multiplied by (the NFT's ``kt/ft_ss``
         over the grid's at the step's ``fn``); None: not carried.
+    hold_pressure, hold_state : ndarray, shape (H, ny, nx) or None
+        The maps at the static peaks after the holds (a drive in time whose ``pick`` named
+        them after A, B, C); None: none asked.
     """
 
     ft: np.ndarray
@@ -80,6 +83,8 @@ class BemDrive:
     carry_ft: np.ndarray | None = None
     carry_sr: np.ndarray | None = None
     carry_u: np.ndarray | None = None
+    hold_pressure: np.ndarray | None = None
+    hold_state: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -218,8 +223,10 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
     map_at : sequence of 3 int, optional
         Positions among the kept steps of the maps, when known before the drive.
     pick : callable, optional
-        ``pick(ft (T, 2)) -> (iA, iB, iC)``: the map positions from the drive's own friction
-        stress (characteristic times, carried), used when ``map_at`` is None.
+        ``pick(ft (T, 2)) -> (iA, iB, iC, ...)``: the map positions from the drive's own
+        friction stress (characteristic times, carried), used when ``map_at`` is None; the
+        positions after the first three (the static peaks after holds) are mapped into
+        ``hold_pressure`` and ``hold_state``.
     progress : callable, optional
         ``progress(done, total)`` after every driving step (and again for a repeated drive).
     carry : meso_macro.localization.bem_carry.Carry, optional
@@ -308,5 +315,7 @@ def drive_bem(surface, node: NodeHistory, tol, map_at=None, pick=None, progress=
                                     targets.upto(last), _clock(surface, timed, clock))
     p = np.stack([snaps[a][0] for a in at])
     st = np.stack([snaps[a][1] for a in at])
-    return (BemDrive(ft, sr, gap, p, st, traction, u_meso, capped, r_ft, r_sr, r_u),
-            tuple(map_at))
+    run = BemDrive(ft, sr, gap, p[:3], st[:3], traction, u_meso, capped, r_ft, r_sr, r_u)
+    if len(at) > 3:
+        run.hold_pressure, run.hold_state = p[3:], st[3:]
+    return run, tuple(map_at[:3])

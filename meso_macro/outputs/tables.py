@@ -48,6 +48,9 @@ _TIME_LOC = ("material.viscoelastic & nft.model=gw | material.junction=rate_stat
 #: A point localization (GW or BEM) on a surface with rate effects: driven in time
 #: (docs/model.md §8.9, §8.10).
 _TIME_PEAKS = "material.viscoelastic | material.junction=rate_state"
+#: A BEM point localization driven in time (docs/model.md §8.10).
+_TIME_BEM = ("material.viscoelastic & nft.model!=gw | material.junction=rate_state & "
+             "nft.model!=gw")
 
 NFT = (
     _o("fn", "MPa", "(L,)", "normal stress levels", ["fit"]),
@@ -321,6 +324,12 @@ LOCALIZE = (
        "at A, B, C (attributes dx, dy); written when the nft.h5 model is bem", when=_BEM_LOC),
     _o("points/{point}/state", "-", "(3, ny, nx)", "BEM NFT: 0 open, 1 stick, 2 slip per pixel "
        "at A, B, C", when=_BEM_LOC),
+    _o("points/{point}/hold_pressure", "MPa", "(H, ny, nx)", "BEM NFT, rate effects on "
+       "(driven in time): contact pressure on the grid at the static peaks after each hold "
+       "(hold_steps; attributes dx, dy)", when=_TIME_BEM),
+    _o("points/{point}/hold_state", "-", "(H, ny, nx)", "BEM NFT, rate effects on: 0 open, "
+       "1 stick, 2 slip per pixel at those peaks (a rate-and-state point sticks when it slips "
+       "at less than 1 % of the flat's speed over the step)", when=_TIME_BEM),
     _o("points/{point}/drive", "-", "(T,)", "BEM NFT: what drove the surface at each step, "
        "b'displacement' (the node's u) or b'traction' (the node's ft, the flat's slide the "
        "unknown: where the interface is rigid for the FE, kt_meso > 10 alpha_t; docs/model.md "

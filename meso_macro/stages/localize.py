@@ -270,11 +270,18 @@ def _drive_bem(ctx, j):
     b, hist = ctx.bem, ctx.hist
     info = {}
 
+    phase = None if ctx.clock is None else ctx.clock["phase"]
+
     def pick(ft):
         abc, info["steady"], info["how"] = _times(ctx, ft)
-        return abc
+        if phase is None:
+            return abc
+        from ..localization.time_point import hold_peaks
+        return tuple(abc) + tuple(int(i) for i in hold_peaks(phase[ctx.idx],
+                                                             np.linalg.norm(ft, axis=1)))
 
-    fixed = None if ctx.times == "auto" else _times(ctx, None)[0]
+    # in time the static peaks after the holds are mapped too: known from the drive's ft
+    fixed = None if ctx.times == "auto" or phase is not None else _times(ctx, None)[0]
     from tqdm.auto import tqdm
 
     with tqdm(desc="localize on the BEM", unit="step", leave=False,
@@ -288,21 +295,29 @@ def _drive_bem(ctx, j):
         clock = None if ctx.clock is None else (ctx.clock["time"], ctx.clock["mat"])
         run, abc = drive_bem(b["surface"], node, b["tol"], map_at=fixed, pick=pick,
                              progress=advance, carry=b.get("carry"), clock=clock)
-    if fixed is not None:
+    if ctx.times != "auto":
         info.update(steady=True, how="config")
+    if ctx.clock is not None and run.hold_pressure is None:          # in time, no holds
+        ny, nx = b["surface"].shape
+        run.hold_pressure = np.zeros((0, ny, nx), np.float32)
+        run.hold_state = np.zeros((0, ny, nx), np.int8)
     return run, abc, info["steady"], info["how"]
 
 
 def _write_bem_maps(g, bs, run):
     """``maps`` (3, ny, nx): 1 on the BEM pressure support, 0 elsewhere; ``pressure``,
-    ``state`` at A, B, C; per kept step the ``drive`` (``displacement`` | ``traction``) and
-    the flat's position ``u_meso``; the carry (:func:`._rigid.write_carry`)."""
+    ``state`` at A, B, C (in time also ``hold_pressure``, ``hold_state`` at the static
+    peaks after the holds); per kept step the ``drive`` (``displacement`` | ``traction``)
+    and the flat's position ``u_meso``; the carry (:func:`._rigid.write_carry`)."""
     px = dict(dx=float(bs.dx), dy=float(bs.dy))
     write(g, "localize", "maps", (run.pressure > 0).astype(np.float64), **px)
     write(g, "localize", "pressure", run.pressure, **px)
     write(g, "localize", "state", run.state)
     write(g, "localize", "drive", np.where(run.traction, b"traction", b"displacement"))
     write(g, "localize", "u_meso", run.u_meso)
+    if run.hold_pressure is not None:
+        write(g, "localize", "hold_pressure", run.hold_pressure, **px)
+        write(g, "localize", "hold_state", run.hold_state)
     g.attrs["traction_capped"] = int(run.capped.sum())
     write_carry(g, run.carry_ft, run.carry_sr, run.carry_u, run.sr.shape)
 
