@@ -20,7 +20,7 @@ stays the elastic Tresca solve at the relaxed modulus ``material.E`` (as GW's mo
 Carried as the rate-free protocols are (:func:`meso_macro.stages._bem_protocols
 .carry_factors`): the grid is driven along ``c u(t)``, its ``ft`` scaled by ``a`` and ``sr``
 by ``b``, the factors of the level; a rate-and-state junction's ``D_c`` and ``v0`` are
-scaled by ``c`` with it (:func:`_carried`).  A part or merge with rate effects exits 2
+scaled by ``c`` with it (:func:`drive_time`'s ``scale``).  A part or merge with rate effects exits 2
 (:func:`check`).
 """
 
@@ -43,7 +43,7 @@ def check(cfg: dict, part=None) -> None:
                          "run mmc nft without --part", key="--part")
 
 
-def drive_time(bs, mat, fn: float, u, time, tol: float, cap: float):
+def drive_time(bs, mat, fn: float, u, time, tol: float, cap: float, scale: float = 1.0):
     """One time history on the BEM surface ``bs``: ``fn`` held from ``t = 0``.
 
     Parameters
@@ -66,6 +66,11 @@ def drive_time(bs, mat, fn: float, u, time, tol: float, cap: float):
         the grid by ``cap`` along it (Notes).  An increment whose solve fails is split into
         halves (the normal solution of the moment kept, :func:`meso_macro.meso.bem.history
         .slide_cut`).
+    scale : float
+        The carry's ``c`` the slide ``u`` was multiplied by: a rate-and-state junction's
+        ``D_c`` and ``v0`` are scaled with it (:meth:`~meso_macro.meso.bem.clock.SurfaceClock
+        .step`), so that its strength, a function of ``v/v0`` and ``v0 θ/D_c``, is the one of
+        the physical slide.
 
     Returns
     -------
@@ -105,26 +110,13 @@ def drive_time(bs, mat, fn: float, u, time, tol: float, cap: float):
         share = 1.0 if n <= cap else cap / n
         s = s + du * share
         try:
-            res, ts = clock.step(ts, float(fn), s, dt, tol, share)
+            res, ts = clock.step(ts, float(fn), s, dt, tol, share, scale)
         except NumericalError as e:
             raise NumericalError(f"step {i} of {T} (t = {time[i]:.4g} s, u = "
                                  f"{u[i, 0]:.4g} mm): {e}") from e
         ft[i] = (res.ftx, res.fty)
         sr[i] = res.sr
     return ft, sr
-
-
-def _carried(mat, c: float):
-    """``mat`` for a grid slid along ``c u(t)``: a rate-and-state junction's lengths and speeds
-    (``D_c``, ``v0``) times ``c``, so that its strength, a function of ``v/v0`` and
-    ``v0 θ/D_c``, is the one of the physical slide ``u(t)``; Tresca and the Prony terms as
-    they are."""
-    from dataclasses import replace
-
-    rs = mat.rate_state
-    if rs is None or c == 1.0:
-        return mat
-    return replace(mat, rate_state=replace(rs, v0=rs.v0 * c, dc=rs.dc * c))
 
 
 def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
@@ -151,13 +143,12 @@ def run(cfg: dict, r, extra: dict, mat, Kp: int, progress=None):
     for j, bs in enumerate(_surfaces(cfg, extra, range(Kp))):
         for i in range(L):
             a, b, cu = f["a"][i, j], f["b"][i, j], f["c"][i, j]
-            gm = _carried(mat, cu)
             try:
                 cap = cu * 4.0 * float(c["u_max"]) / (int(c["n_u"]) - 1)
                 for res in out.values():
-                    ft, sr = drive_time(bs, gm, fn[i], cu * res.u, res.time, tol, cap)
+                    ft, sr = drive_time(bs, mat, fn[i], cu * res.u, res.time, tol, cap, cu)
                     res.ft[i, j], res.sr[i, j] = a * ft, b * sr
-                ft, _ = drive_time(bs, gm, fn[i], cu * steady.u, steady.time, tol, cap)
+                ft, _ = drive_time(bs, mat, fn[i], cu * steady.u, steady.time, tol, cap, cu)
             except NumericalError as e:
                 raise NumericalError(f"BEM time protocol failed at level {i} (fn = "
                                      f"{fn[i]:g} MPa), realization {j}, {e}") from e

@@ -295,7 +295,7 @@ def _drive_bem(ctx, j):
         clock = None if ctx.clock is None else (ctx.clock["time"], ctx.clock["mat"])
         run, abc = drive_bem(b["surface"], node, b["tol"], map_at=fixed, pick=pick,
                              progress=advance, carry=b.get("carry"), clock=clock)
-    if ctx.times != "auto":
+    if fixed is not None:
         info.update(steady=True, how="config")
     if ctx.clock is not None and run.hold_pressure is None:          # in time, no holds
         ny, nx = b["surface"].shape

@@ -42,6 +42,7 @@ from .options import JunctionOptions
 from .surface import BemSurface
 from .tangential import StepResult, TangentialState, _memory, _warm, commit
 from .tresca import solve_tresca
+from .viscoelastic import scaled_problem
 
 __all__ = ["JunctionStep", "JunctionSolution", "solve_junction", "slide_junction",
            "STICK_RATE"]
@@ -278,7 +279,7 @@ def slide_junction(surface: BemSurface, tstate: TangentialState, normal: NormalS
     :func:`~.tangential.step`): points that stay keep ``rel_0`` and their age, points that
     enter stick where they are and start at ``θ = D_c/v0``, points that leave release ``q``.
     With ``step.compliance`` (a viscoelastic rubber) the increment is solved in ``q/rho``
-    on ``b - shift`` (:func:`~.viscoelastic.slide_hereditary`'s scaling) and
+    on ``b - shift`` (:func:`~.viscoelastic.scaled_problem`) and
     ``TangentialState.u`` is the whole tangential displacement ``K_eff q + shift``.
     """
     rs, dt = step.rs, float(step.dt)
@@ -286,19 +287,19 @@ def slide_junction(surface: BemSurface, tstate: TangentialState, normal: NormalS
     on = normal.pressure > 0.0
     fresh = rs.dc / rs.v0
     th0 = np.where(on & tstate.contact, step.theta, fresh)
-    b = s[:, None, None] - _memory(tstate, on)
     comp = step.compliance
     if comp is None:
-        warm, rho, shift = _warm(tstate, on, s, tstate.q, False), 1.0, 0.0
+        b = s[:, None, None] - _memory(tstate, on)
+        warm = _warm(tstate, on, s, tstate.q, False)
     else:
-        rho, shift = float(comp.rho), comp.shift
-        warm, b = (_warm(tstate, on, s, tstate.q, False)[0] / rho, None), b - shift
+        b, q0 = scaled_problem(tstate, on, s, comp)
+        warm = (q0, None)
     norm = tstate.norm if np.array_equal(on, tstate.contact) else None
     sol = solve_junction(surface.ops, b, on, step._replace(theta=th0), warm, tol,
                          options=options, norm=norm)
     ds = float(np.hypot(*(s - tstate.s)))
     stick = on & ((sol.slip <= STICK_RATE * ds) if ds > 0.0 else True)
-    q, u = (sol.q, sol.u) if comp is None else (rho * sol.q, sol.u + shift)
+    q, u = (sol.q, sol.u) if comp is None else (comp.rho * sol.q, sol.u + comp.shift)
     res, new = commit(tstate, s, normal, float(fn), q, u, stick,
                       (sol.iterations, sol.error, sol.applies, normal.iterations))
     new = replace(new, norm=sol.norm if sol.norm is not None else norm)

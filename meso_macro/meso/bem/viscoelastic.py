@@ -21,7 +21,8 @@ problem is the elastic one of modulus ``E_eff`` with the history's displacement 
 
 Public API: :class:`ViscoState`, :func:`initial_state`, :func:`effective_modulus`,
 :func:`step_normal`, :func:`slide_on`, :class:`ShearState`, :class:`Compliance`,
-:func:`shear_initial`, :func:`shear_step`, :func:`shear_advance`, :func:`slide_hereditary`,
+:func:`shear_initial`, :func:`shear_step`, :func:`shear_advance`, :func:`scaled_problem`,
+:func:`slide_hereditary`,
 :data:`SCHEMES`.
 """
 
@@ -43,7 +44,7 @@ from .tresca import solve_tresca
 
 __all__ = ["SCHEMES", "ViscoState", "initial_state", "effective_modulus", "step_normal",
            "slide_on", "ShearState", "Compliance", "shear_initial", "shear_step",
-           "shear_advance", "slide_hereditary"]
+           "shear_advance", "scaled_problem", "slide_hereditary"]
 
 #: The time integrations of the Maxwell branches: ``exponential`` (the default: exact for
 #: ``w`` linear in the step, second order; the scheme of
@@ -257,6 +258,17 @@ def shear_advance(shear: ShearState, w_new, comp: Compliance) -> ShearState:
     return ShearState(w_new.copy(), h)
 
 
+def scaled_problem(tstate: TangentialState, on, s, comp: Compliance):
+    """``(b, q0)``: the right-hand side and the warm start of an increment to the slide ``s``
+    (2,) on the contact set ``on``, posed in ``q~ = q/rho`` on the surface's compliance:
+    ``b = s - rel_0 - shift`` (the memory rules of :func:`~.tangential.step`) and the last
+    traction with the secant predictor of :func:`~.tangential.step`, over ``rho`` (its
+    ``K_s q0`` to be recomputed)."""
+    b = s[:, None, None] - _memory(tstate, on) - comp.shift
+    q0, _ = _warm(tstate, on, s, tstate.q, False)
+    return b, q0 / float(comp.rho)
+
+
 def slide_hereditary(surface: BemSurface, tstate: TangentialState, normal: NormalSolution,
                      fn: float, s, comp: Compliance, tol: float = 1e-8,
                      options: BemOptions | None = None):
@@ -274,19 +286,16 @@ def slide_hereditary(surface: BemSurface, tstate: TangentialState, normal: Norma
     With ``q~ = q/rho`` the step is the elastic Tresca problem of the surface's compliance:
     ``K_s q~ = b - shift`` on the contact (``b = s - rel_0``, the memory rules of
     :func:`~.tangential.step`), ``|q~| <= tau/rho``; then ``q = rho q~`` and
-    ``u = K_s q~ + shift``.  Warm-started from the last traction and the secant predictor of
-    :func:`~.tangential.step`, over ``rho``.  The face CG runs without its preconditioner:
-    on the first sliding step after a hold it stalls (on four caps far apart 2100 iterations
-    against 8 plain; on an 8 × 8 lattice at Sr 0.5 it misses the tolerance after 5000),
-    while plain CG takes 470 and 873 iterations over the whole slide-hold-slide.
+    ``u = K_s q~ + shift`` (:func:`scaled_problem`).  The face CG runs without its
+    preconditioner, whose rounds stall on the first sliding step after a hold where plain
+    CG converges.
     """
     opt = BemOptions() if options is None else options
     s = np.asarray(s, float).reshape(2)
     on = normal.pressure > 0.0
-    b = s[:, None, None] - _memory(tstate, on) - comp.shift
+    b, q0 = scaled_problem(tstate, on, s, comp)
     rho = float(comp.rho)
-    q0, _ = _warm(tstate, on, s, tstate.q, False)
-    ts = solve_tresca(surface.ops, b, on, surface.tau / rho, q0 / rho, None, tol,
+    ts = solve_tresca(surface.ops, b, on, surface.tau / rho, q0, None, tol,
                       options=replace(opt.tresca, precondition=False))
     q = rho * ts.q
     stick = on & (np.hypot(q[0], q[1]) < surface.tau * (1.0 - 1e-9))
