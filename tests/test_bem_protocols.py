@@ -15,6 +15,7 @@ from click.testing import CliRunner
 
 from meso_macro.cli import main
 from meso_macro.config import load_config
+from meso_macro.fit.memory import TURN_MAX
 from meso_macro.meso.protocols import DU, PROTOCOLS, U1, history
 from oracles import dataset_units
 
@@ -242,7 +243,8 @@ def test_mmc_fit_on_a_bem_nft_reports_and_writes_each_protocols_error(lattice, t
     BEM NFT, the iwan elements' law, and none): one printed line per protocol with its worst
     RMS, and fit.h5
     protocols/{name}/rms_rel (L,), finite and non-negative, beside ft_meso (the NFT's
-    ft_mean) and ft_macro (L, T, 2)."""
+    ft_mean) and ft_macro (L, T, 2); curve's turning factors identified from turn_90 in
+    params/turn_levels."""
     cfg = lattice / "nft.h5.yaml"
     res = ok("fit", cfg, "--nft", lattice / "nft.h5", "-o", tmp_path / "fit.h5",
              "--set", f"fit.memory={memory}")
@@ -252,6 +254,12 @@ def test_mmc_fit_on_a_bem_nft_reports_and_writes_each_protocols_error(lattice, t
     with h5py.File(tmp_path / "fit.h5") as f, h5py.File(lattice / "nft.h5") as n:
         assert f["params"].attrs["memory"] == ("iwan" if memory == "auto" else memory)
         assert f["params"].attrs.get("fit_memory") == ("curve" if memory == "auto" else None)
+        if memory == "auto":          # curve: its turning factors, one per knot
+            phi = f["params"].attrs["turn_levels"]
+            assert phi.shape == f["params"].attrs["fn_levels"].shape
+            assert np.all((phi >= 0.0) & (phi <= TURN_MAX))
+        else:
+            assert "turn_levels" not in f["params"].attrs
         for name in PROTOCOLS:
             rms = f[f"protocols/{name}/rms_rel"][()]
             assert rms.shape == (3,) and np.all(np.isfinite(rms)) and np.all(rms >= 0)

@@ -307,6 +307,33 @@ def test_nft_within_the_model_records_validity_without_a_warning(tmp_path):
         assert 0 < f["validity"].attrs["sr_max"] < 1
 
 
+def test_nft_short_of_full_sliding_names_the_levels_and_records_the_ratio(tmp_path):
+    """Without rate effects every junction's strength is τ A_i, so full sliding is
+    ft = τ Sr exactly.  Slid 0.1 µm only (each asperity's force min(kt_i u, τ A_i) far
+    below τ A_i), the summary names both levels and validity records
+    min_l ft(u_max)/(τ Sr) as the artifact's own curves give it; at the quick scene's
+    u_max both levels reach τ Sr to rounding."""
+    base = {"surface": {"n": 10, "side": 0.1}, "nft": {"fn": [0.05, 0.3], "n_u": 5,
+                                                         "realizations": 1}}
+    short = base | {"nft": base["nft"] | {"u_max": 1e-4}}
+    for name, c in (("short", short), ("full", base)):
+        d = tmp_path / name
+        d.mkdir()
+        s = run_stage("nft", write_cfg(d, c), d / "nft.h5", bars=QUIET)
+        with h5py.File(d / "nft.h5") as f:
+            got = f["validity"].attrs["full_sliding_min"]
+            ratio = f["ft"][:, :, -1].mean(axis=1) / (TAU * f["sr"][:, :, -1].mean(axis=1))
+        assert got == pytest.approx(ratio.min(), rel=1e-12)
+        if name == "short":
+            assert ratio.max() < 0.5
+            line = [w for w in s["warnings"] if "short of full sliding" in w]
+            assert len(line) == 1 and "fn = 0.05, 0.3 MPa" in line[0]
+            assert "nft.u_max" in line[0]
+        else:
+            assert ratio.min() == pytest.approx(1.0, abs=1e-12)
+            assert "warnings" not in s
+
+
 @pytest.mark.parametrize("key,value", [("surface.rz", 11.0), ("surface.n", 0),
                                        ("material.nu", 0.5), ("material.tau", -1e-9),
                                        ("nft.fn", [0.0, 0.1]), ("fem.dt", 0.0)])

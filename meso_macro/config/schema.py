@@ -211,7 +211,9 @@ SCHEMA: dict[str, dict] = {
                       "slip elements (Masing unloading and reloading, the asperities' turning); "
                       "asperity = height groups of the GW surface whose capacity and stiffness "
                       "follow the asperities' laws as fn changes (docs/protocols.md); curve = "
-                      "iwan's elements on the NFT's own mean curve at each level; auto = "
+                      "iwan's elements on the NFT's own mean curve at each level, with (when "
+                      "the NFT ran the protocols) the release of force as T falls and turning "
+                      "factors identified from turn_90 (params/turn_levels); auto = "
                       "asperity for a GW NFT, curve for a BEM NFT (fit.h5 params/memory; "
                       "params/fit_memory for curve, whose kernel is iwan)",
                       choices=("auto", "none", "iwan", "asperity", "curve")),

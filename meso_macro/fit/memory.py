@@ -73,7 +73,8 @@ def curve_params(res, m: int = N_ELEMENTS) -> dict:
         ``memory="iwan"``, ``fn_levels`` (Ll + L), ``w_levels``, ``f_levels`` (Ll + L, m)
         (:func:`meso_macro.friction.iwan.curve_fractions`).
     """
-    p = {k: v for k, v in res.params.items() if k not in ("memory", "w_levels", "f_levels")}
+    p = {k: v for k, v in res.params.items()
+         if k not in ("memory", "w_levels", "f_levels", "turn_levels")}
     fn = np.asarray(p.get("fn_levels", res.fn), dtype=np.float64)
     curves = np.asarray(res.ft_meso, dtype=np.float64)
     if res.light is not None and fn.size == res.light["ft"].shape[0] + curves.shape[0]:
@@ -101,7 +102,8 @@ def use_kt(res):
     if res.light is not None:
         res.light = res.light | {"alpha_t": np.asarray(res.light["kt"], np.float64).copy()}
     law = make_law("subloading", **{k: v for k, v in res.params.items()
-                                    if k not in ("memory", "w_levels", "f_levels")})
+                                    if k not in ("memory", "w_levels", "f_levels",
+                                                 "turn_levels")})
     res.alpha_t = float(law.parameters.stiffness_at(res.fn_ref))
 
 
@@ -139,11 +141,71 @@ def asperity_params(res, meso: dict) -> dict:
             "gamma": gamma}
 
 
-def apply_memory(res, memory: str, m: int = N_ELEMENTS, meso: dict | None = None):
+#: Bounds of the turning factor ``φ`` the fit searches (docs/model.md §7).
+TURN_MAX = 0.9
+#: Tolerance of the search on ``φ``.
+TURN_TOL = 1e-4
+
+
+def turn_rms(params: dict, phi: float, fn: float, u, ft, substeps: int) -> float:
+    """RMS of ``|ft_macro − ft|`` along one level's ``turn_90`` with the turning factor
+    ``phi`` at every knot (the level sits at a knot, so ``φ(fn) = phi`` there), MPa.
+
+    ``u`` (T, 2) mm, ``ft`` (T, 2) MPa the mesoscale's curve at the constant ``fn``."""
+    from .protocols import macro_along
+
+    p = params | {"turn_levels": [float(phi)] * len(params["fn_levels"])}
+    T = np.asarray(u).shape[0]
+    mac = macro_along(p, np.full((1, T), float(fn)), u, substeps)[0]
+    return float(np.sqrt(np.mean(np.sum((mac - np.asarray(ft)) ** 2, axis=1))))
+
+
+def turn_factors(params: dict, fn, turn, substeps: int) -> list:
+    """The turning factors ``φ`` (one per knot of ``params["fn_levels"]``) of the element law
+    ``params`` identified from the mesoscale's ``turn_90`` (docs/model.md §7).
+
+    Parameters
+    ----------
+    params : dict
+        The element law (``memory="iwan"``, knots ``fn_levels`` ⊇ ``fn``).
+    fn : (L,) MPa, the NFT's levels (knots of ``params`` too).
+    turn : mapping
+        nft.h5 ``protocols/turn_90``: ``fn`` (L, T), ``u`` (T, 2), ``ft_mean`` (L, T, 2).
+    substeps : int
+
+    Returns
+    -------
+    list of float
+        Per knot: at an NFT level the ``φ ∈ [0, TURN_MAX]`` minimising the level's
+        :func:`turn_rms` (bounded Brent to :data:`TURN_TOL`); at a light level (below the
+        NFT's, no protocol) the lowest level's.
+    """
+    from scipy.optimize import minimize_scalar
+
+    u = np.asarray(turn["u"][()], np.float64)
+    ft = np.asarray(turn["ft_mean"][()], np.float64)
+    fnh = np.asarray(turn["fn"][()], np.float64)
+    fn = np.asarray(fn, np.float64)
+    phi = []
+    for l in range(fn.size):
+        sol = minimize_scalar(lambda x: turn_rms(params, x, fnh[l, 0], u, ft[l], substeps),
+                              bounds=(0.0, TURN_MAX), method="bounded",
+                              options={"xatol": TURN_TOL})
+        phi.append(float(sol.x))
+    knots = np.asarray(params["fn_levels"], np.float64)
+    at = np.clip(np.searchsorted(fn, knots), 0, fn.size - 1)
+    return [phi[i] for i in at]
+
+
+def apply_memory(res, memory: str, m: int = N_ELEMENTS, meso: dict | None = None,
+                 protocols=None):
     """Give the :class:`~meso_macro.fit.identify.FitResult` ``res`` the memory ``memory``
     (in place) and recompute its macro curves and residuals; returns ``res``.
 
-    ``meso`` (:func:`asperity_params`) is needed by ``memory="asperity"``.
+    ``meso`` (:func:`asperity_params`) is needed by ``memory="asperity"``.  ``protocols``
+    (nft.h5 ``protocols``, optional): with its ``turn_90``, ``memory="curve"`` identifies
+    the turning factors (:func:`turn_factors`); without it the elements turn as plain
+    Iwan elements (``φ = 0``).
     """
     if memory == "none":
         return res
@@ -154,6 +216,9 @@ def apply_memory(res, memory: str, m: int = N_ELEMENTS, meso: dict | None = None
     elif memory == "curve":
         use_kt(res)
         res.memory_params = curve_params(res, m)
+        if protocols is not None and "turn_90" in protocols:
+            res.memory_params["turn_levels"] = turn_factors(res.params, res.fn,
+                                                            protocols["turn_90"], res.substeps)
     else:
         res.memory_params = memory_params(res.params, res.params.get("fn_levels", res.fn), m)
     res.ft_macro, _ = macro_curves(res.params, res.fn, res.u, res.substeps)

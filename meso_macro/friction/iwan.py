@@ -33,12 +33,14 @@ stick ``∂q/∂Δu = k_j I``, ``∂q/∂fn = k_j' Δu``; slide (``s = |q*| > c_
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 from scipy.interpolate import PchipInterpolator
 
 from .closed_forms import plastic_slip
-from .elements import commit, element, release
+from .elements import commit, commit_turning, element, release, turning_element
 from .params import element_table  # noqa: F401  (the table layout lives with the parameters)
 
 #: Elements of the default discretisation.
@@ -180,6 +182,8 @@ def point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent):
     m = (el.shape[1] - 1) // 2
     if not (p > 0.0) or not (T > 0.0 and at > 0.0):
         return release(sn, p, an, Ci, tangent)
+    if el.shape[1] == 2 + 2 * m:     # a turning column after f: memory curve's rules
+        return _turning_point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent, m)
     fx = 0.0
     fy = 0.0
     acc = (0.0, 0.0, 0.0, 0.0, 0.0)
@@ -193,3 +197,33 @@ def point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent):
         fx += qx
         fy += qy
     return commit(sn, fx, fy, T, an, p, Ci, acc, tangent)
+
+
+@njit(cache=True)
+def _turning_point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent, m):
+    """:func:`point` with the turning column ``φ`` (the table's last) of ``memory: curve``:
+    every element by :func:`~.elements.turning_element`, with the release
+    ``λ = min(T/T_old, 1)``, ``T_old = |ft_old|/R_old`` (the state's own strength: ``R =
+    |ft|/T`` and ``|ft| ≤ Σ c_j = T``; no release from ``R_old = 0``)."""
+    phi, phip = _lerp(el, 1 + 2 * m, an * p)
+    lam = 1.0
+    dlam = 0.0
+    if so[2] > 0.0:
+        t_old = math.hypot(so[0], so[1]) / so[2]
+        if T < t_old:
+            lam = T / t_old
+            dlam = Tp / t_old
+    fx = 0.0
+    fy = 0.0
+    acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    for j in range(m):
+        w, wp = _lerp(el, 1 + j, an * p)
+        f, fp = _lerp(el, 1 + m + j, an * p)
+        if f <= 0.0:
+            f, fp = 0.0, 0.0
+        qx, qy, acc = turning_element(so, sn, j, w * at, wp * at + w * atp, f * T,
+                                      fp * T + f * Tp, phi, phip, lam, dlam, dux, duy, an,
+                                      acc, tangent)
+        fx += qx
+        fy += qy
+    return commit_turning(sn, fx, fy, T, an, p, Ci, acc, tangent)

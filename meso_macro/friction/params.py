@@ -71,6 +71,10 @@ class SubloadingParams:
         ``fn_levels``, ``w_levels`` and ``f_levels``.
     w_levels, f_levels : (L, M) nested sequences of float, optional
         Stiffness and capacity fractions of the M elements at each knot (each row sums to 1).
+    turn_levels : (L,) sequence of float, optional
+        The turning factor ``φ`` at each knot, ``0 ≤ φ < 1`` (``memory="iwan"`` only): an
+        element at its capacity is ``1 − φ`` as stiff across its force as along it
+        (docs/model.md §7, identified by ``memory: curve`` from ``turn_90``); None: 0.
         ``memory="asperity"`` (:mod:`meso_macro.friction.asperity`) needs ``fn_levels``,
         ``e_levels``, ``kt_levels``, ``h_elements``, ``c_elements`` and ``gamma``.
     e_levels : (L,) sequence of float, optional
@@ -98,6 +102,7 @@ class SubloadingParams:
     memory: str = "none"
     w_levels: tuple | None = None
     f_levels: tuple | None = None
+    turn_levels: tuple | None = None
     e_levels: tuple | None = None
     kt_levels: tuple | None = None
     h_elements: tuple | None = None
@@ -131,6 +136,8 @@ class SubloadingParams:
         object.__setattr__(self, "_el", self._build_elements())
 
     def _build_elements(self) -> np.ndarray:
+        if self.memory != "iwan" and self.turn_levels is not None:
+            raise ValueError("turn_levels needs memory iwan")
         if self.memory == "none":
             return np.zeros((1, 1))
         if self.memory == "asperity":
@@ -146,7 +153,14 @@ class SubloadingParams:
             raise ValueError("memory iwan: every row of w_levels and f_levels must sum to 1")
         object.__setattr__(self, "w_levels", tuple(map(tuple, w.tolist())))
         object.__setattr__(self, "f_levels", tuple(map(tuple, f.tolist())))
-        return element_table(x, w, f)
+        if self.turn_levels is None:
+            return element_table(x, w, f)
+        t = np.asarray(self.turn_levels, np.float64)
+        if t.shape != (len(x),) or not np.all((t >= 0.0) & (t < 1.0)):
+            raise ValueError("memory iwan: turn_levels must hold one value 0 <= phi < 1 per "
+                             "fn_levels")
+        object.__setattr__(self, "turn_levels", tuple(t.tolist()))
+        return element_table(x, w, f, t)
 
     def _build_asperity(self) -> np.ndarray:
         from .asperity import asperity_table
@@ -250,6 +264,8 @@ class SubloadingParams:
             d["memory"] = self.memory
             d["w_levels"] = [list(r) for r in self.w_levels]
             d["f_levels"] = [list(r) for r in self.f_levels]
+            if self.turn_levels is not None:
+                d["turn_levels"] = list(self.turn_levels)
         elif self.memory == "asperity":
             d["memory"] = self.memory
             for k in ("e_levels", "kt_levels", "h_elements", "c_elements"):
@@ -324,12 +340,15 @@ class RateParams:
         return d
 
 
-def element_table(fn_levels, w, f) -> np.ndarray:
+def element_table(fn_levels, w, f, turn=None) -> np.ndarray:
     """The kernels' ``el`` (L, 1 + 2M) of ``memory="iwan"``: knots, then ``w`` (L, M), then
-    ``f`` (L, M) (:mod:`meso_macro.friction.iwan`)."""
+    ``f`` (L, M) (:mod:`meso_macro.friction.iwan`); with ``turn`` (L,) the turning factors
+    as a last column, (L, 2 + 2M)."""
     fn = np.asarray(fn_levels, np.float64).reshape(-1, 1)
-    return np.ascontiguousarray(np.hstack([fn, np.asarray(w, np.float64),
-                                           np.asarray(f, np.float64)]))
+    cols = [fn, np.asarray(w, np.float64), np.asarray(f, np.float64)]
+    if turn is not None:
+        cols.append(np.asarray(turn, np.float64).reshape(-1, 1))
+    return np.ascontiguousarray(np.hstack(cols))
 
 
 def _as_params(params) -> SubloadingParams:

@@ -39,7 +39,7 @@ PARAM_UNITS = {"alpha_n": "MPa/mm", "alpha_t": "MPa/mm", "r": "1/mm", "b": "1/MP
                "steady_window": "-", "sliding": "-", "stiffness": "-", "form": "-",
                "fn_levels": "MPa", "T_levels": "MPa", "alpha_t_levels": "MPa/mm",
                "alpha_t_scale": "-", "memory": "-", "fit_memory": "-", "w_levels": "-",
-               "f_levels": "-",
+               "f_levels": "-", "turn_levels": "-",
                "e_levels": "mm", "kt_levels": "MPa/mm", "h_elements": "mm", "c_elements": "MPa/mm",
                "gamma": "mm^0.5"}
 
@@ -86,7 +86,8 @@ def run(cfg: dict, out, upstream: dict, bars: Bars) -> dict:
         bar.update(1)
         memory = resolve_memory(cfg["fit"]["memory"], nft)
         apply_memory(res, memory,
-                     meso=_meso_heights(nft, src.path) if memory == "asperity" else None)
+                     meso=_meso_heights(nft, src.path) if memory == "asperity" else None,
+                     protocols=nft["protocols"] if "protocols" in nft else None)
         bar.update(1)
         _write_params(out, res, opts.steady_window)
         kernel = res.params.get("memory", memory)     # curve: the iwan kernel

@@ -19,11 +19,12 @@ from ..friction.params import RATE_KEYS, RATE_MODES
 FIT_KEYS = ("alpha_n", "alpha_t", "tau", "b", "r")
 #: The optional form keys and tables (absent in artifacts of the exp/constant form).
 FORM_KEYS = ("sliding", "stiffness", "fn_levels", "T_levels", "alpha_t_levels", "memory",
-             "w_levels", "f_levels", "e_levels", "kt_levels", "h_elements", "c_elements", "gamma")
+             "w_levels", "f_levels", "turn_levels", "e_levels", "kt_levels", "h_elements",
+             "c_elements", "gamma")
 
 #: The memory form's keys, left out when the fit carries the rate terms.
-MEMORY_KEYS = ("memory", "w_levels", "f_levels", "e_levels", "kt_levels", "h_elements",
-               "c_elements", "gamma")
+MEMORY_KEYS = ("memory", "w_levels", "f_levels", "turn_levels", "e_levels", "kt_levels",
+               "h_elements", "c_elements", "gamma")
 
 
 def _attr(v):

@@ -11,7 +11,13 @@ apparent area, so they must overlap and Greenwood-Williamson no longer holds.  T
 none), and a crossing adds a one-line ``warnings`` entry to the summary (the CLI prints it).
 It also records ``delta_over_beta_max``, the largest asperity compression over the tip radius,
 for information only: the paper's stand-in parameters already exceed 1 (Hertz wants
-``delta << beta``), so it is not a warning.
+``delta << beta``), so it is not a warning.  Without rate effects every contact point's
+strength is ``τ`` (GW's junctions, the BEM's Tresca), so the monotone test is in full sliding
+exactly when ``ft = τ Sr``: ``full_sliding_min`` is the smallest ``ft(u_max)/(τ Sr(u_max))``
+over the levels (realization means), and a level below
+:data:`~meso_macro.stages._validity.FULL_SLIDING` adds a warning
+naming it (its steady stress and the protocols' normalisation are then not steady sliding;
+raise ``nft.u_max``).  With rate effects ``τ`` varies and ``full_sliding_min`` is -1.
 
 Protocols.  With ``nft.protocols`` (default) the group ``protocols/{name}`` holds the history
 protocols of :mod:`meso_macro.meso.protocols` (``unload_reload``, ``fn_step_up``,
@@ -56,39 +62,12 @@ from ..progress import Bars
 from ..resources import require_memory
 from .contract import Stage
 from ._nft_time import TIME_RUNS, time_material, velocity, write_time_protocols
+from ._validity import validity_record, write_validity
 from ._surface import write_surface
 
 #: float64 (L, K, M) arrays alive at the NFT's peak: ft and sr, their reductions' temporaries
 #: and the copies h5py makes writing them.
 NFT_ARRAYS = 6
-
-
-def validity(fn, sr, delta_over_beta) -> tuple[dict, list[str]]:
-    """The model's validity record over a campaign (see the module docstring).
-
-    Parameters
-    ----------
-    fn : (L,) MPa.   sr : (L, K, M) -.   delta_over_beta : (L, K) -, the largest
-    ``delta_i / beta_i`` of each test.
-
-    Returns
-    -------
-    record : dict
-        ``sr_max`` (-), ``sr_limit_fn`` (MPa: the first level at which some realization has
-        ``Sr > 1``; -1 when none) and ``delta_over_beta_max`` (-).
-    warnings : list of str
-        One line if ``Sr > 1`` somewhere, else empty.
-    """
-    sr_l = np.asarray(sr).reshape(len(fn), -1).max(axis=1)
-    bad = np.flatnonzero(sr_l > 1.0)
-    rec = {"sr_max": float(sr_l.max()),
-           "sr_limit_fn": float(fn[bad[0]]) if bad.size else -1.0,
-           "delta_over_beta_max": float(np.max(delta_over_beta))}
-    warnings = []
-    if bad.size:
-        warnings.append(f"Sr = {sr_l.max():.3g} > 1 from fn = {fn[bad[0]]:g} MPa: the asperity "
-                        "contacts overlap, outside the Greenwood-Williamson model")
-    return rec, warnings
 
 
 def campaign_from_config(cfg: dict, progress=None):
@@ -466,16 +445,11 @@ def _write(out, cfg, r, extra: dict) -> dict:
         prot += write_time_protocols(out, *r.info["time"], velocity(cfg),
                                      protocol_scale(r.ft[:, :, -1], kp))
     n_light = write_light(out, r.info["light"], K, r.u.size, r.method) if "light" in r.info else 0
-    rec, warnings = validity(r.fn, r.sr, r.delta_over_beta)
+    rec, warnings = validity_record(cfg, r)
     hmap = (extra["heights"], extra["dx"], extra["dy"]) if "heights" in extra else None
     sinfo = write_surface(out.require_group("surface"), r.surface, cfg, heights=hmap)
     warnings = sinfo.pop("warnings") + list(extra.get("warnings", [])) + warnings
-    gv = out.require_group("validity")
-    for k, v in rec.items():
-        gv.attrs[k] = v
-    gv.attrs["warnings"] = "\n".join(warnings)
-    gv.attrs["doc"] = ("Sr <= 1: independent asperities (sr_limit_fn: first level crossing it, "
-                       "-1: none); delta_over_beta_max: largest compression / tip radius")
+    write_validity(out.require_group("validity"), rec, warnings)
     summary = {"N": n_asp, "levels": L, "realizations": K, "points": int(r.u.size),
                "method": r.method, "rz_mm": float(s["rz"]),
                "mu_ss_mean": [round(float(x), 6) for x in mum],
