@@ -254,6 +254,7 @@ def test_mmc_fit_on_a_bem_nft_reports_and_writes_each_protocols_error(lattice, t
     with h5py.File(tmp_path / "fit.h5") as f, h5py.File(lattice / "nft.h5") as n:
         assert f["params"].attrs["memory"] == ("iwan" if memory == "auto" else memory)
         assert f["params"].attrs.get("fit_memory") == ("curve" if memory == "auto" else None)
+        assert ("turning factors phi" in res.output) == (memory == "auto")
         if memory == "auto":          # curve: its turning factors, one per knot
             phi = f["params"].attrs["turn_levels"]
             assert phi.shape == f["params"].attrs["fn_levels"].shape

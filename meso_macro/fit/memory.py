@@ -203,9 +203,9 @@ def apply_memory(res, memory: str, m: int = N_ELEMENTS, meso: dict | None = None
     (in place) and recompute its macro curves and residuals; returns ``res``.
 
     ``meso`` (:func:`asperity_params`) is needed by ``memory="asperity"``.  ``protocols``
-    (nft.h5 ``protocols``, optional): with its ``turn_90``, ``memory="curve"`` identifies
-    the turning factors (:func:`turn_factors`); without it the elements turn as plain
-    Iwan elements (``φ = 0``).
+    (nft.h5 ``protocols``, optional): with its ``turn_90``, ``memory="curve"`` is the element
+    law with the release and the turning factors identified by :func:`turn_factors`
+    (``turn_levels``, docs/model.md §7); without it the plain element law.
     """
     if memory == "none":
         return res

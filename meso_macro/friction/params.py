@@ -71,12 +71,13 @@ class SubloadingParams:
         ``fn_levels``, ``w_levels`` and ``f_levels``.
     w_levels, f_levels : (L, M) nested sequences of float, optional
         Stiffness and capacity fractions of the M elements at each knot (each row sums to 1).
-    turn_levels : (L,) sequence of float, optional
-        The turning factor ``φ`` at each knot, ``0 ≤ φ < 1`` (``memory="iwan"`` only): an
-        element at its capacity is ``1 − φ`` as stiff across its force as along it
-        (docs/model.md §7, identified by ``memory: curve`` from ``turn_90``); None: 0.
         ``memory="asperity"`` (:mod:`meso_macro.friction.asperity`) needs ``fn_levels``,
         ``e_levels``, ``kt_levels``, ``h_elements``, ``c_elements`` and ``gamma``.
+    turn_levels : (L,) sequence of float, optional
+        ``memory="iwan"`` only: the element law of ``memory: curve`` (docs/model.md §7), with
+        the release of every element's force as ``T`` falls and the turning factor ``φ`` at
+        each knot, ``0 ≤ φ < 1`` (an element at its capacity is ``1 − φ`` as stiff across
+        its force as along it; identified from ``turn_90``).  None: the plain element law.
     e_levels : (L,) sequence of float, optional
         Compression of the highest height group at the knots, mm, > 0.
     kt_levels : (L,) sequence of float, optional

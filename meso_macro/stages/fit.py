@@ -195,7 +195,12 @@ def _write_protocols(out, nft, res) -> list[str]:
         write(g, "fit", "rms_rel", e.rms_rel)
         write(g, "fit", "ft_meso", e.ft_meso)
         write(g, "fit", "ft_macro", e.ft_macro)
-    return protocol_lines(errs, res.fn)
+    lines = protocol_lines(errs, res.fn)
+    phi = res.params.get("turn_levels")
+    if phi is not None:
+        lines.append(f"memory curve: release as T falls; turning factors phi {min(phi):.3f} to "
+                     f"{max(phi):.3f} from turn_90 (params/turn_levels)")
+    return lines
 
 
 def _write_errors(out, src) -> list[str]:
