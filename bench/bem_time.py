@@ -1,4 +1,4 @@
-"""The NFT in time on the BEM against its rate-free campaign and against GW's, side by side.  Not a test.
+"""The NFT in time on the BEM and on GW against their rate-free campaigns.  Not a test.
 
     python -m bench.bem_time [--repeat 2] [--json bench/out/bem_time.json]
 

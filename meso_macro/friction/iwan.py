@@ -171,6 +171,18 @@ def _lerp(el, col, fn):
     return el[i, col] + d * (fn - el[i, 0]), d
 
 
+@njit(cache=True, inline="always")
+def _stiffness_capacity(el, j, m, fn, T, Tp, at, atp):
+    """``(k, k', c, c')`` of element ``j`` at ``fn``: ``k = w_j αt``, ``c = f_j T`` and their
+    ``fn``-slopes from the table ``el`` (module Notes); an element absent at both knots has
+    ``c = 0`` (no round-off below 0)."""
+    w, wp = _lerp(el, 1 + j, fn)
+    f, fp = _lerp(el, 1 + m + j, fn)
+    if f <= 0.0:
+        f, fp = 0.0, 0.0
+    return w * at, wp * at + w * atp, f * T, fp * T + f * Tp
+
+
 @njit(cache=True)
 def point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent):
     """One point of the element law: state ``so`` (3 + 2M,) read, the new one written to
@@ -188,12 +200,8 @@ def point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent):
     fy = 0.0
     acc = (0.0, 0.0, 0.0, 0.0, 0.0)
     for j in range(m):
-        w, wp = _lerp(el, 1 + j, an * p)
-        f, fp = _lerp(el, 1 + m + j, an * p)
-        if f <= 0.0:                 # an element absent at both knots: no round-off below 0
-            f, fp = 0.0, 0.0
-        qx, qy, acc = element(so, sn, j, w * at, wp * at + w * atp, f * T, fp * T + f * Tp,
-                              dux, duy, an, acc, tangent)
+        k, kp, c, cp = _stiffness_capacity(el, j, m, an * p, T, Tp, at, atp)
+        qx, qy, acc = element(so, sn, j, k, kp, c, cp, dux, duy, an, acc, tangent)
         fx += qx
         fy += qy
     return commit(sn, fx, fy, T, an, p, Ci, acc, tangent)
@@ -217,13 +225,9 @@ def _turning_point(p, dux, duy, so, sn, an, T, Tp, at, atp, el, Ci, tangent, m):
     fy = 0.0
     acc = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     for j in range(m):
-        w, wp = _lerp(el, 1 + j, an * p)
-        f, fp = _lerp(el, 1 + m + j, an * p)
-        if f <= 0.0:
-            f, fp = 0.0, 0.0
-        qx, qy, acc = turning_element(so, sn, j, w * at, wp * at + w * atp, f * T,
-                                      fp * T + f * Tp, phi, phip, lam, dlam, dux, duy, an,
-                                      acc, tangent)
+        k, kp, c, cp = _stiffness_capacity(el, j, m, an * p, T, Tp, at, atp)
+        qx, qy, acc = turning_element(so, sn, j, k, kp, c, cp, phi, phip, lam, dlam, dux, duy,
+                                      an, acc, tangent)
         fx += qx
         fy += qy
     return commit_turning(sn, fx, fy, T, an, p, Ci, acc, tangent)
